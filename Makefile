@@ -1,0 +1,83 @@
+# waterlight: make deps | all | run | test | bench | sanitize | clean
+# Every host/*.c except main.c goes into the library that the renderer, the tests and the
+# bench link; each tests/test_*.c is one cmocka binary.
+
+CC      ?= cc
+CXX     ?= g++
+BUILD   := build
+KDIR    := $(abspath kernels)
+PKGS    := OpenCL clFFT OpenImageIO cmocka libcjson assimp
+DEB_PKGS := pkg-config g++ pocl-opencl-icd ocl-icd-opencl-dev opencl-headers libclfft-dev \
+            libopenimageio-dev libcmocka-dev libcjson-dev libassimp-dev
+BENCH_DEB_PKGS := libembree-dev
+
+PKG_CFLAGS = $(shell pkg-config --cflags $(PKGS) 2>/dev/null)
+PKG_LIBS   = $(shell pkg-config --libs $(PKGS) 2>/dev/null)
+CPPFLAGS += -DCL_TARGET_OPENCL_VERSION=120 -DWL_KERNEL_DIR='"$(KDIR)"' -Ihost -Ikernels/shared
+CFLAGS   ?= -O2 -g
+CFLAGS   += -std=c11 -Wall -Wextra -Werror $(PKG_CFLAGS)
+CXXFLAGS ?= -O2 -g
+CXXFLAGS += -std=c++17 -Wall -Wextra -Werror $(PKG_CFLAGS)
+LDLIBS   += $(PKG_LIBS) -lstdc++ -lm -lpthread
+
+LIB_C   := $(filter-out host/main.c,$(wildcard host/*.c))
+LIB_CXX := $(wildcard host/*.cpp)
+LIB_OBJ := $(LIB_C:%.c=$(BUILD)/%.o) $(LIB_CXX:%.cpp=$(BUILD)/%.o)
+TEST_SRC := $(wildcard tests/test_*.c)
+TEST_AUX := $(filter-out $(TEST_SRC),$(wildcard tests/*.c))
+TEST_BIN := $(TEST_SRC:tests/%.c=$(BUILD)/tests/%)
+HDRS := $(wildcard host/*.h kernels/shared/*.h tests/*.h)
+
+export POCL_CACHE_DIR ?= $(abspath $(BUILD)/pocl-cache)
+export WL_KERNEL_DIR ?= $(KDIR)
+
+.PHONY: all deps deps-bench run test unit bench sanitize clean
+all: $(BUILD)/waterlight
+
+deps:
+	@bash tools/deps.sh $(DEB_PKGS)
+
+deps-bench:
+	@bash tools/deps.sh $(DEB_PKGS) $(BENCH_DEB_PKGS)
+
+$(BUILD)/%.o: %.c $(HDRS)
+	@mkdir -p $(dir $@)
+	$(CC) $(CPPFLAGS) $(CFLAGS) -c $< -o $@
+
+$(BUILD)/%.o: %.cpp $(HDRS)
+	@mkdir -p $(dir $@)
+	$(CXX) $(CPPFLAGS) $(CXXFLAGS) -c $< -o $@
+
+$(BUILD)/waterlight: $(BUILD)/host/main.o $(LIB_OBJ)
+	$(CC) $(CFLAGS) -o $@ $^ $(LDLIBS)
+
+$(BUILD)/tests/%: tests/%.c $(TEST_AUX) $(LIB_OBJ) $(HDRS)
+	@mkdir -p $(dir $@)
+	$(CC) $(CPPFLAGS) $(CFLAGS) -Itests -o $@ $< $(TEST_AUX) $(LIB_OBJ) $(LDLIBS)
+
+run: deps all
+	@mkdir -p out
+	$(BUILD)/waterlight render scenes/pool.json -o out/pool.exr
+	$(BUILD)/waterlight render scenes/pool.json -o out/pool.png --quiet --set film.spp=1 >/dev/null || true
+
+# Unit and kernel tests; cmocka prints a summary per binary, tools/run-tests.sh totals them.
+test: deps $(TEST_BIN) $(BUILD)/waterlight
+	@bash tools/run-tests.sh $(TEST_BIN)
+
+unit: $(TEST_BIN)
+	@bash tools/run-tests.sh $(TEST_BIN)
+
+$(BUILD)/wl_bench: tools/bench.c $(LIB_OBJ) $(HDRS)
+	$(CC) $(CPPFLAGS) $(CFLAGS) -o $@ tools/bench.c $(LIB_OBJ) $(LDLIBS) -lembree3
+
+bench: deps-bench all $(BUILD)/wl_bench
+	$(BUILD)/wl_bench
+
+# Host code with AddressSanitizer + UBSan, running the unit tests.
+sanitize: deps
+	$(MAKE) BUILD=$(BUILD)/san CFLAGS="-O1 -g -fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined" \
+	  CXXFLAGS="-O1 -g -fsanitize=address,undefined -fno-omit-frame-pointer" \
+	  LDLIBS="$(PKG_LIBS) -lstdc++ -lm -lpthread -fsanitize=address,undefined" unit
+
+clean:
+	rm -rf $(BUILD)

@@ -1,0 +1,386 @@
+/* cl_util.c: see cl_util.h. */
+#define _POSIX_C_SOURCE 200809L
+#include "cl_util.h"
+
+#include <clFFT.h>
+#include <limits.h>
+#include <stdarg.h>
+#include <stdlib.h>
+#include <string.h>
+#include <time.h>
+
+#ifndef WL_KERNEL_DIR
+#define WL_KERNEL_DIR "kernels"
+#endif
+
+/* One list for every code we can see: OpenCL 1.2, clFFT's own (>= 4096), ours (>= 8192). */
+#define WL_ERR_LIST(X)                                                                      \
+  X(CL_SUCCESS) X(CL_DEVICE_NOT_FOUND) X(CL_DEVICE_NOT_AVAILABLE) X(CL_COMPILER_NOT_AVAILABLE) \
+  X(CL_MEM_OBJECT_ALLOCATION_FAILURE) X(CL_OUT_OF_RESOURCES) X(CL_OUT_OF_HOST_MEMORY)        \
+  X(CL_PROFILING_INFO_NOT_AVAILABLE) X(CL_MEM_COPY_OVERLAP) X(CL_IMAGE_FORMAT_MISMATCH)       \
+  X(CL_IMAGE_FORMAT_NOT_SUPPORTED) X(CL_BUILD_PROGRAM_FAILURE) X(CL_MAP_FAILURE)             \
+  X(CL_MISALIGNED_SUB_BUFFER_OFFSET) X(CL_EXEC_STATUS_ERROR_FOR_EVENTS_IN_WAIT_LIST)          \
+  X(CL_COMPILE_PROGRAM_FAILURE) X(CL_LINKER_NOT_AVAILABLE) X(CL_LINK_PROGRAM_FAILURE)         \
+  X(CL_DEVICE_PARTITION_FAILED) X(CL_KERNEL_ARG_INFO_NOT_AVAILABLE) X(CL_INVALID_VALUE)       \
+  X(CL_INVALID_DEVICE_TYPE) X(CL_INVALID_PLATFORM) X(CL_INVALID_DEVICE) X(CL_INVALID_CONTEXT) \
+  X(CL_INVALID_QUEUE_PROPERTIES) X(CL_INVALID_COMMAND_QUEUE) X(CL_INVALID_HOST_PTR)           \
+  X(CL_INVALID_MEM_OBJECT) X(CL_INVALID_IMAGE_FORMAT_DESCRIPTOR) X(CL_INVALID_IMAGE_SIZE)     \
+  X(CL_INVALID_SAMPLER) X(CL_INVALID_BINARY) X(CL_INVALID_BUILD_OPTIONS) X(CL_INVALID_PROGRAM) \
+  X(CL_INVALID_PROGRAM_EXECUTABLE) X(CL_INVALID_KERNEL_NAME) X(CL_INVALID_KERNEL_DEFINITION)  \
+  X(CL_INVALID_KERNEL) X(CL_INVALID_ARG_INDEX) X(CL_INVALID_ARG_VALUE) X(CL_INVALID_ARG_SIZE) \
+  X(CL_INVALID_KERNEL_ARGS) X(CL_INVALID_WORK_DIMENSION) X(CL_INVALID_WORK_GROUP_SIZE)        \
+  X(CL_INVALID_WORK_ITEM_SIZE) X(CL_INVALID_GLOBAL_OFFSET) X(CL_INVALID_EVENT_WAIT_LIST)      \
+  X(CL_INVALID_EVENT) X(CL_INVALID_OPERATION) X(CL_INVALID_GL_OBJECT)                         \
+  X(CL_INVALID_BUFFER_SIZE) X(CL_INVALID_MIP_LEVEL) X(CL_INVALID_GLOBAL_WORK_SIZE)            \
+  X(CL_INVALID_PROPERTY) X(CL_INVALID_IMAGE_DESCRIPTOR) X(CL_INVALID_COMPILER_OPTIONS)        \
+  X(CL_INVALID_LINKER_OPTIONS) X(CL_INVALID_DEVICE_PARTITION_COUNT)                           \
+  X(CLFFT_BUGCHECK) X(CLFFT_NOTIMPLEMENTED) X(CLFFT_TRANSPOSED_NOTIMPLEMENTED)               \
+  X(CLFFT_FILE_NOT_FOUND) X(CLFFT_FILE_CREATE_FAILURE) X(CLFFT_VERSION_MISMATCH)              \
+  X(CLFFT_INVALID_PLAN) X(CLFFT_DEVICE_NO_DOUBLE) X(CLFFT_DEVICE_MISMATCH)                    \
+  X(WL_ERR_SCENE) X(WL_ERR_ARGS) X(WL_ERR_IO) X(WL_ERR_NO_DEVICE) X(WL_ERR_NOMEM)             \
+  X(WL_ERR_OPTIONS_TOO_LONG) X(WL_ERR_KERNEL_DIR) X(WL_ERR_INTERRUPTED) X(WL_ERR_INTERNAL)
+
+const char *wl_cl_err_name(cl_int e) {
+#define X(n) \
+  case n:    \
+    return #n;
+  switch (e) { WL_ERR_LIST(X) }
+#undef X
+  return "UNKNOWN_ERROR";
+}
+
+void wl_cl_report(const char *file, int line, const char *expr, cl_int e) {
+  fprintf(stderr, "waterlight: %s:%d: %s: %s (%d)\n", file, line, expr, wl_cl_err_name(e),
+          (int)e);
+}
+
+double wl_now(void) {
+  struct timespec ts;
+  clock_gettime(CLOCK_MONOTONIC, &ts);
+  return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
+}
+
+/* Flat device list over all platforms. */
+typedef struct {
+  cl_platform_id platform;
+  cl_device_id device;
+} wl_dev_ref;
+
+static cl_int list_all(wl_dev_ref *refs, int max, int *count) {
+  cl_int err = CL_SUCCESS;
+  cl_uint np = 0;
+  cl_platform_id plats[16];
+  *count = 0;
+  err = clGetPlatformIDs(16, plats, &np);
+  if (err == CL_PLATFORM_NOT_FOUND_KHR || np == 0) return WL_ERR_NO_DEVICE;
+  CL_CHECK(err);
+  for (cl_uint p = 0; p < np && p < 16; ++p) {
+    cl_uint nd = 0;
+    cl_device_id devs[16];
+    cl_int e = clGetDeviceIDs(plats[p], CL_DEVICE_TYPE_ALL, 16, devs, &nd);
+    if (e == CL_DEVICE_NOT_FOUND) continue; /* a platform without devices is not an error */
+    CL_CHECK(e);
+    for (cl_uint d = 0; d < nd && d < 16 && *count < max; ++d) {
+      refs[*count].platform = plats[p];
+      refs[*count].device = devs[d];
+      ++*count;
+    }
+  }
+  return *count ? CL_SUCCESS : WL_ERR_NO_DEVICE;
+fail:
+  return err;
+}
+
+cl_int wl_cl_list_devices(FILE *f) {
+  cl_int err = CL_SUCCESS;
+  wl_dev_ref refs[64];
+  int n = 0;
+  err = list_all(refs, 64, &n);
+  if (err == WL_ERR_NO_DEVICE) {
+    fprintf(stderr, "waterlight: no OpenCL device found (install pocl-opencl-icd)\n");
+    return err;
+  }
+  if (err) return err;
+  for (int i = 0; i < n; ++i) {
+    char pn[256] = "", dn[256] = "";
+    cl_device_type type = 0;
+    cl_uint cus = 0;
+    cl_ulong mem = 0;
+    CL_CHECK(clGetPlatformInfo(refs[i].platform, CL_PLATFORM_NAME, sizeof pn, pn, NULL));
+    CL_CHECK(clGetDeviceInfo(refs[i].device, CL_DEVICE_NAME, sizeof dn, dn, NULL));
+    CL_CHECK(clGetDeviceInfo(refs[i].device, CL_DEVICE_TYPE, sizeof type, &type, NULL));
+    CL_CHECK(clGetDeviceInfo(refs[i].device, CL_DEVICE_MAX_COMPUTE_UNITS, sizeof cus, &cus,
+                             NULL));
+    CL_CHECK(clGetDeviceInfo(refs[i].device, CL_DEVICE_GLOBAL_MEM_SIZE, sizeof mem, &mem, NULL));
+    fprintf(f, "%d: %s / %s (%s, %u compute units, %llu MiB)\n", i, pn, dn,
+            (type & CL_DEVICE_TYPE_CPU) ? "CPU" : (type & CL_DEVICE_TYPE_GPU) ? "GPU" : "other",
+            cus, (unsigned long long)(mem >> 20));
+  }
+  return CL_SUCCESS;
+fail:
+  return err;
+}
+
+static cl_int resolve_kernel_dir(const char *want, char *out, size_t n) {
+  const char *dir = want ? want : getenv("WL_KERNEL_DIR");
+  if (!dir || !*dir) dir = WL_KERNEL_DIR;
+  char buf[PATH_MAX];
+  if (!realpath(dir, buf)) {
+    fprintf(stderr, "waterlight: kernel directory '%s' not found (set WL_KERNEL_DIR)\n", dir);
+    return WL_ERR_KERNEL_DIR;
+  }
+  if (strchr(buf, ' ')) {
+    fprintf(stderr, "waterlight: kernel directory '%s' contains a space; PoCL's -I cannot "
+                    "take it (move the checkout or set WL_KERNEL_DIR)\n", buf);
+    return WL_ERR_KERNEL_DIR;
+  }
+  int k = snprintf(out, n, "%s", buf);
+  return (k < 0 || (size_t)k >= n) ? WL_ERR_OPTIONS_TOO_LONG : CL_SUCCESS;
+}
+
+cl_int wl_cl_create(int index, const char *kernel_dir, wl_cl **out) {
+  cl_int err = CL_SUCCESS;
+  wl_dev_ref refs[64];
+  int n = 0, pick = -1;
+  wl_cl *cl = calloc(1, sizeof *cl);
+  *out = NULL;
+  if (!cl) return WL_ERR_NOMEM;
+  if ((err = resolve_kernel_dir(kernel_dir, cl->kernel_dir, sizeof cl->kernel_dir))) goto fail;
+  err = list_all(refs, 64, &n);
+  if (err == WL_ERR_NO_DEVICE) {
+    fprintf(stderr, "waterlight: no OpenCL device found (install pocl-opencl-icd, then check "
+                    "'waterlight devices')\n");
+    goto fail;
+  }
+  if (err) goto fail;
+  if (index < 0 && getenv("WATERLIGHT_DEVICE") && *getenv("WATERLIGHT_DEVICE")) {
+    char *end = NULL;
+    long v = strtol(getenv("WATERLIGHT_DEVICE"), &end, 10);
+    if (*end || v < 0) {
+      fprintf(stderr, "waterlight: WATERLIGHT_DEVICE='%s': expected a device number\n",
+              getenv("WATERLIGHT_DEVICE"));
+      err = WL_ERR_ARGS;
+      goto fail;
+    }
+    index = (int)v;
+  }
+  if (index >= 0) {
+    if (index >= n) {
+      fprintf(stderr, "waterlight: device %d does not exist (%d found; see 'waterlight "
+                      "devices')\n", index, n);
+      err = WL_ERR_ARGS;
+      goto fail;
+    }
+    pick = index;
+  } else {
+    for (int i = 0; i < n && pick < 0; ++i) {
+      char pn[256] = "";
+      cl_device_type type = 0;
+      CL_CHECK(clGetPlatformInfo(refs[i].platform, CL_PLATFORM_NAME, sizeof pn, pn, NULL));
+      CL_CHECK(clGetDeviceInfo(refs[i].device, CL_DEVICE_TYPE, sizeof type, &type, NULL));
+      if (strstr(pn, "Portable Computing Language") && (type & CL_DEVICE_TYPE_CPU)) pick = i;
+    }
+    if (pick < 0) pick = 0;
+  }
+  cl->platform = refs[pick].platform;
+  cl->device = refs[pick].device;
+  CL_CHECK(clGetPlatformInfo(cl->platform, CL_PLATFORM_NAME, sizeof cl->platform_name,
+                             cl->platform_name, NULL));
+  CL_CHECK(clGetDeviceInfo(cl->device, CL_DEVICE_NAME, sizeof cl->device_name, cl->device_name,
+                           NULL));
+  CL_CHECK(clGetDeviceInfo(cl->device, CL_DEVICE_MAX_COMPUTE_UNITS, sizeof cl->compute_units,
+                           &cl->compute_units, NULL));
+  CL_CHECK(clGetDeviceInfo(cl->device, CL_DEVICE_GLOBAL_MEM_SIZE, sizeof cl->global_mem,
+                           &cl->global_mem, NULL));
+  {
+    cl_context_properties props[] = {CL_CONTEXT_PLATFORM, (cl_context_properties)cl->platform,
+                                      0};
+    cl->ctx = clCreateContext(props, 1, &cl->device, NULL, NULL, &err);
+    CL_CHECK(err);
+    cl->queue = clCreateCommandQueue(cl->ctx, cl->device, 0, &err);
+    CL_CHECK(err);
+  }
+  *out = cl;
+  return CL_SUCCESS;
+fail:
+  wl_cl_destroy(cl);
+  return err;
+}
+
+void wl_cl_destroy(wl_cl *cl) {
+  if (!cl) return;
+  for (int i = 0; i < cl->num_programs; ++i) {
+    if (cl->programs[i].program) clReleaseProgram(cl->programs[i].program);
+    free(cl->programs[i].options);
+  }
+  if (cl->queue) clReleaseCommandQueue(cl->queue);
+  if (cl->ctx) clReleaseContext(cl->ctx);
+  free(cl);
+}
+
+static char *read_text(const char *path, size_t *len) {
+  FILE *f = fopen(path, "rb");
+  if (!f) return NULL;
+  if (fseek(f, 0, SEEK_END) != 0) { fclose(f); return NULL; }
+  long n = ftell(f);
+  if (n < 0 || fseek(f, 0, SEEK_SET) != 0) { fclose(f); return NULL; }
+  char *s = malloc((size_t)n + 1);
+  if (s && fread(s, 1, (size_t)n, f) != (size_t)n) { free(s); s = NULL; }
+  fclose(f);
+  if (s) { s[n] = 0; if (len) *len = (size_t)n; }
+  return s;
+}
+
+static void print_build_log(cl_program p, cl_device_id dev, const char *file, const char *opts) {
+  size_t n = 0;
+  fprintf(stderr, "waterlight: kernel build failed: %s\n  options: %s\n", file, opts);
+  if (clGetProgramBuildInfo(p, dev, CL_PROGRAM_BUILD_LOG, 0, NULL, &n) != CL_SUCCESS || !n) return;
+  char *log = malloc(n + 1);
+  if (!log) return;
+  if (clGetProgramBuildInfo(p, dev, CL_PROGRAM_BUILD_LOG, n, log, NULL) == CL_SUCCESS) {
+    log[n] = 0;
+    fprintf(stderr, "--- build log ---\n%s\n--- end of build log ---\n", log);
+  }
+  free(log);
+}
+
+static void dump_kernel(const char *dir, const char *file, const char *opts, const char *src) {
+  char path[4096];
+  if (snprintf(path, sizeof path, "%s/%s.options", dir, file) >= (int)sizeof path) return;
+  FILE *f = fopen(path, "w");
+  if (f) { fprintf(f, "%s\n", opts); fclose(f); }
+  if (snprintf(path, sizeof path, "%s/%s", dir, file) >= (int)sizeof path) return;
+  f = fopen(path, "w");
+  if (f) { fputs(src, f); fclose(f); }
+}
+
+cl_int wl_cl_program(wl_cl *cl, const char *file, const char *options, cl_program *out) {
+  cl_int err = CL_SUCCESS;
+  cl_program p = NULL;
+  char *src = NULL, *opts = NULL;
+  char path[4200];
+  if (!options) options = "";
+  for (int i = 0; i < cl->num_programs; ++i)
+    if (!strcmp(cl->programs[i].file, file) && !strcmp(cl->programs[i].options, options)) {
+      *out = cl->programs[i].program;
+      return CL_SUCCESS;
+    }
+  if (cl->num_programs >= WL_MAX_PROGRAMS || strlen(file) >= sizeof cl->programs[0].file)
+    return WL_ERR_INTERNAL;
+  if (snprintf(path, sizeof path, "%s/%s", cl->kernel_dir, file) >= (int)sizeof path)
+    return WL_ERR_OPTIONS_TOO_LONG;
+  src = read_text(path, NULL);
+  if (!src) {
+    fprintf(stderr, "waterlight: %s: cannot read kernel source\n", path);
+    return WL_ERR_IO;
+  }
+  size_t on = strlen(options) + strlen(cl->kernel_dir) + 64;
+  opts = malloc(on);
+  if (!opts) { free(src); return WL_ERR_NOMEM; }
+  snprintf(opts, on, "-cl-std=CL1.2 -I%s %s", cl->kernel_dir, options);
+  if (getenv("WL_DUMP_KERNELS") && *getenv("WL_DUMP_KERNELS"))
+    dump_kernel(getenv("WL_DUMP_KERNELS"), file, opts, src);
+  {
+    const char *s = src;
+    p = clCreateProgramWithSource(cl->ctx, 1, &s, NULL, &err);
+    CL_CHECK(err);
+  }
+  double t0 = wl_now();
+  err = clBuildProgram(p, 1, &cl->device, opts, NULL, NULL);
+  double dt = wl_now() - t0;
+  if (err != CL_SUCCESS) print_build_log(p, cl->device, path, opts);
+  CL_CHECK(err);
+  cl->compile_s += dt;
+  wl_program_entry *e = &cl->programs[cl->num_programs++];
+  snprintf(e->file, sizeof e->file, "%s", file);
+  e->options = malloc(strlen(options) + 1);
+  if (e->options) strcpy(e->options, options);
+  else { cl->num_programs--; err = WL_ERR_NOMEM; goto fail; }
+  e->program = p;
+  e->build_s = dt;
+  free(src);
+  free(opts);
+  *out = p;
+  return CL_SUCCESS;
+fail:
+  if (p) clReleaseProgram(p);
+  free(src);
+  free(opts);
+  return err;
+}
+
+cl_int wl_cl_kernel(wl_cl *cl, cl_program p, const char *name, cl_kernel *out) {
+  cl_int err = CL_SUCCESS;
+  (void)cl;
+  *out = clCreateKernel(p, name, &err);
+  if (err != CL_SUCCESS) fprintf(stderr, "waterlight: kernel '%s' not found\n", name);
+  CL_CHECK(err);
+  return CL_SUCCESS;
+fail:
+  return err;
+}
+
+cl_int wl_cl_buffer(wl_cl *cl, cl_mem_flags flags, size_t bytes, const void *host,
+                    cl_mem *out) {
+  cl_int err = CL_SUCCESS;
+  size_t n = bytes ? bytes : 16;
+  if (host && bytes) flags |= CL_MEM_COPY_HOST_PTR;
+  else host = NULL;
+  *out = clCreateBuffer(cl->ctx, flags, n, (void *)host, &err);
+  CL_CHECK(err);
+  cl->device_bytes += n;
+  if (cl->device_bytes > cl->device_bytes_peak) cl->device_bytes_peak = cl->device_bytes;
+  return CL_SUCCESS;
+fail:
+  fprintf(stderr, "waterlight: could not allocate %zu bytes of device memory\n", n);
+  *out = NULL;
+  return err;
+}
+
+void wl_cl_release(wl_cl *cl, cl_mem *buf, size_t bytes) {
+  if (!buf || !*buf) return;
+  clReleaseMemObject(*buf);
+  *buf = NULL;
+  size_t n = bytes ? bytes : 16;
+  if (cl) cl->device_bytes = cl->device_bytes >= n ? cl->device_bytes - n : 0;
+}
+
+cl_int wl_cl_args(cl_kernel k, int n, ...) {
+  cl_int err = CL_SUCCESS;
+  cl_uint want = 0;
+  va_list ap;
+  CL_CHECK(clGetKernelInfo(k, CL_KERNEL_NUM_ARGS, sizeof want, &want, NULL));
+  if ((cl_uint)n != want) {
+    char name[128] = "?";
+    clGetKernelInfo(k, CL_KERNEL_FUNCTION_NAME, sizeof name, name, NULL);
+    fprintf(stderr, "waterlight: kernel %s takes %u arguments, %d given\n", name, want, n);
+    return CL_INVALID_KERNEL_ARGS;
+  }
+  va_start(ap, n);
+  for (int i = 0; i < n; ++i) {
+    size_t sz = va_arg(ap, size_t);
+    const void *ptr = va_arg(ap, const void *);
+    cl_int e = clSetKernelArg(k, (cl_uint)i, sz, ptr);
+    if (e != CL_SUCCESS) {
+      va_end(ap);
+      char name[128] = "?";
+      clGetKernelInfo(k, CL_KERNEL_FUNCTION_NAME, sizeof name, name, NULL);
+      fprintf(stderr, "waterlight: clSetKernelArg(%s, %d): %s\n", name, i, wl_cl_err_name(e));
+      return e;
+    }
+  }
+  va_end(ap);
+  return CL_SUCCESS;
+fail:
+  return err;
+}
+
+cl_int wl_cl_run1d(wl_cl *cl, cl_kernel k, size_t n, size_t local) {
+  cl_int err = CL_SUCCESS;
+  if (n == 0) return CL_SUCCESS;
+  size_t global = (n + local - 1) / local * local;
+  CL_CHECK(clEnqueueNDRangeKernel(cl->queue, k, 1, NULL, &global, &local, 0, NULL, NULL));
+  return CL_SUCCESS;
+fail:
+  return err;
+}

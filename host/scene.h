@@ -1,0 +1,66 @@
+/* scene.h: scene files (JSON, cJSON) -> validated host scene -> flat arrays for the device.
+ *
+ * Contract: wl_scene_load() either returns 0 with a complete scene, or a WL_ERR_* code with a
+ * one-line message in err ("scene.json: materials[2].albedo: expected 3 numbers in [0,1]"),
+ * leaving *out zeroed (nothing to free). It never touches OpenCL, so all validation happens
+ * before any device work. Overrides ("film.spp=16", "materials[0].albedo=[1,0,0]") are applied
+ * to the JSON tree before validation; the value is parsed as JSON, or taken as a string when it
+ * is not valid JSON. The format is documented in docs/scenes.md. Units: metres, Y up.
+ */
+#ifndef WL_SCENE_H
+#define WL_SCENE_H
+#include <stddef.h>
+#include <stdint.h>
+#include "../kernels/shared/wl_types.h"
+
+#define WL_SCENE_NAME_MAX 64
+#define WL_PATH_MAX 1024
+
+typedef struct {
+  double position[3], look_at[3], up[3];
+  double fov_deg; /* vertical */
+} wl_camera_desc;
+
+typedef struct {
+  /* camera, film, integrator */
+  wl_camera_desc camera;
+  int width, height, spp;
+  char output[WL_PATH_MAX]; /* film.output, relative to the current directory; "" = none */
+  char integrator[16];      /* "pt" (later "pm", "sppm") */
+  int max_depth;            /* maximum path vertices after the camera (default 8) */
+  int rr_depth;             /* Russian roulette starts at this depth (default 3) */
+  uint32_t seed;
+  float background[3];      /* radiance of escaping rays (default 0) */
+
+  /* geometry: every shape flattened into one indexed triangle list */
+  wl_f4 *pos;       /* num_verts positions, w = 0 */
+  wl_f4 *nrm;       /* num_verts unit shading normals, w = 0 */
+  size_t num_verts;
+  wl_tri *tris;     /* num_tris triangles, .mat indexes materials */
+  size_t num_tris;
+  size_t num_degenerate; /* zero-area triangles dropped while loading (counted, not fatal) */
+
+  wl_material *materials;
+  char (*material_names)[WL_SCENE_NAME_MAX];
+  size_t num_materials;
+
+  /* lights: one WL_LIGHT_AREA per emissive triangle (from shapes whose material is an
+   * emitter), then the "lights" array's sun and point lights. power filled in (W). */
+  wl_light *lights;
+  size_t num_lights;
+
+  float bounds_min[3], bounds_max[3]; /* of all triangles */
+  char path[WL_PATH_MAX];             /* the scene file as given */
+} wl_scene;
+
+/* Loads and validates a scene file. sets: nsets "path=value" overrides. */
+int wl_scene_load(const char *path, const char *const *sets, int nsets, wl_scene *out,
+                  char *err, size_t errn);
+/* Same from a JSON string; name is used in messages, base_dir resolves mesh files. */
+int wl_scene_load_string(const char *json, const char *name, const char *base_dir,
+                         const char *const *sets, int nsets, wl_scene *out, char *err,
+                         size_t errn);
+/* NULL-safe, idempotent; leaves *s zeroed. */
+void wl_scene_free(wl_scene *s);
+
+#endif

@@ -1,0 +1,152 @@
+/* wl_types.h: the structs shared by the host (C11) and the kernels (OpenCL C 1.2).
+ *
+ * Rules (house style 2.1): only 4-byte scalars and wl_f4 / wl_i4 members, vectors first,
+ * every struct padded to a multiple of 16 bytes with named padN fields, no float3, no bool,
+ * no pointers, no enums (WL_* constants instead). The host checks sizes and offsets with
+ * _Static_assert (host/layout.c) and tests/test_layout.c compares them with what the device
+ * compiler reports through kernels/layout_probe.cl. The host reads vector lanes as .s[0..3].
+ */
+#ifndef WL_TYPES_H
+#define WL_TYPES_H
+
+#ifdef __OPENCL_VERSION__
+typedef float4 wl_f4;
+typedef int4 wl_i4;
+typedef uint wl_u32;
+typedef int wl_i32;
+#else
+#define CL_TARGET_OPENCL_VERSION 120
+#include <CL/cl.h>
+typedef cl_float4 wl_f4;
+typedef cl_int4 wl_i4;
+typedef cl_uint wl_u32;
+typedef cl_int wl_i32;
+#endif
+
+/* ---- materials (wl_material.type) ---- */
+#define WL_MAT_LAMBERT 0u
+#define WL_MAT_DIELECTRIC 1u    /* smooth: Fresnel, Snell, TIR */
+#define WL_MAT_COOK_TORRANCE 2u /* rough dielectric, Walter et al. 2007 */
+#define WL_MAT_SEED 3u          /* the thesis's ks/kd/kts/ktd Russian-roulette material */
+#define WL_MAT_EMITTER 4u       /* one-sided emitter, black otherwise */
+#define WL_MAT_COUNT 5u
+
+/* wl_material.distribution for Cook-Torrance */
+#define WL_MF_GGX 0u
+#define WL_MF_BECKMANN 1u
+
+/* wl_material.flags */
+#define WL_MATF_REFLECT 1u  /* Cook-Torrance: reflection lobe on */
+#define WL_MATF_TRANSMIT 2u /* Cook-Torrance: transmission lobe on */
+
+/* 96 bytes.
+ * albedo:   rgb Lambert albedo / seed-material diffuse colour; w unused (0)
+ * spec:     rgb tint of specular reflection and transmission; w unused (1)
+ * emission: rgb radiance of an emitter (front side = side of the shading normal); w unused
+ * ior_in:   index on the side opposite the normal (water below a sheet), ior_out: normal side
+ * roughness: microfacet alpha (GGX/Beckmann), phong_n: seed-material Phong exponent
+ * ks, kd, kts, ktd: seed-material probabilities (sum <= 1, remainder absorbed) */
+typedef struct {
+  wl_f4 albedo;
+  wl_f4 spec;
+  wl_f4 emission;
+  wl_u32 type, distribution, flags, pad0;
+  float ior_in, ior_out, roughness, phong_n;
+  float ks, kd, kts, ktd;
+} wl_material;
+
+/* ---- lights (wl_light.type) ---- */
+#define WL_LIGHT_AREA 0u  /* one emissive triangle */
+#define WL_LIGHT_SUN 1u   /* distant disk */
+#define WL_LIGHT_POINT 2u /* isotropic point */
+
+/* 96 bytes.
+ * AREA:  p0 = vertex 0, e1 = v1 - v0, e2 = v2 - v0, n_area = (unit front normal, area),
+ *        radiance = rgb emitted radiance, prim = triangle index.
+ * SUN:   p0 = unit direction towards the sun (w = cos of the angular radius),
+ *        radiance = rgb radiance of the disk, n_area.w = solid angle of the disk (sr).
+ *        A sun of angular radius 0 is a delta light: radiance then holds the irradiance.
+ * POINT: p0 = position, radiance = rgb intensity (W/sr).
+ * power (rgb-average, W) selects lights in proportion; cdf array is separate. */
+typedef struct {
+  wl_f4 p0;
+  wl_f4 e1;
+  wl_f4 e2;
+  wl_f4 n_area;
+  wl_f4 radiance;
+  wl_u32 type, prim;
+  float power, pad0;
+} wl_light;
+
+/* Triangle for shading: vertex indices and material. 16 bytes. */
+typedef struct {
+  wl_u32 v0, v1, v2, mat;
+} wl_tri;
+
+/* ---- BVH4 (built on the host, host/bvh.c; traversed by kernels/shared/bvh.h) ----
+ * A node holds the bounds of its four children as SoA lanes so one float4 slab test checks
+ * all four. child[i] >= 0: inner node index. child[i] < 0 and != WL_BVH_EMPTY: leaf,
+ * ~child[i] = (first_packet << WL_BVH_LEAF_SHIFT) | (packet_count - 1).
+ * Empty lanes have min = +INF, max = -INF so they never pass the slab test. 112 bytes. */
+#define WL_BVH_EMPTY ((wl_i32)0x80000000)
+#define WL_BVH_LEAF_SHIFT 3
+#define WL_BVH_STACK 64
+typedef struct {
+  wl_f4 min_x, max_x, min_y, max_y, min_z, max_z;
+  wl_i4 child;
+} wl_bvh4_node;
+
+/* Four triangles in SoA for a 4-wide watertight test. prim.s[i] = triangle index, -1 for a
+ * padding lane (its vertices are all zero: degenerate, never hit). 160 bytes. */
+typedef struct {
+  wl_f4 v0x, v0y, v0z;
+  wl_f4 v1x, v1y, v1z;
+  wl_f4 v2x, v2y, v2z;
+  wl_i4 prim;
+} wl_tri4;
+
+/* ---- frame parameters, one __constant block (Cycles KernelData) ---- 224 bytes
+ * cam_*: pinhole; a pixel (px,py) in [0,w)x[0,h) maps to
+ *   dir = normalize(cam_w + (2(px)/w - 1) cam_u + (1 - 2(py)/h) cam_v)
+ *   where |cam_u| = tan(fov/2)*aspect and |cam_v| = tan(fov/2).
+ * scene_min/max: bounds of all geometry (w: 0). scene_scale = largest extent (m). */
+typedef struct {
+  wl_f4 cam_pos, cam_u, cam_v, cam_w;
+  wl_f4 scene_min, scene_max;
+  wl_f4 background; /* rgb radiance of rays that escape (constant sky); w unused */
+  wl_u32 width, height, spp, seed;
+  wl_u32 max_depth, rr_depth, num_lights, num_tris;
+  wl_u32 pass, num_pixels, first_pixel, pad0; /* pass = sample index of this pass */
+  float total_light_power, scene_scale, pad1, pad2;
+} wl_frame_params;
+
+/* ---- path state (AoS, accessed only through kernels/path_trace.cl) ---- 96 bytes
+ * org.w: unused; dir.w: unused
+ * beta: path throughput (rgb), w = pdf of the last BSDF sample (solid angle), 0 = delta
+ * radiance: accumulated rgb, w unused
+ * hit: t (INF = miss), u, v, prim (as float bits) */
+#define WL_PATHF_SPECULAR 1u /* last bounce was a delta lobe (no MIS on emitters hit) */
+#define WL_PATHF_INSIDE 2u   /* unused by pt for now, reserved for media */
+typedef struct {
+  wl_f4 org, dir, beta, radiance;
+  float t, u, v;
+  wl_u32 prim;
+  wl_u32 pixel, depth, flags, pad0;
+} wl_path;
+
+/* Shadow ray for next-event estimation: contribution added to path[path].radiance when the
+ * segment org + s dir, s in (0, dir.w) is free. 48 bytes. */
+typedef struct {
+  wl_f4 org, dir, contrib; /* dir.w = tmax; contrib.w: path index as uint bits */
+} wl_shadow;
+
+/* Ray and hit for the standalone intersection kernels used by tests and the bench. */
+typedef struct {
+  wl_f4 org, dir; /* dir.w = tmax */
+} wl_ray;
+typedef struct {
+  float t, u, v;
+  wl_i32 prim; /* -1: miss */
+} wl_hit;
+
+#endif
