@@ -13,7 +13,7 @@ BENCH_DEB_PKGS := libembree-dev
 
 PKG_CFLAGS = $(shell pkg-config --cflags $(PKGS) 2>/dev/null)
 PKG_LIBS   = $(shell pkg-config --libs $(PKGS) 2>/dev/null)
-CPPFLAGS += -DCL_TARGET_OPENCL_VERSION=120 -DWL_KERNEL_DIR='"$(KDIR)"' -Ihost -Ikernels/shared
+CPPFLAGS += -DCL_TARGET_OPENCL_VERSION=120 -DWL_KERNEL_DIR='"$(KDIR)"' -iquote host -iquote kernels
 CFLAGS   ?= -O2 -g
 CFLAGS   += -std=c11 -Wall -Wextra -Werror $(PKG_CFLAGS)
 CXXFLAGS ?= -O2 -g

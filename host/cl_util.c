@@ -1,7 +1,8 @@
 /* cl_util.c: see cl_util.h. */
-#define _POSIX_C_SOURCE 200809L
+#define _DEFAULT_SOURCE /* realpath */
 #include "cl_util.h"
 
+#include <CL/cl_ext.h>
 #include <clFFT.h>
 #include <limits.h>
 #include <stdarg.h>
@@ -72,7 +73,7 @@ static cl_int list_all(wl_dev_ref *refs, int max, int *count) {
   cl_platform_id plats[16];
   *count = 0;
   err = clGetPlatformIDs(16, plats, &np);
-  if (err == CL_PLATFORM_NOT_FOUND_KHR || np == 0) return WL_ERR_NO_DEVICE;
+  if (err == -1001 /* CL_PLATFORM_NOT_FOUND_KHR */ || np == 0) return WL_ERR_NO_DEVICE;
   CL_CHECK(err);
   for (cl_uint p = 0; p < np && p < 16; ++p) {
     cl_uint nd = 0;

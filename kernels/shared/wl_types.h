@@ -116,7 +116,8 @@ typedef struct {
   wl_f4 background; /* rgb radiance of rays that escape (constant sky); w unused */
   wl_u32 width, height, spp, seed;
   wl_u32 max_depth, rr_depth, num_lights, num_tris;
-  wl_u32 pass, num_pixels, first_pixel, pad0; /* pass = sample index of this pass */
+  wl_u32 pass, num_pixels, first_pixel, num_area_lights; /* pass = sample index; area
+                                  lights are lights[0..num_area_lights), suns/points follow */
   float total_light_power, scene_scale, pad1, pad2;
 } wl_frame_params;
 

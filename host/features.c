@@ -1,0 +1,43 @@
+/* features.c: see features.h. */
+#include "features.h"
+#include <stdio.h>
+#include "scene.h"
+#include "wl_error.h"
+
+void wl_features_from_scene(const wl_scene *s, wl_features *f) {
+  wl_features z = {0};
+  *f = z;
+  /* only materials that some triangle uses */
+  for (size_t i = 0; i < s->num_tris; ++i) {
+    wl_u32 m = s->tris[i].mat;
+    if (m >= s->num_materials) continue;
+    switch (s->materials[m].type) {
+      case WL_MAT_LAMBERT: f->lambert = 1; break;
+      case WL_MAT_DIELECTRIC: f->dielectric = 1; break;
+      case WL_MAT_COOK_TORRANCE: f->cook_torrance = 1; break;
+      case WL_MAT_SEED: f->seed = 1; break;
+      case WL_MAT_EMITTER: f->emitter = 1; break;
+      default: break;
+    }
+  }
+  for (size_t i = 0; i < s->num_lights; ++i) {
+    switch (s->lights[i].type) {
+      case WL_LIGHT_AREA: f->area_lights = 1; break;
+      case WL_LIGHT_SUN: f->sun = 1; break;
+      case WL_LIGHT_POINT: f->point_lights = 1; break;
+      default: break;
+    }
+  }
+  f->background = s->background[0] > 0.0f || s->background[1] > 0.0f || s->background[2] > 0.0f;
+}
+
+cl_int wl_features_options(const wl_features *f, char *buf, size_t n) {
+  int k = snprintf(buf, n,
+                   "-DWL_FEAT_LAMBERT=%d -DWL_FEAT_DIELECTRIC=%d -DWL_FEAT_COOK_TORRANCE=%d "
+                   "-DWL_FEAT_SEED=%d -DWL_FEAT_EMITTER=%d -DWL_FEAT_AREA_LIGHTS=%d "
+                   "-DWL_FEAT_SUN=%d -DWL_FEAT_POINT_LIGHTS=%d -DWL_FEAT_BACKGROUND=%d "
+                   "-DWL_DEBUG=%d",
+                   f->lambert, f->dielectric, f->cook_torrance, f->seed, f->emitter,
+                   f->area_lights, f->sun, f->point_lights, f->background, f->debug);
+  return (k < 0 || (size_t)k >= n) ? WL_ERR_OPTIONS_TOO_LONG : CL_SUCCESS;
+}

@@ -1,0 +1,19 @@
+/* features.h: which kernel code a scene needs, and the -D options that say so.
+ * The only place where WL_FEAT_* flags are spelled (kernels/shared/wl_config.h defaults
+ * each to 0). A scene without a material, light type or stage compiles none of its code. */
+#ifndef WL_FEATURES_H
+#define WL_FEATURES_H
+#include <stddef.h>
+#include "scene.h"
+
+typedef struct {
+  int lambert, dielectric, cook_torrance, seed, emitter;
+  int area_lights, sun, point_lights, background;
+  int debug;
+} wl_features;
+
+/* Fills f from the scene's materials, lights and background. */
+void wl_features_from_scene(const wl_scene *s, wl_features *f);
+/* Writes "-DWL_FEAT_LAMBERT=1 ..." into buf. Returns CL_SUCCESS or WL_ERR_OPTIONS_TOO_LONG. */
+cl_int wl_features_options(const wl_features *f, char *buf, size_t n);
+#endif

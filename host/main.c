@@ -1,0 +1,341 @@
+/* main.c: the waterlight command line.
+ *   waterlight render SCENE [-o OUT]... [--set path=value]... [--quiet] [--stats-json FILE]
+ *                     [--exposure STOPS] [--device N]
+ *   waterlight devices
+ *   waterlight help | --help, and --help on every subcommand
+ * Exit codes: 0 done, 2 bad input (scene, flags, files), 1 runtime failure (OpenCL, I/O),
+ * 130 interrupted (SIGINT; the image so far is written, marked partial).
+ */
+#define _POSIX_C_SOURCE 200809L
+#include <cJSON.h>
+#include <errno.h>
+#include <math.h>
+#include <signal.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <strings.h>
+#include <unistd.h>
+
+#include "cl_util.h"
+#include "image.h"
+#include "pathtrace.h"
+#include "progress.h"
+#include "scene.h"
+
+#define WL_MAX_SETS 256
+#define WL_MAX_OUTPUTS 8
+
+static volatile sig_atomic_t g_interrupt = 0;
+static void on_signal(int sig) {
+  (void)sig;
+  g_interrupt = 1;
+}
+
+static const char *usage_main =
+    "waterlight: physically based light above and below water (OpenCL on PoCL)\n"
+    "\n"
+    "usage: waterlight <command> [options]\n"
+    "  render SCENE   render a scene file (see docs/scenes.md)\n"
+    "  devices        list OpenCL platforms and devices\n"
+    "  help           this text; 'waterlight <command> --help' for a command\n"
+    "\n"
+    "exit codes: 0 done, 2 bad input, 1 runtime failure, 130 interrupted\n";
+
+static const char *usage_render =
+    "usage: waterlight render SCENE [options]\n"
+    "  -o, --output FILE     write the image (.exr linear float, .png/.ppm sRGB); repeatable;\n"
+    "                        default: the scene's film.output, else out/<scene>.exr\n"
+    "  --set PATH=VALUE      override a scene field, e.g. --set film.spp=16\n"
+    "                        --set materials[water].ior_inside=1.5 (VALUE is JSON or a string)\n"
+    "  --exposure STOPS      scale PNG/PPM output by 2^STOPS (default 0)\n"
+    "  --device N            OpenCL device number from 'waterlight devices'\n"
+    "                        (default: $WATERLIGHT_DEVICE, else the PoCL CPU device)\n"
+    "  --stats-json FILE     write the render statistics as JSON\n"
+    "  --quiet               no progress bar and no stats block\n"
+    "  -h, --help            this text\n";
+
+static const char *usage_devices =
+    "usage: waterlight devices\n"
+    "  lists every OpenCL platform and device with its number for --device\n";
+
+static int parse_int(const char *s, int *out) {
+  char *end = NULL;
+  errno = 0;
+  long v = strtol(s, &end, 10);
+  if (errno || !end || *end || end == s || v < -1000000000L || v > 1000000000L) return -1;
+  *out = (int)v;
+  return 0;
+}
+
+static int parse_double(const char *s, double *out) {
+  char *end = NULL;
+  errno = 0;
+  double v = strtod(s, &end);
+  if (errno || !end || *end || end == s || !isfinite(v)) return -1;
+  *out = v;
+  return 0;
+}
+
+static int exit_code_for(cl_int err) {
+  if (err == CL_SUCCESS) return 0;
+  if (err == WL_ERR_SCENE || err == WL_ERR_ARGS) return 2;
+  if (err == WL_ERR_INTERRUPTED) return 130;
+  return 1;
+}
+
+/* Atomic text write: tmp file in the same directory, then rename. */
+static int write_text_atomic(const char *path, const char *text) {
+  char tmp[WL_PATH_MAX + 32];
+  if (snprintf(tmp, sizeof tmp, "%s.tmp%ld", path, (long)getpid()) >= (int)sizeof tmp) return -1;
+  FILE *f = fopen(tmp, "w");
+  if (!f) return -1;
+  int ok = fputs(text, f) >= 0;
+  ok = (fclose(f) == 0) && ok;
+  if (!ok || rename(tmp, path) != 0) {
+    remove(tmp);
+    return -1;
+  }
+  return 0;
+}
+
+static char *stats_json(const wl_scene *s, const wl_render_stats *st, const wl_cl *cl,
+                        double total_s, int partial) {
+  cJSON *j = cJSON_CreateObject();
+  if (!j) return NULL;
+  cJSON_AddStringToObject(j, "scene", s->path);
+  cJSON_AddStringToObject(j, "integrator", s->integrator);
+  cJSON_AddNumberToObject(j, "width", s->width);
+  cJSON_AddNumberToObject(j, "height", s->height);
+  cJSON_AddNumberToObject(j, "spp", s->spp);
+  cJSON_AddNumberToObject(j, "spp_done", st->spp_done);
+  cJSON_AddBoolToObject(j, "partial", partial);
+  cJSON_AddNumberToObject(j, "seed", s->seed);
+  cJSON_AddNumberToObject(j, "triangles", (double)s->num_tris);
+  cJSON_AddNumberToObject(j, "degenerate_triangles_dropped", (double)s->num_degenerate);
+  cJSON_AddNumberToObject(j, "lights", (double)s->num_lights);
+  cJSON_AddStringToObject(j, "device", cl->device_name);
+  cJSON_AddStringToObject(j, "feature_flags", st->options);
+  cJSON_AddNumberToObject(j, "seconds", total_s);
+  cJSON_AddNumberToObject(j, "render_seconds", st->render_s);
+  cJSON_AddNumberToObject(j, "compile_seconds", st->compile_s);
+  cJSON_AddNumberToObject(j, "bvh_build_ms", st->bvh_ms);
+  cJSON_AddNumberToObject(j, "upload_seconds", st->upload_s);
+  cJSON *stages = cJSON_AddObjectToObject(j, "stage_seconds");
+  for (int i = 0; i < 5; ++i) cJSON_AddNumberToObject(stages, wl_stage_names[i], st->stage_s[i]);
+  cJSON_AddNumberToObject(j, "paths", (double)st->paths);
+  cJSON_AddNumberToObject(j, "rays_closest", (double)st->rays_closest);
+  cJSON_AddNumberToObject(j, "rays_shadow", (double)st->rays_shadow);
+  double rays = (double)(st->rays_closest + st->rays_shadow);
+  cJSON_AddNumberToObject(j, "rays_per_second", st->render_s > 0 ? rays / st->render_s : 0);
+  cJSON_AddNumberToObject(j, "paths_per_second",
+                          st->render_s > 0 ? (double)st->paths / st->render_s : 0);
+  cJSON *depths = cJSON_AddArrayToObject(j, "rays_at_depth");
+  for (int i = 0; i < WL_STATS_DEPTHS && st->rays_at_depth[i]; ++i)
+    cJSON_AddItemToArray(depths, cJSON_CreateNumber((double)st->rays_at_depth[i]));
+  cJSON_AddNumberToObject(j, "nonfinite_samples", (double)st->nonfinite_samples);
+  cJSON_AddNumberToObject(j, "device_bytes_peak", (double)st->device_bytes_peak);
+  cJSON_AddNumberToObject(j, "host_peak_rss_bytes", (double)wl_peak_rss_bytes());
+  char *txt = cJSON_Print(j);
+  cJSON_Delete(j);
+  return txt;
+}
+
+static void print_stats(FILE *f, const wl_scene *s, const wl_render_stats *st, const wl_cl *cl,
+                        double total_s) {
+  double rays = (double)(st->rays_closest + st->rays_shadow);
+  fprintf(f, "waterlight: %s, %dx%d, %d/%d spp, %zu triangles, %zu lights\n", s->path, s->width,
+          s->height, st->spp_done, s->spp, s->num_tris, s->num_lights);
+  fprintf(f, "  device         %s (%u compute units)\n", cl->device_name, cl->compute_units);
+  fprintf(f, "  feature flags  %s\n", st->options);
+  fprintf(f, "  total          %.3f s (kernel compile %.3f s, BVH %.1f ms, upload %.3f s, "
+             "render %.3f s)\n", total_s, st->compile_s, st->bvh_ms, st->upload_s, st->render_s);
+  fprintf(f, "  stages        ");
+  for (int i = 0; i < 5; ++i) fprintf(f, " %s %.3f s", wl_stage_names[i], st->stage_s[i]);
+  fprintf(f, "\n  rays           %.3g closest + %.3g shadow = %.2f Mrays/s, %.2f Mpaths/s\n",
+          (double)st->rays_closest, (double)st->rays_shadow,
+          st->render_s > 0 ? rays / st->render_s * 1e-6 : 0,
+          st->render_s > 0 ? (double)st->paths / st->render_s * 1e-6 : 0);
+  fprintf(f, "  rays by depth ");
+  for (int i = 0; i < WL_STATS_DEPTHS && st->rays_at_depth[i]; ++i)
+    fprintf(f, " %llu", (unsigned long long)st->rays_at_depth[i]);
+  fprintf(f, "\n  memory         device %.1f MiB (peak allocated), host peak RSS %.1f MiB\n",
+          (double)st->device_bytes_peak / 1048576.0, (double)wl_peak_rss_bytes() / 1048576.0);
+  if (st->nonfinite_samples)
+    fprintf(f, "  warning        %llu non-finite samples dropped\n",
+            (unsigned long long)st->nonfinite_samples);
+}
+
+static int cmd_render(int argc, char **argv) {
+  const char *scene_path = NULL, *stats_path = NULL;
+  const char *outputs[WL_MAX_OUTPUTS];
+  const char *sets[WL_MAX_SETS];
+  int nout = 0, nsets = 0, quiet = 0, device = -1;
+  double exposure = 0;
+  for (int i = 0; i < argc; ++i) {
+    const char *a = argv[i];
+    int has_next = i + 1 < argc;
+    if (!strcmp(a, "-h") || !strcmp(a, "--help")) {
+      fputs(usage_render, stdout);
+      return 0;
+    } else if ((!strcmp(a, "-o") || !strcmp(a, "--output")) && has_next) {
+      if (nout == WL_MAX_OUTPUTS) {
+        fprintf(stderr, "waterlight: render: at most %d outputs\n", WL_MAX_OUTPUTS);
+        return 2;
+      }
+      outputs[nout++] = argv[++i];
+    } else if (!strcmp(a, "--set") && has_next) {
+      if (nsets == WL_MAX_SETS) {
+        fprintf(stderr, "waterlight: render: at most %d --set options\n", WL_MAX_SETS);
+        return 2;
+      }
+      sets[nsets++] = argv[++i];
+    } else if (!strcmp(a, "--stats-json") && has_next) {
+      stats_path = argv[++i];
+    } else if (!strcmp(a, "--exposure") && has_next) {
+      if (parse_double(argv[++i], &exposure) || fabs(exposure) > 64) {
+        fprintf(stderr, "waterlight: render: --exposure '%s': expected a number of stops in "
+                        "[-64,64]\n", argv[i]);
+        return 2;
+      }
+    } else if (!strcmp(a, "--device") && has_next) {
+      if (parse_int(argv[++i], &device) || device < 0) {
+        fprintf(stderr, "waterlight: render: --device '%s': expected a device number\n",
+                argv[i]);
+        return 2;
+      }
+    } else if (!strcmp(a, "--quiet") || !strcmp(a, "-q")) {
+      quiet = 1;
+    } else if (a[0] == '-' && a[1]) {
+      fprintf(stderr, "waterlight: render: unknown option or missing value: '%s' (see "
+                      "'waterlight render --help')\n", a);
+      return 2;
+    } else if (!scene_path) {
+      scene_path = a;
+    } else {
+      fprintf(stderr, "waterlight: render: unexpected argument '%s'\n", a);
+      return 2;
+    }
+  }
+  if (!scene_path) {
+    fprintf(stderr, "waterlight: render: no scene file given (see 'waterlight render --help')\n");
+    return 2;
+  }
+  double t0 = wl_now();
+  wl_scene scene;
+  char err_msg[1024];
+  cl_int err = wl_scene_load(scene_path, sets, nsets, &scene, err_msg, sizeof err_msg);
+  if (err) {
+    fprintf(stderr, "waterlight: %s\n", err_msg);
+    return exit_code_for(err);
+  }
+  char default_out[WL_PATH_MAX];
+  if (nout == 0) {
+    if (scene.output[0]) {
+      outputs[nout++] = scene.output;
+    } else {
+      const char *base = strrchr(scene_path, '/');
+      base = base ? base + 1 : scene_path;
+      const char *dot = strrchr(base, '.');
+      int len = dot ? (int)(dot - base) : (int)strlen(base);
+      snprintf(default_out, sizeof default_out, "out/%.*s.exr", len, base);
+      outputs[nout++] = default_out;
+    }
+  }
+  for (int i = 0; i < nout; ++i) { /* refuse a bad extension before rendering */
+    const char *dot = strrchr(outputs[i], '.');
+    if (!dot || (strcasecmp(dot, ".exr") && strcasecmp(dot, ".png") && strcasecmp(dot, ".ppm"))) {
+      fprintf(stderr, "waterlight: %s: unsupported output format (use .exr, .png or .ppm)\n",
+              outputs[i]);
+      wl_scene_free(&scene);
+      return 2;
+    }
+  }
+  wl_cl *cl = NULL;
+  float *rgb = NULL;
+  wl_render_stats st;
+  memset(&st, 0, sizeof st);
+  int rc = 0;
+  if ((err = wl_cl_create(device, NULL, &cl)) != CL_SUCCESS) {
+    rc = err == WL_ERR_ARGS ? 2 : 1;
+    goto done;
+  }
+  struct sigaction sa;
+  memset(&sa, 0, sizeof sa);
+  sa.sa_handler = on_signal;
+  sigaction(SIGINT, &sa, NULL);
+  sigaction(SIGTERM, &sa, NULL);
+  wl_render_opts ro = {quiet, &g_interrupt, 0, 0};
+  err = wl_render(cl, &scene, &ro, &rgb, &st);
+  if (err) {
+    fprintf(stderr, "waterlight: render failed: %s\n", wl_cl_err_name(err));
+    rc = exit_code_for(err);
+    goto done;
+  }
+  int partial = st.spp_done < scene.spp;
+  double total_s = wl_now() - t0;
+  {
+    char spp[32], secs[32], seed[32], part[8];
+    snprintf(spp, sizeof spp, "%d", st.spp_done);
+    snprintf(secs, sizeof secs, "%.3f", total_s);
+    snprintf(seed, sizeof seed, "%u", scene.seed);
+    snprintf(part, sizeof part, "%d", partial);
+    wl_image_attr attrs[] = {{"waterlight:spp", spp},
+                             {"waterlight:seconds", secs},
+                             {"waterlight:seed", seed},
+                             {"waterlight:integrator", scene.integrator},
+                             {"waterlight:partial", part},
+                             {"waterlight:scene", scene.path}};
+    for (int i = 0; i < nout; ++i) {
+      if (wl_image_write(outputs[i], scene.width, scene.height, 3, rgb, attrs,
+                         (int)(sizeof attrs / sizeof attrs[0]), (float)exposure, err_msg,
+                         sizeof err_msg)) {
+        fprintf(stderr, "waterlight: %s\n", err_msg);
+        rc = 1;
+        goto done;
+      }
+      if (!quiet) fprintf(stderr, "waterlight: wrote %s\n", outputs[i]);
+    }
+  }
+  if (!quiet) print_stats(stderr, &scene, &st, cl, total_s);
+  if (stats_path) {
+    char *txt = stats_json(&scene, &st, cl, total_s, partial);
+    if (!txt || write_text_atomic(stats_path, txt)) {
+      fprintf(stderr, "waterlight: %s: cannot write stats: %s\n", stats_path, strerror(errno));
+      rc = 1;
+    }
+    free(txt);
+  }
+  if (partial && rc == 0) {
+    fprintf(stderr, "waterlight: interrupted after %d of %d passes; the image so far was "
+                    "written\n", st.spp_done, scene.spp);
+    rc = 130;
+  }
+done:
+  free(rgb);
+  wl_cl_destroy(cl);
+  wl_scene_free(&scene);
+  return rc;
+}
+
+int main(int argc, char **argv) {
+  if (argc < 2 || !strcmp(argv[1], "help") || !strcmp(argv[1], "--help") ||
+      !strcmp(argv[1], "-h")) {
+    fputs(usage_main, argc < 2 ? stderr : stdout);
+    return argc < 2 ? 2 : 0;
+  }
+  if (!strcmp(argv[1], "render")) return cmd_render(argc - 2, argv + 2);
+  if (!strcmp(argv[1], "devices")) {
+    if (argc > 2 && (!strcmp(argv[2], "--help") || !strcmp(argv[2], "-h"))) {
+      fputs(usage_devices, stdout);
+      return 0;
+    }
+    if (argc > 2) {
+      fprintf(stderr, "waterlight: devices: unexpected argument '%s'\n", argv[2]);
+      return 2;
+    }
+    return wl_cl_list_devices(stdout) == CL_SUCCESS ? 0 : 1;
+  }
+  fprintf(stderr, "waterlight: unknown command '%s' (see 'waterlight help')\n", argv[1]);
+  return 2;
+}

@@ -1,0 +1,283 @@
+/* pathtrace.c: see pathtrace.h. The loop mirrors pbrt-v4's wavefront Render():
+ * generate -> (intersect -> shade -> shadow)* -> accumulate, per pass and tile. */
+#include "pathtrace.h"
+
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "bvh.h"
+#include "progress.h"
+
+const char *const wl_stage_names[5] = {"generate", "intersect", "shade", "shadow",
+                                       "accumulate"};
+
+typedef struct {
+  cl_mem fp, nodes, packets, tris, pos, nrm, materials, lights, cdf, prim_light;
+  cl_mem paths, q[2], count[2], shadows, shadow_count, film, stats;
+  size_t bytes[19];
+} pt_buffers;
+
+static cl_int camera_params(const wl_scene *s, wl_frame_params *fp) {
+  const double *p = s->camera.position, *l = s->camera.look_at, *up = s->camera.up;
+  double w[3] = {l[0] - p[0], l[1] - p[1], l[2] - p[2]};
+  double wl = sqrt(w[0] * w[0] + w[1] * w[1] + w[2] * w[2]);
+  if (!(wl > 0)) return WL_ERR_SCENE;
+  for (int i = 0; i < 3; ++i) w[i] /= wl;
+  double r[3] = {w[1] * up[2] - w[2] * up[1], w[2] * up[0] - w[0] * up[2],
+                 w[0] * up[1] - w[1] * up[0]};
+  double rl = sqrt(r[0] * r[0] + r[1] * r[1] + r[2] * r[2]);
+  if (!(rl > 1e-12)) return WL_ERR_SCENE;
+  for (int i = 0; i < 3; ++i) r[i] /= rl;
+  double v[3] = {r[1] * w[2] - r[2] * w[1], r[2] * w[0] - r[0] * w[2], r[0] * w[1] - r[1] * w[0]};
+  double th = tan(0.5 * s->camera.fov_deg * 3.14159265358979323846 / 180.0);
+  double aspect = (double)s->width / (double)s->height;
+  for (int i = 0; i < 3; ++i) {
+    fp->cam_pos.s[i] = (float)p[i];
+    fp->cam_w.s[i] = (float)w[i];
+    fp->cam_u.s[i] = (float)(r[i] * th * aspect);
+    fp->cam_v.s[i] = (float)(v[i] * th);
+  }
+  return CL_SUCCESS;
+}
+
+/* cdf over light power, last entry exactly 1. */
+static float *light_cdf(const wl_scene *s, float *total) {
+  float *c = malloc((s->num_lights ? s->num_lights : 1) * sizeof *c);
+  if (!c) return NULL;
+  double sum = 0, acc = 0;
+  for (size_t i = 0; i < s->num_lights; ++i) sum += s->lights[i].power;
+  for (size_t i = 0; i < s->num_lights; ++i) {
+    acc += s->lights[i].power;
+    c[i] = sum > 0 ? (float)(acc / sum) : (float)(i + 1) / (float)s->num_lights;
+  }
+  if (s->num_lights) c[s->num_lights - 1] = 1.0f;
+  else c[0] = 1.0f;
+  *total = (float)sum;
+  return c;
+}
+
+static void release_all(wl_cl *cl, pt_buffers *b) {
+  cl_mem *m[] = {&b->fp, &b->nodes, &b->packets, &b->tris, &b->pos, &b->nrm, &b->materials,
+                 &b->lights, &b->cdf, &b->prim_light, &b->paths, &b->q[0], &b->q[1],
+                 &b->count[0], &b->count[1], &b->shadows, &b->shadow_count, &b->film,
+                 &b->stats};
+  for (size_t i = 0; i < sizeof m / sizeof m[0]; ++i) wl_cl_release(cl, m[i], b->bytes[i]);
+}
+
+#define PT_BUF(slot, field, flags, size, host)                                               \
+  do {                                                                                      \
+    b.bytes[slot] = (size);                                                                 \
+    CL_CHECK(wl_cl_buffer(cl, (flags), b.bytes[slot], (host), &b.field));                   \
+  } while (0)
+
+static cl_int run_stage(wl_cl *cl, cl_kernel k, size_t n, size_t local, double *acc) {
+  cl_int err = CL_SUCCESS;
+  double t0 = wl_now();
+  CL_CHECK(wl_cl_run1d(cl, k, n, local));
+  CL_CHECK(clFinish(cl->queue));
+  *acc += wl_now() - t0;
+fail:
+  return err;
+}
+
+cl_int wl_render(wl_cl *cl, const wl_scene *s, const wl_render_opts *o, float **rgb,
+                 wl_render_stats *st) {
+  cl_int err = CL_SUCCESS;
+  pt_buffers b;
+  wl_bvh bvh;
+  wl_features feat;
+  wl_frame_params fp;
+  cl_program prog = NULL;
+  cl_kernel k_gen = NULL, k_isect = NULL, k_shade = NULL, k_shadow = NULL, k_acc = NULL;
+  float *cdf = NULL, *out = NULL;
+  cl_float4 *film = NULL;
+  wl_u32 *prim_light = NULL;
+  wl_progress prog_bar;
+  memset(&b, 0, sizeof b);
+  memset(&bvh, 0, sizeof bvh);
+  memset(&fp, 0, sizeof fp);
+  memset(st, 0, sizeof *st);
+  *rgb = NULL;
+  const size_t npix = (size_t)s->width * (size_t)s->height;
+  const size_t local = o->local_size ? o->local_size : 64;
+  const size_t tile = o->tile_pixels ? (o->tile_pixels < npix ? o->tile_pixels : npix)
+                                     : (npix < ((size_t)1 << 20) ? npix : ((size_t)1 << 20));
+
+  /* frame parameters */
+  if ((err = camera_params(s, &fp)) != CL_SUCCESS) {
+    fprintf(stderr, "waterlight: %s: camera: position, look_at and up are degenerate\n",
+            s->path);
+    goto fail;
+  }
+  fp.width = (wl_u32)s->width;
+  fp.height = (wl_u32)s->height;
+  fp.spp = (wl_u32)s->spp;
+  fp.seed = s->seed;
+  fp.max_depth = (wl_u32)s->max_depth;
+  fp.rr_depth = (wl_u32)s->rr_depth;
+  fp.num_lights = (wl_u32)s->num_lights;
+  fp.num_tris = (wl_u32)s->num_tris;
+  for (int i = 0; i < 3; ++i) {
+    fp.scene_min.s[i] = s->bounds_min[i];
+    fp.scene_max.s[i] = s->bounds_max[i];
+    fp.background.s[i] = s->background[i];
+    float e = s->bounds_max[i] - s->bounds_min[i];
+    if (e > fp.scene_scale) fp.scene_scale = e;
+  }
+  for (size_t i = 0; i < s->num_lights; ++i)
+    if (s->lights[i].type == WL_LIGHT_AREA) fp.num_area_lights = (wl_u32)(i + 1);
+  if (!(cdf = light_cdf(s, &fp.total_light_power))) { err = WL_ERR_NOMEM; goto fail; }
+  if (!(prim_light = malloc((s->num_tris ? s->num_tris : 1) * sizeof *prim_light))) {
+    err = WL_ERR_NOMEM;
+    goto fail;
+  }
+  memset(prim_light, 0xff, (s->num_tris ? s->num_tris : 1) * sizeof *prim_light);
+  for (size_t i = 0; i < s->num_lights; ++i)
+    if (s->lights[i].type == WL_LIGHT_AREA && s->lights[i].prim < s->num_tris)
+      prim_light[s->lights[i].prim] = (wl_u32)i;
+
+  /* geometry */
+  if ((err = wl_bvh_build(s->pos, s->tris, s->num_tris, &bvh)) != CL_SUCCESS) goto fail;
+  st->bvh_ms = bvh.build_ms;
+  st->bvh_nodes = bvh.num_nodes;
+  st->bvh_packets = bvh.num_packets;
+
+  /* program */
+  wl_features_from_scene(s, &feat);
+  if ((err = wl_features_options(&feat, st->options, sizeof st->options))) goto fail;
+  {
+    double c0 = cl->compile_s;
+    CL_CHECK(wl_cl_program(cl, "path_trace.cl", st->options, &prog));
+    st->compile_s = cl->compile_s - c0;
+  }
+  CL_CHECK(wl_cl_kernel(cl, prog, "pt_generate", &k_gen));
+  CL_CHECK(wl_cl_kernel(cl, prog, "pt_intersect", &k_isect));
+  CL_CHECK(wl_cl_kernel(cl, prog, "pt_shade", &k_shade));
+  CL_CHECK(wl_cl_kernel(cl, prog, "pt_shadow", &k_shadow));
+  CL_CHECK(wl_cl_kernel(cl, prog, "pt_accumulate", &k_acc));
+
+  /* buffers */
+  double t_up = wl_now();
+  const cl_mem_flags RO = CL_MEM_READ_ONLY, RW = CL_MEM_READ_WRITE;
+  PT_BUF(0, fp, RO, sizeof fp, &fp);
+  PT_BUF(1, nodes, RO, bvh.num_nodes * sizeof(wl_bvh4_node), bvh.nodes);
+  PT_BUF(2, packets, RO, bvh.num_packets * sizeof(wl_tri4), bvh.packets);
+  PT_BUF(3, tris, RO, s->num_tris * sizeof(wl_tri), s->tris);
+  PT_BUF(4, pos, RO, s->num_verts * sizeof(wl_f4), s->pos);
+  PT_BUF(5, nrm, RO, s->num_verts * sizeof(wl_f4), s->nrm);
+  PT_BUF(6, materials, RO, s->num_materials * sizeof(wl_material), s->materials);
+  PT_BUF(7, lights, RO, s->num_lights * sizeof(wl_light), s->lights);
+  PT_BUF(8, cdf, RO, (s->num_lights ? s->num_lights : 1) * sizeof(float), cdf);
+  PT_BUF(9, prim_light, RO, (s->num_tris ? s->num_tris : 1) * sizeof(wl_u32), prim_light);
+  PT_BUF(10, paths, RW, tile * sizeof(wl_path), NULL);
+  PT_BUF(11, q[0], RW, tile * sizeof(wl_u32), NULL);
+  PT_BUF(12, q[1], RW, tile * sizeof(wl_u32), NULL);
+  PT_BUF(13, count[0], RW, sizeof(wl_u32), NULL);
+  PT_BUF(14, count[1], RW, sizeof(wl_u32), NULL);
+  PT_BUF(15, shadows, RW, tile * sizeof(wl_shadow), NULL);
+  PT_BUF(16, shadow_count, RW, sizeof(wl_u32), NULL);
+  PT_BUF(17, film, RW, npix * sizeof(cl_float4), NULL);
+  PT_BUF(18, stats, RW, 4 * sizeof(wl_u32), NULL);
+  {
+    const cl_float zero4[4] = {0, 0, 0, 0};
+    const wl_u32 zero = 0;
+    CL_CHECK(clEnqueueFillBuffer(cl->queue, b.film, zero4, sizeof zero4, 0,
+                                 npix * sizeof(cl_float4), 0, NULL, NULL));
+    CL_CHECK(clEnqueueFillBuffer(cl->queue, b.stats, &zero, sizeof zero, 0, 4 * sizeof(wl_u32),
+                                 0, NULL, NULL));
+    CL_CHECK(clFinish(cl->queue));
+  }
+  st->upload_s = wl_now() - t_up;
+  st->device_bytes_peak = cl->device_bytes_peak;
+
+  CL_CHECK(wl_cl_args(k_gen, 3, WL_ARG(b.fp), WL_ARG(b.paths), WL_ARG(b.q[0])));
+  CL_CHECK(wl_cl_args(k_shadow, 5, WL_ARG(b.nodes), WL_ARG(b.packets), WL_ARG(b.paths),
+                      WL_ARG(b.shadows), WL_ARG(b.shadow_count)));
+  CL_CHECK(wl_cl_args(k_acc, 4, WL_ARG(b.fp), WL_ARG(b.paths), WL_ARG(b.film), WL_ARG(b.stats)));
+
+  /* the passes */
+  wl_progress_begin(&prog_bar, "render", (double)s->spp * (double)npix, o->quiet);
+  double t_render = wl_now();
+  for (int pass = 0; pass < s->spp; ++pass) {
+    if (o->interrupt && *o->interrupt) break;
+    for (size_t first = 0; first < npix; first += tile) {
+      wl_u32 n = (wl_u32)(npix - first < tile ? npix - first : tile);
+      fp.pass = (wl_u32)pass;
+      fp.first_pixel = (wl_u32)first;
+      fp.num_pixels = n;
+      CL_CHECK(clEnqueueWriteBuffer(cl->queue, b.fp, CL_TRUE, 0, sizeof fp, &fp, 0, NULL, NULL));
+      CL_CHECK(clEnqueueWriteBuffer(cl->queue, b.count[0], CL_TRUE, 0, sizeof n, &n, 0, NULL,
+                                    NULL));
+      CL_CHECK(run_stage(cl, k_gen, n, local, &st->stage_s[0]));
+      st->paths += n;
+      wl_u32 live = n;
+      for (int depth = 0; live > 0; ++depth) {
+        int c = depth & 1;
+        const wl_u32 zero = 0;
+        if (depth < WL_STATS_DEPTHS) st->rays_at_depth[depth] += live;
+        st->rays_closest += live;
+        CL_CHECK(clEnqueueWriteBuffer(cl->queue, b.count[c ^ 1], CL_TRUE, 0, sizeof zero, &zero,
+                                      0, NULL, NULL));
+        CL_CHECK(clEnqueueWriteBuffer(cl->queue, b.shadow_count, CL_TRUE, 0, sizeof zero, &zero,
+                                      0, NULL, NULL));
+        CL_CHECK(wl_cl_args(k_isect, 5, WL_ARG(b.nodes), WL_ARG(b.packets), WL_ARG(b.paths),
+                            WL_ARG(b.q[c]), WL_ARG(b.count[c])));
+        CL_CHECK(run_stage(cl, k_isect, live, local, &st->stage_s[1]));
+        CL_CHECK(wl_cl_args(k_shade, 15, WL_ARG(b.fp), WL_ARG(b.tris), WL_ARG(b.pos),
+                            WL_ARG(b.nrm), WL_ARG(b.materials), WL_ARG(b.lights), WL_ARG(b.cdf),
+                            WL_ARG(b.prim_light), WL_ARG(b.paths), WL_ARG(b.q[c]),
+                            WL_ARG(b.count[c]), WL_ARG(b.q[c ^ 1]), WL_ARG(b.count[c ^ 1]),
+                            WL_ARG(b.shadows), WL_ARG(b.shadow_count)));
+        CL_CHECK(run_stage(cl, k_shade, live, local, &st->stage_s[2]));
+        wl_u32 counts[2];
+        CL_CHECK(clEnqueueReadBuffer(cl->queue, b.shadow_count, CL_TRUE, 0, sizeof counts[0],
+                                     &counts[0], 0, NULL, NULL));
+        CL_CHECK(clEnqueueReadBuffer(cl->queue, b.count[c ^ 1], CL_TRUE, 0, sizeof counts[1],
+                                     &counts[1], 0, NULL, NULL));
+        st->rays_shadow += counts[0];
+        CL_CHECK(run_stage(cl, k_shadow, counts[0], local, &st->stage_s[3]));
+        live = counts[1];
+      }
+      CL_CHECK(run_stage(cl, k_acc, n, local, &st->stage_s[4]));
+      wl_progress_update(&prog_bar, (double)pass * (double)npix + (double)(first + n),
+                         (double)st->paths);
+    }
+    st->spp_done = pass + 1;
+  }
+  wl_progress_end(&prog_bar);
+  st->render_s = wl_now() - t_render;
+
+  /* resolve */
+  {
+    wl_u32 stats[4];
+    CL_CHECK(clEnqueueReadBuffer(cl->queue, b.stats, CL_TRUE, 0, sizeof stats, stats, 0, NULL,
+                                 NULL));
+    st->nonfinite_samples = stats[0];
+  }
+  if (!(film = malloc(npix * sizeof *film)) || !(out = malloc(npix * 3 * sizeof *out))) {
+    err = WL_ERR_NOMEM;
+    goto fail;
+  }
+  CL_CHECK(clEnqueueReadBuffer(cl->queue, b.film, CL_TRUE, 0, npix * sizeof *film, film, 0, NULL,
+                               NULL));
+  for (size_t i = 0; i < npix; ++i) {
+    float w = film[i].s[3];
+    for (int c = 0; c < 3; ++c) out[3 * i + c] = w > 0 ? film[i].s[c] / w : 0.0f;
+  }
+  *rgb = out;
+  out = NULL;
+fail:
+  if (k_gen) clReleaseKernel(k_gen);
+  if (k_isect) clReleaseKernel(k_isect);
+  if (k_shade) clReleaseKernel(k_shade);
+  if (k_shadow) clReleaseKernel(k_shadow);
+  if (k_acc) clReleaseKernel(k_acc);
+  release_all(cl, &b);
+  wl_bvh_free(&bvh);
+  free(cdf);
+  free(prim_light);
+  free(film);
+  free(out);
+  return err;
+}

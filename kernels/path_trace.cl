@@ -1,0 +1,230 @@
+/* path_trace.cl: the wavefront path tracer (integrator "pt").
+ *
+ * One pass traces one sample for every pixel of a tile. Stages, each a kernel launched over
+ * a queue (an index array plus a uint counter; threads with gid >= count return):
+ *   pt_generate   From: host (tile)        To: the ray queue (all paths)
+ *   pt_intersect  From: ray queue          To: same queue (hit record filled)
+ *   pt_shade      From: ray queue          To: next ray queue, shadow queue, or terminated
+ *   pt_shadow     From: shadow queue       To: adds the unoccluded contribution to its path
+ *   pt_accumulate From: all paths of tile  To: film (NaN/Inf samples counted, dropped)
+ * Every path moves into exactly one next queue or terminates; its radiance lives in the path
+ * state until pt_accumulate, so the order of work inside a queue never changes the image.
+ * Random numbers: rng_u4(pixel, pass, seed, depth * 8 + k); the pixel position is sample
+ * `pass` of `spp` of a correlated multi-jittered pattern per pixel.
+ */
+#include "shared/wl_config.h"
+#include "shared/wl_types.h"
+#include "shared/wl_math.h"
+#include "shared/rng.h"
+#include "shared/bsdf.h"
+#include "shared/lights.h"
+#include "shared/bvh.h"
+
+#define PT_MISS 0xffffffffu
+
+__kernel void pt_generate(__constant wl_frame_params *fp, __global wl_path *paths,
+                          __global uint *q_idx) {
+  uint i = get_global_id(0);
+  if (i >= fp->num_pixels) return;
+  uint pixel = fp->first_pixel + i;
+  uint px = pixel % fp->width, py = pixel / fp->width;
+  float2 j = rng_cmj(fp->pass, fp->spp, rng_hash(pixel ^ rng_hash(fp->seed)));
+  float sx = 2.0f * ((float)px + j.x) / (float)fp->width - 1.0f;
+  float sy = 1.0f - 2.0f * ((float)py + j.y) / (float)fp->height;
+  float3 d = normalize(wl_xyz(fp->cam_w) + sx * wl_xyz(fp->cam_u) + sy * wl_xyz(fp->cam_v));
+  wl_path p;
+  p.org = fp->cam_pos;
+  p.dir = (float4)(d, 0.0f);
+  p.beta = (float4)(1.0f, 1.0f, 1.0f, 0.0f);
+  p.radiance = (float4)(0.0f);
+  p.t = WL_INF; p.u = 0.0f; p.v = 0.0f; p.prim = PT_MISS;
+  p.pixel = pixel; p.depth = 0u; p.flags = WL_PATHF_SPECULAR; p.pad0 = 0u;
+  paths[i] = p;
+  q_idx[i] = i;
+}
+
+__kernel void pt_intersect(__global const wl_bvh4_node *nodes, __global const wl_tri4 *packets,
+                           __global wl_path *paths, __global const uint *q_idx,
+                           __global const uint *q_count) {
+  uint i = get_global_id(0);
+  if (i >= *q_count) return;
+  uint pi = q_idx[i];
+  float3 org = wl_xyz(paths[pi].org), dir = wl_xyz(paths[pi].dir);
+  wl_hit h;
+  if (bvh_closest(nodes, packets, org, dir, WL_INF, &h)) {
+    paths[pi].t = h.t; paths[pi].u = h.u; paths[pi].v = h.v; paths[pi].prim = (uint)h.prim;
+  } else {
+    paths[pi].t = WL_INF; paths[pi].prim = PT_MISS;
+  }
+}
+
+/* Radiance of an escaped ray: the constant background and any sun disk it points into. */
+static inline float3 pt_escape(__constant wl_frame_params *fp, __global const wl_light *lights,
+                               __global const float *cdf, float3 dir, uint flags,
+                               float last_pdf) {
+  float3 L = (float3)(0.0f);
+#if WL_FEAT_BACKGROUND
+  L += wl_xyz(fp->background);
+#endif
+#if WL_FEAT_SUN
+  for (uint i = fp->num_area_lights; i < fp->num_lights; ++i) {
+    if (lights[i].type != WL_LIGHT_SUN || lights[i].p0.w >= 1.0f) continue;
+    if (dot(dir, wl_xyz(lights[i].p0)) < lights[i].p0.w) continue;
+    float w = 1.0f;
+    if (!(flags & WL_PATHF_SPECULAR))
+      w = math_power_heuristic(last_pdf, lights_select_pdf(cdf, i) / lights[i].n_area.w);
+    L += w * wl_xyz(lights[i].radiance);
+  }
+#else
+  (void)lights; (void)cdf; (void)dir; (void)flags; (void)last_pdf;
+#endif
+  return L;
+}
+
+__kernel void pt_shade(__constant wl_frame_params *fp, __global const wl_tri *tris,
+                       __global const float4 *pos, __global const float4 *nrm,
+                       __global const wl_material *materials, __global const wl_light *lights,
+                       __global const float *light_cdf, __global const uint *prim_light,
+                       __global wl_path *paths, __global const uint *q_idx,
+                       __global const uint *q_count, __global uint *next_idx,
+                       __global uint *next_count, __global wl_shadow *shadows,
+                       __global uint *shadow_count) {
+  uint i = get_global_id(0);
+  if (i >= *q_count) return;
+  uint pi = q_idx[i];
+  wl_path P = paths[pi];
+  float3 beta = wl_xyz(P.beta), L = wl_xyz(P.radiance), dir = wl_xyz(P.dir);
+  float last_pdf = P.beta.w;
+  uint depth = P.depth;
+
+  if (P.prim == PT_MISS) {
+    L += beta * pt_escape(fp, lights, light_cdf, dir, P.flags, last_pdf);
+    paths[pi].radiance = (float4)(L, 0.0f);
+    return;
+  }
+  wl_tri tri = tris[P.prim];
+  float3 v0 = wl_xyz(pos[tri.v0]), v1 = wl_xyz(pos[tri.v1]), v2 = wl_xyz(pos[tri.v2]);
+  float3 x = v0 + P.u * (v1 - v0) + P.v * (v2 - v0);
+  float3 ng = normalize(cross(v1 - v0, v2 - v0));
+  float3 ns = (1.0f - P.u - P.v) * wl_xyz(nrm[tri.v0]) + P.u * wl_xyz(nrm[tri.v1]) +
+              P.v * wl_xyz(nrm[tri.v2]);
+  float nl = length(ns);
+  float3 n = nl > 0.0f ? ns / nl : ng;
+  float3 wo = -dir;
+  wl_material mat = materials[tri.mat];
+
+#if WL_FEAT_EMITTER
+  if (mat.type == WL_MAT_EMITTER) {
+    float cl = dot(wo, ng);
+    if (cl > 0.0f) {
+      float w = 1.0f;
+#if WL_FEAT_AREA_LIGHTS
+      uint li = prim_light[P.prim];
+      if (!(P.flags & WL_PATHF_SPECULAR) && li != PT_MISS)
+        w = math_power_heuristic(last_pdf, lights_pdf_area(lights, light_cdf, li, P.t, cl));
+#endif
+      L += w * beta * wl_xyz(mat.emission);
+    }
+    paths[pi].radiance = (float4)(L, 0.0f);
+    return;
+  }
+#endif
+  (void)prim_light;
+  if (depth >= fp->max_depth) {
+    paths[pi].radiance = (float4)(L, 0.0f);
+    return;
+  }
+  uint key = rng_hash(fp->seed);
+  float4 r0 = rng_u4(P.pixel, fp->pass, key, depth * 8u + 0u);
+  float4 r1 = rng_u4(P.pixel, fp->pass, key, depth * 8u + 1u);
+
+#if WL_FEAT_ANY_LIGHT
+  if (fp->num_lights && bsdf_has_smooth_lobe(&mat)) {
+    light_sample_t ls;
+    if (lights_sample(lights, light_cdf, fp->num_lights, x, r0.xyz, &ls) &&
+        dot(ls.wi, ng) * dot(ls.wi, n) > 0.0f) {
+      float pdf_b;
+      float3 f = bsdf_eval(&mat, n, wo, ls.wi, 0, &pdf_b);
+      float3 c = beta * f * ls.le;
+      if (ls.pdf > 0.0f) c *= math_power_heuristic(ls.pdf, pdf_b) / ls.pdf;
+      if (wl_max3(c) > 0.0f && wl_finite3(c)) {
+        float3 o = math_offset_ray(x, dot(ls.wi, ng) > 0.0f ? ng : -ng);
+        float3 d = ls.wi;
+        float tmax = WL_INF;
+        if (isfinite(ls.dist)) {
+          float3 target = math_offset_ray(ls.p, ls.nl);
+          float3 dd = target - o;
+          tmax = length(dd);
+          d = dd / tmax;
+        }
+        uint k = atomic_inc(shadow_count);
+        wl_shadow s;
+        s.org = (float4)(o, 0.0f);
+        s.dir = (float4)(d, tmax);
+        s.contrib = (float4)(c, as_float(pi));
+        shadows[k] = s;
+      }
+    }
+  }
+#else
+  (void)lights; (void)light_cdf; (void)shadows; (void)shadow_count; (void)r0;
+#endif
+
+  bsdf_sample_t bs;
+  if (!bsdf_sample(&mat, n, wo, r1.xyz, 0, &bs)) {
+    paths[pi].radiance = (float4)(L, 0.0f);
+    return;
+  }
+  /* a direction on the other side of the geometric surface than the shading normal says
+   * would leak light through the mesh: drop it */
+  if (dot(bs.wi, ng) * dot(bs.wi, n) <= 0.0f) {
+    paths[pi].radiance = (float4)(L, 0.0f);
+    return;
+  }
+  beta *= bs.weight;
+  if (depth + 1u >= fp->rr_depth) {
+    float q = fmin(wl_max3(beta), 0.95f);
+    if (!(r1.w < q)) {
+      paths[pi].radiance = (float4)(L, 0.0f);
+      return;
+    }
+    beta /= q;
+  }
+  if (!wl_finite3(beta) || !(wl_max3(beta) > 0.0f)) {
+    paths[pi].radiance = (float4)(L, 0.0f);
+    return;
+  }
+  P.org = (float4)(math_offset_ray(x, dot(bs.wi, ng) > 0.0f ? ng : -ng), 0.0f);
+  P.dir = (float4)(bs.wi, 0.0f);
+  P.beta = (float4)(beta, bs.pdf);
+  P.radiance = (float4)(L, 0.0f);
+  P.depth = depth + 1u;
+  P.flags = (bs.lobe & WL_LOBE_DELTA) ? WL_PATHF_SPECULAR : 0u;
+  paths[pi] = P;
+  next_idx[atomic_inc(next_count)] = pi;
+}
+
+__kernel void pt_shadow(__global const wl_bvh4_node *nodes, __global const wl_tri4 *packets,
+                        __global wl_path *paths, __global const wl_shadow *shadows,
+                        __global const uint *shadow_count) {
+  uint i = get_global_id(0);
+  if (i >= *shadow_count) return;
+  wl_shadow s = shadows[i];
+  if (bvh_occluded(nodes, packets, wl_xyz(s.org), wl_xyz(s.dir), s.dir.w)) return;
+  uint pi = as_uint(s.contrib.w);
+  paths[pi].radiance += (float4)(wl_xyz(s.contrib), 0.0f);
+}
+
+/* film[pixel] += (radiance, 1); stats[0] counts dropped non-finite samples. */
+__kernel void pt_accumulate(__constant wl_frame_params *fp, __global const wl_path *paths,
+                            __global float4 *film, __global uint *stats) {
+  uint i = get_global_id(0);
+  if (i >= fp->num_pixels) return;
+  float3 L = wl_xyz(paths[i].radiance);
+  uint pixel = paths[i].pixel;
+  if (!wl_finite3(L)) {
+    atomic_inc(&stats[0]); /* the pixel's average is over its finite samples */
+    return;
+  }
+  film[pixel] += (float4)(L, 1.0f);
+}

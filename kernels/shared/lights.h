@@ -1,0 +1,102 @@
+/* lights.h: light selection in proportion to power and sampling a point or direction on
+ * the chosen light, with solid-angle pdfs for MIS.
+ *  lights_sample: from point x, picks a light (cdf over power) and returns the incident
+ *    direction, distance (INF for the sun), emitted radiance and pdf (solid angle, includes
+ *    the selection probability; 0 for delta lights, which then use weight = Le / p_select).
+ *  lights_pdf_area: the pdf NEE would have had for reaching area light l at distance d
+ *    with cosine cos_l on the light. */
+#ifndef WL_LIGHTS_H
+#define WL_LIGHTS_H
+#include "shared/wl_config.h"
+#include "shared/wl_types.h"
+#include "shared/wl_math.h"
+#include "shared/sampling.h"
+
+typedef struct {
+  float3 wi;    /* unit, from x towards the light */
+  float dist;   /* distance to the sampled point, INF for the sun */
+  float3 le;    /* radiance (area, sun disk) or the delta light's irradiance/intensity term */
+  float pdf;    /* solid angle pdf incl. selection; 0 = delta light */
+  float3 p;     /* sampled point on an area light (for the shadow-ray target offset) */
+  float3 nl;    /* light normal at p (area) */
+  uint type;
+} light_sample_t;
+
+static inline uint lights_pick(__global const float *cdf, uint n, float u, float *p_sel) {
+  uint lo = 0, hi = n - 1u;
+  while (lo < hi) { /* first i with cdf[i] > u */
+    uint mid = (lo + hi) >> 1;
+    if (cdf[mid] > u) hi = mid; else lo = mid + 1u;
+  }
+  float prev = lo ? cdf[lo - 1u] : 0.0f;
+  *p_sel = cdf[lo] - prev;
+  return lo;
+}
+
+static inline float lights_select_pdf(__global const float *cdf, uint i) {
+  return cdf[i] - (i ? cdf[i - 1u] : 0.0f);
+}
+
+static inline int lights_sample(__global const wl_light *lights, __global const float *cdf,
+                                uint nlights, float3 x, float3 u, light_sample_t *s) {
+  if (nlights == 0u) return 0;
+  float psel;
+  uint i = lights_pick(cdf, nlights, u.z, &psel);
+  if (!(psel > 0.0f)) return 0;
+  wl_light l = lights[i];
+  s->type = l.type;
+  switch (l.type) {
+#if WL_FEAT_AREA_LIGHTS
+    case WL_LIGHT_AREA: {
+      float2 b = sampling_triangle(u.xy);
+      float3 p = wl_xyz(l.p0) + b.x * wl_xyz(l.e1) + b.y * wl_xyz(l.e2);
+      float3 d = p - x;
+      float d2 = dot(d, d);
+      if (!(d2 > 0.0f)) return 0;
+      float dist = sqrt(d2);
+      float3 wi = d / dist;
+      float3 nl = wl_xyz(l.n_area);
+      float cl = -dot(wi, nl); /* one-sided: the light faces along nl */
+      if (cl <= 0.0f) return 0;
+      s->wi = wi; s->dist = dist; s->p = p; s->nl = nl;
+      s->le = wl_xyz(l.radiance);
+      s->pdf = psel * d2 / (cl * l.n_area.w);
+      return 1;
+    }
+#endif
+#if WL_FEAT_SUN
+    case WL_LIGHT_SUN: {
+      float cmax = l.p0.w;
+      float3 dir = wl_xyz(l.p0);
+      s->dist = WL_INF; s->p = x; s->nl = -dir;
+      s->le = wl_xyz(l.radiance);
+      if (cmax >= 1.0f) { s->wi = dir; s->pdf = 0.0f; s->le /= psel; return 1; }
+      s->wi = normalize(math_to_world(sampling_cone(u.xy, cmax), dir));
+      s->pdf = psel / l.n_area.w;
+      return 1;
+    }
+#endif
+#if WL_FEAT_POINT_LIGHTS
+    case WL_LIGHT_POINT: {
+      float3 d = wl_xyz(l.p0) - x;
+      float d2 = dot(d, d);
+      if (!(d2 > 0.0f)) return 0;
+      float dist = sqrt(d2);
+      s->wi = d / dist; s->dist = dist; s->p = wl_xyz(l.p0); s->nl = -s->wi;
+      s->le = wl_xyz(l.radiance) / (d2 * psel);
+      s->pdf = 0.0f;
+      return 1;
+    }
+#endif
+    default: (void)x; (void)u; return 0;
+  }
+}
+
+#if WL_FEAT_AREA_LIGHTS
+static inline float lights_pdf_area(__global const wl_light *lights, __global const float *cdf,
+                                    uint i, float dist, float cos_l) {
+  if (!(cos_l > 0.0f)) return 0.0f;
+  return lights_select_pdf(cdf, i) * dist * dist / (cos_l * lights[i].n_area.w);
+}
+#endif
+#endif

@@ -1,0 +1,35 @@
+/* sampling.h: direction sampling with matching pdfs (solid angle). Local frames have z up. */
+#ifndef WL_SAMPLING_H
+#define WL_SAMPLING_H
+#include "shared/wl_math.h"
+
+/* Cosine-weighted hemisphere (Malley): pdf = cos / pi. */
+static inline float3 sampling_cosine(float2 u) {
+  float r = sqrt(u.x), phi = 2.0f * WL_PI * u.y;
+  return (float3)(r * cos(phi), r * sin(phi), sqrt(fmax(0.0f, 1.0f - u.x)));
+}
+
+/* Phong lobe (n+1)/(2 pi) cos^n about z: cos = u^(1/(n+1)). pdf = (n+1)/(2pi) cos^n. */
+static inline float3 sampling_phong(float2 u, float n) {
+  float c = pow(u.x, 1.0f / (n + 1.0f));
+  float s = sqrt(fmax(0.0f, 1.0f - c * c)), phi = 2.0f * WL_PI * u.y;
+  return (float3)(s * cos(phi), s * sin(phi), c);
+}
+static inline float sampling_phong_pdf(float c, float n) {
+  return c > 0.0f ? (n + 1.0f) * (0.5f * WL_INV_PI) * pow(c, n) : 0.0f;
+}
+
+/* Uniform cone of half-angle acos(cos_max) about z: pdf = 1 / (2 pi (1 - cos_max)). */
+static inline float3 sampling_cone(float2 u, float cos_max) {
+  float c = 1.0f - u.x * (1.0f - cos_max);
+  float s = sqrt(fmax(0.0f, 1.0f - c * c)), phi = 2.0f * WL_PI * u.y;
+  return (float3)(s * cos(phi), s * sin(phi), c);
+}
+
+/* Uniform point on a triangle: barycentrics (b1, b2) of v1, v2 (Heitz 2019's square-root-free
+ * warp would do too; this is the classic sqrt map). */
+static inline float2 sampling_triangle(float2 u) {
+  float su = sqrt(u.x);
+  return (float2)(su * (1.0f - u.y), su * u.y);
+}
+#endif

@@ -1,0 +1,43 @@
+/* wl_config.h: feature switches and limits for the kernels.
+ * host/features.c is the only place that spells the -D flags; every feature defaults to 0
+ * here so a kernel compiled without flags contains only what it needs. Kernels test them
+ * with #if WL_FEAT_X. */
+#ifndef WL_CONFIG_H
+#define WL_CONFIG_H
+
+#ifndef WL_FEAT_LAMBERT
+#define WL_FEAT_LAMBERT 0
+#endif
+#ifndef WL_FEAT_DIELECTRIC
+#define WL_FEAT_DIELECTRIC 0
+#endif
+#ifndef WL_FEAT_COOK_TORRANCE
+#define WL_FEAT_COOK_TORRANCE 0
+#endif
+#ifndef WL_FEAT_SEED
+#define WL_FEAT_SEED 0
+#endif
+#ifndef WL_FEAT_EMITTER
+#define WL_FEAT_EMITTER 0
+#endif
+#ifndef WL_FEAT_AREA_LIGHTS
+#define WL_FEAT_AREA_LIGHTS 0
+#endif
+#ifndef WL_FEAT_SUN
+#define WL_FEAT_SUN 0
+#endif
+#ifndef WL_FEAT_POINT_LIGHTS
+#define WL_FEAT_POINT_LIGHTS 0
+#endif
+#ifndef WL_FEAT_BACKGROUND
+#define WL_FEAT_BACKGROUND 0
+#endif
+#ifndef WL_DEBUG
+#define WL_DEBUG 0
+#endif
+
+#define WL_FEAT_ANY_LIGHT (WL_FEAT_AREA_LIGHTS || WL_FEAT_SUN || WL_FEAT_POINT_LIGHTS)
+
+/* Phong exponents at or above this are treated as a perfect (delta) lobe. */
+#define WL_PHONG_DELTA 1.0e5f
+#endif
