@@ -1,0 +1,33 @@
+/* progress.h: a one-line progress bar on stderr, and peak memory for the run summary.
+ *
+ * The bar is drawn only when stderr is a terminal (isatty) and quiet is 0; otherwise every
+ * call is a cheap no-op, so callers never need to check. Redraws are limited to about 10
+ * per second (the final 100% is always drawn), each one a single "\r..." line:
+ *   "label  42% [############.................]  3.1s  ETA 4.3s  12.50 Msamples/s"
+ * wl_progress_end clears the line so later output starts on a clean row. The struct is
+ * caller-owned (stack is fine) and needs no destruction beyond wl_progress_end.
+ */
+#ifndef WL_PROGRESS_H
+#define WL_PROGRESS_H
+#include <stddef.h>
+
+typedef struct {
+  char label[32];
+  double total_units;  /* e.g. samples per pixel, or photons */
+  double start_s;      /* monotonic seconds at begin */
+  double last_draw_s;  /* monotonic seconds of the last redraw */
+  int enabled;         /* stderr is a tty and not quiet */
+  int drawn_chars;     /* width of the line on screen; 0 when nothing is drawn */
+} wl_progress;
+
+/* Starts timing; label is truncated to 31 bytes. total_units <= 0 shows no percentage. */
+void wl_progress_begin(wl_progress *p, const char *label, double total_units, int quiet);
+/* done_units of total_units are finished and samples_done samples were taken so far. */
+void wl_progress_update(wl_progress *p, double done_units, double samples_done);
+/* Clears the line (if one was drawn). */
+void wl_progress_end(wl_progress *p);
+
+/* Peak resident set size of this process in bytes (0 if unknown). */
+size_t wl_peak_rss_bytes(void);
+
+#endif
