@@ -252,10 +252,12 @@ static inline int seed_sample(const wl_material *mat, float3 n, float3 wo, float
   out->lobe = lobe;
   out->pdf = 0.0f;
   if (!(lobe & WL_LOBE_DELTA)) {
+    /* one-sample mixture: weight over all smooth lobes, f|cos| / (sum_k k p_k) */
     float pdf;
-    (void)seed_eval(mat, n, wo, wi, importance, &pdf);
+    float3 f = seed_eval(mat, n, wo, wi, importance, &pdf);
     if (!(pdf > 0.0f)) return 0;
     out->pdf = pdf;
+    out->weight = f / pdf;
   }
   return 1;
 }

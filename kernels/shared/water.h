@@ -10,9 +10,11 @@
 static inline float water_fresnel(float cos_i, float eta_i, float eta_t, float *cos_t) {
   cos_i = clamp(cos_i, 0.0f, 1.0f);
   float eta = eta_i / eta_t;
-  float sin2_t = eta * eta * fmax(0.0f, (1.0f - cos_i) * (1.0f + cos_i));
-  if (sin2_t >= 1.0f) { *cos_t = 0.0f; return 1.0f; }
-  float ct = sqrt(fmax(0.0f, (1.0f - sin2_t)));
+  /* cos^2 t = 1 - eta^2 sin^2 i written as (1 - eta^2) + eta^2 cos^2 i: exact for eta = 1 and
+   * without the cancellation of 1 - sin^2 at grazing incidence */
+  float cos2_t = fma(eta * eta, cos_i * cos_i, 1.0f - eta * eta);
+  if (cos2_t <= 0.0f) { *cos_t = 0.0f; return 1.0f; }
+  float ct = sqrt(cos2_t);
   *cos_t = ct;
   float rs = (eta_i * cos_i - eta_t * ct) / (eta_i * cos_i + eta_t * ct);
   float rp = (eta_t * cos_i - eta_i * ct) / (eta_t * cos_i + eta_i * ct);

@@ -1,0 +1,19 @@
+/* kernel_run.h: small helpers for tests that run one test kernel over arrays. */
+#ifndef WL_KERNEL_RUN_H
+#define WL_KERNEL_RUN_H
+#include "cl_fixture.h"
+
+/* Builds kernels/<file> with every material and light feature on and returns kernel name. */
+cl_kernel wl_test_kernel(wl_cl *cl, const char *file, const char *name);
+/* Device buffer of bytes, copied from host when host != NULL; fails the test on error. */
+cl_mem wl_test_buffer(wl_cl *cl, size_t bytes, const void *host);
+void wl_test_read(wl_cl *cl, cl_mem b, size_t bytes, void *host);
+void wl_test_run(wl_cl *cl, cl_kernel k, size_t n);
+
+/* Chi-square critical value for k degrees of freedom at upper-tail probability given by the
+ * standard normal quantile z (Wilson-Hilferty). */
+double wl_test_chi2_crit(int k, double z);
+/* Pearson chi-square of observed vs expected counts, merging bins with expected < 5 into one;
+ * writes the degrees of freedom. */
+double wl_test_chi2(const double *obs, const double *expct, int n, int *dof);
+#endif

@@ -1,0 +1,299 @@
+/* test_sampling.c: BSDF sampling against its own pdf and value (kernels/shared/bsdf.h) and the
+ * pixel-sample pattern (kernels/shared/rng.h).
+ *  - chi-square: histograms of sampled directions over (cos theta, phi) cells against the
+ *    pdf that bsdf_eval reports, integrated over each cell on a sub-grid; failed samples are
+ *    a cell of their own whose expectation is 1 - (integral of the pdf);
+ *  - consistency: for every sample, bsdf_eval at wi gives the sample's pdf, and
+ *    weight = f|cos| / pdf;
+ *  - energy: the mean weight (importance mode) never exceeds 1 beyond 4 sigma;
+ *  - the multi-jittered pattern is stratified in both axes. */
+#include "kernel_run.h"
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+#define PI 3.14159265358979323846
+#define NC 24  /* cos theta cells over [-1, 1] */
+#define NP 24  /* phi cells */
+#define SUBZ 48 /* sub-grid per cell in cos theta for the pdf integral (peaks near the poles) */
+#define SUBP 8  /* and in phi */
+#define NSAMP 400000
+#define Z_CRIT 3.719 /* upper tail 1e-4 */
+
+typedef struct {
+  const char *name;
+  wl_material m;
+  double theta_o_deg;
+} sampling_case;
+
+static wl_material mat_lambert(void) {
+  wl_material m;
+  memset(&m, 0, sizeof m);
+  m.type = WL_MAT_LAMBERT;
+  m.albedo = (cl_float4){{0.8f, 0.5f, 0.2f, 0}};
+  return m;
+}
+
+static wl_material mat_ct(unsigned dist, float alpha, float ior_in, unsigned flags) {
+  wl_material m;
+  memset(&m, 0, sizeof m);
+  m.type = WL_MAT_COOK_TORRANCE;
+  m.spec = (cl_float4){{1, 1, 1, 1}};
+  m.distribution = dist;
+  m.roughness = alpha;
+  m.ior_in = ior_in;
+  m.ior_out = 1.0f;
+  m.flags = flags;
+  return m;
+}
+
+static wl_material mat_seed(float n) {
+  wl_material m;
+  memset(&m, 0, sizeof m);
+  m.type = WL_MAT_SEED;
+  m.albedo = (cl_float4){{0.7f, 0.7f, 0.7f, 0}};
+  m.spec = (cl_float4){{1, 1, 1, 1}};
+  m.ks = 0.3f; m.kd = 0.3f; m.kts = 0.2f; m.ktd = 0.1f;
+  m.phong_n = n;
+  m.ior_in = 1.33f;
+  m.ior_out = 1.0f;
+  return m;
+}
+
+typedef struct {
+  cl_float4 *wi, *wt, *ev;
+} samples;
+
+static void sample_case(wl_cl *cl, const wl_material *m, const float wo[3], int importance,
+                        cl_uint n, samples *s) {
+  cl_kernel k = wl_test_kernel(cl, "bsdf_test.cl", "t_bsdf_sample");
+  cl_mem bm = wl_test_buffer(cl, sizeof *m, m);
+  cl_mem b1 = wl_test_buffer(cl, n * sizeof(cl_float4), NULL);
+  cl_mem b2 = wl_test_buffer(cl, n * sizeof(cl_float4), NULL);
+  cl_mem b3 = wl_test_buffer(cl, n * sizeof(cl_float4), NULL);
+  cl_float4 nrm = {{0, 0, 1, 0}}, w = {{wo[0], wo[1], wo[2], 0}};
+  cl_uint seed = 1234, imp = (cl_uint)importance;
+  assert_int_equal(wl_cl_args(k, 9, WL_ARG(bm), WL_ARG(nrm), WL_ARG(w), WL_ARG(n), WL_ARG(seed),
+                              WL_ARG(imp), WL_ARG(b1), WL_ARG(b2), WL_ARG(b3)),
+                   CL_SUCCESS);
+  wl_test_run(cl, k, n);
+  wl_test_read(cl, b1, n * sizeof(cl_float4), s->wi);
+  wl_test_read(cl, b2, n * sizeof(cl_float4), s->wt);
+  wl_test_read(cl, b3, n * sizeof(cl_float4), s->ev);
+  cl_mem *bs[4] = {&bm, &b1, &b2, &b3};
+  for (int i = 0; i < 4; ++i) wl_cl_release(cl, bs[i], 0);
+  clReleaseKernel(k);
+}
+
+/* Integral of the pdf over every (cos, phi) cell, midpoint rule on SUBZ x SUBP points. */
+static void pdf_cells(wl_cl *cl, const wl_material *m, const float wo[3], double *cells) {
+  const cl_uint n = NC * NP * SUBZ * SUBP;
+  cl_float4 *dirs = malloc(n * sizeof *dirs), *out = malloc(n * sizeof *out);
+  assert_non_null(dirs);
+  assert_non_null(out);
+  for (int c = 0; c < NC * SUBZ; ++c)
+    for (int p = 0; p < NP * SUBP; ++p) {
+      double z = -1.0 + 2.0 * (c + 0.5) / (NC * SUBZ), phi = 2 * PI * (p + 0.5) / (NP * SUBP);
+      double r = sqrt(fmax(0.0, 1 - z * z));
+      dirs[c * NP * SUBP + p] = (cl_float4){{(float)(r * cos(phi)), (float)(r * sin(phi)), (float)z, 0}};
+    }
+  cl_kernel k = wl_test_kernel(cl, "bsdf_test.cl", "t_bsdf_eval");
+  cl_mem bm = wl_test_buffer(cl, sizeof *m, m);
+  cl_mem bd = wl_test_buffer(cl, n * sizeof *dirs, dirs), bo = wl_test_buffer(cl, n * sizeof *out, NULL);
+  cl_float4 nrm = {{0, 0, 1, 0}}, w = {{wo[0], wo[1], wo[2], 0}};
+  cl_uint imp = 1, nn = n;
+  assert_int_equal(wl_cl_args(k, 7, WL_ARG(bm), WL_ARG(nrm), WL_ARG(w), WL_ARG(nn), WL_ARG(imp),
+                              WL_ARG(bd), WL_ARG(bo)),
+                   CL_SUCCESS);
+  wl_test_run(cl, k, n);
+  wl_test_read(cl, bo, n * sizeof *out, out);
+  memset(cells, 0, NC * NP * sizeof *cells);
+  const double dA = (2.0 / (NC * SUBZ)) * (2 * PI / (NP * SUBP));
+  for (int c = 0; c < NC * SUBZ; ++c)
+    for (int p = 0; p < NP * SUBP; ++p)
+      cells[(c / SUBZ) * NP + p / SUBP] += out[c * NP * SUBP + p].s[3] * dA;
+  wl_cl_release(cl, &bm, 0);
+  wl_cl_release(cl, &bd, 0);
+  wl_cl_release(cl, &bo, 0);
+  clReleaseKernel(k);
+  free(dirs);
+  free(out);
+}
+
+static int cell_of(const cl_float4 *d) {
+  double z = d->s[2], phi = atan2(d->s[1], d->s[0]);
+  if (phi < 0) phi += 2 * PI;
+  int c = (int)((z + 1.0) * 0.5 * NC), p = (int)(phi / (2 * PI) * NP);
+  c = c < 0 ? 0 : c >= NC ? NC - 1 : c;
+  p = p < 0 ? 0 : p >= NP ? NP - 1 : p;
+  return c * NP + p;
+}
+
+static void check_case(wl_cl *cl, const sampling_case *tc) {
+  double th = tc->theta_o_deg * PI / 180.0;
+  float wo[3] = {(float)sin(th), 0.0f, (float)cos(th)};
+  samples s = {malloc(NSAMP * sizeof(cl_float4)), malloc(NSAMP * sizeof(cl_float4)),
+               malloc(NSAMP * sizeof(cl_float4))};
+  assert_non_null(s.wi);
+  assert_non_null(s.wt);
+  assert_non_null(s.ev);
+  sample_case(cl, &tc->m, wo, 1, NSAMP, &s);
+  static double obs[NC * NP + 1], expct[NC * NP + 1];
+  memset(obs, 0, sizeof obs);
+  pdf_cells(cl, &tc->m, wo, expct);
+  double total = 0, mean_w = 0, mean_w2 = 0;
+  int inconsistent = 0;
+  for (int i = 0; i < NC * NP; ++i) total += expct[i];
+  for (int i = 0; i < NSAMP; ++i) {
+    double w = 0;
+    if (s.wi[i].s[3] < 0) {
+      obs[NC * NP] += 1;
+    } else {
+      obs[cell_of(&s.wi[i])] += 1;
+      double pdf = s.wi[i].s[3], pe = s.ev[i].s[3];
+      w = s.wt[i].s[0];
+      /* eval pdf and f|cos|/pdf agree with the sample up to float rounding */
+      if (!(fabs(pe - pdf) <= 1e-3 * pdf) ||
+          !(fabs(s.ev[i].s[0] / pe - w) <= 1e-3 * fmax(w, 1e-3))) {
+        if (inconsistent++ < 3)
+          print_error("%s: sample %d pdf %g eval pdf %g weight %g eval f/pdf %g\n", tc->name,
+                      i, pdf, pe, w, s.ev[i].s[0] / pe);
+      }
+    }
+    mean_w += w;
+    mean_w2 += w * w;
+  }
+  for (int i = 0; i < NC * NP; ++i) expct[i] *= NSAMP;
+  expct[NC * NP] = fmax(0.0, 1.0 - total) * NSAMP;
+  int dof;
+  double chi = wl_test_chi2(obs, expct, NC * NP + 1, &dof);
+  double crit = wl_test_chi2_crit(dof, Z_CRIT);
+  if (getenv("WL_TEST_VERBOSE"))
+    for (int i = 0; i <= NC * NP; ++i)
+      if (expct[i] >= 5 && (obs[i] - expct[i]) * (obs[i] - expct[i]) / expct[i] > 10)
+        print_message("    cell c%d p%d obs %.0f exp %.1f\n", i / NP, i % NP, obs[i], expct[i]);
+  if (getenv("WL_TEST_VERBOSE")) print_message("    fail cell obs %.0f exp %.1f\n", obs[NC * NP], expct[NC * NP]);
+  mean_w /= NSAMP;
+  double sd = sqrt(fmax(mean_w2 / NSAMP - mean_w * mean_w, 0) / NSAMP);
+  print_message("  %-28s chi2 %8.1f (dof %3d, crit %6.1f)  pdf integral %.4f  mean weight %.4f\n",
+                tc->name, chi, dof, crit, total, mean_w);
+  free(s.wi);
+  free(s.wt);
+  free(s.ev);
+  assert_int_equal(inconsistent, 0);
+  assert_true(chi < crit);
+  assert_true(total <= 1.0 + 0.01);
+  assert_true(mean_w <= 1.0 + 4 * sd + 1e-6); /* importance mode: no energy gain */
+}
+
+static void test_sampling_lambert_matches_pdf(void **state) {
+  /* cosine sampling: histogram vs cos/pi, weight = albedo, pdf and eval consistent */
+  wl_cl *cl = wl_test_cl(state);
+  sampling_case tc = {"lambert 30deg", mat_lambert(), 30.0};
+  tc.m.albedo = (cl_float4){{1, 1, 1, 0}};
+  check_case(cl, &tc);
+}
+
+static void test_sampling_microfacet_matches_pdf(void **state) {
+  /* GGX and Beckmann (Walter 2007) reflection + transmission: histogram vs pdf, consistency */
+  wl_cl *cl = wl_test_cl(state);
+  const unsigned both = WL_MATF_REFLECT | WL_MATF_TRANSMIT;
+  sampling_case cases[] = {
+      {"ggx a0.3 water 20deg", mat_ct(WL_MF_GGX, 0.3f, 1.33f, both), 20.0},
+      {"ggx a0.6 water 70deg", mat_ct(WL_MF_GGX, 0.6f, 1.33f, both), 70.0},
+      {"beckmann a0.4 water 45deg", mat_ct(WL_MF_BECKMANN, 0.4f, 1.33f, both), 45.0},
+      {"ggx a0.5 reflect-only 60deg", mat_ct(WL_MF_GGX, 0.5f, 1.5f, WL_MATF_REFLECT), 60.0},
+      {"ggx a0.5 transmit-only 10deg", mat_ct(WL_MF_GGX, 0.5f, 1.5f, WL_MATF_TRANSMIT), 10.0},
+  };
+  for (size_t i = 0; i < sizeof cases / sizeof cases[0]; ++i) check_case(cl, &cases[i]);
+  /* from inside water towards air (TIR region included): swap the indices */
+  sampling_case inside = {"ggx a0.4 water->air 40deg", mat_ct(WL_MF_GGX, 0.4f, 1.0f, both), 40.0};
+  inside.m.ior_out = 1.33f;
+  check_case(cl, &inside);
+}
+
+static void test_sampling_seed_material_matches_pdf(void **state) {
+  /* the thesis material: Phong lobes (n+1)/2pi cos^n and cosine lobes mixed by ks/kd/kts/ktd */
+  wl_cl *cl = wl_test_cl(state);
+  sampling_case tc = {"seed n=10 35deg", mat_seed(10.0f), 35.0};
+  check_case(cl, &tc);
+  sampling_case tc2 = {"seed n=1 75deg", mat_seed(1.0f), 75.0};
+  check_case(cl, &tc2);
+}
+
+static void test_sampling_extreme_roughness_finite(void **state) {
+  /* roughness 1e-4 and 1, grazing wo (cos 1e-7): every weight and pdf finite, no gain */
+  wl_cl *cl = wl_test_cl(state);
+  const float alphas[2] = {1e-4f, 1.0f};
+  const double cosines[3] = {1e-7, 0.5, 1.0};
+  samples s = {malloc(20000 * sizeof(cl_float4)), malloc(20000 * sizeof(cl_float4)),
+               malloc(20000 * sizeof(cl_float4))};
+  for (int d = 0; d < 2; ++d)
+    for (int a = 0; a < 2; ++a)
+      for (int c = 0; c < 3; ++c) {
+        wl_material m = mat_ct(d ? WL_MF_BECKMANN : WL_MF_GGX, alphas[a], 1.33f,
+                               WL_MATF_REFLECT | WL_MATF_TRANSMIT);
+        double z = cosines[c];
+        float wo[3] = {(float)sqrt(1 - z * z), 0.0f, (float)z};
+        sample_case(cl, &m, wo, 1, 20000, &s);
+        double mean = 0;
+        for (int i = 0; i < 20000; ++i) {
+          for (int k = 0; k < 4; ++k) {
+            assert_true(isfinite(s.wi[i].s[k]));
+            assert_true(isfinite(s.wt[i].s[k]));
+            assert_true(isfinite(s.ev[i].s[k]));
+          }
+          assert_true(s.wt[i].s[0] >= 0.0f);
+          mean += s.wt[i].s[0];
+        }
+        mean /= 20000;
+        assert_true(mean <= 1.05); /* single-scattering microfacets lose energy, never gain */
+      }
+  free(s.wi);
+  free(s.wt);
+  free(s.ev);
+}
+
+static void test_sampling_cmj_is_stratified(void **state) {
+  /* sample s of n: one point per row of n rows, and the m columns share points evenly */
+  wl_cl *cl = wl_test_cl(state);
+  const cl_uint ns[] = {1, 2, 7, 16, 100, 1000};
+  cl_kernel k = wl_test_kernel(cl, "bsdf_test.cl", "t_cmj");
+  for (size_t t = 0; t < sizeof ns / sizeof ns[0]; ++t) {
+    cl_uint n = ns[t], pattern = 0xabcdu + (cl_uint)t;
+    cl_float2 *pts = malloc(n * sizeof *pts);
+    int *rows = calloc(n, sizeof *rows);
+    cl_mem b = wl_test_buffer(cl, n * sizeof *pts, NULL);
+    assert_int_equal(wl_cl_args(k, 3, WL_ARG(n), WL_ARG(pattern), WL_ARG(b)), CL_SUCCESS);
+    wl_test_run(cl, k, n);
+    wl_test_read(cl, b, n * sizeof *pts, pts);
+    cl_uint m = (cl_uint)floor(sqrt((double)n));
+    int *cols = calloc(m, sizeof *cols);
+    for (cl_uint i = 0; i < n; ++i) {
+      assert_true(pts[i].s[0] >= 0.0f && pts[i].s[0] < 1.0f);
+      assert_true(pts[i].s[1] >= 0.0f && pts[i].s[1] < 1.0f);
+      rows[(int)(pts[i].s[1] * n)]++;
+      cols[(int)(pts[i].s[0] * m)]++;
+    }
+    for (cl_uint i = 0; i < n; ++i) assert_int_equal(rows[i], 1);
+    for (cl_uint i = 0; i < m; ++i) {
+      assert_true(cols[i] >= (int)(n / m) && cols[i] <= (int)((n + m - 1) / m));
+    }
+    wl_cl_release(cl, &b, 0);
+    free(pts);
+    free(rows);
+    free(cols);
+  }
+  clReleaseKernel(k);
+}
+
+int main(void) {
+  const struct CMUnitTest tests[] = {
+      cmocka_unit_test(test_sampling_lambert_matches_pdf),
+      cmocka_unit_test(test_sampling_microfacet_matches_pdf),
+      cmocka_unit_test(test_sampling_seed_material_matches_pdf),
+      cmocka_unit_test(test_sampling_extreme_roughness_finite),
+      cmocka_unit_test(test_sampling_cmj_is_stratified),
+  };
+  return cmocka_run_group_tests_name("sampling", tests, wl_test_cl_setup, wl_test_cl_teardown);
+}
