@@ -14,11 +14,12 @@ BENCH_DEB_PKGS := libembree-dev
 PKG_CFLAGS = $(shell pkg-config --cflags $(PKGS) 2>/dev/null)
 PKG_LIBS   = $(shell pkg-config --libs $(PKGS) 2>/dev/null)
 CPPFLAGS += -DCL_TARGET_OPENCL_VERSION=120 -DWL_KERNEL_DIR='"$(KDIR)"' -iquote host -iquote kernels
-CFLAGS   ?= -O2 -g
-CFLAGS   += -std=c11 -Wall -Wextra -Werror $(PKG_CFLAGS)
-CXXFLAGS ?= -O2 -g
-CXXFLAGS += -std=c++17 -Wall -Wextra -Werror $(PKG_CFLAGS)
-LDLIBS   += $(PKG_LIBS) -lstdc++ -lm -lpthread
+OPT      ?= -O2 -g
+SAN      ?=
+WARN     := -Wall -Wextra -Werror
+CFLAGS   += -std=c11 $(WARN) $(OPT) $(SAN) $(PKG_CFLAGS)
+CXXFLAGS += -std=c++17 $(WARN) $(OPT) $(SAN) $(PKG_CFLAGS)
+LDLIBS   += $(PKG_LIBS) -lstdc++ -lm -lpthread $(SAN)
 
 LIB_C   := $(filter-out host/main.c,$(wildcard host/*.c))
 LIB_CXX := $(wildcard host/*.cpp)
@@ -75,9 +76,8 @@ bench: deps-bench all $(BUILD)/wl_bench
 
 # Host code with AddressSanitizer + UBSan, running the unit tests.
 sanitize: deps
-	$(MAKE) BUILD=$(BUILD)/san CFLAGS="-O1 -g -fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined" \
-	  CXXFLAGS="-O1 -g -fsanitize=address,undefined -fno-omit-frame-pointer" \
-	  LDLIBS="$(PKG_LIBS) -lstdc++ -lm -lpthread -fsanitize=address,undefined" unit
+	$(MAKE) BUILD=$(BUILD)/san OPT="-O1 -g" \
+	  SAN="-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined" unit
 
 clean:
 	rm -rf $(BUILD)
