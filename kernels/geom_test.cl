@@ -1,0 +1,84 @@
+/* geom_test.cl: standalone intersection kernels for tests/test_bvh.c and tools/bench.c.
+ *
+ *   geom_tri_test  ray i against triangle i (verts[3i..3i+2]), tri_intersect_watertight()
+ *   geom_closest   rays -> closest hits through the BVH (bvh_closest)
+ *   geom_occluded  rays -> 1 if anything is hit with t in (0, tmax), else 0 (bvh_occluded)
+ *   geom_brute     rays -> closest hits by testing every packet in order with the same
+ *                  4-wide function: the BVH-independent reference
+ *
+ * Rays are wl_ray {org, dir} with dir.w = tmax; hits are wl_hit {t, u, v, prim}, prim = -1 and
+ * t = INF for a miss. Launch with any work-group size; items with i >= n return.
+ */
+#include "shared/bvh.h"
+
+__kernel void geom_tri_test(__global const wl_f4 *verts, __global const wl_ray *rays,
+                            __global wl_hit *hits, uint n) {
+  uint i = get_global_id(0);
+  if (i >= n) return;
+  wl_ray ray = rays[i];
+  float t = INFINITY, u = 0.0f, v = 0.0f;
+  int h = tri_intersect_watertight(ray.org.xyz, ray.dir.xyz, verts[3 * i].xyz,
+                                   verts[3 * i + 1].xyz, verts[3 * i + 2].xyz, ray.dir.w, &t,
+                                   &u, &v);
+  wl_hit out;
+  out.t = h ? t : INFINITY;
+  out.u = h ? u : 0.0f;
+  out.v = h ? v : 0.0f;
+  out.prim = h ? (int)i : -1;
+  hits[i] = out;
+}
+
+__kernel void geom_closest(__global const wl_bvh4_node *restrict nodes,
+                           __global const wl_tri4 *restrict packets,
+                           __global const wl_ray *restrict rays, __global wl_hit *restrict hits,
+                           uint n) {
+  uint i = get_global_id(0);
+  if (i >= n) return;
+  wl_ray ray = rays[i];
+  wl_hit h;
+  bvh_closest(nodes, packets, ray.org.xyz, ray.dir.xyz, ray.dir.w, &h);
+  hits[i] = h;
+}
+
+__kernel void geom_occluded(__global const wl_bvh4_node *restrict nodes,
+                            __global const wl_tri4 *restrict packets,
+                            __global const wl_ray *restrict rays, __global uint *restrict occ,
+                            uint n) {
+  uint i = get_global_id(0);
+  if (i >= n) return;
+  wl_ray ray = rays[i];
+  occ[i] = (uint)bvh_occluded(nodes, packets, ray.org.xyz, ray.dir.xyz, ray.dir.w);
+}
+
+__kernel void geom_brute(__global const wl_tri4 *restrict packets, uint num_packets,
+                         __global const wl_ray *restrict rays, __global wl_hit *restrict hits,
+                         uint n) {
+  uint i = get_global_id(0);
+  if (i >= n) return;
+  wl_ray ray = rays[i];
+  bvh_ray r;
+  bvh_ray_setup(&r, ray.org.xyz, ray.dir.xyz);
+  float tc = ray.dir.w;
+  int prim = -1;
+  float best_det = 1.0f, best_v = 0.0f, best_w = 0.0f;
+  for (uint p = 0; p < num_packets; ++p) {
+    float4 t4, det4, v4, w4;
+    int4 hm = tri4_packet(&r, packets + p, tc, &t4, &det4, &v4, &w4);
+    if (any(hm)) {
+      float4 tm = select((float4)INFINITY, t4, hm);
+      float mn = min(min(tm.x, tm.y), min(tm.z, tm.w));
+      int lane = tm.x == mn ? 0 : (tm.y == mn ? 1 : (tm.z == mn ? 2 : 3));
+      tc = mn;
+      prim = bvh_lane_i(packets[p].prim, lane);
+      best_det = bvh_lane_f(det4, lane);
+      best_v = bvh_lane_f(v4, lane);
+      best_w = bvh_lane_f(w4, lane);
+    }
+  }
+  wl_hit h;
+  h.t = prim >= 0 ? tc : INFINITY;
+  h.u = prim >= 0 ? best_v / best_det : 0.0f;
+  h.v = prim >= 0 ? best_w / best_det : 0.0f;
+  h.prim = prim;
+  hits[i] = h;
+}
