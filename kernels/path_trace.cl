@@ -19,6 +19,7 @@
 #include "shared/bsdf.h"
 #include "shared/lights.h"
 #include "shared/bvh.h"
+#include "shared/queue.h"
 
 #define PT_MISS 0xffffffffu
 
@@ -81,17 +82,14 @@ static inline float3 pt_escape(__constant wl_frame_params *fp, __global const wl
   return L;
 }
 
-__kernel void pt_shade(__constant wl_frame_params *fp, __global const wl_tri *tris,
-                       __global const float4 *pos, __global const float4 *nrm,
-                       __global const wl_material *materials, __global const wl_light *lights,
-                       __global const float *light_cdf, __global const uint *prim_light,
-                       __global wl_path *paths, __global const uint *q_idx,
-                       __global const uint *q_count, __global uint *next_idx,
-                       __global uint *next_count, __global wl_shadow *shadows,
-                       __global uint *shadow_count) {
-  uint i = get_global_id(0);
-  if (i >= *q_count) return;
-  uint pi = q_idx[i];
+/* Shades path pi at its hit (or miss). Returns 1 when the path continues (state written
+ * back), 0 when it terminated (radiance written back); *want_shadow and *sh give the
+ * next-event shadow ray, if any. */
+static int pt_shade_path(__constant wl_frame_params *fp, __global const wl_tri *tris,
+                         __global const float4 *pos, __global const float4 *nrm,
+                         __global const wl_material *materials, __global const wl_light *lights,
+                         __global const float *light_cdf, __global const uint *prim_light,
+                         __global wl_path *paths, uint pi, wl_shadow *sh, int *want_shadow) {
   wl_path P = paths[pi];
   float3 beta = wl_xyz(P.beta), L = wl_xyz(P.radiance), dir = wl_xyz(P.dir);
   float last_pdf = P.beta.w;
@@ -100,7 +98,7 @@ __kernel void pt_shade(__constant wl_frame_params *fp, __global const wl_tri *tr
   if (P.prim == PT_MISS) {
     L += beta * pt_escape(fp, lights, light_cdf, dir, P.flags, last_pdf);
     paths[pi].radiance = (float4)(L, 0.0f);
-    return;
+    return 0;
   }
   wl_tri tri = tris[P.prim];
   float3 v0 = wl_xyz(pos[tri.v0]), v1 = wl_xyz(pos[tri.v1]), v2 = wl_xyz(pos[tri.v2]);
@@ -126,13 +124,13 @@ __kernel void pt_shade(__constant wl_frame_params *fp, __global const wl_tri *tr
       L += w * beta * wl_xyz(mat.emission);
     }
     paths[pi].radiance = (float4)(L, 0.0f);
-    return;
+    return 0;
   }
 #endif
   (void)prim_light;
   if (depth >= fp->max_depth) {
     paths[pi].radiance = (float4)(L, 0.0f);
-    return;
+    return 0;
   }
   uint key = rng_hash(fp->seed);
   float4 r0 = rng_u4(P.pixel, fp->pass, key, depth * 8u + 0u);
@@ -157,42 +155,40 @@ __kernel void pt_shade(__constant wl_frame_params *fp, __global const wl_tri *tr
           tmax = length(dd);
           d = dd / tmax;
         }
-        uint k = atomic_inc(shadow_count);
-        wl_shadow s;
-        s.org = (float4)(o, 0.0f);
-        s.dir = (float4)(d, tmax);
-        s.contrib = (float4)(c, as_float(pi));
-        shadows[k] = s;
+        sh->org = (float4)(o, 0.0f);
+        sh->dir = (float4)(d, tmax);
+        sh->contrib = (float4)(c, as_float(pi));
+        *want_shadow = 1;
       }
     }
   }
 #else
-  (void)lights; (void)light_cdf; (void)shadows; (void)shadow_count; (void)r0;
+  (void)lights; (void)light_cdf; (void)sh; (void)r0;
 #endif
 
   bsdf_sample_t bs;
   if (!bsdf_sample(&mat, n, wo, r1.xyz, 0, &bs)) {
     paths[pi].radiance = (float4)(L, 0.0f);
-    return;
+    return 0;
   }
   /* a direction on the other side of the geometric surface than the shading normal says
    * would leak light through the mesh: drop it */
   if (dot(bs.wi, ng) * dot(bs.wi, n) <= 0.0f) {
     paths[pi].radiance = (float4)(L, 0.0f);
-    return;
+    return 0;
   }
   beta *= bs.weight;
   if (depth + 1u >= fp->rr_depth) {
     float q = fmin(wl_max3(beta), 0.95f);
     if (!(r1.w < q)) {
       paths[pi].radiance = (float4)(L, 0.0f);
-      return;
+      return 0;
     }
     beta /= q;
   }
   if (!wl_finite3(beta) || !(wl_max3(beta) > 0.0f)) {
     paths[pi].radiance = (float4)(L, 0.0f);
-    return;
+    return 0;
   }
   P.org = (float4)(math_offset_ray(x, dot(bs.wi, ng) > 0.0f ? ng : -ng), 0.0f);
   P.dir = (float4)(bs.wi, 0.0f);
@@ -201,7 +197,30 @@ __kernel void pt_shade(__constant wl_frame_params *fp, __global const wl_tri *tr
   P.depth = depth + 1u;
   P.flags = (bs.lobe & WL_LOBE_DELTA) ? WL_PATHF_SPECULAR : 0u;
   paths[pi] = P;
-  next_idx[atomic_inc(next_count)] = pi;
+  return 1;
+}
+
+__kernel void pt_shade(__constant wl_frame_params *fp, __global const wl_tri *tris,
+                       __global const float4 *pos, __global const float4 *nrm,
+                       __global const wl_material *materials, __global const wl_light *lights,
+                       __global const float *light_cdf, __global const uint *prim_light,
+                       __global wl_path *paths, __global const uint *q_idx,
+                       __global const uint *q_count, __global uint *next_idx,
+                       __global uint *next_count, __global wl_shadow *shadows,
+                       __global uint *shadow_count) {
+  __local uint scratch[4];
+  uint i = get_global_id(0), pi = 0u, slot_next, slot_shadow;
+  int want_next = 0, want_shadow = 0;
+  wl_shadow sh;
+  if (i < *q_count) {
+    pi = q_idx[i];
+    want_next = pt_shade_path(fp, tris, pos, nrm, materials, lights, light_cdf, prim_light,
+                              paths, pi, &sh, &want_shadow);
+  }
+  queue_push2(next_count, shadow_count, want_next, want_shadow, scratch, &slot_next,
+              &slot_shadow);
+  if (want_next) next_idx[slot_next] = pi;
+  if (want_shadow) shadows[slot_shadow] = sh;
 }
 
 __kernel void pt_shadow(__global const wl_bvh4_node *nodes, __global const wl_tri4 *packets,
