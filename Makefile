@@ -31,6 +31,7 @@ HDRS := $(wildcard host/*.h kernels/shared/*.h tests/*.h)
 
 export POCL_CACHE_DIR ?= $(abspath $(BUILD)/pocl-cache)
 export WL_KERNEL_DIR ?= $(KDIR)
+export WL_BIN := $(abspath $(BUILD)/waterlight)
 
 .PHONY: all deps deps-bench run test unit bench sanitize clean
 all: $(BUILD)/waterlight
@@ -58,14 +59,13 @@ $(BUILD)/tests/%: tests/%.c $(TEST_AUX) $(LIB_OBJ) $(HDRS)
 
 run: deps all
 	@mkdir -p out
-	$(BUILD)/waterlight render scenes/pool.json -o out/pool.exr
-	$(BUILD)/waterlight render scenes/pool.json -o out/pool.png --quiet --set film.spp=1 >/dev/null || true
+	$(BUILD)/waterlight render scenes/pool.json -o out/pool.exr -o out/pool.png
 
 # Unit and kernel tests; cmocka prints a summary per binary, tools/run-tests.sh totals them.
 test: deps $(TEST_BIN) $(BUILD)/waterlight
 	@bash tools/run-tests.sh $(TEST_BIN)
 
-unit: $(TEST_BIN)
+unit: $(TEST_BIN) $(BUILD)/waterlight
 	@bash tools/run-tests.sh $(TEST_BIN)
 
 $(BUILD)/wl_bench: tools/bench.c $(LIB_OBJ) $(HDRS)

@@ -278,7 +278,7 @@ cl_int wl_cl_program(wl_cl *cl, const char *file, const char *options, cl_progra
   size_t on = strlen(options) + strlen(cl->kernel_dir) + 64;
   opts = malloc(on);
   if (!opts) { free(src); return WL_ERR_NOMEM; }
-  snprintf(opts, on, "-cl-std=CL1.2 -I%s %s", cl->kernel_dir, options);
+  snprintf(opts, on, "-cl-std=CL1.2 -Werror -I%s %s", cl->kernel_dir, options);
   if (getenv("WL_DUMP_KERNELS") && *getenv("WL_DUMP_KERNELS"))
     dump_kernel(getenv("WL_DUMP_KERNELS"), file, opts, src);
   {
