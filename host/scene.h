@@ -16,6 +16,18 @@
 #define WL_SCENE_NAME_MAX 64
 #define WL_PATH_MAX 1024
 
+/* Limits enforced by the loader (docs/scenes.md lists every per-field range). */
+#define WL_SCENE_MAX_FILE_BYTES (64 << 20) /* scene file size */
+#define WL_SCENE_MAX_DEPTH 64              /* JSON nesting, overrides included */
+#define WL_SCENE_MAX_TRIS (1u << 28)       /* triangles in the whole scene */
+#define WL_SCENE_MAX_VERTS (1u << 30)
+#define WL_SCENE_MAX_SIDE 16384            /* film width and height */
+#define WL_SCENE_MAX_PIXELS 67108864       /* width * height */
+#define WL_SCENE_MAX_SPP 1048576
+#define WL_SCENE_MAX_GRID 8193             /* grid vertices per side */
+#define WL_SCENE_MAX_MATERIALS 4096
+#define WL_SCENE_MAX_LIGHTS 1024           /* entries of the "lights" array */
+
 typedef struct {
   double position[3], look_at[3], up[3];
   double fov_deg; /* vertical */
