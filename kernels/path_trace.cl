@@ -109,6 +109,7 @@ static int pt_shade_path(__constant wl_frame_params *fp, __global const wl_tri *
   float nl = length(ns);
   float3 n = nl > 0.0f ? ns / nl : ng;
   float3 wo = -dir;
+  float oscale = math_offset_scale(v0, v1, v2);
   wl_material mat = materials[tri.mat];
 
 #if WL_FEAT_EMITTER
@@ -146,11 +147,11 @@ static int pt_shade_path(__constant wl_frame_params *fp, __global const wl_tri *
       float3 c = beta * f * ls.le;
       if (ls.pdf > 0.0f) c *= math_power_heuristic(ls.pdf, pdf_b) / ls.pdf;
       if (wl_max3(c) > 0.0f && wl_finite3(c)) {
-        float3 o = math_offset_ray(x, dot(ls.wi, ng) > 0.0f ? ng : -ng);
+        float3 o = math_offset_ray(x, dot(ls.wi, ng) > 0.0f ? ng : -ng, oscale);
         float3 d = ls.wi;
         float tmax = WL_INF;
         if (isfinite(ls.dist)) {
-          float3 target = math_offset_ray(ls.p, ls.nl);
+          float3 target = math_offset_ray(ls.p, ls.nl, ls.scale);
           float3 dd = target - o;
           tmax = length(dd);
           d = dd / tmax;
@@ -190,7 +191,7 @@ static int pt_shade_path(__constant wl_frame_params *fp, __global const wl_tri *
     paths[pi].radiance = (float4)(L, 0.0f);
     return 0;
   }
-  P.org = (float4)(math_offset_ray(x, dot(bs.wi, ng) > 0.0f ? ng : -ng), 0.0f);
+  P.org = (float4)(math_offset_ray(x, dot(bs.wi, ng) > 0.0f ? ng : -ng, oscale), 0.0f);
   P.dir = (float4)(bs.wi, 0.0f);
   P.beta = (float4)(beta, bs.pdf);
   P.radiance = (float4)(L, 0.0f);

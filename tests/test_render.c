@@ -228,6 +228,54 @@ static void test_render_direct_light_matches_integral(void **state) {
   wl_scene_free(&sc);
 }
 
+static void test_render_scale_invariant(void **state) {
+  /* the same box-and-light scene at 1 mm, 1 m and 10 km scale gives the same picture: ray
+   * offsets scale with the coordinates (no acne at km scale, no leaks at mm scale) */
+  wl_cl *cl = wl_test_cl(state);
+  const double scales[3] = {1e-3, 1.0, 1e4};
+  float *img[3];
+  for (int k = 0; k < 3; ++k) {
+    double a = scales[k];
+    char json[4096];
+    /* a closed Lambert box (inward faces) with a ceiling light, camera inside: every path
+     * bounces many times off the walls, so self-intersection would darken it and leaks at
+     * the corners would brighten nothing (no sky) but lose paths */
+    snprintf(json, sizeof json,
+             "{\"camera\":{\"position\":[0,%g,%g],\"look_at\":[0,%g,0],\"fov_deg\":70},"
+             "\"film\":{\"width\":24,\"height\":24,\"spp\":256},"
+             "\"integrator\":{\"type\":\"pt\",\"max_depth\":6,\"seed\":11},"
+             "\"materials\":[{\"name\":\"wall\",\"type\":\"lambert\",\"albedo\":[0.7,0.7,0.7]},"
+             "{\"name\":\"lamp\",\"type\":\"emitter\",\"radiance\":5}],"
+             "\"shapes\":[{\"type\":\"box\",\"material\":\"wall\",\"min\":[%g,0,%g],\"max\":[%g,%g,%g],\"inward\":true},"
+             "{\"type\":\"quad\",\"material\":\"lamp\",\"corners\":[[%g,%g,%g],[%g,%g,%g],[%g,%g,%g],[%g,%g,%g]]}]}",
+             a, 0.9 * a, a, -a, -a, a, 2 * a, a, /* camera, box */
+             -0.3 * a, 1.99 * a, -0.3 * a, 0.3 * a, 1.99 * a, -0.3 * a, 0.3 * a, 1.99 * a, 0.3 * a,
+             -0.3 * a, 1.99 * a, 0.3 * a);
+    wl_scene sc;
+    wl_render_stats st;
+    img[k] = render_json(cl, json, NULL, 0, &sc, &st);
+    for (int i = 0; i < 24 * 24 * 3; ++i) assert_true(isfinite(img[k][i]));
+    wl_scene_free(&sc);
+  }
+  /* per-pixel differences against the 1 m render: the picture's structure cancels and only
+   * noise is left (rounding makes the paths diverge after a few bounces), so the mean
+   * difference must be within 4 standard errors of zero */
+  for (int k = 0; k < 3; k += 2) {
+    double s = 0, s2 = 0, m1 = 0;
+    for (int i = 0; i < 24 * 24; ++i) {
+      double d = img[k][3 * i] - img[1][3 * i];
+      s += d;
+      s2 += d * d;
+      m1 += img[1][3 * i];
+    }
+    double md = s / 576, se = sqrt(fmax(s2 / 576 - md * md, 0) / 576);
+    print_message("  scale %g m vs 1 m: mean difference %.5f +- %.5f (mean %.5f)\n", scales[k], md,
+                  se, m1 / 576);
+    assert_true(fabs(md) <= 4 * se + 1e-6);
+  }
+  for (int k = 0; k < 3; ++k) free(img[k]);
+}
+
 static void test_render_deterministic(void **state) {
   /* the tiny pool twice with one seed: bit-identical; with another seed: different pixels
    * but the same mean within 5 standard errors */
@@ -269,6 +317,7 @@ int main(void) {
       cmocka_unit_test(test_render_white_furnace_dielectric),
       cmocka_unit_test(test_render_radiance_scales_into_water),
       cmocka_unit_test(test_render_direct_light_matches_integral),
+      cmocka_unit_test(test_render_scale_invariant),
       cmocka_unit_test(test_render_deterministic),
   };
   return cmocka_run_group_tests_name("render", tests, wl_test_cl_setup, wl_test_cl_teardown);

@@ -19,6 +19,7 @@ typedef struct {
   float pdf;    /* solid angle pdf incl. selection; 0 = delta light */
   float3 p;     /* sampled point on an area light (for the shadow-ray target offset) */
   float3 nl;    /* light normal at p (area) */
+  float scale;  /* coordinate magnitude of the light's triangle, for math_offset_ray */
   uint type;
 } light_sample_t;
 
@@ -59,6 +60,8 @@ static inline int lights_sample(__global const wl_light *lights, __global const 
       float cl = -dot(wi, nl); /* one-sided: the light faces along nl */
       if (cl <= 0.0f) return 0;
       s->wi = wi; s->dist = dist; s->p = p; s->nl = nl;
+      s->scale = math_offset_scale(wl_xyz(l.p0), wl_xyz(l.p0) + wl_xyz(l.e1),
+                                   wl_xyz(l.p0) + wl_xyz(l.e2));
       s->le = wl_xyz(l.radiance);
       s->pdf = psel * d2 / (cl * l.n_area.w);
       return 1;
@@ -68,7 +71,7 @@ static inline int lights_sample(__global const wl_light *lights, __global const 
     case WL_LIGHT_SUN: {
       float cmax = l.p0.w;
       float3 dir = wl_xyz(l.p0);
-      s->dist = WL_INF; s->p = x; s->nl = -dir;
+      s->dist = WL_INF; s->p = x; s->nl = -dir; s->scale = 0.0f;
       s->le = wl_xyz(l.radiance);
       if (cmax >= 1.0f) { s->wi = dir; s->pdf = 0.0f; s->le /= psel; return 1; }
       s->wi = normalize(math_to_world(sampling_cone(u.xy, cmax), dir));
@@ -82,7 +85,7 @@ static inline int lights_sample(__global const wl_light *lights, __global const 
       float d2 = dot(d, d);
       if (!(d2 > 0.0f)) return 0;
       float dist = sqrt(d2);
-      s->wi = d / dist; s->dist = dist; s->p = wl_xyz(l.p0); s->nl = -s->wi;
+      s->wi = d / dist; s->dist = dist; s->p = wl_xyz(l.p0); s->nl = -s->wi; s->scale = 0.0f;
       s->le = wl_xyz(l.radiance) / (d2 * psel);
       s->pdf = 0.0f;
       return 1;

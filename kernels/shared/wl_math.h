@@ -30,18 +30,19 @@ static inline float3 math_to_world(float3 v, float3 n) {
 }
 
 /* Moves a surface point off its surface towards the side of n (the side the new ray leaves
- * to), by a few ulps of its own coordinates: Wächter & Binder, "A Fast and Robust Method for
- * Avoiding Self-Intersection", Ray Tracing Gems ch. 6. The offset scales with |p|, so it is
- * right for millimetre detail near the origin and for kilometre-sized scenes alike. */
-static inline float3 math_offset_ray(float3 p, float3 n) {
-  const float origin = 1.0f / 32.0f, float_scale = 1.0f / 65536.0f, int_scale = 256.0f;
-  int3 of = convert_int3(int_scale * n);
-  float3 pi = (float3)(as_float(as_int(p.x) + (p.x < 0.0f ? -of.x : of.x)),
-                       as_float(as_int(p.y) + (p.y < 0.0f ? -of.y : of.y)),
-                       as_float(as_int(p.z) + (p.z < 0.0f ? -of.z : of.z)));
-  return (float3)(fabs(p.x) < origin ? p.x + float_scale * n.x : pi.x,
-                  fabs(p.y) < origin ? p.y + float_scale * n.y : pi.y,
-                  fabs(p.z) < origin ? p.z + float_scale * n.z : pi.z);
+ * to). The distance is 2^-15 (256 float ulps) of `scale`, the largest coordinate magnitude of
+ * the triangle the point lies on: the rounding error of the hit point and of the next ray's
+ * intersection test grows with the vertex coordinates (not with the point's own coordinates,
+ * which can be near 0 on a huge floor), so the offset is relative to them. The same scene at
+ * 1 mm and at 10 km therefore gives the same picture (tests/test_render.c). Compare
+ * Wächter & Binder, Ray Tracing Gems ch. 6, which scale per component of the point itself. */
+static inline float math_offset_scale(float3 a, float3 b, float3 c) {
+  float3 m = fmax(fmax(fabs(a), fabs(b)), fabs(c));
+  return fmax(fmax(m.x, m.y), fmax(m.z, 1e-30f));
+}
+
+static inline float3 math_offset_ray(float3 p, float3 n, float scale) {
+  return p + n * (scale * 0x1p-15f);
 }
 
 static inline float math_power_heuristic(float a, float b) {
