@@ -4,7 +4,7 @@
  *   waterlight devices
  *   waterlight help | --help, and --help on every subcommand
  * Exit codes: 0 done, 2 bad input (scene, flags, files), 1 runtime failure (OpenCL, I/O),
- * 130 interrupted (SIGINT; the image so far is written, marked partial).
+ * 130 interrupted by SIGINT, 143 by SIGTERM (the image so far is written, marked partial).
  */
 #define _POSIX_C_SOURCE 200809L
 #include <cJSON.h>
@@ -27,10 +27,7 @@
 #define WL_MAX_OUTPUTS 8
 
 static volatile sig_atomic_t g_interrupt = 0;
-static void on_signal(int sig) {
-  (void)sig;
-  g_interrupt = 1;
-}
+static void on_signal(int sig) { g_interrupt = sig; }
 
 static const char *usage_main =
     "waterlight: physically based light above and below water (OpenCL on PoCL)\n"
@@ -309,7 +306,7 @@ static int cmd_render(int argc, char **argv) {
   if (partial && rc == 0) {
     fprintf(stderr, "waterlight: interrupted after %d of %d passes; the image so far was "
                     "written\n", st.spp_done, scene.spp);
-    rc = 130;
+    rc = 128 + (g_interrupt ? (int)g_interrupt : SIGINT); /* 130 SIGINT, 143 SIGTERM */
   }
 done:
   free(rgb);
