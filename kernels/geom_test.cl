@@ -64,7 +64,7 @@ __kernel void geom_brute(__global const wl_tri4 *restrict packets, uint num_pack
   for (uint p = 0; p < num_packets; ++p) {
     float4 t4, det4, v4, w4;
     int4 hm = tri4_packet(&r, packets + p, tc, &t4, &det4, &v4, &w4);
-    if (any(hm)) {
+    if (BVH_ANY(hm)) {
       float4 tm = select((float4)INFINITY, t4, hm);
       float mn = min(min(tm.x, tm.y), min(tm.z, tm.w));
       int lane = tm.x == mn ? 0 : (tm.y == mn ? 1 : (tm.z == mn ? 2 : 3));
@@ -81,4 +81,71 @@ __kernel void geom_brute(__global const wl_tri4 *restrict packets, uint num_pack
   h.v = prim >= 0 ? best_w / best_det : 0.0f;
   h.prim = prim;
   hits[i] = h;
+}
+
+/* BVH_PACKET_WIDTH consecutive rays per work-item, traced as one packet (bvh_closest_packet). */
+__kernel void geom_closest_packet(__global const wl_bvh4_node *restrict nodes,
+                                  __global const wl_tri4 *restrict packets,
+                                  __global const wl_ray *restrict rays,
+                                  __global wl_hit *restrict hits, uint n) {
+  uint base = get_global_id(0) * BVH_PACKET_WIDTH;
+  if (base >= n) return;
+  float o[3][BVH_PACKET_WIDTH], d[4][BVH_PACKET_WIDTH];
+  int valid[BVH_PACKET_WIDTH];
+  for (int l = 0; l < BVH_PACKET_WIDTH; ++l) {
+    uint i = base + (uint)l < n ? base + (uint)l : base;
+    wl_ray r = rays[i];
+    o[0][l] = r.org.x;
+    o[1][l] = r.org.y;
+    o[2][l] = r.org.z;
+    d[0][l] = r.dir.x;
+    d[1][l] = r.dir.y;
+    d[2][l] = r.dir.z;
+    d[3][l] = r.dir.w;
+    valid[l] = base + (uint)l < n;
+  }
+  bvh_packet_in in;
+#if BVH_PACKET_WIDTH == 16
+  in.ox = vload16(0, o[0]);
+  in.oy = vload16(0, o[1]);
+  in.oz = vload16(0, o[2]);
+  in.dx = vload16(0, d[0]);
+  in.dy = vload16(0, d[1]);
+  in.dz = vload16(0, d[2]);
+  in.tmax = vload16(0, d[3]);
+  in.valid = vload16(0, valid);
+#else
+  in.ox = vload8(0, o[0]);
+  in.oy = vload8(0, o[1]);
+  in.oz = vload8(0, o[2]);
+  in.dx = vload8(0, d[0]);
+  in.dy = vload8(0, d[1]);
+  in.dz = vload8(0, d[2]);
+  in.tmax = vload8(0, d[3]);
+  in.valid = vload8(0, valid);
+#endif
+  bvh_packet_hit h;
+  bvh_closest_packet(nodes, packets, &in, &h);
+  float t[BVH_PACKET_WIDTH], u[BVH_PACKET_WIDTH], v[BVH_PACKET_WIDTH];
+  int p[BVH_PACKET_WIDTH];
+#if BVH_PACKET_WIDTH == 16
+  vstore16(h.t, 0, t);
+  vstore16(h.u, 0, u);
+  vstore16(h.v, 0, v);
+  vstore16(h.prim, 0, p);
+#else
+  vstore8(h.t, 0, t);
+  vstore8(h.u, 0, u);
+  vstore8(h.v, 0, v);
+  vstore8(h.prim, 0, p);
+#endif
+  for (int l = 0; l < BVH_PACKET_WIDTH; ++l) {
+    if (base + (uint)l >= n) break;
+    wl_hit o1;
+    o1.t = t[l];
+    o1.u = u[l];
+    o1.v = v[l];
+    o1.prim = p[l];
+    hits[base + (uint)l] = o1;
+  }
 }

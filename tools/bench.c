@@ -1,25 +1,29 @@
 /* bench.c: wl_bench, performance figures of waterlight printed as one table.
  *
  * Each bench_* function measures one thing and adds rows (name, median, unit, note) with
- * bench_row(); main() runs them in order and prints the table at the end. Timings are
- * medians of --runs runs (default 5) after one warm-up run.
+ * bench_row(); main() calls them in order and prints the table at the end. Timed jobs of one
+ * table section run interleaved (round robin, one warm-up round, then --runs rounds) so that
+ * drift of the shared host hits them alike; each row is a median over the rounds.
  *
- *   bench_build       BVH build of the pool scene (wl_bvh_build), ms
- *   bench_trace       our kernel (geom_closest) on primary and incoherent rays, Mrays/s,
- *                     wall time of enqueue + clFinish, rays already on the device
- *   bench_embree      Embree 3 on the same rays, 2 pthreads (one per core), the fastest of
- *                     rtcIntersect1/4/8/16; ours/Embree ratios
+ *   bench_build   BVH build of the pool scene (wl_bvh_build), ms
+ *   bench_trace   our kernels geom_closest (one ray per work-item) and geom_closest_packet
+ *                 (16 rays per work-item) on primary and incoherent rays, Mrays/s from the
+ *                 wall time of enqueue + clFinish with the rays already on the device; Embree 3
+ *                 on the same rays with 2 pthreads (one per core), rtcIntersect1/4/8/16, the
+ *                 fastest is the reference; ratios ours/Embree
+ *   bench_sweep   (--sweep) work-group sizes, packet width 8, leaf sizes
  *
  * Scene: scenes/pool.json through wl_scene_load() when the loader and the file exist, else
  * the same geometry generated here (floor, four walls, a 256x256 wavy water grid at y = 1.5,
  * a 0.6 m light quad at y = 4: 130062 triangles). Primary rays: pinhole at (0, 4.2, 3)
- * looking at (0, 0, -0.6), vertical fov 45 degrees, one ray through each pixel centre.
- * Incoherent rays: one cosine-distributed bounce from each primary hit about the geometric
- * normal facing the incoming ray, origin offset as in Waechter & Binder (Ray Tracing Gems,
- * ch. 6); pixels whose primary ray escaped reuse the next hit pixel with fresh random numbers.
+ * looking at (0, 0, -0.6), vertical fov 45 degrees, one ray through each pixel centre, stored
+ * in 4x4 pixel tiles (--scanline: row order). Incoherent rays: one cosine-distributed bounce
+ * from each primary hit about the geometric normal facing the incoming ray, origin offset as in
+ * Waechter & Binder (Ray Tracing Gems, ch. 6); pixels whose primary ray escaped reuse the next
+ * hit pixel with fresh random numbers. Both tracers get the same arrays in the same order.
  *
- * Usage: wl_bench [--runs N] [--size WxH] [--wg N] [--sweep] [--no-embree]
- *   --sweep adds rows for work-group sizes and leaf sizes.
+ * Usage: wl_bench [--runs N] [--size WxH] [--wg N] [--wg-packet N] [--sweep] [--no-embree]
+ *                 [--scanline]
  */
 #define _POSIX_C_SOURCE 200809L
 #include <embree3/rtcore.h>
@@ -43,7 +47,8 @@ extern int wl_scene_load(const char *path, const char *const *sets, int nsets, w
 extern void wl_scene_free(wl_scene *s) __attribute__((weak));
 
 #define BENCH_MAX_ROWS 128
-#define BENCH_DEFAULT_WG 64
+#define BENCH_DEFAULT_WG 64        /* single-ray kernel: rays per work-group */
+#define BENCH_DEFAULT_WG_PACKET 8  /* packet kernel: packets per work-group */
 
 typedef struct {
   char name[64];
@@ -210,7 +215,16 @@ static void v3_cross(const float a[3], const float b[3], float c[3]) {
   c[2] = a[0] * b[1] - a[1] * b[0];
 }
 
-static void bench_rays_primary(wl_ray *rays, int w, int h) {
+/* tiles: 4x4 pixel tiles, tile rows left to right (edge tiles clipped), else scanlines. */
+static size_t pixel_slot(int x, int y, int w, int h, int tiles) {
+  if (!tiles) return (size_t)y * (size_t)w + (size_t)x;
+  int ty = y / 4, tx = x / 4, th = h - ty * 4 < 4 ? h - ty * 4 : 4;
+  size_t before = (size_t)ty * 4 * (size_t)w; /* pixels in full tile rows above */
+  int tw = w - tx * 4 < 4 ? w - tx * 4 : 4;
+  return before + (size_t)tx * 4 * (size_t)th + (size_t)(y % 4) * (size_t)tw + (size_t)(x % 4);
+}
+
+static void bench_rays_primary(wl_ray *rays, int w, int h, int tiles) {
   const float pos[3] = {0.0f, 4.2f, 3.0f}, look[3] = {0.0f, 0.0f, -0.6f}, up[3] = {0, 1, 0};
   float fw[3], fu[3], fv[3];
   for (int k = 0; k < 3; ++k) fw[k] = look[k] - pos[k];
@@ -226,7 +240,7 @@ static void bench_rays_primary(wl_ray *rays, int w, int h) {
       float d[3];
       for (int k = 0; k < 3; ++k) d[k] = fw[k] + sx * fu[k] + sy * fv[k];
       v3_norm(d);
-      wl_ray *r = &rays[(size_t)y * (size_t)w + (size_t)x];
+      wl_ray *r = &rays[pixel_slot(x, y, w, h, tiles)];
       for (int k = 0; k < 3; ++k) {
         r->org.s[k] = pos[k];
         r->dir.s[k] = d[k];
@@ -310,6 +324,8 @@ static void bench_rays_incoherent(const bench_mesh *m, const wl_ray *prim, const
 
 /* ---- BVH build ---- */
 
+/* ---- BVH build ---- */
+
 static int bench_build(const bench_mesh *m, int runs, const wl_bvh_params *params,
                        const char *name, wl_bvh *keep) {
   double ms[64];
@@ -326,77 +342,45 @@ static int bench_build(const bench_mesh *m, int runs, const wl_bvh_params *param
   if (keep)
     bench_row(name, med, "ms", "%zu tris, %zu nodes, %zu packets (%.0f%% lanes used), depth %d",
               m->num_tris, keep->num_nodes, keep->num_packets,
-              100.0 * (double)m->num_tris / (4.0 * (double)(keep->num_packets ? keep->num_packets : 1)),
+              100.0 * (double)m->num_tris /
+                  (4.0 * (double)(keep->num_packets ? keep->num_packets : 1)),
               keep->depth);
   else
     bench_row(name, med, "ms", NULL);
   return 0;
 }
 
-/* ---- our kernel ---- */
+/* ---- timed jobs: one trace of one ray set by one tracer ----
+ * bench_run_jobs() runs all jobs of a list in turn, --runs rounds after a warm-up round, so
+ * the machine's drift (a shared host) hits every job alike; each job keeps its median. */
 
 typedef struct {
+  char name[64];
+  size_t n; /* rays */
+  /* ours: kernel(nodes, packets, rays, hits, n) over n / rays_per_item items */
   wl_cl *cl;
-  cl_kernel k_closest;
-  cl_mem nodes_buf, packets_buf;
-  size_t nodes_bytes, packets_bytes;
-} bench_ours_ctx;
-
-static cl_int bench_ours_upload(bench_ours_ctx *o, const wl_bvh *b) {
-  cl_int err = CL_SUCCESS;
-  wl_cl_release(o->cl, &o->nodes_buf, o->nodes_bytes);
-  wl_cl_release(o->cl, &o->packets_buf, o->packets_bytes);
-  o->nodes_bytes = b->num_nodes * sizeof *b->nodes;
-  o->packets_bytes = b->num_packets * sizeof *b->packets;
-  CL_CHECK(wl_cl_buffer(o->cl, CL_MEM_READ_ONLY, o->nodes_bytes, b->nodes, &o->nodes_buf));
-  CL_CHECK(wl_cl_buffer(o->cl, CL_MEM_READ_ONLY, o->packets_bytes, b->packets, &o->packets_buf));
-  return CL_SUCCESS;
-fail:
-  return err;
-}
-
-/* Median Mrays/s of geom_closest over n rays; hits copied to `hits` when not NULL. */
-static cl_int bench_ours_trace(bench_ours_ctx *o, const wl_ray *rays, size_t n, size_t wg,
-                               int runs, wl_hit *hits, double *mrays) {
-  cl_int err = CL_SUCCESS;
-  cl_mem rays_buf = NULL, hits_buf = NULL;
-  double t[64];
-  if (runs > 64) runs = 64;
-  cl_uint nn = (cl_uint)n;
-  CL_CHECK(wl_cl_buffer(o->cl, CL_MEM_READ_ONLY, n * sizeof *rays, rays, &rays_buf));
-  CL_CHECK(wl_cl_buffer(o->cl, CL_MEM_WRITE_ONLY, n * sizeof(wl_hit), NULL, &hits_buf));
-  CL_CHECK(wl_cl_args(o->k_closest, 5, WL_ARG(o->nodes_buf), WL_ARG(o->packets_buf),
-                      WL_ARG(rays_buf), WL_ARG(hits_buf), WL_ARG(nn)));
-  for (int i = 0; i <= runs; ++i) {
-    CL_CHECK(clFinish(o->cl->queue));
-    double t0 = wl_now();
-    CL_CHECK(wl_cl_run1d(o->cl, o->k_closest, n, wg));
-    CL_CHECK(clFinish(o->cl->queue));
-    if (i) t[i - 1] = wl_now() - t0;
-  }
-  *mrays = (double)n / median(t, runs) * 1e-6;
-  if (hits)
-    CL_CHECK(clEnqueueReadBuffer(o->cl->queue, hits_buf, CL_TRUE, 0, n * sizeof(wl_hit), hits, 0,
-                                 NULL, NULL));
-fail:
-  wl_cl_release(o->cl, &rays_buf, n * sizeof *rays);
-  wl_cl_release(o->cl, &hits_buf, n * sizeof(wl_hit));
-  return err;
-}
-
-/* ---- Embree ---- */
+  cl_kernel kernel;
+  size_t rays_per_item, wg;
+  cl_mem nodes_buf, packets_buf, rays_buf, hits_buf;
+  /* Embree: width 1, 4, 8 or 16 rays per call */
+  RTCScene scene;
+  const wl_ray *rays;
+  int width, coherent;
+  double t[64], mrays;
+} bench_job;
 
 typedef struct {
   RTCScene scene;
   const wl_ray *rays;
   wl_hit *hits;
   size_t n;
-  int width; /* 1, 4, 8, 16 */
+  int width;
   int coherent;
   atomic_size_t next;
-} embree_job;
+} embree_work;
 
 #define EMBREE_CHUNK 256
+#define EMBREE_THREADS 2
 
 static void embree_fill_hit(wl_hit *h, float tfar, unsigned geom, unsigned prim, float u,
                             float v) {
@@ -407,8 +391,34 @@ static void embree_fill_hit(wl_hit *h, float tfar, unsigned geom, unsigned prim,
   h->prim = hit ? (wl_i32)prim : -1;
 }
 
+/* Fills lanes [0, cnt) of the ray arrays of an RTCRayHitN (any N: same member order). */
+#define EMBREE_FILL(rh, w, rays, i0, cnt, valid)                                          \
+  for (int l = 0; l < (w); ++l) {                                                         \
+    const wl_ray *r_ = &(rays)[(i0) + (size_t)(l < (cnt) ? l : 0)];                      \
+    (valid)[l] = l < (cnt) ? -1 : 0;                                                      \
+    (rh).ray.org_x[l] = r_->org.s[0];                                                     \
+    (rh).ray.org_y[l] = r_->org.s[1];                                                     \
+    (rh).ray.org_z[l] = r_->org.s[2];                                                     \
+    (rh).ray.tnear[l] = 0.0f;                                                             \
+    (rh).ray.dir_x[l] = r_->dir.s[0];                                                     \
+    (rh).ray.dir_y[l] = r_->dir.s[1];                                                     \
+    (rh).ray.dir_z[l] = r_->dir.s[2];                                                     \
+    (rh).ray.time[l] = 0.0f;                                                              \
+    (rh).ray.tfar[l] = r_->dir.s[3];                                                      \
+    (rh).ray.mask[l] = 0xffffffffu;                                                       \
+    (rh).ray.id[l] = 0;                                                                   \
+    (rh).ray.flags[l] = 0;                                                                \
+    (rh).hit.geomID[l] = RTC_INVALID_GEOMETRY_ID;                                         \
+    (rh).hit.instID[0][l] = RTC_INVALID_GEOMETRY_ID;                                      \
+  }
+#define EMBREE_STORE(rh, hits, i0, cnt)                                                   \
+  if (hits)                                                                               \
+    for (int l = 0; l < (cnt); ++l)                                                       \
+  embree_fill_hit(&(hits)[(i0) + (size_t)l], (rh).ray.tfar[l], (rh).hit.geomID[l],        \
+                  (rh).hit.primID[l], (rh).hit.u[l], (rh).hit.v[l])
+
 static void *embree_worker(void *arg) {
-  embree_job *j = arg;
+  embree_work *j = arg;
   struct RTCIntersectContext ctx;
   rtcInitIntersectContext(&ctx);
   ctx.flags = j->coherent ? RTC_INTERSECT_CONTEXT_FLAG_COHERENT
@@ -417,10 +427,12 @@ static void *embree_worker(void *arg) {
     size_t b = atomic_fetch_add(&j->next, EMBREE_CHUNK);
     if (b >= j->n) break;
     size_t e = b + EMBREE_CHUNK < j->n ? b + EMBREE_CHUNK : j->n;
-    if (j->width == 1) {
-      for (size_t i = b; i < e; ++i) {
+    for (size_t i0 = b; i0 < e; i0 += (size_t)j->width) {
+      int cnt = (int)(e - i0 < (size_t)j->width ? e - i0 : (size_t)j->width);
+      int valid[16];
+      if (j->width == 1) {
         struct RTCRayHit rh;
-        const wl_ray *r = &j->rays[i];
+        const wl_ray *r = &j->rays[i0];
         rh.ray.org_x = r->org.s[0];
         rh.ray.org_y = r->org.s[1];
         rh.ray.org_z = r->org.s[2];
@@ -437,117 +449,101 @@ static void *embree_worker(void *arg) {
         rh.hit.instID[0] = RTC_INVALID_GEOMETRY_ID;
         rtcIntersect1(j->scene, &ctx, &rh);
         if (j->hits)
-          embree_fill_hit(&j->hits[i], rh.ray.tfar, rh.hit.geomID, rh.hit.primID, rh.hit.u,
+          embree_fill_hit(&j->hits[i0], rh.ray.tfar, rh.hit.geomID, rh.hit.primID, rh.hit.u,
                           rh.hit.v);
-      }
-      continue;
-    }
-    const int w = j->width;
-    for (size_t i0 = b; i0 < e; i0 += (size_t)w) {
-      struct RTCRayHit16 rh; /* also used for 4 and 8: the SoA arrays are long enough */
-      int valid[16];
-      int cnt = (int)(e - i0 < (size_t)w ? e - i0 : (size_t)w);
-      for (int l = 0; l < w; ++l) {
-        const wl_ray *r = &j->rays[i0 + (size_t)(l < cnt ? l : 0)];
-        valid[l] = l < cnt ? -1 : 0;
-        rh.ray.org_x[l] = r->org.s[0];
-        rh.ray.org_y[l] = r->org.s[1];
-        rh.ray.org_z[l] = r->org.s[2];
-        rh.ray.tnear[l] = 0.0f;
-        rh.ray.dir_x[l] = r->dir.s[0];
-        rh.ray.dir_y[l] = r->dir.s[1];
-        rh.ray.dir_z[l] = r->dir.s[2];
-        rh.ray.time[l] = 0.0f;
-        rh.ray.tfar[l] = r->dir.s[3];
-        rh.ray.mask[l] = 0xffffffffu;
-        rh.ray.id[l] = 0;
-        rh.ray.flags[l] = 0;
-        rh.hit.geomID[l] = RTC_INVALID_GEOMETRY_ID;
-        rh.hit.instID[0][l] = RTC_INVALID_GEOMETRY_ID;
-      }
-      /* RTCRayHit4/8 have the same member order with shorter arrays: repack by width */
-      if (w == 16) {
-        rtcIntersect16(valid, j->scene, &ctx, &rh);
-        if (j->hits)
-          for (int l = 0; l < cnt; ++l)
-            embree_fill_hit(&j->hits[i0 + (size_t)l], rh.ray.tfar[l], rh.hit.geomID[l],
-                            rh.hit.primID[l], rh.hit.u[l], rh.hit.v[l]);
-      } else if (w == 8) {
-        struct RTCRayHit8 r8;
-        for (int l = 0; l < 8; ++l) {
-          r8.ray.org_x[l] = rh.ray.org_x[l];
-          r8.ray.org_y[l] = rh.ray.org_y[l];
-          r8.ray.org_z[l] = rh.ray.org_z[l];
-          r8.ray.tnear[l] = 0.0f;
-          r8.ray.dir_x[l] = rh.ray.dir_x[l];
-          r8.ray.dir_y[l] = rh.ray.dir_y[l];
-          r8.ray.dir_z[l] = rh.ray.dir_z[l];
-          r8.ray.time[l] = 0.0f;
-          r8.ray.tfar[l] = rh.ray.tfar[l];
-          r8.ray.mask[l] = 0xffffffffu;
-          r8.ray.id[l] = 0;
-          r8.ray.flags[l] = 0;
-          r8.hit.geomID[l] = RTC_INVALID_GEOMETRY_ID;
-          r8.hit.instID[0][l] = RTC_INVALID_GEOMETRY_ID;
-        }
-        rtcIntersect8(valid, j->scene, &ctx, &r8);
-        if (j->hits)
-          for (int l = 0; l < cnt; ++l)
-            embree_fill_hit(&j->hits[i0 + (size_t)l], r8.ray.tfar[l], r8.hit.geomID[l],
-                            r8.hit.primID[l], r8.hit.u[l], r8.hit.v[l]);
+      } else if (j->width == 4) {
+        struct RTCRayHit4 rh;
+        EMBREE_FILL(rh, 4, j->rays, i0, cnt, valid);
+        rtcIntersect4(valid, j->scene, &ctx, &rh);
+        EMBREE_STORE(rh, j->hits, i0, cnt);
+      } else if (j->width == 8) {
+        struct RTCRayHit8 rh;
+        EMBREE_FILL(rh, 8, j->rays, i0, cnt, valid);
+        rtcIntersect8(valid, j->scene, &ctx, &rh);
+        EMBREE_STORE(rh, j->hits, i0, cnt);
       } else {
-        struct RTCRayHit4 r4;
-        for (int l = 0; l < 4; ++l) {
-          r4.ray.org_x[l] = rh.ray.org_x[l];
-          r4.ray.org_y[l] = rh.ray.org_y[l];
-          r4.ray.org_z[l] = rh.ray.org_z[l];
-          r4.ray.tnear[l] = 0.0f;
-          r4.ray.dir_x[l] = rh.ray.dir_x[l];
-          r4.ray.dir_y[l] = rh.ray.dir_y[l];
-          r4.ray.dir_z[l] = rh.ray.dir_z[l];
-          r4.ray.time[l] = 0.0f;
-          r4.ray.tfar[l] = rh.ray.tfar[l];
-          r4.ray.mask[l] = 0xffffffffu;
-          r4.ray.id[l] = 0;
-          r4.ray.flags[l] = 0;
-          r4.hit.geomID[l] = RTC_INVALID_GEOMETRY_ID;
-          r4.hit.instID[0][l] = RTC_INVALID_GEOMETRY_ID;
-        }
-        rtcIntersect4(valid, j->scene, &ctx, &r4);
-        if (j->hits)
-          for (int l = 0; l < cnt; ++l)
-            embree_fill_hit(&j->hits[i0 + (size_t)l], r4.ray.tfar[l], r4.hit.geomID[l],
-                            r4.hit.primID[l], r4.hit.u[l], r4.hit.v[l]);
+        struct RTCRayHit16 rh;
+        EMBREE_FILL(rh, 16, j->rays, i0, cnt, valid);
+        rtcIntersect16(valid, j->scene, &ctx, &rh);
+        EMBREE_STORE(rh, j->hits, i0, cnt);
       }
     }
   }
   return NULL;
 }
 
-/* Median Mrays/s of Embree over n rays with `threads` pthreads and packet width w. */
-static int bench_embree_trace(RTCScene scene, const wl_ray *rays, size_t n, int w, int coherent,
-                              int threads, int runs, wl_hit *hits, double *mrays) {
-  double t[64];
-  if (runs > 64) runs = 64;
-  if (threads > 16) threads = 16;
-  for (int i = 0; i <= runs; ++i) {
-    embree_job job;
-    job.scene = scene;
-    job.rays = rays;
-    job.hits = i == runs ? hits : NULL;
-    job.n = n;
-    job.width = w;
-    job.coherent = coherent;
-    atomic_init(&job.next, 0);
-    pthread_t th[16];
+/* One run of a job; hits copied out when not NULL. Returns 0 and the wall seconds. */
+static cl_int bench_job_run(bench_job *j, wl_hit *hits, double *sec) {
+  cl_int err = CL_SUCCESS;
+  if (j->scene) {
+    embree_work w;
+    w.scene = j->scene;
+    w.rays = j->rays;
+    w.hits = hits;
+    w.n = j->n;
+    w.width = j->width;
+    w.coherent = j->coherent;
+    atomic_init(&w.next, 0);
+    pthread_t th[EMBREE_THREADS];
     double t0 = wl_now();
-    for (int k = 0; k < threads; ++k)
-      if (pthread_create(&th[k], NULL, embree_worker, &job)) return WL_ERR_INTERNAL;
-    for (int k = 0; k < threads; ++k) pthread_join(th[k], NULL);
-    if (i) t[i - 1] = wl_now() - t0;
+    for (int k = 0; k < EMBREE_THREADS; ++k)
+      if (pthread_create(&th[k], NULL, embree_worker, &w)) return WL_ERR_INTERNAL;
+    for (int k = 0; k < EMBREE_THREADS; ++k) pthread_join(th[k], NULL);
+    *sec = wl_now() - t0;
+    return 0;
   }
-  *mrays = (double)n / median(t, runs) * 1e-6;
-  return 0;
+  cl_uint nn = (cl_uint)j->n;
+  CL_CHECK(wl_cl_args(j->kernel, 5, WL_ARG(j->nodes_buf), WL_ARG(j->packets_buf),
+                      WL_ARG(j->rays_buf), WL_ARG(j->hits_buf), WL_ARG(nn)));
+  CL_CHECK(clFinish(j->cl->queue));
+  double t0 = wl_now();
+  CL_CHECK(wl_cl_run1d(j->cl, j->kernel, (j->n + j->rays_per_item - 1) / j->rays_per_item, j->wg));
+  CL_CHECK(clFinish(j->cl->queue));
+  *sec = wl_now() - t0;
+  if (hits)
+    CL_CHECK(clEnqueueReadBuffer(j->cl->queue, j->hits_buf, CL_TRUE, 0, j->n * sizeof(wl_hit),
+                                 hits, 0, NULL, NULL));
+  return CL_SUCCESS;
+fail:
+  return err;
+}
+
+static cl_int bench_run_jobs(bench_job *jobs, int nj, int runs) {
+  cl_int err = CL_SUCCESS;
+  double s;
+  for (int k = 0; k < nj; ++k)
+    if ((err = bench_job_run(&jobs[k], NULL, &s))) return err;
+  for (int r = 0; r < runs; ++r)
+    for (int k = 0; k < nj; ++k)
+      if ((err = bench_job_run(&jobs[k], NULL, &jobs[k].t[r]))) return err;
+  for (int k = 0; k < nj; ++k) jobs[k].mrays = (double)jobs[k].n / median(jobs[k].t, runs) * 1e-6;
+  return CL_SUCCESS;
+}
+
+static void job_ours(bench_job *j, const char *name, wl_cl *cl, cl_kernel k, size_t rpi,
+                     size_t wg, cl_mem nodes, cl_mem packets, cl_mem rays, cl_mem hits, size_t n) {
+  memset(j, 0, sizeof *j);
+  snprintf(j->name, sizeof j->name, "%s", name);
+  j->cl = cl;
+  j->kernel = k;
+  j->rays_per_item = rpi;
+  j->wg = wg;
+  j->nodes_buf = nodes;
+  j->packets_buf = packets;
+  j->rays_buf = rays;
+  j->hits_buf = hits;
+  j->n = n;
+}
+
+static void job_embree(bench_job *j, const char *name, RTCScene sc, const wl_ray *rays, size_t n,
+                       int width, int coherent) {
+  memset(j, 0, sizeof *j);
+  snprintf(j->name, sizeof j->name, "%s", name);
+  j->scene = sc;
+  j->rays = rays;
+  j->n = n;
+  j->width = width;
+  j->coherent = coherent;
 }
 
 static RTCScene embree_scene(RTCDevice dev, const bench_mesh *m, enum RTCBuildQuality q,
@@ -569,42 +565,239 @@ static RTCScene embree_scene(RTCDevice dev, const bench_mesh *m, enum RTCBuildQu
   return sc;
 }
 
-/* Hit/miss disagreements and relative t differences of two hit arrays. */
+/* Disagreements of two hit arrays: hit/miss, t beyond 1e-4 relative, t not bitwise equal. */
 static void compare_hits(const wl_hit *a, const wl_hit *b, size_t n, size_t *hitmiss,
-                         size_t *tdiff) {
-  *hitmiss = *tdiff = 0;
+                         size_t *tdiff, size_t *tbits) {
+  *hitmiss = *tdiff = *tbits = 0;
   for (size_t i = 0; i < n; ++i) {
     if ((a[i].prim < 0) != (b[i].prim < 0)) ++*hitmiss;
-    else if (a[i].prim >= 0 && fabsf(a[i].t - b[i].t) > 1e-4f * fabsf(b[i].t)) ++*tdiff;
+    else if (a[i].prim >= 0) {
+      if (fabsf(a[i].t - b[i].t) > 1e-4f * fabsf(b[i].t)) ++*tdiff;
+      if (memcmp(&a[i].t, &b[i].t, sizeof a[i].t)) ++*tbits;
+    }
   }
+}
+
+/* ---- the ray tracing table ---- */
+
+typedef struct {
+  int runs, width, height, sweep, embree, scanline;
+  size_t wg, wg_packet;
+} bench_opts;
+
+typedef struct {
+  wl_cl *cl;
+  cl_kernel k_single, k_packet, k_packet8;
+  cl_mem nodes_buf, packets_buf, rays_buf[2], hits_buf;
+  size_t nodes_bytes, packets_bytes, n;
+} bench_dev;
+
+static cl_int bench_dev_upload_bvh(bench_dev *d, const wl_bvh *b) {
+  cl_int err = CL_SUCCESS;
+  wl_cl_release(d->cl, &d->nodes_buf, d->nodes_bytes);
+  wl_cl_release(d->cl, &d->packets_buf, d->packets_bytes);
+  d->nodes_bytes = b->num_nodes * sizeof *b->nodes;
+  d->packets_bytes = b->num_packets * sizeof *b->packets;
+  CL_CHECK(wl_cl_buffer(d->cl, CL_MEM_READ_ONLY, d->nodes_bytes, b->nodes, &d->nodes_buf));
+  CL_CHECK(wl_cl_buffer(d->cl, CL_MEM_READ_ONLY, d->packets_bytes, b->packets, &d->packets_buf));
+  return CL_SUCCESS;
+fail:
+  return err;
+}
+
+static void bench_dev_free(bench_dev *d) {
+  if (!d->cl) return;
+  wl_cl_release(d->cl, &d->nodes_buf, d->nodes_bytes);
+  wl_cl_release(d->cl, &d->packets_buf, d->packets_bytes);
+  for (int k = 0; k < 2; ++k) wl_cl_release(d->cl, &d->rays_buf[k], d->n * sizeof(wl_ray));
+  wl_cl_release(d->cl, &d->hits_buf, d->n * sizeof(wl_hit));
+  if (d->k_single) clReleaseKernel(d->k_single);
+  if (d->k_packet) clReleaseKernel(d->k_packet);
+  if (d->k_packet8) clReleaseKernel(d->k_packet8);
+  wl_cl_destroy(d->cl);
+  memset(d, 0, sizeof *d);
+}
+
+static cl_int bench_dev_open(bench_dev *d, const wl_bvh *b, size_t n) {
+  cl_int err = CL_SUCCESS;
+  cl_program p, p8;
+  memset(d, 0, sizeof *d);
+  CL_CHECK(wl_cl_create(-1, NULL, &d->cl));
+  CL_CHECK(wl_cl_program(d->cl, "geom_test.cl", "", &p));
+  CL_CHECK(wl_cl_kernel(d->cl, p, "geom_closest", &d->k_single));
+  CL_CHECK(wl_cl_kernel(d->cl, p, "geom_closest_packet", &d->k_packet));
+  CL_CHECK(wl_cl_program(d->cl, "geom_test.cl", "-DBVH_PACKET_WIDTH=8", &p8));
+  CL_CHECK(wl_cl_kernel(d->cl, p8, "geom_closest_packet", &d->k_packet8));
+  CL_CHECK(bench_dev_upload_bvh(d, b));
+  d->n = n;
+  for (int k = 0; k < 2; ++k)
+    CL_CHECK(wl_cl_buffer(d->cl, CL_MEM_READ_ONLY, n * sizeof(wl_ray), NULL, &d->rays_buf[k]));
+  CL_CHECK(wl_cl_buffer(d->cl, CL_MEM_READ_WRITE, n * sizeof(wl_hit), NULL, &d->hits_buf));
+  return CL_SUCCESS;
+fail:
+  return err;
+}
+
+static cl_int bench_dev_rays(bench_dev *d, int set, const wl_ray *rays) {
+  cl_int err = CL_SUCCESS;
+  CL_CHECK(clEnqueueWriteBuffer(d->cl->queue, d->rays_buf[set], CL_TRUE, 0,
+                                d->n * sizeof(wl_ray), rays, 0, NULL, NULL));
+  return CL_SUCCESS;
+fail:
+  return err;
+}
+
+static const char *const set_name[2] = {"primary", "incoherent"};
+
+/* Our single-ray and packet kernels and Embree 1/4/8/16 on both ray sets, interleaved. */
+static cl_int bench_trace(const bench_opts *o, bench_dev *d, RTCScene sc, const wl_ray *rays[2],
+                          wl_hit *hits, wl_hit *hits_ref) {
+  cl_int err = CL_SUCCESS;
+  enum { NJ = 2 * 2 + 2 * 4 };
+  bench_job jobs[NJ];
+  int nj = 0;
+  char name[64];
+  for (int s = 0; s < 2; ++s) {
+    snprintf(name, sizeof name, "ours single-ray %s", set_name[s]);
+    job_ours(&jobs[nj++], name, d->cl, d->k_single, 1, o->wg, d->nodes_buf, d->packets_buf,
+             d->rays_buf[s], d->hits_buf, d->n);
+    snprintf(name, sizeof name, "ours packet16 %s", set_name[s]);
+    job_ours(&jobs[nj++], name, d->cl, d->k_packet, 16, o->wg_packet, d->nodes_buf,
+             d->packets_buf, d->rays_buf[s], d->hits_buf, d->n);
+  }
+  static const int widths[4] = {1, 4, 8, 16};
+  if (sc)
+    for (int s = 0; s < 2; ++s)
+      for (int k = 0; k < 4; ++k) {
+        snprintf(name, sizeof name, "embree rtcIntersect%d %s", widths[k], set_name[s]);
+        job_embree(&jobs[nj++], name, sc, rays[s], d->n, widths[k], s == 0);
+      }
+  CL_CHECK(bench_run_jobs(jobs, nj, o->runs));
+  for (int s = 0; s < 2; ++s) {
+    bench_job *js = &jobs[2 * s], *jp = &jobs[2 * s + 1];
+    size_t hm, td, tb, nhit = 0;
+    CL_CHECK(bench_job_run(js, hits, &(double){0}));
+    CL_CHECK(bench_job_run(jp, hits_ref, &(double){0}));
+    for (size_t i = 0; i < d->n; ++i) nhit += hits[i].prim >= 0;
+    compare_hits(hits_ref, hits, d->n, &hm, &td, &tb);
+    bench_row(js->name, js->mrays, "Mrays/s", "geom_closest, wg %zu, %zu rays, %.1f%% hit",
+              js->wg, d->n, 100.0 * (double)nhit / (double)d->n);
+    bench_row(jp->name, jp->mrays, "Mrays/s", "geom_closest_packet, wg %zu; vs single-ray: %zu "
+              "hit/miss, %zu t not bitwise", jp->wg, hm, tb);
+    if (!sc) continue;
+    bench_job *best = NULL;
+    for (int k = 0; k < 4; ++k) {
+      bench_job *je = &jobs[4 + 4 * s + k];
+      if (o->sweep) bench_row(je->name, je->mrays, "Mrays/s", NULL);
+      if (!best || je->mrays > best->mrays) best = je;
+    }
+    CL_CHECK(bench_job_run(best, hits_ref, &(double){0}));
+    compare_hits(hits, hits_ref, d->n, &hm, &td, &tb);
+    snprintf(name, sizeof name, "embree %s (best)", set_name[s]);
+    bench_row(name, best->mrays, "Mrays/s", "rtcIntersect%d, %d pthreads; vs ours: %zu "
+              "hit/miss, %zu t differ > 1e-4", best->width, EMBREE_THREADS, hm, td);
+    double ours = js->mrays > jp->mrays ? js->mrays : jp->mrays;
+    snprintf(name, sizeof name, "ratio ours/embree %s", set_name[s]);
+    bench_row(name, ours / best->mrays, "x", "best of ours (%s) / best of Embree",
+              js->mrays > jp->mrays ? "single-ray" : "packet16");
+    snprintf(name, sizeof name, "ratio single-ray/embree %s", set_name[s]);
+    bench_row(name, js->mrays / best->mrays, "x", NULL);
+  }
+  return CL_SUCCESS;
+fail:
+  return err;
+}
+
+/* Work-group sizes, packet width 8 and leaf sizes (--sweep). */
+static cl_int bench_sweep(const bench_opts *o, bench_dev *d, const bench_mesh *m) {
+  cl_int err = CL_SUCCESS;
+  static const size_t wgs[] = {1, 2, 4, 8, 16, 32, 64, 128};
+  enum { NWG = sizeof wgs / sizeof wgs[0] };
+  bench_job jobs[2 * 3 * NWG];
+  int nj = 0;
+  char name[64];
+  for (int s = 0; s < 2; ++s)
+    for (size_t k = 0; k < NWG; ++k) {
+      if (wgs[k] >= 8) {
+        snprintf(name, sizeof name, "sweep single wg %zu %s", wgs[k], set_name[s]);
+        job_ours(&jobs[nj++], name, d->cl, d->k_single, 1, wgs[k], d->nodes_buf,
+                 d->packets_buf, d->rays_buf[s], d->hits_buf, d->n);
+      }
+      if (wgs[k] <= 32) {
+        snprintf(name, sizeof name, "sweep packet16 wg %zu %s", wgs[k], set_name[s]);
+        job_ours(&jobs[nj++], name, d->cl, d->k_packet, 16, wgs[k], d->nodes_buf,
+                 d->packets_buf, d->rays_buf[s], d->hits_buf, d->n);
+        snprintf(name, sizeof name, "sweep packet8 wg %zu %s", wgs[k], set_name[s]);
+        job_ours(&jobs[nj++], name, d->cl, d->k_packet8, 8, wgs[k], d->nodes_buf,
+                 d->packets_buf, d->rays_buf[s], d->hits_buf, d->n);
+      }
+    }
+  CL_CHECK(bench_run_jobs(jobs, nj, o->runs));
+  for (int k = 0; k < nj; ++k) bench_row(jobs[k].name, jobs[k].mrays, "Mrays/s", NULL);
+
+  static const int leaves[] = {4, 8, 16};
+  enum { NL = sizeof leaves / sizeof leaves[0] };
+  wl_bvh trees[NL];
+  cl_mem bufs[NL][2];
+  memset(trees, 0, sizeof trees);
+  memset(bufs, 0, sizeof bufs);
+  nj = 0;
+  for (int k = 0; k < NL; ++k) {
+    wl_bvh_params bp = {0};
+    bp.max_leaf = leaves[k];
+    snprintf(name, sizeof name, "sweep leaf %d build", leaves[k]);
+    if ((err = bench_build(m, o->runs, &bp, name, &trees[k]))) goto fail;
+    CL_CHECK(wl_cl_buffer(d->cl, CL_MEM_READ_ONLY, trees[k].num_nodes * sizeof(wl_bvh4_node),
+                          trees[k].nodes, &bufs[k][0]));
+    CL_CHECK(wl_cl_buffer(d->cl, CL_MEM_READ_ONLY, trees[k].num_packets * sizeof(wl_tri4),
+                          trees[k].packets, &bufs[k][1]));
+    for (int s = 0; s < 2; ++s) {
+      snprintf(name, sizeof name, "sweep leaf %d single %s", leaves[k], set_name[s]);
+      job_ours(&jobs[nj++], name, d->cl, d->k_single, 1, o->wg, bufs[k][0], bufs[k][1],
+               d->rays_buf[s], d->hits_buf, d->n);
+      snprintf(name, sizeof name, "sweep leaf %d packet16 %s", leaves[k], set_name[s]);
+      job_ours(&jobs[nj++], name, d->cl, d->k_packet, 16, o->wg_packet, bufs[k][0], bufs[k][1],
+               d->rays_buf[s], d->hits_buf, d->n);
+    }
+  }
+  CL_CHECK(bench_run_jobs(jobs, nj, o->runs));
+  for (int k = 0; k < nj; ++k) bench_row(jobs[k].name, jobs[k].mrays, "Mrays/s", NULL);
+fail:
+  for (int k = 0; k < NL; ++k) {
+    wl_cl_release(d->cl, &bufs[k][0], trees[k].num_nodes * sizeof(wl_bvh4_node));
+    wl_cl_release(d->cl, &bufs[k][1], trees[k].num_packets * sizeof(wl_tri4));
+    wl_bvh_free(&trees[k]);
+  }
+  return err;
 }
 
 /* ---- main ---- */
 
-typedef struct {
-  int runs, width, height, sweep, embree;
-  size_t wg;
-} bench_opts;
-
 static int parse_args(int argc, char **argv, bench_opts *o) {
+  memset(o, 0, sizeof *o);
   o->runs = 5;
   o->width = o->height = 500;
-  o->sweep = 0;
   o->embree = 1;
   o->wg = BENCH_DEFAULT_WG;
+  o->wg_packet = BENCH_DEFAULT_WG_PACKET;
   for (int i = 1; i < argc; ++i) {
     if (!strcmp(argv[i], "--runs") && i + 1 < argc) o->runs = atoi(argv[++i]);
     else if (!strcmp(argv[i], "--size") && i + 1 < argc) {
       if (sscanf(argv[++i], "%dx%d", &o->width, &o->height) != 2) return WL_ERR_ARGS;
     } else if (!strcmp(argv[i], "--wg") && i + 1 < argc) o->wg = (size_t)atoi(argv[++i]);
+    else if (!strcmp(argv[i], "--wg-packet") && i + 1 < argc)
+      o->wg_packet = (size_t)atoi(argv[++i]);
     else if (!strcmp(argv[i], "--sweep")) o->sweep = 1;
     else if (!strcmp(argv[i], "--no-embree")) o->embree = 0;
+    else if (!strcmp(argv[i], "--scanline")) o->scanline = 1;
     else {
-      fprintf(stderr, "usage: wl_bench [--runs N] [--size WxH] [--wg N] [--sweep] [--no-embree]\n");
+      fprintf(stderr, "usage: wl_bench [--runs N] [--size WxH] [--wg N] [--wg-packet N] "
+                      "[--sweep] [--no-embree] [--scanline]\n");
       return WL_ERR_ARGS;
     }
   }
-  if (o->runs < 1 || o->runs > 63 || o->width < 1 || o->height < 1 || o->wg < 1)
+  if (o->runs < 1 || o->runs > 63 || o->width < 1 || o->height < 1 || o->wg < 1 ||
+      o->wg_packet < 1)
     return WL_ERR_ARGS;
   return 0;
 }
@@ -615,128 +808,66 @@ int main(int argc, char **argv) {
   int rc = 1;
   cl_int err = CL_SUCCESS;
   bench_mesh mesh;
-  memset(&mesh, 0, sizeof mesh);
+  bench_dev dev;
   wl_bvh bvh;
+  RTCDevice rtc = NULL;
+  RTCScene sc = NULL;
+  memset(&mesh, 0, sizeof mesh);
+  memset(&dev, 0, sizeof dev);
   memset(&bvh, 0, sizeof bvh);
-  bench_ours_ctx ours;
-  memset(&ours, 0, sizeof ours);
   size_t n = (size_t)opt.width * (size_t)opt.height;
   wl_ray *prim = malloc(n * sizeof *prim), *inco = malloc(n * sizeof *inco);
   wl_hit *hits = malloc(n * sizeof *hits), *hits_ref = malloc(n * sizeof *hits_ref);
-  RTCDevice dev = NULL;
   if (!prim || !inco || !hits || !hits_ref) goto fail;
   if (bench_load_pool(&mesh)) goto fail;
-  fprintf(stderr, "wl_bench: scene %s: %zu triangles; %dx%d rays, median of %d runs\n",
-          mesh.source, mesh.num_tris, opt.width, opt.height, opt.runs);
+  fprintf(stderr, "wl_bench: scene %s: %zu triangles; %dx%d rays (%s order), median of %d "
+                  "interleaved runs\n", mesh.source, mesh.num_tris, opt.width, opt.height,
+          opt.scanline ? "scanline" : "4x4 tile", opt.runs);
 
   if (bench_build(&mesh, opt.runs, NULL, "bvh build (pool)", &bvh)) goto fail;
+  CL_CHECK(bench_dev_open(&dev, &bvh, n));
+  fprintf(stderr, "wl_bench: device %s\n", dev.cl->device_name);
 
-  CL_CHECK(wl_cl_create(-1, NULL, &ours.cl));
+  bench_rays_primary(prim, opt.width, opt.height, !opt.scanline);
+  CL_CHECK(bench_dev_rays(&dev, 0, prim));
   {
-    cl_program p;
-    CL_CHECK(wl_cl_program(ours.cl, "geom_test.cl", "", &p));
-    CL_CHECK(wl_cl_kernel(ours.cl, p, "geom_closest", &ours.k_closest));
+    bench_job j;
+    double s;
+    job_ours(&j, "", dev.cl, dev.k_single, 1, opt.wg, dev.nodes_buf, dev.packets_buf,
+             dev.rays_buf[0], dev.hits_buf, n);
+    CL_CHECK(bench_job_run(&j, hits, &s));
   }
-  CL_CHECK(bench_ours_upload(&ours, &bvh));
-  fprintf(stderr, "wl_bench: device %s\n", ours.cl->device_name);
-
-  bench_rays_primary(prim, opt.width, opt.height);
-  double ours_p = 0, ours_i = 0;
-  CL_CHECK(bench_ours_trace(&ours, prim, n, opt.wg, opt.runs, hits, &ours_p));
-  size_t nhit = 0;
-  for (size_t i = 0; i < n; ++i) nhit += hits[i].prim >= 0;
   bench_rays_incoherent(&mesh, prim, hits, n, inco);
-  bench_row("ours primary", ours_p, "Mrays/s", "geom_closest, wg %zu, %zu rays, %.1f%% hit",
-            opt.wg, n, 100.0 * (double)nhit / (double)n);
-  CL_CHECK(bench_ours_trace(&ours, inco, n, opt.wg, opt.runs, hits, &ours_i));
-  nhit = 0;
-  for (size_t i = 0; i < n; ++i) nhit += hits[i].prim >= 0;
-  bench_row("ours incoherent", ours_i, "Mrays/s", "geom_closest, wg %zu, %zu rays, %.1f%% hit",
-            opt.wg, n, 100.0 * (double)nhit / (double)n);
-
-  if (opt.sweep) {
-    static const size_t wgs[] = {8, 16, 32, 64, 128, 256};
-    for (size_t k = 0; k < sizeof wgs / sizeof wgs[0]; ++k) {
-      double mp, mi;
-      char name[64];
-      CL_CHECK(bench_ours_trace(&ours, prim, n, wgs[k], opt.runs, NULL, &mp));
-      CL_CHECK(bench_ours_trace(&ours, inco, n, wgs[k], opt.runs, NULL, &mi));
-      snprintf(name, sizeof name, "sweep wg %zu primary", wgs[k]);
-      bench_row(name, mp, "Mrays/s", NULL);
-      snprintf(name, sizeof name, "sweep wg %zu incoherent", wgs[k]);
-      bench_row(name, mi, "Mrays/s", NULL);
-    }
-    static const int leaves[] = {4, 8, 12, 16};
-    for (size_t k = 0; k < sizeof leaves / sizeof leaves[0]; ++k) {
-      wl_bvh_params bp = {0};
-      wl_bvh b2;
-      bp.max_leaf = leaves[k];
-      char name[64];
-      snprintf(name, sizeof name, "sweep leaf %d build", leaves[k]);
-      if (bench_build(&mesh, opt.runs, &bp, name, &b2)) goto fail;
-      CL_CHECK(bench_ours_upload(&ours, &b2));
-      double mp, mi;
-      CL_CHECK(bench_ours_trace(&ours, prim, n, opt.wg, opt.runs, NULL, &mp));
-      CL_CHECK(bench_ours_trace(&ours, inco, n, opt.wg, opt.runs, NULL, &mi));
-      snprintf(name, sizeof name, "sweep leaf %d primary", leaves[k]);
-      bench_row(name, mp, "Mrays/s", NULL);
-      snprintf(name, sizeof name, "sweep leaf %d incoherent", leaves[k]);
-      bench_row(name, mi, "Mrays/s", NULL);
-      wl_bvh_free(&b2);
-    }
-    CL_CHECK(bench_ours_upload(&ours, &bvh));
-  }
+  CL_CHECK(bench_dev_rays(&dev, 1, inco));
 
   if (opt.embree) {
-    dev = rtcNewDevice("threads=2");
-    if (!dev) goto fail;
     double ems;
-    RTCScene sc = embree_scene(dev, &mesh, RTC_BUILD_QUALITY_MEDIUM, &ems);
+    rtc = rtcNewDevice("threads=2");
+    if (!rtc) goto fail;
+    sc = embree_scene(rtc, &mesh, RTC_BUILD_QUALITY_MEDIUM, &ems);
     bench_row("embree build (medium, 2 thr)", ems, "ms", "single run, for reference");
-    static const int widths[] = {1, 4, 8, 16};
-    double best_p = 0, best_i = 0;
-    int wp = 0, wi = 0;
-    for (size_t k = 0; k < 4; ++k) {
-      double mp, mi;
-      if (bench_embree_trace(sc, prim, n, widths[k], 1, 2, opt.runs, NULL, &mp)) goto fail;
-      if (bench_embree_trace(sc, inco, n, widths[k], 0, 2, opt.runs, NULL, &mi)) goto fail;
-      if (mp > best_p) { best_p = mp; wp = widths[k]; }
-      if (mi > best_i) { best_i = mi; wi = widths[k]; }
-      if (opt.sweep) {
-        char name[64];
-        snprintf(name, sizeof name, "embree rtcIntersect%d primary", widths[k]);
-        bench_row(name, mp, "Mrays/s", NULL);
-        snprintf(name, sizeof name, "embree rtcIntersect%d incoherent", widths[k]);
-        bench_row(name, mi, "Mrays/s", NULL);
+  }
+  const wl_ray *sets[2] = {prim, inco};
+  if (getenv("WL_BENCH_DUMP")) { /* raw wl_ray arrays for experiments: rays_p.bin, rays_i.bin */
+    for (int s = 0; s < 2; ++s) {
+      char path[1024];
+      snprintf(path, sizeof path, "%s/rays_%c.bin", getenv("WL_BENCH_DUMP"), s ? 'i' : 'p');
+      FILE *f = fopen(path, "wb");
+      if (f) {
+        fwrite(sets[s], sizeof(wl_ray), n, f);
+        fclose(f);
       }
     }
-    size_t hm, td;
-    double dummy;
-    if (bench_embree_trace(sc, prim, n, wp, 1, 2, 1, hits_ref, &dummy)) goto fail;
-    CL_CHECK(bench_ours_trace(&ours, prim, n, opt.wg, 1, hits, &dummy));
-    compare_hits(hits, hits_ref, n, &hm, &td);
-    bench_row("embree primary", best_p, "Mrays/s",
-              "rtcIntersect%d, 2 pthreads; vs ours: %zu hit/miss, %zu t differ", wp, hm, td);
-    if (bench_embree_trace(sc, inco, n, wi, 0, 2, 1, hits_ref, &dummy)) goto fail;
-    CL_CHECK(bench_ours_trace(&ours, inco, n, opt.wg, 1, hits, &dummy));
-    compare_hits(hits, hits_ref, n, &hm, &td);
-    bench_row("embree incoherent", best_i, "Mrays/s",
-              "rtcIntersect%d, 2 pthreads; vs ours: %zu hit/miss, %zu t differ", wi, hm, td);
-    bench_row("ratio ours/embree primary", ours_p / best_p, "x", NULL);
-    bench_row("ratio ours/embree incoherent", ours_i / best_i, "x", NULL);
-    rtcReleaseScene(sc);
   }
+  CL_CHECK(bench_trace(&opt, &dev, sc, sets, hits, hits_ref));
+  if (opt.sweep) CL_CHECK(bench_sweep(&opt, &dev, &mesh));
   bench_print_table(stdout);
   rc = 0;
 fail:
   if (err) fprintf(stderr, "wl_bench: OpenCL error %s\n", wl_cl_err_name(err));
-  if (dev) rtcReleaseDevice(dev);
-  if (ours.cl) {
-    wl_cl_release(ours.cl, &ours.nodes_buf, ours.nodes_bytes);
-    wl_cl_release(ours.cl, &ours.packets_buf, ours.packets_bytes);
-    if (ours.k_closest) clReleaseKernel(ours.k_closest);
-    wl_cl_destroy(ours.cl);
-  }
+  if (sc) rtcReleaseScene(sc);
+  if (rtc) rtcReleaseDevice(rtc);
+  bench_dev_free(&dev);
   wl_bvh_free(&bvh);
   if (mesh.pos || mesh.tris) bench_mesh_free(&mesh);
   free(prim);

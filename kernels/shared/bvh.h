@@ -34,6 +34,17 @@
 #define WL_BVH_DEVICE_H
 #include "shared/wl_types.h"
 
+/* BVH_ANY(mask): PoCL's any() on wide vectors is a chain of shuffles and branches; clang's
+ * reduction builtin becomes a single kortest / movmsk. */
+#if defined(__has_builtin)
+#if __has_builtin(__builtin_reduce_or)
+#define BVH_ANY(m) (__builtin_reduce_or(m) < 0)
+#endif
+#endif
+#ifndef BVH_ANY
+#define BVH_ANY(m) any(m)
+#endif
+
 #define BVH_BOX_SHRINK (1.0f - 1.0f / 65536.0f)
 #define BVH_BOX_GROW (1.0f + 1.0f / 65536.0f)
 #define BVH_TINY_DIR 1e-30f
@@ -248,7 +259,7 @@ int bvh_closest(__global const wl_bvh4_node *nodes, __global const wl_tri4 *pack
       for (uint p = first; p <= last; ++p) {
         float4 t4, det4, v4, w4;
         int4 hm = tri4_packet(&r, packets + p, tc, &t4, &det4, &v4, &w4);
-        if (any(hm)) {
+        if (BVH_ANY(hm)) {
           float4 tm = select((float4)INFINITY, t4, hm);
           float mn = min(min(tm.x, tm.y), min(tm.z, tm.w));
           int lane = tm.x == mn ? 0 : (tm.y == mn ? 1 : (tm.z == mn ? 2 : 3));
@@ -310,11 +321,266 @@ int bvh_occluded(__global const wl_bvh4_node *nodes, __global const wl_tri4 *pac
       uint last = first + (enc & ((1u << WL_BVH_LEAF_SHIFT) - 1u));
       for (uint p = first; p <= last; ++p) {
         float4 t4, det4, v4, w4;
-        if (any(tri4_packet(&r, packets + p, tmax, &t4, &det4, &v4, &w4))) return 1;
+        if (BVH_ANY(tri4_packet(&r, packets + p, tmax, &t4, &det4, &v4, &w4))) return 1;
       }
     }
     if (sp == 0) return 0;
     cur = stack[--sp];
+  }
+}
+
+/* ---- ray packets: BVH_PACKET_WIDTH rays traced together, one ray per vector lane ----
+ * For coherent rays (camera tiles) one node fetch and one box test serve the whole packet.
+ * Lane results are bitwise those of bvh_closest(): the same per-lane operations. Lanes with
+ * valid = 0 are ignored (their hit is a miss). */
+#ifndef BVH_PACKET_WIDTH
+#define BVH_PACKET_WIDTH 16
+#endif
+#if BVH_PACKET_WIDTH == 16
+typedef float16 bvh_pf;
+typedef int16 bvh_pi;
+#elif BVH_PACKET_WIDTH == 8
+typedef float8 bvh_pf;
+typedef int8 bvh_pi;
+#else
+#error "BVH_PACKET_WIDTH must be 8 or 16"
+#endif
+
+typedef struct {
+  bvh_pf ox, oy, oz, dx, dy, dz, tmax;
+  bvh_pi valid; /* lane mask: nonzero = trace this lane */
+} bvh_packet_in;
+
+typedef struct {
+  bvh_pf t, u, v; /* t = INF and u = v = 0 on a miss */
+  bvh_pi prim;    /* -1 on a miss */
+} bvh_packet_hit;
+
+static inline float bvh_pf_hmin(bvh_pf v) {
+#if BVH_PACKET_WIDTH == 16
+  float8 a = min(v.lo, v.hi);
+#else
+  float8 a = v;
+#endif
+  float4 b = min(a.lo, a.hi);
+  float2 c = min(b.lo, b.hi);
+  return min(c.x, c.y);
+}
+
+/* Selects component k (per lane: 0, 1, 2) of a scalar point. */
+static inline bvh_pf bvh_pf_perm(float x, float y, float z, bvh_pi is0, bvh_pi is1) {
+  return select(select((bvh_pf)z, (bvh_pf)y, is1), (bvh_pf)x, is0);
+}
+
+typedef struct {
+  bvh_pf ox, oy, oz, ix, iy, iz; /* slab test */
+  bvh_pf sx, sy, sz, pox, poy, poz; /* shear constants, permuted origin */
+  bvh_pi kx0, kx1, ky0, ky1, kz0, kz1; /* lane masks: kx == 0, kx == 1, ... */
+  int uniform, kx, ky, kz;         /* all valid lanes share one permutation (kx, ky, kz) */
+} bvh_pstate;
+
+static inline void bvh_packet_setup(bvh_pstate *s, const bvh_packet_in *in) {
+  s->ox = in->ox;
+  s->oy = in->oy;
+  s->oz = in->oz;
+  bvh_pf tiny = (bvh_pf)BVH_TINY_DIR;
+  s->ix = 1.0f / select(in->dx, copysign(tiny, in->dx), fabs(in->dx) < tiny);
+  s->iy = 1.0f / select(in->dy, copysign(tiny, in->dy), fabs(in->dy) < tiny);
+  s->iz = 1.0f / select(in->dz, copysign(tiny, in->dz), fabs(in->dz) < tiny);
+  bvh_pf ax = fabs(in->dx), ay = fabs(in->dy), az = fabs(in->dz);
+  bvh_pi two = (bvh_pi)2, one = (bvh_pi)1, zero = (bvh_pi)0;
+  /* kz = ax > ay ? (ax > az ? 0 : 2) : (ay > az ? 1 : 2) */
+  bvh_pi kz = select(select(two, one, ay > az), select(two, zero, ax > az), ax > ay);
+  bvh_pi kx = select(kz + 1, zero, kz == 2);
+  bvh_pi ky = select(kx + 1, zero, kx == 2);
+  bvh_pf dkz = select(select(in->dz, in->dy, kz == 1), in->dx, kz == 0);
+  bvh_pi flip = dkz < 0.0f;
+  bvh_pi tx = select(kx, ky, flip);
+  ky = select(ky, kx, flip);
+  kx = tx;
+  s->kx0 = kx == 0;
+  s->kx1 = kx == 1;
+  s->ky0 = ky == 0;
+  s->ky1 = ky == 1;
+  s->kz0 = kz == 0;
+  s->kz1 = kz == 1;
+  bvh_pf dkx = select(select(in->dz, in->dy, s->kx1), in->dx, s->kx0);
+  bvh_pf dky = select(select(in->dz, in->dy, s->ky1), in->dx, s->ky0);
+  s->sx = dkx / dkz;
+  s->sy = dky / dkz;
+  s->sz = 1.0f / dkz;
+  s->pox = select(select(in->oz, in->oy, s->kx1), in->ox, s->kx0);
+  s->poy = select(select(in->oz, in->oy, s->ky1), in->ox, s->ky0);
+  s->poz = select(select(in->oz, in->oy, s->kz1), in->ox, s->kz0);
+  /* a permutation shared by every valid lane lets triangles be broadcast without blends */
+  bvh_pi v = in->valid != 0;
+  int first = 0;
+  for (int l = BVH_PACKET_WIDTH - 1; l >= 0; --l)
+    if (((int *)&v)[l]) first = l;
+  s->kx = ((int *)&kx)[first];
+  s->ky = ((int *)&ky)[first];
+  s->kz = ((int *)&kz)[first];
+  s->uniform = !BVH_ANY(v & ((kx != s->kx) | (ky != s->ky)));
+}
+
+/* Watertight test of one triangle (vertices permuted per lane) against the packet. */
+static inline void bvh_packet_tri(const bvh_pstate *s, bvh_pf akx, bvh_pf aky, bvh_pf akz,
+                                  bvh_pf bkx, bvh_pf bky, bvh_pf bkz, bvh_pf ckx, bvh_pf cky,
+                                  bvh_pf ckz, int prim, bvh_pi active, bvh_pf *tc,
+                                  bvh_pi *hprim, bvh_pf *hdet, bvh_pf *hv, bvh_pf *hw) {
+#pragma OPENCL FP_CONTRACT OFF
+  akx -= s->pox;
+  aky -= s->poy;
+  akz -= s->poz;
+  bkx -= s->pox;
+  bky -= s->poy;
+  bkz -= s->poz;
+  ckx -= s->pox;
+  cky -= s->poy;
+  ckz -= s->poz;
+  bvh_pf ax = akx - s->sx * akz, ay = aky - s->sy * akz;
+  bvh_pf bx = bkx - s->sx * bkz, by = bky - s->sy * bkz;
+  bvh_pf cx = ckx - s->sx * ckz, cy = cky - s->sy * ckz;
+  bvh_pf u = cx * by - cy * bx;
+  bvh_pf v = ax * cy - ay * cx;
+  bvh_pf w = bx * ay - by * ax;
+  bvh_pi neg = (u < 0.0f) | (v < 0.0f) | (w < 0.0f);
+  bvh_pi pos = (u > 0.0f) | (v > 0.0f) | (w > 0.0f);
+  bvh_pf d = u + v + w;
+  bvh_pf tt = (u * (s->sz * akz) + v * (s->sz * bkz) + w * (s->sz * ckz)) / d;
+  bvh_pi h = active & ~(neg & pos) & (d != 0.0f) & (tt > 0.0f) & (tt < *tc);
+  *tc = select(*tc, tt, h);
+  *hprim = select(*hprim, (bvh_pi)prim, h);
+  *hdet = select(*hdet, d, h);
+  *hv = select(*hv, v, h);
+  *hw = select(*hw, w, h);
+}
+
+/* Slab test of a packet against one box; entry distances where hit, +INF elsewhere. */
+static inline bvh_pf bvh_packet_box(const bvh_pstate *s, float x0, float x1, float y0,
+                                    float y1, float z0, float z1, bvh_pf tc, bvh_pi active,
+                                    bvh_pi *hit) {
+  bvh_pf t0x = ((bvh_pf)x0 - s->ox) * s->ix, t1x = ((bvh_pf)x1 - s->ox) * s->ix;
+  bvh_pf t0y = ((bvh_pf)y0 - s->oy) * s->iy, t1y = ((bvh_pf)y1 - s->oy) * s->iy;
+  bvh_pf t0z = ((bvh_pf)z0 - s->oz) * s->iz, t1z = ((bvh_pf)z1 - s->oz) * s->iz;
+  bvh_pf tn = max(max(min(t0x, t1x), min(t0y, t1y)), min(t0z, t1z)) * BVH_BOX_SHRINK;
+  bvh_pf tf = min(min(max(t0x, t1x), max(t0y, t1y)), max(t0z, t1z)) * BVH_BOX_GROW;
+  bvh_pf lo = max(tn, (bvh_pf)0.0f), hi = min(tf, tc);
+  *hit = active & (lo <= hi);
+  return select((bvh_pf)INFINITY, lo, *hit);
+}
+
+void bvh_closest_packet(__global const wl_bvh4_node *nodes, __global const wl_tri4 *packets,
+                        const bvh_packet_in *in, bvh_packet_hit *out) {
+  bvh_pstate s;
+  bvh_packet_setup(&s, in);
+  bvh_pi valid = in->valid != 0;
+  bvh_pf tc = select((bvh_pf)(-INFINITY), in->tmax, valid);
+  bvh_pi hprim = (bvh_pi)(-1);
+  bvh_pf hdet = (bvh_pf)1.0f, hv = (bvh_pf)0.0f, hw = (bvh_pf)0.0f;
+  int snode[WL_BVH_STACK];
+  bvh_pf sdist[WL_BVH_STACK];
+  int sp = 0;
+  int cur = 0;
+  bvh_pf cdist = select((bvh_pf)INFINITY, (bvh_pf)0.0f, valid);
+  for (;;) {
+    bvh_pi active = cdist <= tc;
+    while (cur >= 0) {
+      __global const wl_bvh4_node *nd = nodes + cur;
+      float4 x0 = nd->min_x, x1 = nd->max_x, y0 = nd->min_y, y1 = nd->max_y;
+      float4 z0 = nd->min_z, z1 = nd->max_z;
+      int4 ch = nd->child;
+      int cnode[4];
+      float cmin[4];
+      bvh_pf cd[4];
+      int nh = 0;
+      bvh_pi hit;
+      /* lanes of a node are filled from 0: stop at the first empty one */
+      cd[nh] = bvh_packet_box(&s, x0.x, x1.x, y0.x, y1.x, z0.x, z1.x, tc, active, &hit);
+      if (BVH_ANY(hit)) { cnode[nh] = ch.x; cmin[nh] = bvh_pf_hmin(cd[nh]); ++nh; }
+      if (ch.y != WL_BVH_EMPTY) {
+        cd[nh] = bvh_packet_box(&s, x0.y, x1.y, y0.y, y1.y, z0.y, z1.y, tc, active, &hit);
+        if (BVH_ANY(hit)) { cnode[nh] = ch.y; cmin[nh] = bvh_pf_hmin(cd[nh]); ++nh; }
+        if (ch.z != WL_BVH_EMPTY) {
+          cd[nh] = bvh_packet_box(&s, x0.z, x1.z, y0.z, y1.z, z0.z, z1.z, tc, active, &hit);
+          if (BVH_ANY(hit)) { cnode[nh] = ch.z; cmin[nh] = bvh_pf_hmin(cd[nh]); ++nh; }
+          if (ch.w != WL_BVH_EMPTY) {
+            cd[nh] = bvh_packet_box(&s, x0.w, x1.w, y0.w, y1.w, z0.w, z1.w, tc, active, &hit);
+            if (BVH_ANY(hit)) { cnode[nh] = ch.w; cmin[nh] = bvh_pf_hmin(cd[nh]); ++nh; }
+          }
+        }
+      }
+      if (nh == 0) {
+        cur = WL_BVH_EMPTY;
+        break;
+      }
+      /* nearest (smallest entry over the packet) is visited next, the rest pushed far first */
+      int best = 0;
+      for (int k = 1; k < nh; ++k)
+        if (cmin[k] < cmin[best]) best = k;
+      for (int pass = 0; pass < nh - 1; ++pass) {
+        int far = -1;
+        for (int k = 0; k < nh; ++k)
+          if (k != best && cnode[k] != WL_BVH_EMPTY && (far < 0 || cmin[k] > cmin[far])) far = k;
+        snode[sp] = cnode[far];
+        sdist[sp] = cd[far];
+        ++sp;
+        cnode[far] = WL_BVH_EMPTY;
+      }
+      cur = cnode[best];
+      cdist = cd[best];
+      active = cdist <= tc;
+    }
+    if (cur != WL_BVH_EMPTY) {
+      uint enc = ~(uint)cur;
+      uint first = enc >> WL_BVH_LEAF_SHIFT;
+      uint last = first + (enc & ((1u << WL_BVH_LEAF_SHIFT) - 1u));
+      for (uint p = first; p <= last; ++p) {
+        __global const wl_tri4 *pk = packets + p;
+        __global const float *f = (__global const float *)pk;
+        int4 pr = pk->prim;
+        for (int l = 0; l < 4; ++l) {
+          int prim = l == 0 ? pr.x : (l == 1 ? pr.y : (l == 2 ? pr.z : pr.w));
+          if (prim < 0) break; /* padding lanes come last */
+          if (s.uniform) {
+            bvh_packet_tri(&s, (bvh_pf)f[4 * s.kx + l], (bvh_pf)f[4 * s.ky + l],
+                           (bvh_pf)f[4 * s.kz + l], (bvh_pf)f[12 + 4 * s.kx + l],
+                           (bvh_pf)f[12 + 4 * s.ky + l], (bvh_pf)f[12 + 4 * s.kz + l],
+                           (bvh_pf)f[24 + 4 * s.kx + l], (bvh_pf)f[24 + 4 * s.ky + l],
+                           (bvh_pf)f[24 + 4 * s.kz + l], prim, active, &tc, &hprim, &hdet,
+                           &hv, &hw);
+          } else {
+            float a0 = f[l], a1 = f[4 + l], a2 = f[8 + l];
+            float b0 = f[12 + l], b1 = f[16 + l], b2 = f[20 + l];
+            float c0 = f[24 + l], c1 = f[28 + l], c2 = f[32 + l];
+            bvh_packet_tri(&s, bvh_pf_perm(a0, a1, a2, s.kx0, s.kx1),
+                           bvh_pf_perm(a0, a1, a2, s.ky0, s.ky1),
+                           bvh_pf_perm(a0, a1, a2, s.kz0, s.kz1),
+                           bvh_pf_perm(b0, b1, b2, s.kx0, s.kx1),
+                           bvh_pf_perm(b0, b1, b2, s.ky0, s.ky1),
+                           bvh_pf_perm(b0, b1, b2, s.kz0, s.kz1),
+                           bvh_pf_perm(c0, c1, c2, s.kx0, s.kx1),
+                           bvh_pf_perm(c0, c1, c2, s.ky0, s.ky1),
+                           bvh_pf_perm(c0, c1, c2, s.kz0, s.kz1), prim, active, &tc, &hprim,
+                           &hdet, &hv, &hw);
+          }
+        }
+      }
+    }
+    for (;;) {
+      if (sp == 0) {
+        bvh_pi h = hprim >= 0;
+        out->t = select((bvh_pf)INFINITY, tc, h);
+        out->u = select((bvh_pf)0.0f, hv / hdet, h);
+        out->v = select((bvh_pf)0.0f, hw / hdet, h);
+        out->prim = hprim;
+        return;
+      }
+      --sp;
+      if (BVH_ANY(sdist[sp] <= tc)) break;
+    }
+    cur = snode[sp];
+    cdist = sdist[sp];
   }
 }
 
