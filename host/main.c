@@ -263,6 +263,15 @@ static int cmd_render(int argc, char **argv) {
   sigaction(SIGINT, &sa, NULL);
   sigaction(SIGTERM, &sa, NULL);
   wl_render_opts ro = {quiet, &g_interrupt, 0, 0};
+  if (getenv("WL_WORK_GROUP")) { /* for tuning: work-group size of every stage */
+    int wg = 0;
+    if (parse_int(getenv("WL_WORK_GROUP"), &wg) || wg < 1 || wg > 4096) {
+      fprintf(stderr, "waterlight: WL_WORK_GROUP='%s': expected 1..4096\n", getenv("WL_WORK_GROUP"));
+      rc = 2;
+      goto done;
+    }
+    ro.local_size = (size_t)wg;
+  }
   err = wl_render(cl, &scene, &ro, &rgb, &st);
   if (err) {
     fprintf(stderr, "waterlight: render failed: %s\n", wl_cl_err_name(err));
