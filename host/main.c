@@ -132,6 +132,9 @@ static char *stats_json(const wl_scene *s, const wl_render_stats *st, const wl_c
     cJSON_AddItemToArray(depths, cJSON_CreateNumber((double)st->rays_at_depth[i]));
   cJSON_AddNumberToObject(j, "nonfinite_samples", (double)st->nonfinite_samples);
   cJSON_AddNumberToObject(j, "device_bytes_peak", (double)st->device_bytes_peak);
+  cJSON *bufs = cJSON_AddObjectToObject(j, "device_buffer_bytes");
+  for (int i = 0; i < WL_NUM_BUFFERS; ++i)
+    cJSON_AddNumberToObject(bufs, wl_buffer_names[i], (double)st->buffer_bytes[i]);
   cJSON_AddNumberToObject(j, "host_peak_rss_bytes", (double)wl_peak_rss_bytes());
   char *txt = cJSON_Print(j);
   cJSON_Delete(j);
@@ -158,6 +161,11 @@ static void print_stats(FILE *f, const wl_scene *s, const wl_render_stats *st, c
     fprintf(f, " %llu", (unsigned long long)st->rays_at_depth[i]);
   fprintf(f, "\n  memory         device %.1f MiB (peak allocated), host peak RSS %.1f MiB\n",
           (double)st->device_bytes_peak / 1048576.0, (double)wl_peak_rss_bytes() / 1048576.0);
+  fprintf(f, "  buffers (KiB) ");
+  for (int i = 0; i < WL_NUM_BUFFERS; ++i)
+    if (st->buffer_bytes[i] >= 1024)
+      fprintf(f, " %s %.0f", wl_buffer_names[i], (double)st->buffer_bytes[i] / 1024.0);
+  fprintf(f, "\n");
   if (st->nonfinite_samples)
     fprintf(f, "  warning        %llu non-finite samples dropped\n",
             (unsigned long long)st->nonfinite_samples);

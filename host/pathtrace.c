@@ -12,6 +12,11 @@
 const char *const wl_stage_names[5] = {"generate", "intersect", "shade", "shadow",
                                        "accumulate"};
 
+const char *const wl_buffer_names[WL_NUM_BUFFERS] = {
+    "frame_params", "bvh_nodes", "bvh_packets", "triangles", "positions", "normals",
+    "materials", "lights", "light_cdf", "prim_light", "paths", "queue_a", "queue_b",
+    "count_a", "count_b", "shadow_rays", "shadow_count", "film", "counters"};
+
 typedef struct {
   cl_mem fp, nodes, packets, tris, pos, nrm, materials, lights, cdf, prim_light;
   cl_mem paths, q[2], count[2], shadows, shadow_count, film, stats;
@@ -189,6 +194,7 @@ cl_int wl_render(wl_cl *cl, const wl_scene *s, const wl_render_opts *o, float **
     CL_CHECK(clFinish(cl->queue));
   }
   st->upload_s = wl_now() - t_up;
+  for (int i = 0; i < WL_NUM_BUFFERS; ++i) st->buffer_bytes[i] = b.bytes[i];
   st->device_bytes_peak = cl->device_bytes_peak;
 
   CL_CHECK(wl_cl_args(k_gen, 3, WL_ARG(b.fp), WL_ARG(b.paths), WL_ARG(b.q[0])));

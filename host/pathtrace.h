@@ -33,9 +33,12 @@ typedef struct {
   char options[512];                        /* the -D flags the program was built with */
   size_t device_bytes_peak;
   size_t bvh_nodes, bvh_packets;
+  size_t buffer_bytes[19];                  /* per device buffer, names in wl_buffer_names */
 } wl_render_stats;
 
+#define WL_NUM_BUFFERS 19
 extern const char *const wl_stage_names[5];
+extern const char *const wl_buffer_names[WL_NUM_BUFFERS];
 
 cl_int wl_render(wl_cl *cl, const wl_scene *s, const wl_render_opts *o, float **rgb,
                  wl_render_stats *st);
