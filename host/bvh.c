@@ -194,24 +194,27 @@ static inline float centroid_axis(const bvh_ctx *c, uint32_t id, int a) {
   return c->pbox[id].lo[a] + c->pbox[id].hi[a];
 }
 
-/* Reorders idx[b, e) so that idx[m] has the median key on axis a (quickselect). */
+/* Reorders idx[b, e) so that idx[m] has the key of rank m - b on axis a and no key after it
+ * is smaller (quickselect, Lomuto partition: the pivot lands at its final place each round). */
 static void select_median(bvh_ctx *c, uint32_t b, uint32_t e, uint32_t m, int a) {
   uint32_t *idx = c->idx;
   while (e - b > 1) {
-    float pivot = centroid_axis(c, idx[b + (e - b) / 2], a);
-    uint32_t i = b, j = e - 1;
-    for (;;) { /* Hoare partition: [b, j] <= pivot <= [j + 1, e) */
-      while (centroid_axis(c, idx[i], a) < pivot) ++i;
-      while (centroid_axis(c, idx[j], a) > pivot) --j;
-      if (i >= j) break;
-      uint32_t s = idx[i];
-      idx[i] = idx[j];
-      idx[j] = s;
-      ++i;
-      --j;
-    }
-    if (m <= j) e = j + 1;
-    else b = j + 1;
+    uint32_t pi = b + (e - b) / 2, s = idx[pi];
+    idx[pi] = idx[e - 1];
+    idx[e - 1] = s;
+    float pivot = centroid_axis(c, s, a);
+    uint32_t store = b;
+    for (uint32_t i = b; i + 1 < e; ++i)
+      if (centroid_axis(c, idx[i], a) < pivot) {
+        uint32_t t = idx[i];
+        idx[i] = idx[store];
+        idx[store++] = t;
+      }
+    idx[e - 1] = idx[store];
+    idx[store] = s;
+    if (m == store) return;
+    if (m < store) e = store;
+    else b = store + 1;
   }
 }
 
