@@ -1,30 +1,127 @@
 /* bvh.c: binned SAH build of the BVH4 (see bvh.h) and the CPU mirror of the traversal.
  *
- * Build outline: per-triangle bounds and centroids; a task is a range of the index array with
- * its bounds, centroid bounds and best binned split. An inner node starts with its own task
- * as the only child and repeatedly splits the child of largest area (largest count near the
- * depth limit) until it has four or none can be split; every child is then either a leaf
- * (packets appended) or recursed into. Nodes are numbered in depth-first pre-order, root 0.
+ * Build outline. Every triangle becomes a reference (bounds, 4 floats each for SSE) with its
+ * index in a parallel array; both are partitioned in place, so binning always streams through
+ * memory. A task is a range of references with its bounds, centroid bounds and best binned
+ * split (SAH over `bins` centroid bins per axis, packet-aware: n triangles cost ceil(n/4)).
+ * An inner node starts with its own task as the only child and repeatedly splits the child of
+ * largest area (largest count near the depth limit) until it has four or none can be split;
+ * every child then becomes a leaf (packets appended) or an inner node of its own.
+ *
+ * Threads: the top two levels are built on the calling thread; the subtrees below them are
+ * deferred, sorted by size and taken by up to BVH_THREADS workers (pthreads) from a shared
+ * counter. Each worker appends to its own arena of nodes and packets; the arenas are then
+ * concatenated and their child references rebased. Small inputs stay single-threaded. The
+ * result does not depend on the thread count or timing except for the order of the arrays.
  *
  * The CPU traversal repeats kernels/shared/bvh.h operation for operation (no FMA: ISO C mode
  * keeps -ffp-contract=off), which is what lets tests compare t bitwise.
  */
+#define _POSIX_C_SOURCE 200809L
 #include "bvh.h"
 
 #include <float.h>
 #include <math.h>
+#include <pthread.h>
 #include <stdint.h>
 #include <stdlib.h>
 #include <string.h>
+#include <unistd.h>
 
 #include "cl_util.h" /* wl_now */
 
 #define BVH_MAX_BINS 32
-#define BVH_MAX_LEAF 32 /* 8 packets: the width of the leaf count field */
+#define BVH_MAX_LEAF 32         /* 8 packets: the width of the leaf count field */
+#define BVH_THREADS 8           /* at most; the online CPU count decides */
+#define BVH_PARALLEL_MIN 16384  /* fewer triangles: one thread */
+#define BVH_TOP_LEVELS 2        /* levels built before the subtrees are handed out */
+#define BVH_MAX_DEFERRED 64
+
+/* ---- 4-wide float helpers: SSE where available, plain loops elsewhere ---- */
+#if defined(__SSE2__)
+#include <emmintrin.h>
+typedef __m128 v4;
+static inline v4 v4_load(const float *p) { return _mm_load_ps(p); }
+static inline void v4_store(float *p, v4 a) { _mm_store_ps(p, a); }
+static inline v4 v4_set1(float x) { return _mm_set1_ps(x); }
+static inline v4 v4_add(v4 a, v4 b) { return _mm_add_ps(a, b); }
+static inline v4 v4_sub(v4 a, v4 b) { return _mm_sub_ps(a, b); }
+static inline v4 v4_mul(v4 a, v4 b) { return _mm_mul_ps(a, b); }
+static inline v4 v4_min(v4 a, v4 b) { return _mm_min_ps(a, b); }
+static inline v4 v4_max(v4 a, v4 b) { return _mm_max_ps(a, b); }
+/* bins of the first three lanes: (int)clamp(x, 0, nb - 1) */
+static inline void v4_bins(v4 x, float top, int out[4]) {
+  x = _mm_min_ps(_mm_max_ps(x, _mm_setzero_ps()), _mm_set1_ps(top));
+  _mm_storeu_si128((__m128i *)out, _mm_cvttps_epi32(x));
+}
+#else
+typedef struct {
+  float f[4];
+} v4;
+static inline v4 v4_load(const float *p) {
+  v4 r;
+  memcpy(r.f, p, sizeof r.f);
+  return r;
+}
+static inline void v4_store(float *p, v4 a) { memcpy(p, a.f, sizeof a.f); }
+static inline v4 v4_set1(float x) {
+  v4 r = {{x, x, x, x}};
+  return r;
+}
+#define V4_OP(name, expr)                        \
+  static inline v4 name(v4 a, v4 b) {            \
+    v4 r;                                        \
+    for (int k = 0; k < 4; ++k) r.f[k] = (expr); \
+    return r;                                    \
+  }
+V4_OP(v4_add, a.f[k] + b.f[k])
+V4_OP(v4_sub, a.f[k] - b.f[k])
+V4_OP(v4_mul, a.f[k] * b.f[k])
+V4_OP(v4_min, b.f[k] < a.f[k] ? b.f[k] : a.f[k])
+V4_OP(v4_max, b.f[k] > a.f[k] ? b.f[k] : a.f[k])
+#undef V4_OP
+static inline void v4_bins(v4 x, float top, int out[4]) {
+  for (int k = 0; k < 4; ++k) {
+    float v = x.f[k] > 0.0f ? x.f[k] : 0.0f;
+    out[k] = (int)(v < top ? v : top);
+  }
+}
+#endif
+
+/* Bounds as two 16-byte vectors; lane 3 is 0. */
+typedef struct {
+  float lo[4], hi[4];
+} __attribute__((aligned(16))) bvh_box;
 
 typedef struct {
-  float lo[4], hi[4]; /* lane 3 unused (0) */
-} bvh_box;
+  v4 lo, hi;
+} bvh_vbox;
+
+static inline bvh_vbox vbox_empty(void) {
+  bvh_vbox b = {v4_set1(INFINITY), v4_set1(-INFINITY)};
+  return b;
+}
+static inline void vbox_grow(bvh_vbox *b, v4 lo, v4 hi) {
+  b->lo = v4_min(b->lo, lo);
+  b->hi = v4_max(b->hi, hi);
+}
+static inline void vbox_store(bvh_box *out, bvh_vbox b) {
+  v4_store(out->lo, b.lo);
+  v4_store(out->hi, b.hi);
+  out->lo[3] = out->hi[3] = 0.0f;
+}
+
+/* Half the surface area; 0 for an empty box. */
+static inline float box_area(const bvh_box *b) {
+  float dx = b->hi[0] - b->lo[0], dy = b->hi[1] - b->lo[1], dz = b->hi[2] - b->lo[2];
+  if (!(dx >= 0.0f) || !(dy >= 0.0f) || !(dz >= 0.0f)) return 0.0f;
+  return dx * dy + dy * dz + dz * dx;
+}
+static inline float vbox_area(bvh_vbox v) {
+  bvh_box b;
+  vbox_store(&b, v);
+  return box_area(&b);
+}
 
 typedef struct {
   uint32_t begin, end;
@@ -35,54 +132,43 @@ typedef struct {
   int do_split;
 } bvh_task;
 
+/* Nodes and packets of one thread; indices are local until the arenas are merged. */
 typedef struct {
-  const wl_f4 *pos;
-  const wl_tri *tris;
-  bvh_box *pbox;
-  uint32_t *idx;
-  unsigned char *degenerate;
   wl_bvh4_node *nodes;
   size_t num_nodes, cap_nodes;
   wl_tri4 *packets;
   size_t num_packets, cap_packets;
   size_t num_leaves;
-  int depth;
+  int depth, nomem;
+} bvh_arena;
+
+/* A subtree handed to a worker: built from `task`, then stored in lane `lane` of node
+ * `parent` (an index into the top arena) once the arenas are merged. */
+typedef struct {
+  bvh_task task;
+  int level;
+  uint32_t parent;
+  int lane;
+  int arena;     /* worker arena that built it */
+  int32_t local; /* its encoding within that arena */
+} bvh_deferred;
+
+typedef struct {
+  const wl_f4 *pos;
+  const wl_tri *tris;
+  bvh_box *refs;     /* per reference: triangle bounds */
+  uint32_t *idx;     /* per reference: triangle index */
+  unsigned char *degenerate;
   int max_leaf, bins;
   float cost_node, cost_packet;
+  /* top phase: subtrees at BVH_TOP_LEVELS are deferred instead of built */
+  int defer;
+  bvh_deferred deferred[BVH_MAX_DEFERRED];
+  int num_deferred;
+  /* workers */
+  pthread_mutex_t lock;
+  int next_deferred;
 } bvh_ctx;
-
-static inline void box_empty(bvh_box *b) {
-  for (int k = 0; k < 4; ++k) {
-    b->lo[k] = INFINITY;
-    b->hi[k] = -INFINITY;
-  }
-  b->lo[3] = b->hi[3] = 0.0f;
-}
-
-static inline void box_grow(bvh_box *b, const bvh_box *c) {
-  for (int k = 0; k < 4; ++k) {
-    b->lo[k] = c->lo[k] < b->lo[k] ? c->lo[k] : b->lo[k];
-    b->hi[k] = c->hi[k] > b->hi[k] ? c->hi[k] : b->hi[k];
-  }
-}
-
-static inline void box_grow_point(bvh_box *b, const float p[4]) {
-  for (int k = 0; k < 4; ++k) {
-    b->lo[k] = p[k] < b->lo[k] ? p[k] : b->lo[k];
-    b->hi[k] = p[k] > b->hi[k] ? p[k] : b->hi[k];
-  }
-}
-
-/* Half the surface area; 0 for an empty box. */
-static inline float box_area(const bvh_box *b) {
-  float dx = b->hi[0] - b->lo[0], dy = b->hi[1] - b->lo[1], dz = b->hi[2] - b->lo[2];
-  if (!(dx >= 0.0f) || !(dy >= 0.0f) || !(dz >= 0.0f)) return 0.0f;
-  return dx * dy + dy * dz + dz * dx;
-}
-
-static inline void centroid(const bvh_box *b, float c[4]) {
-  for (int k = 0; k < 4; ++k) c[k] = b->lo[k] + b->hi[k];
-}
 
 static inline int blocks(uint32_t n) { return (int)((n + 3u) >> 2); }
 
@@ -96,13 +182,23 @@ static int median_levels(uint32_t n, int max_leaf) {
   return levels;
 }
 
-static inline int bin_of(float c, float lo, float scale, int nb) {
-  int k = (int)((c - lo) * scale);
-  return k < 0 ? 0 : (k >= nb ? nb - 1 : k);
+static inline void ref_swap(bvh_ctx *c, uint32_t i, uint32_t j) {
+  bvh_box b = c->refs[i];
+  c->refs[i] = c->refs[j];
+  c->refs[j] = b;
+  uint32_t t = c->idx[i];
+  c->idx[i] = c->idx[j];
+  c->idx[j] = t;
+}
+
+/* Bin scale for one axis of a centroid box; 0 when the extent is empty. */
+static inline float bin_scale(const bvh_box *cb, int a, int nb) {
+  float ext = cb->hi[a] - cb->lo[a];
+  return ext > 0.0f && isfinite(ext) ? (float)nb * (1.0f - 1e-6f) / ext : 0.0f;
 }
 
 /* Fills t->axis/split_bin/do_split. level: the BVH4 level an inner node made of t would get. */
-static void find_split(bvh_ctx *c, bvh_task *t, int level) {
+static void find_split(const bvh_ctx *c, bvh_task *t, int level) {
   uint32_t n = t->end - t->begin;
   t->axis = -1;
   t->do_split = 0;
@@ -123,51 +219,73 @@ static void find_split(bvh_ctx *c, bvh_task *t, int level) {
     t->do_split = 1;
     return;
   }
-  const int nb = c->bins;
-  float scale[3];
-  int use[3];
-  for (int a = 0; a < 3; ++a) {
-    float ext = t->cbox.hi[a] - t->cbox.lo[a];
-    use[a] = ext > 0.0f && isfinite(ext);
-    scale[a] = use[a] ? (float)nb * (1.0f - 1e-6f) / ext : 0.0f;
-  }
-  bvh_box bins[3][BVH_MAX_BINS];
-  uint32_t cnt[3][BVH_MAX_BINS];
+  const int nb = n < 64 ? (c->bins > 8 ? 8 : c->bins) : c->bins;
+  float sc[4] = {bin_scale(&t->cbox, 0, nb), bin_scale(&t->cbox, 1, nb),
+                 bin_scale(&t->cbox, 2, nb), 0.0f};
+  const v4 vlo = v4_load(t->cbox.lo), vsc = v4_load(sc);
+  const float top = (float)(nb - 1);
+  /* two sets of bins, even and odd references, so that neighbours falling into the same bin
+   * do not serialise on one load-min-store chain; merged afterwards */
+  bvh_vbox bins[3][BVH_MAX_BINS], bins2[3][BVH_MAX_BINS];
+  uint32_t cnt[3][BVH_MAX_BINS], cnt2[3][BVH_MAX_BINS];
   for (int a = 0; a < 3; ++a)
     for (int k = 0; k < nb; ++k) {
-      box_empty(&bins[a][k]);
-      cnt[a][k] = 0;
+      bins[a][k] = bins2[a][k] = vbox_empty();
+      cnt[a][k] = cnt2[a][k] = 0;
     }
-  for (uint32_t i = t->begin; i < t->end; ++i) {
-    const bvh_box *pb = &c->pbox[c->idx[i]];
-    float cc[4];
-    centroid(pb, cc);
+  uint32_t i = t->begin;
+  for (; i + 1 < t->end; i += 2) {
+    v4 lo = v4_load(c->refs[i].lo), hi = v4_load(c->refs[i].hi);
+    v4 lo2 = v4_load(c->refs[i + 1].lo), hi2 = v4_load(c->refs[i + 1].hi);
+    int k[4], k2[4];
+    v4_bins(v4_mul(v4_sub(v4_add(lo, hi), vlo), vsc), top, k);
+    v4_bins(v4_mul(v4_sub(v4_add(lo2, hi2), vlo), vsc), top, k2);
+    vbox_grow(&bins[0][k[0]], lo, hi);
+    vbox_grow(&bins[1][k[1]], lo, hi);
+    vbox_grow(&bins[2][k[2]], lo, hi);
+    vbox_grow(&bins2[0][k2[0]], lo2, hi2);
+    vbox_grow(&bins2[1][k2[1]], lo2, hi2);
+    vbox_grow(&bins2[2][k2[2]], lo2, hi2);
+    cnt[0][k[0]]++;
+    cnt[1][k[1]]++;
+    cnt[2][k[2]]++;
+    cnt2[0][k2[0]]++;
+    cnt2[1][k2[1]]++;
+    cnt2[2][k2[2]]++;
+  }
+  if (i < t->end) {
+    v4 lo = v4_load(c->refs[i].lo), hi = v4_load(c->refs[i].hi);
+    int k[4];
+    v4_bins(v4_mul(v4_sub(v4_add(lo, hi), vlo), vsc), top, k);
     for (int a = 0; a < 3; ++a) {
-      int k = bin_of(cc[a], t->cbox.lo[a], scale[a], nb);
-      box_grow(&bins[a][k], pb);
-      cnt[a][k]++;
+      vbox_grow(&bins[a][k[a]], lo, hi);
+      cnt[a][k[a]]++;
     }
   }
+  for (int a = 0; a < 3; ++a)
+    for (int k = 0; k < nb; ++k) {
+      vbox_grow(&bins[a][k], bins2[a][k].lo, bins2[a][k].hi);
+      cnt[a][k] += cnt2[a][k];
+    }
   float best_cost = INFINITY;
   int best_axis = -1, best_bin = 0;
   for (int a = 0; a < 3; ++a) {
-    if (!use[a]) continue;
+    if (sc[a] == 0.0f) continue;
     float rcost[BVH_MAX_BINS];
-    bvh_box acc;
+    bvh_vbox acc = vbox_empty();
     uint32_t nacc = 0;
-    box_empty(&acc);
     for (int k = nb - 1; k > 0; --k) { /* rcost[k]: bins k..nb-1 on the right */
-      box_grow(&acc, &bins[a][k]);
+      vbox_grow(&acc, bins[a][k].lo, bins[a][k].hi);
       nacc += cnt[a][k];
-      rcost[k] = box_area(&acc) * (float)blocks(nacc);
+      rcost[k] = vbox_area(acc) * (float)blocks(nacc);
     }
-    box_empty(&acc);
+    acc = vbox_empty();
     nacc = 0;
     for (int k = 1; k < nb; ++k) {
-      box_grow(&acc, &bins[a][k - 1]);
+      vbox_grow(&acc, bins[a][k - 1].lo, bins[a][k - 1].hi);
       nacc += cnt[a][k - 1];
       if (nacc == 0 || nacc == n) continue;
-      float cost = box_area(&acc) * (float)blocks(nacc) + rcost[k];
+      float cost = vbox_area(acc) * (float)blocks(nacc) + rcost[k];
       if (cost < best_cost) {
         best_cost = cost;
         best_axis = a;
@@ -186,56 +304,78 @@ static void find_split(bvh_ctx *c, bvh_task *t, int level) {
   float leaf_cost = c->cost_packet * (float)blocks(n) * area;
   float split_cost = c->cost_node * area + c->cost_packet * best_cost;
   t->axis = best_axis;
-  t->split_bin = best_bin;
+  t->split_bin = nb == c->bins ? best_bin : -best_bin; /* negative: the 8-bin grid */
   t->do_split = must_split || split_cost < leaf_cost;
 }
 
-static inline float centroid_axis(const bvh_ctx *c, uint32_t id, int a) {
-  return c->pbox[id].lo[a] + c->pbox[id].hi[a];
+static inline float ref_centroid(const bvh_ctx *c, uint32_t i, int a) {
+  return c->refs[i].lo[a] + c->refs[i].hi[a];
 }
 
-/* Reorders idx[b, e) so that idx[m] has the key of rank m - b on axis a and no key after it
+/* Reorders [b, e) so that position m has the key of rank m - b on axis a and no key after it
  * is smaller (quickselect, Lomuto partition: the pivot lands at its final place each round). */
 static void select_median(bvh_ctx *c, uint32_t b, uint32_t e, uint32_t m, int a) {
-  uint32_t *idx = c->idx;
   while (e - b > 1) {
-    uint32_t pi = b + (e - b) / 2, s = idx[pi];
-    idx[pi] = idx[e - 1];
-    idx[e - 1] = s;
-    float pivot = centroid_axis(c, s, a);
+    uint32_t pi = b + (e - b) / 2;
+    ref_swap(c, pi, e - 1);
+    float pivot = ref_centroid(c, e - 1, a);
     uint32_t store = b;
     for (uint32_t i = b; i + 1 < e; ++i)
-      if (centroid_axis(c, idx[i], a) < pivot) {
-        uint32_t t = idx[i];
-        idx[i] = idx[store];
-        idx[store++] = t;
-      }
-    idx[e - 1] = idx[store];
-    idx[store] = s;
+      if (ref_centroid(c, i, a) < pivot) ref_swap(c, i, store++);
+    ref_swap(c, e - 1, store);
     if (m == store) return;
     if (m < store) e = store;
     else b = store + 1;
   }
 }
 
-static void task_bounds(bvh_ctx *c, bvh_task *t) {
-  box_empty(&t->box);
-  box_empty(&t->cbox);
+static void task_bounds(const bvh_ctx *c, bvh_task *t) {
+  bvh_vbox b = vbox_empty(), cb = vbox_empty();
   for (uint32_t i = t->begin; i < t->end; ++i) {
-    const bvh_box *pb = &c->pbox[c->idx[i]];
-    float cc[4];
-    centroid(pb, cc);
-    box_grow(&t->box, pb);
-    box_grow_point(&t->cbox, cc);
+    v4 lo = v4_load(c->refs[i].lo), hi = v4_load(c->refs[i].hi), m = v4_add(lo, hi);
+    vbox_grow(&b, lo, hi);
+    vbox_grow(&cb, m, m);
   }
+  vbox_store(&t->box, b);
+  vbox_store(&t->cbox, cb);
 }
 
 /* Splits t (do_split set) into l and r with bounds; their splits are not evaluated yet. */
 static void split_task(bvh_ctx *c, const bvh_task *t, bvh_task *l, bvh_task *r) {
-  uint32_t mid;
-  if (t->axis == 3) {
+  uint32_t mid = t->begin;
+  if (t->axis != 3) {
+    const int a = t->axis;
+    const int nb = t->split_bin > 0 ? c->bins : (c->bins > 8 ? 8 : c->bins);
+    const int split = t->split_bin > 0 ? t->split_bin : -t->split_bin;
+    float sc[4] = {0.0f, 0.0f, 0.0f, 0.0f};
+    sc[a] = bin_scale(&t->cbox, a, nb);
+    const v4 vlo = v4_load(t->cbox.lo), vsc = v4_load(sc);
+    const float top = (float)(nb - 1);
+    bvh_vbox lb = vbox_empty(), lc = vbox_empty(), rb = vbox_empty(), rc = vbox_empty();
+    uint32_t i = t->begin, j = t->end;
+    while (i < j) {
+      v4 lo = v4_load(c->refs[i].lo), hi = v4_load(c->refs[i].hi), m = v4_add(lo, hi);
+      int k[4];
+      v4_bins(v4_mul(v4_sub(m, vlo), vsc), top, k);
+      if (k[a] < split) {
+        vbox_grow(&lb, lo, hi);
+        vbox_grow(&lc, m, m);
+        ++i;
+      } else {
+        vbox_grow(&rb, lo, hi);
+        vbox_grow(&rc, m, m);
+        ref_swap(c, i, --j);
+      }
+    }
+    mid = i;
+    vbox_store(&l->box, lb);
+    vbox_store(&l->cbox, lc);
+    vbox_store(&r->box, rb);
+    vbox_store(&r->cbox, rc);
+  }
+  if (mid == t->begin || mid == t->end) { /* median (or a binned split that came out empty) */
     mid = t->begin + (t->end - t->begin) / 2;
-    select_median(c, t->begin, t->end, mid, t->median_axis);
+    if (t->axis == 3) select_median(c, t->begin, t->end, mid, t->median_axis);
     l->begin = t->begin;
     l->end = mid;
     r->begin = mid;
@@ -244,46 +384,45 @@ static void split_task(bvh_ctx *c, const bvh_task *t, bvh_task *l, bvh_task *r) 
     task_bounds(c, r);
     return;
   }
-  const int a = t->axis, nb = c->bins;
-  const float lo = t->cbox.lo[a];
-  const float scale = (float)nb * (1.0f - 1e-6f) / (t->cbox.hi[a] - t->cbox.lo[a]);
-  uint32_t *idx = c->idx;
-  uint32_t i = t->begin, j = t->end;
-  box_empty(&l->box);
-  box_empty(&l->cbox);
-  box_empty(&r->box);
-  box_empty(&r->cbox);
-  while (i < j) {
-    uint32_t id = idx[i];
-    const bvh_box *pb = &c->pbox[id];
-    float cc[4];
-    centroid(pb, cc);
-    if (bin_of(cc[a], lo, scale, nb) < t->split_bin) {
-      box_grow(&l->box, pb);
-      box_grow_point(&l->cbox, cc);
-      ++i;
-    } else {
-      box_grow(&r->box, pb);
-      box_grow_point(&r->cbox, cc);
-      idx[i] = idx[--j];
-      idx[j] = id;
-    }
-  }
-  mid = i;
   l->begin = t->begin;
   l->end = mid;
   r->begin = mid;
   r->end = t->end;
 }
 
-static int32_t make_leaf(bvh_ctx *c, const bvh_task *t) {
+static int arena_reserve(bvh_arena *a, size_t nodes, size_t packets) {
+  if (a->num_nodes + nodes > a->cap_nodes) {
+    size_t cap = a->cap_nodes ? 2 * a->cap_nodes : 256;
+    while (cap < a->num_nodes + nodes) cap *= 2;
+    wl_bvh4_node *p = realloc(a->nodes, cap * sizeof *p);
+    if (!p) return a->nomem = 1, -1;
+    a->nodes = p;
+    a->cap_nodes = cap;
+  }
+  if (a->num_packets + packets > a->cap_packets) {
+    size_t cap = a->cap_packets ? 2 * a->cap_packets : 256;
+    while (cap < a->num_packets + packets) cap *= 2;
+    wl_tri4 *p = realloc(a->packets, cap * sizeof *p);
+    if (!p) return a->nomem = 1, -1;
+    a->packets = p;
+    a->cap_packets = cap;
+  }
+  return 0;
+}
+
+static int32_t leaf_encode(size_t first, uint32_t np) {
+  return (int32_t) ~(((uint32_t)first << WL_BVH_LEAF_SHIFT) | (np - 1u));
+}
+
+static int32_t make_leaf(const bvh_ctx *c, bvh_arena *ar, const bvh_task *t) {
   uint32_t n = t->end - t->begin;
   uint32_t np = (uint32_t)blocks(n);
-  size_t first = c->num_packets;
-  c->num_packets += np;
-  c->num_leaves++;
+  if (arena_reserve(ar, 0, np)) return WL_BVH_EMPTY;
+  size_t first = ar->num_packets;
+  ar->num_packets += np;
+  ar->num_leaves++;
   for (uint32_t p = 0; p < np; ++p) {
-    wl_tri4 *pk = &c->packets[first + p];
+    wl_tri4 *pk = &ar->packets[first + p];
     memset(pk, 0, sizeof *pk);
     for (int lane = 0; lane < 4; ++lane) {
       uint32_t i = t->begin + p * 4u + (uint32_t)lane;
@@ -305,7 +444,7 @@ static int32_t make_leaf(bvh_ctx *c, const bvh_task *t) {
       pk->v2z.s[lane] = d[2];
     }
   }
-  return (int32_t) ~(((uint32_t)first << WL_BVH_LEAF_SHIFT) | (np - 1u));
+  return leaf_encode(first, np);
 }
 
 static void node_empty_lanes(wl_bvh4_node *nd) {
@@ -326,12 +465,14 @@ static void node_set_lane(wl_bvh4_node *nd, int k, const bvh_box *b, int32_t chi
   nd->child.s[k] = child;
 }
 
-/* Builds the inner node for t (a split task, or the root) at `level`; returns its index. */
-static int32_t build_inner(bvh_ctx *c, const bvh_task *t, int level) {
-  size_t ni = c->num_nodes++;
+/* Builds the inner node for t (a split task, or the root) at `level`; returns its index in
+ * the arena. In the top phase, subtrees at level BVH_TOP_LEVELS + 1 are deferred. */
+static int32_t build_inner(bvh_ctx *c, bvh_arena *ar, const bvh_task *t, int level) {
+  if (arena_reserve(ar, 1, 0)) return WL_BVH_EMPTY;
+  size_t ni = ar->num_nodes++;
   bvh_task ch[4];
   int nc = 1;
-  if (level > c->depth) c->depth = level;
+  if (level > ar->depth) ar->depth = level;
   ch[0] = *t;
   if (t->end == t->begin) nc = 0;
   while (nc < 4) {
@@ -354,12 +495,60 @@ static int32_t build_inner(bvh_ctx *c, const bvh_task *t, int level) {
     ch[nc++] = r;
   }
   int32_t enc[4];
-  for (int k = 0; k < nc; ++k)
-    enc[k] = ch[k].do_split ? build_inner(c, &ch[k], level + 1) : make_leaf(c, &ch[k]);
-  wl_bvh4_node *nd = &c->nodes[ni];
+  for (int k = 0; k < nc; ++k) {
+    if (!ch[k].do_split) enc[k] = make_leaf(c, ar, &ch[k]);
+    else if (c->defer && level >= BVH_TOP_LEVELS && c->num_deferred < BVH_MAX_DEFERRED) {
+      bvh_deferred *d = &c->deferred[c->num_deferred++];
+      d->task = ch[k];
+      d->level = level + 1;
+      d->parent = (uint32_t)ni;
+      d->lane = k;
+      enc[k] = WL_BVH_EMPTY; /* patched after the merge */
+    } else
+      enc[k] = build_inner(c, ar, &ch[k], level + 1);
+  }
+  wl_bvh4_node *nd = &ar->nodes[ni];
   node_empty_lanes(nd);
   for (int k = 0; k < nc; ++k) node_set_lane(nd, k, &ch[k].box, enc[k]);
   return (int32_t)ni;
+}
+
+typedef struct {
+  bvh_ctx *c;
+  bvh_arena arena;
+  int id;
+} bvh_worker;
+
+static void *worker_main(void *arg) {
+  bvh_worker *w = arg;
+  bvh_ctx *c = w->c;
+  for (;;) {
+    pthread_mutex_lock(&c->lock);
+    int k = c->next_deferred < c->num_deferred ? c->next_deferred++ : -1;
+    pthread_mutex_unlock(&c->lock);
+    if (k < 0) break;
+    bvh_deferred *d = &c->deferred[k];
+    d->arena = w->id;
+    d->local = build_inner(c, &w->arena, &d->task, d->level);
+  }
+  return NULL;
+}
+
+static int cmp_deferred(const void *a, const void *b) {
+  const bvh_deferred *x = a, *y = b;
+  uint32_t nx = x->task.end - x->task.begin, ny = y->task.end - y->task.begin;
+  return (nx < ny) - (nx > ny); /* largest first */
+}
+
+/* Rebases the child references of arena nodes [0, n) by node and packet offsets. */
+static void rebase(wl_bvh4_node *nodes, size_t n, int32_t node_base, uint32_t packet_base) {
+  for (size_t i = 0; i < n; ++i)
+    for (int k = 0; k < 4; ++k) {
+      int32_t ch = nodes[i].child.s[k];
+      if (ch == WL_BVH_EMPTY) continue;
+      if (ch >= 0) nodes[i].child.s[k] = ch + node_base;
+      else nodes[i].child.s[k] = (int32_t) ~(~(uint32_t)ch + (packet_base << WL_BVH_LEAF_SHIFT));
+    }
 }
 
 /* Degenerate: |e1 x e2|^2 <= 1e-12 |e1|^2 |e2|^2 (sin of the angle below 1e-6), in double. */
@@ -387,33 +576,39 @@ static void params_fill(const wl_bvh_params *in, bvh_ctx *c) {
   c->cost_packet = p.cost_packet > 0.0f ? p.cost_packet : 1.5f;
 }
 
+static int num_threads(const wl_bvh_params *p, size_t ntris) {
+  if (ntris < BVH_PARALLEL_MIN) return 1;
+  long n = p && p->threads > 0 ? p->threads : sysconf(_SC_NPROCESSORS_ONLN);
+  return n < 1 ? 1 : (n > BVH_THREADS ? BVH_THREADS : (int)n);
+}
+
 int wl_bvh_build_ex(const wl_f4 *pos, const wl_tri *tris, size_t ntris,
                     const wl_bvh_params *params, wl_bvh *out) {
   double t0 = wl_now();
   bvh_ctx c;
+  bvh_arena top;
+  bvh_worker workers[BVH_THREADS];
+  int nthreads = num_threads(params, ntris), err = WL_ERR_NOMEM;
   memset(&c, 0, sizeof c);
+  memset(&top, 0, sizeof top);
+  memset(workers, 0, sizeof workers);
   memset(out, 0, sizeof *out);
   if (ntris > ((size_t)1 << 27) || (ntris && (!pos || !tris))) return WL_ERR_ARGS;
   params_fill(params, &c);
   c.pos = pos;
   c.tris = tris;
-  c.cap_nodes = ntris ? ntris : 1;
-  c.cap_packets = ntris ? ntris : 1;
-  c.pbox = malloc((ntris ? ntris : 1) * sizeof *c.pbox);
+  c.refs = aligned_alloc(16, (ntris ? ntris : 1) * sizeof *c.refs);
   c.idx = malloc((ntris ? ntris : 1) * sizeof *c.idx);
   c.degenerate = malloc(ntris ? ntris : 1);
-  c.nodes = malloc(c.cap_nodes * sizeof *c.nodes);
-  c.packets = malloc(c.cap_packets * sizeof *c.packets);
-  if (!c.pbox || !c.idx || !c.degenerate || !c.nodes || !c.packets) goto nomem;
+  if (!c.refs || !c.idx || !c.degenerate) goto done;
 
   bvh_task root;
   root.begin = 0;
   root.end = (uint32_t)ntris;
-  box_empty(&root.box);
-  box_empty(&root.cbox);
+  bvh_vbox rb = vbox_empty(), rcb = vbox_empty();
   for (size_t i = 0; i < ntris; ++i) {
     const float *a = pos[tris[i].v0].s, *b = pos[tris[i].v1].s, *d = pos[tris[i].v2].s;
-    bvh_box *pb = &c.pbox[i];
+    bvh_box *pb = &c.refs[i];
     for (int k = 0; k < 3; ++k) {
       float lo = a[k] < b[k] ? a[k] : b[k], hi = a[k] > b[k] ? a[k] : b[k];
       pb->lo[k] = d[k] < lo ? d[k] : lo;
@@ -422,51 +617,116 @@ int wl_bvh_build_ex(const wl_f4 *pos, const wl_tri *tris, size_t ntris,
     pb->lo[3] = pb->hi[3] = 0.0f;
     c.degenerate[i] = (unsigned char)tri_degenerate(a, b, d);
     c.idx[i] = (uint32_t)i;
-    float cc[4];
-    centroid(pb, cc);
-    box_grow(&root.box, pb);
-    box_grow_point(&root.cbox, cc);
+    v4 lo = v4_load(pb->lo), hi = v4_load(pb->hi), m = v4_add(lo, hi);
+    vbox_grow(&rb, lo, hi);
+    vbox_grow(&rcb, m, m);
   }
+  vbox_store(&root.box, rb);
+  vbox_store(&root.cbox, rcb);
   find_split(&c, &root, 1);
+  /* typical sizes: ntris / 8 nodes, ntris / 4 packets; growing by doubling costs copies */
+  if (nthreads > 1) {
+    if (arena_reserve(&top, 64, 64)) goto done;
+    for (int k = 0; k < nthreads; ++k)
+      if (arena_reserve(&workers[k].arena, ntris / 6 / (size_t)nthreads + 64,
+                        ntris / 3 / (size_t)nthreads + 64))
+        goto done;
+  } else if (arena_reserve(&top, ntris / 6 + 64, ntris / 3 + 64))
+    goto done;
   if (ntris == 1 || !root.do_split) {
     /* the root is an inner node even when everything fits one leaf */
-    c.num_nodes = 1;
-    c.depth = 1;
-    node_empty_lanes(&c.nodes[0]);
-    if (ntris) node_set_lane(&c.nodes[0], 0, &root.box, make_leaf(&c, &root));
+    if (arena_reserve(&top, 1, 0)) goto done;
+    top.num_nodes = 1;
+    top.depth = 1;
+    node_empty_lanes(&top.nodes[0]);
+    if (ntris) node_set_lane(&top.nodes[0], 0, &root.box, make_leaf(&c, &top, &root));
   } else {
-    build_inner(&c, &root, 1);
+    c.defer = nthreads > 1;
+    build_inner(&c, &top, &root, 1);
+    c.defer = 0;
+  }
+  if (top.nomem) goto done;
+
+  /* subtrees: largest first, to whichever worker is free */
+  if (c.num_deferred) {
+    qsort(c.deferred, (size_t)c.num_deferred, sizeof c.deferred[0], cmp_deferred);
+    pthread_mutex_init(&c.lock, NULL);
+    int started = 0;
+    for (int k = 0; k < nthreads; ++k) {
+      workers[k].c = &c;
+      workers[k].id = k;
+    }
+    pthread_t th[BVH_THREADS];
+    for (int k = 1; k < nthreads; ++k)
+      if (pthread_create(&th[k], NULL, worker_main, &workers[k]) == 0) ++started;
+      else break;
+    worker_main(&workers[0]);
+    for (int k = 1; k <= started; ++k) pthread_join(th[k], NULL);
+    pthread_mutex_destroy(&c.lock);
   }
 
-  out->nodes = c.nodes;
-  out->num_nodes = c.num_nodes;
-  out->packets = c.packets;
-  out->num_packets = c.num_packets;
-  out->depth = c.depth;
-  out->num_leaves = c.num_leaves;
+  /* merge: top arena, then the workers' arenas, child references rebased */
+  size_t nn = top.num_nodes, np = top.num_packets, leaves = top.num_leaves;
+  int depth = top.depth;
+  for (int k = 0; k < nthreads; ++k) {
+    if (workers[k].arena.nomem) goto done;
+    nn += workers[k].arena.num_nodes;
+    np += workers[k].arena.num_packets;
+    leaves += workers[k].arena.num_leaves;
+    if (workers[k].arena.depth > depth) depth = workers[k].arena.depth;
+  }
+  if (c.num_deferred) {
+    size_t nb[BVH_THREADS], pb[BVH_THREADS], bn = top.num_nodes, bp = top.num_packets;
+    if (arena_reserve(&top, nn - top.num_nodes, np - top.num_packets)) goto done;
+    for (int k = 0; k < nthreads; ++k) {
+      bvh_arena *a = &workers[k].arena;
+      nb[k] = bn;
+      pb[k] = bp;
+      rebase(a->nodes, a->num_nodes, (int32_t)bn, (uint32_t)bp);
+      if (a->num_nodes) memcpy(top.nodes + bn, a->nodes, a->num_nodes * sizeof *a->nodes);
+      if (a->num_packets) memcpy(top.packets + bp, a->packets, a->num_packets * sizeof *a->packets);
+      bn += a->num_nodes;
+      bp += a->num_packets;
+    }
+    for (int k = 0; k < c.num_deferred; ++k) {
+      const bvh_deferred *d = &c.deferred[k];
+      int32_t enc = d->local;
+      if (enc >= 0) enc += (int32_t)nb[d->arena];
+      else enc = (int32_t) ~(~(uint32_t)enc + ((uint32_t)pb[d->arena] << WL_BVH_LEAF_SHIFT));
+      top.nodes[d->parent].child.s[d->lane] = enc;
+    }
+    top.num_nodes = nn;
+    top.num_packets = np;
+  }
+
+  out->nodes = top.nodes;
+  out->num_nodes = top.num_nodes;
+  out->packets = top.packets;
+  out->num_packets = top.num_packets;
+  out->depth = depth;
+  out->num_leaves = leaves;
   for (int k = 0; k < 3; ++k) {
     out->bmin[k] = root.box.lo[k];
     out->bmax[k] = root.box.hi[k];
   }
-  /* shrink to size; keep the larger block if realloc declines */
-  wl_bvh4_node *nn = realloc(out->nodes, out->num_nodes * sizeof *nn);
-  if (nn) out->nodes = nn;
-  if (out->num_packets) {
-    wl_tri4 *np = realloc(out->packets, out->num_packets * sizeof *np);
-    if (np) out->packets = np;
+  if (!out->packets) out->packets = malloc(sizeof *out->packets); /* never NULL */
+  if (!out->packets) goto done;
+  top.nodes = NULL;
+  top.packets = NULL;
+  err = 0;
+done:
+  for (int k = 0; k < nthreads; ++k) {
+    free(workers[k].arena.nodes);
+    free(workers[k].arena.packets);
   }
-  free(c.pbox);
+  free(top.nodes);
+  free(top.packets);
+  free(c.refs);
   free(c.idx);
   free(c.degenerate);
-  out->build_ms = (wl_now() - t0) * 1e3;
-  return 0;
-nomem:
-  free(c.pbox);
-  free(c.idx);
-  free(c.degenerate);
-  free(c.nodes);
-  free(c.packets);
-  return WL_ERR_NOMEM;
+  if (err) memset(out, 0, sizeof *out);
+  else out->build_ms = (wl_now() - t0) * 1e3;
+  return err;
 }
 
 int wl_bvh_build(const wl_f4 *pos, const wl_tri *tris, size_t ntris, wl_bvh *out) {

@@ -44,6 +44,7 @@ typedef struct {
   int bins;             /* SAH bins per axis, 4..32 (default 16) */
   float cost_node;      /* SAH cost of one node visit (default 1.0) */
   float cost_packet;    /* SAH cost of one 4-triangle packet test (default 1.5) */
+  int threads;          /* worker threads (default: online CPUs, at most 8; small inputs 1) */
 } wl_bvh_params;
 
 /* Builds the BVH of ntris triangles over pos (w ignored). Returns 0, WL_ERR_NOMEM, or
