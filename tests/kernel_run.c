@@ -31,6 +31,27 @@ void wl_test_run(wl_cl *cl, cl_kernel k, size_t n) {
   assert_int_equal(clFinish(cl->queue), CL_SUCCESS);
 }
 
+void wl_test_bsdf_sample(wl_cl *cl, const wl_material *m, const float wo[3], int importance,
+                         cl_uint n, cl_uint seed, wl_test_samples *s) {
+  cl_kernel k = wl_test_kernel(cl, "bsdf_test.cl", "t_bsdf_sample");
+  cl_mem bm = wl_test_buffer(cl, sizeof *m, m);
+  cl_mem b1 = wl_test_buffer(cl, n * sizeof(cl_float4), NULL);
+  cl_mem b2 = wl_test_buffer(cl, n * sizeof(cl_float4), NULL);
+  cl_mem b3 = wl_test_buffer(cl, n * sizeof(cl_float4), NULL);
+  cl_float4 nrm = {{0, 0, 1, 0}}, w = {{wo[0], wo[1], wo[2], 0}};
+  cl_uint imp = (cl_uint)importance;
+  assert_int_equal(wl_cl_args(k, 9, WL_ARG(bm), WL_ARG(nrm), WL_ARG(w), WL_ARG(n), WL_ARG(seed),
+                              WL_ARG(imp), WL_ARG(b1), WL_ARG(b2), WL_ARG(b3)),
+                   CL_SUCCESS);
+  wl_test_run(cl, k, n);
+  wl_test_read(cl, b1, n * sizeof(cl_float4), s->wi);
+  wl_test_read(cl, b2, n * sizeof(cl_float4), s->wt);
+  wl_test_read(cl, b3, n * sizeof(cl_float4), s->ev);
+  cl_mem *bs[4] = {&bm, &b1, &b2, &b3};
+  for (int i = 0; i < 4; ++i) wl_cl_release(cl, bs[i], 0);
+  clReleaseKernel(k);
+}
+
 double wl_test_chi2_crit(int k, double z) {
   double a = 2.0 / (9.0 * k);
   double c = 1.0 - a + z * sqrt(a);

@@ -10,6 +10,15 @@ cl_mem wl_test_buffer(wl_cl *cl, size_t bytes, const void *host);
 void wl_test_read(wl_cl *cl, cl_mem b, size_t bytes, void *host);
 void wl_test_run(wl_cl *cl, cl_kernel k, size_t n);
 
+/* n samples of material m (normal +z, outgoing wo) through bsdf_test.cl's t_bsdf_sample:
+ * wi = (direction, pdf; pdf -1 when the sample failed), wt = (weight, lobe bits),
+ * ev = bsdf_eval at the sampled direction (f|cos|, pdf). Arrays of n, caller-owned. */
+typedef struct {
+  cl_float4 *wi, *wt, *ev;
+} wl_test_samples;
+void wl_test_bsdf_sample(wl_cl *cl, const wl_material *m, const float wo[3], int importance,
+                         cl_uint n, cl_uint seed, wl_test_samples *s);
+
 /* Chi-square critical value for k degrees of freedom at upper-tail probability given by the
  * standard normal quantile z (Wilson-Hilferty). */
 double wl_test_chi2_crit(int k, double z);

@@ -160,22 +160,11 @@ static double dielectric_run(wl_cl *cl, float ior_in, float ior_out, const float
   m.spec = (cl_float4){{1, 1, 1, 1}};
   m.ior_in = ior_in;
   m.ior_out = ior_out;
-  cl_kernel k = wl_test_kernel(cl, "bsdf_test.cl", "t_bsdf_sample");
-  cl_mem bm = wl_test_buffer(cl, sizeof m, &m);
-  cl_mem b1 = wl_test_buffer(cl, n * sizeof(cl_float4), NULL);
-  cl_mem b2 = wl_test_buffer(cl, n * sizeof(cl_float4), NULL);
-  cl_mem b3 = wl_test_buffer(cl, n * sizeof(cl_float4), NULL);
-  cl_float4 nrm = {{0, 0, 1, 0}}, w = {{wo[0], wo[1], wo[2], 0}};
-  cl_uint seed = 7, imp = (cl_uint)importance;
-  assert_int_equal(wl_cl_args(k, 9, WL_ARG(bm), WL_ARG(nrm), WL_ARG(w), WL_ARG(n), WL_ARG(seed),
-                              WL_ARG(imp), WL_ARG(b1), WL_ARG(b2), WL_ARG(b3)),
-                   CL_SUCCESS);
-  wl_test_run(cl, k, n);
-  wl_test_read(cl, b1, n * sizeof(cl_float4), wi);
-  wl_test_read(cl, b2, n * sizeof(cl_float4), wt);
-  cl_mem *bs[4] = {&bm, &b1, &b2, &b3};
-  for (int i = 0; i < 4; ++i) wl_cl_release(cl, bs[i], 0);
-  clReleaseKernel(k);
+  cl_float4 *ev = malloc(n * sizeof *ev);
+  assert_non_null(ev);
+  wl_test_samples s = {wi, wt, ev};
+  wl_test_bsdf_sample(cl, &m, wo, importance, n, 7, &s);
+  free(ev);
   double refl = 0;
   for (cl_uint i = 0; i < n; ++i) refl += wi[i].s[2] * wo[2] > 0;
   return refl / n;

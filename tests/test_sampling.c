@@ -60,31 +60,6 @@ static wl_material mat_seed(float n) {
   return m;
 }
 
-typedef struct {
-  cl_float4 *wi, *wt, *ev;
-} samples;
-
-static void sample_case(wl_cl *cl, const wl_material *m, const float wo[3], int importance,
-                        cl_uint n, samples *s) {
-  cl_kernel k = wl_test_kernel(cl, "bsdf_test.cl", "t_bsdf_sample");
-  cl_mem bm = wl_test_buffer(cl, sizeof *m, m);
-  cl_mem b1 = wl_test_buffer(cl, n * sizeof(cl_float4), NULL);
-  cl_mem b2 = wl_test_buffer(cl, n * sizeof(cl_float4), NULL);
-  cl_mem b3 = wl_test_buffer(cl, n * sizeof(cl_float4), NULL);
-  cl_float4 nrm = {{0, 0, 1, 0}}, w = {{wo[0], wo[1], wo[2], 0}};
-  cl_uint seed = 1234, imp = (cl_uint)importance;
-  assert_int_equal(wl_cl_args(k, 9, WL_ARG(bm), WL_ARG(nrm), WL_ARG(w), WL_ARG(n), WL_ARG(seed),
-                              WL_ARG(imp), WL_ARG(b1), WL_ARG(b2), WL_ARG(b3)),
-                   CL_SUCCESS);
-  wl_test_run(cl, k, n);
-  wl_test_read(cl, b1, n * sizeof(cl_float4), s->wi);
-  wl_test_read(cl, b2, n * sizeof(cl_float4), s->wt);
-  wl_test_read(cl, b3, n * sizeof(cl_float4), s->ev);
-  cl_mem *bs[4] = {&bm, &b1, &b2, &b3};
-  for (int i = 0; i < 4; ++i) wl_cl_release(cl, bs[i], 0);
-  clReleaseKernel(k);
-}
-
 /* Integral of the pdf over every (cos, phi) cell, midpoint rule on SUBZ x SUBP points. */
 static void pdf_cells(wl_cl *cl, const wl_material *m, const float wo[3], double *cells) {
   const cl_uint n = NC * NP * SUBZ * SUBP;
@@ -132,12 +107,12 @@ static int cell_of(const cl_float4 *d) {
 static void check_case(wl_cl *cl, const sampling_case *tc) {
   double th = tc->theta_o_deg * PI / 180.0;
   float wo[3] = {(float)sin(th), 0.0f, (float)cos(th)};
-  samples s = {malloc(NSAMP * sizeof(cl_float4)), malloc(NSAMP * sizeof(cl_float4)),
+  wl_test_samples s = {malloc(NSAMP * sizeof(cl_float4)), malloc(NSAMP * sizeof(cl_float4)),
                malloc(NSAMP * sizeof(cl_float4))};
   assert_non_null(s.wi);
   assert_non_null(s.wt);
   assert_non_null(s.ev);
-  sample_case(cl, &tc->m, wo, 1, NSAMP, &s);
+  wl_test_bsdf_sample(cl, &tc->m, wo, 1, NSAMP, 1234, &s);
   static double obs[NC * NP + 1], expct[NC * NP + 1];
   memset(obs, 0, sizeof obs);
   pdf_cells(cl, &tc->m, wo, expct);
@@ -226,7 +201,7 @@ static void test_sampling_extreme_roughness_finite(void **state) {
   wl_cl *cl = wl_test_cl(state);
   const float alphas[2] = {1e-4f, 1.0f};
   const double cosines[3] = {1e-7, 0.5, 1.0};
-  samples s = {malloc(20000 * sizeof(cl_float4)), malloc(20000 * sizeof(cl_float4)),
+  wl_test_samples s = {malloc(20000 * sizeof(cl_float4)), malloc(20000 * sizeof(cl_float4)),
                malloc(20000 * sizeof(cl_float4))};
   for (int d = 0; d < 2; ++d)
     for (int a = 0; a < 2; ++a)
@@ -235,7 +210,7 @@ static void test_sampling_extreme_roughness_finite(void **state) {
                                WL_MATF_REFLECT | WL_MATF_TRANSMIT);
         double z = cosines[c];
         float wo[3] = {(float)sqrt(1 - z * z), 0.0f, (float)z};
-        sample_case(cl, &m, wo, 1, 20000, &s);
+        wl_test_bsdf_sample(cl, &m, wo, 1, 20000, 1234, &s);
         double mean = 0;
         for (int i = 0; i < 20000; ++i) {
           for (int k = 0; k < 4; ++k) {
