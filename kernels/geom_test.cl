@@ -5,9 +5,12 @@
  *   geom_occluded  rays -> 1 if anything is hit with t in (0, tmax), else 0 (bvh_occluded)
  *   geom_brute     rays -> closest hits by testing every packet in order with the same
  *                  4-wide function: the BVH-independent reference
+ *   geom_closest_packet  rays -> closest hits, BVH_PACKETS_PER_ITEM (2) packets of
+ *                  BVH_PACKET_WIDTH (16) consecutive rays per work-item: launch
+ *                  ceil(n / 32) items; order rays so that a packet is coherent (4x4 tiles)
  *
  * Rays are wl_ray {org, dir} with dir.w = tmax; hits are wl_hit {t, u, v, prim}, prim = -1 and
- * t = INF for a miss. Launch with any work-group size; items with i >= n return.
+ * t = INF for a miss. Launch with any work-group size; items beyond n return.
  */
 #include "shared/bvh.h"
 
@@ -83,69 +86,79 @@ __kernel void geom_brute(__global const wl_tri4 *restrict packets, uint num_pack
   hits[i] = h;
 }
 
-/* BVH_PACKET_WIDTH consecutive rays per work-item, traced as one packet (bvh_closest_packet). */
+/* BVH_PACKETS_PER_ITEM packets of BVH_PACKET_WIDTH consecutive rays per work-item, traced
+ * interleaved (bvh_closest_packets). */
+#ifndef BVH_PACKETS_PER_ITEM
+#define BVH_PACKETS_PER_ITEM 2
+#endif
 __kernel void geom_closest_packet(__global const wl_bvh4_node *restrict nodes,
                                   __global const wl_tri4 *restrict packets,
                                   __global const wl_ray *restrict rays,
                                   __global wl_hit *restrict hits, uint n) {
-  uint base = get_global_id(0) * BVH_PACKET_WIDTH;
+  const uint W = BVH_PACKET_WIDTH, P = BVH_PACKETS_PER_ITEM;
+  uint base = get_global_id(0) * W * P;
   if (base >= n) return;
-  float o[3][BVH_PACKET_WIDTH], d[4][BVH_PACKET_WIDTH];
-  int valid[BVH_PACKET_WIDTH];
-  for (int l = 0; l < BVH_PACKET_WIDTH; ++l) {
-    uint i = base + (uint)l < n ? base + (uint)l : base;
-    wl_ray r = rays[i];
-    o[0][l] = r.org.x;
-    o[1][l] = r.org.y;
-    o[2][l] = r.org.z;
-    d[0][l] = r.dir.x;
-    d[1][l] = r.dir.y;
-    d[2][l] = r.dir.z;
-    d[3][l] = r.dir.w;
-    valid[l] = base + (uint)l < n;
+  bvh_packet_in in[BVH_PACKETS_PER_ITEM];
+  bvh_packet_hit h[BVH_PACKETS_PER_ITEM];
+  for (uint k = 0; k < P; ++k) {
+    float o[3][BVH_PACKET_WIDTH], d[4][BVH_PACKET_WIDTH];
+    int valid[BVH_PACKET_WIDTH];
+    for (uint l = 0; l < W; ++l) {
+      uint i = base + k * W + l;
+      valid[l] = i < n;
+      wl_ray r = rays[i < n ? i : base];
+      o[0][l] = r.org.x;
+      o[1][l] = r.org.y;
+      o[2][l] = r.org.z;
+      d[0][l] = r.dir.x;
+      d[1][l] = r.dir.y;
+      d[2][l] = r.dir.z;
+      d[3][l] = r.dir.w;
+    }
+#if BVH_PACKET_WIDTH == 16
+    in[k].ox = vload16(0, o[0]);
+    in[k].oy = vload16(0, o[1]);
+    in[k].oz = vload16(0, o[2]);
+    in[k].dx = vload16(0, d[0]);
+    in[k].dy = vload16(0, d[1]);
+    in[k].dz = vload16(0, d[2]);
+    in[k].tmax = vload16(0, d[3]);
+    in[k].valid = vload16(0, valid);
+#else
+    in[k].ox = vload8(0, o[0]);
+    in[k].oy = vload8(0, o[1]);
+    in[k].oz = vload8(0, o[2]);
+    in[k].dx = vload8(0, d[0]);
+    in[k].dy = vload8(0, d[1]);
+    in[k].dz = vload8(0, d[2]);
+    in[k].tmax = vload8(0, d[3]);
+    in[k].valid = vload8(0, valid);
+#endif
   }
-  bvh_packet_in in;
+  bvh_closest_packets(nodes, packets, in, h, (int)P);
+  for (uint k = 0; k < P; ++k) {
+    float t[BVH_PACKET_WIDTH], u[BVH_PACKET_WIDTH], v[BVH_PACKET_WIDTH];
+    int p[BVH_PACKET_WIDTH];
 #if BVH_PACKET_WIDTH == 16
-  in.ox = vload16(0, o[0]);
-  in.oy = vload16(0, o[1]);
-  in.oz = vload16(0, o[2]);
-  in.dx = vload16(0, d[0]);
-  in.dy = vload16(0, d[1]);
-  in.dz = vload16(0, d[2]);
-  in.tmax = vload16(0, d[3]);
-  in.valid = vload16(0, valid);
+    vstore16(h[k].t, 0, t);
+    vstore16(h[k].u, 0, u);
+    vstore16(h[k].v, 0, v);
+    vstore16(h[k].prim, 0, p);
 #else
-  in.ox = vload8(0, o[0]);
-  in.oy = vload8(0, o[1]);
-  in.oz = vload8(0, o[2]);
-  in.dx = vload8(0, d[0]);
-  in.dy = vload8(0, d[1]);
-  in.dz = vload8(0, d[2]);
-  in.tmax = vload8(0, d[3]);
-  in.valid = vload8(0, valid);
+    vstore8(h[k].t, 0, t);
+    vstore8(h[k].u, 0, u);
+    vstore8(h[k].v, 0, v);
+    vstore8(h[k].prim, 0, p);
 #endif
-  bvh_packet_hit h;
-  bvh_closest_packet(nodes, packets, &in, &h);
-  float t[BVH_PACKET_WIDTH], u[BVH_PACKET_WIDTH], v[BVH_PACKET_WIDTH];
-  int p[BVH_PACKET_WIDTH];
-#if BVH_PACKET_WIDTH == 16
-  vstore16(h.t, 0, t);
-  vstore16(h.u, 0, u);
-  vstore16(h.v, 0, v);
-  vstore16(h.prim, 0, p);
-#else
-  vstore8(h.t, 0, t);
-  vstore8(h.u, 0, u);
-  vstore8(h.v, 0, v);
-  vstore8(h.prim, 0, p);
-#endif
-  for (int l = 0; l < BVH_PACKET_WIDTH; ++l) {
-    if (base + (uint)l >= n) break;
-    wl_hit o1;
-    o1.t = t[l];
-    o1.u = u[l];
-    o1.v = v[l];
-    o1.prim = p[l];
-    hits[base + (uint)l] = o1;
+    for (uint l = 0; l < W; ++l) {
+      uint i = base + k * W + l;
+      if (i >= n) break;
+      wl_hit o1;
+      o1.t = t[l];
+      o1.u = u[l];
+      o1.v = v[l];
+      o1.prim = p[l];
+      hits[i] = o1;
+    }
   }
 }

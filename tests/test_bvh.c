@@ -27,7 +27,7 @@
 #endif
 #define WG_SINGLE 64 /* rays per work-group, one ray per work-item */
 #define WG_PACKET 8  /* work-items per work-group, 16 rays each */
-#define PACKET_RAYS 16
+#define PACKET_RAYS 32 /* geom_closest_packet: 2 packets of 16 rays per work-item */
 #define EPS_F ((double)FLT_EPSILON)
 #define TRI_T_TOL 16.0    /* |t - t_ref| <= TRI_T_TOL * eps * cond * t */
 #define TRI_UV_TOL 64.0   /* |u - u_ref| <= TRI_UV_TOL * eps * cond */
@@ -605,6 +605,39 @@ static void random_rays(wl_ray *rays, size_t n, const double lo[3], const double
   }
 }
 
+/* Coherent rays for the packet kernel's interval mode, in 4x4 tiles of a w x h image:
+ * pinhole (ortho = 0: one origin, directions spread by fov) or orthographic (ortho = half
+ * width of the view: parallel rays from a grid of origins). */
+static void camera_rays(wl_ray *rays, int w, int h, const double eye[3], const double look[3],
+                        double fov_deg, double ortho) {
+  double f[3], u[3], v[3], up[3] = {0, 1, 0};
+  for (int k = 0; k < 3; ++k) f[k] = look[k] - eye[k];
+  double fl = sqrt(dot3(f, f));
+  for (int k = 0; k < 3; ++k) f[k] /= fl;
+  cross3(f, up, u);
+  double ul = sqrt(dot3(u, u));
+  for (int k = 0; k < 3; ++k) u[k] /= ul;
+  cross3(u, f, v);
+  double th = tan(0.5 * fov_deg * M_PI / 180.0);
+  size_t i = 0;
+  for (int ty = 0; ty < h; ty += 4)
+    for (int tx = 0; tx < w; tx += 4)
+      for (int y = ty; y < ty + 4; ++y)
+        for (int x = tx; x < tx + 4; ++x) {
+          double sx = 2.0 * (x + 0.5) / w - 1.0, sy = 1.0 - 2.0 * (y + 0.5) / h, o[3], d[3];
+          for (int k = 0; k < 3; ++k) {
+            if (ortho > 0.0) {
+              o[k] = eye[k] + ortho * (sx * u[k] + sy * v[k]);
+              d[k] = f[k];
+            } else {
+              o[k] = eye[k];
+              d[k] = f[k] + th * (sx * u[k] + sy * v[k]);
+            }
+          }
+          set_ray(&rays[i++], o, d, INFINITY);
+        }
+}
+
 static int same_hit(const wl_hit *a, const wl_hit *b) {
   if ((a->prim < 0) != (b->prim < 0)) return 0;
   if (a->prim < 0) return 1;
@@ -663,7 +696,8 @@ static size_t check_scene(wl_cl *cl, const mesh *m, const wl_ray *rays, size_t n
 
 static void test_bvh_closest_matches_brute_force(void **state) {
   /* > 100000 random rays over the pool (256^2 grid + box), two triangle soups and a flat
-   * grid: BVH closest hit == brute force (hit/miss and t bitwise; another prim only at an
+   * grid, plus pinhole and orthographic camera rays (coherent packets, the packet kernel's
+   * interval mode): BVH closest hit == brute force (hit/miss and t bitwise; another prim only at an
    * equal t), packet == single-ray, occluded == (closest hit exists), CPU == kernel */
   wl_cl *cl = wl_test_cl(state);
   size_t total = 0;
@@ -676,6 +710,16 @@ static void test_bvh_closest_matches_brute_force(void **state) {
   const double plo[3] = {-2.5, -0.5, -2.5}, phi[3] = {2.5, 4.5, 2.5};
   random_rays(rays, 12000, plo, phi, 1);
   total += check_scene(cl, &m, rays, 12000, "pool");
+
+  const double eye[3] = {0.3, 4.2, 3.0}, look[3] = {0.0, 0.0, -0.6};
+  camera_rays(rays, 128, 128, eye, look, 45.0, 0.0); /* one origin: packets in interval mode */
+  total += check_scene(cl, &m, rays, 128 * 128, "pool, pinhole camera");
+  mesh_free(&m);
+
+  mesh_soup(&m, 3000, 0.02, 0.5, 2);
+  const double oeye[3] = {0.2, 0.5, 3.0}, olook[3] = {0.0, 0.1, 0.0};
+  camera_rays(rays, 128, 128, oeye, olook, 0.0, 1.2); /* parallel rays, origins spread */
+  total += check_scene(cl, &m, rays, 128 * 128, "soup 3000, orthographic camera");
   mesh_free(&m);
 
   mesh_soup(&m, 3000, 0.02, 0.5, 2);

@@ -23,7 +23,8 @@
  * hit pixel with fresh random numbers. Both tracers get the same arrays in the same order.
  *
  * Usage: wl_bench [--runs N] [--size WxH] [--wg N] [--wg-packet N] [--sweep] [--no-embree]
- *                 [--scanline]
+ *                 [--scanline] [--leaf N] [--bins N] [--cost-node X] [--cost-packet X]
+ *                 [--build-threads N]     (BVH parameters: see wl_bvh_params in host/bvh.h)
  */
 #define _POSIX_C_SOURCE 200809L
 #include <embree3/rtcore.h>
@@ -48,7 +49,8 @@ extern void wl_scene_free(wl_scene *s) __attribute__((weak));
 
 #define BENCH_MAX_ROWS 128
 #define BENCH_DEFAULT_WG 64        /* single-ray kernel: rays per work-group */
-#define BENCH_DEFAULT_WG_PACKET 8  /* packet kernel: packets per work-group */
+#define BENCH_DEFAULT_WG_PACKET 8  /* packet kernel: work-items per work-group */
+#define BENCH_PACKET_RAYS 32       /* geom_closest_packet: rays per work-item (2 packets of 16) */
 
 typedef struct {
   char name[64];
@@ -583,6 +585,7 @@ static void compare_hits(const wl_hit *a, const wl_hit *b, size_t n, size_t *hit
 typedef struct {
   int runs, width, height, sweep, embree, scanline;
   size_t wg, wg_packet;
+  wl_bvh_params bvh; /* zero fields: wl_bvh_build defaults */
 } bench_opts;
 
 typedef struct {
@@ -662,8 +665,8 @@ static cl_int bench_trace(const bench_opts *o, bench_dev *d, RTCScene sc, const 
     job_ours(&jobs[nj++], name, d->cl, d->k_single, 1, o->wg, d->nodes_buf, d->packets_buf,
              d->rays_buf[s], d->hits_buf, d->n);
     snprintf(name, sizeof name, "ours packet16 %s", set_name[s]);
-    job_ours(&jobs[nj++], name, d->cl, d->k_packet, 16, o->wg_packet, d->nodes_buf,
-             d->packets_buf, d->rays_buf[s], d->hits_buf, d->n);
+    job_ours(&jobs[nj++], name, d->cl, d->k_packet, BENCH_PACKET_RAYS, o->wg_packet,
+             d->nodes_buf, d->packets_buf, d->rays_buf[s], d->hits_buf, d->n);
   }
   static const int widths[4] = {1, 4, 8, 16};
   if (sc)
@@ -725,11 +728,11 @@ static cl_int bench_sweep(const bench_opts *o, bench_dev *d, const bench_mesh *m
       }
       if (wgs[k] <= 32) {
         snprintf(name, sizeof name, "sweep packet16 wg %zu %s", wgs[k], set_name[s]);
-        job_ours(&jobs[nj++], name, d->cl, d->k_packet, 16, wgs[k], d->nodes_buf,
+        job_ours(&jobs[nj++], name, d->cl, d->k_packet, BENCH_PACKET_RAYS, wgs[k], d->nodes_buf,
                  d->packets_buf, d->rays_buf[s], d->hits_buf, d->n);
         snprintf(name, sizeof name, "sweep packet8 wg %zu %s", wgs[k], set_name[s]);
-        job_ours(&jobs[nj++], name, d->cl, d->k_packet8, 8, wgs[k], d->nodes_buf,
-                 d->packets_buf, d->rays_buf[s], d->hits_buf, d->n);
+        job_ours(&jobs[nj++], name, d->cl, d->k_packet8, BENCH_PACKET_RAYS / 2, wgs[k],
+                 d->nodes_buf, d->packets_buf, d->rays_buf[s], d->hits_buf, d->n);
       }
     }
   CL_CHECK(bench_run_jobs(jobs, nj, o->runs));
@@ -756,8 +759,8 @@ static cl_int bench_sweep(const bench_opts *o, bench_dev *d, const bench_mesh *m
       job_ours(&jobs[nj++], name, d->cl, d->k_single, 1, o->wg, bufs[k][0], bufs[k][1],
                d->rays_buf[s], d->hits_buf, d->n);
       snprintf(name, sizeof name, "sweep leaf %d packet16 %s", leaves[k], set_name[s]);
-      job_ours(&jobs[nj++], name, d->cl, d->k_packet, 16, o->wg_packet, bufs[k][0], bufs[k][1],
-               d->rays_buf[s], d->hits_buf, d->n);
+      job_ours(&jobs[nj++], name, d->cl, d->k_packet, BENCH_PACKET_RAYS, o->wg_packet,
+               bufs[k][0], bufs[k][1], d->rays_buf[s], d->hits_buf, d->n);
     }
   }
   CL_CHECK(bench_run_jobs(jobs, nj, o->runs));
@@ -788,11 +791,20 @@ static int parse_args(int argc, char **argv, bench_opts *o) {
     else if (!strcmp(argv[i], "--wg-packet") && i + 1 < argc)
       o->wg_packet = (size_t)atoi(argv[++i]);
     else if (!strcmp(argv[i], "--sweep")) o->sweep = 1;
+    else if (!strcmp(argv[i], "--leaf") && i + 1 < argc) o->bvh.max_leaf = atoi(argv[++i]);
+    else if (!strcmp(argv[i], "--bins") && i + 1 < argc) o->bvh.bins = atoi(argv[++i]);
+    else if (!strcmp(argv[i], "--cost-node") && i + 1 < argc)
+      o->bvh.cost_node = (float)atof(argv[++i]);
+    else if (!strcmp(argv[i], "--cost-packet") && i + 1 < argc)
+      o->bvh.cost_packet = (float)atof(argv[++i]);
+    else if (!strcmp(argv[i], "--build-threads") && i + 1 < argc)
+      o->bvh.threads = atoi(argv[++i]);
     else if (!strcmp(argv[i], "--no-embree")) o->embree = 0;
     else if (!strcmp(argv[i], "--scanline")) o->scanline = 1;
     else {
       fprintf(stderr, "usage: wl_bench [--runs N] [--size WxH] [--wg N] [--wg-packet N] "
-                      "[--sweep] [--no-embree] [--scanline]\n");
+                      "[--sweep] [--no-embree] [--scanline] [--leaf N] [--bins N] "
+                      "[--cost-node X] [--cost-packet X] [--build-threads N]\n");
       return WL_ERR_ARGS;
     }
   }
@@ -824,7 +836,7 @@ int main(int argc, char **argv) {
                   "interleaved runs\n", mesh.source, mesh.num_tris, opt.width, opt.height,
           opt.scanline ? "scanline" : "4x4 tile", opt.runs);
 
-  if (bench_build(&mesh, opt.runs, NULL, "bvh build (pool)", &bvh)) goto fail;
+  if (bench_build(&mesh, opt.runs, &opt.bvh, "bvh build (pool)", &bvh)) goto fail;
   CL_CHECK(bench_dev_open(&dev, &bvh, n));
   fprintf(stderr, "wl_bench: device %s\n", dev.cl->device_name);
 

@@ -2,6 +2,8 @@
  *
  *   bvh_closest(nodes, packets, org, dir, tmax, &hit)  closest hit with t in (0, tmax)
  *   bvh_occluded(nodes, packets, org, dir, tmax)       any hit with t in (0, tmax)
+ *   bvh_closest_packets(nodes, packets, in, out, n)    n packets of BVH_PACKET_WIDTH (16)
+ *                                                      rays, closest hits, traced together
  *   tri_intersect_watertight(org, dir, a, b, c, tmax, &t, &u, &v)   one triangle
  *
  * Hits report hit->prim (triangle index), hit->t and barycentrics u, v with
@@ -26,6 +28,14 @@
  * visited nearest first and skipped when their entry lies beyond the closest hit. The stack
  * holds WL_BVH_STACK entries in private memory; the builder bounds the depth to fit.
  *
+ * Packets (coherent rays, e.g. a 4x4 pixel tile): one ray per vector lane, results bitwise
+ * equal to bvh_closest() lane by lane. A packet whose lanes share the direction signs
+ * (camera rays) walks inner nodes with one conservative interval test for all lanes; others
+ * use a 16-wide slab test per child. Several packets per work-item are advanced one node at a
+ * time in turn, so the core overlaps their node-to-node latency. Measured on the pool scene
+ * (tools/bench.c): packets of 16 are ~3x faster than single rays on camera rays and ~2x on
+ * one-bounce diffuse rays.
+ *
  * Rules: include after shared/wl_types.h (included here); build without
  * -cl-fast-relaxed-math (the watertight property needs IEEE float); host/bvh.c mirrors these
  * operations in wl_bvh_closest_cpu(): change both together.
@@ -38,13 +48,12 @@
  * reduction builtin becomes a single kortest / movmsk. */
 #if defined(__has_builtin)
 #if __has_builtin(__builtin_reduce_or)
-#define BVH_ANY(m) (__builtin_reduce_or(m) < 0)
+#define BVH_ANY(m) (__builtin_reduce_or((m) < 0) != 0)
 #endif
 #endif
 #ifndef BVH_ANY
 #define BVH_ANY(m) any(m)
 #endif
-
 #define BVH_BOX_SHRINK (1.0f - 1.0f / 65536.0f)
 #define BVH_BOX_GROW (1.0f + 1.0f / 65536.0f)
 #define BVH_TINY_DIR 1e-30f
@@ -377,6 +386,12 @@ typedef struct {
   bvh_pf sx, sy, sz, pox, poy, poz; /* shear constants, permuted origin */
   bvh_pi kx0, kx1, ky0, ky1, kz0, kz1; /* lane masks: kx == 0, kx == 1, ... */
   int uniform, kx, ky, kz;         /* all valid lanes share one permutation (kx, ky, kz) */
+  float rox, roy, roz, rix, riy, riz; /* representative ray (first valid lane), for ordering */
+  int rnx, rny, rnz;
+  int usign;                        /* all valid lanes share the direction signs */
+  int same_org;                     /* uniform, and all valid lanes share the origin */
+  float qox, qoy, qoz;              /* that origin, permuted */
+  bvh_pf inx, iny, inz, ifx, ify, ifz; /* inverses padded for near / far planes (usign) */
 } bvh_pstate;
 
 static inline void bvh_packet_setup(bvh_pstate *s, const bvh_packet_in *in) {
@@ -417,43 +432,70 @@ static inline void bvh_packet_setup(bvh_pstate *s, const bvh_packet_in *in) {
   int first = 0;
   for (int l = BVH_PACKET_WIDTH - 1; l >= 0; --l)
     if (((int *)&v)[l]) first = l;
+  s->rox = ((float *)&s->ox)[first];
+  s->roy = ((float *)&s->oy)[first];
+  s->roz = ((float *)&s->oz)[first];
+  s->rix = ((float *)&s->ix)[first];
+  s->riy = ((float *)&s->iy)[first];
+  s->riz = ((float *)&s->iz)[first];
+  s->rnx = s->rix < 0.0f ? 1 : 0;
+  s->rny = s->riy < 0.0f ? 3 : 2;
+  s->rnz = s->riz < 0.0f ? 5 : 4;
+  s->inx = s->ix * BVH_BOX_SHRINK;
+  s->iny = s->iy * BVH_BOX_SHRINK;
+  s->inz = s->iz * BVH_BOX_SHRINK;
+  s->ifx = s->ix * BVH_BOX_GROW;
+  s->ify = s->iy * BVH_BOX_GROW;
+  s->ifz = s->iz * BVH_BOX_GROW;
+  s->usign = !BVH_ANY(v & (((s->ix < 0.0f) ^ (bvh_pi)(s->rix < 0.0f ? -1 : 0)) |
+                           ((s->iy < 0.0f) ^ (bvh_pi)(s->riy < 0.0f ? -1 : 0)) |
+                           ((s->iz < 0.0f) ^ (bvh_pi)(s->riz < 0.0f ? -1 : 0))));
   s->kx = ((int *)&kx)[first];
+  s->qox = ((float *)&s->pox)[first];
+  s->qoy = ((float *)&s->poy)[first];
+  s->qoz = ((float *)&s->poz)[first];
   s->ky = ((int *)&ky)[first];
   s->kz = ((int *)&kz)[first];
   s->uniform = !BVH_ANY(v & ((kx != s->kx) | (ky != s->ky)));
+  s->same_org = s->uniform && !BVH_ANY(v & ((s->pox != s->qox) | (s->poy != s->qoy) |
+                                          (s->poz != s->qoz)));
 }
 
 /* Watertight test of one triangle (vertices permuted per lane) against the packet. */
-static inline void bvh_packet_tri(const bvh_pstate *s, bvh_pf akx, bvh_pf aky, bvh_pf akz,
-                                  bvh_pf bkx, bvh_pf bky, bvh_pf bkz, bvh_pf ckx, bvh_pf cky,
-                                  bvh_pf ckz, int prim, bvh_pi active, bvh_pf *tc,
-                                  bvh_pi *hprim, bvh_pf *hdet, bvh_pf *hv, bvh_pf *hw) {
+/* The test on vertices already relative to the (permuted) origin. */
+static inline void bvh_packet_tri_rel(const bvh_pstate *s, bvh_pf akx, bvh_pf aky, bvh_pf akz,
+                                      bvh_pf bkx, bvh_pf bky, bvh_pf bkz, bvh_pf ckx, bvh_pf cky,
+                                      bvh_pf ckz, int prim, bvh_pi active, bvh_pf *tc,
+                                      bvh_pi *hprim, bvh_pf *hdet, bvh_pf *hv, bvh_pf *hw) {
 #pragma OPENCL FP_CONTRACT OFF
-  akx -= s->pox;
-  aky -= s->poy;
-  akz -= s->poz;
-  bkx -= s->pox;
-  bky -= s->poy;
-  bkz -= s->poz;
-  ckx -= s->pox;
-  cky -= s->poy;
-  ckz -= s->poz;
   bvh_pf ax = akx - s->sx * akz, ay = aky - s->sy * akz;
   bvh_pf bx = bkx - s->sx * bkz, by = bky - s->sy * bkz;
   bvh_pf cx = ckx - s->sx * ckz, cy = cky - s->sy * ckz;
   bvh_pf u = cx * by - cy * bx;
   bvh_pf v = ax * cy - ay * cx;
   bvh_pf w = bx * ay - by * ax;
-  bvh_pi neg = (u < 0.0f) | (v < 0.0f) | (w < 0.0f);
-  bvh_pi pos = (u > 0.0f) | (v > 0.0f) | (w > 0.0f);
+  /* some edge function < 0 and some > 0: outside (min/max give the same answer as the six
+   * comparisons); det = 0 with consistent signs means all three are 0, and then t = 0/0 fails
+   * the range test, so det != 0 needs no test of its own */
+  bvh_pi mixed = (min(min(u, v), w) < 0.0f) & (max(max(u, v), w) > 0.0f);
   bvh_pf d = u + v + w;
   bvh_pf tt = (u * (s->sz * akz) + v * (s->sz * bkz) + w * (s->sz * ckz)) / d;
-  bvh_pi h = active & ~(neg & pos) & (d != 0.0f) & (tt > 0.0f) & (tt < *tc);
+  bvh_pi h = active & ~mixed & (tt > 0.0f) & (tt < *tc);
   *tc = select(*tc, tt, h);
   *hprim = select(*hprim, (bvh_pi)prim, h);
   *hdet = select(*hdet, d, h);
   *hv = select(*hv, v, h);
   *hw = select(*hw, w, h);
+}
+
+static inline void bvh_packet_tri(const bvh_pstate *s, bvh_pf akx, bvh_pf aky, bvh_pf akz,
+                                  bvh_pf bkx, bvh_pf bky, bvh_pf bkz, bvh_pf ckx, bvh_pf cky,
+                                  bvh_pf ckz, int prim, bvh_pi active, bvh_pf *tc,
+                                  bvh_pi *hprim, bvh_pf *hdet, bvh_pf *hv, bvh_pf *hw) {
+#pragma OPENCL FP_CONTRACT OFF
+  bvh_packet_tri_rel(s, akx - s->pox, aky - s->poy, akz - s->poz, bkx - s->pox, bky - s->poy,
+                     bkz - s->poz, ckx - s->pox, cky - s->poy, ckz - s->poz, prim, active, tc,
+                     hprim, hdet, hv, hw);
 }
 
 /* Slab test of a packet against one box; entry distances where hit, +INF elsewhere. */
@@ -470,118 +512,311 @@ static inline bvh_pf bvh_packet_box(const bvh_pstate *s, float x0, float x1, flo
   return select((bvh_pf)INFINITY, lo, *hit);
 }
 
-void bvh_closest_packet(__global const wl_bvh4_node *nodes, __global const wl_tri4 *packets,
-                        const bvh_packet_in *in, bvh_packet_hit *out) {
+/* All triangles of leaf `cur` against the lanes in `active`. */
+static inline void bvh_packet_leaf(const bvh_pstate *s, __global const wl_tri4 *packets, int cur,
+                                   bvh_pi active, bvh_pf *tc, bvh_pi *hprim, bvh_pf *hdet,
+                                   bvh_pf *hv, bvh_pf *hw) {
+  uint enc = ~(uint)cur;
+  uint first = enc >> WL_BVH_LEAF_SHIFT;
+  uint last = first + (enc & ((1u << WL_BVH_LEAF_SHIFT) - 1u));
+  for (uint p = first; p <= last; ++p) {
+    __global const wl_tri4 *pk = packets + p;
+    __global const float *f = (__global const float *)pk;
+    int4 pr = pk->prim;
+    for (int l = 0; l < 4; ++l) {
+      int prim = l == 0 ? pr.x : (l == 1 ? pr.y : (l == 2 ? pr.z : pr.w));
+      if (prim < 0) break; /* padding lanes come last */
+      if (s->same_org) { /* one origin, one permutation: origin-relative vertices are scalars */
+        bvh_packet_tri_rel(s, (bvh_pf)(f[4 * s->kx + l] - s->qox), (bvh_pf)(f[4 * s->ky + l] - s->qoy),
+                           (bvh_pf)(f[4 * s->kz + l] - s->qoz), (bvh_pf)(f[12 + 4 * s->kx + l] - s->qox),
+                           (bvh_pf)(f[12 + 4 * s->ky + l] - s->qoy), (bvh_pf)(f[12 + 4 * s->kz + l] - s->qoz),
+                           (bvh_pf)(f[24 + 4 * s->kx + l] - s->qox), (bvh_pf)(f[24 + 4 * s->ky + l] - s->qoy),
+                           (bvh_pf)(f[24 + 4 * s->kz + l] - s->qoz), prim, active, tc, hprim, hdet,
+                           hv, hw);
+      } else if (s->uniform) {
+        bvh_packet_tri(s, (bvh_pf)f[4 * s->kx + l], (bvh_pf)f[4 * s->ky + l],
+                       (bvh_pf)f[4 * s->kz + l], (bvh_pf)f[12 + 4 * s->kx + l],
+                       (bvh_pf)f[12 + 4 * s->ky + l], (bvh_pf)f[12 + 4 * s->kz + l],
+                       (bvh_pf)f[24 + 4 * s->kx + l], (bvh_pf)f[24 + 4 * s->ky + l],
+                       (bvh_pf)f[24 + 4 * s->kz + l], prim, active, tc, hprim, hdet, hv, hw);
+      } else {
+        float a0 = f[l], a1 = f[4 + l], a2 = f[8 + l];
+        float b0 = f[12 + l], b1 = f[16 + l], b2 = f[20 + l];
+        float c0 = f[24 + l], c1 = f[28 + l], c2 = f[32 + l];
+        bvh_packet_tri(s, bvh_pf_perm(a0, a1, a2, s->kx0, s->kx1),
+                       bvh_pf_perm(a0, a1, a2, s->ky0, s->ky1),
+                       bvh_pf_perm(a0, a1, a2, s->kz0, s->kz1),
+                       bvh_pf_perm(b0, b1, b2, s->kx0, s->kx1),
+                       bvh_pf_perm(b0, b1, b2, s->ky0, s->ky1),
+                       bvh_pf_perm(b0, b1, b2, s->kz0, s->kz1),
+                       bvh_pf_perm(c0, c1, c2, s->kx0, s->kx1),
+                       bvh_pf_perm(c0, c1, c2, s->ky0, s->ky1),
+                       bvh_pf_perm(c0, c1, c2, s->kz0, s->kz1), prim, active, tc, hprim, hdet,
+                       hv, hw);
+      }
+    }
+  }
+}
+
+static inline float bvh_pf_hmax(bvh_pf v) {
+#if BVH_PACKET_WIDTH == 16
+  float8 a = max(v.lo, v.hi);
+#else
+  float8 a = v;
+#endif
+  float4 b = max(a.lo, a.hi);
+  float2 c = max(b.lo, b.hi);
+  return max(c.x, c.y);
+}
+
+/* ---- packet traversal as a state machine: bvh_ptrav_step() visits one node or one leaf,
+ * so that several packets per work-item can be advanced in turn and the core overlaps their
+ * dependency chains (one packet alone is bound by node-to-node latency). ----
+ *
+ * Interval mode (all valid lanes share the direction signs): the entry distance of every lane
+ * is bounded below by the interval product of (near plane - origin range) and the padded
+ * inverse range, the exit distance above likewise; rounding is monotone, so the bounds hold
+ * for the per-lane values, which are conservative themselves. Inner nodes then cost one
+ * float4 test for the whole packet, leaves test all valid lanes. Lane mode (mixed signs): a
+ * 16-wide slab test per child with a per-lane entry distance on the stack. */
+typedef struct {
   bvh_pstate s;
-  bvh_packet_setup(&s, in);
-  bvh_pi valid = in->valid != 0;
-  bvh_pf tc = select((bvh_pf)(-INFINITY), in->tmax, valid);
-  bvh_pi hprim = (bvh_pi)(-1);
-  bvh_pf hdet = (bvh_pf)1.0f, hv = (bvh_pf)0.0f, hw = (bvh_pf)0.0f;
-  int snode[WL_BVH_STACK];
-  bvh_pf sdist[WL_BVH_STACK];
-  int sp = 0;
-  int cur = 0;
-  bvh_pf cdist = select((bvh_pf)INFINITY, (bvh_pf)0.0f, valid);
-  for (;;) {
-    bvh_pi active = cdist <= tc;
-    while (cur >= 0) {
-      __global const wl_bvh4_node *nd = nodes + cur;
-      float4 x0 = nd->min_x, x1 = nd->max_x, y0 = nd->min_y, y1 = nd->max_y;
-      float4 z0 = nd->min_z, z1 = nd->max_z;
-      int4 ch = nd->child;
-      int cnode[4];
-      float cmin[4];
-      bvh_pf cd[4];
-      int nh = 0;
-      bvh_pi hit;
-      /* lanes of a node are filled from 0: stop at the first empty one */
-      cd[nh] = bvh_packet_box(&s, x0.x, x1.x, y0.x, y1.x, z0.x, z1.x, tc, active, &hit);
-      if (BVH_ANY(hit)) { cnode[nh] = ch.x; cmin[nh] = bvh_pf_hmin(cd[nh]); ++nh; }
-      if (ch.y != WL_BVH_EMPTY) {
-        cd[nh] = bvh_packet_box(&s, x0.y, x1.y, y0.y, y1.y, z0.y, z1.y, tc, active, &hit);
-        if (BVH_ANY(hit)) { cnode[nh] = ch.y; cmin[nh] = bvh_pf_hmin(cd[nh]); ++nh; }
-        if (ch.z != WL_BVH_EMPTY) {
-          cd[nh] = bvh_packet_box(&s, x0.z, x1.z, y0.z, y1.z, z0.z, z1.z, tc, active, &hit);
-          if (BVH_ANY(hit)) { cnode[nh] = ch.z; cmin[nh] = bvh_pf_hmin(cd[nh]); ++nh; }
-          if (ch.w != WL_BVH_EMPTY) {
-            cd[nh] = bvh_packet_box(&s, x0.w, x1.w, y0.w, y1.w, z0.w, z1.w, tc, active, &hit);
-            if (BVH_ANY(hit)) { cnode[nh] = ch.w; cmin[nh] = bvh_pf_hmin(cd[nh]); ++nh; }
-          }
-        }
-      }
-      if (nh == 0) {
-        cur = WL_BVH_EMPTY;
-        break;
-      }
-      /* nearest (smallest entry over the packet) is visited next, the rest pushed far first */
-      int best = 0;
-      for (int k = 1; k < nh; ++k)
-        if (cmin[k] < cmin[best]) best = k;
-      for (int pass = 0; pass < nh - 1; ++pass) {
-        int far = -1;
-        for (int k = 0; k < nh; ++k)
-          if (k != best && cnode[k] != WL_BVH_EMPTY && (far < 0 || cmin[k] > cmin[far])) far = k;
-        snode[sp] = cnode[far];
-        sdist[sp] = cd[far];
-        ++sp;
-        cnode[far] = WL_BVH_EMPTY;
-      }
-      cur = cnode[best];
-      cdist = cd[best];
-      active = cdist <= tc;
-    }
-    if (cur != WL_BVH_EMPTY) {
-      uint enc = ~(uint)cur;
-      uint first = enc >> WL_BVH_LEAF_SHIFT;
-      uint last = first + (enc & ((1u << WL_BVH_LEAF_SHIFT) - 1u));
-      for (uint p = first; p <= last; ++p) {
-        __global const wl_tri4 *pk = packets + p;
-        __global const float *f = (__global const float *)pk;
-        int4 pr = pk->prim;
-        for (int l = 0; l < 4; ++l) {
-          int prim = l == 0 ? pr.x : (l == 1 ? pr.y : (l == 2 ? pr.z : pr.w));
-          if (prim < 0) break; /* padding lanes come last */
-          if (s.uniform) {
-            bvh_packet_tri(&s, (bvh_pf)f[4 * s.kx + l], (bvh_pf)f[4 * s.ky + l],
-                           (bvh_pf)f[4 * s.kz + l], (bvh_pf)f[12 + 4 * s.kx + l],
-                           (bvh_pf)f[12 + 4 * s.ky + l], (bvh_pf)f[12 + 4 * s.kz + l],
-                           (bvh_pf)f[24 + 4 * s.kx + l], (bvh_pf)f[24 + 4 * s.ky + l],
-                           (bvh_pf)f[24 + 4 * s.kz + l], prim, active, &tc, &hprim, &hdet,
-                           &hv, &hw);
-          } else {
-            float a0 = f[l], a1 = f[4 + l], a2 = f[8 + l];
-            float b0 = f[12 + l], b1 = f[16 + l], b2 = f[20 + l];
-            float c0 = f[24 + l], c1 = f[28 + l], c2 = f[32 + l];
-            bvh_packet_tri(&s, bvh_pf_perm(a0, a1, a2, s.kx0, s.kx1),
-                           bvh_pf_perm(a0, a1, a2, s.ky0, s.ky1),
-                           bvh_pf_perm(a0, a1, a2, s.kz0, s.kz1),
-                           bvh_pf_perm(b0, b1, b2, s.kx0, s.kx1),
-                           bvh_pf_perm(b0, b1, b2, s.ky0, s.ky1),
-                           bvh_pf_perm(b0, b1, b2, s.kz0, s.kz1),
-                           bvh_pf_perm(c0, c1, c2, s.kx0, s.kx1),
-                           bvh_pf_perm(c0, c1, c2, s.ky0, s.ky1),
-                           bvh_pf_perm(c0, c1, c2, s.kz0, s.kz1), prim, active, &tc, &hprim,
-                           &hdet, &hv, &hw);
-          }
-        }
-      }
-    }
-    for (;;) {
-      if (sp == 0) {
-        bvh_pi h = hprim >= 0;
-        out->t = select((bvh_pf)INFINITY, tc, h);
-        out->u = select((bvh_pf)0.0f, hv / hdet, h);
-        out->v = select((bvh_pf)0.0f, hw / hdet, h);
-        out->prim = hprim;
+  bvh_pi valid, hprim;
+  bvh_pf tc, hdet, hv, hw;
+  int ia, cur, sp, done;
+  float olx, ohx, oly, ohy, olz, ohz; /* interval mode: origin ranges */
+  float nlx, nhx, nly, nhy, nlz, nhz; /* near-plane inverse ranges */
+  float flx, fhx, fly, fhy, flz, fhz; /* far-plane inverse ranges */
+  float tcmax;                        /* largest closest t over valid lanes */
+  int stack[WL_BVH_STACK];
+  float sdist[WL_BVH_STACK];          /* interval mode: entry bound */
+  bvh_pf cdist;                       /* lane mode: entry distances of the current node */
+  bvh_pf ldist[WL_BVH_STACK];
+} bvh_ptrav;
+
+static inline float bvh_pf_lo(bvh_pf v, bvh_pi valid) {
+  return bvh_pf_hmin(select((bvh_pf)INFINITY, v, valid));
+}
+static inline float bvh_pf_hi(bvh_pf v, bvh_pi valid) {
+  return -bvh_pf_hmin(select((bvh_pf)INFINITY, -v, valid));
+}
+
+static inline void bvh_ptrav_init(bvh_ptrav *t, const bvh_packet_in *in) {
+  bvh_packet_setup(&t->s, in);
+  t->valid = in->valid != 0;
+  t->tc = select((bvh_pf)(-INFINITY), in->tmax, t->valid);
+  t->hprim = (bvh_pi)(-1);
+  t->hdet = (bvh_pf)1.0f;
+  t->hv = t->hw = (bvh_pf)0.0f;
+  t->cur = 0;
+  t->sp = 0;
+  t->done = !BVH_ANY(t->valid);
+  t->ia = t->s.usign;
+  t->cdist = select((bvh_pf)INFINITY, (bvh_pf)0.0f, t->valid);
+  const bvh_pstate *s = &t->s;
+  bvh_pi v = t->valid;
+  t->olx = bvh_pf_lo(s->ox, v);
+  t->ohx = bvh_pf_hi(s->ox, v);
+  t->oly = bvh_pf_lo(s->oy, v);
+  t->ohy = bvh_pf_hi(s->oy, v);
+  t->olz = bvh_pf_lo(s->oz, v);
+  t->ohz = bvh_pf_hi(s->oz, v);
+  t->nlx = bvh_pf_lo(s->inx, v);
+  t->nhx = bvh_pf_hi(s->inx, v);
+  t->nly = bvh_pf_lo(s->iny, v);
+  t->nhy = bvh_pf_hi(s->iny, v);
+  t->nlz = bvh_pf_lo(s->inz, v);
+  t->nhz = bvh_pf_hi(s->inz, v);
+  t->flx = bvh_pf_lo(s->ifx, v);
+  t->fhx = bvh_pf_hi(s->ifx, v);
+  t->fly = bvh_pf_lo(s->ify, v);
+  t->fhy = bvh_pf_hi(s->ify, v);
+  t->flz = bvh_pf_lo(s->ifz, v);
+  t->fhz = bvh_pf_hi(s->ifz, v);
+  t->tcmax = bvh_pf_hi(t->tc, v);
+}
+
+/* Interval test of the four children of node nf; entry bounds in *lo. */
+static inline int bvh_ptrav_ia_node(const bvh_ptrav *t, __global const float4 *nf, float4 *lo) {
+  const bvh_pstate *s = &t->s;
+  float4 p0 = nf[s->rnx] - t->ohx, p1 = nf[s->rnx] - t->olx;
+  float4 tnx = min(min(p0 * t->nlx, p0 * t->nhx), min(p1 * t->nlx, p1 * t->nhx));
+  float4 q0 = nf[s->rnx ^ 1] - t->ohx, q1 = nf[s->rnx ^ 1] - t->olx;
+  float4 tfx = max(max(q0 * t->flx, q0 * t->fhx), max(q1 * t->flx, q1 * t->fhx));
+  p0 = nf[s->rny] - t->ohy;
+  p1 = nf[s->rny] - t->oly;
+  float4 tny = min(min(p0 * t->nly, p0 * t->nhy), min(p1 * t->nly, p1 * t->nhy));
+  q0 = nf[s->rny ^ 1] - t->ohy;
+  q1 = nf[s->rny ^ 1] - t->oly;
+  float4 tfy = max(max(q0 * t->fly, q0 * t->fhy), max(q1 * t->fly, q1 * t->fhy));
+  p0 = nf[s->rnz] - t->ohz;
+  p1 = nf[s->rnz] - t->olz;
+  float4 tnz = min(min(p0 * t->nlz, p0 * t->nhz), min(p1 * t->nlz, p1 * t->nhz));
+  q0 = nf[s->rnz ^ 1] - t->ohz;
+  q1 = nf[s->rnz ^ 1] - t->olz;
+  float4 tfz = max(max(q0 * t->flz, q0 * t->fhz), max(q1 * t->flz, q1 * t->fhz));
+  float4 l = max(max(tnx, tny), max(tnz, (float4)0.0f));
+  float4 h = min(min(tfx, tfy), min(tfz, (float4)t->tcmax));
+  *lo = l;
+  return bvh_mask_bits(l <= h);
+}
+
+/* One node or one leaf (then pops); sets t->done when the stack runs empty. */
+static inline void bvh_ptrav_step(bvh_ptrav *t, __global const wl_bvh4_node *nodes,
+                                  __global const wl_tri4 *packets) {
+  int cur = t->cur;
+  if (cur >= 0 && t->ia) {
+    float4 lo;
+    int bits = bvh_ptrav_ia_node(t, (__global const float4 *)(nodes + cur), &lo);
+    if (bits) {
+      int4 ch4 = nodes[cur].child;
+      float d[4];
+      int c[4] = {ch4.x, ch4.y, ch4.z, ch4.w};
+      vstore4(lo, 0, d);
+      int cnt = popcount(bits), bits0 = bits;
+      int k0 = 31 - clz(bits & -bits);
+      if (cnt == 1) {
+        t->cur = c[k0];
         return;
       }
-      --sp;
-      if (BVH_ANY(sdist[sp] <= tc)) break;
+      bits &= bits - 1;
+      int k1 = 31 - clz(bits & -bits);
+      if (cnt == 2) {
+        int near = d[k0] <= d[k1] ? k0 : k1, far = k0 + k1 - near;
+        t->stack[t->sp] = c[far];
+        t->sdist[t->sp] = d[far];
+        ++t->sp;
+        t->cur = c[near];
+        return;
+      }
+      int base = t->sp;
+      for (int k = 0; k < 4; ++k) {
+        if (!((bits0 >> k) & 1)) continue;
+        float dk = d[k];
+        int ck = c[k];
+        int j = t->sp++;
+        while (j > base && t->sdist[j - 1] < dk) {
+          t->sdist[j] = t->sdist[j - 1];
+          t->stack[j] = t->stack[j - 1];
+          --j;
+        }
+        t->sdist[j] = dk;
+        t->stack[j] = ck;
+      }
+      t->cur = t->stack[--t->sp];
+      return;
     }
-    cur = snode[sp];
-    cdist = sdist[sp];
+  } else if (cur >= 0) {
+    const bvh_pstate *s = &t->s;
+    __global const wl_bvh4_node *nd = nodes + cur;
+    __global const float4 *nf = (__global const float4 *)nd;
+    float4 x0 = nd->min_x, x1 = nd->max_x, y0 = nd->min_y, y1 = nd->max_y;
+    float4 z0 = nd->min_z, z1 = nd->max_z;
+    int4 ch = nd->child;
+    bvh_pi active = t->cdist <= t->tc;
+    /* order key: entry distance of the representative ray (first valid lane) */
+    float4 key = max(max((nf[s->rnx] - s->rox) * s->rix, (nf[s->rny] - s->roy) * s->riy),
+                     (nf[s->rnz] - s->roz) * s->riz);
+    bvh_pf cd[4];
+    bvh_pi h0, h1, h2, h3;
+    cd[0] = bvh_packet_box(s, x0.x, x1.x, y0.x, y1.x, z0.x, z1.x, t->tc, active, &h0);
+    cd[1] = bvh_packet_box(s, x0.y, x1.y, y0.y, y1.y, z0.y, z1.y, t->tc, active, &h1);
+    cd[2] = bvh_packet_box(s, x0.z, x1.z, y0.z, y1.z, z0.z, z1.z, t->tc, active, &h2);
+    cd[3] = bvh_packet_box(s, x0.w, x1.w, y0.w, y1.w, z0.w, z1.w, t->tc, active, &h3);
+    /* empty lanes (min > max) pass the min/max form of the test: mask them by child */
+    int bits = (int)BVH_ANY(h0) | ((int)BVH_ANY(h1) & (ch.y != WL_BVH_EMPTY)) << 1 |
+               ((int)BVH_ANY(h2) & (ch.z != WL_BVH_EMPTY)) << 2 |
+               ((int)BVH_ANY(h3) & (ch.w != WL_BVH_EMPTY)) << 3;
+    if (bits) {
+      int c[4] = {ch.x, ch.y, ch.z, ch.w};
+      if ((bits & (bits - 1)) == 0) { /* one child */
+        int k = 31 - clz(bits);
+        t->cur = c[k];
+        t->cdist = cd[k];
+        return;
+      }
+      float kk[4] = {key.x, key.y, key.z, key.w};
+      int ord[4], n = 0;
+      for (int k = 0; k < 4; ++k) /* insertion by key, farthest first */
+        if ((bits >> k) & 1) {
+          int j = n++;
+          while (j > 0 && kk[ord[j - 1]] < kk[k]) {
+            ord[j] = ord[j - 1];
+            --j;
+          }
+          ord[j] = k;
+        }
+      for (int j = 0; j + 1 < n; ++j) {
+        t->stack[t->sp] = c[ord[j]];
+        t->ldist[t->sp] = cd[ord[j]];
+        ++t->sp;
+      }
+      t->cur = c[ord[n - 1]];
+      t->cdist = cd[ord[n - 1]];
+      return;
+    }
+  } else if (cur != WL_BVH_EMPTY) {
+    bvh_pi active = t->ia ? t->valid : t->cdist <= t->tc;
+    bvh_packet_leaf(&t->s, packets, cur, active, &t->tc, &t->hprim, &t->hdet, &t->hv, &t->hw);
+    if (t->ia) t->tcmax = bvh_pf_hi(t->tc, t->valid);
   }
+  if (t->ia) {
+    while (t->sp > 0) {
+      --t->sp;
+      if (t->sdist[t->sp] <= t->tcmax) {
+        t->cur = t->stack[t->sp];
+        return;
+      }
+    }
+  } else {
+    while (t->sp > 0) {
+      --t->sp;
+      if (BVH_ANY(t->ldist[t->sp] <= t->tc)) {
+        t->cur = t->stack[t->sp];
+        t->cdist = t->ldist[t->sp];
+        return;
+      }
+    }
+  }
+  t->done = 1;
+}
+
+static inline void bvh_ptrav_result(const bvh_ptrav *t, bvh_packet_hit *out) {
+  bvh_pi h = t->hprim >= 0;
+  out->t = select((bvh_pf)INFINITY, t->tc, h);
+  out->u = select((bvh_pf)0.0f, t->hv / t->hdet, h);
+  out->v = select((bvh_pf)0.0f, t->hw / t->hdet, h);
+  out->prim = t->hprim;
+}
+
+#ifndef BVH_PACKETS_MAX
+#define BVH_PACKETS_MAX 4
+#endif
+
+/* Closest hits of `count` (1..BVH_PACKETS_MAX) packets, traced interleaved. */
+void bvh_closest_packets(__global const wl_bvh4_node *nodes, __global const wl_tri4 *packets,
+                         const bvh_packet_in *in, bvh_packet_hit *out, int count) {
+  bvh_ptrav t[BVH_PACKETS_MAX];
+  if (count > BVH_PACKETS_MAX) count = BVH_PACKETS_MAX;
+  int alive = 0;
+  for (int k = 0; k < count; ++k) {
+    bvh_ptrav_init(&t[k], &in[k]);
+    alive += !t[k].done;
+  }
+  while (alive) {
+    alive = 0;
+    for (int k = 0; k < count; ++k)
+      if (!t[k].done) {
+        bvh_ptrav_step(&t[k], nodes, packets);
+        alive += !t[k].done;
+      }
+  }
+  for (int k = 0; k < count; ++k) bvh_ptrav_result(&t[k], &out[k]);
+}
+
+void bvh_closest_packet(__global const wl_bvh4_node *nodes, __global const wl_tri4 *packets,
+                        const bvh_packet_in *in, bvh_packet_hit *out) {
+  bvh_closest_packets(nodes, packets, in, out, 1);
 }
 
 #endif
