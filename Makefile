@@ -68,8 +68,8 @@ test: deps $(TEST_BIN) $(BUILD)/waterlight
 unit: $(TEST_BIN) $(BUILD)/waterlight
 	@bash tools/run-tests.sh $(TEST_BIN)
 
-$(BUILD)/wl_bench: tools/bench.c $(LIB_OBJ) $(HDRS)
-	$(CC) $(CPPFLAGS) $(CFLAGS) -o $@ tools/bench.c $(LIB_OBJ) $(LDLIBS) -lembree3
+$(BUILD)/wl_bench: tools/bench.c tools/bench_render.c $(LIB_OBJ) $(HDRS)
+	$(CC) $(CPPFLAGS) $(CFLAGS) -o $@ tools/bench.c tools/bench_render.c $(LIB_OBJ) $(LDLIBS) -lembree3
 
 bench: deps-bench all $(BUILD)/wl_bench
 	$(BUILD)/wl_bench
