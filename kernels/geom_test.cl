@@ -8,6 +8,7 @@
  *   geom_closest_packet  rays -> closest hits, BVH_PACKETS_PER_ITEM (2) packets of
  *                  BVH_PACKET_WIDTH (16) consecutive rays per work-item: launch
  *                  ceil(n / 32) items; order rays so that a packet is coherent (4x4 tiles)
+ *   geom_closest_packet_soa  the same on rays and hits kept in packets of 16 (see below)
  *
  * Rays are wl_ray {org, dir} with dir.w = tmax; hits are wl_hit {t, u, v, prim}, prim = -1 and
  * t = INF for a miss. Launch with any work-group size; items beyond n return.
@@ -160,5 +161,54 @@ __kernel void geom_closest_packet(__global const wl_bvh4_node *restrict nodes,
       o1.prim = p[l];
       hits[i] = o1;
     }
+  }
+}
+
+/* The same with rays and hits in packets of 16 rays (AoSoA, what a wavefront renderer can
+ * keep its queues in: one packet loads with 7 vector loads instead of a 16x8 transpose):
+ * per 16 rays, the ray block is 8 rows of 16 floats (ox, oy, oz, dx, dy, dz, tmax, unused)
+ * and the hit block 4 rows (t, u, v, prim as int bits). BVH_PACKET_WIDTH 8 reads half rows.
+ * Launch ceil(n / (BVH_PACKET_WIDTH * BVH_PACKETS_PER_ITEM)) items. */
+#if BVH_PACKET_WIDTH == 16
+#define GEOM_VLOAD(p) vload16(0, p)
+#define GEOM_VSTORE(v, p) vstore16(v, 0, p)
+#define GEOM_LANES ((int16)(0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15))
+#define GEOM_AS_F(v) as_float16(v)
+#else
+#define GEOM_VLOAD(p) vload8(0, p)
+#define GEOM_VSTORE(v, p) vstore8(v, 0, p)
+#define GEOM_LANES ((int8)(0, 1, 2, 3, 4, 5, 6, 7))
+#define GEOM_AS_F(v) as_float8(v)
+#endif
+__kernel void geom_closest_packet_soa(__global const wl_bvh4_node *restrict nodes,
+                                      __global const wl_tri4 *restrict packets,
+                                      __global const float *restrict rays,
+                                      __global float *restrict hits, uint n) {
+  const uint W = BVH_PACKET_WIDTH, P = BVH_PACKETS_PER_ITEM;
+  uint first = get_global_id(0) * P, npk = (n + W - 1) / W;
+  if (first >= npk) return;
+  uint cnt = npk - first < P ? npk - first : P;
+  bvh_packet_in in[BVH_PACKETS_PER_ITEM];
+  bvh_packet_hit h[BVH_PACKETS_PER_ITEM];
+  for (uint k = 0; k < cnt; ++k) {
+    uint q = (first + k) * W;
+    __global const float *r = rays + 128 * (q / 16) + q % 16;
+    in[k].ox = GEOM_VLOAD(r);
+    in[k].oy = GEOM_VLOAD(r + 16);
+    in[k].oz = GEOM_VLOAD(r + 32);
+    in[k].dx = GEOM_VLOAD(r + 48);
+    in[k].dy = GEOM_VLOAD(r + 64);
+    in[k].dz = GEOM_VLOAD(r + 80);
+    in[k].tmax = GEOM_VLOAD(r + 96);
+    in[k].valid = (bvh_pi)((int)q) + GEOM_LANES < (bvh_pi)((int)n);
+  }
+  bvh_closest_packets(nodes, packets, in, h, (int)cnt);
+  for (uint k = 0; k < cnt; ++k) {
+    uint q = (first + k) * W;
+    __global float *o = hits + 64 * (q / 16) + q % 16;
+    GEOM_VSTORE(h[k].t, o);
+    GEOM_VSTORE(h[k].u, o + 16);
+    GEOM_VSTORE(h[k].v, o + 32);
+    GEOM_VSTORE(GEOM_AS_F(h[k].prim), o + 48);
   }
 }

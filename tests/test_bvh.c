@@ -6,7 +6,8 @@
  *  - watertightness: rays aimed exactly at shared vertices and edges of a fan, a grid and a
  *    closed sphere never get through;
  *  - BVH closest hit == brute force over all packets (same 4-wide test: t bitwise equal),
- *    packet traversal == single-ray traversal, occlusion == closest hit, CPU mirror == kernel,
+ *    packet traversal (wl_ray and packet-of-16 layouts) == single-ray traversal, occlusion ==
+ *    closest hit, CPU mirror == kernel,
  *    on > 100000 rays over a pool-like 256x256 grid, triangle soups and a flat grid;
  *  - host invariants: every triangle in one lane, boxes contain their subtrees, depth bound,
  *    0- and 1-triangle scenes.
@@ -211,6 +212,44 @@ static void trace(dev_bvh *d, const char *kernel, const wl_ray *rays, size_t n, 
   wl_cl_release(cl, &rb, 0);
   wl_cl_release(cl, &hb, 0);
   clReleaseKernel(k);
+}
+
+/* geom_closest_packet_soa: rays and hits in packets of 16 (8 and 4 rows of 16 floats). */
+static void trace_soa(dev_bvh *d, const wl_ray *rays, size_t n, wl_hit *hits) {
+  wl_cl *cl = d->cl;
+  size_t np = (n + 15) / 16;
+  float *in = calloc(np * 128, sizeof *in), *out = calloc(np * 64, sizeof *out);
+  assert_non_null(in);
+  assert_non_null(out);
+  for (size_t i = 0; i < n; ++i) {
+    float *b = in + (i / 16) * 128 + i % 16;
+    for (int k = 0; k < 3; ++k) {
+      b[16 * k] = rays[i].org.s[k];
+      b[16 * (3 + k)] = rays[i].dir.s[k];
+    }
+    b[96] = rays[i].dir.s[3];
+  }
+  cl_kernel k = geom_kernel(cl, "geom_closest_packet_soa");
+  cl_mem rb = wl_test_buffer(cl, np * 128 * sizeof *in, in);
+  cl_mem hb = wl_test_buffer(cl, np * 64 * sizeof *out, NULL);
+  cl_uint nn = (cl_uint)n;
+  assert_int_equal(wl_cl_args(k, 5, WL_ARG(d->nodes), WL_ARG(d->packets), WL_ARG(rb), WL_ARG(hb),
+                              WL_ARG(nn)),
+                   CL_SUCCESS);
+  run_range(cl, k, (n + PACKET_RAYS - 1) / PACKET_RAYS, WG_PACKET);
+  wl_test_read(cl, hb, np * 64 * sizeof *out, out);
+  for (size_t i = 0; i < n; ++i) {
+    const float *p = out + (i / 16) * 64 + i % 16;
+    hits[i].t = p[0];
+    hits[i].u = p[16];
+    hits[i].v = p[32];
+    memcpy(&hits[i].prim, &p[48], sizeof hits[i].prim);
+  }
+  wl_cl_release(cl, &rb, 0);
+  wl_cl_release(cl, &hb, 0);
+  clReleaseKernel(k);
+  free(in);
+  free(out);
 }
 
 static void occluded(dev_bvh *d, const wl_ray *rays, size_t n, cl_uint *occ) {
@@ -662,13 +701,16 @@ static size_t check_scene(wl_cl *cl, const mesh *m, const wl_ray *rays, size_t n
   trace(&d, "geom_closest", rays, n, hs);
   trace(&d, "geom_closest_packet", rays, n, hp);
   occluded(&d, rays, n, occ);
+  wl_hit *hq = malloc(n * sizeof *hq);
+  assert_non_null(hq);
+  trace_soa(&d, rays, n, hq);
   size_t bad_bvh = 0, bad_packet = 0, bad_occ = 0, bad_cpu = 0, nhit = 0, first = n;
   for (size_t i = 0; i < n; ++i) {
     wl_hit hc;
     wl_bvh_closest_cpu(&d.bvh, rays[i].org.s, rays[i].dir.s, rays[i].dir.s[3], &hc);
     int ok = 1;
     if (!same_hit(&hs[i], &hb[i])) ++bad_bvh, ok = 0;
-    if (!same_hit(&hp[i], &hs[i])) ++bad_packet, ok = 0;
+    if (!same_hit(&hp[i], &hs[i]) || !same_hit(&hq[i], &hs[i])) ++bad_packet, ok = 0;
     if ((occ[i] != 0) != (hs[i].prim >= 0)) ++bad_occ, ok = 0;
     if (!same_hit(&hc, &hs[i])) ++bad_cpu, ok = 0;
     if (!ok && first == n) first = i;
@@ -689,6 +731,7 @@ static size_t check_scene(wl_cl *cl, const mesh *m, const wl_ray *rays, size_t n
   free(hb);
   free(hs);
   free(hp);
+  free(hq);
   free(occ);
   dev_bvh_free(&d);
   return n;

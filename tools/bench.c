@@ -12,6 +12,7 @@
  *                 on the same rays with 2 pthreads (one per core), rtcIntersect1/4/8/16, the
  *                 fastest is the reference; ratios ours/Embree
  *   bench_sweep   (--sweep) work-group sizes, packet width 8, leaf sizes
+ *   bench_render  (tools/bench_render.c; --no-render skips it) whole renders through the CLI
  *
  * Scene: scenes/pool.json through wl_scene_load() when the loader and the file exist, else
  * the same geometry generated here (floor, four walls, a 256x256 wavy water grid at y = 1.5,
@@ -23,7 +24,7 @@
  * hit pixel with fresh random numbers. Both tracers get the same arrays in the same order.
  *
  * Usage: wl_bench [--runs N] [--size WxH] [--wg N] [--wg-packet N] [--sweep] [--no-embree]
- *                 [--scanline] [--leaf N] [--bins N] [--cost-node X] [--cost-packet X]
+ *                 [--no-render] [--scanline] [--leaf N] [--bins N] [--cost-node X] [--cost-packet X]
  *                 [--build-threads N]     (BVH parameters: see wl_bvh_params in host/bvh.h)
  */
 #define _POSIX_C_SOURCE 200809L
@@ -356,6 +357,15 @@ static int bench_build(const bench_mesh *m, int runs, const wl_bvh_params *param
  * bench_run_jobs() runs all jobs of a list in turn, --runs rounds after a warm-up round, so
  * the machine's drift (a shared host) hits every job alike; each job keeps its median. */
 
+/* Embree's rays, laid out before timing as an array of RTCRayHit (width 1) or RTCRayHitN
+ * structs with per-lane valid masks; `pristine` restores tfar/geomID before each run. */
+typedef struct {
+  int width;
+  size_t n, count, stride; /* rays, structs, bytes per struct */
+  unsigned char *work, *pristine;
+  int *valid;
+} embree_rays;
+
 typedef struct {
   char name[64];
   size_t n; /* rays */
@@ -363,26 +373,57 @@ typedef struct {
   wl_cl *cl;
   cl_kernel kernel;
   size_t rays_per_item, wg;
+  int soa; /* rays and hits in packets of 16 (geom_closest_packet_soa) */
   cl_mem nodes_buf, packets_buf, rays_buf, hits_buf;
   /* Embree: width 1, 4, 8 or 16 rays per call */
   RTCScene scene;
-  const wl_ray *rays;
-  int width, coherent;
+  embree_rays *er;
+  int coherent;
   double t[64], mrays;
 } bench_job;
 
 typedef struct {
   RTCScene scene;
-  const wl_ray *rays;
-  wl_hit *hits;
-  size_t n;
-  int width;
+  embree_rays *er;
   int coherent;
   atomic_size_t next;
 } embree_work;
 
-#define EMBREE_CHUNK 256
+#define EMBREE_CHUNK 256 /* rays per grab of a worker */
 #define EMBREE_THREADS 2
+
+static void embree_rays_free(embree_rays *e) {
+  free(e->work);
+  free(e->pristine);
+  free(e->valid);
+  memset(e, 0, sizeof *e);
+}
+
+/* Lane l of an RTCRayHitN at p (any N: the same member order, arrays of N). */
+#define EMBREE_LANE(T, p, l, r)                                                              \
+  do {                                                                                       \
+    T *h_ = (T *)(p);                                                                        \
+    h_->ray.org_x[l] = (r)->org.s[0];                                                        \
+    h_->ray.org_y[l] = (r)->org.s[1];                                                        \
+    h_->ray.org_z[l] = (r)->org.s[2];                                                        \
+    h_->ray.tnear[l] = 0.0f;                                                                 \
+    h_->ray.dir_x[l] = (r)->dir.s[0];                                                        \
+    h_->ray.dir_y[l] = (r)->dir.s[1];                                                        \
+    h_->ray.dir_z[l] = (r)->dir.s[2];                                                        \
+    h_->ray.time[l] = 0.0f;                                                                  \
+    h_->ray.tfar[l] = (r)->dir.s[3];                                                         \
+    h_->ray.mask[l] = 0xffffffffu;                                                           \
+    h_->ray.id[l] = 0;                                                                       \
+    h_->ray.flags[l] = 0;                                                                    \
+    h_->hit.geomID[l] = RTC_INVALID_GEOMETRY_ID;                                             \
+    h_->hit.instID[0][l] = RTC_INVALID_GEOMETRY_ID;                                          \
+  } while (0)
+#define EMBREE_HIT(T, p, l, out)                                                             \
+  do {                                                                                       \
+    const T *h_ = (const T *)(p);                                                            \
+    embree_fill_hit((out), h_->ray.tfar[l], h_->hit.geomID[l], h_->hit.primID[l],            \
+                    h_->hit.u[l], h_->hit.v[l]);                                             \
+  } while (0)
 
 static void embree_fill_hit(wl_hit *h, float tfar, unsigned geom, unsigned prim, float u,
                             float v) {
@@ -393,85 +434,114 @@ static void embree_fill_hit(wl_hit *h, float tfar, unsigned geom, unsigned prim,
   h->prim = hit ? (wl_i32)prim : -1;
 }
 
-/* Fills lanes [0, cnt) of the ray arrays of an RTCRayHitN (any N: same member order). */
-#define EMBREE_FILL(rh, w, rays, i0, cnt, valid)                                          \
-  for (int l = 0; l < (w); ++l) {                                                         \
-    const wl_ray *r_ = &(rays)[(i0) + (size_t)(l < (cnt) ? l : 0)];                      \
-    (valid)[l] = l < (cnt) ? -1 : 0;                                                      \
-    (rh).ray.org_x[l] = r_->org.s[0];                                                     \
-    (rh).ray.org_y[l] = r_->org.s[1];                                                     \
-    (rh).ray.org_z[l] = r_->org.s[2];                                                     \
-    (rh).ray.tnear[l] = 0.0f;                                                             \
-    (rh).ray.dir_x[l] = r_->dir.s[0];                                                     \
-    (rh).ray.dir_y[l] = r_->dir.s[1];                                                     \
-    (rh).ray.dir_z[l] = r_->dir.s[2];                                                     \
-    (rh).ray.time[l] = 0.0f;                                                              \
-    (rh).ray.tfar[l] = r_->dir.s[3];                                                      \
-    (rh).ray.mask[l] = 0xffffffffu;                                                       \
-    (rh).ray.id[l] = 0;                                                                   \
-    (rh).ray.flags[l] = 0;                                                                \
-    (rh).hit.geomID[l] = RTC_INVALID_GEOMETRY_ID;                                         \
-    (rh).hit.instID[0][l] = RTC_INVALID_GEOMETRY_ID;                                      \
+static int embree_rays_make(const wl_ray *rays, size_t n, int width, embree_rays *e) {
+  memset(e, 0, sizeof *e);
+  e->width = width;
+  e->n = n;
+  e->count = (n + (size_t)width - 1) / (size_t)width;
+  e->stride = width == 1 ? sizeof(struct RTCRayHit)
+              : width == 4 ? sizeof(struct RTCRayHit4)
+              : width == 8 ? sizeof(struct RTCRayHit8)
+                           : sizeof(struct RTCRayHit16);
+  size_t bytes = (e->count * e->stride + 63) / 64 * 64;
+  e->work = aligned_alloc(64, bytes);
+  e->pristine = aligned_alloc(64, bytes);
+  /* rtcIntersectN wants its valid mask aligned like the rays (16/32/64 bytes) */
+  e->valid = aligned_alloc(64, (e->count * (size_t)width * sizeof *e->valid + 63) / 64 * 64);
+  if (!e->work || !e->pristine || !e->valid) return WL_ERR_NOMEM;
+  memset(e->pristine, 0, bytes);
+  for (size_t i = 0; i < e->count * (size_t)width; ++i) {
+    size_t k = i / (size_t)width;
+    int l = (int)(i % (size_t)width);
+    const wl_ray *r = &rays[i < n ? i : n - 1];
+    unsigned char *p = e->pristine + k * e->stride;
+    e->valid[i] = i < n ? -1 : 0;
+    if (width == 1) {
+      struct RTCRayHit *h = (struct RTCRayHit *)p;
+      h->ray.org_x = r->org.s[0];
+      h->ray.org_y = r->org.s[1];
+      h->ray.org_z = r->org.s[2];
+      h->ray.tnear = 0.0f;
+      h->ray.dir_x = r->dir.s[0];
+      h->ray.dir_y = r->dir.s[1];
+      h->ray.dir_z = r->dir.s[2];
+      h->ray.time = 0.0f;
+      h->ray.tfar = r->dir.s[3];
+      h->ray.mask = 0xffffffffu;
+      h->ray.id = 0;
+      h->ray.flags = 0;
+      h->hit.geomID = RTC_INVALID_GEOMETRY_ID;
+      h->hit.instID[0] = RTC_INVALID_GEOMETRY_ID;
+    } else if (width == 4) EMBREE_LANE(struct RTCRayHit4, p, l, r);
+    else if (width == 8) EMBREE_LANE(struct RTCRayHit8, p, l, r);
+    else EMBREE_LANE(struct RTCRayHit16, p, l, r);
   }
-#define EMBREE_STORE(rh, hits, i0, cnt)                                                   \
-  if (hits)                                                                               \
-    for (int l = 0; l < (cnt); ++l)                                                       \
-  embree_fill_hit(&(hits)[(i0) + (size_t)l], (rh).ray.tfar[l], (rh).hit.geomID[l],        \
-                  (rh).hit.primID[l], (rh).hit.u[l], (rh).hit.v[l])
+  return 0;
+}
+
+static void embree_rays_hits(const embree_rays *e, wl_hit *hits) {
+  for (size_t i = 0; i < e->n; ++i) {
+    size_t k = i / (size_t)e->width;
+    int l = (int)(i % (size_t)e->width);
+    const unsigned char *p = e->work + k * e->stride;
+    if (e->width == 1) {
+      const struct RTCRayHit *h = (const struct RTCRayHit *)p;
+      embree_fill_hit(&hits[i], h->ray.tfar, h->hit.geomID, h->hit.primID, h->hit.u, h->hit.v);
+    } else if (e->width == 4) EMBREE_HIT(struct RTCRayHit4, p, l, &hits[i]);
+    else if (e->width == 8) EMBREE_HIT(struct RTCRayHit8, p, l, &hits[i]);
+    else EMBREE_HIT(struct RTCRayHit16, p, l, &hits[i]);
+  }
+}
 
 static void *embree_worker(void *arg) {
   embree_work *j = arg;
+  embree_rays *e = j->er;
   struct RTCIntersectContext ctx;
   rtcInitIntersectContext(&ctx);
   ctx.flags = j->coherent ? RTC_INTERSECT_CONTEXT_FLAG_COHERENT
                           : RTC_INTERSECT_CONTEXT_FLAG_INCOHERENT;
+  const size_t grab = EMBREE_CHUNK / (size_t)e->width;
   for (;;) {
-    size_t b = atomic_fetch_add(&j->next, EMBREE_CHUNK);
-    if (b >= j->n) break;
-    size_t e = b + EMBREE_CHUNK < j->n ? b + EMBREE_CHUNK : j->n;
-    for (size_t i0 = b; i0 < e; i0 += (size_t)j->width) {
-      int cnt = (int)(e - i0 < (size_t)j->width ? e - i0 : (size_t)j->width);
-      int valid[16];
-      if (j->width == 1) {
-        struct RTCRayHit rh;
-        const wl_ray *r = &j->rays[i0];
-        rh.ray.org_x = r->org.s[0];
-        rh.ray.org_y = r->org.s[1];
-        rh.ray.org_z = r->org.s[2];
-        rh.ray.tnear = 0.0f;
-        rh.ray.dir_x = r->dir.s[0];
-        rh.ray.dir_y = r->dir.s[1];
-        rh.ray.dir_z = r->dir.s[2];
-        rh.ray.time = 0.0f;
-        rh.ray.tfar = r->dir.s[3];
-        rh.ray.mask = 0xffffffffu;
-        rh.ray.id = 0;
-        rh.ray.flags = 0;
-        rh.hit.geomID = RTC_INVALID_GEOMETRY_ID;
-        rh.hit.instID[0] = RTC_INVALID_GEOMETRY_ID;
-        rtcIntersect1(j->scene, &ctx, &rh);
-        if (j->hits)
-          embree_fill_hit(&j->hits[i0], rh.ray.tfar, rh.hit.geomID, rh.hit.primID, rh.hit.u,
-                          rh.hit.v);
-      } else if (j->width == 4) {
-        struct RTCRayHit4 rh;
-        EMBREE_FILL(rh, 4, j->rays, i0, cnt, valid);
-        rtcIntersect4(valid, j->scene, &ctx, &rh);
-        EMBREE_STORE(rh, j->hits, i0, cnt);
-      } else if (j->width == 8) {
-        struct RTCRayHit8 rh;
-        EMBREE_FILL(rh, 8, j->rays, i0, cnt, valid);
-        rtcIntersect8(valid, j->scene, &ctx, &rh);
-        EMBREE_STORE(rh, j->hits, i0, cnt);
-      } else {
-        struct RTCRayHit16 rh;
-        EMBREE_FILL(rh, 16, j->rays, i0, cnt, valid);
-        rtcIntersect16(valid, j->scene, &ctx, &rh);
-        EMBREE_STORE(rh, j->hits, i0, cnt);
-      }
+    size_t b = atomic_fetch_add(&j->next, grab);
+    if (b >= e->count) break;
+    size_t end = b + grab < e->count ? b + grab : e->count;
+    for (size_t k = b; k < end; ++k) {
+      void *p = e->work + k * e->stride;
+      const int *valid = e->valid + k * (size_t)e->width;
+      if (e->width == 1) rtcIntersect1(j->scene, &ctx, (struct RTCRayHit *)p);
+      else if (e->width == 4) rtcIntersect4(valid, j->scene, &ctx, (struct RTCRayHit4 *)p);
+      else if (e->width == 8) rtcIntersect8(valid, j->scene, &ctx, (struct RTCRayHit8 *)p);
+      else rtcIntersect16(valid, j->scene, &ctx, (struct RTCRayHit16 *)p);
     }
   }
   return NULL;
+}
+
+/* Converts hits of the packet layout (float16 t, u, v, prim bits per 16 rays) to wl_hit. */
+static void soa_hits(const float *soa, size_t n, wl_hit *hits) {
+  for (size_t i = 0; i < n; ++i) {
+    const float *p = soa + (i / 16) * 64 + i % 16;
+    hits[i].t = p[0];
+    hits[i].u = p[16];
+    hits[i].v = p[32];
+    memcpy(&hits[i].prim, &p[48], sizeof hits[i].prim);
+  }
+}
+
+/* Rays in the packet layout: per 16 rays, float16 ox, oy, oz, dx, dy, dz, tmax, unused. */
+static float *soa_rays(const wl_ray *rays, size_t n) {
+  size_t np = (n + 15) / 16;
+  float *o = calloc(np * 128, sizeof *o);
+  if (!o) return NULL;
+  for (size_t i = 0; i < n; ++i) {
+    float *b = o + (i / 16) * 128 + i % 16;
+    for (int k = 0; k < 3; ++k) {
+      b[16 * k] = rays[i].org.s[k];
+      b[16 * (3 + k)] = rays[i].dir.s[k];
+    }
+    b[16 * 6] = rays[i].dir.s[3];
+  }
+  return o;
 }
 
 /* One run of a job; hits copied out when not NULL. Returns 0 and the wall seconds. */
@@ -479,11 +549,10 @@ static cl_int bench_job_run(bench_job *j, wl_hit *hits, double *sec) {
   cl_int err = CL_SUCCESS;
   if (j->scene) {
     embree_work w;
+    embree_rays *e = j->er;
+    memcpy(e->work, e->pristine, e->count * e->stride); /* untimed: fresh tfar and geomID */
     w.scene = j->scene;
-    w.rays = j->rays;
-    w.hits = hits;
-    w.n = j->n;
-    w.width = j->width;
+    w.er = e;
     w.coherent = j->coherent;
     atomic_init(&w.next, 0);
     pthread_t th[EMBREE_THREADS];
@@ -492,6 +561,7 @@ static cl_int bench_job_run(bench_job *j, wl_hit *hits, double *sec) {
       if (pthread_create(&th[k], NULL, embree_worker, &w)) return WL_ERR_INTERNAL;
     for (int k = 0; k < EMBREE_THREADS; ++k) pthread_join(th[k], NULL);
     *sec = wl_now() - t0;
+    if (hits) embree_rays_hits(e, hits);
     return 0;
   }
   cl_uint nn = (cl_uint)j->n;
@@ -502,9 +572,18 @@ static cl_int bench_job_run(bench_job *j, wl_hit *hits, double *sec) {
   CL_CHECK(wl_cl_run1d(j->cl, j->kernel, (j->n + j->rays_per_item - 1) / j->rays_per_item, j->wg));
   CL_CHECK(clFinish(j->cl->queue));
   *sec = wl_now() - t0;
-  if (hits)
+  if (hits && j->soa) {
+    size_t bytes = (j->n + 15) / 16 * 64 * sizeof(float);
+    float *tmp = malloc(bytes);
+    if (!tmp) return WL_ERR_NOMEM;
+    err = clEnqueueReadBuffer(j->cl->queue, j->hits_buf, CL_TRUE, 0, bytes, tmp, 0, NULL, NULL);
+    if (!err) soa_hits(tmp, j->n, hits);
+    free(tmp);
+    CL_CHECK(err);
+  } else if (hits) {
     CL_CHECK(clEnqueueReadBuffer(j->cl->queue, j->hits_buf, CL_TRUE, 0, j->n * sizeof(wl_hit),
                                  hits, 0, NULL, NULL));
+  }
   return CL_SUCCESS;
 fail:
   return err;
@@ -537,14 +616,13 @@ static void job_ours(bench_job *j, const char *name, wl_cl *cl, cl_kernel k, siz
   j->n = n;
 }
 
-static void job_embree(bench_job *j, const char *name, RTCScene sc, const wl_ray *rays, size_t n,
-                       int width, int coherent) {
+static void job_embree(bench_job *j, const char *name, RTCScene sc, embree_rays *er,
+                       int coherent) {
   memset(j, 0, sizeof *j);
   snprintf(j->name, sizeof j->name, "%s", name);
   j->scene = sc;
-  j->rays = rays;
-  j->n = n;
-  j->width = width;
+  j->er = er;
+  j->n = er->n;
   j->coherent = coherent;
 }
 
@@ -582,17 +660,21 @@ static void compare_hits(const wl_hit *a, const wl_hit *b, size_t n, size_t *hit
 
 /* ---- the ray tracing table ---- */
 
+/* tools/bench_render.c: whole renders through the CLI; prints its own rows, -1 on failure. */
+int bench_render(int runs, int runs_full);
+
 typedef struct {
-  int runs, width, height, sweep, embree, scanline;
+  int runs, width, height, sweep, embree, scanline, render;
   size_t wg, wg_packet;
   wl_bvh_params bvh; /* zero fields: wl_bvh_build defaults */
 } bench_opts;
 
 typedef struct {
   wl_cl *cl;
-  cl_kernel k_single, k_packet, k_packet8;
-  cl_mem nodes_buf, packets_buf, rays_buf[2], hits_buf;
-  size_t nodes_bytes, packets_bytes, n;
+  cl_kernel k_single, k_packet, k_packet_soa, k_packet8_soa;
+  cl_mem nodes_buf, packets_buf, rays_buf[2], hits_buf; /* wl_ray / wl_hit arrays */
+  cl_mem soa_buf[2], soa_hits_buf;                      /* the same in packets of 16 */
+  size_t nodes_bytes, packets_bytes, n, soa_bytes, soa_hits_bytes;
 } bench_dev;
 
 static cl_int bench_dev_upload_bvh(bench_dev *d, const wl_bvh *b) {
@@ -612,11 +694,16 @@ static void bench_dev_free(bench_dev *d) {
   if (!d->cl) return;
   wl_cl_release(d->cl, &d->nodes_buf, d->nodes_bytes);
   wl_cl_release(d->cl, &d->packets_buf, d->packets_bytes);
-  for (int k = 0; k < 2; ++k) wl_cl_release(d->cl, &d->rays_buf[k], d->n * sizeof(wl_ray));
+  for (int k = 0; k < 2; ++k) {
+    wl_cl_release(d->cl, &d->rays_buf[k], d->n * sizeof(wl_ray));
+    wl_cl_release(d->cl, &d->soa_buf[k], d->soa_bytes);
+  }
   wl_cl_release(d->cl, &d->hits_buf, d->n * sizeof(wl_hit));
+  wl_cl_release(d->cl, &d->soa_hits_buf, d->soa_hits_bytes);
   if (d->k_single) clReleaseKernel(d->k_single);
   if (d->k_packet) clReleaseKernel(d->k_packet);
-  if (d->k_packet8) clReleaseKernel(d->k_packet8);
+  if (d->k_packet_soa) clReleaseKernel(d->k_packet_soa);
+  if (d->k_packet8_soa) clReleaseKernel(d->k_packet8_soa);
   wl_cl_destroy(d->cl);
   memset(d, 0, sizeof *d);
 }
@@ -629,68 +716,101 @@ static cl_int bench_dev_open(bench_dev *d, const wl_bvh *b, size_t n) {
   CL_CHECK(wl_cl_program(d->cl, "geom_test.cl", "", &p));
   CL_CHECK(wl_cl_kernel(d->cl, p, "geom_closest", &d->k_single));
   CL_CHECK(wl_cl_kernel(d->cl, p, "geom_closest_packet", &d->k_packet));
+  CL_CHECK(wl_cl_kernel(d->cl, p, "geom_closest_packet_soa", &d->k_packet_soa));
   CL_CHECK(wl_cl_program(d->cl, "geom_test.cl", "-DBVH_PACKET_WIDTH=8", &p8));
-  CL_CHECK(wl_cl_kernel(d->cl, p8, "geom_closest_packet", &d->k_packet8));
+  CL_CHECK(wl_cl_kernel(d->cl, p8, "geom_closest_packet_soa", &d->k_packet8_soa));
   CL_CHECK(bench_dev_upload_bvh(d, b));
   d->n = n;
-  for (int k = 0; k < 2; ++k)
+  d->soa_bytes = (n + 15) / 16 * 128 * sizeof(float);
+  d->soa_hits_bytes = (n + 15) / 16 * 64 * sizeof(float);
+  for (int k = 0; k < 2; ++k) {
     CL_CHECK(wl_cl_buffer(d->cl, CL_MEM_READ_ONLY, n * sizeof(wl_ray), NULL, &d->rays_buf[k]));
+    CL_CHECK(wl_cl_buffer(d->cl, CL_MEM_READ_ONLY, d->soa_bytes, NULL, &d->soa_buf[k]));
+  }
   CL_CHECK(wl_cl_buffer(d->cl, CL_MEM_READ_WRITE, n * sizeof(wl_hit), NULL, &d->hits_buf));
+  CL_CHECK(wl_cl_buffer(d->cl, CL_MEM_READ_WRITE, d->soa_hits_bytes, NULL, &d->soa_hits_buf));
   return CL_SUCCESS;
 fail:
   return err;
 }
 
+/* Uploads a ray set in both layouts (wl_ray array, packets of 16). */
 static cl_int bench_dev_rays(bench_dev *d, int set, const wl_ray *rays) {
   cl_int err = CL_SUCCESS;
+  float *soa = soa_rays(rays, d->n);
+  if (!soa) return WL_ERR_NOMEM;
   CL_CHECK(clEnqueueWriteBuffer(d->cl->queue, d->rays_buf[set], CL_TRUE, 0,
                                 d->n * sizeof(wl_ray), rays, 0, NULL, NULL));
-  return CL_SUCCESS;
+  CL_CHECK(clEnqueueWriteBuffer(d->cl->queue, d->soa_buf[set], CL_TRUE, 0, d->soa_bytes, soa, 0,
+                                NULL, NULL));
 fail:
+  free(soa);
   return err;
+}
+
+static void job_ours_soa(bench_job *j, const char *name, bench_dev *d, cl_kernel k, size_t wg,
+                         cl_mem nodes, cl_mem packets, int set) {
+  job_ours(j, name, d->cl, k, BENCH_PACKET_RAYS, wg, nodes, packets, d->soa_buf[set],
+           d->soa_hits_buf, d->n);
+  j->soa = 1;
 }
 
 static const char *const set_name[2] = {"primary", "incoherent"};
 
-/* Our single-ray and packet kernels and Embree 1/4/8/16 on both ray sets, interleaved. */
+/* Our single-ray and packet kernels and Embree 1/4/8/16 on both ray sets, interleaved. Each
+ * tracer reads rays laid out for it before timing: ours a wl_ray array (single-ray) or
+ * packets of 16 (geom_closest_packet_soa), Embree RTCRayHit / RTCRayHitN arrays. */
 static cl_int bench_trace(const bench_opts *o, bench_dev *d, RTCScene sc, const wl_ray *rays[2],
                           wl_hit *hits, wl_hit *hits_ref) {
   cl_int err = CL_SUCCESS;
-  enum { NJ = 2 * 2 + 2 * 4 };
+  enum { NJ = 2 * 3 + 2 * 4 };
+  static const int widths[4] = {1, 4, 8, 16};
   bench_job jobs[NJ];
+  embree_rays er[2][4];
   int nj = 0;
   char name[64];
+  memset(er, 0, sizeof er);
   for (int s = 0; s < 2; ++s) {
     snprintf(name, sizeof name, "ours single-ray %s", set_name[s]);
     job_ours(&jobs[nj++], name, d->cl, d->k_single, 1, o->wg, d->nodes_buf, d->packets_buf,
              d->rays_buf[s], d->hits_buf, d->n);
     snprintf(name, sizeof name, "ours packet16 %s", set_name[s]);
+    job_ours_soa(&jobs[nj++], name, d, d->k_packet_soa, o->wg_packet, d->nodes_buf,
+                 d->packets_buf, s);
+    snprintf(name, sizeof name, "ours packet16 AoS rays %s", set_name[s]);
     job_ours(&jobs[nj++], name, d->cl, d->k_packet, BENCH_PACKET_RAYS, o->wg_packet,
              d->nodes_buf, d->packets_buf, d->rays_buf[s], d->hits_buf, d->n);
   }
-  static const int widths[4] = {1, 4, 8, 16};
   if (sc)
     for (int s = 0; s < 2; ++s)
       for (int k = 0; k < 4; ++k) {
+        if (embree_rays_make(rays[s], d->n, widths[k], &er[s][k])) {
+          err = WL_ERR_NOMEM;
+          goto fail;
+        }
         snprintf(name, sizeof name, "embree rtcIntersect%d %s", widths[k], set_name[s]);
-        job_embree(&jobs[nj++], name, sc, rays[s], d->n, widths[k], s == 0);
+        job_embree(&jobs[nj++], name, sc, &er[s][k], s == 0);
       }
   CL_CHECK(bench_run_jobs(jobs, nj, o->runs));
   for (int s = 0; s < 2; ++s) {
-    bench_job *js = &jobs[2 * s], *jp = &jobs[2 * s + 1];
-    size_t hm, td, tb, nhit = 0;
+    bench_job *js = &jobs[3 * s], *jp = &jobs[3 * s + 1], *ja = &jobs[3 * s + 2];
+    size_t hm, td, tb, hm2, tb2, nhit = 0;
     CL_CHECK(bench_job_run(js, hits, &(double){0}));
     CL_CHECK(bench_job_run(jp, hits_ref, &(double){0}));
     for (size_t i = 0; i < d->n; ++i) nhit += hits[i].prim >= 0;
     compare_hits(hits_ref, hits, d->n, &hm, &td, &tb);
+    CL_CHECK(bench_job_run(ja, hits_ref, &(double){0}));
+    compare_hits(hits_ref, hits, d->n, &hm2, &td, &tb2);
     bench_row(js->name, js->mrays, "Mrays/s", "geom_closest, wg %zu, %zu rays, %.1f%% hit",
               js->wg, d->n, 100.0 * (double)nhit / (double)d->n);
-    bench_row(jp->name, jp->mrays, "Mrays/s", "geom_closest_packet, wg %zu; vs single-ray: %zu "
-              "hit/miss, %zu t not bitwise", jp->wg, hm, tb);
+    bench_row(jp->name, jp->mrays, "Mrays/s", "geom_closest_packet_soa, wg %zu; vs single-ray: "
+              "%zu hit/miss, %zu t not bitwise", jp->wg, hm, tb);
+    bench_row(ja->name, ja->mrays, "Mrays/s", "geom_closest_packet, wg %zu; vs single-ray: %zu "
+              "hit/miss, %zu t not bitwise", ja->wg, hm2, tb2);
     if (!sc) continue;
     bench_job *best = NULL;
     for (int k = 0; k < 4; ++k) {
-      bench_job *je = &jobs[4 + 4 * s + k];
+      bench_job *je = &jobs[6 + 4 * s + k];
       if (o->sweep) bench_row(je->name, je->mrays, "Mrays/s", NULL);
       if (!best || je->mrays > best->mrays) best = je;
     }
@@ -698,7 +818,7 @@ static cl_int bench_trace(const bench_opts *o, bench_dev *d, RTCScene sc, const 
     compare_hits(hits, hits_ref, d->n, &hm, &td, &tb);
     snprintf(name, sizeof name, "embree %s (best)", set_name[s]);
     bench_row(name, best->mrays, "Mrays/s", "rtcIntersect%d, %d pthreads; vs ours: %zu "
-              "hit/miss, %zu t differ > 1e-4", best->width, EMBREE_THREADS, hm, td);
+              "hit/miss, %zu t differ > 1e-4", best->er->width, EMBREE_THREADS, hm, td);
     double ours = js->mrays > jp->mrays ? js->mrays : jp->mrays;
     snprintf(name, sizeof name, "ratio ours/embree %s", set_name[s]);
     bench_row(name, ours / best->mrays, "x", "best of ours (%s) / best of Embree",
@@ -706,8 +826,9 @@ static cl_int bench_trace(const bench_opts *o, bench_dev *d, RTCScene sc, const 
     snprintf(name, sizeof name, "ratio single-ray/embree %s", set_name[s]);
     bench_row(name, js->mrays / best->mrays, "x", NULL);
   }
-  return CL_SUCCESS;
 fail:
+  for (int s = 0; s < 2; ++s)
+    for (int k = 0; k < 4; ++k) embree_rays_free(&er[s][k]);
   return err;
 }
 
@@ -728,11 +849,12 @@ static cl_int bench_sweep(const bench_opts *o, bench_dev *d, const bench_mesh *m
       }
       if (wgs[k] <= 32) {
         snprintf(name, sizeof name, "sweep packet16 wg %zu %s", wgs[k], set_name[s]);
-        job_ours(&jobs[nj++], name, d->cl, d->k_packet, BENCH_PACKET_RAYS, wgs[k], d->nodes_buf,
-                 d->packets_buf, d->rays_buf[s], d->hits_buf, d->n);
+        job_ours_soa(&jobs[nj++], name, d, d->k_packet_soa, wgs[k], d->nodes_buf,
+                     d->packets_buf, s);
         snprintf(name, sizeof name, "sweep packet8 wg %zu %s", wgs[k], set_name[s]);
-        job_ours(&jobs[nj++], name, d->cl, d->k_packet8, BENCH_PACKET_RAYS / 2, wgs[k],
-                 d->nodes_buf, d->packets_buf, d->rays_buf[s], d->hits_buf, d->n);
+        job_ours_soa(&jobs[nj++], name, d, d->k_packet8_soa, wgs[k], d->nodes_buf,
+                     d->packets_buf, s);
+        jobs[nj - 1].rays_per_item = BENCH_PACKET_RAYS / 2;
       }
     }
   CL_CHECK(bench_run_jobs(jobs, nj, o->runs));
@@ -759,8 +881,8 @@ static cl_int bench_sweep(const bench_opts *o, bench_dev *d, const bench_mesh *m
       job_ours(&jobs[nj++], name, d->cl, d->k_single, 1, o->wg, bufs[k][0], bufs[k][1],
                d->rays_buf[s], d->hits_buf, d->n);
       snprintf(name, sizeof name, "sweep leaf %d packet16 %s", leaves[k], set_name[s]);
-      job_ours(&jobs[nj++], name, d->cl, d->k_packet, BENCH_PACKET_RAYS, o->wg_packet,
-               bufs[k][0], bufs[k][1], d->rays_buf[s], d->hits_buf, d->n);
+      job_ours_soa(&jobs[nj++], name, d, d->k_packet_soa, o->wg_packet, bufs[k][0], bufs[k][1],
+                   s);
     }
   }
   CL_CHECK(bench_run_jobs(jobs, nj, o->runs));
@@ -781,6 +903,7 @@ static int parse_args(int argc, char **argv, bench_opts *o) {
   o->runs = 5;
   o->width = o->height = 500;
   o->embree = 1;
+  o->render = 1;
   o->wg = BENCH_DEFAULT_WG;
   o->wg_packet = BENCH_DEFAULT_WG_PACKET;
   for (int i = 1; i < argc; ++i) {
@@ -800,10 +923,11 @@ static int parse_args(int argc, char **argv, bench_opts *o) {
     else if (!strcmp(argv[i], "--build-threads") && i + 1 < argc)
       o->bvh.threads = atoi(argv[++i]);
     else if (!strcmp(argv[i], "--no-embree")) o->embree = 0;
+    else if (!strcmp(argv[i], "--no-render")) o->render = 0;
     else if (!strcmp(argv[i], "--scanline")) o->scanline = 1;
     else {
       fprintf(stderr, "usage: wl_bench [--runs N] [--size WxH] [--wg N] [--wg-packet N] "
-                      "[--sweep] [--no-embree] [--scanline] [--leaf N] [--bins N] "
+                      "[--sweep] [--no-embree] [--no-render] [--scanline] [--leaf N] [--bins N] "
                       "[--cost-node X] [--cost-packet X] [--build-threads N]\n");
       return WL_ERR_ARGS;
     }
@@ -874,6 +998,8 @@ int main(int argc, char **argv) {
   CL_CHECK(bench_trace(&opt, &dev, sc, sets, hits, hits_ref));
   if (opt.sweep) CL_CHECK(bench_sweep(&opt, &dev, &mesh));
   bench_print_table(stdout);
+  if (opt.render && bench_render(3, 1) != 0)
+    fprintf(stderr, "wl_bench: whole-render figures failed (is build/waterlight built?)\n");
   rc = 0;
 fail:
   if (err) fprintf(stderr, "wl_bench: OpenCL error %s\n", wl_cl_err_name(err));
