@@ -23,12 +23,26 @@
 
 #define PT_MISS 0xffffffffu
 
+/* Path number i of the image -> pixel, in 8x8 blocks along 8-row strips (edge blocks and
+ * the last strip narrower), so the paths of one work-group are close on screen and their
+ * rays and hits share caches. A permutation of [0, width*height). */
+static inline uint2 pt_pixel_of(uint i, uint w, uint h) {
+  uint strip = i / (8u * w);
+  uint j = i - strip * 8u * w;
+  uint sh = min(8u, h - strip * 8u);
+  uint block = j / (8u * sh);
+  uint bx0 = block * 8u, bw = min(8u, w - bx0);
+  uint k = j - block * 8u * sh;
+  return (uint2)(bx0 + k % bw, strip * 8u + k / bw);
+}
+
 __kernel void pt_generate(__constant wl_frame_params *fp, __global wl_path *paths,
                           __global uint *q_idx) {
   uint i = get_global_id(0);
   if (i >= fp->num_pixels) return;
-  uint pixel = fp->first_pixel + i;
-  uint px = pixel % fp->width, py = pixel / fp->width;
+  uint2 pxy = pt_pixel_of(fp->first_pixel + i, fp->width, fp->height);
+  uint px = pxy.x, py = pxy.y;
+  uint pixel = py * fp->width + px;
   float2 j = rng_cmj(fp->pass, fp->spp, rng_hash(pixel ^ rng_hash(fp->seed)));
   float sx = 2.0f * ((float)px + j.x) / (float)fp->width - 1.0f;
   float sy = 1.0f - 2.0f * ((float)py + j.y) / (float)fp->height;
