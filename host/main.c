@@ -280,6 +280,15 @@ static int cmd_render(int argc, char **argv) {
     }
     ro.local_size = (size_t)wg;
   }
+  if (getenv("WL_TILE_PIXELS")) { /* for tuning: paths in flight per pass */
+    int tp = 0;
+    if (parse_int(getenv("WL_TILE_PIXELS"), &tp) || tp < 64) {
+      fprintf(stderr, "waterlight: WL_TILE_PIXELS='%s': expected >= 64\n", getenv("WL_TILE_PIXELS"));
+      rc = 2;
+      goto done;
+    }
+    ro.tile_pixels = (size_t)tp;
+  }
   err = wl_render(cl, &scene, &ro, &rgb, &st);
   if (err) {
     fprintf(stderr, "waterlight: render failed: %s\n", wl_cl_err_name(err));
