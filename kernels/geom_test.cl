@@ -9,6 +9,8 @@
  *                  BVH_PACKET_WIDTH (16) consecutive rays per work-item: launch
  *                  ceil(n / 32) items; order rays so that a packet is coherent (4x4 tiles)
  *   geom_closest_packet_soa  the same on rays and hits kept in packets of 16 (see below)
+ *   geom_closest_multi  rays -> closest hits, GEOM_MULTI (4) independent single rays per
+ *                  work-item interleaved (bvh_closest_multi): launch ceil(n / 4) items
  *
  * Rays are wl_ray {org, dir} with dir.w = tmax; hits are wl_hit {t, u, v, prim}, prim = -1 and
  * t = INF for a miss. Launch with any work-group size; items beyond n return.
@@ -211,4 +213,29 @@ __kernel void geom_closest_packet_soa(__global const wl_bvh4_node *restrict node
     GEOM_VSTORE(h[k].v, o + 32);
     GEOM_VSTORE(GEOM_AS_F(h[k].prim), o + 48);
   }
+}
+
+/* GEOM_MULTI (4) consecutive rays per work-item through bvh_closest_multi(): launch
+ * ceil(n / GEOM_MULTI) items. */
+#ifndef GEOM_MULTI
+#define GEOM_MULTI 4
+#endif
+__kernel void geom_closest_multi(__global const wl_bvh4_node *restrict nodes,
+                                 __global const wl_tri4 *restrict packets,
+                                 __global const wl_ray *restrict rays,
+                                 __global wl_hit *restrict hits, uint n) {
+  uint base = get_global_id(0) * GEOM_MULTI;
+  if (base >= n) return;
+  int cnt = n - base < GEOM_MULTI ? (int)(n - base) : GEOM_MULTI;
+  float3 org[GEOM_MULTI], dir[GEOM_MULTI];
+  float tmax[GEOM_MULTI];
+  wl_hit h[GEOM_MULTI];
+  for (int k = 0; k < cnt; ++k) {
+    wl_ray r = rays[base + k];
+    org[k] = r.org.xyz;
+    dir[k] = r.dir.xyz;
+    tmax[k] = r.dir.w;
+  }
+  bvh_closest_multi(nodes, packets, org, dir, tmax, h, cnt);
+  for (int k = 0; k < cnt; ++k) hits[base + k] = h[k];
 }

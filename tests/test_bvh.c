@@ -5,7 +5,8 @@
  *    cases (edge-on rays, vertices, edges, degenerate triangles, 1e-3 and 1e4 scales);
  *  - watertightness: rays aimed exactly at shared vertices and edges of a fan, a grid and a
  *    closed sphere never get through;
- *  - BVH closest hit == brute force over all packets (same 4-wide test: t bitwise equal),
+ *  - BVH closest hit (one ray per work-item, and 4 interleaved) == brute force over all
+ *    packets (same 4-wide test: t bitwise equal),
  *    packet traversal (wl_ray and packet-of-16 layouts) == single-ray traversal, occlusion ==
  *    closest hit, CPU mirror == kernel,
  *    on > 100000 rays over a pool-like 256x256 grid, triangle soups and a flat grid;
@@ -29,6 +30,7 @@
 #define WG_SINGLE 64 /* rays per work-group, one ray per work-item */
 #define WG_PACKET 8  /* work-items per work-group, 16 rays each */
 #define PACKET_RAYS 32 /* geom_closest_packet: 2 packets of 16 rays per work-item */
+#define MULTI_RAYS 4   /* geom_closest_multi: rays per work-item */
 #define EPS_F ((double)FLT_EPSILON)
 #define TRI_T_TOL 16.0    /* |t - t_ref| <= TRI_T_TOL * eps * cond * t */
 #define TRI_UV_TOL 64.0   /* |u - u_ref| <= TRI_UV_TOL * eps * cond */
@@ -186,7 +188,7 @@ static void run_range(wl_cl *cl, cl_kernel k, size_t items, size_t wg) {
   assert_int_equal(clFinish(cl->queue), CL_SUCCESS);
 }
 
-/* kernel in {geom_closest, geom_closest_packet, geom_brute}: rays -> hits */
+/* kernel in {geom_closest, geom_closest_multi, geom_closest_packet, geom_brute}: rays -> hits */
 static void trace(dev_bvh *d, const char *kernel, const wl_ray *rays, size_t n, wl_hit *hits) {
   wl_cl *cl = d->cl;
   cl_kernel k = geom_kernel(cl, kernel);
@@ -205,6 +207,8 @@ static void trace(dev_bvh *d, const char *kernel, const wl_ray *rays, size_t n, 
                      CL_SUCCESS);
     if (!strcmp(kernel, "geom_closest_packet"))
       run_range(cl, k, (n + PACKET_RAYS - 1) / PACKET_RAYS, WG_PACKET);
+    else if (!strcmp(kernel, "geom_closest_multi"))
+      run_range(cl, k, (n + MULTI_RAYS - 1) / MULTI_RAYS, 16);
     else
       run_range(cl, k, n, WG_SINGLE);
   }
@@ -509,9 +513,12 @@ static size_t count_misses(dev_bvh *d, const float (*targets)[3], size_t nt, con
     rays[i].dir.s[3] = INFINITY;
   }
   trace(d, "geom_closest", rays, nrays, hits);
-  trace(d, "geom_closest_packet", rays, nrays, hb);
   size_t miss = 0;
-  for (size_t i = 0; i < nrays; ++i) miss += (hits[i].prim < 0) + (hb[i].prim < 0);
+  for (size_t i = 0; i < nrays; ++i) miss += hits[i].prim < 0;
+  trace(d, "geom_closest_packet", rays, nrays, hb);
+  for (size_t i = 0; i < nrays; ++i) miss += hb[i].prim < 0;
+  trace(d, "geom_closest_multi", rays, nrays, hb);
+  for (size_t i = 0; i < nrays; ++i) miss += hb[i].prim < 0;
   free(rays);
   free(hits);
   free(hb);
@@ -701,15 +708,17 @@ static size_t check_scene(wl_cl *cl, const mesh *m, const wl_ray *rays, size_t n
   trace(&d, "geom_closest", rays, n, hs);
   trace(&d, "geom_closest_packet", rays, n, hp);
   occluded(&d, rays, n, occ);
-  wl_hit *hq = malloc(n * sizeof *hq);
+  wl_hit *hq = malloc(n * sizeof *hq), *hm = malloc(n * sizeof *hm);
   assert_non_null(hq);
+  assert_non_null(hm);
   trace_soa(&d, rays, n, hq);
+  trace(&d, "geom_closest_multi", rays, n, hm);
   size_t bad_bvh = 0, bad_packet = 0, bad_occ = 0, bad_cpu = 0, nhit = 0, first = n;
   for (size_t i = 0; i < n; ++i) {
     wl_hit hc;
     wl_bvh_closest_cpu(&d.bvh, rays[i].org.s, rays[i].dir.s, rays[i].dir.s[3], &hc);
     int ok = 1;
-    if (!same_hit(&hs[i], &hb[i])) ++bad_bvh, ok = 0;
+    if (!same_hit(&hs[i], &hb[i]) || !same_hit(&hm[i], &hs[i])) ++bad_bvh, ok = 0;
     if (!same_hit(&hp[i], &hs[i]) || !same_hit(&hq[i], &hs[i])) ++bad_packet, ok = 0;
     if ((occ[i] != 0) != (hs[i].prim >= 0)) ++bad_occ, ok = 0;
     if (!same_hit(&hc, &hs[i])) ++bad_cpu, ok = 0;
@@ -732,6 +741,7 @@ static size_t check_scene(wl_cl *cl, const mesh *m, const wl_ray *rays, size_t n
   free(hs);
   free(hp);
   free(hq);
+  free(hm);
   free(occ);
   dev_bvh_free(&d);
   return n;

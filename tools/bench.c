@@ -52,6 +52,8 @@ extern void wl_scene_free(wl_scene *s) __attribute__((weak));
 #define BENCH_DEFAULT_WG 64        /* single-ray kernel: rays per work-group */
 #define BENCH_DEFAULT_WG_PACKET 8  /* packet kernel: work-items per work-group */
 #define BENCH_PACKET_RAYS 32       /* geom_closest_packet: rays per work-item (2 packets of 16) */
+#define BENCH_MULTI_RAYS 4         /* geom_closest_multi: rays per work-item */
+#define BENCH_DEFAULT_WG_MULTI 16  /* geom_closest_multi: work-items per work-group */
 
 typedef struct {
   char name[64];
@@ -671,7 +673,7 @@ typedef struct {
 
 typedef struct {
   wl_cl *cl;
-  cl_kernel k_single, k_packet, k_packet_soa, k_packet8_soa;
+  cl_kernel k_single, k_multi, k_packet, k_packet_soa, k_packet8_soa;
   cl_mem nodes_buf, packets_buf, rays_buf[2], hits_buf; /* wl_ray / wl_hit arrays */
   cl_mem soa_buf[2], soa_hits_buf;                      /* the same in packets of 16 */
   size_t nodes_bytes, packets_bytes, n, soa_bytes, soa_hits_bytes;
@@ -701,6 +703,7 @@ static void bench_dev_free(bench_dev *d) {
   wl_cl_release(d->cl, &d->hits_buf, d->n * sizeof(wl_hit));
   wl_cl_release(d->cl, &d->soa_hits_buf, d->soa_hits_bytes);
   if (d->k_single) clReleaseKernel(d->k_single);
+  if (d->k_multi) clReleaseKernel(d->k_multi);
   if (d->k_packet) clReleaseKernel(d->k_packet);
   if (d->k_packet_soa) clReleaseKernel(d->k_packet_soa);
   if (d->k_packet8_soa) clReleaseKernel(d->k_packet8_soa);
@@ -715,6 +718,7 @@ static cl_int bench_dev_open(bench_dev *d, const wl_bvh *b, size_t n) {
   CL_CHECK(wl_cl_create(-1, NULL, &d->cl));
   CL_CHECK(wl_cl_program(d->cl, "geom_test.cl", "", &p));
   CL_CHECK(wl_cl_kernel(d->cl, p, "geom_closest", &d->k_single));
+  CL_CHECK(wl_cl_kernel(d->cl, p, "geom_closest_multi", &d->k_multi));
   CL_CHECK(wl_cl_kernel(d->cl, p, "geom_closest_packet", &d->k_packet));
   CL_CHECK(wl_cl_kernel(d->cl, p, "geom_closest_packet_soa", &d->k_packet_soa));
   CL_CHECK(wl_cl_program(d->cl, "geom_test.cl", "-DBVH_PACKET_WIDTH=8", &p8));
@@ -763,7 +767,7 @@ static const char *const set_name[2] = {"primary", "incoherent"};
 static cl_int bench_trace(const bench_opts *o, bench_dev *d, RTCScene sc, const wl_ray *rays[2],
                           wl_hit *hits, wl_hit *hits_ref) {
   cl_int err = CL_SUCCESS;
-  enum { NJ = 2 * 3 + 2 * 4 };
+  enum { NJ = 2 * 4 + 2 * 4 };
   static const int widths[4] = {1, 4, 8, 16};
   bench_job jobs[NJ];
   embree_rays er[2][4];
@@ -780,6 +784,9 @@ static cl_int bench_trace(const bench_opts *o, bench_dev *d, RTCScene sc, const 
     snprintf(name, sizeof name, "ours packet16 AoS rays %s", set_name[s]);
     job_ours(&jobs[nj++], name, d->cl, d->k_packet, BENCH_PACKET_RAYS, o->wg_packet,
              d->nodes_buf, d->packets_buf, d->rays_buf[s], d->hits_buf, d->n);
+    snprintf(name, sizeof name, "ours multi4 %s", set_name[s]);
+    job_ours(&jobs[nj++], name, d->cl, d->k_multi, BENCH_MULTI_RAYS, BENCH_DEFAULT_WG_MULTI,
+             d->nodes_buf, d->packets_buf, d->rays_buf[s], d->hits_buf, d->n);
   }
   if (sc)
     for (int s = 0; s < 2; ++s)
@@ -793,16 +800,21 @@ static cl_int bench_trace(const bench_opts *o, bench_dev *d, RTCScene sc, const 
       }
   CL_CHECK(bench_run_jobs(jobs, nj, o->runs));
   for (int s = 0; s < 2; ++s) {
-    bench_job *js = &jobs[3 * s], *jp = &jobs[3 * s + 1], *ja = &jobs[3 * s + 2];
-    size_t hm, td, tb, hm2, tb2, nhit = 0;
+    bench_job *js = &jobs[4 * s], *jp = &jobs[4 * s + 1], *ja = &jobs[4 * s + 2];
+    bench_job *jm = &jobs[4 * s + 3];
+    size_t hm, td, tb, hm2, tb2, hm3, tb3, nhit = 0;
     CL_CHECK(bench_job_run(js, hits, &(double){0}));
     CL_CHECK(bench_job_run(jp, hits_ref, &(double){0}));
     for (size_t i = 0; i < d->n; ++i) nhit += hits[i].prim >= 0;
     compare_hits(hits_ref, hits, d->n, &hm, &td, &tb);
     CL_CHECK(bench_job_run(ja, hits_ref, &(double){0}));
     compare_hits(hits_ref, hits, d->n, &hm2, &td, &tb2);
+    CL_CHECK(bench_job_run(jm, hits_ref, &(double){0}));
+    compare_hits(hits_ref, hits, d->n, &hm3, &td, &tb3);
     bench_row(js->name, js->mrays, "Mrays/s", "geom_closest, wg %zu, %zu rays, %.1f%% hit",
               js->wg, d->n, 100.0 * (double)nhit / (double)d->n);
+    bench_row(jm->name, jm->mrays, "Mrays/s", "geom_closest_multi, wg %zu; vs single-ray: %zu "
+              "hit/miss, %zu t not bitwise", jm->wg, hm3, tb3);
     bench_row(jp->name, jp->mrays, "Mrays/s", "geom_closest_packet_soa, wg %zu; vs single-ray: "
               "%zu hit/miss, %zu t not bitwise", jp->wg, hm, tb);
     bench_row(ja->name, ja->mrays, "Mrays/s", "geom_closest_packet, wg %zu; vs single-ray: %zu "
@@ -810,7 +822,7 @@ static cl_int bench_trace(const bench_opts *o, bench_dev *d, RTCScene sc, const 
     if (!sc) continue;
     bench_job *best = NULL;
     for (int k = 0; k < 4; ++k) {
-      bench_job *je = &jobs[6 + 4 * s + k];
+      bench_job *je = &jobs[8 + 4 * s + k];
       if (o->sweep) bench_row(je->name, je->mrays, "Mrays/s", NULL);
       if (!best || je->mrays > best->mrays) best = je;
     }
@@ -819,12 +831,15 @@ static cl_int bench_trace(const bench_opts *o, bench_dev *d, RTCScene sc, const 
     snprintf(name, sizeof name, "embree %s (best)", set_name[s]);
     bench_row(name, best->mrays, "Mrays/s", "rtcIntersect%d, %d pthreads; vs ours: %zu "
               "hit/miss, %zu t differ > 1e-4", best->er->width, EMBREE_THREADS, hm, td);
-    double ours = js->mrays > jp->mrays ? js->mrays : jp->mrays;
+    const bench_job *ob = js;
+    if (jm->mrays > ob->mrays) ob = jm;
+    if (jp->mrays > ob->mrays) ob = jp;
     snprintf(name, sizeof name, "ratio ours/embree %s", set_name[s]);
-    bench_row(name, ours / best->mrays, "x", "best of ours (%s) / best of Embree",
-              js->mrays > jp->mrays ? "single-ray" : "packet16");
+    bench_row(name, ob->mrays / best->mrays, "x", "best of ours (%s) / best of Embree",
+              ob->name + 5);
     snprintf(name, sizeof name, "ratio single-ray/embree %s", set_name[s]);
-    bench_row(name, js->mrays / best->mrays, "x", NULL);
+    bench_row(name, (jm->mrays > js->mrays ? jm->mrays : js->mrays) / best->mrays, "x",
+              "best of single-ray and multi4");
   }
 fail:
   for (int s = 0; s < 2; ++s)

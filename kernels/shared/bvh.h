@@ -1,6 +1,8 @@
 /* bvh.h (device): ray queries against the BVH4 built by host/bvh.c.
  *
  *   bvh_closest(nodes, packets, org, dir, tmax, &hit)  closest hit with t in (0, tmax)
+ *   bvh_closest_multi(nodes, packets, org[], dir[], tmax[], hit[], n)  n independent rays
+ *                                                      in one work-item, interleaved
  *   bvh_occluded(nodes, packets, org, dir, tmax)       any hit with t in (0, tmax)
  *   bvh_closest_packets(nodes, packets, in, out, n)    n packets of BVH_PACKET_WIDTH (16)
  *                                                      rays, closest hits, traced together
@@ -200,106 +202,143 @@ static inline int bvh_lane_i(int4 v, int k) {
   return k == 0 ? v.x : (k == 1 ? v.y : (k == 2 ? v.z : v.w));
 }
 
-int bvh_closest(__global const wl_bvh4_node *nodes, __global const wl_tri4 *packets,
-                float3 org, float3 dir, float tmax, wl_hit *hit) {
+/* ---- single rays: the traversal as a state machine, one node or one leaf per step, so that
+ * bvh_closest_multi() can advance several independent rays in turn (the core then overlaps
+ * their node-to-node latency chains; alone, a ray waits on each node's test). ---- */
+typedef struct {
   bvh_ray r;
-  bvh_ray_setup(&r, org, dir);
   int stack[WL_BVH_STACK];
   float sdist[WL_BVH_STACK];
-  int sp = 0;
-  float tc = tmax;
-  int prim = -1;
-  float best_det = 1.0f, best_v = 0.0f, best_w = 0.0f;
-  int cur = 0;
-  for (;;) {
-    while (cur >= 0) {
-      float4 lo4;
-      int4 m = bvh_node_test(&r, (__global const float4 *)(nodes + cur), tc, &lo4);
-      int bits = bvh_mask_bits(m);
-      if (bits == 0) {
-        cur = WL_BVH_EMPTY;
-        break;
-      }
+  int sp, cur, prim, done;
+  float tc, det, v, w; /* closest t so far and its V, W, U+V+W */
+} bvh_trav;
+
+static inline void bvh_trav_init(bvh_trav *s, float3 org, float3 dir, float tmax) {
+  bvh_ray_setup(&s->r, org, dir);
+  s->sp = 0;
+  s->cur = 0;
+  s->prim = -1;
+  s->done = 0;
+  s->tc = tmax;
+  s->det = 1.0f;
+  s->v = s->w = 0.0f;
+}
+
+static inline void bvh_trav_step(bvh_trav *s, __global const wl_bvh4_node *nodes,
+                                 __global const wl_tri4 *packets) {
+  int cur = s->cur;
+  if (cur >= 0) {
+    float4 lo4;
+    int4 m = bvh_node_test(&s->r, (__global const float4 *)(nodes + cur), s->tc, &lo4);
+    int bits = bvh_mask_bits(m);
+    if (bits) {
       int4 ch4 = nodes[cur].child;
       float d[4];
-      int c[4];
+      int c[4] = {ch4.x, ch4.y, ch4.z, ch4.w};
       vstore4(lo4, 0, d);
-      c[0] = ch4.x;
-      c[1] = ch4.y;
-      c[2] = ch4.z;
-      c[3] = ch4.w;
       int cnt = popcount(bits), bits0 = bits;
       int k0 = 31 - clz(bits & -bits);
       if (cnt == 1) {
-        cur = c[k0];
-        continue;
+        s->cur = c[k0];
+        return;
       }
       bits &= bits - 1;
       int k1 = 31 - clz(bits & -bits);
       if (cnt == 2) {
         int near = d[k0] <= d[k1] ? k0 : k1, far = k0 + k1 - near;
-        stack[sp] = c[far];
-        sdist[sp] = d[far];
-        ++sp;
-        cur = c[near];
-        continue;
+        s->stack[s->sp] = c[far];
+        s->sdist[s->sp] = d[far];
+        ++s->sp;
+        s->cur = c[near];
+        return;
       }
-      /* 3 or 4 children: push all, then insertion-sort the pushed block (nearest on top) */
-      int base = sp;
+      /* 3 or 4 children: push all, insertion-sorted so that the nearest is on top */
+      int base = s->sp;
       for (int k = 0; k < 4; ++k) {
         if (!((bits0 >> k) & 1)) continue;
         float dk = d[k];
         int ck = c[k];
-        int j = sp++;
-        while (j > base && sdist[j - 1] < dk) {
-          sdist[j] = sdist[j - 1];
-          stack[j] = stack[j - 1];
+        int j = s->sp++;
+        while (j > base && s->sdist[j - 1] < dk) {
+          s->sdist[j] = s->sdist[j - 1];
+          s->stack[j] = s->stack[j - 1];
           --j;
         }
-        sdist[j] = dk;
-        stack[j] = ck;
+        s->sdist[j] = dk;
+        s->stack[j] = ck;
       }
-      cur = stack[--sp];
+      s->cur = s->stack[--s->sp];
+      return;
     }
-    if (cur != WL_BVH_EMPTY) {
-      uint enc = ~(uint)cur;
-      uint first = enc >> WL_BVH_LEAF_SHIFT;
-      uint last = first + (enc & ((1u << WL_BVH_LEAF_SHIFT) - 1u));
-      for (uint p = first; p <= last; ++p) {
-        float4 t4, det4, v4, w4;
-        int4 hm = tri4_packet(&r, packets + p, tc, &t4, &det4, &v4, &w4);
-        if (BVH_ANY(hm)) {
-          float4 tm = select((float4)INFINITY, t4, hm);
-          float mn = min(min(tm.x, tm.y), min(tm.z, tm.w));
-          int lane = tm.x == mn ? 0 : (tm.y == mn ? 1 : (tm.z == mn ? 2 : 3));
-          tc = mn;
-          prim = bvh_lane_i(packets[p].prim, lane);
-          best_det = bvh_lane_f(det4, lane);
-          best_v = bvh_lane_f(v4, lane);
-          best_w = bvh_lane_f(w4, lane);
-        }
+  } else if (cur != WL_BVH_EMPTY) {
+    uint enc = ~(uint)cur;
+    uint first = enc >> WL_BVH_LEAF_SHIFT;
+    uint last = first + (enc & ((1u << WL_BVH_LEAF_SHIFT) - 1u));
+    for (uint p = first; p <= last; ++p) {
+      float4 t4, det4, v4, w4;
+      int4 hm = tri4_packet(&s->r, packets + p, s->tc, &t4, &det4, &v4, &w4);
+      if (BVH_ANY(hm)) {
+        float4 tm = select((float4)INFINITY, t4, hm);
+        float mn = min(min(tm.x, tm.y), min(tm.z, tm.w));
+        int lane = tm.x == mn ? 0 : (tm.y == mn ? 1 : (tm.z == mn ? 2 : 3));
+        s->tc = mn;
+        s->prim = bvh_lane_i(packets[p].prim, lane);
+        s->det = bvh_lane_f(det4, lane);
+        s->v = bvh_lane_f(v4, lane);
+        s->w = bvh_lane_f(w4, lane);
       }
     }
-    for (;;) {
-      if (sp == 0) {
-        if (prim < 0) {
-          hit->t = INFINITY;
-          hit->u = 0.0f;
-          hit->v = 0.0f;
-          hit->prim = -1;
-          return 0;
-        }
-        hit->t = tc;
-        hit->u = best_v / best_det;
-        hit->v = best_w / best_det;
-        hit->prim = prim;
-        return 1;
-      }
-      --sp;
-      if (sdist[sp] <= tc) break;
-    }
-    cur = stack[sp];
   }
+  while (s->sp > 0) { /* pop, skipping nodes that start beyond the closest hit */
+    --s->sp;
+    if (s->sdist[s->sp] <= s->tc) {
+      s->cur = s->stack[s->sp];
+      return;
+    }
+  }
+  s->done = 1;
+}
+
+static inline int bvh_trav_result(const bvh_trav *s, wl_hit *hit) {
+  int h = s->prim >= 0;
+  hit->t = h ? s->tc : INFINITY;
+  hit->u = h ? s->v / s->det : 0.0f;
+  hit->v = h ? s->w / s->det : 0.0f;
+  hit->prim = s->prim;
+  return h;
+}
+
+int bvh_closest(__global const wl_bvh4_node *nodes, __global const wl_tri4 *packets,
+                float3 org, float3 dir, float tmax, wl_hit *hit) {
+  bvh_trav s;
+  bvh_trav_init(&s, org, dir, tmax);
+  while (!s.done) bvh_trav_step(&s, nodes, packets);
+  return bvh_trav_result(&s, hit);
+}
+
+#ifndef BVH_MULTI_MAX
+#define BVH_MULTI_MAX 8
+#endif
+
+/* Closest hits of n (1..BVH_MULTI_MAX) independent rays, advanced one step each in turn.
+ * Equal to n calls of bvh_closest() bitwise; returns the number of rays that hit. */
+int bvh_closest_multi(__global const wl_bvh4_node *nodes, __global const wl_tri4 *packets,
+                      const float3 *org, const float3 *dir, const float *tmax, wl_hit *hit,
+                      int n) {
+  bvh_trav s[BVH_MULTI_MAX];
+  if (n > BVH_MULTI_MAX) n = BVH_MULTI_MAX;
+  for (int k = 0; k < n; ++k) bvh_trav_init(&s[k], org[k], dir[k], tmax[k]);
+  for (int alive = n; alive;) {
+    alive = 0;
+    for (int k = 0; k < n; ++k)
+      if (!s[k].done) {
+        bvh_trav_step(&s[k], nodes, packets);
+        alive += !s[k].done;
+      }
+  }
+  int hits = 0;
+  for (int k = 0; k < n; ++k) hits += bvh_trav_result(&s[k], &hit[k]);
+  return hits;
 }
 
 int bvh_occluded(__global const wl_bvh4_node *nodes, __global const wl_tri4 *packets,
