@@ -891,9 +891,10 @@ static void check_invariants(const mesh *m, const wl_bvh *b) {
 }
 
 static void test_bvh_invariants(void **state) {
-  /* pool, soup, 100 identical triangles (coincident centroids) and sizes spanning 2^-40..1
-   * (deep SAH trees): every triangle in exactly one lane, boxes contain their subtrees,
-   * lanes filled from 0, a tree within WL_BVH_MAX_DEPTH, nodes <= triangles */
+  /* pool, soup (leaf sizes 1..32), a 40000-triangle soup built by 1, 2 and 5 threads (same
+   * tree, same hits), 100 identical triangles (coincident centroids) and sizes spanning
+   * 2^-40..1 (deep SAH trees): every triangle in exactly one lane, boxes contain their
+   * subtrees, lanes filled from 0, a tree within WL_BVH_MAX_DEPTH, nodes <= triangles */
   (void)state;
   mesh m;
   wl_bvh b;
@@ -915,6 +916,36 @@ static void test_bvh_invariants(void **state) {
     check_invariants(&m, &b);
     wl_bvh_free(&b);
   }
+  mesh_free(&m);
+
+  /* threads: the same tree (up to array order) with 1, 2 and 5 workers */
+  mesh_soup(&m, 40000, 1e-3, 0.2, 12);
+  wl_bvh bt[3];
+  const int threads[3] = {1, 2, 5};
+  for (int k = 0; k < 3; ++k) {
+    wl_bvh_params p = {0};
+    p.threads = threads[k];
+    assert_int_equal(wl_bvh_build_ex(m.pos, m.tris, m.nt, &p, &bt[k]), 0);
+    check_invariants(&m, &bt[k]);
+    assert_int_equal(bt[k].num_nodes, bt[0].num_nodes);
+    assert_int_equal(bt[k].num_packets, bt[0].num_packets);
+    assert_int_equal(bt[k].depth, bt[0].depth);
+  }
+  uint64_t seed = 77;
+  for (int i = 0; i < 3000; ++i) {
+    float o[3], d[3];
+    for (int k = 0; k < 3; ++k) {
+      o[k] = (float)(3.0 * wl_test_rand(&seed) - 1.5);
+      d[k] = (float)(2.0 * wl_test_rand(&seed) - 1.0);
+    }
+    wl_hit h0, h;
+    wl_bvh_closest_cpu(&bt[0], o, d, INFINITY, &h0);
+    for (int k = 1; k < 3; ++k) {
+      wl_bvh_closest_cpu(&bt[k], o, d, INFINITY, &h);
+      assert_true(same_hit(&h, &h0));
+    }
+  }
+  for (int k = 0; k < 3; ++k) wl_bvh_free(&bt[k]);
   mesh_free(&m);
 
   mesh_init(&m, 3, 100);
