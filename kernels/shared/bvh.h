@@ -500,8 +500,8 @@ static inline void bvh_packet_setup(bvh_pstate *s, const bvh_packet_in *in) {
                                           (s->poz != s->qoz)));
 }
 
-/* Watertight test of one triangle (vertices permuted per lane) against the packet. */
-/* The test on vertices already relative to the (permuted) origin. */
+/* Watertight test of one triangle against the packet, vertices permuted per lane and already
+ * relative to the (permuted) origin; lanes that hit closer than *tc update the hit state. */
 static inline void bvh_packet_tri_rel(const bvh_pstate *s, bvh_pf akx, bvh_pf aky, bvh_pf akz,
                                       bvh_pf bkx, bvh_pf bky, bvh_pf bkz, bvh_pf ckx, bvh_pf cky,
                                       bvh_pf ckz, int prim, bvh_pi active, bvh_pf *tc,
@@ -627,6 +627,7 @@ typedef struct {
   float nlx, nhx, nly, nhy, nlz, nhz; /* near-plane inverse ranges */
   float flx, fhx, fly, fhy, flz, fhz; /* far-plane inverse ranges */
   float tcmax;                        /* largest closest t over valid lanes */
+  int one_org;                        /* all valid lanes share the origin */
   int stack[WL_BVH_STACK];
   float sdist[WL_BVH_STACK];          /* interval mode: entry bound */
   bvh_pf cdist;                       /* lane mode: entry distances of the current node */
@@ -673,11 +674,26 @@ static inline void bvh_ptrav_init(bvh_ptrav *t, const bvh_packet_in *in) {
   t->flz = bvh_pf_lo(s->ifz, v);
   t->fhz = bvh_pf_hi(s->ifz, v);
   t->tcmax = bvh_pf_hi(t->tc, v);
+  t->one_org = t->olx == t->ohx && t->oly == t->ohy && t->olz == t->ohz;
 }
 
 /* Interval test of the four children of node nf; entry bounds in *lo. */
 static inline int bvh_ptrav_ia_node(const bvh_ptrav *t, __global const float4 *nf, float4 *lo) {
   const bvh_pstate *s = &t->s;
+  if (t->one_org) { /* one origin: the origin ranges are points, two products per plane */
+    float4 p = nf[s->rnx] - t->olx, q = nf[s->rnx ^ 1] - t->olx;
+    float4 tnx = min(p * t->nlx, p * t->nhx), tfx = max(q * t->flx, q * t->fhx);
+    p = nf[s->rny] - t->oly;
+    q = nf[s->rny ^ 1] - t->oly;
+    float4 tny = min(p * t->nly, p * t->nhy), tfy = max(q * t->fly, q * t->fhy);
+    p = nf[s->rnz] - t->olz;
+    q = nf[s->rnz ^ 1] - t->olz;
+    float4 tnz = min(p * t->nlz, p * t->nhz), tfz = max(q * t->flz, q * t->fhz);
+    float4 l = max(max(tnx, tny), max(tnz, (float4)0.0f));
+    float4 h = min(min(tfx, tfy), min(tfz, (float4)t->tcmax));
+    *lo = l;
+    return bvh_mask_bits(l <= h);
+  }
   float4 p0 = nf[s->rnx] - t->ohx, p1 = nf[s->rnx] - t->olx;
   float4 tnx = min(min(p0 * t->nlx, p0 * t->nhx), min(p1 * t->nlx, p1 * t->nhx));
   float4 q0 = nf[s->rnx ^ 1] - t->ohx, q1 = nf[s->rnx ^ 1] - t->olx;
