@@ -6,11 +6,14 @@
  * drift of the shared host hits them alike; each row is a median over the rounds.
  *
  *   bench_build   BVH build of the pool scene (wl_bvh_build), ms
- *   bench_trace   our kernels geom_closest (one ray per work-item) and geom_closest_packet
- *                 (16 rays per work-item) on primary and incoherent rays, Mrays/s from the
- *                 wall time of enqueue + clFinish with the rays already on the device; Embree 3
- *                 on the same rays with 2 pthreads (one per core), rtcIntersect1/4/8/16, the
- *                 fastest is the reference; ratios ours/Embree
+ *   bench_trace   our kernels on primary and incoherent rays: geom_closest (one ray per
+ *                 work-item), geom_closest_multi (4 interleaved rays per work-item),
+ *                 geom_closest_packet_soa (2 packets of 16 rays per work-item, rays in packet
+ *                 layout) and geom_closest_packet (the same from a wl_ray array); Mrays/s from
+ *                 the wall time of enqueue + clFinish with the rays already on the device.
+ *                 Embree 3 on the same rays (pre-laid-out RTCRayHit/RTCRayHitN arrays, reset
+ *                 untimed before each run) with 2 pthreads (one per core), rtcIntersect1/4/8/16;
+ *                 the fastest is the reference for the ratios ours/Embree
  *   bench_sweep   (--sweep) work-group sizes, packet width 8, leaf sizes
  *   bench_render  (tools/bench_render.c; --no-render skips it) whole renders through the CLI
  *
