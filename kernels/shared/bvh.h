@@ -553,8 +553,14 @@ static inline bvh_pf bvh_packet_box(const bvh_pstate *s, float x0, float x1, flo
 
 /* All triangles of leaf `cur` against the lanes in `active`. */
 static inline void bvh_packet_leaf(const bvh_pstate *s, __global const wl_tri4 *packets, int cur,
-                                   bvh_pi active, bvh_pf *tc, bvh_pi *hprim, bvh_pf *hdet,
-                                   bvh_pf *hv, bvh_pf *hw) {
+                                   bvh_pi active, bvh_pf *tc_, bvh_pi *hprim_, bvh_pf *hdet_,
+                                   bvh_pf *hv_, bvh_pf *hw_) {
+  /* the hit state stays in registers for the whole leaf (through the pointers it would be
+   * loaded and stored around every triangle) */
+  bvh_pf tcl = *tc_, hdetl = *hdet_, hvl = *hv_, hwl = *hw_;
+  bvh_pi hpl = *hprim_;
+  bvh_pf *tc = &tcl, *hdet = &hdetl, *hv = &hvl, *hw = &hwl;
+  bvh_pi *hprim = &hpl;
   uint enc = ~(uint)cur;
   uint first = enc >> WL_BVH_LEAF_SHIFT;
   uint last = first + (enc & ((1u << WL_BVH_LEAF_SHIFT) - 1u));
@@ -595,6 +601,11 @@ static inline void bvh_packet_leaf(const bvh_pstate *s, __global const wl_tri4 *
       }
     }
   }
+  *tc_ = tcl;
+  *hprim_ = hpl;
+  *hdet_ = hdetl;
+  *hv_ = hvl;
+  *hw_ = hwl;
 }
 
 static inline float bvh_pf_hmax(bvh_pf v) {
