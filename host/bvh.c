@@ -36,6 +36,8 @@
 #define BVH_PARALLEL_MIN 16384  /* fewer triangles: one thread */
 #define BVH_TOP_LEVELS 2        /* levels built before the subtrees are handed out */
 #define BVH_MAX_DEFERRED 64
+#define BVH_SMALL_RANGE 64      /* ranges below this size are binned with BVH_SMALL_BINS */
+#define BVH_SMALL_BINS 8
 
 /* ---- 4-wide float helpers: SSE where available, plain loops elsewhere ---- */
 #if defined(__SSE2__)
@@ -128,6 +130,7 @@ typedef struct {
   bvh_box box, cbox; /* triangle bounds, centroid bounds (centroid = lo + hi, unscaled) */
   int axis;          /* split: 0..2 binned, 3 median on median_axis, -1 none */
   int split_bin;     /* binned: triangles in bins < split_bin go left */
+  int nbins;         /* binned: bins of the grid split_bin refers to */
   int median_axis;
   int do_split;
 } bvh_task;
@@ -219,7 +222,9 @@ static void find_split(const bvh_ctx *c, bvh_task *t, int level) {
     t->do_split = 1;
     return;
   }
-  const int nb = n < 64 ? (c->bins > 8 ? 8 : c->bins) : c->bins;
+  /* small ranges: fewer bins (bin setup and sweeps cost more than the binning itself) */
+  const int nb = n < BVH_SMALL_RANGE ? (c->bins > BVH_SMALL_BINS ? BVH_SMALL_BINS : c->bins)
+                                     : c->bins;
   float sc[4] = {bin_scale(&t->cbox, 0, nb), bin_scale(&t->cbox, 1, nb),
                  bin_scale(&t->cbox, 2, nb), 0.0f};
   const v4 vlo = v4_load(t->cbox.lo), vsc = v4_load(sc);
@@ -304,7 +309,8 @@ static void find_split(const bvh_ctx *c, bvh_task *t, int level) {
   float leaf_cost = c->cost_packet * (float)blocks(n) * area;
   float split_cost = c->cost_node * area + c->cost_packet * best_cost;
   t->axis = best_axis;
-  t->split_bin = nb == c->bins ? best_bin : -best_bin; /* negative: the 8-bin grid */
+  t->split_bin = best_bin;
+  t->nbins = nb;
   t->do_split = must_split || split_cost < leaf_cost;
 }
 
@@ -345,8 +351,7 @@ static void split_task(bvh_ctx *c, const bvh_task *t, bvh_task *l, bvh_task *r) 
   uint32_t mid = t->begin;
   if (t->axis != 3) {
     const int a = t->axis;
-    const int nb = t->split_bin > 0 ? c->bins : (c->bins > 8 ? 8 : c->bins);
-    const int split = t->split_bin > 0 ? t->split_bin : -t->split_bin;
+    const int nb = t->nbins, split = t->split_bin;
     float sc[4] = {0.0f, 0.0f, 0.0f, 0.0f};
     sc[a] = bin_scale(&t->cbox, a, nb);
     const v4 vlo = v4_load(t->cbox.lo), vsc = v4_load(sc);
