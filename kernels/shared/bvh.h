@@ -34,9 +34,11 @@
  * equal to bvh_closest() lane by lane. A packet whose lanes share the direction signs
  * (camera rays) walks inner nodes with one conservative interval test for all lanes; others
  * use a 16-wide slab test per child. Several packets per work-item are advanced one node at a
- * time in turn, so the core overlaps their node-to-node latency. Measured on the pool scene
- * (tools/bench.c): packets of 16 are ~3x faster than single rays on camera rays and ~2x on
- * one-bounce diffuse rays.
+ * time in turn, so the core overlaps their node-to-node latency; bvh_closest_multi() does the
+ * same for independent single rays. Measured on the pool scene (tools/bench.c, 2 cores):
+ * per work-item, 2 packets of 16 are ~3.7x faster than one ray on camera rays and ~2x on
+ * one-bounce diffuse rays; 4 interleaved single rays ~1.5x / ~1.3x. Callers that can, should
+ * keep rays in packets of 16 from 4x4 pixel tiles (geom_test.cl's packet layout).
  *
  * Rules: include after shared/wl_types.h (included here); build without
  * -cl-fast-relaxed-math (the watertight property needs IEEE float); host/bvh.c mirrors these
