@@ -31,13 +31,18 @@ void wl_features_from_scene(const wl_scene *s, wl_features *f) {
   f->background = s->background[0] > 0.0f || s->background[1] > 0.0f || s->background[2] > 0.0f;
 }
 
+int wl_features_rays_per_item(const wl_features *f) {
+  return f->rays_per_item > 0 && f->rays_per_item <= 8 ? f->rays_per_item : 4;
+}
+
 cl_int wl_features_options(const wl_features *f, char *buf, size_t n) {
   int k = snprintf(buf, n,
                    "-DWL_FEAT_LAMBERT=%d -DWL_FEAT_DIELECTRIC=%d -DWL_FEAT_COOK_TORRANCE=%d "
                    "-DWL_FEAT_SEED=%d -DWL_FEAT_EMITTER=%d -DWL_FEAT_AREA_LIGHTS=%d "
                    "-DWL_FEAT_SUN=%d -DWL_FEAT_POINT_LIGHTS=%d -DWL_FEAT_BACKGROUND=%d "
-                   "-DWL_DEBUG=%d",
+                   "-DWL_DEBUG=%d -DPT_RAYS_PER_ITEM=%d",
                    f->lambert, f->dielectric, f->cook_torrance, f->seed, f->emitter,
-                   f->area_lights, f->sun, f->point_lights, f->background, f->debug);
+                   f->area_lights, f->sun, f->point_lights, f->background, f->debug,
+                   wl_features_rays_per_item(f));
   return (k < 0 || (size_t)k >= n) ? WL_ERR_OPTIONS_TOO_LONG : CL_SUCCESS;
 }

@@ -10,7 +10,11 @@ typedef struct {
   int lambert, dielectric, cook_torrance, seed, emitter;
   int area_lights, sun, point_lights, background;
   int debug;
+  int rays_per_item;   /* rays each pt_intersect/pt_shadow work-item traces (0: 4) */
 } wl_features;
+
+/* The value the kernels are built with for f->rays_per_item. */
+int wl_features_rays_per_item(const wl_features *f);
 
 /* Fills f from the scene's materials, lights and background. */
 void wl_features_from_scene(const wl_scene *s, wl_features *f);

@@ -150,6 +150,8 @@ cl_int wl_render(wl_cl *cl, const wl_scene *s, const wl_render_opts *o, float **
 
   /* program */
   wl_features_from_scene(s, &feat);
+  if (getenv("WL_RAYS_PER_ITEM")) feat.rays_per_item = atoi(getenv("WL_RAYS_PER_ITEM"));
+  const size_t rpi = (size_t)wl_features_rays_per_item(&feat);
   if ((err = wl_features_options(&feat, st->options, sizeof st->options))) goto fail;
   {
     double c0 = cl->compile_s;
@@ -229,7 +231,8 @@ cl_int wl_render(wl_cl *cl, const wl_scene *s, const wl_render_opts *o, float **
                                       0, NULL, NULL));
         CL_CHECK(wl_cl_args(k_isect, 5, WL_ARG(b.nodes), WL_ARG(b.packets), WL_ARG(b.paths),
                             WL_ARG(b.q[c]), WL_ARG(b.count[c])));
-        CL_CHECK(run_stage(cl, k_isect, live, local, &st->stage_s[1]));
+        CL_CHECK(run_stage(cl, k_isect, (live + rpi - 1) / rpi, local,
+                           &st->stage_s[1]));
         CL_CHECK(wl_cl_args(k_shade, 15, WL_ARG(b.fp), WL_ARG(b.tris), WL_ARG(b.pos),
                             WL_ARG(b.nrm), WL_ARG(b.materials), WL_ARG(b.lights), WL_ARG(b.cdf),
                             WL_ARG(b.prim_light), WL_ARG(b.paths), WL_ARG(b.q[c]),
@@ -242,7 +245,8 @@ cl_int wl_render(wl_cl *cl, const wl_scene *s, const wl_render_opts *o, float **
         CL_CHECK(clEnqueueReadBuffer(cl->queue, b.count[c ^ 1], CL_TRUE, 0, sizeof counts[1],
                                      &counts[1], 0, NULL, NULL));
         st->rays_shadow += counts[0];
-        CL_CHECK(run_stage(cl, k_shadow, counts[0], local, &st->stage_s[3]));
+        CL_CHECK(run_stage(cl, k_shadow, (counts[0] + rpi - 1) / rpi,
+                           local, &st->stage_s[3]));
         live = counts[1];
       }
       CL_CHECK(run_stage(cl, k_acc, n, local, &st->stage_s[4]));

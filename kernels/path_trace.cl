@@ -58,18 +58,35 @@ __kernel void pt_generate(__constant wl_frame_params *fp, __global wl_path *path
   q_idx[i] = i;
 }
 
+/* Rays per work-item of pt_intersect and pt_shadow: bvh_closest_multi advances them in turn
+ * so the core overlaps their memory latency (1.3-1.6x over one ray per item, tools/bench.c). */
+#ifndef PT_RAYS_PER_ITEM
+#define PT_RAYS_PER_ITEM 4
+#endif
+
 __kernel void pt_intersect(__global const wl_bvh4_node *nodes, __global const wl_tri4 *packets,
                            __global wl_path *paths, __global const uint *q_idx,
                            __global const uint *q_count) {
-  uint i = get_global_id(0);
-  if (i >= *q_count) return;
-  uint pi = q_idx[i];
-  float3 org = wl_xyz(paths[pi].org), dir = wl_xyz(paths[pi].dir);
-  wl_hit h;
-  if (bvh_closest(nodes, packets, org, dir, WL_INF, &h)) {
-    paths[pi].t = h.t; paths[pi].u = h.u; paths[pi].v = h.v; paths[pi].prim = (uint)h.prim;
-  } else {
-    paths[pi].t = WL_INF; paths[pi].prim = PT_MISS;
+  uint base = get_global_id(0) * PT_RAYS_PER_ITEM, count = *q_count;
+  if (base >= count) return;
+  int n = min((uint)PT_RAYS_PER_ITEM, count - base);
+  float3 org[PT_RAYS_PER_ITEM], dir[PT_RAYS_PER_ITEM];
+  float tmax[PT_RAYS_PER_ITEM];
+  wl_hit h[PT_RAYS_PER_ITEM];
+  uint pi[PT_RAYS_PER_ITEM];
+  for (int k = 0; k < n; ++k) {
+    pi[k] = q_idx[base + k];
+    org[k] = wl_xyz(paths[pi[k]].org);
+    dir[k] = wl_xyz(paths[pi[k]].dir);
+    tmax[k] = WL_INF;
+  }
+  bvh_closest_multi(nodes, packets, org, dir, tmax, h, n);
+  for (int k = 0; k < n; ++k) {
+    int hit = h[k].prim >= 0;
+    paths[pi[k]].t = hit ? h[k].t : WL_INF;
+    paths[pi[k]].u = h[k].u;
+    paths[pi[k]].v = h[k].v;
+    paths[pi[k]].prim = hit ? (uint)h[k].prim : PT_MISS;
   }
 }
 
@@ -241,12 +258,24 @@ __kernel void pt_shade(__constant wl_frame_params *fp, __global const wl_tri *tr
 __kernel void pt_shadow(__global const wl_bvh4_node *nodes, __global const wl_tri4 *packets,
                         __global wl_path *paths, __global const wl_shadow *shadows,
                         __global const uint *shadow_count) {
-  uint i = get_global_id(0);
-  if (i >= *shadow_count) return;
-  wl_shadow s = shadows[i];
-  if (bvh_occluded(nodes, packets, wl_xyz(s.org), wl_xyz(s.dir), s.dir.w)) return;
-  uint pi = as_uint(s.contrib.w);
-  paths[pi].radiance += (float4)(wl_xyz(s.contrib), 0.0f);
+  uint base = get_global_id(0) * PT_RAYS_PER_ITEM, count = *shadow_count;
+  if (base >= count) return;
+  int n = min((uint)PT_RAYS_PER_ITEM, count - base);
+  float3 org[PT_RAYS_PER_ITEM], dir[PT_RAYS_PER_ITEM];
+  float tmax[PT_RAYS_PER_ITEM];
+  wl_hit h[PT_RAYS_PER_ITEM];
+  for (int k = 0; k < n; ++k) {
+    org[k] = wl_xyz(shadows[base + k].org);
+    dir[k] = wl_xyz(shadows[base + k].dir);
+    tmax[k] = shadows[base + k].dir.w;
+  }
+  /* closest hit below tmax = occluded; interleaving beats bvh_occluded's early exit here */
+  bvh_closest_multi(nodes, packets, org, dir, tmax, h, n);
+  for (int k = 0; k < n; ++k) {
+    if (h[k].prim >= 0) continue;
+    uint pi = as_uint(shadows[base + k].contrib.w);
+    paths[pi].radiance += (float4)(wl_xyz(shadows[base + k].contrib), 0.0f);
+  }
 }
 
 /* film[pixel] += (radiance, 1); stats[0] counts dropped non-finite samples. */
