@@ -5,7 +5,7 @@
 #include "features.h"
 
 cl_kernel wl_test_kernel(wl_cl *cl, const char *file, const char *name) {
-  wl_features f = {1, 1, 1, 1, 1, 1, 1, 1, 1, 0};
+  wl_features f = {1, 1, 1, 1, 1, 1, 1, 1, 1, 0, 0};
   char opts[512];
   cl_program p = NULL;
   cl_kernel k = NULL;

@@ -91,7 +91,7 @@ static void test_cl_feature_combinations_compile(void **state) {
   for (int c = -2; c < NF; ++c) {
     int on[NF];
     for (int i = 0; i < NF; ++i) on[i] = c == -1 ? 1 : (c == i);
-    wl_features f = {on[0], on[1], on[2], on[3], on[4], on[5], on[6], on[7], on[8], 0};
+    wl_features f = {on[0], on[1], on[2], on[3], on[4], on[5], on[6], on[7], on[8], 0, 0};
     char opts[512];
     assert_int_equal(wl_features_options(&f, opts, sizeof opts), CL_SUCCESS);
     cl_program p = NULL;
