@@ -32,7 +32,7 @@ void wl_features_from_scene(const wl_scene *s, wl_features *f) {
 }
 
 int wl_features_rays_per_item(const wl_features *f) {
-  return f->rays_per_item > 0 && f->rays_per_item <= 8 ? f->rays_per_item : 4;
+  return f->rays_per_item >= 1 && f->rays_per_item <= 8 ? f->rays_per_item : 4;
 }
 
 cl_int wl_features_options(const wl_features *f, char *buf, size_t n) {

@@ -10,7 +10,7 @@ typedef struct {
   int lambert, dielectric, cook_torrance, seed, emitter;
   int area_lights, sun, point_lights, background;
   int debug;
-  int rays_per_item;   /* rays each pt_intersect/pt_shadow work-item traces (0: 4) */
+  int rays_per_item;   /* rays each pt_intersect/pt_shadow work-item traces, 1..8 (0: 4) */
 } wl_features;
 
 /* The value the kernels are built with for f->rays_per_item. */

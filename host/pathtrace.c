@@ -94,7 +94,7 @@ cl_int wl_render(wl_cl *cl, const wl_scene *s, const wl_render_opts *o, float **
   wl_features feat;
   wl_frame_params fp;
   cl_program prog = NULL;
-  cl_kernel k_gen = NULL, k_isect = NULL, k_shade = NULL, k_shadow = NULL, k_acc = NULL;
+  cl_kernel k_gen = NULL, k_isect = NULL, k_isect_cam = NULL, k_shade = NULL, k_shadow = NULL, k_acc = NULL;
   float *cdf = NULL, *out = NULL;
   cl_float4 *film = NULL;
   wl_u32 *prim_light = NULL;
@@ -152,6 +152,9 @@ cl_int wl_render(wl_cl *cl, const wl_scene *s, const wl_render_opts *o, float **
   wl_features_from_scene(s, &feat);
   if (getenv("WL_RAYS_PER_ITEM")) feat.rays_per_item = atoi(getenv("WL_RAYS_PER_ITEM"));
   const size_t rpi = (size_t)wl_features_rays_per_item(&feat);
+  /* tracing kernels: several rays per item, 16 items per group (bench: flat 8..128) */
+  const size_t local_trace = o->local_size ? o->local_size : 16;
+  const int camera_packets = !(getenv("WL_NO_CAMERA_PACKETS") && *getenv("WL_NO_CAMERA_PACKETS"));
   if ((err = wl_features_options(&feat, st->options, sizeof st->options))) goto fail;
   {
     double c0 = cl->compile_s;
@@ -160,6 +163,7 @@ cl_int wl_render(wl_cl *cl, const wl_scene *s, const wl_render_opts *o, float **
   }
   CL_CHECK(wl_cl_kernel(cl, prog, "pt_generate", &k_gen));
   CL_CHECK(wl_cl_kernel(cl, prog, "pt_intersect", &k_isect));
+  CL_CHECK(wl_cl_kernel(cl, prog, "pt_intersect_camera", &k_isect_cam));
   CL_CHECK(wl_cl_kernel(cl, prog, "pt_shade", &k_shade));
   CL_CHECK(wl_cl_kernel(cl, prog, "pt_shadow", &k_shadow));
   CL_CHECK(wl_cl_kernel(cl, prog, "pt_accumulate", &k_acc));
@@ -229,10 +233,16 @@ cl_int wl_render(wl_cl *cl, const wl_scene *s, const wl_render_opts *o, float **
                                       0, NULL, NULL));
         CL_CHECK(clEnqueueWriteBuffer(cl->queue, b.shadow_count, CL_TRUE, 0, sizeof zero, &zero,
                                       0, NULL, NULL));
-        CL_CHECK(wl_cl_args(k_isect, 5, WL_ARG(b.nodes), WL_ARG(b.packets), WL_ARG(b.paths),
-                            WL_ARG(b.q[c]), WL_ARG(b.count[c])));
-        CL_CHECK(run_stage(cl, k_isect, (live + rpi - 1) / rpi, local,
-                           &st->stage_s[1]));
+        if (depth == 0 && camera_packets) { /* 2 packets of 16 camera rays per item */
+          CL_CHECK(wl_cl_args(k_isect_cam, 4, WL_ARG(b.nodes), WL_ARG(b.packets),
+                              WL_ARG(b.paths), WL_ARG(b.count[c])));
+          CL_CHECK(run_stage(cl, k_isect_cam, (live + 31) / 32, 8, &st->stage_s[1]));
+        } else {
+          CL_CHECK(wl_cl_args(k_isect, 5, WL_ARG(b.nodes), WL_ARG(b.packets), WL_ARG(b.paths),
+                              WL_ARG(b.q[c]), WL_ARG(b.count[c])));
+          CL_CHECK(run_stage(cl, k_isect, (live + rpi - 1) / rpi, local_trace,
+                             &st->stage_s[1]));
+        }
         CL_CHECK(wl_cl_args(k_shade, 15, WL_ARG(b.fp), WL_ARG(b.tris), WL_ARG(b.pos),
                             WL_ARG(b.nrm), WL_ARG(b.materials), WL_ARG(b.lights), WL_ARG(b.cdf),
                             WL_ARG(b.prim_light), WL_ARG(b.paths), WL_ARG(b.q[c]),
@@ -246,7 +256,7 @@ cl_int wl_render(wl_cl *cl, const wl_scene *s, const wl_render_opts *o, float **
                                      &counts[1], 0, NULL, NULL));
         st->rays_shadow += counts[0];
         CL_CHECK(run_stage(cl, k_shadow, (counts[0] + rpi - 1) / rpi,
-                           local, &st->stage_s[3]));
+                           local_trace, &st->stage_s[3]));
         live = counts[1];
       }
       CL_CHECK(run_stage(cl, k_acc, n, local, &st->stage_s[4]));
@@ -280,6 +290,7 @@ cl_int wl_render(wl_cl *cl, const wl_scene *s, const wl_render_opts *o, float **
 fail:
   if (k_gen) clReleaseKernel(k_gen);
   if (k_isect) clReleaseKernel(k_isect);
+  if (k_isect_cam) clReleaseKernel(k_isect_cam);
   if (k_shade) clReleaseKernel(k_shade);
   if (k_shadow) clReleaseKernel(k_shadow);
   if (k_acc) clReleaseKernel(k_acc);
