@@ -8,6 +8,7 @@
  *  - determinism: the same scene and seed give a bit-identical image, another seed does not.
  * Spheres are written as flat-shaded inline triangles (a subdivided octahedron) so that the
  * shading and geometric normals agree and the furnace's answer is exactly 1. */
+#define _POSIX_C_SOURCE 200809L /* setenv */
 #include "kernel_run.h"
 #include <math.h>
 #include <stdio.h>
@@ -277,8 +278,9 @@ static void test_render_scale_invariant(void **state) {
 }
 
 static void test_render_deterministic(void **state) {
-  /* the tiny pool twice with one seed: bit-identical; with another seed: different pixels
-   * but the same mean within 5 standard errors */
+  /* the tiny pool twice with one seed, the second with other tiles, work-group sizes and
+   * camera rays traced singly instead of in packets: bit-identical; with another seed:
+   * different pixels but the same mean within 5 standard errors */
   wl_cl *cl = wl_test_cl(state);
   char err[1024];
   wl_scene a, b, c;
@@ -292,7 +294,9 @@ static void test_render_deterministic(void **state) {
   float *ia = NULL, *ib = NULL, *ic = NULL;
   wl_render_stats st;
   assert_int_equal(wl_render(cl, &a, &o, &ia, &st), CL_SUCCESS);
+  setenv("WL_NO_CAMERA_PACKETS", "1", 1); /* camera rays one by one instead of in packets */
   assert_int_equal(wl_render(cl, &b, &o_tiles, &ib, &st), CL_SUCCESS);
+  unsetenv("WL_NO_CAMERA_PACKETS");
   assert_int_equal(wl_render(cl, &c, &o, &ic, &st), CL_SUCCESS);
   size_t n = (size_t)a.width * a.height * 3;
   assert_memory_equal(ia, ib, n * sizeof(float));
