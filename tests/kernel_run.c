@@ -52,6 +52,29 @@ void wl_test_bsdf_sample(wl_cl *cl, const wl_material *m, const float wo[3], int
   clReleaseKernel(k);
 }
 
+float *wl_test_render_json(wl_cl *cl, const char *json, const char *const *sets, int nsets,
+                           wl_scene *sc, wl_render_stats *st) {
+  char err[1024];
+  int rc = wl_scene_load_string(json, "test.json", ".", sets, nsets, sc, err, sizeof err);
+  if (rc) print_error("scene: %s\n", err);
+  assert_int_equal(rc, 0);
+  wl_render_opts o = {1, NULL, 0, 0};
+  float *rgb = NULL;
+  assert_int_equal(wl_render(cl, sc, &o, &rgb, st), CL_SUCCESS);
+  assert_non_null(rgb);
+  return rgb;
+}
+
+void wl_test_image_mean(const float *rgb, size_t npix, int c, double *mean, double *se) {
+  double s = 0, s2 = 0;
+  for (size_t i = 0; i < npix; ++i) {
+    s += rgb[3 * i + c];
+    s2 += (double)rgb[3 * i + c] * rgb[3 * i + c];
+  }
+  *mean = s / npix;
+  *se = sqrt(fmax(s2 / npix - *mean * *mean, 0) / npix);
+}
+
 double wl_test_chi2_crit(int k, double z) {
   double a = 2.0 / (9.0 * k);
   double c = 1.0 - a + z * sqrt(a);

@@ -2,6 +2,8 @@
 #ifndef WL_KERNEL_RUN_H
 #define WL_KERNEL_RUN_H
 #include "cl_fixture.h"
+#include "pathtrace.h"
+#include "scene.h"
 
 /* Builds kernels/<file> with every material and light feature on and returns kernel name. */
 cl_kernel wl_test_kernel(wl_cl *cl, const char *file, const char *name);
@@ -18,6 +20,13 @@ typedef struct {
 } wl_test_samples;
 void wl_test_bsdf_sample(wl_cl *cl, const wl_material *m, const float wo[3], int importance,
                          cl_uint n, cl_uint seed, wl_test_samples *s);
+
+/* Loads a scene from JSON (sets: overrides) and renders it quietly; fails the test on any
+ * error. Returns the w*h*3 linear RGB image (free it) and fills *sc (wl_scene_free it). */
+float *wl_test_render_json(wl_cl *cl, const char *json, const char *const *sets, int nsets,
+                           wl_scene *sc, wl_render_stats *st);
+/* Mean and standard error of channel c over npix pixels (taken as independent). */
+void wl_test_image_mean(const float *rgb, size_t npix, int c, double *mean, double *se);
 
 /* Chi-square critical value for k degrees of freedom at upper-tail probability given by the
  * standard normal quantile z (Wilson-Hilferty). */

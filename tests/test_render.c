@@ -72,28 +72,6 @@ static void sb_sphere(sbuf *b, const char *mat, double r, int level, int inward)
   sb_printf(b, "]}");
 }
 
-/* Renders json; returns the linear RGB image (w*h*3), fails the test on any error. */
-static float *render_json(wl_cl *cl, const char *json, const char *const *sets, int nsets,
-                          wl_scene *sc, wl_render_stats *st) {
-  char err[1024];
-  int rc = wl_scene_load_string(json, "test.json", ".", sets, nsets, sc, err, sizeof err);
-  if (rc) print_error("scene: %s\n", err);
-  assert_int_equal(rc, 0);
-  wl_render_opts o = {1, NULL, 0, 0};
-  float *rgb = NULL;
-  assert_int_equal(wl_render(cl, sc, &o, &rgb, st), CL_SUCCESS);
-  assert_non_null(rgb);
-  return rgb;
-}
-
-/* Mean and standard error of channel c over pixels (pixels are independent estimates). */
-static void image_mean(const float *rgb, size_t npix, int c, double *mean, double *se) {
-  double s = 0, s2 = 0;
-  for (size_t i = 0; i < npix; ++i) { s += rgb[3 * i + c]; s2 += (double)rgb[3 * i + c] * rgb[3 * i + c]; }
-  *mean = s / npix;
-  *se = sqrt(fmax(s2 / npix - *mean * *mean, 0) / npix);
-}
-
 static char *furnace_scene(const char *ball_material_json) {
   sbuf b = {malloc(1 << 16), 0, 1 << 16};
   sb_printf(&b, "{\"camera\":{\"position\":[0,0,4],\"look_at\":[0,0,0],\"fov_deg\":40},"
@@ -114,11 +92,11 @@ static void test_render_white_furnace_lambert(void **state) {
   char *json = furnace_scene("{\"name\":\"ball\",\"type\":\"lambert\",\"albedo\":[1,1,1]}");
   wl_scene sc;
   wl_render_stats st;
-  float *rgb = render_json(cl, json, NULL, 0, &sc, &st);
+  float *rgb = wl_test_render_json(cl, json, NULL, 0, &sc, &st);
   size_t npix = (size_t)sc.width * sc.height;
   for (int c = 0; c < 3; ++c) {
     double m, se;
-    image_mean(rgb, npix, c, &m, &se);
+    wl_test_image_mean(rgb, npix, c, &m, &se);
     print_message("  lambert furnace channel %d: %.5f +- %.5f\n", c, m, se);
     assert_true(fabs(m - 1.0) <= 3 * se + 1e-5);
   }
@@ -140,9 +118,9 @@ static void test_render_white_furnace_dielectric(void **state) {
     char *json = furnace_scene(mats[k]);
     wl_scene sc;
     wl_render_stats st;
-    float *rgb = render_json(cl, json, NULL, 0, &sc, &st);
+    float *rgb = wl_test_render_json(cl, json, NULL, 0, &sc, &st);
     double m, se;
-    image_mean(rgb, (size_t)sc.width * sc.height, 0, &m, &se);
+    wl_test_image_mean(rgb, (size_t)sc.width * sc.height, 0, &m, &se);
     print_message("  %s furnace: %.5f +- %.5f\n", k ? "rough" : "smooth", m, se);
     assert_true(m <= 1.0 + 3 * se + 1e-5);
     assert_true(m >= (k ? 0.8 : 0.97)); /* single-scattering microfacets lose some energy */
@@ -171,9 +149,9 @@ static void test_render_radiance_scales_into_water(void **state) {
       "\"shapes\":[{\"type\":\"quad\",\"material\":\"water\",\"corners\":[[-50,0,-50],[-50,0,50],[50,0,50],[50,0,-50]]}]}";
   wl_scene sc;
   wl_render_stats st;
-  float *rgb = render_json(cl, json, NULL, 0, &sc, &st);
+  float *rgb = wl_test_render_json(cl, json, NULL, 0, &sc, &st);
   double m, se;
-  image_mean(rgb, 256, 1, &m, &se);
+  wl_test_image_mean(rgb, 256, 1, &m, &se);
   double R = fresnel_d(1.0, 1.33, 1.0), want = R + (1 - R) * 1.33 * 1.33;
   print_message("  under water looking up: %.5f +- %.5f (closed form %.5f)\n", m, se, want);
   assert_true(fabs(m - want) <= 4 * se + 1e-3 * want);
@@ -195,7 +173,7 @@ static void test_render_direct_light_matches_integral(void **state) {
       "{\"type\":\"quad\",\"material\":\"lamp\",\"corners\":[[0.05,2,-0.25],[0.55,2,-0.25],[0.55,2,0.25],[0.05,2,0.25]]}]}";
   wl_scene sc;
   wl_render_stats st;
-  float *rgb = render_json(cl, json, NULL, 0, &sc, &st);
+  float *rgb = wl_test_render_json(cl, json, NULL, 0, &sc, &st);
   assert_int_equal(sc.num_lights, 2);
   /* the light faces down: its area-light normal must be -y */
   assert_true(sc.lights[0].n_area.s[1] < -0.99f);
@@ -254,7 +232,7 @@ static void test_render_scale_invariant(void **state) {
              -0.3 * a, 1.99 * a, 0.3 * a);
     wl_scene sc;
     wl_render_stats st;
-    img[k] = render_json(cl, json, NULL, 0, &sc, &st);
+    img[k] = wl_test_render_json(cl, json, NULL, 0, &sc, &st);
     for (int i = 0; i < 24 * 24 * 3; ++i) assert_true(isfinite(img[k][i]));
     wl_scene_free(&sc);
   }
@@ -304,8 +282,8 @@ static void test_render_deterministic(void **state) {
   for (size_t i = 0; i < n; ++i) differ += ia[i] != ic[i];
   assert_true(differ > n / 4);
   double ma, sa, mc, sc_;
-  image_mean(ia, n / 3, 0, &ma, &sa);
-  image_mean(ic, n / 3, 0, &mc, &sc_);
+  wl_test_image_mean(ia, n / 3, 0, &ma, &sa);
+  wl_test_image_mean(ic, n / 3, 0, &mc, &sc_);
   assert_true(fabs(ma - mc) <= 5 * sqrt(sa * sa + sc_ * sc_));
   free(ia);
   free(ib);
