@@ -1,6 +1,7 @@
 /* main.c: the waterlight command line.
  *   waterlight render SCENE [-o OUT]... [--set path=value]... [--quiet] [--stats-json FILE]
  *                     [--exposure STOPS] [--device N]
+ *   waterlight compare A.exr B.exr [--json] [--threshold X]
  *   waterlight devices
  *   waterlight help | --help, and --help on every subcommand
  * Exit codes: 0 done, 2 bad input (scene, flags, files), 1 runtime failure (OpenCL, I/O),
@@ -18,6 +19,7 @@
 #include <unistd.h>
 
 #include "cl_util.h"
+#include "compare.h"
 #include "image.h"
 #include "pathtrace.h"
 #include "progress.h"
@@ -34,6 +36,7 @@ static const char *usage_main =
     "\n"
     "usage: waterlight <command> [options]\n"
     "  render SCENE   render a scene file (see docs/scenes.md)\n"
+    "  compare A B    error metrics of image A against reference B\n"
     "  devices        list OpenCL platforms and devices\n"
     "  help           this text; 'waterlight <command> --help' for a command\n"
     "\n"
@@ -51,6 +54,20 @@ static const char *usage_render =
     "  --stats-json FILE     write the render statistics as JSON\n"
     "  --quiet               no progress bar and no stats block\n"
     "  -h, --help            this text\n";
+
+static const char *usage_compare =
+    "usage: waterlight compare A B [--json] [--threshold X]\n"
+    "  error of image A against the reference B, over all pixels and channels:\n"
+    "    rmse       sqrt(mean((a-b)^2))\n"
+    "    relmse     mean((a-b)^2 / (b^2 + 0.01))\n"
+    "    psnr_db    10 log10(1 / mse): the peak is 1.0 (linear radiance, not the image's\n"
+    "               maximum); inf when the images are identical\n"
+    "    max_abs    max |a-b|\n"
+    "    frac_over  fraction of pixels whose largest channel |a-b| exceeds the threshold\n"
+    "  --threshold X   per-pixel threshold for frac_over (default 0.016)\n"
+    "  --json          print the metrics as one JSON object on stdout (psnr_db null when inf)\n"
+    "  -h, --help      this text\n"
+    "  A and B must have the same width, height and channel count (else exit 2).\n";
 
 static const char *usage_devices =
     "usage: waterlight devices\n"
@@ -341,6 +358,97 @@ done:
   return rc;
 }
 
+/* waterlight compare A B: metrics from host/compare.c; exit 0 done, 2 bad input. */
+static int cmd_compare(int argc, char **argv) {
+  const char *files[2] = {NULL, NULL};
+  int nfiles = 0, json = 0;
+  double threshold = WL_COMPARE_THRESHOLD;
+  for (int i = 0; i < argc; ++i) {
+    const char *a = argv[i];
+    if (!strcmp(a, "-h") || !strcmp(a, "--help")) {
+      fputs(usage_compare, stdout);
+      return 0;
+    } else if (!strcmp(a, "--json")) {
+      json = 1;
+    } else if (!strcmp(a, "--threshold") && i + 1 < argc) {
+      if (parse_double(argv[++i], &threshold) || threshold < 0) {
+        fprintf(stderr, "waterlight: compare: --threshold '%s': expected a number >= 0\n",
+                argv[i]);
+        return 2;
+      }
+    } else if (a[0] == '-' && a[1]) {
+      fprintf(stderr, "waterlight: compare: unknown option or missing value: '%s' (see "
+                      "'waterlight compare --help')\n", a);
+      return 2;
+    } else if (nfiles < 2) {
+      files[nfiles++] = a;
+    } else {
+      fprintf(stderr, "waterlight: compare: unexpected argument '%s'\n", a);
+      return 2;
+    }
+  }
+  if (nfiles != 2) {
+    fprintf(stderr, "waterlight: compare: expected two images A B (see 'waterlight compare "
+                    "--help')\n");
+    return 2;
+  }
+  int w[2], h[2], ch[2], rc = 2;
+  float *px[2] = {NULL, NULL};
+  char err[1024];
+  for (int k = 0; k < 2; ++k)
+    if (wl_image_read(files[k], &w[k], &h[k], &ch[k], &px[k], err, sizeof err)) {
+      fprintf(stderr, "waterlight: compare: %s\n", err);
+      goto done;
+    }
+  if (w[0] != w[1] || h[0] != h[1] || ch[0] != ch[1]) {
+    fprintf(stderr, "waterlight: compare: %s is %dx%d with %d channels but %s is %dx%d with %d "
+                    "channels: sizes and channel counts must match\n", files[0], w[0], h[0],
+            ch[0], files[1], w[1], h[1], ch[1]);
+    goto done;
+  }
+  wl_compare_metrics m;
+  if (wl_compare_images(px[0], px[1], w[0], h[0], ch[0], threshold, &m)) {
+    fprintf(stderr, "waterlight: compare: %s: empty image\n", files[0]);
+    goto done;
+  }
+  if (json) {
+    cJSON *j = cJSON_CreateObject();
+    if (!j) { rc = 1; goto done; }
+    cJSON_AddStringToObject(j, "a", files[0]);
+    cJSON_AddStringToObject(j, "b", files[1]);
+    cJSON_AddNumberToObject(j, "width", w[0]);
+    cJSON_AddNumberToObject(j, "height", h[0]);
+    cJSON_AddNumberToObject(j, "channels", ch[0]);
+    cJSON_AddNumberToObject(j, "mse", m.mse);
+    cJSON_AddNumberToObject(j, "rmse", m.rmse);
+    cJSON_AddNumberToObject(j, "relmse", m.relmse);
+    if (isfinite(m.psnr_db)) cJSON_AddNumberToObject(j, "psnr_db", m.psnr_db);
+    else cJSON_AddNullToObject(j, "psnr_db");
+    cJSON_AddNumberToObject(j, "psnr_peak", WL_PSNR_PEAK);
+    cJSON_AddNumberToObject(j, "max_abs", m.max_abs);
+    cJSON_AddNumberToObject(j, "threshold", m.threshold);
+    cJSON_AddNumberToObject(j, "pixels_over", (double)m.pixels_over);
+    cJSON_AddNumberToObject(j, "frac_over", m.frac_over);
+    char *txt = cJSON_PrintUnformatted(j);
+    cJSON_Delete(j);
+    if (!txt) { rc = 1; goto done; }
+    printf("%s\n", txt);
+    free(txt);
+  } else {
+    printf("%s against %s (%dx%d, %d channels)\n", files[0], files[1], w[0], h[0], ch[0]);
+    printf("  rmse       %.6g\n  relmse     %.6g\n", m.rmse, m.relmse);
+    printf("  psnr       %.3f dB (peak 1.0)\n", m.psnr_db);
+    printf("  max_abs    %.6g\n", m.max_abs);
+    printf("  frac_over  %.6g (%zu pixels with |a-b| > %g)\n", m.frac_over, m.pixels_over,
+           m.threshold);
+  }
+  rc = 0;
+done:
+  free(px[0]);
+  free(px[1]);
+  return rc;
+}
+
 int main(int argc, char **argv) {
   if (argc < 2 || !strcmp(argv[1], "help") || !strcmp(argv[1], "--help") ||
       !strcmp(argv[1], "-h")) {
@@ -348,6 +456,9 @@ int main(int argc, char **argv) {
     return argc < 2 ? 2 : 0;
   }
   if (!strcmp(argv[1], "render")) return cmd_render(argc - 2, argv + 2);
+  if (!strcmp(argv[1], "compare")) return cmd_compare(argc - 2, argv + 2);
+  /* OCEAN: the ocean subcommand (issue: FFT ocean) is dispatched here, e.g.
+   * if (!strcmp(argv[1], "ocean")) return wl_cmd_ocean(argc - 2, argv + 2); */
   if (!strcmp(argv[1], "devices")) {
     if (argc > 2 && (!strcmp(argv[2], "--help") || !strcmp(argv[2], "-h"))) {
       fputs(usage_devices, stdout);

@@ -140,6 +140,52 @@ static void test_cli_devices_lists_pocl(void **state) {
   assert_non_null(strstr(out, "Portable Computing Language"));
 }
 
+/* Writes a w x h RGB EXR whose every value is v (fails the test on error). */
+static void write_flat(const char *path, int w, int h, int ch, float v) {
+  float *px = malloc((size_t)w * h * ch * sizeof *px);
+  assert_non_null(px);
+  for (int i = 0; i < w * h * ch; ++i) px[i] = v;
+  char err[256];
+  int rc = wl_image_write(path, w, h, ch, px, NULL, 0, 0, err, sizeof err);
+  if (rc) print_error("%s\n", err);
+  assert_int_equal(rc, 0);
+  free(px);
+}
+
+static void test_cli_compare_metrics_and_refusals(void **state) {
+  /* compare: flat 0.5 against flat 0.25 gives rmse .25 and relmse .0625/.0725 in --json;
+   * identical images give psnr null (inf); a size or channel mismatch and an unreadable file
+   * exit 2 with one line naming both files / the reason */
+  (void)state;
+  char out[8192];
+  write_flat(TMP "/c_a.exr", 4, 3, 3, 0.5f);
+  write_flat(TMP "/c_b.exr", 4, 3, 3, 0.25f);
+  write_flat(TMP "/c_small.exr", 3, 3, 3, 0.25f);
+  write_flat(TMP "/c_rgba.exr", 4, 3, 4, 0.25f);
+  assert_int_equal(run("@ compare " TMP "/c_a.exr " TMP "/c_b.exr --json", out, sizeof out), 0);
+  assert_non_null(strstr(out, "\"rmse\":0.25,"));
+  assert_non_null(strstr(out, "\"relmse\":0.86206896551"));
+  assert_non_null(strstr(out, "\"frac_over\":1"));
+  assert_int_equal(run("@ compare " TMP "/c_a.exr " TMP "/c_a.exr --json", out, sizeof out), 0);
+  assert_non_null(strstr(out, "\"psnr_db\":null"));
+  assert_non_null(strstr(out, "\"rmse\":0,"));
+  assert_int_equal(run("@ compare " TMP "/c_a.exr " TMP "/c_b.exr --threshold 0.3", out,
+                       sizeof out), 0);
+  assert_non_null(strstr(out, "frac_over  0 "));
+  assert_int_equal(run("@ compare " TMP "/c_a.exr " TMP "/c_small.exr", out, sizeof out), 2);
+  assert_non_null(strstr(out, "c_a.exr is 4x3 with 3 channels but"));
+  assert_non_null(strstr(out, "c_small.exr is 3x3"));
+  assert_ptr_equal(strchr(out, '\n'), out + strlen(out) - 1); /* exactly one line */
+  assert_int_equal(run("@ compare " TMP "/c_a.exr " TMP "/c_rgba.exr --json", out, sizeof out), 2);
+  assert_non_null(strstr(out, "with 4 channels"));
+  assert_int_equal(run("@ compare " TMP "/c_a.exr " TMP "/nope.exr", out, sizeof out), 2);
+  assert_non_null(strstr(out, "nope.exr"));
+  assert_int_equal(run("@ compare " TMP "/c_a.exr", out, sizeof out), 2);
+  assert_int_equal(run("@ compare " TMP "/c_a.exr " TMP "/c_b.exr --threshold -1", out, sizeof out), 2);
+  assert_int_equal(run("@ compare --help", out, sizeof out), 0);
+  assert_non_null(strstr(out, "peak is 1.0"));
+}
+
 int main(void) {
   setup(NULL);
   const struct CMUnitTest tests[] = {
@@ -148,6 +194,7 @@ int main(void) {
       cmocka_unit_test(test_cli_no_device_exits_1),
       cmocka_unit_test(test_cli_render_writes_outputs),
       cmocka_unit_test(test_cli_devices_lists_pocl),
+      cmocka_unit_test(test_cli_compare_metrics_and_refusals),
   };
   return cmocka_run_group_tests_name("cli", tests, wl_test_cl_setup, wl_test_cl_teardown);
 }
