@@ -1,0 +1,48 @@
+/* fuzz_mesh.c: libFuzzer harness for the mesh path (Assimp through host/scene.c): the input
+ * is written as a mesh file (the first byte picks .ply, .obj or .gltf) and loaded by a scene
+ * that references it. Invalid meshes must be refused with a message, NaN vertices and bad
+ * indices dropped or refused, never a crash. */
+#define _POSIX_C_SOURCE 200809L
+#include <stddef.h>
+#include <stdint.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <unistd.h>
+#include "scene.h"
+
+int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size);
+
+int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size) {
+  static const char *exts[3] = {"ply", "obj", "gltf"};
+  if (size < 1) return 0;
+  const char *ext = exts[data[0] % 3];
+  char path[256];
+  snprintf(path, sizeof path, "/tmp/wl_fuzz_mesh_%ld.%s", (long)getpid(), ext);
+  FILE *f = fopen(path, "wb");
+  if (!f) return 0;
+  fwrite(data + 1, 1, size - 1, f);
+  fclose(f);
+  char json[1024];
+  snprintf(json, sizeof json,
+           "{\"camera\":{\"position\":[0,0,5],\"look_at\":[0,0,0],\"fov_deg\":40},"
+           "\"film\":{\"width\":8,\"height\":8},"
+           "\"materials\":[{\"name\":\"m\",\"type\":\"lambert\",\"albedo\":[0.5,0.5,0.5]}],"
+           "\"shapes\":[{\"type\":\"mesh\",\"material\":\"m\",\"file\":\"%s\"}]}", path);
+  wl_scene sc;
+  char err[1024];
+  if (wl_scene_load_string(json, "fuzz.json", "/", NULL, 0, &sc, err, sizeof err) == 0) {
+    for (size_t i = 0; i < sc.num_verts; ++i)
+      for (int c = 0; c < 3; ++c)
+        if (!(sc.pos[i].s[c] == sc.pos[i].s[c])) abort(); /* no NaN vertex survives */
+    for (size_t i = 0; i < sc.num_tris; ++i)
+      if (sc.tris[i].v0 >= sc.num_verts || sc.tris[i].v1 >= sc.num_verts ||
+          sc.tris[i].v2 >= sc.num_verts)
+        abort();
+    wl_scene_free(&sc);
+  } else if (!err[0]) {
+    abort();
+  }
+  remove(path);
+  return 0;
+}
