@@ -79,6 +79,8 @@ typedef struct {
   wl_material *mats;
   char (*mat_names)[WL_SCENE_NAME_MAX];
   size_t nm;
+  wl_scene_ocean *oceans;
+  size_t no, cap_o;
 } sc_ctx;
 
 static sc_path sc_root(void) {
@@ -1175,8 +1177,117 @@ static int sc_mesh(sc_ctx *c, const cJSON *sh, const sc_path *p, wl_u32 mat) {
   return 0;
 }
 
+/* The "ocean" shape (Tessendorf FFT sea, host/ocean.h): validates the parameters, records a
+ * wl_scene_ocean and emits a flat placeholder lattice over the extent (spacing L/N, the
+ * patch repeating periodically). The device fills in the heights (wl_ocean_apply). */
+static const char *const sc_spectra[] = {"phillips", "jonswap", NULL};
+
+static int sc_ocean(sc_ctx *c, const cJSON *sh, const sc_path *p, wl_u32 mat) {
+  static const sc_range r_size = {0, 1e6, 1, 0}, r_wind = {0, 100, 1, 0};
+  static const sc_range r_pos = {0, 1e6, 0, 0}, r_chop = {0, 100, 0, 0};
+  static const sc_range r_rms = {0, 1e3, 0, 0}, r_depth = {0, 1e5, 0, 0};
+  static const sc_range r_time = {-1e7, 1e7, 0, 0}, r_fetch = {0, 1e8, 1, 0};
+  static const sc_range r_gamma = {1, 20, 0, 0};
+  static const double zero = 0, ten = 10, big_fetch = 100e3, g33 = 3.3;
+  static const int64_t def_n = 256, def_seed = 1;
+  wl_ocean_desc d;
+  memset(&d, 0, sizeof d);
+  int64_t n, seed;
+  TRY(sc_field_int(c, sh, p, "resolution", 16, 2048, &def_n, &n));
+  if (n & (n - 1)) {
+    sc_path q = sc_key(p, "resolution");
+    return sc_fail(c, sc_get(sh, "resolution"), &q,
+                   "expected a power of two in [16,2048], got %lld", (long long)n);
+  }
+  d.resolution = (int)n;
+  TRY(sc_field_num(c, sh, p, "size", r_size, NULL, &d.size_m));
+  TRY(sc_field_num(c, sh, p, "wind_speed", r_wind, &ten, &d.wind_speed_mps));
+  const cJSON *wd = sc_get(sh, "wind_dir");
+  if (wd) {
+    sc_path q = sc_key(p, "wind_dir");
+    if (cJSON_IsNumber(wd)) {
+      double deg;
+      TRY(sc_number(c, wd, &q, R_ANGLE, &deg));
+      d.wind_dir[0] = cos(deg * SC_PI / 180), d.wind_dir[1] = sin(deg * SC_PI / 180);
+    } else {
+      TRY(sc_numbers(c, wd, &q, 2, R_COORD, 0, d.wind_dir));
+      if (!(hypot(d.wind_dir[0], d.wind_dir[1]) > 0))
+        return sc_fail(c, wd, &q, "expected a nonzero [x,z] direction or an angle in degrees");
+    }
+  } else {
+    d.wind_dir[0] = 1, d.wind_dir[1] = 0;
+  }
+  if (sc_get(sh, "a") && sc_get(sh, "rms_height")) {
+    sc_path q = sc_key(p, "rms_height");
+    return sc_fail(c, sc_get(sh, "rms_height"), &q, "give either a or rms_height, not both");
+  }
+  TRY(sc_field_num(c, sh, p, "a", R_AMPLITUDE, &zero, &d.amplitude));
+  TRY(sc_field_num(c, sh, p, "rms_height", r_rms, &zero, &d.rms_height_m));
+  TRY(sc_field_num(c, sh, p, "l", r_pos, &zero, &d.cutoff_m));
+  TRY(sc_field_num(c, sh, p, "depth", r_depth, &zero, &d.depth_m));
+  TRY(sc_field_num(c, sh, p, "choppiness", r_chop, &zero, &d.choppiness));
+  TRY(sc_field_num(c, sh, p, "fetch", r_fetch, &big_fetch, &d.fetch_m));
+  TRY(sc_field_num(c, sh, p, "gamma", r_gamma, &g33, &d.gamma));
+  TRY(sc_field_int(c, sh, p, "seed", 0, 4294967295.0, &def_seed, &seed));
+  d.seed = (uint32_t)seed;
+  int spec;
+  TRY(sc_field_enum(c, sh, p, "spectrum", sc_spectra, 0, &spec));
+  d.spectrum = spec ? WL_OCEAN_JONSWAP : WL_OCEAN_PHILLIPS;
+  double y, t;
+  TRY(sc_field_num(c, sh, p, "y", R_COORD, &zero, &y));
+  TRY(sc_field_num(c, sh, p, "time", r_time, &zero, &t));
+  double half = d.size_m / 2, def_ext[4] = {-half, -half, half, half}, ext[4];
+  TRY(sc_field_vec(c, sh, p, "extent", 4, R_COORD, 0, def_ext, ext));
+  if (!(ext[2] > ext[0]) || !(ext[3] > ext[1])) {
+    sc_path q = sc_key(p, "extent");
+    return sc_fail(c, sc_get(sh, "extent"), &q, "expected [xmin,zmin,xmax,zmax] with max > min");
+  }
+  char msg[200];
+  if (wl_ocean_validate(&d, msg, sizeof msg)) return sc_fail(c, sh, p, "%s", msg);
+  /* lattice columns inside the extent (a relative 1e-9 slack keeps exact edges) */
+  double dx = d.size_m / (double)n;
+  double i0 = ceil(ext[0] / dx - 1e-9), i1 = floor(ext[2] / dx + 1e-9);
+  double j0 = ceil(ext[1] / dx - 1e-9), j1 = floor(ext[3] / dx + 1e-9);
+  if (i1 - i0 < 1 || j1 - j0 < 1) {
+    sc_path q = sc_key(p, "extent");
+    return sc_fail(c, sc_get(sh, "extent"), &q, "narrower than one grid cell (%g m)", dx);
+  }
+  if ((i1 - i0 + 1) * (j1 - j0 + 1) > (double)WL_SCENE_MAX_VERTS ||
+      2 * (i1 - i0) * (j1 - j0) > (double)WL_SCENE_MAX_TRIS)
+    return sc_fail(c, sh, p, "the extent needs %.0f x %.0f vertices: too many", i1 - i0 + 1,
+                   j1 - j0 + 1);
+  size_t nx = (size_t)(i1 - i0) + 1, nz = (size_t)(j1 - j0) + 1;
+  if (c->no == c->cap_o) {
+    size_t cap = c->cap_o ? 2 * c->cap_o : 4;
+    wl_scene_ocean *o = realloc(c->oceans, cap * sizeof *o);
+    if (!o) return sc_nomem(c);
+    c->oceans = o, c->cap_o = cap;
+  }
+  TRY(sc_reserve(c, sh, p, nx * nz, 2 * (nx - 1) * (nz - 1)));
+  wl_scene_ocean *so = &c->oceans[c->no++];
+  memset(so, 0, sizeof *so);
+  so->desc = d, so->y_m = y, so->time_s = t;
+  so->first_i = (int64_t)i0, so->first_j = (int64_t)j0, so->nx = nx, so->nz = nz;
+  so->first_vert = c->nv, so->first_tri = c->nt, so->num_tris = 2 * (nx - 1) * (nz - 1);
+  wl_u32 base = (wl_u32)c->nv;
+  static const double up[3] = {0, 1, 0};
+  for (size_t j = 0; j < nz; ++j)
+    for (size_t i = 0; i < nx; ++i) {
+      double pos[3] = {(i0 + (double)i) * dx, y, (j0 + (double)j) * dx};
+      sc_vert(c, pos, up);
+    }
+  for (size_t j = 0; j + 1 < nz; ++j)
+    for (size_t i = 0; i + 1 < nx; ++i) {
+      wl_u32 v00 = base + (wl_u32)(j * nx + i), v10 = v00 + 1;
+      wl_u32 v01 = v00 + (wl_u32)nx, v11 = v01 + 1;
+      sc_tri(c, v00, v01, v10, mat);
+      sc_tri(c, v10, v01, v11, mat);
+    }
+  return 0;
+}
+
 static const char *const sc_shape_types[] = {"quad", "box", "sphere", "triangles", "mesh",
-                                             "grid", NULL};
+                                             "grid", "ocean", NULL};
 
 static int sc_shape(sc_ctx *c, const cJSON *sh, const sc_path *p) {
   static const char *const k_quad[] = {"type", "material", "name", "corners", NULL};
@@ -1189,9 +1300,15 @@ static int sc_shape(sc_ctx *c, const cJSON *sh, const sc_path *p) {
                                        "scale", "rotate_deg", NULL};
   static const char *const k_grid[] = {"type", "material", "name", "resolution",
                                        "min",  "max",      "y",    "waves", NULL};
-  static const char *const *const keys[] = {k_quad, k_box, k_sphere, k_tris, k_mesh, k_grid};
+  static const char *const k_ocean[] = {
+      "type",       "material", "name",  "resolution", "size", "wind_speed", "wind_dir",
+      "a",          "rms_height", "l",   "depth",      "choppiness", "time", "seed",
+      "spectrum",   "fetch",    "gamma", "extent",     "y",    NULL};
+  static const char *const *const keys[] = {k_quad, k_box,  k_sphere, k_tris,
+                                            k_mesh, k_grid, k_ocean};
   typedef int (*builder)(sc_ctx *, const cJSON *, const sc_path *, wl_u32);
-  static const builder build[] = {sc_quad, sc_box, sc_sphere, sc_triangles, sc_mesh, sc_grid};
+  static const builder build[] = {sc_quad, sc_box,  sc_sphere, sc_triangles,
+                                  sc_mesh, sc_grid, sc_ocean};
   if (!cJSON_IsObject(sh)) return sc_fail(c, sh, p, "expected an object");
   int type;
   const char *mat_name, *name;
@@ -1237,7 +1354,7 @@ static size_t sc_shape_tris_hint(const cJSON *sh) {
       if (!(n[k] >= 2 && n[k] <= WL_SCENE_MAX_GRID && n[k] == floor(n[k]))) return 0;
     return 2 * ((size_t)n[0] - 1) * ((size_t)n[1] - 1);
   }
-  return 0;
+  return 0; /* ocean: checked against the limits in sc_ocean before allocating */
 }
 
 static int sc_shapes(sc_ctx *c, const cJSON *root) {
@@ -1267,8 +1384,9 @@ static int sc_shapes(sc_ctx *c, const cJSON *root) {
 /* Drops zero-area and non-finite triangles, then vertices no triangle uses (order kept),
  * computes the bounds and appends one area light per emissive triangle. */
 static int sc_finish_geometry(sc_ctx *c, const cJSON *root, wl_scene *s) {
-  size_t kept = 0;
+  size_t kept = 0, oi = 0;
   for (size_t t = 0; t < c->nt; ++t) {
+    while (oi < c->no && c->oceans[oi].first_tri == t) c->oceans[oi++].first_tri = kept;
     double n[3];
     sc_tri_cross(c, &c->tris[t], n);
     double a2 = v3_len(n);
@@ -1299,6 +1417,24 @@ static int sc_finish_geometry(sc_ctx *c, const cJSON *root, wl_scene *s) {
   for (size_t t = 0; t < c->nt; ++t) {
     wl_tri *tr = &c->tris[t];
     tr->v0 = remap[tr->v0], tr->v1 = remap[tr->v1], tr->v2 = remap[tr->v2];
+  }
+  /* oceans keep contiguous, complete ranges (their flat cells are never degenerate) */
+  for (size_t o = 0; o < c->no; ++o) {
+    wl_scene_ocean *so = &c->oceans[o];
+    size_t nvo = so->nx * so->nz, first = remap[so->first_vert];
+    int ok = so->first_tri + so->num_tris <= kept;
+    for (size_t k = 0; ok && k < nvo; ++k) ok = remap[so->first_vert + k] == first + k;
+    for (size_t k = 0; ok && k < so->num_tris; ++k) {
+      const wl_tri *tr = &c->tris[so->first_tri + k];
+      ok = tr->v0 >= first && tr->v0 < first + nvo;
+    }
+    if (!ok) {
+      free(remap);
+      sc_path r = sc_root(), p = sc_key(&r, "shapes");
+      return sc_fail(c, sc_get(root, "shapes"), &p,
+                     "ocean %zu: degenerate cells (grid spacing too small for float)", o);
+    }
+    so->first_vert = first;
   }
   free(remap);
   c->nv = nv;
@@ -1621,6 +1757,8 @@ static void sc_ctx_free(sc_ctx *c) {
   free(c->mats);
   free(c->mat_names);
   free(c->set_node);
+  free(c->oceans);
+  c->oceans = NULL;
   c->pos = c->nrm = NULL, c->tris = NULL, c->lights = NULL, c->mats = NULL;
   c->mat_names = NULL, c->set_node = NULL;
 }
@@ -1724,6 +1862,7 @@ static int sc_load(const char *text, const char *name, const char *base_dir, con
   s.tris = c.tris, s.num_tris = c.nt;
   s.materials = c.mats, s.material_names = c.mat_names, s.num_materials = c.nm;
   s.lights = c.lights, s.num_lights = c.nl;
+  s.oceans = c.oceans, s.num_oceans = c.no;
   free(c.set_node);
   *out = s;
   return 0;
@@ -1841,5 +1980,6 @@ void wl_scene_free(wl_scene *s) {
   free(s->materials);
   free(s->material_names);
   free(s->lights);
+  free(s->oceans);
   memset(s, 0, sizeof *s);
 }

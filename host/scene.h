@@ -12,6 +12,7 @@
 #include <stddef.h>
 #include <stdint.h>
 #include "../kernels/shared/wl_types.h"
+#include "ocean.h"
 
 #define WL_SCENE_NAME_MAX 64
 #define WL_PATH_MAX 1024
@@ -33,7 +34,20 @@ typedef struct {
   double fov_deg; /* vertical */
 } wl_camera_desc;
 
+/* An "ocean" shape: its parameters and the vertex/triangle ranges it occupies. The loader
+ * writes a flat placeholder (y = y_m, normals +y) over the lattice x = (first_i + c) L/N,
+ * z = (first_j + r) L/N, c < nx, r < nz, vertices row-major (rows along z) from first_vert,
+ * 2 (nx-1)(nz-1) triangles from first_tri; wl_ocean_apply() (ocean.c) fills in the sea. */
 typedef struct {
+  wl_ocean_desc desc;
+  double y_m;              /* mean water level */
+  double time_s;           /* the shape's "time" (s) */
+  int64_t first_i, first_j;
+  size_t nx, nz;
+  size_t first_vert, first_tri, num_tris;
+} wl_scene_ocean;
+
+typedef struct wl_scene {
   /* camera, film, integrator */
   wl_camera_desc camera;
   int width, height, spp;
@@ -60,6 +74,9 @@ typedef struct {
    * emitter), then the "lights" array's sun and point lights. power filled in (W). */
   wl_light *lights;
   size_t num_lights;
+
+  wl_scene_ocean *oceans; /* "ocean" shapes, in shape order (placeholder vertices) */
+  size_t num_oceans;
 
   float bounds_min[3], bounds_max[3]; /* of all triangles */
   char path[WL_PATH_MAX];             /* the scene file as given */
