@@ -33,12 +33,30 @@ int wl_compare_images(const float *a, const float *b, int w, int h, int ch, doub
   return 0;
 }
 
-double wl_compare_half_estimate(const float *ha, const float *hb, const float *full, size_t n) {
+double wl_compare_half_estimate(const float *ha, const float *hb, size_t n) {
   if (!n) return 0;
   double s = 0;
   for (size_t i = 0; i < n; ++i) {
-    double d = (double)ha[i] - hb[i], f = full[i];
-    s += d * d / (f * f + WL_RELMSE_EPS);
+    double a = ha[i], b = hb[i], d = a - b;
+    s += d * d / ((a * b > 0 ? a * b : 0) + WL_RELMSE_EPS);
   }
   return s / (double)n / 4.0;
+}
+
+double wl_compare_half_estimate_films(const float *film, const float *odd, size_t npix) {
+  double s = 0;
+  size_t used = 0;
+  for (size_t p = 0; p < npix; ++p) {
+    const float *f = film + 4 * p, *o = odd + 4 * p;
+    double n = f[3], nb = o[3], na = n - nb;
+    if (!(na > 0 && nb > 0)) continue;
+    double k = n * (1.0 / na + 1.0 / nb);
+    for (int c = 0; c < 3; ++c) {
+      double a = (f[c] - o[c]) / na, b = o[c] / nb, d = a - b;
+      double t2 = a * b > 0 ? a * b : 0; /* unbiased for truth^2: A, B independent */
+      s += d * d / (t2 + WL_RELMSE_EPS) / k;
+    }
+    used += 3;
+  }
+  return used ? s / (double)used : -1.0;
 }

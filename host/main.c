@@ -1,6 +1,6 @@
 /* main.c: the waterlight command line.
  *   waterlight render SCENE [-o OUT]... [--set path=value]... [--quiet] [--stats-json FILE]
- *                     [--exposure STOPS] [--device N]
+ *                     [--exposure STOPS] [--device N] [--time S] [--target-error X]
  *   waterlight compare A.exr B.exr [--json] [--threshold X]
  *   waterlight devices
  *   waterlight help | --help, and --help on every subcommand
@@ -52,6 +52,11 @@ static const char *usage_render =
     "  --device N            OpenCL device number from 'waterlight devices'\n"
     "                        (default: $WATERLIGHT_DEVICE, else the PoCL CPU device)\n"
     "  --stats-json FILE     write the render statistics as JSON\n"
+    "  --time SECONDS        stop after the pass in flight once the render loop has run\n"
+    "                        SECONDS (kernel compile and BVH build not counted)\n"
+    "  --target-error X      stop once the estimated relMSE is <= X (checked every 2 passes)\n"
+    "                        film.spp stays the cap on passes for both; such a stop is not\n"
+    "                        an interruption: exit 0, waterlight:spp holds the passes done\n"
     "  --quiet               no progress bar and no stats block\n"
     "  -h, --help            this text\n";
 
@@ -124,6 +129,9 @@ static char *stats_json(const wl_scene *s, const wl_render_stats *st, const wl_c
   cJSON_AddNumberToObject(j, "spp", s->spp);
   cJSON_AddNumberToObject(j, "spp_done", st->spp_done);
   cJSON_AddBoolToObject(j, "partial", partial);
+  cJSON_AddStringToObject(j, "stop", wl_stop_names[st->stop]);
+  if (st->estimated_relmse >= 0) cJSON_AddNumberToObject(j, "estimated_relmse", st->estimated_relmse);
+  else cJSON_AddNullToObject(j, "estimated_relmse");
   cJSON_AddNumberToObject(j, "seed", s->seed);
   cJSON_AddNumberToObject(j, "triangles", (double)s->num_tris);
   cJSON_AddNumberToObject(j, "degenerate_triangles_dropped", (double)s->num_degenerate);
@@ -164,6 +172,12 @@ static void print_stats(FILE *f, const wl_scene *s, const wl_render_stats *st, c
   fprintf(f, "waterlight: %s, %dx%d, %d/%d spp, %zu triangles, %zu lights\n", s->path, s->width,
           s->height, st->spp_done, s->spp, s->num_tris, s->num_lights);
   fprintf(f, "  device         %s (%u compute units)\n", cl->device_name, cl->compute_units);
+  if (st->estimated_relmse >= 0)
+    fprintf(f, "  error          estimated relMSE %.4g (even/odd half films), stopped by %s\n",
+            st->estimated_relmse, wl_stop_names[st->stop]);
+  else
+    fprintf(f, "  error          no estimate (fewer than 2 passes), stopped by %s\n",
+            wl_stop_names[st->stop]);
   fprintf(f, "  feature flags  %s\n", st->options);
   fprintf(f, "  total          %.3f s (kernel compile %.3f s, BVH %.1f ms, upload %.3f s, "
              "render %.3f s)\n", total_s, st->compile_s, st->bvh_ms, st->upload_s, st->render_s);
@@ -194,6 +208,7 @@ static int cmd_render(int argc, char **argv) {
   const char *sets[WL_MAX_SETS];
   int nout = 0, nsets = 0, quiet = 0, device = -1;
   double exposure = 0;
+  wl_render_limits lim = {0, 0};
   for (int i = 0; i < argc; ++i) {
     const char *a = argv[i];
     int has_next = i + 1 < argc;
@@ -218,6 +233,17 @@ static int cmd_render(int argc, char **argv) {
       if (parse_double(argv[++i], &exposure) || fabs(exposure) > 64) {
         fprintf(stderr, "waterlight: render: --exposure '%s': expected a number of stops in "
                         "[-64,64]\n", argv[i]);
+        return 2;
+      }
+    } else if (!strcmp(a, "--time") && has_next) {
+      if (parse_double(argv[++i], &lim.time_budget_s) || !(lim.time_budget_s > 0)) {
+        fprintf(stderr, "waterlight: render: --time '%s': expected seconds > 0\n", argv[i]);
+        return 2;
+      }
+    } else if (!strcmp(a, "--target-error") && has_next) {
+      if (parse_double(argv[++i], &lim.target_relmse) || !(lim.target_relmse > 0)) {
+        fprintf(stderr, "waterlight: render: --target-error '%s': expected a relMSE > 0\n",
+                argv[i]);
         return 2;
       }
     } else if (!strcmp(a, "--device") && has_next) {
@@ -306,25 +332,28 @@ static int cmd_render(int argc, char **argv) {
     }
     ro.tile_pixels = (size_t)tp;
   }
-  err = wl_render(cl, &scene, &ro, &rgb, &st);
+  err = wl_render_limited(cl, &scene, &ro, &lim, &rgb, &st);
   if (err) {
     fprintf(stderr, "waterlight: render failed: %s\n", wl_cl_err_name(err));
     rc = exit_code_for(err);
     goto done;
   }
-  int partial = st.spp_done < scene.spp;
+  int partial = st.stop == WL_STOP_INTERRUPT; /* --time / --target-error stops are complete */
   double total_s = wl_now() - t0;
   {
-    char spp[32], secs[32], seed[32], part[8];
+    char spp[32], secs[32], seed[32], part[8], est[32];
     snprintf(spp, sizeof spp, "%d", st.spp_done);
     snprintf(secs, sizeof secs, "%.3f", total_s);
     snprintf(seed, sizeof seed, "%u", scene.seed);
     snprintf(part, sizeof part, "%d", partial);
+    snprintf(est, sizeof est, "%.6g", st.estimated_relmse);
     wl_image_attr attrs[] = {{"waterlight:spp", spp},
                              {"waterlight:seconds", secs},
                              {"waterlight:seed", seed},
                              {"waterlight:integrator", scene.integrator},
                              {"waterlight:partial", part},
+                             {"waterlight:stop", wl_stop_names[st.stop]},
+                             {"waterlight:estimated_relmse", est},
                              {"waterlight:scene", scene.path}};
     for (int i = 0; i < nout; ++i) {
       if (wl_image_write(outputs[i], scene.width, scene.height, 3, rgb, attrs,

@@ -7,20 +7,23 @@
 #include <string.h>
 
 #include "bvh.h"
+#include "compare.h"
 #include "progress.h"
 
 const char *const wl_stage_names[5] = {"generate", "intersect", "shade", "shadow",
                                        "accumulate"};
 
+const char *const wl_stop_names[4] = {"spp", "time", "target_error", "interrupted"};
+
 const char *const wl_buffer_names[WL_NUM_BUFFERS] = {
     "frame_params", "bvh_nodes", "bvh_packets", "triangles", "positions", "normals",
     "materials", "lights", "light_cdf", "prim_light", "paths", "queue_a", "queue_b",
-    "count_a", "count_b", "shadow_rays", "shadow_count", "film", "counters"};
+    "count_a", "count_b", "shadow_rays", "shadow_count", "film", "counters", "film_odd"};
 
 typedef struct {
   cl_mem fp, nodes, packets, tris, pos, nrm, materials, lights, cdf, prim_light;
-  cl_mem paths, q[2], count[2], shadows, shadow_count, film, stats;
-  size_t bytes[19];
+  cl_mem paths, q[2], count[2], shadows, shadow_count, film, stats, film_odd;
+  size_t bytes[WL_NUM_BUFFERS];
 } pt_buffers;
 
 static cl_int camera_params(const wl_scene *s, wl_frame_params *fp) {
@@ -66,7 +69,7 @@ static void release_all(wl_cl *cl, pt_buffers *b) {
   cl_mem *m[] = {&b->fp, &b->nodes, &b->packets, &b->tris, &b->pos, &b->nrm, &b->materials,
                  &b->lights, &b->cdf, &b->prim_light, &b->paths, &b->q[0], &b->q[1],
                  &b->count[0], &b->count[1], &b->shadows, &b->shadow_count, &b->film,
-                 &b->stats};
+                 &b->stats, &b->film_odd};
   for (size_t i = 0; i < sizeof m / sizeof m[0]; ++i) wl_cl_release(cl, m[i], b->bytes[i]);
 }
 
@@ -86,8 +89,29 @@ fail:
   return err;
 }
 
+/* Reads both films into film and odd (npix float4 each) and returns the half-buffer estimate
+ * of the full film's relMSE (compare.h), -1 when a half is still empty. */
+static cl_int pt_estimate(wl_cl *cl, const pt_buffers *b, size_t npix, cl_float4 *film,
+                          cl_float4 *odd, double *est) {
+  cl_int err = CL_SUCCESS;
+  CL_CHECK(clEnqueueReadBuffer(cl->queue, b->film, CL_TRUE, 0, npix * sizeof *film, film, 0,
+                               NULL, NULL));
+  CL_CHECK(clEnqueueReadBuffer(cl->queue, b->film_odd, CL_TRUE, 0, npix * sizeof *odd, odd, 0,
+                               NULL, NULL));
+  *est = wl_compare_half_estimate_films((const float *)film, (const float *)odd, npix);
+fail:
+  return err;
+}
+
 cl_int wl_render(wl_cl *cl, const wl_scene *s, const wl_render_opts *o, float **rgb,
                  wl_render_stats *st) {
+  return wl_render_limited(cl, s, o, NULL, rgb, st);
+}
+
+cl_int wl_render_limited(wl_cl *cl, const wl_scene *s, const wl_render_opts *o,
+                         const wl_render_limits *lim, float **rgb, wl_render_stats *st) {
+  const wl_render_limits no_limits = {0, 0};
+  if (!lim) lim = &no_limits;
   cl_int err = CL_SUCCESS;
   pt_buffers b;
   wl_bvh bvh;
@@ -96,13 +120,14 @@ cl_int wl_render(wl_cl *cl, const wl_scene *s, const wl_render_opts *o, float **
   cl_program prog = NULL;
   cl_kernel k_gen = NULL, k_isect = NULL, k_isect_cam = NULL, k_shade = NULL, k_shadow = NULL, k_acc = NULL;
   float *cdf = NULL, *out = NULL;
-  cl_float4 *film = NULL;
+  cl_float4 *film = NULL, *film_odd = NULL;
   wl_u32 *prim_light = NULL;
   wl_progress prog_bar;
   memset(&b, 0, sizeof b);
   memset(&bvh, 0, sizeof bvh);
   memset(&fp, 0, sizeof fp);
   memset(st, 0, sizeof *st);
+  st->estimated_relmse = -1;
   *rgb = NULL;
   const size_t npix = (size_t)s->width * (size_t)s->height;
   const size_t local = o->local_size ? o->local_size : 64;
@@ -190,10 +215,13 @@ cl_int wl_render(wl_cl *cl, const wl_scene *s, const wl_render_opts *o, float **
   PT_BUF(16, shadow_count, RW, sizeof(wl_u32), NULL);
   PT_BUF(17, film, RW, npix * sizeof(cl_float4), NULL);
   PT_BUF(18, stats, RW, 4 * sizeof(wl_u32), NULL);
+  PT_BUF(19, film_odd, RW, npix * sizeof(cl_float4), NULL);
   {
     const cl_float zero4[4] = {0, 0, 0, 0};
     const wl_u32 zero = 0;
     CL_CHECK(clEnqueueFillBuffer(cl->queue, b.film, zero4, sizeof zero4, 0,
+                                 npix * sizeof(cl_float4), 0, NULL, NULL));
+    CL_CHECK(clEnqueueFillBuffer(cl->queue, b.film_odd, zero4, sizeof zero4, 0,
                                  npix * sizeof(cl_float4), 0, NULL, NULL));
     CL_CHECK(clEnqueueFillBuffer(cl->queue, b.stats, &zero, sizeof zero, 0, 4 * sizeof(wl_u32),
                                  0, NULL, NULL));
@@ -206,13 +234,26 @@ cl_int wl_render(wl_cl *cl, const wl_scene *s, const wl_render_opts *o, float **
   CL_CHECK(wl_cl_args(k_gen, 3, WL_ARG(b.fp), WL_ARG(b.paths), WL_ARG(b.q[0])));
   CL_CHECK(wl_cl_args(k_shadow, 5, WL_ARG(b.nodes), WL_ARG(b.packets), WL_ARG(b.paths),
                       WL_ARG(b.shadows), WL_ARG(b.shadow_count)));
-  CL_CHECK(wl_cl_args(k_acc, 4, WL_ARG(b.fp), WL_ARG(b.paths), WL_ARG(b.film), WL_ARG(b.stats)));
+  CL_CHECK(wl_cl_args(k_acc, 5, WL_ARG(b.fp), WL_ARG(b.paths), WL_ARG(b.film),
+                      WL_ARG(b.film_odd), WL_ARG(b.stats)));
+  if (!(film = malloc(npix * sizeof *film)) || !(film_odd = malloc(npix * sizeof *film_odd))) {
+    err = WL_ERR_NOMEM;
+    goto fail;
+  }
 
   /* the passes */
   wl_progress_begin(&prog_bar, "render", (double)s->spp * (double)npix, o->quiet);
   double t_render = wl_now();
+  st->stop = WL_STOP_SPP;
   for (int pass = 0; pass < s->spp; ++pass) {
-    if (o->interrupt && *o->interrupt) break;
+    if (o->interrupt && *o->interrupt) {
+      st->stop = WL_STOP_INTERRUPT;
+      break;
+    }
+    if (pass > 0 && lim->time_budget_s > 0 && wl_now() - t_render >= lim->time_budget_s) {
+      st->stop = WL_STOP_TIME;
+      break;
+    }
     for (size_t first = 0; first < npix; first += tile) {
       wl_u32 n = (wl_u32)(npix - first < tile ? npix - first : tile);
       fp.pass = (wl_u32)pass;
@@ -264,6 +305,16 @@ cl_int wl_render(wl_cl *cl, const wl_scene *s, const wl_render_opts *o, float **
                          (double)st->paths);
     }
     st->spp_done = pass + 1;
+    if (lim->target_relmse > 0 && st->spp_done >= 2 && st->spp_done % 2 == 0 &&
+        st->spp_done < s->spp) { /* even counts: both halves equal */
+      double est;
+      CL_CHECK(pt_estimate(cl, &b, npix, film, film_odd, &est));
+      ++st->estimate_checks;
+      if (est >= 0 && est <= lim->target_relmse) {
+        st->stop = WL_STOP_TARGET;
+        break;
+      }
+    }
   }
   wl_progress_end(&prog_bar);
   st->render_s = wl_now() - t_render;
@@ -275,12 +326,11 @@ cl_int wl_render(wl_cl *cl, const wl_scene *s, const wl_render_opts *o, float **
                                  NULL));
     st->nonfinite_samples = stats[0];
   }
-  if (!(film = malloc(npix * sizeof *film)) || !(out = malloc(npix * 3 * sizeof *out))) {
+  if (!(out = malloc(npix * 3 * sizeof *out))) {
     err = WL_ERR_NOMEM;
     goto fail;
   }
-  CL_CHECK(clEnqueueReadBuffer(cl->queue, b.film, CL_TRUE, 0, npix * sizeof *film, film, 0, NULL,
-                               NULL));
+  CL_CHECK(pt_estimate(cl, &b, npix, film, film_odd, &st->estimated_relmse));
   for (size_t i = 0; i < npix; ++i) {
     float w = film[i].s[3];
     for (int c = 0; c < 3; ++c) out[3 * i + c] = w > 0 ? film[i].s[c] / w : 0.0f;
@@ -299,6 +349,7 @@ fail:
   free(cdf);
   free(prim_light);
   free(film);
+  free(film_odd);
   free(out);
   return err;
 }

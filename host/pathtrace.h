@@ -5,6 +5,21 @@
  * pixel, tile by tile, bounce by bounce, reading the queue counters once per bounce. The
  * result is linear RGB, w*h*3 floats, top row first. An interrupt flag (set from a signal
  * handler) stops after the pass in flight; stats.spp_done says how many passes the image has.
+ *
+ * Error estimate: besides the film (every pass) a second film accumulates the odd passes, so
+ * the even and odd halves A and B are two independent renders of the same picture. With n
+ * passes, nA even and nB odd ones, and v the per-value variance of the full image F:
+ * var(A) = v n/nA, var(B) = v n/nB, so E[(A-B)^2] = v n (1/nA + 1/nB) (= 4v when nA = nB)
+ * and relMSE(F) ~ mean((A-B)^2 / (F^2 + 0.01)) / (n (1/nA + 1/nB)) (host/compare.h). It
+ * measures variance only: the bias of a biased integrator is invisible to it. It needs at
+ * least 2 passes; stats.estimated_relmse is -1 otherwise.
+ *
+ * Stopping rules, both checked after a whole pass, so the image stays a valid n-pass render:
+ * film.spp caps the passes; wl_render_limits: time_budget_s > 0 stops once the render loop (not kernel compile,
+ * BVH build or upload) has run that long; target_relmse > 0 stops once the estimate, computed
+ * after every even pass from the 2nd on, is at or below it. stats.stop says which one ended
+ * the render. Note the pixel pattern is stratified over film.spp samples: stopping early uses a
+ * prefix of it, which is unbiased but less well stratified than a full render of that count.
  */
 #ifndef WL_PATHTRACE_H
 #define WL_PATHTRACE_H
@@ -23,6 +38,22 @@ typedef struct {
   size_t local_size;                        /* work-group size, 0: default (64) */
 } wl_render_opts;
 
+/* Stopping rules besides film.spp (a separate struct so that existing wl_render_opts
+ * initializers stay complete); zero = off. */
+typedef struct {
+  double time_budget_s;                     /* > 0: stop after the pass that reaches it */
+  double target_relmse;                     /* > 0: stop once the estimated relMSE <= it */
+} wl_render_limits;
+
+/* Why the pass loop ended; names in wl_stop_names. */
+#define WL_STOP_SPP 0         /* all film.spp passes done */
+#define WL_STOP_TIME 1        /* time_budget_s reached */
+#define WL_STOP_TARGET 2      /* estimated relMSE <= target_relmse */
+#define WL_STOP_INTERRUPT 3   /* the interrupt flag */
+extern const char *const wl_stop_names[4];
+
+#define WL_NUM_BUFFERS 20
+
 typedef struct {
   double bvh_ms, upload_s, compile_s, render_s;
   double stage_s[5];                        /* generate, intersect, shade, shadow, accumulate */
@@ -30,16 +61,21 @@ typedef struct {
   uint64_t rays_at_depth[WL_STATS_DEPTHS];  /* closest-hit rays traced at each depth */
   uint64_t nonfinite_samples;
   int spp_done;
+  int stop;                                 /* WL_STOP_* */
+  double estimated_relmse;                  /* half-buffer estimate at the end; -1: < 2 passes */
+  int estimate_checks;                      /* how often the estimate was computed in the loop */
   char options[512];                        /* the -D flags the program was built with */
   size_t device_bytes_peak;
   size_t bvh_nodes, bvh_packets;
-  size_t buffer_bytes[19];                  /* per device buffer, names in wl_buffer_names */
+  size_t buffer_bytes[WL_NUM_BUFFERS];      /* per device buffer, names in wl_buffer_names */
 } wl_render_stats;
 
-#define WL_NUM_BUFFERS 19
 extern const char *const wl_stage_names[5];
 extern const char *const wl_buffer_names[WL_NUM_BUFFERS];
 
 cl_int wl_render(wl_cl *cl, const wl_scene *s, const wl_render_opts *o, float **rgb,
                  wl_render_stats *st);
+/* wl_render with stopping rules; lim may be NULL (= wl_render). */
+cl_int wl_render_limited(wl_cl *cl, const wl_scene *s, const wl_render_opts *o,
+                         const wl_render_limits *lim, float **rgb, wl_render_stats *st);
 #endif

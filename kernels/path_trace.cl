@@ -6,7 +6,8 @@
  *   pt_intersect  From: ray queue          To: same queue (hit record filled)
  *   pt_shade      From: ray queue          To: next ray queue, shadow queue, or terminated
  *   pt_shadow     From: shadow queue       To: adds the unoccluded contribution to its path
- *   pt_accumulate From: all paths of tile  To: film (NaN/Inf samples counted, dropped)
+ *   pt_accumulate From: all paths of tile  To: film, and film_odd on odd passes (NaN/Inf
+ *                                          samples counted, dropped)
  * Every path moves into exactly one next queue or terminates; its radiance lives in the path
  * state until pt_accumulate, so the order of work inside a queue never changes the image.
  * Random numbers: rng_u4(pixel, pass, seed, depth * 8 + k); the pixel position is sample
@@ -335,8 +336,11 @@ __kernel void pt_shadow(__global const wl_bvh4_node *nodes, __global const wl_tr
 }
 
 /* film[pixel] += (radiance, 1); stats[0] counts dropped non-finite samples. */
+/* film holds every pass, film_odd the odd passes only: the host's half-buffer error estimate
+ * compares the even half (film - film_odd) with the odd half (host/pathtrace.c). */
 __kernel void pt_accumulate(__constant wl_frame_params *fp, __global const wl_path *paths,
-                            __global float4 *film, __global uint *stats) {
+                            __global float4 *film, __global float4 *film_odd,
+                            __global uint *stats) {
   uint i = get_global_id(0);
   if (i >= fp->num_pixels) return;
   float3 L = wl_xyz(paths[i].radiance);
@@ -346,4 +350,5 @@ __kernel void pt_accumulate(__constant wl_frame_params *fp, __global const wl_pa
     return;
   }
   film[pixel] += (float4)(L, 1.0f);
+  if (fp->pass & 1u) film_odd[pixel] += (float4)(L, 1.0f);
 }

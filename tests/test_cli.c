@@ -186,6 +186,57 @@ static void test_cli_compare_metrics_and_refusals(void **state) {
   assert_non_null(strstr(out, "peak is 1.0"));
 }
 
+/* Reads a whole small text file into buf (fails the test when missing). */
+static void slurp(const char *path, char *buf, size_t n) {
+  FILE *f = fopen(path, "r");
+  assert_non_null(f);
+  size_t k = fread(buf, 1, n - 1, f);
+  buf[k] = 0;
+  fclose(f);
+}
+
+static void test_cli_render_stopping_rules(void **state) {
+  /* --time and --target-error stop early with exit 0 and a complete (not partial) image
+   * whose waterlight:spp is the passes done; the stats carry stop and estimated_relmse;
+   * bad values exit 2 */
+  wl_test_cl(state);
+  char out[16384], v[64], err[256], js[16384];
+  int rc = run("@ render scenes/tiny_pool.json --quiet --set film.spp=100000 --time 0.3 -o "
+               TMP "/t.exr --stats-json " TMP "/t.json", out, sizeof out);
+  if (rc) print_error("%s\n", out);
+  assert_int_equal(rc, 0);
+  assert_int_equal(wl_image_read_attr(TMP "/t.exr", "waterlight:stop", v, sizeof v, err, sizeof err), 0);
+  assert_string_equal(v, "time");
+  assert_int_equal(wl_image_read_attr(TMP "/t.exr", "waterlight:partial", v, sizeof v, err, sizeof err), 0);
+  assert_string_equal(v, "0");
+  assert_int_equal(wl_image_read_attr(TMP "/t.exr", "waterlight:spp", v, sizeof v, err, sizeof err), 0);
+  int spp = atoi(v);
+  assert_true(spp >= 1 && spp < 100000);
+  slurp(TMP "/t.json", js, sizeof js);
+  assert_non_null(strstr(js, "\"stop\":\t\"time\""));
+  assert_non_null(strstr(js, "\"estimated_relmse\":\t"));
+  /* a target any 2-pass render beats: stops at the first check, after 2 passes */
+  rc = run("@ render scenes/tiny_pool.json --quiet --set film.spp=64 --target-error 1e6 -o "
+           TMP "/e.exr --stats-json " TMP "/e.json", out, sizeof out);
+  if (rc) print_error("%s\n", out);
+  assert_int_equal(rc, 0);
+  assert_int_equal(wl_image_read_attr(TMP "/e.exr", "waterlight:spp", v, sizeof v, err, sizeof err), 0);
+  assert_string_equal(v, "2");
+  assert_int_equal(wl_image_read_attr(TMP "/e.exr", "waterlight:stop", v, sizeof v, err, sizeof err), 0);
+  assert_string_equal(v, "target_error");
+  slurp(TMP "/e.json", js, sizeof js);
+  assert_non_null(strstr(js, "\"spp_done\":\t2,"));
+  /* the stats block names the estimate */
+  rc = run("@ render scenes/tiny_pool.json --set film.spp=2 -o " TMP "/s.exr", out, sizeof out);
+  assert_int_equal(rc, 0);
+  assert_non_null(strstr(out, "estimated relMSE"));
+  assert_int_equal(run("@ render scenes/tiny_pool.json --time 0", out, sizeof out), 2);
+  assert_non_null(strstr(out, "--time"));
+  assert_int_equal(run("@ render scenes/tiny_pool.json --time abc", out, sizeof out), 2);
+  assert_int_equal(run("@ render scenes/tiny_pool.json --target-error -1", out, sizeof out), 2);
+  assert_non_null(strstr(out, "--target-error"));
+}
+
 int main(void) {
   setup(NULL);
   const struct CMUnitTest tests[] = {
@@ -195,6 +246,7 @@ int main(void) {
       cmocka_unit_test(test_cli_render_writes_outputs),
       cmocka_unit_test(test_cli_devices_lists_pocl),
       cmocka_unit_test(test_cli_compare_metrics_and_refusals),
+      cmocka_unit_test(test_cli_render_stopping_rules),
   };
   return cmocka_run_group_tests_name("cli", tests, wl_test_cl_setup, wl_test_cl_teardown);
 }

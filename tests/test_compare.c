@@ -76,18 +76,27 @@ static void test_compare_rejects_bad_sizes(void **state) {
 }
 
 static void test_compare_half_estimate_hand_computed(void **state) {
-  /* ha = [1 .2], hb = [.5 .2], full = [.75 .2]: (.25/(.5625+.01) + 0)/2/4 = .0545852 */
+  /* ha = [1 .2 0], hb = [.5 .2 .3]: (.25/(.5+.01) + 0 + .09/(0+.01))/3/4 = .790850 */
   (void)state;
-  const float ha[2] = {1.0f, 0.2f}, hb[2] = {0.5f, 0.2f}, f[2] = {0.75f, 0.2f};
-  assert_float_equal(wl_compare_half_estimate(ha, hb, f, 2), 0.25 / 0.5725 / 8.0, EPS);
+  const float ha[3] = {1.0f, 0.2f, 0.0f}, hb[3] = {0.5f, 0.2f, 0.3f};
+  assert_float_equal(wl_compare_half_estimate(ha, hb, 3), (0.25 / 0.51 + 9.0) / 12.0, EPS);
+  /* the films form: one pixel, film = ha + hb (2 samples), odd = hb (1 sample): the same;
+   * a pixel with an empty odd half is skipped; none usable gives -1 */
+  const float film[8] = {1.5f, 0.4f, 0.3f, 2, 9, 9, 9, 1};
+  const float odd[8] = {0.5f, 0.2f, 0.3f, 1, 0, 0, 0, 0};
+  assert_float_equal(wl_compare_half_estimate_films(film, odd, 2), (0.25 / 0.51 + 9.0) / 12.0,
+                     EPS);
+  assert_float_equal(wl_compare_half_estimate_films(film + 4, odd + 4, 1), -1, 0);
+  /* unequal halves: 2 even + 1 odd sample, factor n (1/nA + 1/nB) = 3 * 1.5 = 4.5 */
+  const float film3[4] = {1.0f, 1.0f, 1.0f, 3}, odd3[4] = {0.0f, 0.0f, 0.0f, 1};
+  assert_float_equal(wl_compare_half_estimate_films(film3, odd3, 1), 0.25 / 0.01 / 4.5, EPS);
 }
 
 static void test_compare_half_estimate_unbiased_on_gaussian_noise(void **state) {
   /* synthetic: truth t, each half = t + N(0, 2 s^2) so full = (ha+hb)/2 has variance s^2;
-   * with the truth in the denominator the estimate matches the true relMSE of full within 5%
-   * over 200k values (this checks the factor 1/4); with full in the denominator, as a render
-   * must use it, within 15% (the denominator's noise biases it: about +9% here, where the
-   * noise is large next to 0.01 in the dark pixels) */
+   * truth in [.5, 2.5], 5% noise: the estimate matches the true relMSE of full within 5% over
+   * 200k values (this checks the factor 1/4; noise large next to sqrt(0.01) over-estimates,
+   * by the convexity of 1/(A*B + 0.01), see compare.h) */
   (void)state;
   const size_t n = 200000;
   float *ha = malloc(n * sizeof *ha), *hb = malloc(n * sizeof *hb), *f = malloc(n * sizeof *f);
@@ -95,7 +104,7 @@ static void test_compare_half_estimate_unbiased_on_gaussian_noise(void **state) 
   assert_true(ha && hb && f && t);
   uint64_t rs = 7;
   for (size_t i = 0; i < n; ++i) {
-    double truth = 2.0 * wl_test_rand(&rs), s = 0.05 + 0.1 * truth, g[2];
+    double truth = 0.5 + 2.0 * wl_test_rand(&rs), s = 0.05 * truth, g[2];
     for (int k = 0; k < 2; ++k) { /* Box-Muller */
       double u1 = wl_test_rand(&rs), u2 = wl_test_rand(&rs);
       g[k] = sqrt(-2.0 * log(1.0 - u1)) * cos(6.283185307179586 * u2);
@@ -107,12 +116,9 @@ static void test_compare_half_estimate_unbiased_on_gaussian_noise(void **state) 
   }
   wl_compare_metrics m;
   assert_int_equal(wl_compare_images(f, t, (int)n, 1, 1, WL_COMPARE_THRESHOLD, &m), 0);
-  double est_t = wl_compare_half_estimate(ha, hb, t, n);
-  double est = wl_compare_half_estimate(ha, hb, f, n);
-  print_message("half estimate %.5g (truth in denominator %.5g), true relMSE %.5g\n", est,
-                est_t, m.relmse);
-  assert_true(fabs(est_t / m.relmse - 1.0) < 0.05);
-  assert_true(fabs(est / m.relmse - 1.0) < 0.15);
+  double est = wl_compare_half_estimate(ha, hb, n);
+  print_message("half estimate %.5g, true relMSE %.5g\n", est, m.relmse);
+  assert_true(fabs(est / m.relmse - 1.0) < 0.05);
   free(ha); free(hb); free(f); free(t);
 }
 

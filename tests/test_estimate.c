@@ -1,0 +1,133 @@
+/* test_estimate.c: the renderer's half-buffer error estimate (stats.estimated_relmse, from the
+ * even and odd pass films) and the stopping rules of wl_render_limited.
+ *  - the estimate tracks the true relMSE against a long reference render (other seed) within
+ *    a factor of 2: median ratio over 5 seeds in [0.5, 2], and every ratio in [0.25, 4], at
+ *    32 spp (at 8 spp this scene's caustic fireflies make it over-estimate ~2x, compare.h);
+ *  - --target-error stops early at an even pass count once the estimate is below the target;
+ *  - --time stops after at least one pass and well before film.spp.
+ * Scene: scenes/tiny_pool.json (64x64, caustics through the water: heavy-tailed noise, the
+ * hard case for the estimate). The reference takes about 7 s of the ~10 s this file runs. */
+#define _POSIX_C_SOURCE 200809L
+#include "cl_fixture.h"
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include "compare.h"
+#include "pathtrace.h"
+#include "scene.h"
+
+#define SCENE "scenes/tiny_pool.json"
+#define REF_SPP "film.spp=1024"
+#define TEST_SPP "film.spp=32"
+#define NSEEDS 5
+#define FACTOR 2.0 /* the tolerance on the median ratio */
+
+/* Renders SCENE with the --set overrides; fails the test on error. */
+static float *render(wl_cl *cl, const char *const *sets, int nsets, const wl_render_limits *lim,
+                     wl_scene *sc, wl_render_stats *st) {
+  char err[1024];
+  int rc = wl_scene_load(SCENE, sets, nsets, sc, err, sizeof err);
+  if (rc) print_error("scene: %s\n", err);
+  assert_int_equal(rc, 0);
+  wl_render_opts o = {1, NULL, 0, 0};
+  float *rgb = NULL;
+  assert_int_equal(wl_render_limited(cl, sc, &o, lim, &rgb, st), CL_SUCCESS);
+  assert_non_null(rgb);
+  return rgb;
+}
+
+static int cmp_double(const void *a, const void *b) {
+  double x = *(const double *)a, y = *(const double *)b;
+  return (x > y) - (x < y);
+}
+
+static void test_estimate_tracks_true_relmse(void **state) {
+  /* over 5 seeds at 32 spp: estimate / relMSE(render, 1024-spp reference) has its median in
+   * [1/2, 2] and no seed outside [1/4, 4] */
+  wl_cl *cl = wl_test_cl(state);
+  wl_scene sc;
+  wl_render_stats st;
+  const char *ref_sets[] = {REF_SPP, "integrator.seed=1000"};
+  float *ref = render(cl, ref_sets, 2, NULL, &sc, &st);
+  const int w = sc.width, h = sc.height;
+  wl_scene_free(&sc);
+  double ratio[NSEEDS];
+  for (int k = 0; k < NSEEDS; ++k) {
+    char seed[64];
+    snprintf(seed, sizeof seed, "integrator.seed=%d", 11 + k);
+    const char *sets[] = {TEST_SPP, seed};
+    float *img = render(cl, sets, 2, NULL, &sc, &st);
+    wl_compare_metrics m;
+    assert_int_equal(wl_compare_images(img, ref, w, h, 3, WL_COMPARE_THRESHOLD, &m), 0);
+    assert_true(st.estimated_relmse > 0);
+    ratio[k] = st.estimated_relmse / m.relmse;
+    print_message("seed %d: estimated relMSE %.4g, true %.4g, ratio %.3f\n", 11 + k,
+                  st.estimated_relmse, m.relmse, ratio[k]);
+    assert_true(ratio[k] > 1.0 / (2 * FACTOR) && ratio[k] < 2 * FACTOR);
+    free(img);
+    wl_scene_free(&sc);
+  }
+  qsort(ratio, NSEEDS, sizeof ratio[0], cmp_double);
+  assert_true(ratio[NSEEDS / 2] >= 1.0 / FACTOR && ratio[NSEEDS / 2] <= FACTOR);
+  free(ref);
+}
+
+static void test_estimate_needs_two_passes(void **state) {
+  /* one pass: no estimate (-1), stop reason spp */
+  wl_cl *cl = wl_test_cl(state);
+  wl_scene sc;
+  wl_render_stats st;
+  const char *sets[] = {"film.spp=1"};
+  free(render(cl, sets, 1, NULL, &sc, &st));
+  assert_true(st.estimated_relmse == -1);
+  assert_int_equal(st.stop, WL_STOP_SPP);
+  wl_scene_free(&sc);
+}
+
+static void test_estimate_target_error_stops_early(void **state) {
+  /* film.spp=256 with 4x the 8-spp estimate as the target (about what 2 passes give): stops
+   * at an even count below 64, by target_error, with the final estimate <= the target */
+  wl_cl *cl = wl_test_cl(state);
+  wl_scene sc;
+  wl_render_stats st;
+  const char *sets8[] = {"film.spp=8"};
+  free(render(cl, sets8, 1, NULL, &sc, &st));
+  wl_scene_free(&sc);
+  const double target = st.estimated_relmse * 4; /* about what 2 passes give */
+  const char *sets[] = {"film.spp=256"};
+  wl_render_limits lim = {0, target};
+  free(render(cl, sets, 1, &lim, &sc, &st));
+  print_message("target %.4g: stopped after %d passes, estimate %.4g, %d checks\n", target,
+                st.spp_done, st.estimated_relmse, st.estimate_checks);
+  assert_int_equal(st.stop, WL_STOP_TARGET);
+  assert_true(st.spp_done >= 2 && st.spp_done < 64 && st.spp_done % 2 == 0);
+  assert_true(st.estimated_relmse <= target);
+  assert_int_equal(st.estimate_checks, st.spp_done / 2);
+  wl_scene_free(&sc);
+}
+
+static void test_estimate_time_budget_stops(void **state) {
+  /* 0.05 s budget against 100000 passes: stops by time after >= 1 pass, far below the cap */
+  wl_cl *cl = wl_test_cl(state);
+  wl_scene sc;
+  wl_render_stats st;
+  const char *sets[] = {"film.spp=100000"};
+  wl_render_limits lim = {0.05, 0};
+  free(render(cl, sets, 1, &lim, &sc, &st));
+  print_message("time budget 0.05 s: %d passes in %.3f s\n", st.spp_done, st.render_s);
+  assert_int_equal(st.stop, WL_STOP_TIME);
+  assert_true(st.spp_done >= 1 && st.spp_done < 100000);
+  assert_true(st.render_s < 2.0); /* one pass of 64x64 takes ~10 ms; generous for a busy box */
+  wl_scene_free(&sc);
+}
+
+int main(void) {
+  const struct CMUnitTest tests[] = {
+      cmocka_unit_test(test_estimate_needs_two_passes),
+      cmocka_unit_test(test_estimate_target_error_stops_early),
+      cmocka_unit_test(test_estimate_time_budget_stops),
+      cmocka_unit_test(test_estimate_tracks_true_relmse),
+  };
+  return cmocka_run_group_tests_name("estimate", tests, wl_test_cl_setup, wl_test_cl_teardown);
+}
