@@ -25,6 +25,10 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include <assimp/cimport.h>
+#include <assimp/scene.h>
+
+#include "image.h"
 #include "ocean.h"
 #include "scene.h"
 
@@ -670,6 +674,63 @@ static void test_ocean_apply_tiles_scene(void **state) {
   wl_scene_free(&s);
 }
 
+static void test_ocean_cli_exports(void **state) {
+  /* `ocean --export` writes a PLY and an OBJ that Assimp reads back with the lattice's
+   * vertex and face counts and the applied heights, and a 4-channel N x N EXR whose height
+   * channel is the device's heights; bad arguments exit with 2 */
+  fixture *f = fx(state);
+  FILE *sf = fopen("build/tests/ocean_cli.json", "w");
+  assert_non_null(sf);
+  fputs(OCEAN_SCENE("{\"type\":\"ocean\",\"material\":\"water\",\"resolution\":32,"
+                    "\"size\":20,\"extent\":[-10,-10,30,10],\"choppiness\":1,"
+                    "\"rms_height\":0.3,\"time\":0.5}"),
+        sf);
+  fclose(sf);
+  char *argv[] = {"build/tests/ocean_cli.json", "--frame", "12", "--fps", "24",
+                  "--export", "build/tests/ocean_cli.ply", "--export",
+                  "build/tests/ocean_cli.obj", "--export", "build/tests/ocean_cli.exr"};
+  assert_int_equal(wl_cmd_ocean(11, argv), 0);
+  wl_scene s;
+  char err[512] = "";
+  assert_int_equal(wl_scene_load("build/tests/ocean_cli.json", NULL, 0, &s, err, sizeof err), 0);
+  assert_int_equal(wl_ocean_update(f->o32, &s.oceans[0].desc), CL_SUCCESS);
+  assert_int_equal(wl_ocean_apply(f->o32, &s, 0, 0.5 + 12.0 / 24), CL_SUCCESS);
+  const char *meshes[] = {"build/tests/ocean_cli.ply", "build/tests/ocean_cli.obj"};
+  for (int k = 0; k < 2; ++k) {
+    const struct aiScene *sc = aiImportFile(meshes[k], 0);
+    if (!sc) fail_msg("%s: %s", meshes[k], aiGetErrorString());
+    assert_int_equal(sc->mNumMeshes, 1);
+    const struct aiMesh *m = sc->mMeshes[0];
+    assert_int_equal(m->mNumFaces, 2 * 64 * 32);
+    if (k == 0) { /* PLY keeps the vertex order */
+      assert_int_equal(m->mNumVertices, 65 * 33);
+      for (unsigned v = 0; v < m->mNumVertices; v += 97)
+        assert_float_equal(m->mVertices[v].y, s.pos[v].s[1], 1e-5);
+    }
+    aiReleaseImport(sc);
+  }
+  int w, h, ch;
+  float *px = NULL;
+  assert_int_equal(wl_image_read("build/tests/ocean_cli.exr", &w, &h, &ch, &px, err, sizeof err), 0);
+  assert_int_equal(w, 32);
+  assert_int_equal(h, 32);
+  assert_int_equal(ch, 4);
+  float hh[32 * 32];
+  wl_ocean_fields fl = {0};
+  fl.height = hh;
+  eval(f->o32, 0.5 + 12.0 / 24, &fl);
+  for (int i = 0; i < 32 * 32; ++i) assert_float_equal(px[4 * i], hh[i], 0);
+  free(px);
+  wl_scene_free(&s);
+  char *bad1[] = {"build/tests/ocean_cli.json", "--frame", "x", "--export", "a.ply"};
+  char *bad2[] = {"build/tests/ocean_cli.json", "--frame", "1", "--export", "a.tga"};
+  char *bad3[] = {"build/tests/ocean_cli.json", "--frame", "1", "--export", "a.ply", "--set",
+                  "shapes[0].resolution=100"};
+  assert_int_equal(wl_cmd_ocean(5, bad1), 2);
+  assert_int_equal(wl_cmd_ocean(5, bad2), 2);
+  assert_int_equal(wl_cmd_ocean(7, bad3), 2);
+}
+
 int main(void) {
   const struct CMUnitTest tests[] = {
       cmocka_unit_test(test_ocean_fft_matches_dft_32),
@@ -689,6 +750,7 @@ int main(void) {
       cmocka_unit_test(test_ocean_scene_pool_lattice),
       cmocka_unit_test(test_ocean_scene_bad_parameters),
       cmocka_unit_test(test_ocean_apply_tiles_scene),
+      cmocka_unit_test(test_ocean_cli_exports),
   };
   return cmocka_run_group_tests_name("ocean", tests, setup, teardown);
 }
