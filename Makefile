@@ -8,7 +8,10 @@ BUILD   := build
 KDIR    := $(abspath kernels)
 PKGS    := OpenCL clFFT OpenImageIO cmocka libcjson assimp
 DEB_PKGS := pkg-config g++ pocl-opencl-icd ocl-icd-opencl-dev opencl-headers libclfft-dev \
-            libopenimageio-dev libcmocka-dev libcjson-dev libassimp-dev
+            libopenimageio-dev libcmocka-dev libcjson-dev libassimp-dev \
+            python3-numpy python3-matplotlib python3-distributed
+# (the python3-* packages are for tools/sweep.py, run by Debian's /usr/bin/python3 and
+#  tests/test_sweep.c)
 BENCH_DEB_PKGS := libembree-dev
 
 PKG_CFLAGS = $(shell pkg-config --cflags $(PKGS) 2>/dev/null)
