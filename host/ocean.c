@@ -521,3 +521,14 @@ fail:
   free(nrm);
   return err;
 }
+
+cl_int wl_ocean_apply_all(wl_cl *cl, wl_scene *s, double time_offset_s) {
+  cl_int err = CL_SUCCESS;
+  for (size_t i = 0; s && i < s->num_oceans && err == CL_SUCCESS; ++i) {
+    wl_ocean *o = NULL;
+    err = wl_ocean_create(cl, &s->oceans[i].desc, &o);
+    if (err == CL_SUCCESS) err = wl_ocean_apply(o, s, i, s->oceans[i].time_s + time_offset_s);
+    wl_ocean_destroy(o);
+  }
+  return err;
+}

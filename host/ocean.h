@@ -118,6 +118,10 @@ void wl_ocean_destroy(wl_ocean *o); /* NULL-safe; the last one calls clfftTeardo
  * and recomputes the scene bounds. Call before the BVH build. */
 cl_int wl_ocean_apply(wl_ocean *o, struct wl_scene *s, size_t index, double time_s);
 
+/* One-shot form for a single frame: for every ocean of s, create, apply at
+ * oceans[i].time_s + time_offset_s, destroy (plan bakes are cached by PoCL across runs). */
+cl_int wl_ocean_apply_all(struct wl_cl *cl, struct wl_scene *s, double time_offset_s);
+
 /* `waterlight ocean SCENE --frame F --export FILE`: exit code 0, 2 (bad input), 1. */
 int wl_cmd_ocean(int argc, char **argv);
 
