@@ -10,6 +10,11 @@
 #define WL_TYPES_H
 
 #ifdef __OPENCL_VERSION__
+/* On CPUs without AVX-512, clang warns that float16 arguments of non-inlined helpers (the
+ * 16-ray packets of bvh.h) change the ABI. Each program is one module, so the ABI is never
+ * crossed; under -Werror the warning would refuse to build the kernels on such CPUs (found
+ * under valgrind, which makes PoCL target haswell). PoCL accepts no -Wno-* build option. */
+#pragma clang diagnostic ignored "-Wpsabi"
 typedef float4 wl_f4;
 typedef int4 wl_i4;
 typedef uint wl_u32;
