@@ -39,6 +39,16 @@
 #define N_SEEDS 64
 #define SPEED_REL 1e-3  /* phase speed, relative (float phase of w t) */
 
+/* clFFT 2.12.2 deletes some plan actions through a base pointer of another size
+ * (FFTRepo::deletePlan, found by `make sanitize`): a bug inside libclFFT, not in our code,
+ * which has no new/delete. Only that check is switched off, for this binary only. */
+const char *__asan_default_options(void);
+const char *__asan_default_options(void) { return "new_delete_type_mismatch=0"; }
+/* clFFT also keeps a copy of each generated kernel's key (FFTRepo::setProgramCode) past
+ * clfftTeardown; LeakSanitizer is told to ignore only that allocation site. */
+const char *__lsan_default_suppressions(void);
+const char *__lsan_default_suppressions(void) { return "leak:FFTRepo::setProgramCode\n"; }
+
 typedef struct {
   wl_cl *cl;
   wl_ocean *o32, *o64, *o256;
