@@ -741,6 +741,43 @@ static void test_ocean_cli_exports(void **state) {
   assert_int_equal(wl_cmd_ocean(7, bad3), 2);
 }
 
+/* JONSWAP S(w) (m^2 s) as in Horvath 2015, with the TMA factor at depth d (0: deep);
+ * written here from the formulas, independently of ocean.c. */
+static double jonswap_1d(double w, double u, double fetch, double gamma, double depth) {
+  double g = 9.81, alpha = 0.076 * pow(u * u / (fetch * g), 0.22);
+  double wp = 22 * pow(g * g / (u * fetch), 1.0 / 3), sig = w <= wp ? 0.07 : 0.09;
+  double r = exp(-(w - wp) * (w - wp) / (2 * sig * sig * wp * wp));
+  double s = alpha * g * g / pow(w, 5) * exp(-1.25 * pow(wp / w, 4)) * pow(gamma, r);
+  if (depth > 0) {
+    double wh = w * sqrt(depth / g);
+    s *= wh <= 1 ? 0.5 * wh * wh : wh < 2 ? 1 - 0.5 * (2 - wh) * (2 - wh) : 1;
+  }
+  return s;
+}
+
+static void test_ocean_jonswap_variance_is_integral(void **state) {
+  /* 2 sum_K P(K) over a 2048^2 grid of L = 2000 m equals the 1-D integral of S(w) (the
+   * directional spreading integrates to 1 and S(K) dK = S(w) dw), deep and at 10 m depth */
+  (void)state;
+  double depths[] = {0, 10};
+  for (int t = 0; t < 2; ++t) {
+    wl_ocean_desc d;
+    memset(&d, 0, sizeof d);
+    d.resolution = 2048, d.size_m = 2000, d.wind_speed_mps = 10, d.spectrum = WL_OCEAN_JONSWAP;
+    d.wind_dir[0] = 1, d.fetch_m = 100e3, d.gamma = 3.3, d.depth_m = depths[t];
+    double sum = 0;
+    for (int m = -1024; m < 1024; ++m)
+      for (int k = -1024; k < 1024; ++k) sum += wl_ocean_mode_variance(&d, k, m);
+    double integral = 0, w0 = 0.05, w1 = 20, dw = 1e-4;
+    for (double w = w0 + dw / 2; w < w1; w += dw)
+      integral += jonswap_1d(w, 10, 100e3, 3.3, depths[t]) * dw;
+    print_message("jonswap depth %g m: 2 sum P = %.6g m^2, integral S(w) dw = %.6g m^2\n", depths[t],
+                  2 * sum, integral);
+    if (fabs(2 * sum - integral) > 0.01 * integral)
+      fail_msg("depth %g: grid variance %g, integral of S(w) %g", depths[t], 2 * sum, integral);
+  }
+}
+
 int main(void) {
   const struct CMUnitTest tests[] = {
       cmocka_unit_test(test_ocean_fft_matches_dft_32),
@@ -754,6 +791,7 @@ int main(void) {
       cmocka_unit_test(test_ocean_slopes_match_finite_differences),
       cmocka_unit_test(test_ocean_choppy_sharpens_crests),
       cmocka_unit_test(test_ocean_patch_tiles_seamlessly),
+      cmocka_unit_test(test_ocean_jonswap_variance_is_integral),
       cmocka_unit_test(test_ocean_extremes_finite),
       cmocka_unit_test(test_ocean_extreme_sizes),
       cmocka_unit_test(test_ocean_desc_refused),
