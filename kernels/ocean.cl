@@ -13,7 +13,6 @@
 
 typedef float2 cplx;
 
-static cplx c_mul(cplx a, cplx b) { return (cplx)(a.x * b.x - a.y * b.y, a.x * b.y + a.y * b.x); }
 static cplx c_i(cplx a) { return (cplx)(-a.y, a.x); } /* i * a */
 
 __kernel void ocean_spectrum(__global const float4 *h0, __global const float *omega,
@@ -22,19 +21,22 @@ __kernel void ocean_spectrum(__global const float4 *h0, __global const float *om
   uint gid = get_global_id(0);
   uint nn = n * n;
   if (gid >= nn) return;
-  uint i = gid % n, j = gid / n;
-  int mi = i < n / 2 ? (int)i : (int)i - (int)n;
-  int mj = j < n / 2 ? (int)j : (int)j - (int)n;
+  uint i = gid & (n - 1u), j = gid / n; /* n is a power of two */
+  int mi = (int)i - (int)(i >= n / 2 ? n : 0u);
+  int mj = (int)j - (int)(j >= n / 2 ? n : 0u);
   float kx = dk * (float)mi, kz = dk * (float)mj;
-  float k = sqrt(kx * kx + kz * kz);
+  float k2 = kx * kx + kz * kz;
+  float rk = k2 > 0.0f ? rsqrt(k2) : 0.0f; /* 1/k, 0 at DC */
   float4 hp = h0[gid];
   float c, s = sincos(omega[gid] * time_s, &c);
-  /* h~ = h0 e^{iwt} + conj(h0(-K)) e^{-iwt} */
-  cplx h = c_mul(hp.xy, (cplx)(c, s)) + c_mul(hp.zw, (cplx)(c, -s));
-  if (((i + j) & 1u) != 0u) h = -h;
-  float ikx = k > 0.0f ? kx / k : 0.0f, ikz = k > 0.0f ? kz / k : 0.0f;
-  cplx hx = c_i(h) * kx, hz = c_i(h) * kz;        /* i K h~ */
-  cplx dx = -c_i(h) * ikx, dz = -c_i(h) * ikz;    /* -i K^ h~ */
+  /* h~ = h0 e^{iwt} + conj(h0(-K)) e^{-iwt}, times (-1)^(i+j) */
+  float sg = ((i + j) & 1u) ? -1.0f : 1.0f;
+  float hr = sg * ((hp.x + hp.z) * c - (hp.y - hp.w) * s);
+  float hi = sg * ((hp.y + hp.w) * c + (hp.x - hp.z) * s);
+  cplx h = (cplx)(hr, hi), ih = (cplx)(-hi, hr); /* h~ and i h~ */
+  float ikx = kx * rk, ikz = kz * rk;
+  /* slopes i K h~; displacement -i K^ h~; its derivatives K K^ h~ */
+  cplx hx = ih * kx, hz = ih * kz, dx = -ih * ikx, dz = -ih * ikz;
   cplx dxx = h * (kx * ikx), dzz = h * (kz * ikz), dxz = h * (kx * ikz);
   spec[gid] = packed ? h + c_i(hx) : h;
   spec[nn + gid] = hz + c_i(dxx);
