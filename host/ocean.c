@@ -31,8 +31,9 @@ struct wl_ocean {
   double variance; /* expected grid variance after the rescale */
   int packed;
   int counted;     /* holds a reference on clfftSetup */
-  int has_plan;
-  clfftPlanHandle plan;
+  int has_plan, has_plan2;
+  clfftPlanHandle plan;  /* batch 4: all eight fields */
+  clfftPlanHandle plan2; /* batch 2: (h, hx), (hz, dDx/dx) only, for lambda == 0; lazy */
   cl_kernel k_spec, k_asm;
   cl_mem h0_buf, omega_buf, spec_buf, disp_buf, nrm_buf, slope_buf;
   size_t h0_bytes, omega_bytes, spec_bytes, disp_bytes, nrm_bytes, slope_bytes;
@@ -269,6 +270,29 @@ fail:
 
 #define FFT_CHECK(expr) CL_CHECK((cl_int)(expr))
 
+/* Creates and bakes an N x N in-place complex plan of `batch` transforms with both scales
+ * set explicitly (backward 1, forward 1/N^2). */
+static cl_int oc_make_plan(wl_ocean *o, size_t batch, clfftPlanHandle *plan) {
+  cl_int err = CL_SUCCESS;
+  size_t nn = (size_t)o->n * (size_t)o->n;
+  size_t lens[2] = {(size_t)o->n, (size_t)o->n};
+  int made = 0;
+  FFT_CHECK(clfftCreateDefaultPlan(plan, o->cl->ctx, CLFFT_2D, lens));
+  made = 1;
+  FFT_CHECK(clfftSetPlanPrecision(*plan, CLFFT_SINGLE));
+  FFT_CHECK(clfftSetLayout(*plan, CLFFT_COMPLEX_INTERLEAVED, CLFFT_COMPLEX_INTERLEAVED));
+  FFT_CHECK(clfftSetResultLocation(*plan, CLFFT_INPLACE));
+  FFT_CHECK(clfftSetPlanBatchSize(*plan, batch));
+  FFT_CHECK(clfftSetPlanDistance(*plan, nn, nn));
+  FFT_CHECK(clfftSetPlanScale(*plan, CLFFT_BACKWARD, 1.0f));
+  FFT_CHECK(clfftSetPlanScale(*plan, CLFFT_FORWARD, (cl_float)(1.0 / (double)nn)));
+  FFT_CHECK(clfftBakePlan(*plan, 1, &o->cl->queue, NULL, NULL));
+  return CL_SUCCESS;
+fail:
+  if (made) clfftDestroyPlan(plan);
+  return err;
+}
+
 cl_int wl_ocean_create(wl_cl *cl, const wl_ocean_desc *desc, wl_ocean **out) {
   cl_int err = CL_SUCCESS;
   char msg[256];
@@ -291,18 +315,8 @@ cl_int wl_ocean_create(wl_cl *cl, const wl_ocean_desc *desc, wl_ocean **out) {
     FFT_CHECK(clfftSetup(&setup));
   }
   ++oc_fft_refs, o->counted = 1;
-  size_t lens[2] = {(size_t)o->n, (size_t)o->n};
-  FFT_CHECK(clfftCreateDefaultPlan(&o->plan, cl->ctx, CLFFT_2D, lens));
+  CL_CHECK(oc_make_plan(o, 4, &o->plan));
   o->has_plan = 1;
-  FFT_CHECK(clfftSetPlanPrecision(o->plan, CLFFT_SINGLE));
-  FFT_CHECK(clfftSetLayout(o->plan, CLFFT_COMPLEX_INTERLEAVED, CLFFT_COMPLEX_INTERLEAVED));
-  FFT_CHECK(clfftSetResultLocation(o->plan, CLFFT_INPLACE));
-  FFT_CHECK(clfftSetPlanBatchSize(o->plan, 4));
-  FFT_CHECK(clfftSetPlanDistance(o->plan, nn, nn));
-  FFT_CHECK(clfftSetPlanScale(o->plan, CLFFT_BACKWARD, 1.0f));
-  FFT_CHECK(clfftSetPlanScale(o->plan, CLFFT_FORWARD, (cl_float)(1.0 / (double)nn)));
-  FFT_CHECK(clfftBakePlan(o->plan, 1, &cl->queue, NULL, NULL));
-
   cl_program prog;
   CL_CHECK(wl_cl_program(cl, "ocean.cl", "", &prog));
   CL_CHECK(wl_cl_kernel(cl, prog, "ocean_spectrum", &o->k_spec));
@@ -344,8 +358,10 @@ cl_int wl_ocean_update(wl_ocean *o, const wl_ocean_desc *desc) {
 
 void wl_ocean_destroy(wl_ocean *o) {
   if (!o) return;
-  if (o->has_plan) {
-    clfftStatus st = clfftDestroyPlan(&o->plan);
+  clfftPlanHandle *plans[2] = {o->has_plan ? &o->plan : NULL, o->has_plan2 ? &o->plan2 : NULL};
+  for (int i = 0; i < 2; ++i) {
+    if (!plans[i]) continue;
+    clfftStatus st = clfftDestroyPlan(plans[i]);
     if (st != CLFFT_SUCCESS) wl_cl_report(__FILE__, __LINE__, "clfftDestroyPlan", (cl_int)st);
   }
   cl_mem *bufs[] = {&o->h0_buf, &o->omega_buf, &o->spec_buf, &o->disp_buf, &o->nrm_buf,
@@ -365,28 +381,36 @@ void wl_ocean_destroy(wl_ocean *o) {
 
 /* ---------------------------------------------------------------- per frame */
 
-static cl_int oc_spectrum(wl_ocean *o, double time_s) {
+/* Fields needed: 2 transforms (heights and slopes) when lambda == 0 and packed, else 4. */
+static int oc_slots(const wl_ocean *o) { return o->packed && o->d.choppiness == 0 ? 2 : 4; }
+
+static cl_int oc_spectrum(wl_ocean *o, double time_s, int slots) {
   cl_int err = CL_SUCCESS;
-  cl_uint n = (cl_uint)o->n, packed = (cl_uint)o->packed;
+  cl_uint n = (cl_uint)o->n, packed = (cl_uint)o->packed, ns = (cl_uint)slots;
   cl_float dk = (cl_float)(2 * OC_PI / o->d.size_m), t = (cl_float)time_s;
-  CL_CHECK(wl_cl_args(o->k_spec, 7, WL_ARG(o->h0_buf), WL_ARG(o->omega_buf),
-                      WL_ARG(o->spec_buf), WL_ARG(n), WL_ARG(dk), WL_ARG(t), WL_ARG(packed)));
+  CL_CHECK(wl_cl_args(o->k_spec, 8, WL_ARG(o->h0_buf), WL_ARG(o->omega_buf),
+                      WL_ARG(o->spec_buf), WL_ARG(n), WL_ARG(dk), WL_ARG(t), WL_ARG(packed),
+                      WL_ARG(ns)));
   CL_CHECK(wl_cl_run1d(o->cl, o->k_spec, (size_t)n * n, OC_WG));
 fail:
   return err;
 }
 
-static cl_int oc_fft(wl_ocean *o, clfftDirection dir) {
+static cl_int oc_fft(wl_ocean *o, clfftDirection dir, int slots) {
   cl_int err = CL_SUCCESS;
-  FFT_CHECK(clfftEnqueueTransform(o->plan, dir, 1, &o->cl->queue, 0, NULL, NULL, &o->spec_buf,
-                                  NULL, NULL));
+  if (slots == 2 && !o->has_plan2) {
+    CL_CHECK(oc_make_plan(o, 2, &o->plan2));
+    o->has_plan2 = 1;
+  }
+  FFT_CHECK(clfftEnqueueTransform(slots == 2 ? o->plan2 : o->plan, dir, 1, &o->cl->queue, 0,
+                                  NULL, NULL, &o->spec_buf, NULL, NULL));
 fail:
   return err;
 }
 
 cl_int wl_ocean_read_spectrum(wl_ocean *o, double time_s, cl_float2 *out) {
   cl_int err = CL_SUCCESS;
-  CL_CHECK(oc_spectrum(o, time_s));
+  CL_CHECK(oc_spectrum(o, time_s, 4));
   CL_CHECK(clEnqueueReadBuffer(o->cl->queue, o->spec_buf, CL_TRUE, 0, o->spec_bytes, out, 0,
                                NULL, NULL));
 fail:
@@ -397,7 +421,7 @@ cl_int wl_ocean_transform(wl_ocean *o, int forward, cl_float2 *data) {
   cl_int err = CL_SUCCESS;
   cl_command_queue q = o->cl->queue;
   CL_CHECK(clEnqueueWriteBuffer(q, o->spec_buf, CL_TRUE, 0, o->spec_bytes, data, 0, NULL, NULL));
-  CL_CHECK(oc_fft(o, forward ? CLFFT_FORWARD : CLFFT_BACKWARD));
+  CL_CHECK(oc_fft(o, forward ? CLFFT_FORWARD : CLFFT_BACKWARD, 4));
   CL_CHECK(clEnqueueReadBuffer(q, o->spec_buf, CL_TRUE, 0, o->spec_bytes, data, 0, NULL, NULL));
 fail:
   return err;
@@ -409,11 +433,16 @@ cl_int wl_ocean_evaluate(wl_ocean *o, double time_s, wl_ocean_fields *out) {
   size_t nn = (size_t)o->n * (size_t)o->n;
   cl_float4 *disp = NULL;
   cl_float2 *slope = NULL;
+  int slots = oc_slots(o);
+  if (slots == 2 && !o->has_plan2) { /* bake outside the timed stages */
+    CL_CHECK(oc_make_plan(o, 2, &o->plan2));
+    o->has_plan2 = 1;
+  }
   double t0 = wl_now();
-  CL_CHECK(oc_spectrum(o, time_s));
+  CL_CHECK(oc_spectrum(o, time_s, slots));
   CL_CHECK(clFinish(q));
   double t1 = wl_now();
-  CL_CHECK(oc_fft(o, CLFFT_BACKWARD));
+  CL_CHECK(oc_fft(o, CLFFT_BACKWARD, slots));
   CL_CHECK(clFinish(q));
   double t2 = wl_now();
   cl_uint n = (cl_uint)o->n;

@@ -31,7 +31,9 @@
  *    displaced surface's derivatives (its y component is J: folded points face down). A
  *    degenerate normal (zero length) becomes (0, 1, 0).
  *  - FFT work: four complex transforms per frame, each carrying two real fields (f1 + i f2):
- *    (h, hx), (hz, dDx/dx), (Dx, Dz), (dDz/dz, dDx/dz).
+ *    (h, hx), (hz, dDx/dx), (Dx, Dz), (dDz/dz, dDx/dz). With lambda == 0 only the first two
+ *    are computed and transformed (a second, batch-2 plan baked on first use): the raw
+ *    outputs 2 and 3 are then stale and the Jacobian is 1.
  *
  * Rules: create/evaluate/destroy on one thread. clfftSetup/clfftTeardown are called once
  * per process through a reference count over live oceans. All functions return cl_int

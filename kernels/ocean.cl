@@ -17,7 +17,7 @@ static cplx c_i(cplx a) { return (cplx)(-a.y, a.x); } /* i * a */
 
 __kernel void ocean_spectrum(__global const float4 *h0, __global const float *omega,
                              __global float2 *spec, uint n, float dk, float time_s,
-                             uint packed) {
+                             uint packed, uint slots) {
   uint gid = get_global_id(0);
   uint nn = n * n;
   if (gid >= nn) return;
@@ -40,6 +40,7 @@ __kernel void ocean_spectrum(__global const float4 *h0, __global const float *om
   cplx dxx = h * (kx * ikx), dzz = h * (kz * ikz), dxz = h * (kx * ikz);
   spec[gid] = packed ? h + c_i(hx) : h;
   spec[nn + gid] = hz + c_i(dxx);
+  if (slots == 2u) return; /* lambda == 0: displacements are not transformed */
   spec[2 * nn + gid] = dx + c_i(dz);
   spec[3 * nn + gid] = dzz + c_i(dxz);
 }
@@ -50,7 +51,10 @@ __kernel void ocean_assemble(__global const float2 *fld, __global float4 *disp,
   uint gid = get_global_id(0);
   uint nn = n * n;
   if (gid >= nn) return;
-  float2 a = fld[gid], b = fld[nn + gid], d = fld[2 * nn + gid], e = fld[3 * nn + gid];
+  float2 a = fld[gid], b = fld[nn + gid];
+  /* lambda == 0: transforms 2 and 3 were skipped (their contents are stale) */
+  float2 d = lambda != 0.0f ? fld[2 * nn + gid] : (float2)(0.0f);
+  float2 e = lambda != 0.0f ? fld[3 * nn + gid] : (float2)(0.0f);
   float h = a.x, hx = a.y, hz = b.x, dxx = b.y, dx = d.x, dz = d.y, dzz = e.x, dxz = e.y;
   /* vertex p = (x - lambda Dx, h, z - lambda Dz) */
   float jxx = 1.0f - lambda * dxx, jzz = 1.0f - lambda * dzz, jxz = -lambda * dxz;

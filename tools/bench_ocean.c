@@ -4,7 +4,8 @@
  * clFinish so the split is honest): spectrum (ocean_spectrum), FFT (the four batched packed
  * complex N x N backward transforms through clFFT), assembly (ocean_assemble), read-back of
  * the displaced vertices and normals, and the BVH rebuild of the N x N patch as a mesh
- * (2 (N-1)^2 triangles, wl_bvh_build). With -DWL_BENCH_FFTW (link -lfftw3f -lfftw3f_threads)
+ * (2 (N-1)^2 triangles, wl_bvh_build). Then the same with lambda = 0, where only two
+ * transforms run (heights and slopes). With -DWL_BENCH_FFTW (link -lfftw3f -lfftw3f_threads)
  * the same four complex transforms run through FFTW (fftwf_plan_many_dft, FFTW_MEASURE, 2
  * threads, planned untimed) and the ratio clFFT/FFTW is printed.
  *
@@ -127,31 +128,37 @@ int bench_ocean(void) {
     double create_ms = 1e3 * (wl_now() - t0);
     float *h = malloc(nn * sizeof *h), *disp = malloc(2 * nn * sizeof *disp);
     wl_f4 *nrm = malloc(nn * sizeof *nrm);
-    double sp[BENCH_OCEAN_RUNS], ff[BENCH_OCEAN_RUNS], as[BENCH_OCEAN_RUNS],
-        rd[BENCH_OCEAN_RUNS], tot[BENCH_OCEAN_RUNS];
     if (!h || !disp || !nrm) rc = 1;
-    for (int r = -2; r < BENCH_OCEAN_RUNS && !rc; ++r) {
-      wl_ocean_fields f;
-      memset(&f, 0, sizeof f);
-      f.height = h, f.disp = disp, f.normal = nrm;
-      if (wl_ocean_evaluate(o, 0.1 * (r + 3), &f) != CL_SUCCESS) rc = 1;
-      if (r < 0) continue;
-      sp[r] = f.spectrum_ms, ff[r] = f.fft_ms, as[r] = f.assembly_ms, rd[r] = f.read_ms;
-      tot[r] = sp[r] + ff[r] + as[r];
-    }
-    if (!rc) {
+    for (int chop = 1; chop >= 0 && !rc; --chop) {
+      d.choppiness = chop;
+      if (wl_ocean_update(o, &d) != CL_SUCCESS) rc = 1;
+      double sp[BENCH_OCEAN_RUNS], ff[BENCH_OCEAN_RUNS], as[BENCH_OCEAN_RUNS],
+          rd[BENCH_OCEAN_RUNS], tot[BENCH_OCEAN_RUNS];
+      for (int r = -2; r < BENCH_OCEAN_RUNS && !rc; ++r) {
+        wl_ocean_fields f;
+        memset(&f, 0, sizeof f);
+        f.height = h, f.disp = disp, f.normal = nrm;
+        if (wl_ocean_evaluate(o, 0.1 * (r + 3), &f) != CL_SUCCESS) rc = 1;
+        if (r < 0) continue;
+        sp[r] = f.spectrum_ms, ff[r] = f.fft_ms, as[r] = f.assembly_ms, rd[r] = f.read_ms;
+        tot[r] = sp[r] + ff[r] + as[r];
+      }
+      if (rc) break;
       char name[64], note[128];
+      const char *tag = chop ? "" : " lambda=0";
       double fft = bo_med(ff, BENCH_OCEAN_RUNS);
-      snprintf(name, sizeof name, "ocean N=%d frame", n);
+      snprintf(name, sizeof name, "ocean N=%d%s frame", n, tag);
       snprintf(note, sizeof note, "spectrum+FFT+assembly on the device; create %.0f ms",
                create_ms);
-      bo_row(name, bo_med(tot, BENCH_OCEAN_RUNS), note);
-      snprintf(name, sizeof name, "ocean N=%d spectrum", n);
+      bo_row(name, bo_med(tot, BENCH_OCEAN_RUNS), chop ? note : "heights and slopes only");
+      snprintf(name, sizeof name, "ocean N=%d%s spectrum", n, tag);
       bo_row(name, bo_med(sp, BENCH_OCEAN_RUNS), NULL);
-      snprintf(name, sizeof name, "ocean N=%d FFT (4 packed)", n);
-      bo_row(name, fft, "8 real fields in 4 complex 2-D transforms");
-      snprintf(name, sizeof name, "ocean N=%d assembly", n);
+      snprintf(name, sizeof name, "ocean N=%d%s FFT", n, tag);
+      bo_row(name, fft, chop ? "8 real fields in 4 complex 2-D transforms"
+                             : "3 real fields in 2 complex 2-D transforms");
+      snprintf(name, sizeof name, "ocean N=%d%s assembly", n, tag);
       bo_row(name, bo_med(as, BENCH_OCEAN_RUNS), NULL);
+      if (!chop) break;
       snprintf(name, sizeof name, "ocean N=%d read-back", n);
       bo_row(name, bo_med(rd, BENCH_OCEAN_RUNS), "heights, displacements, normals to host");
       snprintf(name, sizeof name, "ocean N=%d BVH rebuild", n);
