@@ -1,6 +1,7 @@
 /* main.c: the waterlight command line.
  *   waterlight render SCENE [-o OUT]... [--set path=value]... [--quiet] [--stats-json FILE]
  *                     [--exposure STOPS] [--device N] [--time S] [--target-error X]
+ *                     [--quality draft|preview|final]
  *   waterlight compare A.exr B.exr [--json] [--threshold X]
  *   waterlight devices
  *   waterlight help | --help, and --help on every subcommand
@@ -57,6 +58,9 @@ static const char *usage_render =
     "  --target-error X      stop once the estimated relMSE is <= X (checked every 2 passes)\n"
     "                        film.spp stays the cap on passes for both; such a stop is not\n"
     "                        an interruption: exit 0, waterlight:spp holds the passes done\n"
+    "  --quality NAME        preset from the pool sweep (docs/tradeoff.md), applied before\n"
+    "                        --set: draft (4 spp, max_depth 3), preview (64 spp, max_depth 3),\n"
+    "                        final (1024 spp, max_depth 8)\n"
     "  --quiet               no progress bar and no stats block\n"
     "  -h, --help            this text\n";
 
@@ -77,6 +81,17 @@ static const char *usage_compare =
 static const char *usage_devices =
     "usage: waterlight devices\n"
     "  lists every OpenCL platform and device with its number for --device\n";
+
+/* --quality presets: --set overrides from the pool sweep of docs/tradeoff.md (pt). */
+typedef struct {
+  const char *name;
+  const char *sets[2];
+} wl_quality_preset;
+static const wl_quality_preset wl_quality_presets[] = {
+    {"draft", {"film.spp=4", "integrator.max_depth=3"}},
+    {"preview", {"film.spp=64", "integrator.max_depth=3"}},
+    {"final", {"film.spp=1024", "integrator.max_depth=8"}},
+};
 
 static int parse_int(const char *s, int *out) {
   char *end = NULL;
@@ -209,6 +224,7 @@ static int cmd_render(int argc, char **argv) {
   int nout = 0, nsets = 0, quiet = 0, device = -1;
   double exposure = 0;
   wl_render_limits lim = {0, 0};
+  const wl_quality_preset *quality = NULL;
   for (int i = 0; i < argc; ++i) {
     const char *a = argv[i];
     int has_next = i + 1 < argc;
@@ -233,6 +249,16 @@ static int cmd_render(int argc, char **argv) {
       if (parse_double(argv[++i], &exposure) || fabs(exposure) > 64) {
         fprintf(stderr, "waterlight: render: --exposure '%s': expected a number of stops in "
                         "[-64,64]\n", argv[i]);
+        return 2;
+      }
+    } else if (!strcmp(a, "--quality") && has_next) {
+      const char *q = argv[++i];
+      quality = NULL;
+      for (size_t k = 0; k < sizeof wl_quality_presets / sizeof wl_quality_presets[0]; ++k)
+        if (!strcmp(q, wl_quality_presets[k].name)) quality = &wl_quality_presets[k];
+      if (!quality) {
+        fprintf(stderr, "waterlight: render: --quality '%s': expected draft, preview or "
+                        "final\n", q);
         return 2;
       }
     } else if (!strcmp(a, "--time") && has_next) {
@@ -268,6 +294,16 @@ static int cmd_render(int argc, char **argv) {
   if (!scene_path) {
     fprintf(stderr, "waterlight: render: no scene file given (see 'waterlight render --help')\n");
     return 2;
+  }
+  if (quality) { /* the preset's overrides go first, so every --set wins over them */
+    const int np = (int)(sizeof quality->sets / sizeof quality->sets[0]);
+    if (nsets + np > WL_MAX_SETS) {
+      fprintf(stderr, "waterlight: render: at most %d --set options\n", WL_MAX_SETS - np);
+      return 2;
+    }
+    memmove(sets + np, sets, (size_t)nsets * sizeof sets[0]);
+    for (int k = 0; k < np; ++k) sets[k] = quality->sets[k];
+    nsets += np;
   }
   double t0 = wl_now();
   wl_scene scene;

@@ -198,7 +198,7 @@ static void slurp(const char *path, char *buf, size_t n) {
 static void test_cli_render_stopping_rules(void **state) {
   /* --time and --target-error stop early with exit 0 and a complete (not partial) image
    * whose waterlight:spp is the passes done; the stats carry stop and estimated_relmse;
-   * bad values exit 2 */
+   * --quality presets set spp and depth, --set overrides them; bad values exit 2 */
   wl_test_cl(state);
   char out[16384], v[64], err[256], js[16384];
   int rc = run("@ render scenes/tiny_pool.json --quiet --set film.spp=100000 --time 0.3 -o "
@@ -230,6 +230,24 @@ static void test_cli_render_stopping_rules(void **state) {
   rc = run("@ render scenes/tiny_pool.json --set film.spp=2 -o " TMP "/s.exr", out, sizeof out);
   assert_int_equal(rc, 0);
   assert_non_null(strstr(out, "estimated relMSE"));
+  /* --quality draft is 4 spp, max_depth 3; a later --set wins over the preset */
+  rc = run("@ render scenes/tiny_pool.json --quiet --quality draft -o " TMP "/q.exr "
+           "--stats-json " TMP "/q.json", out, sizeof out);
+  assert_int_equal(rc, 0);
+  slurp(TMP "/q.json", js, sizeof js);
+  assert_non_null(strstr(js, "\"spp_done\":\t4,"));
+  const char *d = strstr(js, "\"rays_at_depth\":\t[16384, 16384, "); /* 4 x 64x64 paths */
+  assert_non_null(d);
+  int commas = 0;
+  for (; *d && *d != ']'; ++d) commas += *d == ',';
+  assert_int_equal(commas, 3); /* depths 0..3: max_depth 3 */
+  rc = run("@ render scenes/tiny_pool.json --quiet --quality draft --set film.spp=2 -o " TMP
+           "/q.exr --stats-json " TMP "/q.json", out, sizeof out);
+  assert_int_equal(rc, 0);
+  slurp(TMP "/q.json", js, sizeof js);
+  assert_non_null(strstr(js, "\"spp_done\":\t2,"));
+  assert_int_equal(run("@ render scenes/tiny_pool.json --quality ultra", out, sizeof out), 2);
+  assert_non_null(strstr(out, "--quality 'ultra'"));
   assert_int_equal(run("@ render scenes/tiny_pool.json --time 0", out, sizeof out), 2);
   assert_non_null(strstr(out, "--time"));
   assert_int_equal(run("@ render scenes/tiny_pool.json --time abc", out, sizeof out), 2);
