@@ -4,6 +4,7 @@
   tools/sweep.py [sweep] SCENE (--reference REF.exr | --make-reference) [KEY=V1,V2,...]...
                  [--set KEY=VALUE]... [--seeds N] [--out DIR] [--workers N]
                  [--scheduler tcp://HOST:PORT]
+  tools/sweep.py plot DIR          (the plots again from DIR/sweep.csv)
   tools/sweep.py frames SCENE FIRST:LAST [--time-field PATH] [--fps F] [--set KEY=VALUE]...
                  [--out DIR] [--workers N | --scheduler tcp://HOST:PORT | --serial]
 
@@ -188,6 +189,14 @@ def aggregate(rows, knobs):
     return out
 
 
+def num_or_str(v):
+    """Sort key: numbers by value, before any text."""
+    try:
+        return (0, float(v), "")
+    except ValueError:
+        return (1, 0.0, v)
+
+
 def plot(rows, knobs, out_dir):
     import matplotlib
     matplotlib.use("Agg")
@@ -226,8 +235,9 @@ def plot(rows, knobs, out_dir):
         series = {}
         for a in agg:
             lab = ",".join("%s=%s" % (o.split(".")[-1], a["knobs"][o]) for o in others)
-            series.setdefault((a["integrator"], lab), []).append(a)
-        for (integ, lab), pts in sorted(series.items()):
+            order = tuple(num_or_str(a["knobs"][o]) for o in others)
+            series.setdefault((a["integrator"], order, lab), []).append(a)
+        for (integ, _, lab), pts in sorted(series.items()):
             try:
                 pts.sort(key=lambda a: float(a["knobs"][k]))
                 xs = [float(a["knobs"][k]) for a in pts]
@@ -270,12 +280,16 @@ def common_args(p):
 
 
 def main(argv):
-    if argv and argv[0] not in ("sweep", "frames", "-h", "--help"):  # 'sweep' is the default
+    if argv and argv[0] not in ("sweep", "frames", "plot", "-h", "--help"):  # default: sweep
         argv = ["sweep"] + argv
     if not argv or argv[0] in ("-h", "--help"):
         print(__doc__)
         return 0 if argv else 2
     cmd, argv = argv[0], argv[1:]
+    if cmd == "plot":
+        if len(argv) != 1:
+            fail("plot: expected one DIR holding sweep.csv")
+        return replot(argv[0])
     if cmd == "sweep":
         ap = argparse.ArgumentParser(prog="sweep.py sweep",
                                      description="error against time over a grid of --set "
@@ -369,6 +383,21 @@ def sweep(args, scene, out, cu):
         for p in plot(rows, knobs, out):
             print("sweep.py: wrote %s" % p, file=sys.stderr)
     return 0 if ok else 1
+
+
+def replot(out_dir):
+    path = os.path.join(out_dir, "sweep.csv")
+    try:
+        with open(path, newline="") as f:
+            reader = csv.DictReader(f)
+            rows = list(reader)
+            fields = reader.fieldnames or []
+    except OSError as e:
+        fail("%s: %s" % (path, e.strerror))
+    knobs = fields[:fields.index("seed")] if "seed" in fields else []
+    for p in plot(rows, knobs, out_dir):
+        print("sweep.py: wrote %s" % p, file=sys.stderr)
+    return 0
 
 
 def frames(args, scene, out, cu):
