@@ -6,7 +6,8 @@
  *    (and the packed one does not, so the check can tell);
  *  - statistics: over many seeds the height variance equals 2 sum P(K) within 5 sigma of the
  *    sampling error computed from the spectrum; discrete Parseval per seed; mean height 0;
- *    same seed, same sea at N = 32 and N = 64 (counter-based generator);
+ *    same seed, same sea at N = 32 and N = 64 (counter-based generator); the JONSWAP grid
+ *    variance equals the 1-D integral of S(w) (deep and TMA); spectra point the right way;
  *  - a single mode lies on the grid x = (i - N/2) L/N and moves at phase speed sqrt(g/k)
  *    deep and sqrt(g tanh(kd)/k) at depth d; choppy displacement sharpens crests (J < 1);
  *  - FFT slopes against central differences with the truncation bound from the spectrum;
@@ -778,6 +779,24 @@ static void test_ocean_jonswap_variance_is_integral(void **state) {
   }
 }
 
+static void test_ocean_spectrum_directions(void **state) {
+  /* Phillips: no energy across the wind, |K^.W^|^2 along it; JONSWAP: a mode h0(K) travels
+   * along -K, so the energy sits at K against the wind (the sea runs downwind) */
+  (void)state;
+  wl_ocean_desc d = desc_phillips(64, 100);
+  d.wind_dir[0] = 1, d.wind_dir[1] = 0, d.amplitude = 1, d.rms_height_m = 0;
+  assert_true(wl_ocean_mode_variance(&d, 0, 5) == 0);
+  double along = wl_ocean_mode_variance(&d, 5, 0), diag = wl_ocean_mode_variance(&d, 3, 4);
+  assert_true(along > 0);
+  assert_float_equal(wl_ocean_mode_variance(&d, -5, 0), along, 1e-12 * along);
+  /* same k = 5, cos^2 = 0.36: P(3,4) = 0.36 P(5,0) */
+  assert_float_equal(diag, 0.36 * along, 1e-9 * along);
+  d.spectrum = WL_OCEAN_JONSWAP, d.size_m = 500;
+  double up = wl_ocean_mode_variance(&d, 5, 0), down = wl_ocean_mode_variance(&d, -5, 0);
+  assert_true(down > 0);
+  if (!(up < 1e-3 * down)) fail_msg("JONSWAP: P(+W) = %g, P(-W) = %g", up, down);
+}
+
 int main(void) {
   const struct CMUnitTest tests[] = {
       cmocka_unit_test(test_ocean_fft_matches_dft_32),
@@ -792,6 +811,7 @@ int main(void) {
       cmocka_unit_test(test_ocean_choppy_sharpens_crests),
       cmocka_unit_test(test_ocean_patch_tiles_seamlessly),
       cmocka_unit_test(test_ocean_jonswap_variance_is_integral),
+      cmocka_unit_test(test_ocean_spectrum_directions),
       cmocka_unit_test(test_ocean_extremes_finite),
       cmocka_unit_test(test_ocean_extreme_sizes),
       cmocka_unit_test(test_ocean_desc_refused),
