@@ -145,8 +145,10 @@ static char *stats_json(const wl_scene *s, const wl_render_stats *st, const wl_c
   cJSON_AddNumberToObject(j, "spp_done", st->spp_done);
   cJSON_AddBoolToObject(j, "partial", partial);
   cJSON_AddStringToObject(j, "stop", wl_stop_names[st->stop]);
-  if (st->estimated_relmse >= 0) cJSON_AddNumberToObject(j, "estimated_relmse", st->estimated_relmse);
-  else cJSON_AddNullToObject(j, "estimated_relmse");
+  if (st->estimated_relmse >= 0)
+    cJSON_AddNumberToObject(j, "estimated_relmse", st->estimated_relmse);
+  else
+    cJSON_AddNullToObject(j, "estimated_relmse");
   cJSON_AddNumberToObject(j, "seed", s->seed);
   cJSON_AddNumberToObject(j, "triangles", (double)s->num_tris);
   cJSON_AddNumberToObject(j, "degenerate_triangles_dropped", (double)s->num_degenerate);

@@ -10,16 +10,18 @@
  * the even and odd halves A and B are two independent renders of the same picture. With n
  * passes, nA even and nB odd ones, and v the per-value variance of the full image F:
  * var(A) = v n/nA, var(B) = v n/nB, so E[(A-B)^2] = v n (1/nA + 1/nB) (= 4v when nA = nB)
- * and relMSE(F) ~ mean((A-B)^2 / (F^2 + 0.01)) / (n (1/nA + 1/nB)) (host/compare.h). It
- * measures variance only: the bias of a biased integrator is invisible to it. It needs at
- * least 2 passes; stats.estimated_relmse is -1 otherwise.
+ * and relMSE(F) ~ mean((A-B)^2 / (max(A*B, 0) + 0.01)) / (n (1/nA + 1/nB)); A*B stands for
+ * truth^2 (host/compare.h says why not F^2). It measures noise only: the bias of a biased
+ * integrator is invisible to it. It needs at least 2 passes; stats.estimated_relmse is -1
+ * otherwise.
  *
  * Stopping rules, both checked after a whole pass, so the image stays a valid n-pass render:
- * film.spp caps the passes; wl_render_limits: time_budget_s > 0 stops once the render loop (not kernel compile,
- * BVH build or upload) has run that long; target_relmse > 0 stops once the estimate, computed
- * after every even pass from the 2nd on, is at or below it. stats.stop says which one ended
- * the render. Note the pixel pattern is stratified over film.spp samples: stopping early uses a
- * prefix of it, which is unbiased but less well stratified than a full render of that count.
+ * film.spp caps the passes; in wl_render_limits, time_budget_s > 0 stops once the render loop
+ * (not kernel compile, BVH build or upload) has run that long, and target_relmse > 0 stops
+ * once the estimate, computed after every even pass from the 2nd on, is at or below it.
+ * stats.stop says which rule ended the render. The pixel pattern is stratified over film.spp
+ * samples: stopping early uses a prefix of it, unbiased but less well stratified than a full
+ * render of that count.
  */
 #ifndef WL_PATHTRACE_H
 #define WL_PATHTRACE_H

@@ -181,7 +181,8 @@ static void test_cli_compare_metrics_and_refusals(void **state) {
   assert_int_equal(run("@ compare " TMP "/c_a.exr " TMP "/nope.exr", out, sizeof out), 2);
   assert_non_null(strstr(out, "nope.exr"));
   assert_int_equal(run("@ compare " TMP "/c_a.exr", out, sizeof out), 2);
-  assert_int_equal(run("@ compare " TMP "/c_a.exr " TMP "/c_b.exr --threshold -1", out, sizeof out), 2);
+  assert_int_equal(run("@ compare " TMP "/c_a.exr " TMP "/c_b.exr --threshold -1", out,
+                       sizeof out), 2);
   assert_int_equal(run("@ compare --help", out, sizeof out), 0);
   assert_non_null(strstr(out, "peak is 1.0"));
 }
@@ -195,22 +196,27 @@ static void slurp(const char *path, char *buf, size_t n) {
   fclose(f);
 }
 
+/* The string value of EXR metadata key in path, or "" when missing. */
+static const char *attr(const char *path, const char *key) {
+  static char v[256];
+  char err[256];
+  if (wl_image_read_attr(path, key, v, sizeof v, err, sizeof err)) v[0] = 0;
+  return v;
+}
+
 static void test_cli_render_stopping_rules(void **state) {
   /* --time and --target-error stop early with exit 0 and a complete (not partial) image
    * whose waterlight:spp is the passes done; the stats carry stop and estimated_relmse;
    * --quality presets set spp and depth, --set overrides them; bad values exit 2 */
   wl_test_cl(state);
-  char out[16384], v[64], err[256], js[16384];
+  char out[16384], js[16384];
   int rc = run("@ render scenes/tiny_pool.json --quiet --set film.spp=100000 --time 0.3 -o "
                TMP "/t.exr --stats-json " TMP "/t.json", out, sizeof out);
   if (rc) print_error("%s\n", out);
   assert_int_equal(rc, 0);
-  assert_int_equal(wl_image_read_attr(TMP "/t.exr", "waterlight:stop", v, sizeof v, err, sizeof err), 0);
-  assert_string_equal(v, "time");
-  assert_int_equal(wl_image_read_attr(TMP "/t.exr", "waterlight:partial", v, sizeof v, err, sizeof err), 0);
-  assert_string_equal(v, "0");
-  assert_int_equal(wl_image_read_attr(TMP "/t.exr", "waterlight:spp", v, sizeof v, err, sizeof err), 0);
-  int spp = atoi(v);
+  assert_string_equal(attr(TMP "/t.exr", "waterlight:stop"), "time");
+  assert_string_equal(attr(TMP "/t.exr", "waterlight:partial"), "0");
+  int spp = atoi(attr(TMP "/t.exr", "waterlight:spp"));
   assert_true(spp >= 1 && spp < 100000);
   slurp(TMP "/t.json", js, sizeof js);
   assert_non_null(strstr(js, "\"stop\":\t\"time\""));
@@ -220,10 +226,8 @@ static void test_cli_render_stopping_rules(void **state) {
            TMP "/e.exr --stats-json " TMP "/e.json", out, sizeof out);
   if (rc) print_error("%s\n", out);
   assert_int_equal(rc, 0);
-  assert_int_equal(wl_image_read_attr(TMP "/e.exr", "waterlight:spp", v, sizeof v, err, sizeof err), 0);
-  assert_string_equal(v, "2");
-  assert_int_equal(wl_image_read_attr(TMP "/e.exr", "waterlight:stop", v, sizeof v, err, sizeof err), 0);
-  assert_string_equal(v, "target_error");
+  assert_string_equal(attr(TMP "/e.exr", "waterlight:spp"), "2");
+  assert_string_equal(attr(TMP "/e.exr", "waterlight:stop"), "target_error");
   slurp(TMP "/e.json", js, sizeof js);
   assert_non_null(strstr(js, "\"spp_done\":\t2,"));
   /* the stats block names the estimate */
