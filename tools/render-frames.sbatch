@@ -2,7 +2,7 @@
 # render-frames.sbatch: an animation as a Slurm job array, one frame range per array task.
 #
 #   FIRST=0 LAST=239 PER_TASK=10 SCENE=scenes/ocean.json OUT=out/frames \
-#   TIME_FIELD='shapes[ocean].time' FPS=24 \
+#   TIME_FIELD='shapes[sea].time' FPS=24 \
 #     sbatch --array=0-23 tools/render-frames.sbatch
 #
 # Task i renders frames FIRST + i*PER_TASK .. min(FIRST + (i+1)*PER_TASK - 1, LAST) through
