@@ -310,8 +310,13 @@ cl_int wl_ocean_create(wl_cl *cl, const wl_ocean_desc *desc, wl_ocean **out) {
   o->packed = 1;
   size_t nn = (size_t)o->n * (size_t)o->n;
   if (oc_fft_refs == 0) {
+    /* what clFFT.h's clfftInitSetupData does; that one is a C99 `__inline` without an
+     * external definition, so an unoptimised build (e.g. the fuzzers) cannot link it */
     clfftSetupData setup;
-    FFT_CHECK(clfftInitSetupData(&setup));
+    memset(&setup, 0, sizeof setup);
+    setup.major = clfftVersionMajor;
+    setup.minor = clfftVersionMinor;
+    setup.patch = clfftVersionPatch;
     FFT_CHECK(clfftSetup(&setup));
   }
   ++oc_fft_refs, o->counted = 1;

@@ -1157,15 +1157,43 @@ static int sc_mesh(sc_ctx *c, const cJSON *sh, const sc_path *p, wl_u32 mat) {
   sc_path fp = sc_key(p, "file");
   const cJSON *fnode = sc_get(sh, "file");
   if (k < 0 || (size_t)k >= sizeof full) return sc_fail(c, fnode, &fp, "path too long");
-  const struct aiScene *sc = aiImportFile(full, aiProcess_Triangulate |
-                                                    aiProcess_JoinIdenticalVertices |
-                                                    aiProcess_GenSmoothNormals);
+  /* Import without post-processing first and check every face ourselves: Assimp's
+   * post-processing aborts (ai_assert in TriangulateProcess) on a face with no indices from a
+   * hostile PLY (found by tests/fuzz/fuzz_mesh.c), and out-of-range indices are not safe
+   * either; its ValidateDataStructure step does not run first in a release build. */
+  const struct aiScene *sc = aiImportFile(full, 0);
   if (!sc || !sc->mRootNode || (sc->mFlags & AI_SCENE_FLAGS_INCOMPLETE)) {
     const char *msg = aiGetErrorString();
     int rc = sc_fail(c, fnode, &fp, "cannot read '%s': %s", full,
                      msg && msg[0] ? msg : "incomplete scene");
     if (sc) aiReleaseImport(sc);
     return rc;
+  }
+  for (unsigned mi = 0; mi < sc->mNumMeshes; ++mi) {
+    const struct aiMesh *me = sc->mMeshes[mi];
+    for (unsigned fi = 0; me && fi < me->mNumFaces; ++fi) {
+      if (me->mFaces[fi].mNumIndices == 0) { /* Triangulate asserts on these */
+        int rc = sc_fail(c, fnode, &fp, "'%s': mesh %u face %u has no vertices", full, mi, fi);
+        aiReleaseImport(sc);
+        return rc;
+      }
+      for (unsigned k = 0; k < me->mFaces[fi].mNumIndices; ++k)
+        if (!me->mFaces[fi].mIndices || me->mFaces[fi].mIndices[k] >= me->mNumVertices) {
+          int rc = sc_fail(c, fnode, &fp, "'%s': mesh %u face %u: vertex index %u out of range "
+                           "(%u vertices)", full, mi, fi,
+                           me->mFaces[fi].mIndices ? me->mFaces[fi].mIndices[k] : 0u,
+                           me->mNumVertices);
+          aiReleaseImport(sc);
+          return rc;
+        }
+    }
+  }
+  sc = aiApplyPostProcessing(sc, aiProcess_Triangulate | aiProcess_JoinIdenticalVertices |
+                                     aiProcess_GenSmoothNormals);
+  if (!sc) {
+    const char *msg = aiGetErrorString();
+    return sc_fail(c, fnode, &fp, "cannot read '%s': %s", full,
+                   msg && msg[0] ? msg : "post-processing failed");
   }
   /* the user transform goes on top of the file's own node transforms */
   sc_mesh_job job = {full, fnode, &fp, mat, c->nt};

@@ -144,6 +144,9 @@ static const bad_case bad_cases[] = {
      "film: width*height = 268435456 exceeds 67108864 pixels"},
     {"tests/scenes/bad_missing_mesh.json", NULL, NO_SETS, WL_ERR_SCENE,
      "bad_missing_mesh.json: shapes[0].file: cannot read 'tests/scenes/no_such_mesh.ply': "},
+    {"tests/scenes/bad_mesh_empty_face.json", NULL, NO_SETS, WL_ERR_SCENE,
+     "bad_mesh_empty_face.json: shapes[0].file: 'tests/scenes/bad_face_index.ply': mesh 0 face 1 "
+     "has no vertices"},
     {NULL,
      SCENE(CAM "," FILM "," MAT ",'shapes':[{'type':'triangles','material':'m',"
                "'vertices':[[0,0,0],[1,0,0],[0,1,0]],'indices':[[0,1,2],[0,7,1]]}]"),
