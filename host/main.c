@@ -22,6 +22,7 @@
 #include "cl_util.h"
 #include "compare.h"
 #include "image.h"
+#include "ocean.h"
 #include "pathtrace.h"
 #include "progress.h"
 #include "scene.h"
@@ -38,6 +39,7 @@ static const char *usage_main =
     "usage: waterlight <command> [options]\n"
     "  render SCENE   render a scene file (see docs/scenes.md)\n"
     "  compare A B    error metrics of image A against reference B\n"
+    "  ocean SCENE    export a scene's FFT ocean (--frame F --export .ply/.obj/.exr)\n"
     "  devices        list OpenCL platforms and devices\n"
     "  help           this text; 'waterlight <command> --help' for a command\n"
     "\n"
@@ -370,6 +372,12 @@ static int cmd_render(int argc, char **argv) {
     }
     ro.tile_pixels = (size_t)tp;
   }
+  /* FFT oceans: the loader made their grids flat; evaluate them on the device now */
+  if (scene.num_oceans && (err = wl_ocean_apply_all(cl, &scene, 0.0)) != CL_SUCCESS) {
+    fprintf(stderr, "waterlight: ocean evaluation failed: %s\n", wl_cl_err_name(err));
+    rc = exit_code_for(err);
+    goto done;
+  }
   err = wl_render_limited(cl, &scene, &ro, &lim, &rgb, &st);
   if (err) {
     fprintf(stderr, "waterlight: render failed: %s\n", wl_cl_err_name(err));
@@ -524,8 +532,7 @@ int main(int argc, char **argv) {
   }
   if (!strcmp(argv[1], "render")) return cmd_render(argc - 2, argv + 2);
   if (!strcmp(argv[1], "compare")) return cmd_compare(argc - 2, argv + 2);
-  /* OCEAN: the ocean subcommand (issue: FFT ocean) is dispatched here, e.g.
-   * if (!strcmp(argv[1], "ocean")) return wl_cmd_ocean(argc - 2, argv + 2); */
+  if (!strcmp(argv[1], "ocean")) return wl_cmd_ocean(argc - 2, argv + 2);
   if (!strcmp(argv[1], "devices")) {
     if (argc > 2 && (!strcmp(argv[2], "--help") || !strcmp(argv[2], "-h"))) {
       fputs(usage_devices, stdout);
