@@ -12,7 +12,8 @@ DEB_PKGS := pkg-config g++ pocl-opencl-icd ocl-icd-opencl-dev opencl-headers lib
             python3-numpy python3-matplotlib python3-distributed
 # (the python3-* packages are for tools/sweep.py, run by Debian's /usr/bin/python3 and
 #  tests/test_sweep.c)
-BENCH_DEB_PKGS := libembree-dev
+BENCH_DEB_PKGS := libembree-dev libfftw3-dev
+FUZZ_DEB_PKGS := clang libclang-rt-14-dev
 
 PKG_CFLAGS = $(shell pkg-config --cflags $(PKGS) 2>/dev/null)
 PKG_LIBS   = $(shell pkg-config --libs $(PKGS) 2>/dev/null)
@@ -36,7 +37,7 @@ export POCL_CACHE_DIR ?= $(abspath $(BUILD)/pocl-cache)
 export WL_KERNEL_DIR ?= $(KDIR)
 export WL_BIN := $(abspath $(BUILD)/waterlight)
 
-.PHONY: all deps deps-bench run test unit bench sanitize clean
+.PHONY: all deps deps-bench deps-fuzz run test unit bench sanitize fuzz fuzz-ci clean
 all: $(BUILD)/waterlight
 
 deps:
@@ -71,16 +72,52 @@ test: deps $(TEST_BIN) $(BUILD)/waterlight
 unit: $(TEST_BIN) $(BUILD)/waterlight
 	@bash tools/run-tests.sh $(TEST_BIN)
 
-$(BUILD)/wl_bench: tools/bench.c tools/bench_render.c $(LIB_OBJ) $(HDRS)
-	$(CC) $(CPPFLAGS) $(CFLAGS) -o $@ tools/bench.c tools/bench_render.c $(LIB_OBJ) $(LDLIBS) -lembree3
+BENCH_SRC := tools/bench.c tools/bench_render.c tools/bench_ocean.c
+$(BUILD)/wl_bench: $(BENCH_SRC) $(LIB_OBJ) $(HDRS)
+	$(CC) $(CPPFLAGS) -DWL_BENCH_FFTW $(CFLAGS) -o $@ $(BENCH_SRC) $(LIB_OBJ) $(LDLIBS) \
+	  -lembree3 -lfftw3f -lfftw3f_threads
 
 bench: deps-bench all $(BUILD)/wl_bench
 	$(BUILD)/wl_bench
 
 # Host code with AddressSanitizer + UBSan, running the unit tests.
+# LeakSanitizer: leaks inside PoCL's LLVM JIT and clFFT's plan cache are theirs, not ours
+# (tests/lsan.supp lists them by library); everything else still fails the run.
 sanitize: deps
+	LSAN_OPTIONS=suppressions=$(abspath tests/lsan.supp):print_suppressions=0 \
 	$(MAKE) BUILD=$(BUILD)/san OPT="-O1 -g" \
 	  SAN="-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined" unit
+
+# Fuzzing (libFuzzer, clang): the scene parser and the Assimp mesh path, FUZZ_SECONDS each.
+# fuzz-ci: a short scene-parser pass plus every saved regression input of the mesh fuzzer
+# (known_hang_*: a PLY on which Assimp 5.2's own parser loops; kept, not run).
+FUZZ_SECONDS ?= 60
+FUZZ_CFLAGS := -g -O1 -fsanitize=fuzzer,address,undefined -iquote host -iquote kernels \
+               -DCL_TARGET_OPENCL_VERSION=120
+FUZZ_SRC := host/scene.c host/ocean.c host/cl_util.c
+$(BUILD)/fuzz/fuzz_%: tests/fuzz/fuzz_%.c $(FUZZ_SRC) $(HDRS)
+	@mkdir -p $(dir $@)
+	clang $(FUZZ_CFLAGS) $(PKG_CFLAGS) -o $@ $< $(FUZZ_SRC) $(PKG_LIBS) -lm
+
+$(BUILD)/fuzz/corpus_scene: $(wildcard scenes/*.json tests/scenes/*.json)
+	@mkdir -p $@ && cp $^ $@/
+
+fuzz: deps-fuzz $(BUILD)/fuzz/fuzz_scene $(BUILD)/fuzz/fuzz_mesh $(BUILD)/fuzz/corpus_scene
+	@mkdir -p $(BUILD)/fuzz/corpus_mesh $(BUILD)/fuzz/artifacts
+	for f in tests/scenes/*.ply; do { printf '\000'; cat $$f; } > $(BUILD)/fuzz/corpus_mesh/$$(basename $$f); done
+	for f in tests/scenes/*.obj; do { printf '\001'; cat $$f; } > $(BUILD)/fuzz/corpus_mesh/$$(basename $$f); done
+	$(BUILD)/fuzz/fuzz_scene -max_total_time=$(FUZZ_SECONDS) -timeout=10 -rss_limit_mb=4096 \
+	  -artifact_prefix=$(BUILD)/fuzz/artifacts/ $(BUILD)/fuzz/corpus_scene
+	$(BUILD)/fuzz/fuzz_mesh -max_total_time=$(FUZZ_SECONDS) -timeout=10 -rss_limit_mb=4096 \
+	  -artifact_prefix=$(BUILD)/fuzz/artifacts/ $(BUILD)/fuzz/corpus_mesh
+
+fuzz-ci: deps-fuzz $(BUILD)/fuzz/fuzz_scene $(BUILD)/fuzz/fuzz_mesh $(BUILD)/fuzz/corpus_scene
+	$(BUILD)/fuzz/fuzz_scene -max_total_time=20 -timeout=10 -rss_limit_mb=4096 \
+	  -artifact_prefix=$(BUILD)/fuzz/ $(BUILD)/fuzz/corpus_scene
+	$(BUILD)/fuzz/fuzz_mesh -timeout=10 $$(ls tests/fuzz/regressions/*.bin | grep -v known_hang_)
+
+deps-fuzz:
+	@bash tools/deps.sh $(FUZZ_DEB_PKGS)
 
 clean:
 	rm -rf $(BUILD)

@@ -667,6 +667,8 @@ static void compare_hits(const wl_hit *a, const wl_hit *b, size_t n, size_t *hit
 
 /* tools/bench_render.c: whole renders through the CLI; prints its own rows, -1 on failure. */
 int bench_render(int runs, int runs_full);
+/* tools/bench_ocean.c: FFT ocean ms per frame (N = 256, 512, 1024), FFTW side by side. */
+int bench_ocean(void);
 
 typedef struct {
   int runs, width, height, sweep, embree, scanline, render;
@@ -1018,6 +1020,7 @@ int main(int argc, char **argv) {
   bench_print_table(stdout);
   if (opt.render && bench_render(3, 1) != 0)
     fprintf(stderr, "wl_bench: whole-render figures failed (is build/waterlight built?)\n");
+  if (opt.render && bench_ocean() != 0) fprintf(stderr, "wl_bench: ocean figures failed\n");
   rc = 0;
 fail:
   if (err) fprintf(stderr, "wl_bench: OpenCL error %s\n", wl_cl_err_name(err));
