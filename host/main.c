@@ -63,6 +63,11 @@ static const char *usage_render =
     "  --quality NAME        preset from the pool sweep (docs/tradeoff.md), applied before\n"
     "                        --set: draft (4 spp, max_depth 3), preview (64 spp, max_depth 3),\n"
     "                        final (1024 spp, max_depth 8)\n"
+    "  --frames A:B          render frames A..B of an animation (FFT oceans at the shape's\n"
+    "                        time + frame/fps); every output and --stats-json gets _NNNN\n"
+    "                        before its extension; kernels are built once\n"
+    "  --fps F               frames per second for --frames (default 24)\n"
+    "  --resume              with --frames: skip frames whose outputs exist and are complete\n"
     "  --quiet               no progress bar and no stats block\n"
     "  -h, --help            this text\n";
 
@@ -221,6 +226,90 @@ static void print_stats(FILE *f, const wl_scene *s, const wl_render_stats *st, c
             (unsigned long long)st->nonfinite_samples);
 }
 
+/* Renders the scene as it is now and writes its outputs and stats; returns the exit code. */
+static int render_frame(wl_cl *cl, const wl_scene *scene, const wl_render_opts *ro,
+                        const wl_render_limits *lim, const char *const *outs, int nout,
+                        const char *stats_out, float exposure, int quiet, double t0) {
+  float *rgb = NULL;
+  wl_render_stats st;
+  char err_msg[1024];
+  int rc = 0;
+  cl_int err = wl_render_limited(cl, scene, ro, lim, &rgb, &st);
+  if (err) {
+    fprintf(stderr, "waterlight: render failed: %s\n", wl_cl_err_name(err));
+    rc = exit_code_for(err);
+    goto fail;
+  }
+  int partial = st.stop == WL_STOP_INTERRUPT; /* --time / --target-error stops are complete */
+  double total_s = wl_now() - t0;
+  {
+    char spp[32], secs[32], seed[32], part[8], est[32];
+    snprintf(spp, sizeof spp, "%d", st.spp_done);
+    snprintf(secs, sizeof secs, "%.3f", total_s);
+    snprintf(seed, sizeof seed, "%u", scene->seed);
+    snprintf(part, sizeof part, "%d", partial);
+    snprintf(est, sizeof est, "%.6g", st.estimated_relmse);
+    wl_image_attr attrs[] = {{"waterlight:spp", spp},
+                             {"waterlight:seconds", secs},
+                             {"waterlight:seed", seed},
+                             {"waterlight:integrator", scene->integrator},
+                             {"waterlight:partial", part},
+                             {"waterlight:stop", wl_stop_names[st.stop]},
+                             {"waterlight:estimated_relmse", est},
+                             {"waterlight:scene", scene->path}};
+    for (int i = 0; i < nout; ++i) {
+      if (wl_image_write(outs[i], scene->width, scene->height, 3, rgb, attrs,
+                         (int)(sizeof attrs / sizeof attrs[0]), exposure, err_msg,
+                         sizeof err_msg)) {
+        fprintf(stderr, "waterlight: %s\n", err_msg);
+        rc = 1;
+        goto fail;
+      }
+      if (!quiet) fprintf(stderr, "waterlight: wrote %s\n", outs[i]);
+    }
+  }
+  if (!quiet) print_stats(stderr, scene, &st, cl, total_s);
+  if (stats_out) {
+    char *txt = stats_json(scene, &st, cl, total_s, partial);
+    if (!txt || write_text_atomic(stats_out, txt)) {
+      fprintf(stderr, "waterlight: %s: cannot write stats: %s\n", stats_out, strerror(errno));
+      rc = 1;
+    }
+    free(txt);
+  }
+  if (partial && rc == 0) {
+    fprintf(stderr, "waterlight: interrupted after %d of %d passes; the image so far was "
+                    "written\n", st.spp_done, scene->spp);
+    rc = 128 + (g_interrupt ? (int)g_interrupt : SIGINT); /* 130 SIGINT, 143 SIGTERM */
+  }
+fail:
+  free(rgb);
+  return rc;
+}
+
+/* "out/pool.exr", 7 -> "out/pool_0007.exr" (the frame number before the extension). */
+static int frame_name(const char *path, int frame, char *buf, size_t n) {
+  const char *slash = strrchr(path, '/'), *dot = strrchr(path, '.');
+  if (!dot || (slash && dot < slash)) dot = path + strlen(path);
+  int k = snprintf(buf, n, "%.*s_%04d%s", (int)(dot - path), path, frame, dot);
+  return (k < 0 || (size_t)k >= n) ? -1 : 0;
+}
+
+/* Whether every output of a frame exists and, for EXR, is marked complete (not partial). */
+static int frame_complete(const char *const *outs, int nout) {
+  for (int i = 0; i < nout; ++i) {
+    if (access(outs[i], R_OK) != 0) return 0;
+    const char *dot = strrchr(outs[i], '.');
+    if (dot && !strcasecmp(dot, ".exr")) {
+      char v[16], err[256];
+      if (wl_image_read_attr(outs[i], "waterlight:partial", v, sizeof v, err, sizeof err) ||
+          strcmp(v, "0"))
+        return 0;
+    }
+  }
+  return 1;
+}
+
 static int cmd_render(int argc, char **argv) {
   const char *scene_path = NULL, *stats_path = NULL;
   const char *outputs[WL_MAX_OUTPUTS];
@@ -229,6 +318,8 @@ static int cmd_render(int argc, char **argv) {
   double exposure = 0;
   wl_render_limits lim = {0, 0};
   const wl_quality_preset *quality = NULL;
+  int frame_first = 0, frame_last = 0, frames = 0, resume = 0;
+  double fps = 24.0;
   for (int i = 0; i < argc; ++i) {
     const char *a = argv[i];
     int has_next = i + 1 < argc;
@@ -282,6 +373,22 @@ static int cmd_render(int argc, char **argv) {
                 argv[i]);
         return 2;
       }
+    } else if (!strcmp(a, "--frames") && has_next) {
+      char tail = 0;
+      if (sscanf(argv[++i], "%d:%d%c", &frame_first, &frame_last, &tail) != 2 ||
+          frame_first < 0 || frame_last < frame_first || frame_last > 9999999) {
+        fprintf(stderr, "waterlight: render: --frames '%s': expected A:B with 0 <= A <= B\n",
+                argv[i]);
+        return 2;
+      }
+      frames = 1;
+    } else if (!strcmp(a, "--fps") && has_next) {
+      if (parse_double(argv[++i], &fps) || !(fps > 0) || fps > 1e6) {
+        fprintf(stderr, "waterlight: render: --fps '%s': expected a number > 0\n", argv[i]);
+        return 2;
+      }
+    } else if (!strcmp(a, "--resume")) {
+      resume = 1;
     } else if (!strcmp(a, "--quiet") || !strcmp(a, "-q")) {
       quiet = 1;
     } else if (a[0] == '-' && a[1]) {
@@ -340,9 +447,7 @@ static int cmd_render(int argc, char **argv) {
     }
   }
   wl_cl *cl = NULL;
-  float *rgb = NULL;
-  wl_render_stats st;
-  memset(&st, 0, sizeof st);
+  wl_ocean **oceans = NULL;
   int rc = 0;
   if ((err = wl_cl_create(device, NULL, &cl)) != CL_SUCCESS) {
     rc = err == WL_ERR_ARGS ? 2 : 1;
@@ -372,62 +477,64 @@ static int cmd_render(int argc, char **argv) {
     }
     ro.tile_pixels = (size_t)tp;
   }
-  /* FFT oceans: the loader made their grids flat; evaluate them on the device now */
-  if (scene.num_oceans && (err = wl_ocean_apply_all(cl, &scene, 0.0)) != CL_SUCCESS) {
-    fprintf(stderr, "waterlight: ocean evaluation failed: %s\n", wl_cl_err_name(err));
-    rc = exit_code_for(err);
+  if (resume && !frames) {
+    fprintf(stderr, "waterlight: render: --resume needs --frames\n");
+    rc = 2;
     goto done;
   }
-  err = wl_render_limited(cl, &scene, &ro, &lim, &rgb, &st);
-  if (err) {
-    fprintf(stderr, "waterlight: render failed: %s\n", wl_cl_err_name(err));
-    rc = exit_code_for(err);
-    goto done;
-  }
-  int partial = st.stop == WL_STOP_INTERRUPT; /* --time / --target-error stops are complete */
-  double total_s = wl_now() - t0;
-  {
-    char spp[32], secs[32], seed[32], part[8], est[32];
-    snprintf(spp, sizeof spp, "%d", st.spp_done);
-    snprintf(secs, sizeof secs, "%.3f", total_s);
-    snprintf(seed, sizeof seed, "%u", scene.seed);
-    snprintf(part, sizeof part, "%d", partial);
-    snprintf(est, sizeof est, "%.6g", st.estimated_relmse);
-    wl_image_attr attrs[] = {{"waterlight:spp", spp},
-                             {"waterlight:seconds", secs},
-                             {"waterlight:seed", seed},
-                             {"waterlight:integrator", scene.integrator},
-                             {"waterlight:partial", part},
-                             {"waterlight:stop", wl_stop_names[st.stop]},
-                             {"waterlight:estimated_relmse", est},
-                             {"waterlight:scene", scene.path}};
-    for (int i = 0; i < nout; ++i) {
-      if (wl_image_write(outputs[i], scene.width, scene.height, 3, rgb, attrs,
-                         (int)(sizeof attrs / sizeof attrs[0]), (float)exposure, err_msg,
-                         sizeof err_msg)) {
-        fprintf(stderr, "waterlight: %s\n", err_msg);
-        rc = 1;
+  /* FFT oceans: the loader made their grids flat; they are evaluated on the device for
+   * every frame (created once, so clFFT's plans are baked once) */
+  if (scene.num_oceans) {
+    if (!(oceans = calloc(scene.num_oceans, sizeof *oceans))) {
+      rc = 1;
+      goto done;
+    }
+    for (size_t i = 0; i < scene.num_oceans; ++i)
+      if ((err = wl_ocean_create(cl, &scene.oceans[i].desc, &oceans[i])) != CL_SUCCESS) {
+        fprintf(stderr, "waterlight: ocean setup failed: %s\n", wl_cl_err_name(err));
+        rc = exit_code_for(err);
         goto done;
       }
-      if (!quiet) fprintf(stderr, "waterlight: wrote %s\n", outputs[i]);
-    }
   }
-  if (!quiet) print_stats(stderr, &scene, &st, cl, total_s);
-  if (stats_path) {
-    char *txt = stats_json(&scene, &st, cl, total_s, partial);
-    if (!txt || write_text_atomic(stats_path, txt)) {
-      fprintf(stderr, "waterlight: %s: cannot write stats: %s\n", stats_path, strerror(errno));
-      rc = 1;
+  for (int frame = frame_first; frame <= frame_last && rc == 0; ++frame) {
+    char frame_out[WL_MAX_OUTPUTS][WL_PATH_MAX], frame_stats[WL_PATH_MAX];
+    const char *outs[WL_MAX_OUTPUTS];
+    for (int i = 0; i < nout; ++i) {
+      outs[i] = outputs[i];
+      if (frames && frame_name(outputs[i], frame, frame_out[i], sizeof frame_out[i])) {
+        fprintf(stderr, "waterlight: %s: path too long for frame names\n", outputs[i]);
+        rc = 2;
+        goto done;
+      }
+      if (frames) outs[i] = frame_out[i];
     }
-    free(txt);
-  }
-  if (partial && rc == 0) {
-    fprintf(stderr, "waterlight: interrupted after %d of %d passes; the image so far was "
-                    "written\n", st.spp_done, scene.spp);
-    rc = 128 + (g_interrupt ? (int)g_interrupt : SIGINT); /* 130 SIGINT, 143 SIGTERM */
+    const char *stats_out = stats_path;
+    if (frames && stats_path) {
+      if (frame_name(stats_path, frame, frame_stats, sizeof frame_stats)) {
+        rc = 2;
+        goto done;
+      }
+      stats_out = frame_stats;
+    }
+    if (resume && frame_complete(outs, nout)) {
+      if (!quiet) fprintf(stderr, "waterlight: frame %d complete, skipped\n", frame);
+      continue;
+    }
+    double t_frame = wl_now();
+    for (size_t i = 0; i < scene.num_oceans; ++i) {
+      double t = scene.oceans[i].time_s + (frames ? frame / fps : 0.0);
+      if ((err = wl_ocean_apply(oceans[i], &scene, i, t)) != CL_SUCCESS) {
+        fprintf(stderr, "waterlight: ocean evaluation failed: %s\n", wl_cl_err_name(err));
+        rc = exit_code_for(err);
+        goto done;
+      }
+    }
+    rc = render_frame(cl, &scene, &ro, &lim, outs, nout, stats_out, (float)exposure, quiet,
+                      frames ? t_frame : t0);
   }
 done:
-  free(rgb);
+  for (size_t i = 0; oceans && i < scene.num_oceans; ++i) wl_ocean_destroy(oceans[i]);
+  free(oceans);
   wl_cl_destroy(cl);
   wl_scene_free(&scene);
   return rc;

@@ -259,6 +259,48 @@ static void test_cli_render_stopping_rules(void **state) {
   assert_non_null(strstr(out, "--target-error"));
 }
 
+static void test_cli_frames_and_resume(void **state) {
+  /* --frames 0:1 writes sea_0000/sea_0001 (and per-frame stats); the sea moves between
+   * them; --resume skips complete frames and renders only the missing one */
+  wl_test_cl(state);
+  char out[16384];
+  remove(TMP "/sea_0000.exr");
+  remove(TMP "/sea_0001.exr");
+  remove(TMP "/sea_0002.exr");
+  const char *small = " --set film.width=32 --set film.height=18 --set film.spp=1 --fps 2";
+  char cmd[1024];
+  snprintf(cmd, sizeof cmd, "@ render scenes/ocean.json --frames 0:1%s -o " TMP "/sea.exr "
+           "--stats-json " TMP "/sea.json --quiet", small);
+  int rc = run(cmd, out, sizeof out);
+  if (rc) print_error("%s\n", out);
+  assert_int_equal(rc, 0);
+  assert_true(exists(TMP "/sea_0000.exr") && exists(TMP "/sea_0001.exr"));
+  assert_true(exists(TMP "/sea_0000.json") && exists(TMP "/sea_0001.json"));
+  assert_false(exists(TMP "/sea.exr"));
+  int w, h, ch, w2, h2, ch2;
+  float *a = NULL, *b = NULL;
+  char err[256];
+  assert_int_equal(wl_image_read(TMP "/sea_0000.exr", &w, &h, &ch, &a, err, sizeof err), 0);
+  assert_int_equal(wl_image_read(TMP "/sea_0001.exr", &w2, &h2, &ch2, &b, err, sizeof err), 0);
+  size_t differ = 0;
+  for (int i = 0; i < w * h * ch; ++i) differ += a[i] != b[i];
+  print_message("  frames 0 and 1: %zu of %d values differ\n", differ, w * h * ch);
+  /* same seed and camera, so any difference is the sea having moved half a second on; the
+   * smooth water's outcomes are discrete (sky, sun or depth), so only some pixels change */
+  assert_true(differ > 10);
+  free(a);
+  free(b);
+  snprintf(cmd, sizeof cmd, "@ render scenes/ocean.json --frames 0:2%s -o " TMP "/sea.exr "
+           "--resume", small);
+  rc = run(cmd, out, sizeof out);
+  assert_int_equal(rc, 0);
+  assert_non_null(strstr(out, "frame 0 complete, skipped"));
+  assert_non_null(strstr(out, "frame 1 complete, skipped"));
+  assert_non_null(strstr(out, "wrote " TMP "/sea_0002.exr"));
+  assert_int_equal(run("@ render scenes/ocean.json --frames 3:1", out, sizeof out), 2);
+  assert_int_equal(run("@ render scenes/tiny_pool.json --resume", out, sizeof out), 2);
+}
+
 int main(void) {
   setup(NULL);
   const struct CMUnitTest tests[] = {
@@ -267,6 +309,7 @@ int main(void) {
       cmocka_unit_test(test_cli_no_device_exits_1),
       cmocka_unit_test(test_cli_render_writes_outputs),
       cmocka_unit_test(test_cli_devices_lists_pocl),
+      cmocka_unit_test(test_cli_frames_and_resume),
       cmocka_unit_test(test_cli_compare_metrics_and_refusals),
       cmocka_unit_test(test_cli_render_stopping_rules),
   };
