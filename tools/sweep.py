@@ -20,9 +20,9 @@ integrator.max_depth=16 when max_depth is swept).
 
 frames: renders frames FIRST..LAST (inclusive) to DIR/frame_NNNN.exr. With --time-field PATH
 each frame gets --set PATH=frame/fps (for scenes/ocean.json: --time-field 'shapes[sea].time',
-the FFT ocean's time); without it every frame is the same picture, since the renderer has no
---frames of its own. Pending the ocean issue: at this commit `render` draws the ocean's flat
-placeholder lattice, so its time field is accepted but changes nothing yet.
+the FFT ocean's time, which render evaluates the ocean at); without it every frame is the same
+picture. On one machine `waterlight render SCENE --frames A:B --fps F --resume` does the same
+in one process (kernels and clFFT plans built once); this mode spreads frames over a cluster.
 
 Points and frames are independent tasks on Dask distributed: a LocalCluster of --workers
 processes (default: cores / 2, at least 1) or the scheduler at --scheduler, whose workers must
