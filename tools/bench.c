@@ -17,9 +17,8 @@
  *   bench_sweep   (--sweep) work-group sizes, packet width 8, leaf sizes
  *   bench_render  (tools/bench_render.c; --no-render skips it) whole renders through the CLI
  *
- * Scene: scenes/pool.json through wl_scene_load() when the loader and the file exist, else
- * the same geometry generated here (floor, four walls, a 256x256 wavy water grid at y = 1.5,
- * a 0.6 m light quad at y = 4: 130062 triangles). Primary rays: pinhole at (0, 4.2, 3)
+ * Scene: scenes/pool.json through wl_scene_load() (130062 triangles; run from the repository
+ * root). Primary rays: pinhole at (0, 4.2, 3)
  * looking at (0, 0, -0.6), vertical fov 45 degrees, one ray through each pixel centre, stored
  * in 4x4 pixel tiles (--scanline: row order). Incoherent rays: one cosine-distributed bounce
  * from each primary hit about the geometric normal facing the incoming ray, origin offset as in
@@ -45,11 +44,6 @@
 #include "cl_util.h"
 #include "scene.h"
 
-/* The scene loader is another module; the bench falls back to generated geometry when it is
- * not linked in or scenes/pool.json is missing. */
-extern int wl_scene_load(const char *path, const char *const *sets, int nsets, wl_scene *out,
-                         char *err, size_t errn) __attribute__((weak));
-extern void wl_scene_free(wl_scene *s) __attribute__((weak));
 
 #define BENCH_MAX_ROWS 128
 #define BENCH_DEFAULT_WG 64        /* single-ray kernel: rays per work-group */
@@ -118,95 +112,29 @@ typedef struct {
   wl_tri *tris;
   size_t num_tris;
   char source[96];
-  wl_scene scene; /* owns the arrays when loaded from a file */
-  int from_file;
+  wl_scene scene; /* owns the arrays */
 } bench_mesh;
 
-static void mesh_vertex(bench_mesh *m, float x, float y, float z) {
-  wl_f4 *p = &m->pos[m->num_verts++];
-  p->s[0] = x;
-  p->s[1] = y;
-  p->s[2] = z;
-  p->s[3] = 0.0f;
-}
-
-static void mesh_tri(bench_mesh *m, size_t a, size_t b, size_t c) {
-  wl_tri *t = &m->tris[m->num_tris++];
-  t->v0 = (wl_u32)a;
-  t->v1 = (wl_u32)b;
-  t->v2 = (wl_u32)c;
-  t->mat = 0;
-}
-
-static void mesh_quad(bench_mesh *m, const float p[4][3]) {
-  size_t b = m->num_verts;
-  for (int k = 0; k < 4; ++k) mesh_vertex(m, p[k][0], p[k][1], p[k][2]);
-  mesh_tri(m, b, b + 1, b + 2);
-  mesh_tri(m, b, b + 2, b + 3);
-}
-
-/* The pool: floor, four walls, water grid (n x n vertices), light quad. */
-static int bench_pool_generate(bench_mesh *m, int n) {
-  size_t nv = 6 * 4 + (size_t)n * (size_t)n, nt = 12 + 2 * (size_t)(n - 1) * (size_t)(n - 1);
+/* The pool scene through the scene loader (run from the repository root). */
+static int bench_load_pool(bench_mesh *m) {
+  char err[1024] = "";
+  wl_scene sc;
   memset(m, 0, sizeof *m);
-  m->pos = malloc(nv * sizeof *m->pos);
-  m->tris = malloc(nt * sizeof *m->tris);
-  if (!m->pos || !m->tris) return WL_ERR_NOMEM;
-  const float floor_q[4][3] = {{-2, 0, -2}, {2, 0, -2}, {2, 0, 2}, {-2, 0, 2}};
-  const float wall_q[4][4][3] = {
-      {{-2, 0, -2}, {2, 0, -2}, {2, 2, -2}, {-2, 2, -2}},
-      {{2, 0, -2}, {2, 0, 2}, {2, 2, 2}, {2, 2, -2}},
-      {{2, 0, 2}, {-2, 0, 2}, {-2, 2, 2}, {2, 2, 2}},
-      {{-2, 0, 2}, {-2, 0, -2}, {-2, 2, -2}, {-2, 2, 2}}};
-  const float light_q[4][3] = {{0.3f, 4, 0.1f}, {0.3f, 4, 0.7f}, {0.9f, 4, 0.7f}, {0.9f, 4, 0.1f}};
-  mesh_quad(m, floor_q);
-  for (int w = 0; w < 4; ++w) mesh_quad(m, wall_q[w]);
-  size_t g = m->num_verts;
-  for (int j = 0; j < n; ++j)
-    for (int i = 0; i < n; ++i) {
-      float x = -2.0f + 4.0f * (float)i / (float)(n - 1);
-      float z = -2.0f + 4.0f * (float)j / (float)(n - 1);
-      float y = 1.5f + 0.02f * sinf(5.0f * x + 1.0f) * cosf(4.0f * z) + 0.01f * sinf(13.0f * (x + z));
-      mesh_vertex(m, x, y, z);
-    }
-  for (int j = 0; j + 1 < n; ++j)
-    for (int i = 0; i + 1 < n; ++i) {
-      size_t a = g + (size_t)j * (size_t)n + (size_t)i;
-      mesh_tri(m, a, a + (size_t)n, a + 1);
-      mesh_tri(m, a + 1, a + (size_t)n, a + (size_t)n + 1);
-    }
-  mesh_quad(m, light_q);
-  snprintf(m->source, sizeof m->source, "generated pool (%d^2 grid)", n);
+  if (wl_scene_load("scenes/pool.json", NULL, 0, &sc, err, sizeof err) != 0) {
+    fprintf(stderr, "wl_bench: %s\n", err);
+    return -1;
+  }
+  m->scene = sc;
+  m->pos = sc.pos;
+  m->num_verts = sc.num_verts;
+  m->tris = sc.tris;
+  m->num_tris = sc.num_tris;
+  snprintf(m->source, sizeof m->source, "scenes/pool.json");
   return 0;
 }
 
-static int bench_load_pool(bench_mesh *m) {
-  if (wl_scene_load && wl_scene_free) {
-    char err[256] = "";
-    wl_scene sc;
-    memset(&sc, 0, sizeof sc);
-    if (wl_scene_load("scenes/pool.json", NULL, 0, &sc, err, sizeof err) == 0 && sc.num_tris) {
-      memset(m, 0, sizeof *m);
-      m->scene = sc;
-      m->from_file = 1;
-      m->pos = sc.pos;
-      m->num_verts = sc.num_verts;
-      m->tris = sc.tris;
-      m->num_tris = sc.num_tris;
-      snprintf(m->source, sizeof m->source, "scenes/pool.json");
-      return 0;
-    }
-    wl_scene_free(&sc);
-  }
-  return bench_pool_generate(m, 256);
-}
-
 static void bench_mesh_free(bench_mesh *m) {
-  if (m->from_file) wl_scene_free(&m->scene);
-  else {
-    free(m->pos);
-    free(m->tris);
-  }
+  wl_scene_free(&m->scene);
   memset(m, 0, sizeof *m);
 }
 
