@@ -51,8 +51,8 @@
     if (rc_) return rc_;                                                                    \
   } while (0)
 
-/* The integrators the renderer knows; "pm" and "sppm" are added here when they exist. */
-static const char *const sc_integrators[] = {"pt", NULL};
+/* The integrators the renderer knows (WL_INTEGRATOR_* order in scene.h). */
+static const char *const sc_integrators[] = {"pt", "pm", "sppm", NULL};
 
 /* ---------------------------------------------------------------- context and messages */
 
@@ -549,19 +549,60 @@ static int sc_film(sc_ctx *c, const cJSON *root, wl_scene *s) {
 static int sc_integrator(sc_ctx *c, const cJSON *root, wl_scene *s) {
   sc_path r = sc_root(), p = sc_key(&r, "integrator");
   const cJSON *in = sc_get(root, "integrator");
-  static const char *const keys[] = {"type", "max_depth", "rr_depth", "seed", NULL};
+  static const char *const keys[] = {"type", "max_depth", "rr_depth", "seed", "global_photons",
+                                     "caustic_photons", "k", "max_radius", "final_gather",
+                                     "cone_filter", "ellipsoid", "alpha", "photons_per_pass",
+                                     "initial_radius", NULL};
   static const int64_t depth_def = 8, rr_def = 3, seed_def = 0;
-  int type = 0;
+  static const int64_t global_def = 200000, caustic_def = 2000000, k_def = 50;
+  static const int64_t ppp_def = 200000;
+  static const double zero = 0, cone_def = 0, alpha_def = 2.0 / 3.0, ell_def = 0;
+  static const sc_range R_RADIUS = {0, SC_COORD_MAX, 0, 0};  /* 0: automatic */
+  static const sc_range R_CONE = {0, 1e3, 0, 0};             /* 0: off, else >= 1 */
+  static const sc_range R_ALPHA = {0, 1, 1, 0};
+  static const sc_range R_FLAT = {0, 1, 0, 1};
+  int type = 0, gather = 1;
   int64_t max_depth = depth_def, rr_depth = rr_def, seed = seed_def;
+  int64_t nglobal = global_def, ncaustic = caustic_def, k = k_def, ppp = ppp_def;
+  double max_radius = 0, cone = cone_def, alpha = alpha_def, ell = ell_def, r0 = 0;
   if (in) {
     TRY(sc_keys(c, in, &p, keys));
     TRY(sc_field_enum(c, in, &p, "type", sc_integrators, 0, &type));
     TRY(sc_field_int(c, in, &p, "max_depth", 1, 1024, &depth_def, &max_depth));
     TRY(sc_field_int(c, in, &p, "rr_depth", 0, 1024, &rr_def, &rr_depth));
     TRY(sc_field_int(c, in, &p, "seed", 0, 4294967295.0, &seed_def, &seed));
+    TRY(sc_field_int(c, in, &p, "global_photons", 0, WL_SCENE_MAX_PHOTONS, &global_def,
+                     &nglobal));
+    TRY(sc_field_int(c, in, &p, "caustic_photons", 0, WL_SCENE_MAX_PHOTONS, &caustic_def,
+                     &ncaustic));
+    TRY(sc_field_int(c, in, &p, "k", 1, WL_SCENE_MAX_K, &k_def, &k));
+    TRY(sc_field_num(c, in, &p, "max_radius", R_RADIUS, &zero, &max_radius));
+    TRY(sc_field_bool(c, in, &p, "final_gather", 1, &gather));
+    TRY(sc_field_num(c, in, &p, "cone_filter", R_CONE, &cone_def, &cone));
+    if (cone > 0 && cone < 1) {
+      sc_path q = sc_key(&p, "cone_filter");
+      return sc_fail(c, sc_get(in, "cone_filter"), &q,
+                     "expected 0 (off) or a cone constant k >= 1, got %g", cone);
+    }
+    TRY(sc_field_num(c, in, &p, "ellipsoid", R_FLAT, &ell_def, &ell));
+    TRY(sc_field_num(c, in, &p, "alpha", R_ALPHA, &alpha_def, &alpha));
+    TRY(sc_field_int(c, in, &p, "photons_per_pass", 1, WL_SCENE_MAX_PHOTONS, &ppp_def, &ppp));
+    TRY(sc_field_num(c, in, &p, "initial_radius", R_RADIUS, &zero, &r0));
   }
   snprintf(s->integrator, sizeof s->integrator, "%s", sc_integrators[type]);
+  s->integrator_type = type;
   s->max_depth = (int)max_depth, s->rr_depth = (int)rr_depth, s->seed = (uint32_t)seed;
+  wl_pm_params *pm = &s->pm;
+  pm->global_photons = (uint32_t)nglobal;
+  pm->caustic_photons = (uint32_t)ncaustic;
+  pm->k = (int)k;
+  pm->max_radius = max_radius;
+  pm->final_gather = gather;
+  pm->cone_k = cone;
+  pm->ellipsoid = ell;
+  pm->alpha = alpha;
+  pm->photons_per_pass = (uint32_t)ppp;
+  pm->initial_radius = r0;
   return 0;
 }
 

@@ -28,6 +28,27 @@
 #define WL_SCENE_MAX_GRID 8193             /* grid vertices per side */
 #define WL_SCENE_MAX_MATERIALS 4096
 #define WL_SCENE_MAX_LIGHTS 1024           /* entries of the "lights" array */
+#define WL_SCENE_MAX_PHOTONS 100000000     /* photons of one map or one sppm pass */
+#define WL_SCENE_MAX_K 256                 /* nearest photons per estimate */
+
+/* integrator.type */
+#define WL_INTEGRATOR_PT 0
+#define WL_INTEGRATOR_PM 1
+#define WL_INTEGRATOR_SPPM 2
+
+/* Photon-mapping knobs ("integrator" object; docs/scenes.md, docs/photon-mapping.md). */
+typedef struct {
+  uint32_t global_photons;   /* pm: photons emitted for the global map */
+  uint32_t caustic_photons;  /* pm: photons emitted towards specular objects */
+  int k;                     /* pm: nearest photons per radiance estimate */
+  double max_radius;         /* pm: search radius cap (m); 0 = automatic */
+  int final_gather;          /* pm: indirect light by one gather bounce (1) or directly (0) */
+  double cone_k;             /* pm: cone filter constant (>= 1), 0 = box filter */
+  double ellipsoid;          /* pm: flattening of the search sphere along the normal, 0 = off */
+  double alpha;              /* sppm: radius reduction, (0,1] */
+  uint32_t photons_per_pass; /* sppm */
+  double initial_radius;     /* sppm: first-pass radius (m); 0 = automatic */
+} wl_pm_params;
 
 typedef struct {
   double position[3], look_at[3], up[3];
@@ -52,7 +73,9 @@ typedef struct wl_scene {
   wl_camera_desc camera;
   int width, height, spp;
   char output[WL_PATH_MAX]; /* film.output, relative to the current directory; "" = none */
-  char integrator[16];      /* "pt" (later "pm", "sppm") */
+  char integrator[16];      /* "pt", "pm" or "sppm" */
+  int integrator_type;      /* WL_INTEGRATOR_* */
+  wl_pm_params pm;
   int max_depth;            /* maximum path vertices after the camera (default 8) */
   int rr_depth;             /* Russian roulette starts at this depth (default 3) */
   uint32_t seed;

@@ -29,6 +29,9 @@
   X(offsetof(wl_light, type)) \
   X(offsetof(wl_light, prim)) \
   X(offsetof(wl_light, power)) \
+  X(sizeof(wl_photon)) \
+  X(offsetof(wl_photon, pos)) \
+  X(offsetof(wl_photon, power)) \
   X(sizeof(wl_tri)) \
   X(offsetof(wl_tri, v0)) \
   X(offsetof(wl_tri, v1)) \

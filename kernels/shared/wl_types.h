@@ -146,6 +146,24 @@ typedef struct {
   wl_f4 org, dir, contrib; /* dir.w = tmax; contrib.w: path index as uint bits */
 } wl_shadow;
 
+/* ---- photons (kernels/shared/photon.h, kd-tree: kernels/shared/kdtree.h) ---- 32 bytes
+ * pos:   xyz position (m); w = as_float(bits): bits 0-1 the kd-tree split axis (0 x, 1 y,
+ *        2 z, 3 leaf; written by the tree build), bits 8-15 WL_PHF_* path-type flags.
+ * power: rgb flux (W); w = as_float(the direction the photon travelled, unit, octahedral
+ *        16+16 bits: photon_pack_dir / photon_dir in photon.h). It points INTO the surface,
+ *        so a photon arrived on the side of n when dot(photon_dir, n) < 0. */
+#define WL_PH_AXIS_MASK 3u
+#define WL_PH_LEAF 3u
+#define WL_PHF_SHIFT 8u
+#define WL_PHF_DIRECT (1u << 8)   /* first hit from the light: L D */
+#define WL_PHF_CAUSTIC (1u << 9)  /* only specular bounces before: L S+ D */
+#define WL_PHF_INDIRECT (1u << 10) /* a diffuse bounce before: L (S|D)* D (S|D)* D */
+#define WL_PHF_ANY (WL_PHF_DIRECT | WL_PHF_CAUSTIC | WL_PHF_INDIRECT)
+typedef struct {
+  wl_f4 pos;
+  wl_f4 power;
+} wl_photon;
+
 /* Ray and hit for the standalone intersection kernels used by tests and the bench. */
 typedef struct {
   wl_f4 org, dir; /* dir.w = tmax */
