@@ -72,7 +72,7 @@ test: deps $(TEST_BIN) $(BUILD)/waterlight
 unit: $(TEST_BIN) $(BUILD)/waterlight
 	@bash tools/run-tests.sh $(TEST_BIN)
 
-BENCH_SRC := tools/bench.c tools/bench_render.c tools/bench_ocean.c
+BENCH_SRC := $(wildcard tools/bench*.c)
 $(BUILD)/wl_bench: $(BENCH_SRC) $(LIB_OBJ) $(HDRS)
 	$(CC) $(CPPFLAGS) -DWL_BENCH_FFTW $(CFLAGS) -o $@ $(BENCH_SRC) $(LIB_OBJ) $(LDLIBS) \
 	  -lembree3 -lfftw3f -lfftw3f_threads
