@@ -72,13 +72,18 @@ test: deps $(TEST_BIN) $(BUILD)/waterlight
 unit: $(TEST_BIN) $(BUILD)/waterlight
 	@bash tools/run-tests.sh $(TEST_BIN)
 
+# make bench prints one table; BENCH_ARGS passes options to wl_bench, e.g.
+#   make bench BENCH_ARGS=--json=out/bench.json     (the same rows as JSON too)
+#   make bench BENCH_ARGS="--only trace,ocean --runs 9"   (wl_bench --help lists them)
 BENCH_SRC := $(wildcard tools/bench*.c)
-$(BUILD)/wl_bench: $(BENCH_SRC) $(LIB_OBJ) $(HDRS)
+BENCH_ARGS ?=
+$(BUILD)/wl_bench: $(BENCH_SRC) tools/bench.h $(LIB_OBJ) $(HDRS)
 	$(CC) $(CPPFLAGS) -DWL_BENCH_FFTW $(CFLAGS) -o $@ $(BENCH_SRC) $(LIB_OBJ) $(LDLIBS) \
 	  -lembree3 -lfftw3f -lfftw3f_threads
 
 bench: deps-bench all $(BUILD)/wl_bench
-	$(BUILD)/wl_bench
+	@mkdir -p out
+	$(BUILD)/wl_bench $(BENCH_ARGS)
 
 # Host code with AddressSanitizer + UBSan, running the unit tests.
 # LeakSanitizer: leaks inside PoCL's LLVM JIT and clFFT's plan cache are theirs, not ours

@@ -1,33 +1,41 @@
-/* bench.c: wl_bench, performance figures of waterlight printed as one table.
+/* bench.c: wl_bench, the performance figures of waterlight as one table (make bench).
  *
- * Each bench_* function measures one thing and adds rows (name, median, unit, note) with
- * bench_row(); main() calls them in order and prints the table at the end. Timed jobs of one
- * table section run interleaved (round robin, one warm-up round, then --runs rounds) so that
- * drift of the shared host hits them alike; each row is a median over the rounds.
+ * Every figure is a row (section, name, value, unit, note) added through bench.h; main() runs
+ * the parts in order and prints all rows at the end as one aligned table headed by the
+ * machine (CPU model, cores, OpenCL device, PoCL version, libraries, git tree, date, load
+ * average at start and end), and with --json as one JSON document with the same rows.
+ * Timed jobs of one section run interleaved (round robin, one warm-up round, then --runs
+ * rounds) so that drift of the shared host hits them alike; each row is a median over the
+ * rounds, and ratio rows compare against a baseline measured in the same run.
  *
- *   bench_build   BVH build of the pool scene (wl_bvh_build), ms
- *   bench_trace   our kernels on primary and incoherent rays: geom_closest (one ray per
- *                 work-item), geom_closest_multi (4 interleaved rays per work-item),
- *                 geom_closest_packet_soa (2 packets of 16 rays per work-item, rays in packet
- *                 layout) and geom_closest_packet (the same from a wl_ray array); Mrays/s from
- *                 the wall time of enqueue + clFinish with the rays already on the device.
- *                 Embree 3 on the same rays (pre-laid-out RTCRayHit/RTCRayHitN arrays, reset
- *                 untimed before each run) with 2 pthreads (one per core), rtcIntersect1/4/8/16;
- *                 the fastest is the reference for the ratios ours/Embree
- *   bench_sweep   (--sweep) work-group sizes, packet width 8, leaf sizes
- *   bench_render  (tools/bench_render.c; --no-render skips it) whole renders through the CLI
+ *   bvh      BVH build of the pool scene (wl_bvh_build), ms; Embree's build for reference
+ *   trace    our kernels on primary and incoherent rays: geom_closest (one ray per
+ *            work-item), geom_closest_multi (4 interleaved rays per work-item),
+ *            geom_closest_packet_soa (2 packets of 16 rays per work-item, rays in packet
+ *            layout) and geom_closest_packet (the same from a wl_ray array); Mrays/s from
+ *            the wall time of enqueue + clFinish with the rays already on the device.
+ *            Embree 3 on the same rays (pre-laid-out RTCRayHit/RTCRayHitN arrays, reset
+ *            untimed before each run) with 2 pthreads (one per core), rtcIntersect1/4/8/16;
+ *            the fastest is the reference for the ratios ours/Embree
+ *   sweep    (--sweep) work-group sizes, packet width 8, leaf sizes
+ *   compile, render  (tools/bench_render.c) whole renders through the CLI: kernel compile
+ *            cold/warm, the pool scene's seconds per integrator (pt, and pm/sppm once the
+ *            renderer implements them)
+ *   ocean    (tools/bench_ocean.c) FFT ocean ms per frame, N = 256..1024, FFTW alongside
+ *   photons  (tools/bench_kdtree.c, when it exists) kd-tree build, k-NN queries/s
  *
- * Scene: scenes/pool.json through wl_scene_load() (130062 triangles; run from the repository
- * root). Primary rays: pinhole at (0, 4.2, 3)
+ * Scene: scenes/pool.json through wl_scene_load() (run from the repository root). Primary
+ * rays: pinhole at (0, 4.2, 3)
  * looking at (0, 0, -0.6), vertical fov 45 degrees, one ray through each pixel centre, stored
  * in 4x4 pixel tiles (--scanline: row order). Incoherent rays: one cosine-distributed bounce
  * from each primary hit about the geometric normal facing the incoming ray, origin offset as in
  * Waechter & Binder (Ray Tracing Gems, ch. 6); pixels whose primary ray escaped reuse the next
  * hit pixel with fresh random numbers. Both tracers get the same arrays in the same order.
  *
- * Usage: wl_bench [--runs N] [--size WxH] [--wg N] [--wg-packet N] [--sweep] [--no-embree]
- *                 [--no-render] [--scanline] [--leaf N] [--bins N] [--cost-node X] [--cost-packet X]
- *                 [--build-threads N]     (BVH parameters: see wl_bvh_params in host/bvh.h)
+ * Usage: wl_bench --help (parts: --only trace,render,ocean,photons; --json [FILE]; BVH
+ * parameters --leaf/--bins/--cost-node/--cost-packet/--build-threads: see wl_bvh_params in
+ * host/bvh.h). Exit 0, 1 when a part failed to set up or --json could not be written, 2 on
+ * bad arguments; a figure that could not be measured is an n/a row saying why.
  */
 #define _POSIX_C_SOURCE 200809L
 #include <embree3/rtcore.h>
@@ -39,35 +47,63 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <time.h>
+#include <unistd.h>
 
+#include <cJSON.h>
+
+#include "bench.h"
 #include "bvh.h"
 #include "cl_util.h"
 #include "scene.h"
 
+/* tools/bench_render.c: whole renders through the CLI (sections "compile" and "render"):
+ * runs processes for the compile figures, runs_full for each integrator's pool render;
+ * -1 on failure. */
+int bench_render(int runs, int runs_full);
+/* tools/bench_ocean.c: FFT ocean ms per frame (N = 256, 512, 1024), FFTW side by side
+ * (section "ocean"); 0 or 1. */
+int bench_ocean(void);
+void bench_ocean_versions(char *buf, size_t n); /* "clFFT a.b.c, fftw-x" */
+/* tools/bench_kdtree.c (photon maps, issue 4; section "photons"): kd-tree build ms and k-NN
+ * queries/s; 0 on success. Weak: until that file exists (the Makefile compiles every
+ * tools/bench*.c) the symbol is NULL and the table says the figures are not there yet. */
+int bench_kdtree(void) __attribute__((weak));
 
-#define BENCH_MAX_ROWS 128
 #define BENCH_DEFAULT_WG 64        /* single-ray kernel: rays per work-group */
 #define BENCH_DEFAULT_WG_PACKET 8  /* packet kernel: work-items per work-group */
 #define BENCH_PACKET_RAYS 32       /* geom_closest_packet: rays per work-item (2 packets of 16) */
 #define BENCH_MULTI_RAYS 4         /* geom_closest_multi: rays per work-item */
 #define BENCH_DEFAULT_WG_MULTI 16  /* geom_closest_multi: work-items per work-group */
 
+/* ---- the table (bench.h) ---- */
+
 typedef struct {
+  char section[24];
   char name[64];
   double value;
   char unit[16];
-  char note[160];
+  char note[200];
 } bench_row_t;
 
 static bench_row_t g_rows[BENCH_MAX_ROWS];
 static int g_nrows;
+static char g_section[24] = "misc";
 
-static void bench_row(const char *name, double value, const char *unit, const char *fmt, ...) {
-  if (g_nrows >= BENCH_MAX_ROWS) return;
+void bench_section(const char *section) {
+  snprintf(g_section, sizeof g_section, "%s", section ? section : "misc");
+}
+
+void bench_row(const char *name, double value, const char *unit, const char *fmt, ...) {
+  if (g_nrows >= BENCH_MAX_ROWS) {
+    fprintf(stderr, "wl_bench: more than %d rows, '%s' dropped\n", BENCH_MAX_ROWS, name);
+    return;
+  }
   bench_row_t *r = &g_rows[g_nrows++];
+  snprintf(r->section, sizeof r->section, "%s", g_section);
   snprintf(r->name, sizeof r->name, "%s", name);
   r->value = value;
-  snprintf(r->unit, sizeof r->unit, "%s", unit);
+  snprintf(r->unit, sizeof r->unit, "%s", unit ? unit : "");
   r->note[0] = 0;
   if (fmt) {
     va_list ap;
@@ -77,13 +113,11 @@ static void bench_row(const char *name, double value, const char *unit, const ch
   }
 }
 
-static void bench_print_table(FILE *f) {
-  fprintf(f, "\n%-34s %12s %-8s %s\n", "measurement", "median", "unit", "notes");
-  for (int i = 0; i < 34 + 1 + 12 + 1 + 8 + 1 + 30; ++i) fputc('-', f);
-  fputc('\n', f);
-  for (int i = 0; i < g_nrows; ++i)
-    fprintf(f, "%-34s %12.3f %-8s %s\n", g_rows[i].name, g_rows[i].value, g_rows[i].unit,
-            g_rows[i].note);
+double bench_value(const char *section, const char *name) {
+  for (int i = g_nrows - 1; i >= 0; --i)
+    if ((!section || !strcmp(g_rows[i].section, section)) && !strcmp(g_rows[i].name, name))
+      return g_rows[i].value;
+  return NAN;
 }
 
 static int cmp_double(const void *a, const void *b) {
@@ -91,9 +125,200 @@ static int cmp_double(const void *a, const void *b) {
   return (x > y) - (x < y);
 }
 
-static double median(double *v, int n) {
+double bench_median(double *v, int n) {
+  if (n <= 0) return NAN;
   qsort(v, (size_t)n, sizeof *v, cmp_double);
   return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
+}
+
+/* ---- the machine the figures were taken on ---- */
+
+typedef struct {
+  char cpu[128];       /* /proc/cpuinfo "model name" */
+  int cores;           /* online logical CPUs */
+  double mem_gib;      /* /proc/meminfo MemTotal */
+  char device[256];    /* OpenCL device name */
+  char platform[256];  /* CL_PLATFORM_VERSION, e.g. "OpenCL 3.0 PoCL 3.1+debian ..." */
+  char driver[64];     /* CL_DRIVER_VERSION (the PoCL version for PoCL) */
+  int compute_units;
+  char libs[160];      /* Embree, FFTW versions */
+  char date[32];       /* UTC, ISO 8601, at the start */
+  char commit[48];     /* git describe of the tree, "-dirty" when modified */
+  double load_start[3], load_end[3];  /* /proc/loadavg at start and end */
+  double seconds;      /* wall time of the whole bench */
+} bench_machine;
+
+static bench_machine g_machine;
+
+static void read_loadavg(double l[3]) {
+  FILE *f = fopen("/proc/loadavg", "r");
+  l[0] = l[1] = l[2] = NAN;
+  if (!f) return;
+  if (fscanf(f, "%lf %lf %lf", &l[0], &l[1], &l[2]) != 3) l[0] = l[1] = l[2] = NAN;
+  fclose(f);
+}
+
+/* First line of a command's output (trailing newline dropped), "" when it fails. */
+static void first_line(const char *cmd, char *out, size_t n) {
+  out[0] = 0;
+  FILE *p = popen(cmd, "r");
+  if (!p) return;
+  if (fgets(out, (int)n, p)) out[strcspn(out, "\r\n")] = 0;
+  else out[0] = 0;
+  if (pclose(p) != 0) out[0] = 0;
+}
+
+static void machine_start(bench_machine *m) {
+  memset(m, 0, sizeof *m);
+  snprintf(m->cpu, sizeof m->cpu, "unknown CPU");
+  FILE *f = fopen("/proc/cpuinfo", "r");
+  char line[512];
+  if (f) {
+    while (fgets(line, sizeof line, f))
+      if (!strncmp(line, "model name", 10) && strchr(line, ':')) {
+        const char *v = strchr(line, ':') + 1;
+        while (*v == ' ' || *v == '\t') ++v;
+        snprintf(m->cpu, sizeof m->cpu, "%s", v);
+        m->cpu[strcspn(m->cpu, "\n")] = 0;
+        break;
+      }
+    fclose(f);
+  }
+  m->cores = (int)sysconf(_SC_NPROCESSORS_ONLN);
+  if ((f = fopen("/proc/meminfo", "r"))) {
+    unsigned long long kb = 0;
+    while (fgets(line, sizeof line, f))
+      if (sscanf(line, "MemTotal: %llu kB", &kb) == 1) break;
+    m->mem_gib = (double)kb / (1024.0 * 1024.0);
+    fclose(f);
+  }
+  time_t now = time(NULL);
+  struct tm tm;
+  gmtime_r(&now, &tm);
+  strftime(m->date, sizeof m->date, "%Y-%m-%dT%H:%M:%SZ", &tm);
+  first_line("git describe --always --dirty 2>/dev/null", m->commit, sizeof m->commit);
+  char v[96];
+  bench_ocean_versions(v, sizeof v);
+  snprintf(m->libs, sizeof m->libs, "Embree %s, %s", RTC_VERSION_STRING, v);
+  read_loadavg(m->load_start);
+}
+
+static void machine_device(bench_machine *m, const wl_cl *cl) {
+  snprintf(m->device, sizeof m->device, "%s", cl->device_name);
+  m->compute_units = (int)cl->compute_units;
+  if (clGetPlatformInfo(cl->platform, CL_PLATFORM_VERSION, sizeof m->platform, m->platform,
+                        NULL) != CL_SUCCESS)
+    m->platform[0] = 0;
+  if (clGetDeviceInfo(cl->device, CL_DRIVER_VERSION, sizeof m->driver, m->driver, NULL) !=
+      CL_SUCCESS)
+    m->driver[0] = 0;
+}
+
+static void fprint_value(FILE *f, int width, double v) {
+  if (isnan(v)) fprintf(f, "%*s", width, "n/a");
+  else if (fabs(v) >= 1e6) fprintf(f, "%*.4g", width, v);
+  else fprintf(f, "%*.3f", width, v);
+}
+
+/* All rows as one aligned table, headed by the machine. */
+static void bench_print_table(FILE *f, const char *args) {
+  const bench_machine *m = &g_machine;
+  fprintf(f, "\nwl_bench %s  (%s)\n", args, m->date);
+  fprintf(f, "machine   %s, %d cores, %.1f GiB\n", m->cpu, m->cores, m->mem_gib);
+  fprintf(f, "device    %s, %d compute units\n", m->device, m->compute_units);
+  fprintf(f, "platform  %s (driver %s)\n", m->platform, m->driver);
+  fprintf(f, "libraries %s\n", m->libs);
+  fprintf(f, "tree      %s\n", m->commit[0] ? m->commit : "(not a git tree)");
+  fprintf(f, "load      %.2f %.2f %.2f at start, %.2f %.2f %.2f at end (1/5/15 min); "
+             "%.0f s in all\n",
+          m->load_start[0], m->load_start[1], m->load_start[2], m->load_end[0], m->load_end[1],
+          m->load_end[2], m->seconds);
+  int ws = 7, wn = 4, wu = 4;
+  for (int i = 0; i < g_nrows; ++i) {
+    int a = (int)strlen(g_rows[i].section), b = (int)strlen(g_rows[i].name),
+        c = (int)strlen(g_rows[i].unit);
+    ws = a > ws ? a : ws;
+    wn = b > wn ? b : wn;
+    wu = c > wu ? c : wu;
+  }
+  fprintf(f, "\n%-*s  %-*s  %12s  %-*s  %s\n", ws, "section", wn, "name", "value", wu, "unit",
+          "note");
+  int total = ws + wn + 12 + wu + 8 + 40;
+  for (int i = 0; i < total; ++i) fputc('-', f);
+  fputc('\n', f);
+  for (int i = 0; i < g_nrows; ++i) {
+    const bench_row_t *r = &g_rows[i];
+    if (i && strcmp(r->section, g_rows[i - 1].section)) fputc('\n', f);
+    fprintf(f, "%-*s  %-*s  ", ws, r->section, wn, r->name);
+    fprint_value(f, 12, r->value);
+    fprintf(f, "  %-*s  %s\n", wu, r->unit, r->note);
+  }
+}
+
+static void json_num(cJSON *o, const char *k, double v) {
+  if (isfinite(v)) cJSON_AddNumberToObject(o, k, v);
+  else cJSON_AddNullToObject(o, k);
+}
+
+/* The rows and the machine as one JSON document to path ("-": stdout). Returns 0 or -1. */
+static int bench_write_json(const char *path, const char *args) {
+  const bench_machine *m = &g_machine;
+  cJSON *root = cJSON_CreateObject(), *mj = cJSON_CreateObject(), *rows = cJSON_CreateArray();
+  if (!root || !mj || !rows) {
+    cJSON_Delete(root);
+    cJSON_Delete(mj);
+    cJSON_Delete(rows);
+    return -1;
+  }
+  cJSON_AddStringToObject(mj, "cpu", m->cpu);
+  cJSON_AddNumberToObject(mj, "cores", m->cores);
+  json_num(mj, "mem_gib", m->mem_gib);
+  cJSON_AddStringToObject(mj, "opencl_device", m->device);
+  cJSON_AddNumberToObject(mj, "compute_units", m->compute_units);
+  cJSON_AddStringToObject(mj, "opencl_platform", m->platform);
+  cJSON_AddStringToObject(mj, "driver_version", m->driver);
+  cJSON_AddStringToObject(mj, "libraries", m->libs);
+  cJSON_AddStringToObject(mj, "date", m->date);
+  cJSON_AddStringToObject(mj, "commit", m->commit);
+  cJSON *ls = cJSON_AddArrayToObject(mj, "loadavg_start");
+  cJSON *le = cJSON_AddArrayToObject(mj, "loadavg_end");
+  for (int k = 0; k < 3; ++k) {
+    cJSON_AddItemToArray(ls, isfinite(m->load_start[k]) ? cJSON_CreateNumber(m->load_start[k])
+                                                         : cJSON_CreateNull());
+    cJSON_AddItemToArray(le, isfinite(m->load_end[k]) ? cJSON_CreateNumber(m->load_end[k])
+                                                       : cJSON_CreateNull());
+  }
+  json_num(mj, "seconds", m->seconds);
+  cJSON_AddItemToObject(root, "machine", mj);
+  cJSON_AddStringToObject(root, "args", args);
+  for (int i = 0; i < g_nrows; ++i) {
+    cJSON *r = cJSON_CreateObject();
+    cJSON_AddStringToObject(r, "section", g_rows[i].section);
+    cJSON_AddStringToObject(r, "name", g_rows[i].name);
+    json_num(r, "value", g_rows[i].value);
+    cJSON_AddStringToObject(r, "unit", g_rows[i].unit);
+    cJSON_AddStringToObject(r, "note", g_rows[i].note);
+    cJSON_AddItemToArray(rows, r);
+  }
+  cJSON_AddItemToObject(root, "rows", rows);
+  char *text = cJSON_Print(root);
+  cJSON_Delete(root);
+  if (!text) return -1;
+  int rc = 0;
+  if (!strcmp(path, "-")) {
+    if (printf("%s\n", text) < 0) rc = -1;
+    fflush(stdout);
+  } else {
+    char tmp[4096];
+    snprintf(tmp, sizeof tmp, "%s.tmp", path);
+    FILE *f = fopen(tmp, "w");
+    if (!f || fprintf(f, "%s\n", text) < 0) rc = -1;
+    if (f && fclose(f)) rc = -1;
+    if (!rc && rename(tmp, path)) rc = -1;
+    if (rc) fprintf(stderr, "wl_bench: cannot write %s\n", path);
+  }
+  free(text);
+  return rc;
 }
 
 static uint64_t splitmix(uint64_t *s) {
@@ -260,8 +485,6 @@ static void bench_rays_incoherent(const bench_mesh *m, const wl_ray *prim, const
 
 /* ---- BVH build ---- */
 
-/* ---- BVH build ---- */
-
 static int bench_build(const bench_mesh *m, int runs, const wl_bvh_params *params,
                        const char *name, wl_bvh *keep) {
   double ms[64];
@@ -274,7 +497,7 @@ static int bench_build(const bench_mesh *m, int runs, const wl_bvh_params *param
     if (i == runs && keep) *keep = b;
     else wl_bvh_free(&b);
   }
-  double med = median(ms, runs);
+  double med = bench_median(ms, runs);
   if (keep)
     bench_row(name, med, "ms", "%zu tris, %zu nodes, %zu packets (%.0f%% lanes used), depth %d",
               m->num_tris, keep->num_nodes, keep->num_packets,
@@ -530,7 +753,8 @@ static cl_int bench_run_jobs(bench_job *jobs, int nj, int runs) {
   for (int r = 0; r < runs; ++r)
     for (int k = 0; k < nj; ++k)
       if ((err = bench_job_run(&jobs[k], NULL, &jobs[k].t[r]))) return err;
-  for (int k = 0; k < nj; ++k) jobs[k].mrays = (double)jobs[k].n / median(jobs[k].t, runs) * 1e-6;
+  for (int k = 0; k < nj; ++k)
+    jobs[k].mrays = (double)jobs[k].n / bench_median(jobs[k].t, runs) * 1e-6;
   return CL_SUCCESS;
 }
 
@@ -593,15 +817,13 @@ static void compare_hits(const wl_hit *a, const wl_hit *b, size_t n, size_t *hit
 
 /* ---- the ray tracing table ---- */
 
-/* tools/bench_render.c: whole renders through the CLI; prints its own rows, -1 on failure. */
-int bench_render(int runs, int runs_full);
-/* tools/bench_ocean.c: FFT ocean ms per frame (N = 256, 512, 1024), FFTW side by side. */
-int bench_ocean(void);
 
 typedef struct {
-  int runs, width, height, sweep, embree, scanline, render;
+  int runs, width, height, sweep, embree, scanline, pool_runs;
+  int trace, render, ocean, photons; /* the parts that run (--only, --no-*) */
   size_t wg, wg_packet;
   wl_bvh_params bvh; /* zero fields: wl_bvh_build defaults */
+  const char *json;  /* --json: file, or "-" for stdout (the table then goes to stderr) */
 } bench_opts;
 
 typedef struct {
@@ -846,16 +1068,40 @@ fail:
 
 /* ---- main ---- */
 
+static const char usage[] =
+    "usage: wl_bench [--runs N] [--pool-runs N] [--json [FILE|-]] [--size WxH] [--wg N]\n"
+    "                [--wg-packet N] [--sweep] [--no-embree] [--no-render] [--no-ocean]\n"
+    "                [--no-photons] [--scanline] [--leaf N] [--bins N] [--cost-node X]\n"
+    "                [--cost-packet X] [--build-threads N] [--only PARTS]\n"
+    "  --runs N       rounds of every timed job and processes of the compile figures (5)\n"
+    "  --pool-runs N  whole pool renders per integrator (5)\n"
+    "  --json FILE    also write the table as JSON to FILE (--json=FILE; '-' or no FILE:\n"
+    "                 stdout, and the table goes to stderr)\n"
+    "  --only PARTS   comma list of trace (BVH build and Mrays/s), render (compile and\n"
+    "                 pool seconds), ocean, photons; default all\n";
+
 static int parse_args(int argc, char **argv, bench_opts *o) {
   memset(o, 0, sizeof *o);
   o->runs = 5;
+  o->pool_runs = 5;
   o->width = o->height = 500;
   o->embree = 1;
+  o->trace = 1;
   o->render = 1;
+  o->ocean = 1;
+  o->photons = 1;
   o->wg = BENCH_DEFAULT_WG;
   o->wg_packet = BENCH_DEFAULT_WG_PACKET;
   for (int i = 1; i < argc; ++i) {
-    if (!strcmp(argv[i], "--runs") && i + 1 < argc) o->runs = atoi(argv[++i]);
+    if (!strcmp(argv[i], "--help") || !strcmp(argv[i], "-h")) {
+      fputs(usage, stdout);
+      exit(0);
+    } else if (!strcmp(argv[i], "--runs") && i + 1 < argc) o->runs = atoi(argv[++i]);
+    else if (!strcmp(argv[i], "--pool-runs") && i + 1 < argc) o->pool_runs = atoi(argv[++i]);
+    else if (!strncmp(argv[i], "--json=", 7)) o->json = *(argv[i] + 7) ? argv[i] + 7 : "-";
+    else if (!strcmp(argv[i], "--json"))
+      o->json = i + 1 < argc && (argv[i + 1][0] != '-' || !strcmp(argv[i + 1], "-"))
+                    ? argv[++i] : "-";
     else if (!strcmp(argv[i], "--size") && i + 1 < argc) {
       if (sscanf(argv[++i], "%dx%d", &o->width, &o->height) != 2) return WL_ERR_ARGS;
     } else if (!strcmp(argv[i], "--wg") && i + 1 < argc) o->wg = (size_t)atoi(argv[++i]);
@@ -872,23 +1118,71 @@ static int parse_args(int argc, char **argv, bench_opts *o) {
       o->bvh.threads = atoi(argv[++i]);
     else if (!strcmp(argv[i], "--no-embree")) o->embree = 0;
     else if (!strcmp(argv[i], "--no-render")) o->render = 0;
+    else if (!strcmp(argv[i], "--no-ocean")) o->ocean = 0;
+    else if (!strcmp(argv[i], "--no-photons")) o->photons = 0;
     else if (!strcmp(argv[i], "--scanline")) o->scanline = 1;
-    else {
-      fprintf(stderr, "usage: wl_bench [--runs N] [--size WxH] [--wg N] [--wg-packet N] "
-                      "[--sweep] [--no-embree] [--no-render] [--scanline] [--leaf N] [--bins N] "
-                      "[--cost-node X] [--cost-packet X] [--build-threads N]\n");
+    else if (!strcmp(argv[i], "--only") && i + 1 < argc) {
+      const char *l = argv[++i];
+      char part[32];
+      o->trace = o->render = o->ocean = o->photons = 0;
+      while (*l) {
+        size_t k = strcspn(l, ",");
+        snprintf(part, sizeof part, "%.*s", (int)(k < 31 ? k : 31), l);
+        if (!strcmp(part, "trace")) o->trace = 1;
+        else if (!strcmp(part, "render")) o->render = 1;
+        else if (!strcmp(part, "ocean")) o->ocean = 1;
+        else if (!strcmp(part, "photons")) o->photons = 1;
+        else {
+          fprintf(stderr, "wl_bench: --only: unknown part '%s'\n", part);
+          return WL_ERR_ARGS;
+        }
+        l += k + (l[k] == ',');
+      }
+    } else {
+      fputs(usage, stderr);
       return WL_ERR_ARGS;
     }
   }
-  if (o->runs < 1 || o->runs > 63 || o->width < 1 || o->height < 1 || o->wg < 1 ||
-      o->wg_packet < 1)
+  if (o->runs < 1 || o->runs > 63 || o->pool_runs < 1 || o->pool_runs > 16 || o->width < 1 ||
+      o->height < 1 || o->wg < 1 || o->wg_packet < 1) {
+    fputs(usage, stderr);
     return WL_ERR_ARGS;
+  }
   return 0;
+}
+
+/* The parts after the ray tracing figures; each adds its own sections. */
+static void bench_parts(const bench_opts *o) {
+  if (o->render && bench_render(o->runs, o->pool_runs) != 0) {
+    bench_section("render");
+    bench_row("whole-render figures", NAN, "", "failed (is build/waterlight built? see stderr)");
+  }
+  if (o->ocean && bench_ocean() != 0) {
+    bench_section("ocean");
+    bench_row("ocean figures", NAN, "", "failed (see stderr)");
+  }
+  if (o->photons) {
+    if (!bench_kdtree) {
+      bench_section("photons");
+      bench_row("kd-tree build", NAN, "ms", "not there yet: tools/bench_kdtree.c (issue 4)");
+      bench_row("k-NN queries", NAN, "Mq/s", "not there yet: tools/bench_kdtree.c (issue 4)");
+    } else if (bench_kdtree() != 0) {
+      bench_section("photons");
+      bench_row("photon figures", NAN, "", "bench_kdtree failed (see stderr)");
+    }
+  }
 }
 
 int main(int argc, char **argv) {
   bench_opts opt;
   if (parse_args(argc, argv, &opt)) return 2;
+  char args[1024] = "";
+  for (int i = 1; i < argc; ++i) {
+    size_t l = strlen(args);
+    snprintf(args + l, sizeof args - l, "%s%s", i > 1 ? " " : "", argv[i]);
+  }
+  double t_start = wl_now();
+  machine_start(&g_machine);
   int rc = 1;
   cl_int err = CL_SUCCESS;
   bench_mesh mesh;
@@ -903,13 +1197,22 @@ int main(int argc, char **argv) {
   wl_ray *prim = malloc(n * sizeof *prim), *inco = malloc(n * sizeof *inco);
   wl_hit *hits = malloc(n * sizeof *hits), *hits_ref = malloc(n * sizeof *hits_ref);
   if (!prim || !inco || !hits || !hits_ref) goto fail;
+  if (!opt.trace) { /* the machine's device without the ray-tracing figures */
+    CL_CHECK(wl_cl_create(-1, NULL, &dev.cl));
+    machine_device(&g_machine, dev.cl);
+    wl_cl_destroy(dev.cl);
+    dev.cl = NULL;
+    goto parts;
+  }
   if (bench_load_pool(&mesh)) goto fail;
   fprintf(stderr, "wl_bench: scene %s: %zu triangles; %dx%d rays (%s order), median of %d "
                   "interleaved runs\n", mesh.source, mesh.num_tris, opt.width, opt.height,
           opt.scanline ? "scanline" : "4x4 tile", opt.runs);
 
+  bench_section("bvh");
   if (bench_build(&mesh, opt.runs, &opt.bvh, "bvh build (pool)", &bvh)) goto fail;
   CL_CHECK(bench_dev_open(&dev, &bvh, n));
+  machine_device(&g_machine, dev.cl);
   fprintf(stderr, "wl_bench: device %s\n", dev.cl->device_name);
 
   bench_rays_primary(prim, opt.width, opt.height, !opt.scanline);
@@ -930,6 +1233,8 @@ int main(int argc, char **argv) {
     if (!rtc) goto fail;
     sc = embree_scene(rtc, &mesh, RTC_BUILD_QUALITY_MEDIUM, &ems);
     bench_row("embree build (medium, 2 thr)", ems, "ms", "single run, for reference");
+    bench_row("ratio ours/embree build", bench_value("bvh", "bvh build (pool)") / ems, "x",
+              "median of ours / Embree's single run (lower is faster)");
   }
   const wl_ray *sets[2] = {prim, inco};
   if (getenv("WL_BENCH_DUMP")) { /* raw wl_ray arrays for experiments: rays_p.bin, rays_i.bin */
@@ -943,12 +1248,20 @@ int main(int argc, char **argv) {
       }
     }
   }
+  bench_section("trace");
   CL_CHECK(bench_trace(&opt, &dev, sc, sets, hits, hits_ref));
-  if (opt.sweep) CL_CHECK(bench_sweep(&opt, &dev, &mesh));
-  bench_print_table(stdout);
-  if (opt.render && bench_render(3, 1) != 0)
-    fprintf(stderr, "wl_bench: whole-render figures failed (is build/waterlight built?)\n");
-  if (opt.render && bench_ocean() != 0) fprintf(stderr, "wl_bench: ocean figures failed\n");
+  if (opt.sweep) {
+    bench_section("sweep");
+    CL_CHECK(bench_sweep(&opt, &dev, &mesh));
+  }
+  /* the ray-tracing device and Embree's threads are released before the renders run */
+  if (sc) rtcReleaseScene(sc);
+  if (rtc) rtcReleaseDevice(rtc);
+  sc = NULL;
+  rtc = NULL;
+  bench_dev_free(&dev);
+parts:
+  bench_parts(&opt);
   rc = 0;
 fail:
   if (err) fprintf(stderr, "wl_bench: OpenCL error %s\n", wl_cl_err_name(err));
@@ -961,5 +1274,11 @@ fail:
   free(inco);
   free(hits);
   free(hits_ref);
+  g_machine.seconds = wl_now() - t_start;
+  read_loadavg(g_machine.load_end);
+  if (g_nrows) {
+    bench_print_table(opt.json && !strcmp(opt.json, "-") ? stderr : stdout, args);
+    if (opt.json && bench_write_json(opt.json, args)) rc = 1;
+  }
   return rc;
 }

@@ -4,12 +4,14 @@
  * clFinish so the split is honest): spectrum (ocean_spectrum), FFT (the four batched packed
  * complex N x N backward transforms through clFFT), assembly (ocean_assemble), read-back of
  * the displaced vertices and normals, and the BVH rebuild of the N x N patch as a mesh
- * (2 (N-1)^2 triangles, wl_bvh_build). Then the same with lambda = 0, where only two
+ * (2 (N-1)^2 triangles, wl_bvh_build, median of 5). Then the same with lambda = 0, where only two
  * transforms run (heights and slopes). With -DWL_BENCH_FFTW (link -lfftw3f -lfftw3f_threads)
  * the same four complex transforms run through FFTW (fftwf_plan_many_dft, FFTW_MEASURE, 2
  * threads, planned untimed) and the ratio clFFT/FFTW is printed.
  *
- * int bench_ocean(void) returns 0 or 1; -DBENCH_OCEAN_MAIN gives a standalone main().
+ * Rows go to the "ocean" section of the bench table (bench.h); with FFTW each N also gets the
+ * row "ratio ocean N=... FFT clFFT/FFTW" (the issue's aim: <= 2).
+ * int bench_ocean(void) returns 0 or 1; `wl_bench --only ocean` runs only this part.
  */
 #define _POSIX_C_SOURCE 200809L
 #include <math.h>
@@ -17,6 +19,9 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include <clFFT.h>
+
+#include "bench.h"
 #include "bvh.h"
 #include "cl_util.h"
 #include "ocean.h"
@@ -26,19 +31,12 @@
 #endif
 
 #define BENCH_OCEAN_RUNS 9
+#define BENCH_OCEAN_BVH_RUNS 5
 
-static int bo_cmp(const void *a, const void *b) {
-  double x = *(const double *)a, y = *(const double *)b;
-  return (x > y) - (x < y);
-}
-
-static double bo_med(double *v, int n) {
-  qsort(v, (size_t)n, sizeof *v, bo_cmp);
-  return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
-}
+#define bo_med bench_median
 
 static void bo_row(const char *name, double v, const char *note) {
-  printf("%-34s %12.3f %-8s %s\n", name, v, "ms", note ? note : "");
+  bench_row(name, v, "ms", "%s", note ? note : "");
 }
 
 #ifdef WL_BENCH_FFTW
@@ -90,20 +88,31 @@ static double bo_bvh(int n, const float *h, const float *disp, double size_m) {
         tris[t++] = (wl_tri){v00, v01, v10, 0};
         tris[t++] = (wl_tri){v10, v01, v11, 0};
       }
-    double v[3];
+    double v[BENCH_OCEAN_BVH_RUNS];
     int ok = 1;
-    for (int r = 0; r < 3 && ok; ++r) {
+    for (int r = 0; r < BENCH_OCEAN_BVH_RUNS && ok; ++r) {
       wl_bvh b;
       double t0 = wl_now();
       ok = wl_bvh_build(pos, tris, nt, &b) == 0;
       v[r] = 1e3 * (wl_now() - t0);
       wl_bvh_free(&b);
     }
-    if (ok) ms = bo_med(v, 3);
+    if (ok) ms = bo_med(v, BENCH_OCEAN_BVH_RUNS);
   }
   free(pos);
   free(tris);
   return ms;
+}
+
+/* "clFFT a.b.c, FFTW x" (FFTW only with -DWL_BENCH_FFTW) for the table's header. */
+void bench_ocean_versions(char *buf, size_t n) {
+  cl_uint ma = 0, mi = 0, pa = 0;
+  clfftGetVersion(&ma, &mi, &pa);
+#ifdef WL_BENCH_FFTW
+  snprintf(buf, n, "clFFT %u.%u.%u, %s", ma, mi, pa, fftwf_version);
+#else
+  snprintf(buf, n, "clFFT %u.%u.%u", ma, mi, pa);
+#endif
 }
 
 int bench_ocean(void) {
@@ -111,8 +120,7 @@ int bench_ocean(void) {
   if (wl_cl_create(-1, NULL, &cl) != CL_SUCCESS) return 1;
   static const int sizes[] = {256, 512, 1024};
   int rc = 0;
-  printf("# ocean: per frame, median of %d frames (spectrum/FFT/assembly each end with clFinish)\n",
-         BENCH_OCEAN_RUNS);
+  bench_section("ocean");
   for (size_t s = 0; s < sizeof sizes / sizeof *sizes && !rc; ++s) {
     int n = sizes[s];
     size_t nn = (size_t)n * n;
@@ -148,8 +156,8 @@ int bench_ocean(void) {
       const char *tag = chop ? "" : " lambda=0";
       double fft = bo_med(ff, BENCH_OCEAN_RUNS);
       snprintf(name, sizeof name, "ocean N=%d%s frame", n, tag);
-      snprintf(note, sizeof note, "spectrum+FFT+assembly on the device; create %.0f ms",
-               create_ms);
+      snprintf(note, sizeof note, "spectrum+FFT+assembly on the device, median of %d frames; "
+               "create %.0f ms", BENCH_OCEAN_RUNS, create_ms);
       bo_row(name, bo_med(tot, BENCH_OCEAN_RUNS), chop ? note : "heights and slopes only");
       snprintf(name, sizeof name, "ocean N=%d%s spectrum", n, tag);
       bo_row(name, bo_med(sp, BENCH_OCEAN_RUNS), NULL);
@@ -162,14 +170,15 @@ int bench_ocean(void) {
       snprintf(name, sizeof name, "ocean N=%d read-back", n);
       bo_row(name, bo_med(rd, BENCH_OCEAN_RUNS), "heights, displacements, normals to host");
       snprintf(name, sizeof name, "ocean N=%d BVH rebuild", n);
-      snprintf(note, sizeof note, "wl_bvh_build, %zu triangles",
-               2 * (size_t)(n - 1) * (n - 1));
+      snprintf(note, sizeof note, "wl_bvh_build, %zu triangles, median of %d",
+               2 * (size_t)(n - 1) * (n - 1), BENCH_OCEAN_BVH_RUNS);
       bo_row(name, bo_bvh(n, h, disp, d.size_m), note);
 #ifdef WL_BENCH_FFTW
       double fw = bo_fftw(n);
       snprintf(name, sizeof name, "ocean N=%d FFT FFTW (2 thr)", n);
-      snprintf(note, sizeof note, "same 4 transforms; clFFT/FFTW = %.2f", fft / fw);
-      bo_row(name, fw, note);
+      bo_row(name, fw, "same 4 transforms on the host, FFTW_MEASURE, median of 9");
+      snprintf(name, sizeof name, "ratio ocean N=%d FFT clFFT/FFTW", n);
+      bench_row(name, fft / fw, "x", "same run (FFTW: the baseline; the aim is <= 2)");
 #endif
     }
     free(h);
@@ -180,7 +189,3 @@ int bench_ocean(void) {
   wl_cl_destroy(cl);
   return rc;
 }
-
-#ifdef BENCH_OCEAN_MAIN
-int main(void) { return bench_ocean(); }
-#endif

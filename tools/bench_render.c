@@ -1,33 +1,50 @@
 /* bench_render.c: whole-render figures for wl_bench, measured through the real command line
- * (build/waterlight, $WL_BIN) so that they are what a user gets:
- *   compile cold  a 32x32, 1-spp render of the pool with a fresh, empty POCL_CACHE_DIR: the
- *                 kernels' front-end build (clBuildProgram) and the whole process time
- *   compile warm  the same with PoCL's cache filled
- *   pool          scenes/pool.json at its own 500x500 x 100 spp: seconds and Mrays/s
- * Each figure is the median of `runs` runs (runs_full for the long pool render).
- * Results print as rows "name  value unit  note" like the rest of the bench table. */
+ * (build/waterlight, $WL_BIN) so that they are what a user gets. Rows (bench.h):
+ *   compile  a 32x32, 1-spp render of the pool with a fresh, empty POCL_CACHE_DIR: the
+ *            kernels' front-end build (clBuildProgram, the stats' compile_seconds) and the
+ *            whole process time; then the same with PoCL's cache filled. Median of `runs`
+ *            processes (cold and warm alternate, so drift hits both alike); the ratio
+ *            cold/warm is a row of its own.
+ *   render   scenes/pool.json at its own 500x500 x 100 spp, once per integrator of
+ *            bench_integrators[] that the renderer implements: whole-process seconds,
+ *            render-loop seconds and Mrays/s, median of `runs_full` renders, interleaved
+ *            over the integrators; each integrator but pt gets its ratio to pt of the same
+ *            run. An integrator counts as implemented when a 16x16 probe render with
+ *            --set integrator.type=X exits 0 and its --stats-json names X and carries a
+ *            photon figure (a key containing "photon"): the scene parser accepts pm and sppm
+ *            before their kernels exist and then renders pt, which must not be timed as pm.
+ *            An integrator that is not implemented gets an n/a row saying so.
+ * int bench_render(int runs, int runs_full) returns 0, or -1 when a render failed. */
 #define _POSIX_C_SOURCE 200809L
 #include <cJSON.h>
+#include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 #include <sys/stat.h>
 #include <unistd.h>
 
+#include "bench.h"
 #include "cl_util.h"
+
+#define BR_MAX_RUNS 16
+
+/* The pool scene's seconds per integrator: pt first (the baseline), then the photon maps
+ * (issue 4). Extra --set overrides per integrator go in `sets`. */
+static const struct {
+  const char *type, *sets;
+} bench_integrators[] = {
+    {"pt", ""},
+    {"pm", "--set integrator.type=pm"},
+    {"sppm", "--set integrator.type=sppm"},
+};
+enum { BR_NINTEG = sizeof bench_integrators / sizeof bench_integrators[0] };
 
 typedef struct {
   double seconds, compile_s, render_s, rays_per_s;
+  char integrator[16];
+  int has_photons; /* a stats key containing "photon" */
 } render_result;
-
-static int cmp_d(const void *a, const void *b) {
-  double x = *(const double *)a, y = *(const double *)b;
-  return x < y ? -1 : x > y;
-}
-static double med(double *v, int n) {
-  qsort(v, (size_t)n, sizeof *v, cmp_d);
-  return n ? (n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2])) : 0;
-}
 
 /* Runs one render; env is prepended to the command (e.g. "POCL_CACHE_DIR=..."). */
 static int run_render(const char *bin, const char *env, const char *args, render_result *r) {
@@ -35,6 +52,7 @@ static int run_render(const char *bin, const char *env, const char *args, render
   snprintf(json, sizeof json, "/tmp/wl_bench_%ld.json", (long)getpid());
   snprintf(cmd, sizeof cmd, "%s %s render %s --quiet --stats-json %s -o /tmp/wl_bench_%ld.exr",
            env, bin, args, json, (long)getpid());
+  remove(json);
   double t0 = wl_now();
   int rc = system(cmd);
   double wall = wl_now() - t0;
@@ -44,30 +62,29 @@ static int run_render(const char *bin, const char *env, const char *args, render
   }
   FILE *f = fopen(json, "r");
   if (!f) return -1;
-  char buf[16384];
+  char buf[65536];
   size_t n = fread(buf, 1, sizeof buf - 1, f);
   fclose(f);
   buf[n] = 0;
   cJSON *j = cJSON_Parse(buf);
   if (!j) return -1;
+  memset(r, 0, sizeof *r);
   r->seconds = wall;
   r->compile_s = cJSON_GetNumberValue(cJSON_GetObjectItem(j, "compile_seconds"));
   r->render_s = cJSON_GetNumberValue(cJSON_GetObjectItem(j, "render_seconds"));
   r->rays_per_s = cJSON_GetNumberValue(cJSON_GetObjectItem(j, "rays_per_second"));
+  const char *integ = cJSON_GetStringValue(cJSON_GetObjectItem(j, "integrator"));
+  snprintf(r->integrator, sizeof r->integrator, "%s", integ ? integ : "");
+  for (const cJSON *c = j->child; c; c = c->next)
+    if (c->string && strstr(c->string, "photon")) r->has_photons = 1;
   cJSON_Delete(j);
+  remove(json);
   return 0;
 }
 
-static void row(const char *name, double v, const char *unit, const char *note) {
-  printf("%-34s %12.3f %-8s %s\n", name, v, unit, note);
-}
-
-int bench_render(int runs, int runs_full) {
-  const char *bin = getenv("WL_BIN") && *getenv("WL_BIN") ? getenv("WL_BIN") : "build/waterlight";
+static int bench_compile(const char *bin, int runs) {
   const char *small = "scenes/pool.json --set film.width=32 --set film.height=32 --set film.spp=1";
-  double cold_b[16], cold_t[16], warm_b[16], warm_t[16], full_t[16], full_r[16];
-  if (runs > 16) runs = 16;
-  if (runs_full > 16) runs_full = 16;
+  double cold_b[BR_MAX_RUNS], cold_t[BR_MAX_RUNS], warm_b[BR_MAX_RUNS], warm_t[BR_MAX_RUNS];
   char dir[128], env[256];
   snprintf(dir, sizeof dir, "/tmp/wl_bench_pocl_%ld", (long)getpid());
   for (int i = 0; i < runs; ++i) {
@@ -86,20 +103,85 @@ int bench_render(int runs, int runs_full) {
     snprintf(rm, sizeof rm, "rm -rf %s", sub);
     if (system(rm) != 0) fprintf(stderr, "wl_bench: could not remove %s\n", sub);
   }
-  printf("\n== whole renders through %s (median of %d)\n", bin, runs);
-  row("kernel build cold (clBuildProgram)", med(cold_b, runs), "s", "path_trace.cl, pool flags");
-  row("kernel build warm (PoCL cache)", med(warm_b, runs), "s", "");
-  row("pool 32x32x1 process, cold cache", med(cold_t, runs), "s", "incl. PoCL JIT at first launch");
-  row("pool 32x32x1 process, warm cache", med(warm_t, runs), "s", "scene load + BVH + 1 pass");
-  for (int i = 0; i < runs_full; ++i) {
-    render_result r;
-    if (run_render(bin, "", "scenes/pool.json", &r)) return -1;
-    full_t[i] = r.seconds;
-    full_r[i] = r.rays_per_s * 1e-6;
-  }
-  char note[128];
-  snprintf(note, sizeof note, "500x500 x 100 spp, pt (median of %d)", runs_full);
-  row("pool render, whole process", med(full_t, runs_full), "s", note);
-  row("pool render rays", med(full_r, runs_full), "Mrays/s", "closest + shadow rays / render s");
+  bench_section("compile");
+  double cb = bench_median(cold_b, runs), wb = bench_median(warm_b, runs);
+  bench_row("kernel build cold (clBuildProgram)", cb, "s",
+            "path_trace.cl, pool flags, empty PoCL cache; median of %d", runs);
+  bench_row("kernel build warm (PoCL cache)", wb, "s", "median of %d", runs);
+  bench_row("ratio kernel build cold/warm", cb / wb, "x", "what the PoCL cache saves");
+  bench_row("pool 32x32x1 process, cold cache", bench_median(cold_t, runs), "s",
+            "incl. PoCL JIT at first launch; median of %d", runs);
+  bench_row("pool 32x32x1 process, warm cache", bench_median(warm_t, runs), "s",
+            "scene load + BVH + 1 pass; median of %d", runs);
   return 0;
+}
+
+/* 1 when `type` really renders (see the file comment), 0 when not, with why in `why`. */
+static int integrator_available(const char *bin, int k, char *why, size_t n) {
+  render_result r;
+  char args[512];
+  if (!strcmp(bench_integrators[k].type, "pt")) return 1;
+  snprintf(args, sizeof args, "scenes/pool.json --set film.width=16 --set film.height=16 "
+           "--set film.spp=1 %s", bench_integrators[k].sets);
+  if (run_render(bin, "", args, &r)) {
+    snprintf(why, n, "not implemented yet: integrator.type=%s fails (see stderr)",
+             bench_integrators[k].type);
+    return 0;
+  }
+  if (strcmp(r.integrator, bench_integrators[k].type) || !r.has_photons) {
+    snprintf(why, n, "not implemented yet: integrator.type=%s is accepted but renders "
+             "without photons (no photon figure in --stats-json)", bench_integrators[k].type);
+    return 0;
+  }
+  return 1;
+}
+
+static int bench_pool(const char *bin, int runs) {
+  static double t[BR_NINTEG][BR_MAX_RUNS], rs[BR_NINTEG][BR_MAX_RUNS], mr[BR_NINTEG][BR_MAX_RUNS];
+  int avail[BR_NINTEG];
+  char why[BR_NINTEG][160], args[512];
+  for (int k = 0; k < BR_NINTEG; ++k)
+    avail[k] = integrator_available(bin, k, why[k], sizeof why[k]);
+  for (int i = 0; i < runs; ++i)
+    for (int k = 0; k < BR_NINTEG; ++k) {
+      if (!avail[k]) continue;
+      render_result r;
+      snprintf(args, sizeof args, "scenes/pool.json %s", bench_integrators[k].sets);
+      if (run_render(bin, "", args, &r)) return -1;
+      t[k][i] = r.seconds;
+      rs[k][i] = r.render_s;
+      mr[k][i] = r.rays_per_s * 1e-6;
+    }
+  bench_section("render");
+  double pt_s = NAN;
+  char name[96];
+  for (int k = 0; k < BR_NINTEG; ++k) {
+    const char *ty = bench_integrators[k].type;
+    snprintf(name, sizeof name, "pool %s, whole process", ty);
+    if (!avail[k]) {
+      bench_row(name, NAN, "s", "%s", why[k]);
+      continue;
+    }
+    double s = bench_median(t[k], runs);
+    if (k == 0) pt_s = s;
+    bench_row(name, s, "s", "500x500 x 100 spp (scene defaults); median of %d", runs);
+    snprintf(name, sizeof name, "pool %s, render loop", ty);
+    bench_row(name, bench_median(rs[k], runs), "s", "render_seconds: no compile, no BVH");
+    snprintf(name, sizeof name, "pool %s rays", ty);
+    bench_row(name, bench_median(mr[k], runs), "Mrays/s", "closest + shadow rays / render s");
+    if (k) {
+      snprintf(name, sizeof name, "ratio pool %s/pt", ty);
+      bench_row(name, s / pt_s, "x", "whole process, same run (pt: the baseline)");
+    }
+  }
+  return 0;
+}
+
+int bench_render(int runs, int runs_full) {
+  const char *bin = getenv("WL_BIN") && *getenv("WL_BIN") ? getenv("WL_BIN") : "build/waterlight";
+  if (runs > BR_MAX_RUNS) runs = BR_MAX_RUNS;
+  if (runs_full > BR_MAX_RUNS) runs_full = BR_MAX_RUNS;
+  fprintf(stderr, "wl_bench: whole renders through %s\n", bin);
+  if (bench_compile(bin, runs)) return -1;
+  return bench_pool(bin, runs_full);
 }
