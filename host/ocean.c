@@ -526,7 +526,6 @@ cl_int wl_ocean_apply(wl_ocean *o, wl_scene *s, size_t index, double time_s) {
   CL_CHECK(clEnqueueReadBuffer(q, o->disp_buf, CL_TRUE, 0, nn * sizeof *disp, disp, 0, NULL,
                                NULL));
   CL_CHECK(clEnqueueReadBuffer(q, o->nrm_buf, CL_TRUE, 0, nn * sizeof *nrm, nrm, 0, NULL, NULL));
-  double dx = o->d.size_m / o->n;
   int64_t n = o->n;
   for (size_t r = 0; r < so->nz; ++r) {
     int64_t lj = so->first_j + (int64_t)r;
@@ -536,9 +535,9 @@ cl_int wl_ocean_apply(wl_ocean *o, wl_scene *s, size_t index, double time_s) {
       size_t ii = (size_t)oc_mod(li + n / 2, n), g = jj * (size_t)n + ii;
       wl_f4 *p = &s->pos[so->first_vert + r * so->nx + c];
       wl_f4 *nv = &s->nrm[so->first_vert + r * so->nx + c];
-      p->s[0] = (float)((double)li * dx + disp[g].s[0]);
+      p->s[0] = (float)(wl_scene_ocean_coord(so, 0, c) + disp[g].s[0]);
       p->s[1] = (float)(so->y_m + disp[g].s[1]);
-      p->s[2] = (float)((double)lj * dx + disp[g].s[2]);
+      p->s[2] = (float)(wl_scene_ocean_coord(so, 1, r) + disp[g].s[2]);
       p->s[3] = 0;
       *nv = nrm[g];
       nv->s[3] = 0;

@@ -1251,6 +1251,16 @@ static int sc_mesh(sc_ctx *c, const cJSON *sh, const sc_path *p, wl_u32 mat) {
  * patch repeating periodically). The device fills in the heights (wl_ocean_apply). */
 static const char *const sc_spectra[] = {"phillips", "jonswap", NULL};
 
+double wl_scene_ocean_coord(const wl_scene_ocean *so, int axis, size_t idx) {
+  double dx = so->desc.size_m / (double)so->desc.resolution;
+  int64_t first = axis ? so->first_j : so->first_i;
+  double v = so->origin_m[axis] + (double)(first + (int64_t)idx) * dx;
+  double lo = so->extent_m[axis], hi = so->extent_m[axis + 2];
+  if (fabs(v - lo) <= 1e-9 * dx) return lo; /* the edges the 1e-9 slack let in */
+  if (fabs(v - hi) <= 1e-9 * dx) return hi;
+  return v;
+}
+
 static int sc_ocean(sc_ctx *c, const cJSON *sh, const sc_path *p, wl_u32 mat) {
   static const sc_range r_size = {0, 1e6, 1, 0}, r_wind = {0, 100, 1, 0};
   static const sc_range r_pos = {0, 1e6, 0, 0}, r_chop = {0, 100, 0, 0};
@@ -1305,7 +1315,11 @@ static int sc_ocean(sc_ctx *c, const cJSON *sh, const sc_path *p, wl_u32 mat) {
   double y, t;
   TRY(sc_field_num(c, sh, p, "y", R_COORD, &zero, &y));
   TRY(sc_field_num(c, sh, p, "time", r_time, &zero, &t));
-  double half = d.size_m / 2, def_ext[4] = {-half, -half, half, half}, ext[4];
+  static const double zero2[2] = {0, 0};
+  double org[2];
+  TRY(sc_field_vec(c, sh, p, "origin", 2, R_COORD, 0, zero2, org));
+  double half = d.size_m / 2;
+  double def_ext[4] = {org[0] - half, org[1] - half, org[0] + half, org[1] + half}, ext[4];
   TRY(sc_field_vec(c, sh, p, "extent", 4, R_COORD, 0, def_ext, ext));
   if (!(ext[2] > ext[0]) || !(ext[3] > ext[1])) {
     sc_path q = sc_key(p, "extent");
@@ -1313,13 +1327,14 @@ static int sc_ocean(sc_ctx *c, const cJSON *sh, const sc_path *p, wl_u32 mat) {
   }
   char msg[200];
   if (wl_ocean_validate(&d, msg, sizeof msg)) return sc_fail(c, sh, p, "%s", msg);
-  /* lattice columns inside the extent (a relative 1e-9 slack keeps exact edges) */
+  /* lattice columns inside the extent (a slack of 1e-9 cells keeps exact edges) */
   double dx = d.size_m / (double)n;
-  double i0 = ceil(ext[0] / dx - 1e-9), i1 = floor(ext[2] / dx + 1e-9);
-  double j0 = ceil(ext[1] / dx - 1e-9), j1 = floor(ext[3] / dx + 1e-9);
+  double i0 = ceil((ext[0] - org[0]) / dx - 1e-9), i1 = floor((ext[2] - org[0]) / dx + 1e-9);
+  double j0 = ceil((ext[1] - org[1]) / dx - 1e-9), j1 = floor((ext[3] - org[1]) / dx + 1e-9);
   if (i1 - i0 < 1 || j1 - j0 < 1) {
     sc_path q = sc_key(p, "extent");
-    return sc_fail(c, sc_get(sh, "extent"), &q, "narrower than one grid cell (%g m)", dx);
+    return sc_fail(c, sc_get(sh, "extent"), &q,
+                   "narrower than one grid cell (%g m) between lattice points", dx);
   }
   if ((i1 - i0 + 1) * (j1 - j0 + 1) > (double)WL_SCENE_MAX_VERTS ||
       2 * (i1 - i0) * (j1 - j0) > (double)WL_SCENE_MAX_TRIS)
@@ -1336,13 +1351,15 @@ static int sc_ocean(sc_ctx *c, const cJSON *sh, const sc_path *p, wl_u32 mat) {
   wl_scene_ocean *so = &c->oceans[c->no++];
   memset(so, 0, sizeof *so);
   so->desc = d, so->y_m = y, so->time_s = t;
+  memcpy(so->origin_m, org, sizeof org);
+  memcpy(so->extent_m, ext, sizeof ext);
   so->first_i = (int64_t)i0, so->first_j = (int64_t)j0, so->nx = nx, so->nz = nz;
   so->first_vert = c->nv, so->first_tri = c->nt, so->num_tris = 2 * (nx - 1) * (nz - 1);
   wl_u32 base = (wl_u32)c->nv;
   static const double up[3] = {0, 1, 0};
   for (size_t j = 0; j < nz; ++j)
     for (size_t i = 0; i < nx; ++i) {
-      double pos[3] = {(i0 + (double)i) * dx, y, (j0 + (double)j) * dx};
+      double pos[3] = {wl_scene_ocean_coord(so, 0, i), y, wl_scene_ocean_coord(so, 1, j)};
       sc_vert(c, pos, up);
     }
   for (size_t j = 0; j + 1 < nz; ++j)
@@ -1372,7 +1389,7 @@ static int sc_shape(sc_ctx *c, const cJSON *sh, const sc_path *p) {
   static const char *const k_ocean[] = {
       "type",       "material", "name",  "resolution", "size", "wind_speed", "wind_dir",
       "a",          "rms_height", "l",   "depth",      "choppiness", "time", "seed",
-      "spectrum",   "fetch",    "gamma", "extent",     "y",    NULL};
+      "spectrum",   "fetch",    "gamma", "extent",     "origin", "y",  NULL};
   static const char *const *const keys[] = {k_quad, k_box,  k_sphere, k_tris,
                                             k_mesh, k_grid, k_ocean};
   typedef int (*builder)(sc_ctx *, const cJSON *, const sc_path *, wl_u32);

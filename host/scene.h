@@ -56,17 +56,25 @@ typedef struct {
 } wl_camera_desc;
 
 /* An "ocean" shape: its parameters and the vertex/triangle ranges it occupies. The loader
- * writes a flat placeholder (y = y_m, normals +y) over the lattice x = (first_i + c) L/N,
- * z = (first_j + r) L/N, c < nx, r < nz, vertices row-major (rows along z) from first_vert,
- * 2 (nx-1)(nz-1) triangles from first_tri; wl_ocean_apply() (ocean.c) fills in the sea. */
+ * writes a flat placeholder (y = y_m, normals +y) over the lattice
+ * x = origin_x + (first_i + c) L/N, z = origin_z + (first_j + r) L/N, c < nx, r < nz
+ * (wl_scene_ocean_coord: a lattice point within 1e-9 L/N of an extent edge is put exactly
+ * on it), vertices row-major (rows along z) from first_vert, 2 (nx-1)(nz-1) triangles from
+ * first_tri; wl_ocean_apply() (ocean.c) fills in the sea. Lattice index i samples patch
+ * grid column (i + N/2) mod N, so the origin translates the whole sea. */
 typedef struct {
   wl_ocean_desc desc;
   double y_m;              /* mean water level */
   double time_s;           /* the shape's "time" (s) */
+  double origin_m[2];      /* [x, z] of lattice point (0, 0) */
+  double extent_m[4];      /* [xmin, zmin, xmax, zmax] */
   int64_t first_i, first_j;
   size_t nx, nz;
   size_t first_vert, first_tri, num_tris;
 } wl_scene_ocean;
+
+/* Undisplaced coordinate of lattice column idx (axis 0: x) or row idx (axis 1: z). */
+double wl_scene_ocean_coord(const wl_scene_ocean *so, int axis, size_t idx);
 
 typedef struct wl_scene {
   /* camera, film, integrator */

@@ -14,7 +14,10 @@
  *  - tiling: the Fourier series is L-periodic and the scene lattice repeats exactly;
  *  - extremes (wind 0.01..60 m/s, N = 16 and 2048, depth 1e-6 m, choppiness 5, patch 0.5 m
  *    and 2 km, both spectra): no NaN or Inf, folding counted;
- *  - the scene loader: the pool lattice, and bad parameters refused with clear messages.
+ *  - the scene loader: the pool lattice, and bad parameters refused with clear messages;
+ *  - the lattice origin: scenes/pool.json's corners exact with 130 062 triangles; an origin
+ *    translates the sea (series in double at x - origin); tiling with an origin; snapping
+ *    of lattice points onto extent edges.
  * One ocean per size is created in the group setup (a cold plan bake costs seconds).
  */
 #define _POSIX_C_SOURCE 200809L
@@ -639,6 +642,12 @@ static void test_ocean_scene_bad_parameters(void **state) {
       {"\"resolution\":4096,\"size\":4", NULL, "shapes[0].resolution: expected an integer"},
       {"\"resolution\":64,\"size\":4,\"spectrum\":\"pm\"", NULL, "shapes[0].spectrum"},
       {"\"resolution\":64,\"size\":4,\"extent\":[0,0,0.01,0.01]", NULL, "narrower than one"},
+      {"\"resolution\":64,\"size\":4,\"origin\":[1]", NULL,
+       "shapes[0].origin: expected 2 numbers in [-1000000,1000000]"},
+      {"\"resolution\":64,\"size\":4,\"origin\":[0,0]", "shapes[0].origin=[0,1e999]",
+       "--set shapes[0].origin=[0,1e999]: shapes[0].origin: expected 2 numbers"},
+      {"\"resolution\":16,\"size\":1.6,\"origin\":[0.05,0],\"extent\":[0.1,0,0.2,1]", NULL,
+       "shapes[0].extent: narrower than one grid cell (0.1 m) between lattice points"},
   };
   for (size_t i = 0; i < sizeof cases / sizeof *cases; ++i) {
     char text[1024], err[512] = "";
@@ -742,6 +751,174 @@ static void test_ocean_cli_exports(void **state) {
   assert_int_equal(wl_cmd_ocean(7, bad3), 2);
 }
 
+static void test_ocean_scene_pool_json_corners(void **state) {
+  /* scenes/pool.json's water: N = 256 vertices per side with the lattice anchored at the
+   * basin's corner (size 4*256/255, origin [-2,-2]): the corners are exactly (+-2, +-2), the
+   * scene has the thesis's 130 062 triangles, and after the device evaluation (lambda = 0)
+   * x and z are unchanged bit for bit while y carries the waves (rms near the asked 1.5 cm) */
+  fixture *f = fx(state);
+  wl_scene s;
+  char err[512] = "";
+  if (wl_scene_load("scenes/pool.json", NULL, 0, &s, err, sizeof err)) fail_msg("%s", err);
+  assert_int_equal(s.num_tris, 130062);
+  assert_int_equal(s.num_oceans, 1);
+  const wl_scene_ocean *so = &s.oceans[0];
+  assert_int_equal(so->nx, 256);
+  assert_int_equal(so->nz, 256);
+  assert_int_equal(so->num_tris, 2 * 255 * 255);
+  const wl_f4 *v = &s.pos[so->first_vert];
+  const size_t corner[4] = {0, 255, 255 * 256, 256 * 256 - 1};
+  const float cx[4] = {-2, 2, -2, 2}, cz[4] = {-2, -2, 2, 2};
+  for (int k = 0; k < 4; ++k) {
+    assert_true(v[corner[k]].s[0] == cx[k]);
+    assert_true(v[corner[k]].s[2] == cz[k]);
+  }
+  float *x0 = malloc(2 * 65536 * sizeof *x0);
+  assert_non_null(x0);
+  for (size_t i = 0; i < 65536; ++i) x0[2 * i] = v[i].s[0], x0[2 * i + 1] = v[i].s[2];
+  assert_int_equal(wl_ocean_update(f->o256, &so->desc), CL_SUCCESS);
+  assert_int_equal(wl_ocean_apply(f->o256, &s, 0, 1.25), CL_SUCCESS);
+  v = &s.pos[so->first_vert];
+  double sum2 = 0;
+  for (size_t i = 0; i < 65536; ++i) {
+    assert_true(v[i].s[0] == x0[2 * i] && v[i].s[2] == x0[2 * i + 1]);
+    sum2 += ((double)v[i].s[1] - 1.5) * ((double)v[i].s[1] - 1.5);
+  }
+  double rms = sqrt(sum2 / 65536);
+  print_message("pool.json water: rms height %.4f m (asked 0.015)\n", rms);
+  /* one sample of a random sea: 255/256 of a period seen, so within a third of the target */
+  assert_true(rms > 0.01 && rms < 0.02);
+  free(x0);
+  wl_scene_free(&s);
+}
+
+/* Height of the series of spectrum slot 0 (h~ alone, unpacked, FFT order) at (x, z) of the
+ * patch: sum h~ (-1)^(n+m) e^{i K.(x,z)}, in double (independent of the FFT). */
+static double series_at(const cl_float2 *spec, int n, double size_m, double x, double z) {
+  double dk = 2 * PI / size_m, val = 0;
+  for (int m = 0; m < n; ++m)
+    for (int k = 0; k < n; ++k) {
+      int kn = k < n / 2 ? k : k - n, mm = m < n / 2 ? m : m - n;
+      double sg = ((k + m) & 1) ? -1 : 1, ph = dk * (kn * x + mm * z);
+      const cl_float2 *a = &spec[m * n + k];
+      val += sg * (a->s[0] * cos(ph) - a->s[1] * sin(ph));
+    }
+  return val;
+}
+
+static void test_ocean_origin_translates_sea(void **state) {
+  /* an origin moves the whole sea: with origin (0.37, -1.13) and the extent moved by the
+   * same amount, the lattice has the same indices, every vertex is the un-offset one plus
+   * the origin (x, z to float rounding; y and normals bit for bit), and the heights equal
+   * the Fourier series at (x, z) - origin, summed in double from the spectrum */
+  fixture *f = fx(state);
+  const double ox = 0.37, oz = -1.13;
+  char sa[1024], sb[1024];
+  snprintf(sa, sizeof sa, OCEAN_SCENE("{\"type\":\"ocean\",\"material\":\"water\",\"resolution\":"
+                                      "32,\"size\":10,\"extent\":[-5,-5,5,5],\"choppiness\":1,"
+                                      "\"rms_height\":0.4,\"y\":0.25}"));
+  snprintf(sb, sizeof sb,
+           OCEAN_SCENE("{\"type\":\"ocean\",\"material\":\"water\",\"resolution\":32,\"size\":10,"
+                       "\"origin\":[%.17g,%.17g],\"extent\":[%.17g,%.17g,%.17g,%.17g],"
+                       "\"choppiness\":1,\"rms_height\":0.4,\"y\":0.25}"),
+           ox, oz, -5 + ox, -5 + oz, 5 + ox, 5 + oz);
+  wl_scene a, b;
+  char err[512] = "";
+  if (wl_scene_load_string(sa, "a.json", ".", NULL, 0, &a, err, sizeof err)) fail_msg("%s", err);
+  if (wl_scene_load_string(sb, "b.json", ".", NULL, 0, &b, err, sizeof err)) fail_msg("%s", err);
+  const wl_scene_ocean *oa = &a.oceans[0], *ob = &b.oceans[0];
+  assert_int_equal(oa->first_i, ob->first_i);
+  assert_int_equal(oa->first_j, ob->first_j);
+  assert_int_equal(oa->nx, 33);
+  assert_int_equal(ob->nx, 33);
+  assert_int_equal(ob->nz, 33);
+  /* the extent's corners are lattice points: put there exactly */
+  assert_true(b.pos[ob->first_vert].s[0] == (float)(-5 + ox));
+  assert_true(b.pos[ob->first_vert + 33 * 33 - 1].s[2] == (float)(5 + oz));
+  const double t = 0.8;
+  assert_int_equal(wl_ocean_update(f->o32, &oa->desc), CL_SUCCESS);
+  assert_int_equal(wl_ocean_apply(f->o32, &a, 0, t), CL_SUCCESS);
+  assert_int_equal(wl_ocean_apply(f->o32, &b, 0, t), CL_SUCCESS);
+  double hmax = 0;
+  for (size_t i = 0; i < 33 * 33; ++i) {
+    const wl_f4 *pa = &a.pos[oa->first_vert + i], *pb = &b.pos[ob->first_vert + i];
+    assert_float_equal(pb->s[0] - ox, pa->s[0], 4e-6); /* |x| <= 7: float rounding */
+    assert_float_equal(pb->s[2] - oz, pa->s[2], 4e-6);
+    assert_true(pb->s[1] == pa->s[1]);
+    const wl_f4 *na = &a.nrm[oa->first_vert + i], *nb = &b.nrm[ob->first_vert + i];
+    assert_true(na->s[0] == nb->s[0] && na->s[1] == nb->s[1] && na->s[2] == nb->s[2]);
+    hmax = fmax(hmax, fabs(pa->s[1] - 0.25));
+  }
+  assert_true(hmax > 0.1);
+  /* heights against the series at the un-displaced lattice point minus the origin */
+  size_t nn = 32 * 32;
+  cl_float2 *spec = malloc(4 * nn * sizeof *spec);
+  assert_non_null(spec);
+  wl_ocean_set_packed(f->o32, 0);
+  assert_int_equal(wl_ocean_read_spectrum(f->o32, t, spec), CL_SUCCESS);
+  wl_ocean_set_packed(f->o32, 1);
+  double habs = 0;
+  for (size_t i = 0; i < nn; ++i) habs += hypot(spec[i].s[0], spec[i].s[1]);
+  for (size_t r = 0; r < 33; r += 4)
+    for (size_t c = 0; c < 33; c += 5) {
+      double x = wl_scene_ocean_coord(ob, 0, c) - ox, z = wl_scene_ocean_coord(ob, 1, r) - oz;
+      double want = series_at(spec, 32, 10, x, z);
+      double got = b.pos[ob->first_vert + r * 33 + c].s[1] - 0.25;
+      assert_float_equal(got, want, 1e-5 * habs + 1e-6);
+    }
+  free(spec);
+  wl_scene_free(&a);
+  wl_scene_free(&b);
+}
+
+static void test_ocean_origin_tiles_and_clips(void **state) {
+  /* with an origin off the lattice of the old anchoring, an extent over 2+ patches still
+   * tiles: columns c and c + N carry the same heights and normals, x shifted by exactly L;
+   * the first and last columns lie inside the extent within one cell; an extent whose edge
+   * is a lattice point up to double rounding (0.1 + 11 * 0.1) gets a vertex exactly on it */
+  fixture *f = fx(state);
+  wl_scene s;
+  char err[512] = "";
+  if (wl_scene_load_string(
+          OCEAN_SCENE("{\"type\":\"ocean\",\"material\":\"water\",\"resolution\":32,\"size\":10,"
+                      "\"origin\":[0.37,-1.13],\"extent\":[-7.05,-3,14.2,3],\"choppiness\":0.5,"
+                      "\"rms_height\":0.4}"),
+          "tile.json", ".", NULL, 0, &s, err, sizeof err))
+    fail_msg("%s", err);
+  const wl_scene_ocean *so = &s.oceans[0];
+  double dx = 10.0 / 32;
+  double x_first = wl_scene_ocean_coord(so, 0, 0), x_last = wl_scene_ocean_coord(so, 0, so->nx - 1);
+  assert_true(x_first >= -7.05 && x_first < -7.05 + dx);
+  assert_true(x_last <= 14.2 && x_last > 14.2 - dx);
+  assert_true(so->nx > 64);
+  assert_int_equal(wl_ocean_update(f->o32, &so->desc), CL_SUCCESS);
+  assert_int_equal(wl_ocean_apply(f->o32, &s, 0, 2.0), CL_SUCCESS);
+  for (size_t r = 0; r < so->nz; ++r)
+    for (size_t c = 0; c + 32 < so->nx; ++c) {
+      const wl_f4 *pa = &s.pos[so->first_vert + r * so->nx + c], *pb = pa + 32;
+      assert_float_equal(pb->s[0] - pa->s[0], 10.0, 1e-5);
+      assert_true(pb->s[1] == pa->s[1] && pb->s[2] == pa->s[2]);
+      const wl_f4 *na = &s.nrm[so->first_vert + r * so->nx + c], *nb = na + 32;
+      assert_true(na->s[0] == nb->s[0] && na->s[1] == nb->s[1] && na->s[2] == nb->s[2]);
+    }
+  wl_scene_free(&s);
+  if (wl_scene_load_string(
+          OCEAN_SCENE("{\"type\":\"ocean\",\"material\":\"water\",\"resolution\":16,\"size\":1.6,"
+                      "\"origin\":[0.1,0.2],\"extent\":[0.1,0.2,1.2,0.9]}"),
+          "snap.json", ".", NULL, 0, &s, err, sizeof err))
+    fail_msg("%s", err);
+  so = &s.oceans[0];
+  assert_int_equal(so->nx, 12);
+  assert_int_equal(so->nz, 8);
+  volatile double tenth = 0.1; /* the cases the snapping is for: */
+  assert_true(0.1 + 11 * tenth != 1.2 && 0.2 + 7 * tenth != 0.9);
+  assert_true(wl_scene_ocean_coord(so, 0, 0) == 0.1);
+  assert_true(wl_scene_ocean_coord(so, 0, 11) == 1.2);
+  assert_true(wl_scene_ocean_coord(so, 1, 7) == 0.9);
+  assert_true(s.pos[so->first_vert + 11].s[0] == 1.2f);
+  wl_scene_free(&s);
+}
+
 /* JONSWAP S(w) (m^2 s) as in Horvath 2015, with the TMA factor at depth d (0: deep);
  * written here from the formulas, independently of ocean.c. */
 static double jonswap_1d(double w, double u, double fetch, double gamma, double depth) {
@@ -819,6 +996,9 @@ int main(void) {
       cmocka_unit_test(test_ocean_scene_bad_parameters),
       cmocka_unit_test(test_ocean_apply_tiles_scene),
       cmocka_unit_test(test_ocean_cli_exports),
+      cmocka_unit_test(test_ocean_scene_pool_json_corners),
+      cmocka_unit_test(test_ocean_origin_translates_sea),
+      cmocka_unit_test(test_ocean_origin_tiles_and_clips),
   };
   return cmocka_run_group_tests_name("ocean", tests, setup, teardown);
 }

@@ -192,8 +192,8 @@ static const bad_case bad_cases[] = {
               "--set materials[7].albedo=[1,1,1]: materials[7]: index out of range (array length 1)"},
     {NULL, SCENE(BASE), {"materials[glass].ior_inside=1.5"}, WL_ERR_SCENE,
      "materials[glass]: no element named 'glass'"},
-    {NULL, SCENE(BASE), {"integrator.type=pm"}, WL_ERR_SCENE,
-     "--set integrator.type=pm: integrator.type: expected one of \"pt\""},
+    {NULL, SCENE(BASE), {"integrator.type=bdpt"}, WL_ERR_SCENE,
+     "--set integrator.type=bdpt: integrator.type: expected one of \"pt\""},
     {NULL,
      SCENE(CAM "," FILM "," MAT ",'shapes':[{'type':'sphere','material':'m','center':[0,0,0],"
                "'radius':1,'subdivisions':8}]"),
@@ -313,7 +313,8 @@ static void test_scene_rejects_nul_byte(void **state) {
 /* ---- shipped scenes */
 
 static void test_scene_pool_counts(void **state) {
-  /* pool.json: 5 wall quads + light quad + 256x256 grid = 10 + 2 + 130050 triangles, 2 lights */
+  /* pool.json: 5 wall quads + light quad + 256x256 ocean lattice = 10 + 2 + 130050 triangles,
+   * 2 lights */
   (void)state;
   wl_scene s;
   load_file("scenes/pool.json", NULL, 0, &s);
@@ -355,7 +356,8 @@ static void test_scene_pool_counts(void **state) {
 }
 
 static void test_scene_pool_grid_lattice_exact(void **state) {
-  /* water vertex (i,j) sits at x = -2 + 4i/255, z = -2 + 4j/255 exactly (as float) */
+  /* water (the ocean lattice, origin at the corner, cells 4/255 m) vertex (i,j) sits at
+   * x = -2 + 4i/255, z = -2 + 4j/255 exactly (as float), flat at y = 1.5 before the device */
   (void)state;
   wl_scene s;
   load_file("scenes/pool.json", NULL, 0, &s);
@@ -365,7 +367,7 @@ static void test_scene_pool_grid_lattice_exact(void **state) {
       const wl_f4 *p = &s.pos[base + j * 256 + i];
       assert_true(p->s[0] == (float)(-2.0 + 4.0 * (double)i / 255.0));
       assert_true(p->s[2] == (float)(-2.0 + 4.0 * (double)j / 255.0));
-      assert_true(fabsf(p->s[1] - 1.5f) < 0.05f);
+      assert_true(p->s[1] == 1.5f);
     }
   assert_true(s.pos[base + 255].s[0] == 2.0f);
   assert_true(s.pos[base + 255 * 256].s[2] == 2.0f);
