@@ -1,0 +1,92 @@
+/* kdtree.c: see kdtree.h. The host's part of the build is a sequence of launches:
+ *   copy photons -> copy_buf; kd_build_init; kd_build_level for levels 0 .. KD_HOST_LEVELS-1
+ *   (one node per work-group, so the two or more nodes of a level run on different cores);
+ *   kd_build_subtree at level KD_HOST_LEVELS (one subtree per work-item); kd_build_gather
+ *   (copy_buf -> photons in heap order).
+ */
+#include "kdtree.h"
+#include <string.h>
+
+#define KD_HOST_LEVELS 6 /* levels built one node per work-group: up to 32 nodes a level */
+#define KD_WG_GATHER 64
+#define KD_KEY_BYTES 16u /* uint4 */
+
+size_t wl_kdtree_scratch_bytes(uint32_t n) {
+  return (size_t)n * (KD_KEY_BYTES + sizeof(wl_photon));
+}
+
+void wl_kdtree_release(wl_cl *cl, wl_kdtree *kd) {
+  if (!kd) return;
+  cl_kernel *ks[4] = {&kd->k_init, &kd->k_level, &kd->k_subtree, &kd->k_gather};
+  for (int i = 0; i < 4; ++i)
+    if (*ks[i]) {
+      clReleaseKernel(*ks[i]);
+      *ks[i] = NULL;
+    }
+  wl_cl_release(cl, &kd->keys_buf, (size_t)kd->capacity * KD_KEY_BYTES);
+  wl_cl_release(cl, &kd->copy_buf, (size_t)kd->capacity * sizeof(wl_photon));
+  kd->capacity = 0;
+  kd->scratch_bytes = 0;
+}
+
+cl_int wl_kdtree_init(wl_cl *cl, cl_program prog, wl_kdtree *kd) {
+  cl_int err = CL_SUCCESS;
+  memset(kd, 0, sizeof *kd);
+  CL_CHECK(wl_cl_kernel(cl, prog, "kd_build_init", &kd->k_init));
+  CL_CHECK(wl_cl_kernel(cl, prog, "kd_build_level", &kd->k_level));
+  CL_CHECK(wl_cl_kernel(cl, prog, "kd_build_subtree", &kd->k_subtree));
+  CL_CHECK(wl_cl_kernel(cl, prog, "kd_build_gather", &kd->k_gather));
+  return CL_SUCCESS;
+fail:
+  wl_kdtree_release(cl, kd);
+  return err;
+}
+
+/* Grows the scratch buffers to hold n photons. */
+static cl_int kd_reserve(wl_cl *cl, wl_kdtree *kd, uint32_t n) {
+  cl_int err = CL_SUCCESS;
+  if (n <= kd->capacity && kd->keys_buf && kd->copy_buf) return CL_SUCCESS;
+  wl_cl_release(cl, &kd->keys_buf, (size_t)kd->capacity * KD_KEY_BYTES);
+  wl_cl_release(cl, &kd->copy_buf, (size_t)kd->capacity * sizeof(wl_photon));
+  kd->capacity = 0;
+  CL_CHECK(wl_cl_buffer(cl, CL_MEM_READ_WRITE, (size_t)n * KD_KEY_BYTES, NULL, &kd->keys_buf));
+  CL_CHECK(wl_cl_buffer(cl, CL_MEM_READ_WRITE, (size_t)n * sizeof(wl_photon), NULL,
+                        &kd->copy_buf));
+  kd->capacity = n;
+  kd->scratch_bytes = wl_kdtree_scratch_bytes(n);
+  return CL_SUCCESS;
+fail:
+  return err;
+}
+
+cl_int wl_kdtree_build(wl_cl *cl, wl_kdtree *kd, cl_mem photons, uint32_t n, double *ms) {
+  cl_int err = CL_SUCCESS;
+  double t0 = wl_now();
+  if (ms) *ms = 0.0;
+  if (n >= (1u << 30)) return CL_INVALID_VALUE;
+  if (n == 0) return CL_SUCCESS;
+  CL_CHECK(kd_reserve(cl, kd, n));
+  cl_uint nn = n;
+  CL_CHECK(clEnqueueCopyBuffer(cl->queue, photons, kd->copy_buf, 0, 0,
+                               (size_t)n * sizeof(wl_photon), 0, NULL, NULL));
+  CL_CHECK(wl_cl_args(kd->k_init, 3, WL_ARG(photons), WL_ARG(nn), WL_ARG(kd->keys_buf)));
+  CL_CHECK(wl_cl_run1d(cl, kd->k_init, n, KD_WG_GATHER));
+  cl_uint level = 0;
+  for (; level < KD_HOST_LEVELS && ((1u << level) - 1u) < n; ++level) {
+    CL_CHECK(wl_cl_args(kd->k_level, 3, WL_ARG(kd->keys_buf), WL_ARG(nn), WL_ARG(level)));
+    CL_CHECK(wl_cl_run1d(cl, kd->k_level, (size_t)1 << level, 1));
+  }
+  if (((1u << level) - 1u) < n) {
+    CL_CHECK(wl_cl_args(kd->k_subtree, 3, WL_ARG(kd->keys_buf), WL_ARG(nn), WL_ARG(level)));
+    CL_CHECK(wl_cl_run1d(cl, kd->k_subtree, (size_t)1 << level, 1));
+  }
+  CL_CHECK(wl_cl_args(kd->k_gather, 4, WL_ARG(kd->copy_buf), WL_ARG(nn), WL_ARG(kd->keys_buf),
+                      WL_ARG(photons)));
+  CL_CHECK(wl_cl_run1d(cl, kd->k_gather, n, KD_WG_GATHER));
+  CL_CHECK(clFinish(cl->queue));
+  kd->last_ms = 1e3 * (wl_now() - t0);
+  if (ms) *ms = kd->last_ms;
+  return CL_SUCCESS;
+fail:
+  return err;
+}

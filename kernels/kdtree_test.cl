@@ -1,0 +1,52 @@
+/* kdtree_test.cl: the photon kd-tree (shared/kdtree.h) for tests/test_kdtree.c and
+ * tools/bench_kdtree.c: its build kernels plus one query per work-item over arrays.
+ * Query arrays: q[i] = (x, w: max_r2 or r2), qn[i] = (nrm, w: flat), qmask[i] = flag mask. */
+#include "shared/kdtree.h"
+
+/* kd_knn for query i: out_idx/out_d2[i * KD_MAX_K ...] (m entries), out_m[i], out_r2[i]. */
+__kernel void t_kd_knn(__global const wl_photon *ph, uint n, __global const float4 *q,
+                       __global const float4 *qn, __global const uint *qmask, uint nq, int k,
+                       __global uint *out_idx, __global float *out_d2, __global int *out_m,
+                       __global float *out_r2) {
+  uint i = get_global_id(0);
+  if (i >= nq) return;
+  uint idx[KD_MAX_K];
+  float d2[KD_MAX_K];
+  float r2;
+  float4 a = q[i], b = qn[i];
+  int m = kd_knn(ph, n, a.xyz, b.xyz, b.w, a.w, qmask[i], k, idx, d2, &r2);
+  for (int j = 0; j < m; ++j) {
+    out_idx[(size_t)i * KD_MAX_K + (size_t)j] = idx[j];
+    out_d2[(size_t)i * KD_MAX_K + (size_t)j] = d2[j];
+  }
+  out_m[i] = m;
+  out_r2[i] = r2;
+}
+
+/* What a density estimate does with kd_knn: out[i] = (sum of the k photons' power, r2). */
+__kernel void t_kd_knn_power(__global const wl_photon *ph, uint n, __global const float4 *q,
+                             __global const float4 *qn, __global const uint *qmask, uint nq,
+                             int k, __global float4 *out) {
+  uint i = get_global_id(0);
+  if (i >= nq) return;
+  uint idx[KD_MAX_K];
+  float d2[KD_MAX_K];
+  float r2;
+  float4 a = q[i], b = qn[i];
+  int m = kd_knn(ph, n, a.xyz, b.xyz, b.w, a.w, qmask[i], k, idx, d2, &r2);
+  float3 s = (float3)(0.0f);
+  for (int j = 0; j < m; ++j) s += ph[idx[j]].power.xyz;
+  out[i] = (float4)(s, r2);
+}
+
+/* kd_radius_sum for query i: out_cnt[i], out_power[i] = (sum, 0). */
+__kernel void t_kd_radius(__global const wl_photon *ph, uint n, __global const float4 *q,
+                          __global const float4 *qn, __global const uint *qmask, uint nq,
+                          __global uint *out_cnt, __global float4 *out_power) {
+  uint i = get_global_id(0);
+  if (i >= nq) return;
+  float3 s;
+  float4 a = q[i], b = qn[i];
+  out_cnt[i] = kd_radius_sum(ph, n, a.xyz, b.xyz, b.w, a.w, qmask[i], &s);
+  out_power[i] = (float4)(s, 0.0f);
+}

@@ -1,0 +1,327 @@
+/* kdtree.h: the photon kd-tree: build kernels (driven by host/kdtree.c) and the k-nearest and
+ * fixed-radius queries.
+ *
+ * Layout. A balanced kd-tree over n photons, one photon per node, in heap order with no
+ * pointers: photons[i] is node i, its children are 2i+1 and 2i+2 (when < n). The tree is
+ * complete and left-balanced (Jensen's photon map): every level is full except the last,
+ * which is filled from the left, so the shape depends on n only. After the build,
+ *   pos.w bits 0-1 (WL_PH_AXIS_MASK): the split axis 0/1/2 of a node with a child, WL_PH_LEAF
+ *                                     (3) for a node without children (2i+1 >= n);
+ *   pos.w bits 8+ (WL_PHF_*):         preserved exactly; power (and the direction in power.w)
+ *                                     untouched; the multiset of photons is unchanged.
+ * Invariant: every photon in the left subtree of node i has pos[axis_i] <= photons[i].pos[axis_i],
+ * every photon in the right subtree has pos[axis_i] >= it. Equal coordinates may sit on
+ * either side, so queries descend both sides of a plane at distance 0.
+ *
+ * Build (host/kdtree.c orchestrates; every kernel is one phase, work-item = node):
+ *   The working array keys[] holds one uint4 per photon: (x, y, z as float bits, photon index
+ *   | axis << 30). The subtree of node i owns the segment keys[s, s+m) where m is its size
+ *   (fixed by the shape) and s the in-order rank of its leftmost node; its median sits at
+ *   s + kd_left_size(m) and its children own the segments to the left and right of it, so
+ *   after the build keys[] is the in-order sequence of the tree.
+ *   kd_build_init:    keys[i] = (photons[i].xyz, i); NaN coordinates order as +inf.
+ *   kd_build_level:   one work-item per node of level l: tight bounds of its segment, axis =
+ *                     largest extent, nth_element so the left part has exactly the
+ *                     left-balanced subtree size; the axis goes into the median's key.
+ *                     Invariant afterwards: every node of levels <= l is final.
+ *   kd_build_subtree: one work-item per node of level l: the same split applied depth first
+ *                     to the whole subtree (explicit stack), for levels whose segments fit
+ *                     in cache.
+ *   kd_build_gather:  photons[i] = copy[index of keys[inorder(i)]] with the axis bits
+ *                     (leaf: WL_PH_LEAF). Reads the copy the host made before the build.
+ *   Limits: n < 2^30 (the index shares a word with the axis).
+ *
+ * Queries: kd_knn (bounded max-heap of at most KD_MAX_K, explicit stack) and kd_radius_sum.
+ * Both use the metric d2 = |p-x|^2 + flat (dot(p-x, nrm))^2 with flat >= 0; since d2 >=
+ * |p-x|^2 >= (split-plane distance)^2, pruning subtrees by the Euclidean plane distance is
+ * exact for the flattened metric too. Filters: (flags & mask) != 0 (mask's axis bits are
+ * ignored) and, when nrm is nonzero, dot(photon_dir, nrm) < 0 (the photon arrived on nrm's
+ * side). Stack: one entry per tree level at most, KD_STACK (32) covers any n < 2^32.
+ */
+#ifndef WL_KDTREE_H
+#define WL_KDTREE_H
+#include "shared/wl_types.h"
+#include "shared/photon.h"
+
+#ifndef KD_MAX_K
+#define KD_MAX_K 64 /* the renderer passes -DKD_MAX_K=<k> */
+#endif
+#define KD_STACK 32
+#define KD_IDX_MASK 0x3fffffffu /* keys[].w: photon index | axis << 30 */
+#define KD_SUBTREE_STACK 64      /* kd_build_subtree: two pending segments per level */
+
+/* ---- shape ---- */
+
+/* Size of the left subtree of a complete left-balanced tree of m nodes. */
+static inline uint kd_left_size(uint m) {
+  if (m <= 1u) return 0u;
+  uint h = 31u - clz(m);          /* depth of the last level */
+  uint slots = 1u << (h - 1u);      /* last-level slots under the left child */
+  uint last = m - (2u * slots - 1u); /* nodes on the last level */
+  return slots - 1u + min(last, slots);
+}
+
+/* Segment [*s, *s + *m) of node i in a tree of n nodes (walk from the root). */
+static inline void kd_segment(uint n, uint i, uint *s, uint *m) {
+  uint a = 0u, b = n;
+  uint p = i + 1u;                        /* path bits below the leading one */
+  for (int bit = 30 - (int)clz(p); bit >= 0; --bit) {
+    uint l = kd_left_size(b);
+    if ((p >> bit) & 1u) {
+      a += l + 1u;
+      b -= l + 1u;
+    } else {
+      b = l;
+    }
+  }
+  *s = a;
+  *m = b;
+}
+
+/* ---- build ---- */
+
+static inline float kd_key(__global const uint4 *e, uint i, uint a) {
+  return as_float(((__global const uint *)e)[4u * i + a]);
+}
+
+static inline void kd_swap(__global uint4 *e, uint i, uint j) {
+  uint4 t = e[i];
+  e[i] = e[j];
+  e[j] = t;
+}
+
+/* Rearranges e[lo..hi] (inclusive) so that e[k] holds the element of rank k on axis a, every
+ * element before it <= and every one after it >= (Numerical Recipes' select: median of three,
+ * Hoare partition with sentinels; equal keys split evenly, so duplicates stay O(m)). */
+static inline void kd_select(__global uint4 *e, uint lo, uint hi, uint k, uint a) {
+  uint l = lo, r = hi;
+  for (;;) {
+    if (r <= l + 1u) {
+      if (r == l + 1u && kd_key(e, r, a) < kd_key(e, l, a)) kd_swap(e, l, r);
+      return;
+    }
+    uint mid = l + ((r - l) >> 1);
+    kd_swap(e, mid, l + 1u);
+    if (kd_key(e, l, a) > kd_key(e, r, a)) kd_swap(e, l, r);
+    if (kd_key(e, l + 1u, a) > kd_key(e, r, a)) kd_swap(e, l + 1u, r);
+    if (kd_key(e, l, a) > kd_key(e, l + 1u, a)) kd_swap(e, l, l + 1u);
+    uint i = l + 1u, j = r;
+    uint4 pe = e[l + 1u];
+    float pv = kd_key(e, l + 1u, a);
+    for (;;) {
+      do ++i; while (kd_key(e, i, a) < pv);
+      do --j; while (kd_key(e, j, a) > pv);
+      if (j < i) break;
+      kd_swap(e, i, j);
+    }
+    e[l + 1u] = e[j];
+    e[j] = pe;
+    if (j >= k) r = j - 1u;
+    if (j <= k) l = i;
+  }
+}
+
+/* Splits the segment e[s, s+m), m >= 2: axis of the largest extent of its tight bounds, the
+ * median at s + L (L = kd_left_size(m)) with the axis in its key. Returns L. */
+static inline uint kd_split(__global uint4 *e, uint s, uint m) {
+  float3 lo = as_float4(e[s]).xyz, hi = lo;
+  for (uint i = s + 1u; i < s + m; ++i) {
+    float3 v = as_float4(e[i]).xyz;
+    lo = fmin(lo, v);
+    hi = fmax(hi, v);
+  }
+  float3 ext = hi - lo;
+  uint a = ext.x >= ext.y ? (ext.x >= ext.z ? 0u : 2u) : (ext.y >= ext.z ? 1u : 2u);
+  uint L = kd_left_size(m);
+  kd_select(e, s, s + m - 1u, s + L, a);
+  e[s + L].w = (e[s + L].w & KD_IDX_MASK) | (a << 30);
+  return L;
+}
+
+/* keys[i] = (photon i's position, i); NaN coordinates become +inf so the select terminates. */
+__kernel void kd_build_init(__global const wl_photon *ph, uint n, __global uint4 *keys) {
+  uint i = get_global_id(0);
+  if (i >= n) return;
+  float3 p = ph[i].pos.xyz;
+  p = select(p, (float3)(INFINITY), isnan(p));
+  keys[i] = (uint4)(as_uint(p.x), as_uint(p.y), as_uint(p.z), i);
+}
+
+/* One work-item per node of level `level` (nodes 2^level - 1 ...): splits its segment.
+ * Requires: levels < level done. Afterwards: level `level` done. */
+__kernel void kd_build_level(__global uint4 *keys, uint n, uint level) {
+  uint i = ((1u << level) - 1u) + get_global_id(0);
+  if (i >= n || get_global_id(0) >= (1u << level)) return;
+  uint s, m;
+  kd_segment(n, i, &s, &m);
+  if (m >= 2u) kd_split(keys, s, m);
+}
+
+/* One work-item per node of level `level`: builds its whole subtree depth first.
+ * Requires: levels < level done. Afterwards: the tree is done below those nodes. */
+__kernel void kd_build_subtree(__global uint4 *keys, uint n, uint level) {
+  uint i = ((1u << level) - 1u) + get_global_id(0);
+  if (i >= n || get_global_id(0) >= (1u << level)) return;
+  uint st_s[KD_SUBTREE_STACK], st_m[KD_SUBTREE_STACK];
+  int sp = 0;
+  uint s, m;
+  kd_segment(n, i, &s, &m);
+  for (;;) {
+    while (m >= 2u) {
+      uint L = kd_split(keys, s, m);
+      st_s[sp] = s + L + 1u;       /* right segment, possibly empty */
+      st_m[sp] = m - L - 1u;
+      sp += st_m[sp] >= 2u;
+      m = L;                       /* continue with the left one */
+    }
+    if (sp == 0) break;
+    --sp;
+    s = st_s[sp];
+    m = st_m[sp];
+  }
+}
+
+/* photons[i] = src[photon of keys[inorder(i)]] with the axis bits; src: a copy of the
+ * photons made before kd_build_init. */
+__kernel void kd_build_gather(__global const wl_photon *src, uint n, __global const uint4 *keys,
+                              __global wl_photon *ph) {
+  uint i = get_global_id(0);
+  if (i >= n) return;
+  uint s, m;
+  kd_segment(n, i, &s, &m);
+  uint w = keys[s + kd_left_size(m)].w;
+  uint axis = 2u * i + 1u < n ? w >> 30 : WL_PH_LEAF;
+  wl_photon p = src[w & KD_IDX_MASK];
+  p.pos.w = as_float((as_uint(p.pos.w) & ~WL_PH_AXIS_MASK) | axis);
+  ph[i] = p;
+}
+
+/* ---- queries ---- */
+
+static inline int kd_has_nrm(float3 nrm) { return nrm.x != 0.0f || nrm.y != 0.0f || nrm.z != 0.0f; }
+
+/* Whether photon i passes the flag mask and the normal-side filter. */
+static inline int kd_accept(__global const wl_photon *ph, uint i, uint bits, uint mask,
+                            int use_nrm, float3 nrm) {
+  if ((bits & mask) == 0u) return 0;
+  return !use_nrm || dot(photon_unpack_dir(as_uint(ph[i].power.w)), nrm) < 0.0f;
+}
+
+/* k nearest photons to x among those with (flags & mask) != 0 and, when nrm is nonzero,
+ * arriving on nrm's side (dot(photon_dir, nrm) < 0), with d2 = |p-x|^2 + flat (dot(p-x,nrm))^2
+ * <= max_r2. Writes up to k (clamped to KD_MAX_K) indices into idx[] and their d2 into d2[]
+ * as a max-heap (idx[0] is the farthest); returns the count m; *r2 = d2[0] when m == k, else
+ * max_r2. Photons at the same distance as the k-th may be any of them. */
+static inline int kd_knn(__global const wl_photon *ph, uint n, float3 x, float3 nrm, float flat,
+                         float max_r2, uint mask, int k, uint *idx, float *d2, float *r2) {
+  int m = 0;
+  float rr = max_r2; /* current search radius: max_r2 until the heap is full, then d2[0] */
+  *r2 = max_r2;
+  if (k > KD_MAX_K) k = KD_MAX_K;
+  if (k <= 0 || n == 0u) return 0;
+  mask &= ~WL_PH_AXIS_MASK;
+  int use_nrm = kd_has_nrm(nrm);
+  uint st_node[KD_STACK];
+  float st_d2[KD_STACK];
+  int sp = 0;
+  uint node = 0u;
+  for (;;) {
+    while (node < n) {
+      float4 p = ph[node].pos;
+      uint bits = as_uint(p.w);
+      float3 d = p.xyz - x;
+      float t = dot(d, nrm);
+      float dd = dot(d, d) + flat * t * t;
+      if ((m < k ? dd <= rr : dd < rr) && kd_accept(ph, node, bits, mask, use_nrm, nrm)) {
+        if (m < k) { /* sift up */
+          int c = m++;
+          while (c > 0) {
+            int pa = (c - 1) >> 1;
+            if (d2[pa] >= dd) break;
+            d2[c] = d2[pa];
+            idx[c] = idx[pa];
+            c = pa;
+          }
+          d2[c] = dd;
+          idx[c] = node;
+        } else { /* replace the farthest, sift down */
+          int c = 0;
+          for (;;) {
+            int l = 2 * c + 1;
+            if (l >= k) break;
+            int b = (l + 1 < k && d2[l + 1] > d2[l]) ? l + 1 : l;
+            if (d2[b] <= dd) break;
+            d2[c] = d2[b];
+            idx[c] = idx[b];
+            c = b;
+          }
+          d2[c] = dd;
+          idx[c] = node;
+        }
+        if (m == k) rr = d2[0];
+      }
+      uint a = bits & WL_PH_AXIS_MASK;
+      if (a == WL_PH_LEAF) break;
+      float delta = a == 0u ? d.x : (a == 1u ? d.y : d.z); /* p - x on the axis */
+      uint nearc = 2u * node + (delta > 0.0f ? 1u : 2u);
+      uint farc = 4u * node + 3u - nearc;
+      float pd2 = delta * delta;
+      if (farc < n && pd2 <= rr) {
+        st_node[sp] = farc;
+        st_d2[sp] = pd2;
+        ++sp;
+      }
+      node = nearc;
+    }
+    for (;;) {
+      if (sp == 0) {
+        if (m == k) *r2 = d2[0];
+        return m;
+      }
+      --sp;
+      if (st_d2[sp] <= rr) break;
+    }
+    node = st_node[sp];
+  }
+}
+
+/* Sum of power over all photons with d2 (the metric of kd_knn) <= r2 and the same filters;
+ * returns their count. */
+static inline uint kd_radius_sum(__global const wl_photon *ph, uint n, float3 x, float3 nrm,
+                                 float flat, float r2, uint mask, float3 *power_sum) {
+  uint cnt = 0u;
+  float3 sum = (float3)(0.0f);
+  mask &= ~WL_PH_AXIS_MASK;
+  int use_nrm = kd_has_nrm(nrm);
+  uint st_node[KD_STACK];
+  int sp = 0;
+  uint node = 0u;
+  if (n > 0u) {
+    for (;;) {
+      while (node < n) {
+        float4 p = ph[node].pos;
+        uint bits = as_uint(p.w);
+        float3 d = p.xyz - x;
+        float t = dot(d, nrm);
+        float dd = dot(d, d) + flat * t * t;
+        if (dd <= r2 && kd_accept(ph, node, bits, mask, use_nrm, nrm)) {
+          sum += ph[node].power.xyz;
+          ++cnt;
+        }
+        uint a = bits & WL_PH_AXIS_MASK;
+        if (a == WL_PH_LEAF) break;
+        float delta = a == 0u ? d.x : (a == 1u ? d.y : d.z);
+        uint nearc = 2u * node + (delta > 0.0f ? 1u : 2u);
+        uint farc = 4u * node + 3u - nearc;
+        if (farc < n && delta * delta <= r2) st_node[sp++] = farc;
+        node = nearc;
+      }
+      if (sp == 0) break;
+      node = st_node[--sp];
+    }
+  }
+  *power_sum = sum;
+  return cnt;
+}
+
+#endif
