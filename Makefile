@@ -98,7 +98,8 @@ sanitize: deps
 
 # Fuzzing (libFuzzer, clang): the scene parser and the Assimp mesh path, FUZZ_SECONDS each.
 # fuzz-ci: a short scene-parser pass plus every saved regression input of the mesh fuzzer
-# (known_hang_*: a PLY on which Assimp 5.2's own parser loops; kept, not run).
+# (mesh_ply_bad_header_assimp_hang.bin loops Assimp 5.2's PLY parser forever: scene.c's PLY
+# header pre-check refuses it first, and -timeout=10 turns a regression into a failure).
 FUZZ_SECONDS ?= 60
 FUZZ_CFLAGS := -g -O1 -fsanitize=fuzzer,address,undefined -iquote host -iquote kernels \
                -DCL_TARGET_OPENCL_VERSION=120
@@ -122,7 +123,7 @@ fuzz: deps-fuzz $(BUILD)/fuzz/fuzz_scene $(BUILD)/fuzz/fuzz_mesh $(BUILD)/fuzz/c
 fuzz-ci: deps-fuzz $(BUILD)/fuzz/fuzz_scene $(BUILD)/fuzz/fuzz_mesh $(BUILD)/fuzz/corpus_scene
 	$(BUILD)/fuzz/fuzz_scene -max_total_time=20 -timeout=10 -rss_limit_mb=4096 \
 	  -artifact_prefix=$(BUILD)/fuzz/ $(BUILD)/fuzz/corpus_scene
-	$(BUILD)/fuzz/fuzz_mesh -timeout=10 $$(ls tests/fuzz/regressions/*.bin | grep -v known_hang_)
+	$(BUILD)/fuzz/fuzz_mesh -timeout=10 tests/fuzz/regressions/*.bin
 
 deps-fuzz:
 	@bash tools/deps.sh $(FUZZ_DEB_PKGS)

@@ -81,6 +81,7 @@ typedef struct {
   size_t nm;
   wl_scene_ocean *oceans;
   size_t no, cap_o;
+  size_t nrm_repaired; /* mesh vertex normals that were zero or not finite */
 } sc_ctx;
 
 static sc_path sc_root(void) {
@@ -1093,6 +1094,10 @@ static int sc_mesh_emit(sc_ctx *c, const sc_mesh_job *job, const struct aiMesh *
   for (unsigned i = 0; i < me->mNumVertices; ++i) {
     double p[3] = {me->mVertices[i].x, me->mVertices[i].y, me->mVertices[i].z}, o[3];
     sc_affine_apply(xf, p, o);
+    if (!(fabs(o[0]) <= SC_COORD_MAX && fabs(o[1]) <= SC_COORD_MAX && fabs(o[2]) <= SC_COORD_MAX))
+      return sc_fail(c, job->shape, job->path,
+                     "'%s': vertex %u lies at (%g, %g, %g) after the transforms, outside the "
+                     "coordinate limit of 1e6 m", job->file, i, o[0], o[1], o[2]);
     double n[3] = {0, 0, 0}, t[3];
     if (me->mNormals) {
       t[0] = me->mNormals[i].x, t[1] = me->mNormals[i].y, t[2] = me->mNormals[i].z;
@@ -1102,6 +1107,7 @@ static int sc_mesh_emit(sc_ctx *c, const sc_mesh_job *job, const struct aiMesh *
     if (!v3_normalize(n)) { /* missing or broken normal: rebuilt from the faces below */
       c->nrm[v].s[0] = c->nrm[v].s[1] = c->nrm[v].s[2] = 0, c->nrm[v].s[3] = 1;
       need_repair = 1;
+      ++c->nrm_repaired;
     }
   }
   for (unsigned f = 0; f < me->mNumFaces; ++f) {
@@ -1157,6 +1163,195 @@ static int sc_mesh_node(sc_ctx *c, const sc_mesh_job *job, const struct aiScene 
   return 0;
 }
 
+/* ---------------------------------------------------------------- mesh file pre-checks */
+
+#define SC_PLY_HEADER_MAX 65536 /* bytes searched for end_header */
+
+static int sc_why(char *why, size_t n, const char *fmt, ...) __attribute__((format(printf, 3, 4)));
+static int sc_why(char *why, size_t n, const char *fmt, ...) {
+  va_list ap;
+  va_start(ap, fmt);
+  vsnprintf(why, n, fmt, ap);
+  va_end(ap);
+  return 1;
+}
+
+/* Bytes of a PLY scalar type name, 0 when unknown. */
+static int sc_ply_type_size(const char *t) {
+  static const char *const names[] = {"char",  "uchar",  "int8",  "uint8",  "short",  "ushort",
+                                      "int16", "uint16", "int",   "uint",   "int32",  "uint32",
+                                      "float", "float32", "double", "float64", NULL};
+  static const int sizes[] = {1, 1, 1, 1, 2, 2, 2, 2, 4, 4, 4, 4, 4, 4, 8, 8};
+  for (int i = 0; names[i]; ++i)
+    if (!strcmp(t, names[i])) return sizes[i];
+  return 0;
+}
+
+/* Checks a PLY header before Assimp parses the file (Assimp 5.2 loops forever on a header
+ * without end_header, and on element counts far beyond the data; it tries to allocate for
+ * 4e9 declared vertices): the magic line, one format line, element and property lines of the
+ * right shape, end_header within SC_PLY_HEADER_MAX bytes, and the declared elements' least
+ * possible size (binary: the fixed properties plus each list's count; ASCII: one character and
+ * one separator per value) no larger than the bytes after the header. 0 = fine. */
+static int sc_ply_check(FILE *f, long long size, char *why, size_t n) {
+  char *buf = malloc(SC_PLY_HEADER_MAX + 1);
+  if (!buf) return sc_why(why, n, "out of memory");
+  size_t len = fread(buf, 1, SC_PLY_HEADER_MAX, f);
+  buf[len] = '\0';
+  int rc = 0, ascii = -1, line_no = 0, have_elem = 0;
+  double need = 0, elem_count = 0, elem_min = 0; /* bytes, in double: no overflow */
+  double big_need = -1, big_count = 0;             /* the element needing the most */
+  char elem[64] = "", big[64] = "";
+  size_t pos = 0, data_start = 0;
+#define SC_PLY_CLOSE_ELEMENT()                                                                \
+  do {                                                                                      \
+    need += elem_count * elem_min;                                                          \
+    if (have_elem && elem_count * elem_min > big_need)                                      \
+      big_need = elem_count * elem_min, big_count = elem_count,                             \
+      snprintf(big, sizeof big, "%s", elem);                                                \
+  } while (0)
+  for (;;) {
+    char *nl = memchr(buf + pos, '\n', len - pos);
+    if (!nl) {
+      rc = len < SC_PLY_HEADER_MAX
+               ? sc_why(why, n, "PLY header has no end_header line")
+               : sc_why(why, n, "PLY header has no end_header in its first %d bytes",
+                        SC_PLY_HEADER_MAX);
+      break;
+    }
+    *nl = '\0';
+    char *line = buf + pos;
+    pos = (size_t)(nl - buf) + 1, ++line_no;
+    size_t ll = strlen(line);
+    if ((size_t)(nl - line) != ll) {
+      rc = sc_why(why, n, "PLY header line %d contains a NUL byte", line_no);
+      break;
+    }
+    if (ll && line[ll - 1] == '\r') line[--ll] = '\0';
+    char *tok[8], *save = NULL;
+    int nt = 0;
+    for (char *t = strtok_r(line, " \t", &save); t && nt < 8; t = strtok_r(NULL, " \t", &save))
+      tok[nt++] = t;
+    if (line_no == 1) {
+      if (nt != 1 || strcmp(tok[0], "ply")) {
+        rc = sc_why(why, n, "not a PLY file (the first line is not 'ply')");
+        break;
+      }
+      continue;
+    }
+    if (nt == 0) continue;
+    if (!strcmp(tok[0], "comment") || !strcmp(tok[0], "obj_info")) continue;
+    if (!strcmp(tok[0], "format")) {
+      if (ascii != -1 || nt != 3) {
+        rc = sc_why(why, n, "PLY header line %d: expected one 'format <type> 1.0' line", line_no);
+        break;
+      }
+      if (!strcmp(tok[1], "ascii"))
+        ascii = 1;
+      else if (!strcmp(tok[1], "binary_little_endian") || !strcmp(tok[1], "binary_big_endian"))
+        ascii = 0;
+      else {
+        rc = sc_why(why, n, "PLY header line %d: unknown format '%.40s'", line_no, tok[1]);
+        break;
+      }
+      continue;
+    }
+    if (ascii == -1) {
+      rc = sc_why(why, n, "PLY header line %d: '%.40s' before the format line", line_no, tok[0]);
+      break;
+    }
+    if (!strcmp(tok[0], "element")) {
+      char *end = NULL;
+      errno = 0;
+      unsigned long long cnt = nt == 3 && tok[2][0] >= '0' && tok[2][0] <= '9'
+                                   ? strtoull(tok[2], &end, 10) : 0;
+      if (nt != 3 || !end || *end || errno || cnt > 0xffffffffull) {
+        rc = sc_why(why, n, "PLY header line %d: expected 'element <name> <count>' with a count "
+                    "in [0,4294967295]", line_no);
+        break;
+      }
+      SC_PLY_CLOSE_ELEMENT();
+      snprintf(elem, sizeof elem, "%s", tok[1]);
+      elem_count = (double)cnt, elem_min = 0, have_elem = 1;
+      continue;
+    }
+    if (!strcmp(tok[0], "property")) {
+      int ok = have_elem, bytes = 0;
+      if (ok && nt == 5 && !strcmp(tok[1], "list")) {
+        int cs = sc_ply_type_size(tok[2]);
+        ok = cs > 0 && sc_ply_type_size(tok[3]) > 0 && strcmp(tok[2], "float") &&
+             strcmp(tok[2], "double") && strcmp(tok[2], "float32") && strcmp(tok[2], "float64");
+        bytes = ascii ? 2 : cs; /* an empty list is just its count */
+      } else if (ok && nt == 3) {
+        ok = sc_ply_type_size(tok[1]) > 0;
+        bytes = ascii ? 2 : sc_ply_type_size(tok[1]);
+      } else {
+        ok = 0;
+      }
+      if (!ok) {
+        rc = sc_why(why, n, "PLY header line %d: expected 'property <type> <name>' or 'property "
+                    "list <count type> <type> <name>' after an element", line_no);
+        break;
+      }
+      elem_min += bytes;
+      continue;
+    }
+    if (!strcmp(tok[0], "end_header")) {
+      if (nt != 1) {
+        rc = sc_why(why, n, "PLY header line %d: junk after end_header", line_no);
+        break;
+      }
+      data_start = pos;
+      break;
+    }
+    if (strchr("0123456789+-.", tok[0][0]))
+      rc = sc_why(why, n, "PLY header line %d: data before end_header", line_no);
+    else
+      rc = sc_why(why, n, "PLY header line %d: unexpected '%.40s'", line_no, tok[0]);
+    break;
+  }
+  if (!rc && have_elem) {
+    SC_PLY_CLOSE_ELEMENT();
+    if (ascii == 1 && need > 0) need -= 1; /* the last value needs no separator */
+    double have = (double)(size - (long long)data_start);
+    if (need > have)
+      rc = sc_why(why, n, "PLY header declares %.0f '%.40s' elements: the data needs at least "
+                  "%.0f bytes, but only %.0f bytes follow the header", big_count, big, need,
+                  have);
+  }
+#undef SC_PLY_CLOSE_ELEMENT
+  free(buf);
+  return rc;
+}
+
+/* Checks before Assimp sees a mesh file: it exists, is a regular non-empty file, and a PLY (by
+ * extension or magic) has a sound header (sc_ply_check). 0 = fine, else the reason in why. */
+static int sc_mesh_precheck(const char *path, char *why, size_t n) {
+  FILE *f = fopen(path, "rb");
+  if (!f) return sc_why(why, n, "%s", strerror(errno));
+  struct stat st;
+  int rc = 0;
+  if (fstat(fileno(f), &st) != 0)
+    rc = sc_why(why, n, "%s", strerror(errno));
+  else if (S_ISDIR(st.st_mode))
+    rc = sc_why(why, n, "is a directory");
+  else if (S_ISREG(st.st_mode) && st.st_size == 0)
+    rc = sc_why(why, n, "empty file");
+  if (!rc && S_ISREG(st.st_mode)) {
+    char magic[4] = {0};
+    size_t got = fread(magic, 1, 4, f);
+    size_t pl = strlen(path);
+    int is_ply = (got == 4 && !memcmp(magic, "ply", 3) && (magic[3] == '\n' || magic[3] == '\r')) ||
+                 (pl >= 4 && (!strcmp(path + pl - 4, ".ply") || !strcmp(path + pl - 4, ".PLY")));
+    if (is_ply) {
+      rewind(f);
+      rc = sc_ply_check(f, (long long)st.st_size, why, n);
+    }
+  }
+  fclose(f);
+  return rc;
+}
+
 static int sc_mesh(sc_ctx *c, const cJSON *sh, const sc_path *p, wl_u32 mat) {
   static const double zero3[3] = {0, 0, 0}, one3[3] = {1, 1, 1};
   const char *file;
@@ -1198,6 +1393,9 @@ static int sc_mesh(sc_ctx *c, const cJSON *sh, const sc_path *p, wl_u32 mat) {
   sc_path fp = sc_key(p, "file");
   const cJSON *fnode = sc_get(sh, "file");
   if (k < 0 || (size_t)k >= sizeof full) return sc_fail(c, fnode, &fp, "path too long");
+  char why[300];
+  if (sc_mesh_precheck(full, why, sizeof why))
+    return sc_fail(c, fnode, &fp, "cannot read '%s': %s", full, why);
   /* Import without post-processing first and check every face ourselves: Assimp's
    * post-processing aborts (ai_assert in TriangulateProcess) on a face with no indices from a
    * hostile PLY (found by tests/fuzz/fuzz_mesh.c), and out-of-range indices are not safe
@@ -1212,6 +1410,15 @@ static int sc_mesh(sc_ctx *c, const cJSON *sh, const sc_path *p, wl_u32 mat) {
   }
   for (unsigned mi = 0; mi < sc->mNumMeshes; ++mi) {
     const struct aiMesh *me = sc->mMeshes[mi];
+    for (unsigned vi = 0; me && me->mVertices && vi < me->mNumVertices; ++vi) {
+      const struct aiVector3D *v = &me->mVertices[vi];
+      if (!isfinite(v->x) || !isfinite(v->y) || !isfinite(v->z)) { /* before Assimp's steps */
+        int rc = sc_fail(c, fnode, &fp, "'%s': mesh %u vertex %u is not finite (%g, %g, %g)",
+                         full, mi, vi, v->x, v->y, v->z);
+        aiReleaseImport(sc);
+        return rc;
+      }
+    }
     for (unsigned fi = 0; me && fi < me->mNumFaces; ++fi) {
       if (me->mFaces[fi].mNumIndices == 0) { /* Triangulate asserts on these */
         int rc = sc_fail(c, fnode, &fp, "'%s': mesh %u face %u has no vertices", full, mi, fi);
@@ -1949,6 +2156,7 @@ static int sc_load(const char *text, const char *name, const char *base_dir, con
   s.materials = c.mats, s.material_names = c.mat_names, s.num_materials = c.nm;
   s.lights = c.lights, s.num_lights = c.nl;
   s.oceans = c.oceans, s.num_oceans = c.no;
+  s.num_normals_repaired = c.nrm_repaired;
   free(c.set_node);
   *out = s;
   return 0;

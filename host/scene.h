@@ -96,6 +96,8 @@ typedef struct wl_scene {
   wl_tri *tris;     /* num_tris triangles, .mat indexes materials */
   size_t num_tris;
   size_t num_degenerate; /* zero-area triangles dropped while loading (counted, not fatal) */
+  size_t num_normals_repaired; /* mesh vertex normals that were zero-length or not finite,
+                                  replaced by the area-weighted normal of the vertex's faces */
 
   wl_material *materials;
   char (*material_names)[WL_SCENE_NAME_MAX];

@@ -113,6 +113,8 @@ static double dot3(const double a[3], const double b[3]) {
 #define SHAPES "'shapes':[" TRI "]"
 #define BASE CAM "," FILM "," MAT "," SHAPES
 #define SCENE(...) "{" __VA_ARGS__ "}"
+#define MESH_SCENE(file) \
+  SCENE(CAM "," FILM "," MAT ",'shapes':[{'type':'mesh','material':'m','file':'" file "'}]")
 #define GRID8193 "{'type':'grid','material':'m','resolution':8193,'min':[0,0],'max':[1,1],'y':0}"
 
 /* ---- the hostile table */
@@ -258,6 +260,38 @@ static const bad_case bad_cases[] = {
      NO_SETS, WL_ERR_SCENE, "shapes: no triangle with a nonzero area (1 dropped)"},
     {NULL, SCENE(BASE), {"camera={\"position\":[0,0,5]}"}, WL_ERR_SCENE,
      "--set camera={\"position\":[0,0,5]}: camera.look_at: missing (expected 3 numbers"},
+    /* 50: hostile meshes (issue 7); each file is in tests/scenes */
+    {NULL, MESH_SCENE("bad_mesh_nan_vertex.ply"), NO_SETS, WL_ERR_SCENE,
+     "inline.json: shapes[0].file: 'tests/scenes/bad_mesh_nan_vertex.ply': mesh 0 vertex 2 is "
+     "not finite (nan, 1, 0)"},
+    {NULL, MESH_SCENE("bad_mesh_inf_vertex.obj"), NO_SETS, WL_ERR_SCENE, /* 1e39 > FLT_MAX */
+     "'tests/scenes/bad_mesh_inf_vertex.obj': mesh 0 vertex 2 is not finite (inf, 1, 0)"},
+    {NULL, MESH_SCENE("bad_mesh_index.obj"), NO_SETS, WL_ERR_SCENE,
+     "shapes[0].file: cannot read 'tests/scenes/bad_mesh_index.obj': OBJ: vertex index out of "
+     "range"},
+    {NULL, MESH_SCENE("bad_mesh_empty.ply"), NO_SETS, WL_ERR_SCENE,
+     "shapes[0].file: cannot read 'tests/scenes/bad_mesh_empty.ply': empty file"},
+    {NULL, MESH_SCENE("bad_mesh_huge_count.ply"), NO_SETS, WL_ERR_SCENE,
+     "cannot read 'tests/scenes/bad_mesh_huge_count.ply': PLY header declares 4000000000 "
+     "'vertex' elements: the data needs at least 24000000001 bytes, but only 26 bytes follow "
+     "the header"},
+    /* 55 */ {NULL, MESH_SCENE("bad_mesh_huge_count_binary.ply"), NO_SETS, WL_ERR_SCENE,
+              "PLY header declares 1000000000 'face' elements: the data needs at least "
+              "1000000036 bytes, but only 49 bytes follow the header"},
+    {NULL, MESH_SCENE("bad_mesh_no_end_header.ply"), NO_SETS, WL_ERR_SCENE,
+     "cannot read 'tests/scenes/bad_mesh_no_end_header.ply': PLY header has no end_header line"},
+    {NULL, MESH_SCENE("bad_mesh_data_in_header.ply"), NO_SETS, WL_ERR_SCENE,
+     "bad_mesh_data_in_header.ply': PLY header line 9: data before end_header"},
+    {NULL, MESH_SCENE("bad_mesh_negative_count.ply"), NO_SETS, WL_ERR_SCENE,
+     "PLY header line 3: expected 'element <name> <count>' with a count in [0,4294967295]"},
+    {NULL, MESH_SCENE("mesh_tet.json"), NO_SETS, WL_ERR_SCENE, /* a JSON file named as a mesh */
+     "shapes[0].file: cannot read 'tests/scenes/mesh_tet.json'"},
+    /* 60 */ {NULL,
+              SCENE(CAM "," FILM "," MAT ",'shapes':[{'type':'mesh','material':'m','file':"
+                        "'quad.ply','scale':1e6,'translate':[1e6,0,0]}]"),
+              NO_SETS, WL_ERR_SCENE,
+              "'tests/scenes/quad.ply': vertex 1 lies at (2e+06, 0, 0) after the transforms, "
+              "outside the coordinate limit of 1e6 m"},
 };
 #define NUM_BAD (sizeof bad_cases / sizeof bad_cases[0])
 
@@ -780,6 +814,59 @@ static void test_scene_mesh_ply_rotation(void **state) {
 
 /* ---- lights */
 
+static void test_scene_mesh_bad_normals_repaired(void **state) {
+  /* mesh_bad_normals.ply: a unit quad facing +z whose vertex 0 has a zero normal and vertex 1
+   * a NaN one: both are replaced by the faces' geometric normal (0,0,1) and counted; the two
+   * good file normals are kept */
+  (void)state;
+  wl_scene s;
+  load_inline(MESH_SCENE("mesh_bad_normals.ply"), NULL, 0, &s);
+  assert_int_equal(s.num_tris, 2);
+  assert_int_equal(s.num_verts, 4);
+  assert_int_equal(s.num_normals_repaired, 2);
+  assert_int_equal(s.num_degenerate, 0);
+  for (size_t v = 0; v < 4; ++v) assert_vec3_near(s.nrm[v], 0, 0, 1, NRM_EPS);
+  wl_scene_free(&s);
+  load_inline(MESH_SCENE("quad.ply"), NULL, 0, &s); /* good normals: nothing repaired */
+  assert_int_equal(s.num_normals_repaired, 0);
+  wl_scene_free(&s);
+}
+
+static void test_scene_mesh_degenerate_faces_dropped(void **state) {
+  /* mesh_degenerate_faces.ply: one good triangle, one on 3 collinear points and one with a
+   * repeated index: the two zero-area faces are dropped and counted, their unused vertices
+   * removed, and the good triangle keeps its unit +z normals */
+  (void)state;
+  wl_scene s;
+  load_inline(MESH_SCENE("mesh_degenerate_faces.ply"), NULL, 0, &s);
+  assert_int_equal(s.num_tris, 1);
+  assert_int_equal(s.num_degenerate, 2);
+  assert_int_equal(s.num_verts, 3);
+  double n[3];
+  tri_normal(&s, 0, n);
+  assert_near(n[2], 1, 1e-9);
+  for (size_t v = 0; v < 3; ++v) assert_vec3_near(s.nrm[v], 0, 0, 1, NRM_EPS);
+  wl_scene_free(&s);
+}
+
+static void test_scene_mesh_assimp_hang_refused(void **state) {
+  /* bad_mesh_assimp_hang.ply, the fuzzer's input on which Assimp 5.2's PLY parser loops
+   * forever (tests/fuzz/regressions/mesh_ply_bad_header_assimp_hang.bin without its format
+   * byte), is refused by the header pre-check in well under the 20 s alarm */
+  (void)state;
+  alarm(20); /* a hang kills the binary: a failure, not a stuck CI */
+  wl_scene s;
+  char err[512] = "";
+  int rc = wl_scene_load_string(json(MESH_SCENE("bad_mesh_assimp_hang.ply")), "inline.json",
+                                "tests/scenes", NULL, 0, &s, err, sizeof err);
+  alarm(0);
+  assert_int_equal(rc, WL_ERR_SCENE);
+  if (!strstr(err, "'tests/scenes/bad_mesh_assimp_hang.ply': PLY header line 8: expected "
+                   "'property <type> <name>'"))
+    fail_msg("message: %s", err);
+  assert_true(is_zero(&s, sizeof s));
+}
+
 static void test_scene_light_power(void **state) {
   /* area: mean(L) pi A; sun: radiance = E / (2 pi (1 - cos r)), power = mean(E) pi R^2 with
    * R = half the bounds diagonal; point: 4 pi mean(I); area lights first, then the array */
@@ -855,6 +942,9 @@ int main(void) {
       cmocka_unit_test(test_scene_mesh_obj_relative_and_transformed),
       cmocka_unit_test(test_scene_mesh_normals_inverse_transpose),
       cmocka_unit_test(test_scene_mesh_ply_rotation),
+      cmocka_unit_test(test_scene_mesh_bad_normals_repaired),
+      cmocka_unit_test(test_scene_mesh_degenerate_faces_dropped),
+      cmocka_unit_test(test_scene_mesh_assimp_hang_refused),
       cmocka_unit_test(test_scene_light_power),
   };
   enum { NUM_FIXED = sizeof fixed / sizeof fixed[0] };
