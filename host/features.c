@@ -4,13 +4,24 @@
 #include "scene.h"
 #include "wl_error.h"
 
+int wl_material_is_specular(const wl_material *m) {
+  switch (m->type) {
+    case WL_MAT_DIELECTRIC:
+    case WL_MAT_COOK_TORRANCE: return 1;
+    case WL_MAT_SEED: return m->ks > 0.0f || m->kts > 0.0f;
+    default: return 0;
+  }
+}
+
 void wl_features_from_scene(const wl_scene *s, wl_features *f) {
   wl_features z = {0};
   *f = z;
+  int specular = 0;
   /* only materials that some triangle uses */
   for (size_t i = 0; i < s->num_tris; ++i) {
     wl_u32 m = s->tris[i].mat;
     if (m >= s->num_materials) continue;
+    specular |= wl_material_is_specular(&s->materials[m]);
     switch (s->materials[m].type) {
       case WL_MAT_LAMBERT: f->lambert = 1; break;
       case WL_MAT_DIELECTRIC: f->dielectric = 1; break;
@@ -29,6 +40,10 @@ void wl_features_from_scene(const wl_scene *s, wl_features *f) {
     }
   }
   f->background = s->background[0] > 0.0f || s->background[1] > 0.0f || s->background[2] > 0.0f;
+  f->integrator = s->integrator_type;
+  f->photons = s->integrator_type != WL_INTEGRATOR_PT;
+  f->caustic_map = s->integrator_type == WL_INTEGRATOR_PM && s->pm.caustic_photons > 0 && specular;
+  f->knn_k = s->integrator_type == WL_INTEGRATOR_PM ? s->pm.k : 0;
 }
 
 int wl_features_rays_per_item(const wl_features *f) {
@@ -44,5 +59,12 @@ cl_int wl_features_options(const wl_features *f, char *buf, size_t n) {
                    f->lambert, f->dielectric, f->cook_torrance, f->seed, f->emitter,
                    f->area_lights, f->sun, f->point_lights, f->background, f->debug,
                    wl_features_rays_per_item(f));
+  if (k >= 0 && (size_t)k < n && f->photons) {
+    int k2 = snprintf(buf + k, n - (size_t)k,
+                      " -DWL_INTEGRATOR=%d -DWL_FEAT_PHOTONS=1 -DWL_FEAT_CAUSTIC_MAP=%d"
+                      " -DKD_MAX_K=%d",
+                      f->integrator, f->caustic_map, f->knn_k > 0 ? f->knn_k : 1);
+    k = k2 < 0 ? k2 : k + k2;
+  }
   return (k < 0 || (size_t)k >= n) ? WL_ERR_OPTIONS_TOO_LONG : CL_SUCCESS;
 }

@@ -11,12 +11,19 @@ typedef struct {
   int area_lights, sun, point_lights, background;
   int debug;
   int rays_per_item;   /* rays each pt_intersect/pt_shadow work-item traces, 1..8 (0: 4) */
+  int integrator;      /* WL_INTEGRATOR_* */
+  int photons;         /* pm or sppm: photon tracing, kd-tree and estimate code */
+  int caustic_map;     /* pm with caustic photons and specular objects to aim them at */
+  int knn_k;           /* KD_MAX_K: the k of the estimates (pm), 0 when no photons */
 } wl_features;
 
 /* The value the kernels are built with for f->rays_per_item. */
 int wl_features_rays_per_item(const wl_features *f);
 
-/* Fills f from the scene's materials, lights and background. */
+/* Whether material m has a non-diffuse part (a caustic map target; pm.h's specular part). */
+int wl_material_is_specular(const wl_material *m);
+
+/* Fills f from the scene's materials, lights, background and integrator. */
 void wl_features_from_scene(const wl_scene *s, wl_features *f);
 /* Writes "-DWL_FEAT_LAMBERT=1 ..." into buf. Returns CL_SUCCESS or WL_ERR_OPTIONS_TOO_LONG. */
 cl_int wl_features_options(const wl_features *f, char *buf, size_t n);

@@ -8,6 +8,7 @@
 
 #include "bvh.h"
 #include "compare.h"
+#include "kdtree.h"
 #include "progress.h"
 
 const char *const wl_stage_names[5] = {"generate", "intersect", "shade", "shadow",
@@ -18,13 +19,27 @@ const char *const wl_stop_names[4] = {"spp", "time", "target_error", "interrupte
 const char *const wl_buffer_names[WL_NUM_BUFFERS] = {
     "frame_params", "bvh_nodes", "bvh_packets", "triangles", "positions", "normals",
     "materials", "lights", "light_cdf", "prim_light", "paths", "queue_a", "queue_b",
-    "count_a", "count_b", "shadow_rays", "shadow_count", "film", "counters", "film_odd"};
+    "count_a", "count_b", "shadow_rays", "shadow_count", "film", "counters", "film_odd",
+    "photon_params", "global_map", "caustic_map", "store_count", "visible_points",
+    "sppm_stats", "sppm_radius"};
 
 typedef struct {
   cl_mem fp, nodes, packets, tris, pos, nrm, materials, lights, cdf, prim_light;
   cl_mem paths, q[2], count[2], shadows, shadow_count, film, stats, film_odd;
+  cl_mem pp, map[2], store_count, vps, sppm_stats, sppm_radius;
   size_t bytes[WL_NUM_BUFFERS];
 } pt_buffers;
+
+/* The photon stage's kernels and state (pm, sppm). */
+#define WL_PM_MAX_STORED (1u << 27) /* photons in one store: 4 GiB */
+
+typedef struct {
+  cl_kernel emit, interact, gather;
+  wl_kdtree kd;
+  wl_photon_params pp;
+  uint32_t count[2];  /* photons stored in map[0], map[1] */
+  uint32_t cap[2];    /* their capacity (photons) */
+} pm_state;
 
 static cl_int camera_params(const wl_scene *s, wl_frame_params *fp) {
   const double *p = s->camera.position, *l = s->camera.look_at, *up = s->camera.up;
@@ -69,7 +84,8 @@ static void release_all(wl_cl *cl, pt_buffers *b) {
   cl_mem *m[] = {&b->fp, &b->nodes, &b->packets, &b->tris, &b->pos, &b->nrm, &b->materials,
                  &b->lights, &b->cdf, &b->prim_light, &b->paths, &b->q[0], &b->q[1],
                  &b->count[0], &b->count[1], &b->shadows, &b->shadow_count, &b->film,
-                 &b->stats, &b->film_odd};
+                 &b->stats, &b->film_odd, &b->pp, &b->map[0], &b->map[1], &b->store_count,
+                 &b->vps, &b->sppm_stats, &b->sppm_radius};
   for (size_t i = 0; i < sizeof m / sizeof m[0]; ++i) wl_cl_release(cl, m[i], b->bytes[i]);
 }
 
@@ -103,13 +119,152 @@ fail:
   return err;
 }
 
+/* Grows photon store m (slot 21 + m) to hold at least need photons, keeping the first
+ * `keep`. Doubling keeps the number of copies logarithmic. */
+static cl_int pm_reserve(wl_cl *cl, pt_buffers *b, pm_state *ps, int m, uint64_t need,
+                         uint32_t keep) {
+  cl_int err = CL_SUCCESS;
+  cl_mem nb = NULL;
+  if (need <= ps->cap[m] && b->map[m]) return CL_SUCCESS;
+  if (need > WL_PM_MAX_STORED) {
+    fprintf(stderr, "waterlight: photon map would exceed %u photons (%.1f GiB); lower "
+            "integrator.*_photons\n", (unsigned)WL_PM_MAX_STORED,
+            (double)WL_PM_MAX_STORED * sizeof(wl_photon) / 1073741824.0);
+    return WL_ERR_NOMEM;
+  }
+  uint64_t cap = ps->cap[m] ? ps->cap[m] : 1024;
+  while (cap < need) cap *= 2;
+  if (cap > WL_PM_MAX_STORED) cap = WL_PM_MAX_STORED;
+  size_t bytes = (size_t)cap * sizeof(wl_photon);
+  CL_CHECK(wl_cl_buffer(cl, CL_MEM_READ_WRITE, bytes, NULL, &nb));
+  if (keep && b->map[m])
+    CL_CHECK(clEnqueueCopyBuffer(cl->queue, b->map[m], nb, 0, 0, (size_t)keep * sizeof(wl_photon),
+                                 0, NULL, NULL));
+  CL_CHECK(clFinish(cl->queue));
+  wl_cl_release(cl, &b->map[m], b->bytes[21 + m]);
+  b->map[m] = nb;
+  nb = NULL;
+  b->bytes[21 + m] = bytes;
+  ps->cap[m] = (uint32_t)cap;
+fail:
+  if (nb) clReleaseMemObject(nb);
+  return err;
+}
+
+/* Traces `total` photons of map type `type` into store m (emptied first) and builds its
+ * kd-tree. Uses the camera paths' ray buffers (tile entries) in batches. */
+static cl_int pm_trace_map(wl_cl *cl, pt_buffers *b, pm_state *ps, cl_kernel k_isect,
+                           int m, uint32_t type, uint32_t total, uint32_t pass, size_t tile,
+                           size_t local, size_t local_trace, size_t rpi, wl_render_stats *st) {
+  cl_int err = CL_SUCCESS;
+  double t0 = wl_now();
+  uint32_t stored = 0;
+  ps->count[m] = 0;
+  ps->pp.map = type;
+  ps->pp.total = total;
+  ps->pp.pass = pass;
+  for (uint64_t first = 0; first < total; first += tile) {
+    uint32_t n = (uint32_t)((uint64_t)total - first < tile ? (uint64_t)total - first : tile);
+    const wl_u32 zero = 0;
+    ps->pp.first = (uint32_t)first;
+    ps->pp.count = n;
+    ps->pp.capacity = ps->cap[m];
+    CL_CHECK(clEnqueueWriteBuffer(cl->queue, b->pp, CL_TRUE, 0, sizeof ps->pp, &ps->pp, 0, NULL,
+                                  NULL));
+    CL_CHECK(clEnqueueWriteBuffer(cl->queue, b->count[0], CL_TRUE, 0, sizeof zero, &zero, 0,
+                                  NULL, NULL));
+    CL_CHECK(wl_cl_args(ps->emit, 7, WL_ARG(b->fp), WL_ARG(b->pp), WL_ARG(b->lights),
+                        WL_ARG(b->cdf), WL_ARG(b->paths), WL_ARG(b->q[0]), WL_ARG(b->count[0])));
+    CL_CHECK(wl_cl_run1d(cl, ps->emit, n, local));
+    wl_u32 live;
+    CL_CHECK(clEnqueueReadBuffer(cl->queue, b->count[0], CL_TRUE, 0, sizeof live, &live, 0, NULL,
+                                 NULL));
+    st->photons_emitted[m] += n;
+    for (int depth = 0; live > 0; ++depth) {
+      int c = depth & 1;
+      /* every live photon stores at most once per bounce */
+      CL_CHECK(pm_reserve(cl, b, ps, m, (uint64_t)stored + live, stored));
+      if (ps->pp.capacity != ps->cap[m]) {
+        ps->pp.capacity = ps->cap[m];
+        CL_CHECK(clEnqueueWriteBuffer(cl->queue, b->pp, CL_TRUE, 0, sizeof ps->pp, &ps->pp, 0,
+                                      NULL, NULL));
+      }
+      CL_CHECK(clEnqueueWriteBuffer(cl->queue, b->count[c ^ 1], CL_TRUE, 0, sizeof zero, &zero,
+                                    0, NULL, NULL));
+      CL_CHECK(clEnqueueWriteBuffer(cl->queue, b->store_count, CL_TRUE, 0, sizeof stored,
+                                    &stored, 0, NULL, NULL));
+      CL_CHECK(wl_cl_args(k_isect, 5, WL_ARG(b->nodes), WL_ARG(b->packets), WL_ARG(b->paths),
+                          WL_ARG(b->q[c]), WL_ARG(b->count[c])));
+      CL_CHECK(wl_cl_run1d(cl, k_isect, (live + rpi - 1) / rpi, local_trace));
+      CL_CHECK(wl_cl_args(ps->interact, 13, WL_ARG(b->fp), WL_ARG(b->pp), WL_ARG(b->tris),
+                          WL_ARG(b->pos), WL_ARG(b->nrm), WL_ARG(b->materials),
+                          WL_ARG(b->paths), WL_ARG(b->q[c]), WL_ARG(b->count[c]),
+                          WL_ARG(b->q[c ^ 1]), WL_ARG(b->count[c ^ 1]), WL_ARG(b->map[m]),
+                          WL_ARG(b->store_count)));
+      CL_CHECK(wl_cl_run1d(cl, ps->interact, live, local));
+      CL_CHECK(clEnqueueReadBuffer(cl->queue, b->store_count, CL_TRUE, 0, sizeof stored,
+                                   &stored, 0, NULL, NULL));
+      CL_CHECK(clEnqueueReadBuffer(cl->queue, b->count[c ^ 1], CL_TRUE, 0, sizeof live, &live, 0,
+                                   NULL, NULL));
+    }
+  }
+  ps->count[m] = stored;
+  st->photons_stored[m] += stored;
+  st->photon_s += wl_now() - t0;
+  if (stored > 0) {
+    double ms = 0;
+    CL_CHECK(wl_kdtree_build(cl, &ps->kd, b->map[m], stored, &ms));
+    st->kdtree_ms += ms;
+  } else {
+    CL_CHECK(pm_reserve(cl, b, ps, m, 1, 0)); /* a valid (empty) buffer for the kernels */
+  }
+fail:
+  return err;
+}
+
+/* wl_trace_photon_maps's output: the maps read back instead of rendering. */
+typedef struct {
+  wl_photon *map[2];
+  uint32_t count[2];
+} pm_dump;
+
+static cl_int render_impl(wl_cl *cl, const wl_scene *s, const wl_render_opts *o,
+                          const wl_render_limits *lim, float **rgb, wl_render_stats *st,
+                          pm_dump *dump);
+
 cl_int wl_render(wl_cl *cl, const wl_scene *s, const wl_render_opts *o, float **rgb,
                  wl_render_stats *st) {
-  return wl_render_limited(cl, s, o, NULL, rgb, st);
+  return render_impl(cl, s, o, NULL, rgb, st, NULL);
 }
 
 cl_int wl_render_limited(wl_cl *cl, const wl_scene *s, const wl_render_opts *o,
                          const wl_render_limits *lim, float **rgb, wl_render_stats *st) {
+  return render_impl(cl, s, o, lim, rgb, st, NULL);
+}
+
+cl_int wl_trace_photon_maps(wl_cl *cl, const wl_scene *s, const wl_render_opts *o,
+                            wl_photon **global, uint32_t *n_global, wl_photon **caustic,
+                            uint32_t *n_caustic, wl_render_stats *st) {
+  pm_dump d;
+  memset(&d, 0, sizeof d);
+  float *rgb = NULL;
+  cl_int err = render_impl(cl, s, o, NULL, &rgb, st, &d);
+  free(rgb);
+  if (err != CL_SUCCESS) {
+    free(d.map[0]);
+    free(d.map[1]);
+    memset(&d, 0, sizeof d);
+  }
+  *global = d.map[0];
+  *n_global = d.count[0];
+  *caustic = d.map[1];
+  *n_caustic = d.count[1];
+  return err;
+}
+
+static cl_int render_impl(wl_cl *cl, const wl_scene *s, const wl_render_opts *o,
+                          const wl_render_limits *lim, float **rgb, wl_render_stats *st,
+                          pm_dump *dump) {
   const wl_render_limits no_limits = {0, 0};
   if (!lim) lim = &no_limits;
   cl_int err = CL_SUCCESS;
@@ -123,6 +278,10 @@ cl_int wl_render_limited(wl_cl *cl, const wl_scene *s, const wl_render_opts *o,
   cl_float4 *film = NULL, *film_odd = NULL;
   wl_u32 *prim_light = NULL;
   wl_progress prog_bar;
+  pm_state ps;
+  cl_float4 *sppm_stats = NULL;
+  float *sppm_radius = NULL;
+  memset(&ps, 0, sizeof ps);
   memset(&b, 0, sizeof b);
   memset(&bvh, 0, sizeof bvh);
   memset(&fp, 0, sizeof fp);
@@ -192,6 +351,13 @@ cl_int wl_render_limited(wl_cl *cl, const wl_scene *s, const wl_render_opts *o,
   CL_CHECK(wl_cl_kernel(cl, prog, "pt_shade", &k_shade));
   CL_CHECK(wl_cl_kernel(cl, prog, "pt_shadow", &k_shadow));
   CL_CHECK(wl_cl_kernel(cl, prog, "pt_accumulate", &k_acc));
+  const int sppm = feat.integrator == WL_INTEGRATOR_SPPM, photons = feat.photons;
+  if (photons) {
+    CL_CHECK(wl_cl_kernel(cl, prog, "ph_emit", &ps.emit));
+    CL_CHECK(wl_cl_kernel(cl, prog, "ph_interact", &ps.interact));
+    if (sppm) CL_CHECK(wl_cl_kernel(cl, prog, "sppm_gather", &ps.gather));
+    CL_CHECK(wl_kdtree_init(cl, prog, &ps.kd));
+  }
 
   /* buffers */
   double t_up = wl_now();
@@ -216,6 +382,54 @@ cl_int wl_render_limited(wl_cl *cl, const wl_scene *s, const wl_render_opts *o,
   PT_BUF(17, film, RW, npix * sizeof(cl_float4), NULL);
   PT_BUF(18, stats, RW, 4 * sizeof(wl_u32), NULL);
   PT_BUF(19, film_odd, RW, npix * sizeof(cl_float4), NULL);
+  double r0 = 0;
+  if (photons) {
+    PT_BUF(20, pp, RO, sizeof(wl_photon_params), NULL);
+    PT_BUF(23, store_count, RW, sizeof(wl_u32), NULL);
+    PT_BUF(24, vps, RW, (sppm ? tile : 1) * sizeof(wl_vpoint), NULL);
+    float lo[3], hi[3];
+    int any = 0;
+    for (size_t t = 0; t < s->num_tris; ++t) {
+      if (s->tris[t].mat >= s->num_materials ||
+          !wl_material_is_specular(&s->materials[s->tris[t].mat]))
+        continue;
+      const wl_u32 v[3] = {s->tris[t].v0, s->tris[t].v1, s->tris[t].v2};
+      for (int j = 0; j < 3; ++j)
+        for (int a = 0; a < 3; ++a) {
+          float x = s->pos[v[j]].s[a];
+          if (!any || x < lo[a]) lo[a] = x;
+          if (!any || x > hi[a]) hi[a] = x;
+          any = 1;
+        }
+    }
+    double sr = 0, tr = 0;
+    for (int a = 0; a < 3; ++a) {
+      ps.pp.scene_sphere.s[a] = 0.5f * (s->bounds_min[a] + s->bounds_max[a]);
+      sr += 0.25 * (double)(s->bounds_max[a] - s->bounds_min[a]) *
+            (double)(s->bounds_max[a] - s->bounds_min[a]);
+      if (any) {
+        ps.pp.target_sphere.s[a] = 0.5f * (lo[a] + hi[a]);
+        tr += 0.25 * (double)(hi[a] - lo[a]) * (double)(hi[a] - lo[a]);
+      }
+    }
+    ps.pp.scene_sphere.s[3] = (float)(sqrt(sr) * 1.001 + 1e-6);
+    ps.pp.target_sphere.s[3] = any ? (float)(sqrt(tr) * 1.001 + 1e-6) : 0.0f;
+    ps.pp.seed = s->seed;
+    ps.pp.max_depth = (wl_u32)s->max_depth;
+    st->max_radius = s->pm.max_radius > 0 ? s->pm.max_radius : 0.02 * fp.scene_scale;
+    if (sppm) {
+      r0 = s->pm.initial_radius > 0 ? s->pm.initial_radius : 0.01 * fp.scene_scale;
+      st->sppm_radius0 = r0;
+      PT_BUF(25, sppm_stats, RW, npix * sizeof(cl_float4), NULL);
+      PT_BUF(26, sppm_radius, RW, npix * sizeof(float), NULL);
+      const cl_float zero4[4] = {0, 0, 0, 0};
+      const cl_float rf = (cl_float)r0;
+      CL_CHECK(clEnqueueFillBuffer(cl->queue, b.sppm_stats, zero4, sizeof zero4, 0,
+                                   npix * sizeof(cl_float4), 0, NULL, NULL));
+      CL_CHECK(clEnqueueFillBuffer(cl->queue, b.sppm_radius, &rf, sizeof rf, 0,
+                                   npix * sizeof(float), 0, NULL, NULL));
+    }
+  }
   {
     const cl_float zero4[4] = {0, 0, 0, 0};
     const wl_u32 zero = 0;
@@ -231,7 +445,10 @@ cl_int wl_render_limited(wl_cl *cl, const wl_scene *s, const wl_render_opts *o,
   for (int i = 0; i < WL_NUM_BUFFERS; ++i) st->buffer_bytes[i] = b.bytes[i];
   st->device_bytes_peak = cl->device_bytes_peak;
 
-  CL_CHECK(wl_cl_args(k_gen, 3, WL_ARG(b.fp), WL_ARG(b.paths), WL_ARG(b.q[0])));
+  if (sppm)
+    CL_CHECK(wl_cl_args(k_gen, 4, WL_ARG(b.fp), WL_ARG(b.paths), WL_ARG(b.q[0]), WL_ARG(b.vps)));
+  else
+    CL_CHECK(wl_cl_args(k_gen, 3, WL_ARG(b.fp), WL_ARG(b.paths), WL_ARG(b.q[0])));
   CL_CHECK(wl_cl_args(k_shadow, 5, WL_ARG(b.nodes), WL_ARG(b.packets), WL_ARG(b.paths),
                       WL_ARG(b.shadows), WL_ARG(b.shadow_count)));
   CL_CHECK(wl_cl_args(k_acc, 5, WL_ARG(b.fp), WL_ARG(b.paths), WL_ARG(b.film),
@@ -240,6 +457,49 @@ cl_int wl_render_limited(wl_cl *cl, const wl_scene *s, const wl_render_opts *o,
     err = WL_ERR_NOMEM;
     goto fail;
   }
+
+  /* pm: the photon maps, once */
+  if (photons && !sppm) {
+    if (s->pm.global_photons > 0 && s->num_lights > 0)
+      CL_CHECK(pm_trace_map(cl, &b, &ps, k_isect, 0, WL_PMAP_GLOBAL, s->pm.global_photons, 0,
+                            tile, local, local_trace, rpi, st));
+    else
+      CL_CHECK(pm_reserve(cl, &b, &ps, 0, 1, 0));
+    if (feat.caustic_map && s->num_lights > 0)
+      CL_CHECK(pm_trace_map(cl, &b, &ps, k_isect, 1, WL_PMAP_CAUSTIC, s->pm.caustic_photons, 0,
+                            tile, local, local_trace, rpi, st));
+    else
+      CL_CHECK(pm_reserve(cl, &b, &ps, 1, 1, 0));
+  }
+  if (dump) {
+    if (!photons || sppm) {
+      fprintf(stderr, "waterlight: %s: photon maps need integrator.type \"pm\"\n", s->path);
+      err = WL_ERR_SCENE;
+      goto fail;
+    }
+    for (int m = 0; m < 2; ++m) {
+      dump->count[m] = ps.count[m];
+      if (!(dump->map[m] = malloc((ps.count[m] ? ps.count[m] : 1) * sizeof(wl_photon)))) {
+        err = WL_ERR_NOMEM;
+        goto fail;
+      }
+      if (ps.count[m])
+        CL_CHECK(clEnqueueReadBuffer(cl->queue, b.map[m], CL_TRUE, 0,
+                                     ps.count[m] * sizeof(wl_photon), dump->map[m], 0, NULL,
+                                     NULL));
+    }
+    for (int i = 0; i < WL_NUM_BUFFERS; ++i) st->buffer_bytes[i] = b.bytes[i];
+    st->device_bytes_peak = cl->device_bytes_peak;
+    goto fail; /* err == CL_SUCCESS: done, nothing rendered */
+  }
+  const cl_float max_r2 = (cl_float)(st->max_radius * st->max_radius);
+  const cl_float cone_k = (cl_float)s->pm.cone_k;
+  /* ellipsoid e in [0,1): the normal axis shrinks to (1 - e) of the radius */
+  const cl_float flat = (cl_float)(s->pm.ellipsoid > 0
+                                       ? 1.0 / ((1 - s->pm.ellipsoid) * (1 - s->pm.ellipsoid)) - 1
+                                       : 0.0);
+  const cl_uint final_gather = (cl_uint)s->pm.final_gather;
+  const cl_float alpha = (cl_float)s->pm.alpha;
 
   /* the passes */
   wl_progress_begin(&prog_bar, "render", (double)s->spp * (double)npix, o->quiet);
@@ -253,6 +513,14 @@ cl_int wl_render_limited(wl_cl *cl, const wl_scene *s, const wl_render_opts *o,
     if (pass > 0 && lim->time_budget_s > 0 && wl_now() - t_render >= lim->time_budget_s) {
       st->stop = WL_STOP_TIME;
       break;
+    }
+    if (sppm) {
+      if (s->num_lights > 0)
+        CL_CHECK(pm_trace_map(cl, &b, &ps, k_isect, 0, WL_PMAP_SPPM, s->pm.photons_per_pass,
+                              (uint32_t)pass, tile, local, local_trace, rpi, st));
+      else
+        CL_CHECK(pm_reserve(cl, &b, &ps, 0, 1, 0));
+      CL_CHECK(pm_reserve(cl, &b, &ps, 1, 1, 0));
     }
     for (size_t first = 0; first < npix; first += tile) {
       wl_u32 n = (wl_u32)(npix - first < tile ? npix - first : tile);
@@ -284,11 +552,22 @@ cl_int wl_render_limited(wl_cl *cl, const wl_scene *s, const wl_render_opts *o,
           CL_CHECK(run_stage(cl, k_isect, (live + rpi - 1) / rpi, local_trace,
                              &st->stage_s[1]));
         }
-        CL_CHECK(wl_cl_args(k_shade, 15, WL_ARG(b.fp), WL_ARG(b.tris), WL_ARG(b.pos),
-                            WL_ARG(b.nrm), WL_ARG(b.materials), WL_ARG(b.lights), WL_ARG(b.cdf),
-                            WL_ARG(b.prim_light), WL_ARG(b.paths), WL_ARG(b.q[c]),
-                            WL_ARG(b.count[c]), WL_ARG(b.q[c ^ 1]), WL_ARG(b.count[c ^ 1]),
-                            WL_ARG(b.shadows), WL_ARG(b.shadow_count)));
+        if (photons)
+          CL_CHECK(wl_cl_args(k_shade, 24, WL_ARG(b.fp), WL_ARG(b.tris), WL_ARG(b.pos),
+                              WL_ARG(b.nrm), WL_ARG(b.materials), WL_ARG(b.lights),
+                              WL_ARG(b.cdf), WL_ARG(b.prim_light), WL_ARG(b.paths),
+                              WL_ARG(b.q[c]), WL_ARG(b.count[c]), WL_ARG(b.q[c ^ 1]),
+                              WL_ARG(b.count[c ^ 1]), WL_ARG(b.shadows), WL_ARG(b.shadow_count),
+                              WL_ARG(b.map[0]), WL_ARG(ps.count[0]), WL_ARG(b.map[1]),
+                              WL_ARG(ps.count[1]), WL_ARG(max_r2), WL_ARG(cone_k), WL_ARG(flat),
+                              WL_ARG(final_gather), WL_ARG(b.vps)));
+        else
+          CL_CHECK(wl_cl_args(k_shade, 15, WL_ARG(b.fp), WL_ARG(b.tris), WL_ARG(b.pos),
+                              WL_ARG(b.nrm), WL_ARG(b.materials), WL_ARG(b.lights),
+                              WL_ARG(b.cdf), WL_ARG(b.prim_light), WL_ARG(b.paths),
+                              WL_ARG(b.q[c]), WL_ARG(b.count[c]), WL_ARG(b.q[c ^ 1]),
+                              WL_ARG(b.count[c ^ 1]), WL_ARG(b.shadows),
+                              WL_ARG(b.shadow_count)));
         CL_CHECK(run_stage(cl, k_shade, live, local, &st->stage_s[2]));
         wl_u32 counts[2];
         CL_CHECK(clEnqueueReadBuffer(cl->queue, b.shadow_count, CL_TRUE, 0, sizeof counts[0],
@@ -300,12 +579,18 @@ cl_int wl_render_limited(wl_cl *cl, const wl_scene *s, const wl_render_opts *o,
                            local_trace, &st->stage_s[3]));
         live = counts[1];
       }
+      if (sppm) {
+        CL_CHECK(wl_cl_args(ps.gather, 9, WL_ARG(b.fp), WL_ARG(b.materials), WL_ARG(b.paths),
+                            WL_ARG(b.vps), WL_ARG(b.map[0]), WL_ARG(ps.count[0]), WL_ARG(alpha),
+                            WL_ARG(b.sppm_stats), WL_ARG(b.sppm_radius)));
+        CL_CHECK(run_stage(cl, ps.gather, n, local, &st->gather_s));
+      }
       CL_CHECK(run_stage(cl, k_acc, n, local, &st->stage_s[4]));
       wl_progress_update(&prog_bar, (double)pass * (double)npix + (double)(first + n),
                          (double)st->paths);
     }
     st->spp_done = pass + 1;
-    if (lim->target_relmse > 0 && st->spp_done >= 2 && st->spp_done % 2 == 0 &&
+    if (!sppm && lim->target_relmse > 0 && st->spp_done >= 2 && st->spp_done % 2 == 0 &&
         st->spp_done < s->spp) { /* even counts: both halves equal */
       double est;
       CL_CHECK(pt_estimate(cl, &b, npix, film, film_odd, &est));
@@ -335,6 +620,30 @@ cl_int wl_render_limited(wl_cl *cl, const wl_scene *s, const wl_render_opts *o,
     float w = film[i].s[3];
     for (int c = 0; c < 3; ++c) out[3 * i + c] = w > 0 ? film[i].s[c] / w : 0.0f;
   }
+  if (sppm) { /* photon radiance tau / (pi R^2 passes) on top of the direct light */
+    st->estimated_relmse = -1;
+    if (!(sppm_stats = malloc(npix * sizeof *sppm_stats)) ||
+        !(sppm_radius = malloc(npix * sizeof *sppm_radius))) {
+      err = WL_ERR_NOMEM;
+      goto fail;
+    }
+    CL_CHECK(clEnqueueReadBuffer(cl->queue, b.sppm_stats, CL_TRUE, 0,
+                                 npix * sizeof *sppm_stats, sppm_stats, 0, NULL, NULL));
+    CL_CHECK(clEnqueueReadBuffer(cl->queue, b.sppm_radius, CL_TRUE, 0,
+                                 npix * sizeof *sppm_radius, sppm_radius, 0, NULL, NULL));
+    double rsum = 0;
+    for (size_t i = 0; i < npix; ++i) {
+      double R = sppm_radius[i];
+      rsum += R;
+      if (st->spp_done > 0 && R > 0)
+        for (int c = 0; c < 3; ++c)
+          out[3 * i + c] += (float)(sppm_stats[i].s[c] / (3.14159265358979323846 * R * R *
+                                                          st->spp_done));
+    }
+    st->sppm_radius_mean = npix ? rsum / (double)npix : 0;
+  }
+  for (int i = 0; i < WL_NUM_BUFFERS; ++i) st->buffer_bytes[i] = b.bytes[i];
+  st->device_bytes_peak = cl->device_bytes_peak;
   *rgb = out;
   out = NULL;
 fail:
@@ -344,6 +653,12 @@ fail:
   if (k_shade) clReleaseKernel(k_shade);
   if (k_shadow) clReleaseKernel(k_shadow);
   if (k_acc) clReleaseKernel(k_acc);
+  if (ps.emit) clReleaseKernel(ps.emit);
+  if (ps.interact) clReleaseKernel(ps.interact);
+  if (ps.gather) clReleaseKernel(ps.gather);
+  wl_kdtree_release(cl, &ps.kd);
+  free(sppm_stats);
+  free(sppm_radius);
   release_all(cl, &b);
   wl_bvh_free(&bvh);
   free(cdf);

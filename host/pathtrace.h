@@ -13,7 +13,13 @@
  * and relMSE(F) ~ mean((A-B)^2 / (max(A*B, 0) + 0.01)) / (n (1/nA + 1/nB)); A*B stands for
  * truth^2 (host/compare.h says why not F^2). It measures noise only: the bias of a biased
  * integrator is invisible to it. It needs at least 2 passes; stats.estimated_relmse is -1
- * otherwise.
+ * otherwise, and for sppm (its photon part is not in the half buffers; --target-error is
+ * then refused by the CLI).
+ *
+ * Photon mapping (docs/photon-mapping.md): pm traces the global and caustic maps once before
+ * the passes and builds their kd-trees on the device (host/kdtree.c); sppm traces
+ * photons_per_pass photons at the start of every pass, builds their tree, runs the camera
+ * paths to their visible points and updates each pixel's (N, R, tau) in sppm_gather.
  *
  * Stopping rules, both checked after a whole pass, so the image stays a valid n-pass render:
  * film.spp caps the passes; in wl_render_limits, time_budget_s > 0 stops once the render loop
@@ -54,7 +60,7 @@ typedef struct {
 #define WL_STOP_INTERRUPT 3   /* the interrupt flag */
 extern const char *const wl_stop_names[4];
 
-#define WL_NUM_BUFFERS 20
+#define WL_NUM_BUFFERS 27
 
 typedef struct {
   double bvh_ms, upload_s, compile_s, render_s;
@@ -70,6 +76,13 @@ typedef struct {
   size_t device_bytes_peak;
   size_t bvh_nodes, bvh_packets;
   size_t buffer_bytes[WL_NUM_BUFFERS];      /* per device buffer, names in wl_buffer_names */
+  /* photon mapping (pm, sppm); map 0 = global (pm) or all passes' photons (sppm), 1 = caustic */
+  uint64_t photons_emitted[2], photons_stored[2];
+  double photon_s;                          /* photon tracing, all maps and passes */
+  double kdtree_ms;                         /* kd-tree builds, all maps and passes */
+  double gather_s;                          /* sppm_gather kernels */
+  double max_radius;                        /* pm: the k-NN search radius cap used (m) */
+  double sppm_radius0, sppm_radius_mean;    /* sppm: initial and final mean radius (m) */
 } wl_render_stats;
 
 extern const char *const wl_stage_names[5];
@@ -80,4 +93,10 @@ cl_int wl_render(wl_cl *cl, const wl_scene *s, const wl_render_opts *o, float **
 /* wl_render with stopping rules; lim may be NULL (= wl_render). */
 cl_int wl_render_limited(wl_cl *cl, const wl_scene *s, const wl_render_opts *o,
                          const wl_render_limits *lim, float **rgb, wl_render_stats *st);
+/* pm only: traces the scene's photon maps as a render would (same seeds) and returns them
+ * (malloc'd, kd-tree heap order, caller frees; an absent map has count 0) without rendering.
+ * For tests and tools. */
+cl_int wl_trace_photon_maps(wl_cl *cl, const wl_scene *s, const wl_render_opts *o,
+                            wl_photon **global, uint32_t *n_global, wl_photon **caustic,
+                            uint32_t *n_caustic, wl_render_stats *st);
 #endif

@@ -21,8 +21,25 @@
 #include "shared/lights.h"
 #include "shared/bvh.h"
 #include "shared/queue.h"
+#if WL_FEAT_PHOTONS
+#include "shared/pm.h"
+#include "shared/photon_trace.h"
+#endif
 
 #define PT_MISS 0xffffffffu
+
+/* pm and sppm add their photon maps and visible points to the shading kernels' arguments:
+ * gmap/n_gmap the global (pm) or pass (sppm) map, cmap/n_cmap the caustic map, max_r2, cone_k, flat the
+ * estimate knobs (pm.h), final_gather = integrator.final_gather, vps the visible points (sppm). */
+#if WL_FEAT_PHOTONS
+#define PT_PM_PARAMS                                                                         \
+  , __global const wl_photon *gmap, uint n_gmap, __global const wl_photon *cmap, uint n_cmap,         \
+      float max_r2, float cone_k, float flat, uint final_gather, __global wl_vpoint *vps
+#define PT_PM_ARGS , gmap, n_gmap, cmap, n_cmap, max_r2, cone_k, flat, final_gather, vps
+#else
+#define PT_PM_PARAMS
+#define PT_PM_ARGS
+#endif
 
 /* Path number i of the image -> pixel, in 8x8 blocks along 8-row strips (edge blocks and
  * the last strip narrower), so the paths of one work-group are close on screen and their
@@ -38,7 +55,11 @@ static inline uint2 pt_pixel_of(uint i, uint w, uint h) {
 }
 
 __kernel void pt_generate(__constant wl_frame_params *fp, __global wl_path *paths,
-                          __global uint *q_idx) {
+                          __global uint *q_idx
+#if WL_INTEGRATOR == 2
+                          , __global wl_vpoint *vps
+#endif
+                          ) {
   uint i = get_global_id(0);
   if (i >= fp->num_pixels) return;
   uint2 pxy = pt_pixel_of(fp->first_pixel + i, fp->width, fp->height);
@@ -57,6 +78,9 @@ __kernel void pt_generate(__constant wl_frame_params *fp, __global wl_path *path
   p.pixel = pixel; p.depth = 0u; p.flags = WL_PATHF_SPECULAR; p.pad0 = 0u;
   paths[i] = p;
   q_idx[i] = i;
+#if WL_INTEGRATOR == 2
+  vps[i].weight = (float4)(0.0f);
+#endif
 }
 
 /* Ray tracing in pt_intersect and pt_shadow: PT_RAYS_PER_ITEM (1..8, default 4) single rays
@@ -170,6 +194,30 @@ static inline float3 pt_escape(__constant wl_frame_params *fp, __global const wl
   return L;
 }
 
+/* The hit point of path P: position, geometric and shading normals, offset scale. */
+typedef struct {
+  float3 x, ng, n;
+  float oscale;
+  uint mat;
+} pt_surface_t;
+
+static inline pt_surface_t pt_surface(__global const wl_tri *tris, __global const float4 *pos,
+                                      __global const float4 *nrm, const wl_path *P) {
+  pt_surface_t sf;
+  wl_tri tri = tris[P->prim];
+  float3 v0 = wl_xyz(pos[tri.v0]), v1 = wl_xyz(pos[tri.v1]), v2 = wl_xyz(pos[tri.v2]);
+  sf.x = v0 + P->u * (v1 - v0) + P->v * (v2 - v0);
+  sf.ng = normalize(cross(v1 - v0, v2 - v0));
+  float3 ns = (1.0f - P->u - P->v) * wl_xyz(nrm[tri.v0]) + P->u * wl_xyz(nrm[tri.v1]) +
+              P->v * wl_xyz(nrm[tri.v2]);
+  float nl = length(ns);
+  sf.n = nl > 0.0f ? ns / nl : sf.ng;
+  sf.oscale = math_offset_scale(v0, v1, v2);
+  sf.mat = tri.mat;
+  return sf;
+}
+
+#if !WL_FEAT_PHOTONS
 /* Shades path pi at its hit (or miss). Returns 1 when the path continues (state written
  * back), 0 when it terminated (radiance written back); *want_shadow and *sh give the
  * next-event shadow ray, if any. */
@@ -188,17 +236,10 @@ static int pt_shade_path(__constant wl_frame_params *fp, __global const wl_tri *
     paths[pi].radiance = (float4)(L, 0.0f);
     return 0;
   }
-  wl_tri tri = tris[P.prim];
-  float3 v0 = wl_xyz(pos[tri.v0]), v1 = wl_xyz(pos[tri.v1]), v2 = wl_xyz(pos[tri.v2]);
-  float3 x = v0 + P.u * (v1 - v0) + P.v * (v2 - v0);
-  float3 ng = normalize(cross(v1 - v0, v2 - v0));
-  float3 ns = (1.0f - P.u - P.v) * wl_xyz(nrm[tri.v0]) + P.u * wl_xyz(nrm[tri.v1]) +
-              P.v * wl_xyz(nrm[tri.v2]);
-  float nl = length(ns);
-  float3 n = nl > 0.0f ? ns / nl : ng;
-  float3 wo = -dir;
-  float oscale = math_offset_scale(v0, v1, v2);
-  wl_material mat = materials[tri.mat];
+  pt_surface_t sf = pt_surface(tris, pos, nrm, &P);
+  float3 x = sf.x, ng = sf.ng, n = sf.n, wo = -dir;
+  float oscale = sf.oscale;
+  wl_material mat = materials[sf.mat];
 
 #if WL_FEAT_EMITTER
   if (mat.type == WL_MAT_EMITTER) {
@@ -288,6 +329,150 @@ static int pt_shade_path(__constant wl_frame_params *fp, __global const wl_tri *
   paths[pi] = P;
   return 1;
 }
+#endif
+
+#if WL_FEAT_PHOTONS
+/* pm and sppm camera paths (docs/photon-mapping.md has the bookkeeping of light paths).
+ * At each vertex the path takes the material's diffuse part with probability pd
+ * (pm_diffuse_prob) or its specular part otherwise. The first diffuse vertex x gets: direct
+ * light by NEE (no MIS: nothing else counts direct light), caustics from the caustic map
+ * (pm), indirect light from the global map (pm without final gather) or from one gather ray
+ * whose next diffuse vertex y reads the global map with every photon type (pm with final
+ * gather), or its visible point (sppm). The path then leaves x as a gather ray; with
+ * BG_ONLY (sppm, pm without final gather) that ray counts only the background it escapes to
+ * through specular surfaces (photons do not carry the constant sky). Emitters and the sun
+ * disk reached by a gather ray are not counted: NEE and the caustic map have them. */
+static int pm_shade_path(__constant wl_frame_params *fp, __global const wl_tri *tris,
+                         __global const float4 *pos, __global const float4 *nrm,
+                         __global const wl_material *materials, __global const wl_light *lights,
+                         __global const float *light_cdf, __global wl_path *paths, uint pi,
+                         wl_shadow *sh, int *want_shadow PT_PM_PARAMS) {
+  wl_path P = paths[pi];
+  float3 beta = wl_xyz(P.beta), L = wl_xyz(P.radiance), dir = wl_xyz(P.dir);
+  uint depth = P.depth, flags = P.flags;
+  int gather = (flags & WL_PATHF_GATHER) != 0;
+
+  if (P.prim == PT_MISS) {
+    if (gather) {
+#if WL_FEAT_BACKGROUND
+      L += beta * wl_xyz(fp->background);
+#endif
+    } else {
+      L += beta * pt_escape(fp, lights, light_cdf, dir, WL_PATHF_SPECULAR, 0.0f);
+    }
+    paths[pi].radiance = (float4)(L, 0.0f);
+    return 0;
+  }
+  pt_surface_t sf = pt_surface(tris, pos, nrm, &P);
+  float3 x = sf.x, ng = sf.ng, n = sf.n, wo = -dir;
+  wl_material mat = materials[sf.mat];
+#if WL_FEAT_EMITTER
+  if (mat.type == WL_MAT_EMITTER) {
+    if (!gather && dot(wo, ng) > 0.0f) L += beta * wl_xyz(mat.emission);
+    paths[pi].radiance = (float4)(L, 0.0f);
+    return 0;
+  }
+#endif
+  if (depth >= fp->max_depth) {
+    paths[pi].radiance = (float4)(L, 0.0f);
+    return 0;
+  }
+  uint key = rng_hash(fp->seed);
+  float4 r0 = rng_u4(P.pixel, fp->pass, key, depth * 8u + 0u);
+  float4 r1 = rng_u4(P.pixel, fp->pass, key, depth * 8u + 1u);
+  float pd = pm_diffuse_prob(&mat);
+  int diffuse = r0.w < pd;
+  wl_material part = pm_part(&mat, diffuse ? 0 : 1);
+  beta /= diffuse ? pd : 1.0f - pd;
+  float3 nn = dot(wo, n) >= 0.0f ? n : -n;
+
+  if (diffuse) {
+    if (gather) {
+#if WL_INTEGRATOR == 1
+      if (!(flags & WL_PATHF_BG_ONLY)) {
+        pm_knobs kn = {KD_MAX_K, max_r2, cone_k, flat};
+        L += beta * pm_estimate(gmap, n_gmap, x, nn, &part, WL_PHF_ANY, &kn);
+      }
+#endif
+      paths[pi].radiance = (float4)(L, 0.0f);
+      return 0;
+    }
+#if WL_FEAT_ANY_LIGHT
+    if (fp->num_lights) {
+      light_sample_t ls;
+      if (lights_sample(lights, light_cdf, fp->num_lights, x, r0.xyz, &ls) &&
+          dot(ls.wi, ng) * dot(ls.wi, n) > 0.0f) {
+        float pdf_b;
+        float3 c = beta * bsdf_eval(&part, n, wo, ls.wi, 0, &pdf_b) * ls.le;
+        if (ls.pdf > 0.0f) c /= ls.pdf;
+        if (wl_max3(c) > 0.0f && wl_finite3(c)) {
+          float3 o = math_offset_ray(x, dot(ls.wi, ng) > 0.0f ? ng : -ng, sf.oscale);
+          float3 d = ls.wi;
+          float tmax = WL_INF;
+          if (isfinite(ls.dist)) {
+            float3 dd = math_offset_ray(ls.p, ls.nl, ls.scale) - o;
+            tmax = length(dd);
+            d = dd / tmax;
+          }
+          sh->org = (float4)(o, 0.0f);
+          sh->dir = (float4)(d, tmax);
+          sh->contrib = (float4)(c, as_float(pi));
+          *want_shadow = 1;
+        }
+      }
+    }
+#endif
+#if WL_INTEGRATOR == 1
+    {
+      pm_knobs kn = {KD_MAX_K, max_r2, cone_k, flat};
+#if WL_FEAT_CAUSTIC_MAP
+      L += beta * pm_estimate(cmap, n_cmap, x, nn, &part, WL_PHF_CAUSTIC, &kn);
+#endif
+      if (!final_gather)
+        L += beta * pm_estimate(gmap, n_gmap, x, nn, &part, WL_PHF_INDIRECT, &kn);
+    }
+    flags = WL_PATHF_GATHER | (final_gather ? 0u : WL_PATHF_BG_ONLY);
+#else
+    vps[pi].x = (float4)(x, as_float(sf.mat));
+    vps[pi].nn = (float4)(nn, 0.0f);
+    vps[pi].weight = (float4)(beta, 1.0f);
+    flags = WL_PATHF_GATHER | WL_PATHF_BG_ONLY;
+#endif
+#if !WL_FEAT_BACKGROUND
+    if (flags & WL_PATHF_BG_ONLY) { /* nothing to escape to */
+      paths[pi].radiance = (float4)(L, 0.0f);
+      return 0;
+    }
+#endif
+  }
+  bsdf_sample_t bs;
+  if (!bsdf_sample(&part, n, wo, r1.xyz, 0, &bs) || dot(bs.wi, ng) * dot(bs.wi, n) <= 0.0f) {
+    paths[pi].radiance = (float4)(L, 0.0f);
+    return 0;
+  }
+  beta *= bs.weight;
+  if (depth + 1u >= fp->rr_depth) {
+    float q = fmin(wl_max3(beta), 0.95f);
+    if (!(r1.w < q)) {
+      paths[pi].radiance = (float4)(L, 0.0f);
+      return 0;
+    }
+    beta /= q;
+  }
+  if (!wl_finite3(beta) || !(wl_max3(beta) > 0.0f)) {
+    paths[pi].radiance = (float4)(L, 0.0f);
+    return 0;
+  }
+  P.org = (float4)(math_offset_ray(x, dot(bs.wi, ng) > 0.0f ? ng : -ng, sf.oscale), 0.0f);
+  P.dir = (float4)(bs.wi, 0.0f);
+  P.beta = (float4)(beta, bs.pdf);
+  P.radiance = (float4)(L, 0.0f);
+  P.depth = depth + 1u;
+  P.flags = flags;
+  paths[pi] = P;
+  return 1;
+}
+#endif
 
 __kernel void pt_shade(__constant wl_frame_params *fp, __global const wl_tri *tris,
                        __global const float4 *pos, __global const float4 *nrm,
@@ -296,15 +481,21 @@ __kernel void pt_shade(__constant wl_frame_params *fp, __global const wl_tri *tr
                        __global wl_path *paths, __global const uint *q_idx,
                        __global const uint *q_count, __global uint *next_idx,
                        __global uint *next_count, __global wl_shadow *shadows,
-                       __global uint *shadow_count) {
+                       __global uint *shadow_count PT_PM_PARAMS) {
   __local uint scratch[4];
   uint i = get_global_id(0), pi = 0u, slot_next, slot_shadow;
   int want_next = 0, want_shadow = 0;
   wl_shadow sh;
   if (i < *q_count) {
     pi = q_idx[i];
+#if WL_FEAT_PHOTONS
+    (void)prim_light;
+    want_next = pm_shade_path(fp, tris, pos, nrm, materials, lights, light_cdf, paths, pi, &sh,
+                              &want_shadow PT_PM_ARGS);
+#else
     want_next = pt_shade_path(fp, tris, pos, nrm, materials, lights, light_cdf, prim_light,
                               paths, pi, &sh, &want_shadow);
+#endif
   }
   queue_push2(next_count, shadow_count, want_next, want_shadow, scratch, &slot_next,
               &slot_shadow);
@@ -352,3 +543,37 @@ __kernel void pt_accumulate(__constant wl_frame_params *fp, __global const wl_pa
   film[pixel] += (float4)(L, 1.0f);
   if (fp->pass & 1u) film_odd[pixel] += (float4)(L, 1.0f);
 }
+
+#if WL_INTEGRATOR == 2
+/* SPPM update of one pixel from this pass's photons (Hachisuka & Jensen 2009, eqs. 6-9):
+ * M photons within R, N' = N + alpha M, R' = R sqrt(N' / (N + M)),
+ * tau' = (tau + weight f Phi_M) (R' / R)^2. stats[pixel] = (tau rgb, N), radius[pixel] = R.
+ * The pixel's photon radiance after P passes is tau / (pi R^2 P) (host/pathtrace.c). */
+__kernel void sppm_gather(__constant wl_frame_params *fp, __global const wl_material *materials,
+                          __global const wl_path *paths, __global const wl_vpoint *vps,
+                          __global const wl_photon *map, uint nmap, float alpha,
+                          __global float4 *stats, __global float *radius) {
+  uint i = get_global_id(0);
+  if (i >= fp->num_pixels) return;
+  wl_vpoint vp = vps[i];
+  if (!(vp.weight.w > 0.0f)) return;
+  uint pixel = paths[i].pixel;
+  float R = radius[pixel];
+  float4 st = stats[pixel];
+  wl_material full = materials[as_uint(vp.x.w)];
+  wl_material mat = pm_part(&full, 0);
+  float3 x = wl_xyz(vp.x), nn = wl_xyz(vp.nn), sum, phi;
+  uint M = kd_radius_sum(map, nmap, x, nn, 0.0f, R * R, WL_PHF_ANY, &sum);
+  phi = pm_diffuse_f(&mat, nn, nn) * sum;
+  if (pm_two_sided(&mat)) {
+    M += kd_radius_sum(map, nmap, x, -nn, 0.0f, R * R, WL_PHF_ANY, &sum);
+    phi += pm_diffuse_f(&mat, nn, -nn) * sum;
+  }
+  if (M == 0u) return;
+  float N = st.w, Nn = N + alpha * (float)M;
+  float ratio = Nn / (N + (float)M);
+  float3 tau = (wl_xyz(st) + wl_xyz(vp.weight) * phi) * ratio;
+  stats[pixel] = (float4)(wl_finite3(tau) ? tau : wl_xyz(st), Nn);
+  radius[pixel] = R * sqrt(ratio);
+}
+#endif

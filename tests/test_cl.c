@@ -91,7 +91,9 @@ static void test_cl_feature_combinations_compile(void **state) {
   for (int c = -2; c < NF; ++c) {
     int on[NF];
     for (int i = 0; i < NF; ++i) on[i] = c == -1 ? 1 : (c == i);
-    wl_features f = {on[0], on[1], on[2], on[3], on[4], on[5], on[6], on[7], on[8], 0, 0};
+    wl_features f = {.lambert = on[0], .dielectric = on[1], .cook_torrance = on[2],
+                     .seed = on[3], .emitter = on[4], .area_lights = on[5], .sun = on[6],
+                     .point_lights = on[7], .background = on[8]};
     char opts[512];
     assert_int_equal(wl_features_options(&f, opts, sizeof opts), CL_SUCCESS);
     cl_program p = NULL;
@@ -102,6 +104,21 @@ static void test_cl_feature_combinations_compile(void **state) {
     assert_int_equal(wl_cl_program(cl, "path_trace.cl", opts, &again), CL_SUCCESS);
     assert_ptr_equal(p, again); /* memoized */
   }
+  /* the photon integrators, with every feature and with Lambert alone */
+  for (int integ = 1; integ <= 2; ++integ)
+    for (int all = 0; all < 2; ++all)
+      for (int caustic = 0; caustic < 2; ++caustic) {
+        wl_features f = {.lambert = 1, .dielectric = all, .cook_torrance = all, .seed = all,
+                         .emitter = all, .area_lights = 1, .sun = all, .point_lights = all,
+                         .background = all, .integrator = integ, .photons = 1,
+                         .caustic_map = integ == 1 && caustic, .knn_k = integ == 1 ? 50 : 0};
+        char opts[512];
+        assert_int_equal(wl_features_options(&f, opts, sizeof opts), CL_SUCCESS);
+        cl_program p = NULL;
+        cl_int err = wl_cl_program(cl, "path_trace.cl", opts, &p);
+        if (err) print_error("build failed with %s\n", opts);
+        assert_int_equal(err, CL_SUCCESS);
+      }
 }
 
 static void test_cl_features_from_scene(void **state) {

@@ -32,6 +32,17 @@
 #ifndef WL_FEAT_BACKGROUND
 #define WL_FEAT_BACKGROUND 0
 #endif
+/* integrator (host/features.c): 0 pt, 1 pm, 2 sppm; photons on for pm and sppm; the
+ * caustic map only for pm scenes with specular objects and caustic photons. */
+#ifndef WL_INTEGRATOR
+#define WL_INTEGRATOR 0
+#endif
+#ifndef WL_FEAT_PHOTONS
+#define WL_FEAT_PHOTONS 0
+#endif
+#ifndef WL_FEAT_CAUSTIC_MAP
+#define WL_FEAT_CAUSTIC_MAP 0
+#endif
 #ifndef WL_DEBUG
 #define WL_DEBUG 0
 #endif

@@ -32,6 +32,16 @@
   X(sizeof(wl_photon)) \
   X(offsetof(wl_photon, pos)) \
   X(offsetof(wl_photon, power)) \
+  X(sizeof(wl_photon_params)) \
+  X(offsetof(wl_photon_params, scene_sphere)) \
+  X(offsetof(wl_photon_params, target_sphere)) \
+  X(offsetof(wl_photon_params, first)) \
+  X(offsetof(wl_photon_params, map)) \
+  X(offsetof(wl_photon_params, seed)) \
+  X(offsetof(wl_photon_params, pass)) \
+  X(sizeof(wl_vpoint)) \
+  X(offsetof(wl_vpoint, nn)) \
+  X(offsetof(wl_vpoint, weight)) \
   X(sizeof(wl_tri)) \
   X(offsetof(wl_tri, v0)) \
   X(offsetof(wl_tri, v1)) \

@@ -133,6 +133,11 @@ typedef struct {
  * hit: t (INF = miss), u, v, prim (as float bits) */
 #define WL_PATHF_SPECULAR 1u /* last bounce was a delta lobe (no MIS on emitters hit) */
 #define WL_PATHF_INSIDE 2u   /* unused by pt for now, reserved for media */
+#define WL_PATHF_GATHER 4u   /* pm/sppm: a gather ray leaving the first diffuse vertex */
+#define WL_PATHF_BG_ONLY 8u  /* with GATHER: counts only the background it escapes to */
+/* photon paths (wl_path reused: beta = photon power, pixel = photon index) */
+#define WL_PPF_DIFFUSE 16u   /* a diffuse bounce happened */
+#define WL_PPF_SPECULAR 32u  /* a non-diffuse (delta or glossy) bounce happened */
 typedef struct {
   wl_f4 org, dir, beta, radiance;
   float t, u, v;
@@ -163,6 +168,28 @@ typedef struct {
   wl_f4 pos;
   wl_f4 power;
 } wl_photon;
+
+/* Photon tracing parameters, one __constant block per batch. 64 bytes.
+ * scene_sphere: bounding sphere of all geometry (xyz centre, w radius); target_sphere: of the
+ * specular objects, at which the caustic map's photons are aimed (w = 0: none).
+ * Photons [first, first + count) of a map of `total` emitted photons; each carries
+ * power / total. map: WL_PMAP_*. capacity: slots in the photon store. */
+#define WL_PMAP_GLOBAL 0u  /* stores every diffuse hit, typed DIRECT/CAUSTIC/INDIRECT */
+#define WL_PMAP_CAUSTIC 1u /* aimed at the specular objects, stores only L S+ D */
+#define WL_PMAP_SPPM 2u    /* stores every diffuse hit but the direct ones (NEE has those) */
+typedef struct {
+  wl_f4 scene_sphere;
+  wl_f4 target_sphere;
+  wl_u32 first, count, total, map;
+  wl_u32 seed, max_depth, capacity, pass;
+} wl_photon_params;
+
+/* SPPM visible point of a camera path in this pass (Hachisuka & Jensen 2009). 48 bytes.
+ * x: position, w = as_float(material index); nn: shading normal on the camera's side;
+ * weight: path throughput times 1/p(diffuse part), w = 1 when the point exists this pass. */
+typedef struct {
+  wl_f4 x, nn, weight;
+} wl_vpoint;
 
 /* Ray and hit for the standalone intersection kernels used by tests and the bench. */
 typedef struct {

@@ -1,0 +1,216 @@
+/* photon_trace.h: the wavefront photon tracer (included by path_trace.cl when photons are
+ * on). Stages, like the camera paths', each a kernel over a queue:
+ *   ph_emit      From: host (batch)       To: the ray queue (photons with nonzero power)
+ *   pt_intersect From: ray queue          To: same queue (the camera paths' kernel, reused)
+ *   ph_interact  From: ray queue          To: next ray queue and/or the photon store
+ * A photon path is a wl_path: beta = power (W, already divided by the map's photon count),
+ * pixel = photon index, flags = WL_PPF_* (which lobe kinds it went through).
+ *
+ * Emission, per light chosen in proportion to its power (p_sel), every photon's power exact:
+ *  - area light (one-sided triangle, radiance Le, area A): a uniform point; global maps
+ *    cosine-weighted directions: Phi = Le pi A / (p_sel N). Caustic map: directions uniform
+ *    in the cone that holds the target sphere (solid angle W): Phi = Le cos A W / (p_sel N);
+ *    a direction below the light's plane carries nothing.
+ *  - sun (direction s, cone of half-angle t, radiance L; delta: irradiance E): parallel
+ *    rays from a disk of radius R' = R (1 + tan t) perpendicular to s, centred on the scene's
+ *    (global) or the target's (caustic) bounding sphere of radius R, started outside the scene:
+ *    Phi = L cos W pi R'^2 / (p_sel N) with the direction uniform in the cone (W its solid
+ *    angle), Phi = E pi R'^2 / (p_sel N) for a delta sun.
+ *  - point light (intensity I): uniform sphere, Phi = 4 pi I / (p_sel N); caustic: uniform in
+ *    the target cone, Phi = I W / (p_sel N).
+ * Interaction: the camera paths' bsdf_sample with importance = 1 (no radiance scaling), then
+ * Russian roulette with survival q = min(1, max(weight)) so that a grey surface keeps the
+ * photon's power unchanged (Jensen's albedo roulette). Photons are stored, before the bounce,
+ * at every vertex whose material has a diffuse part, by the map's rule (WL_PMAP_*). */
+#ifndef WL_PHOTON_TRACE_H
+#define WL_PHOTON_TRACE_H
+#include "shared/wl_types.h"
+#include "shared/lights.h"
+#include "shared/photon.h"
+#include "shared/pm.h"
+#include "shared/queue.h"
+
+/* Origin, direction and power of photon g; returns 0 when it carries nothing. */
+static inline int ph_emit_one(__constant wl_frame_params *fp, __constant wl_photon_params *pp,
+                              __global const wl_light *lights, __global const float *cdf,
+                              uint g, float3 *org, float3 *dir, float3 *power) {
+  uint key = rng_hash(pp->seed ^ (0x9e3779b9u * (pp->map + 1u)));
+  float4 r0 = rng_u4(g, pp->pass, key, 0u), r1 = rng_u4(g, pp->pass, key, 1u);
+  float psel;
+  uint li = lights_pick(cdf, fp->num_lights, r0.x, &psel);
+  if (!(psel > 0.0f)) return 0;
+  wl_light l = lights[li];
+  int caustic = pp->map == WL_PMAP_CAUSTIC;
+  float4 sph = caustic ? pp->target_sphere : pp->scene_sphere;
+  float norm = 1.0f / (psel * (float)pp->total);
+  switch (l.type) {
+#if WL_FEAT_AREA_LIGHTS
+    case WL_LIGHT_AREA: {
+      float2 b = sampling_triangle(r0.yz);
+      float3 nl = wl_xyz(l.n_area);
+      float3 p = wl_xyz(l.p0) + b.x * wl_xyz(l.e1) + b.y * wl_xyz(l.e2);
+      float3 d;
+      float w;
+      float3 to = wl_xyz(sph) - p;
+      float dist = length(to);
+      if (caustic && dist > sph.w) {
+        float cmax = sqrt(fmax(0.0f, 1.0f - wl_sqr(sph.w / dist)));
+        d = normalize(math_to_world(sampling_cone(r1.xy, cmax), to / dist));
+        float c = dot(d, nl);
+        if (!(c > 0.0f)) return 0;
+        w = c * l.n_area.w * 2.0f * WL_PI * (1.0f - cmax);
+      } else {
+        d = normalize(math_to_world(sampling_cosine(r1.xy), nl));
+        w = WL_PI * l.n_area.w;
+      }
+      *org = math_offset_ray(p, nl, math_offset_scale(wl_xyz(l.p0), wl_xyz(l.p0) + wl_xyz(l.e1),
+                                                      wl_xyz(l.p0) + wl_xyz(l.e2)));
+      *dir = d;
+      *power = wl_xyz(l.radiance) * (w * norm);
+      return 1;
+    }
+#endif
+#if WL_FEAT_SUN
+    case WL_LIGHT_SUN: {
+      float3 s = wl_xyz(l.p0);
+      float cmax = l.p0.w, w = 1.0f;
+      float3 d = -s;
+      if (cmax < 1.0f) {
+        float3 ds = normalize(math_to_world(sampling_cone(r1.xy, cmax), s));
+        d = -ds;
+        w = dot(ds, s) * l.n_area.w;
+      }
+      float tan_t = cmax < 1.0f ? sqrt(fmax(0.0f, 1.0f - cmax * cmax)) / cmax : 0.0f;
+      float R = sph.w * (1.0f + tan_t);
+      float2 disk = sqrt(r0.y) * (float2)(cos(2.0f * WL_PI * r0.z), sin(2.0f * WL_PI * r0.z));
+      float3 t, bt;
+      math_onb(s, &t, &bt);
+      float3 c = wl_xyz(sph) + R * (disk.x * t + disk.y * bt);
+      /* start outside everything: 2 scene radii beyond the disk's centre */
+      float far = 2.0f * (pp->scene_sphere.w + length(wl_xyz(sph) - wl_xyz(pp->scene_sphere)));
+      *org = c + s * far;
+      *dir = d;
+      *power = wl_xyz(l.radiance) * (w * WL_PI * R * R * norm);
+      return sph.w > 0.0f;
+    }
+#endif
+#if WL_FEAT_POINT_LIGHTS
+    case WL_LIGHT_POINT: {
+      float3 p = wl_xyz(l.p0), to = wl_xyz(sph) - p;
+      float dist = length(to), w;
+      float3 d;
+      if (caustic && dist > sph.w) {
+        float cmax = sqrt(fmax(0.0f, 1.0f - wl_sqr(sph.w / dist)));
+        d = normalize(math_to_world(sampling_cone(r1.xy, cmax), to / dist));
+        w = 2.0f * WL_PI * (1.0f - cmax);
+      } else {
+        float z = 1.0f - 2.0f * r1.x, rr = sqrt(fmax(0.0f, 1.0f - z * z));
+        d = (float3)(rr * cos(2.0f * WL_PI * r1.y), rr * sin(2.0f * WL_PI * r1.y), z);
+        w = 4.0f * WL_PI;
+      }
+      *org = p;
+      *dir = d;
+      *power = wl_xyz(l.radiance) * (w * norm);
+      return 1;
+    }
+#endif
+    default: (void)org; (void)dir; (void)power; (void)norm; (void)sph; (void)caustic;
+      return 0;
+  }
+}
+
+__kernel void ph_emit(__constant wl_frame_params *fp, __constant wl_photon_params *pp,
+                      __global const wl_light *lights, __global const float *cdf,
+                      __global wl_path *paths, __global uint *q_idx, __global uint *q_count) {
+  __local uint scratch[4];
+  uint i = get_global_id(0), slot, unused;
+  int live = 0;
+  if (i < pp->count) {
+    float3 o, d, pw;
+    uint g = pp->first + i;
+    live = fp->num_lights > 0u && ph_emit_one(fp, pp, lights, cdf, g, &o, &d, &pw) &&
+           wl_finite3(pw) && wl_max3(pw) > 0.0f;
+    wl_path p;
+    p.org = (float4)(o, 0.0f);
+    p.dir = (float4)(d, 0.0f);
+    p.beta = (float4)(live ? pw : (float3)(0.0f), 0.0f);
+    p.radiance = (float4)(0.0f);
+    p.t = WL_INF; p.u = 0.0f; p.v = 0.0f; p.prim = 0xffffffffu;
+    p.pixel = g; p.depth = 0u; p.flags = 0u; p.pad0 = 0u;
+    paths[i] = p;
+  }
+  queue_push2(q_count, q_count, live, 0, scratch, &slot, &unused);
+  if (live) q_idx[slot] = i;
+}
+
+/* Whether map stores a photon of path flags at a diffuse vertex, and its WL_PHF_* type. */
+static inline uint ph_store_type(uint map, uint flags) {
+  uint type = (flags & WL_PPF_DIFFUSE) ? WL_PHF_INDIRECT
+            : (flags & WL_PPF_SPECULAR) ? WL_PHF_CAUSTIC : WL_PHF_DIRECT;
+  if (map == WL_PMAP_CAUSTIC && type != WL_PHF_CAUSTIC) return 0u;
+  if (map == WL_PMAP_SPPM && type == WL_PHF_DIRECT) return 0u;
+  return type;
+}
+
+__kernel void ph_interact(__constant wl_frame_params *fp, __constant wl_photon_params *pp,
+                          __global const wl_tri *tris, __global const float4 *pos,
+                          __global const float4 *nrm, __global const wl_material *materials,
+                          __global wl_path *paths, __global const uint *q_idx,
+                          __global const uint *q_count, __global uint *next_idx,
+                          __global uint *next_count, __global wl_photon *store,
+                          __global uint *store_count) {
+  __local uint scratch[4];
+  uint i = get_global_id(0), pi = 0u, slot_next, slot_store;
+  int go_on = 0, keep = 0;
+  wl_photon rec;
+  if (i < *q_count) {
+    pi = q_idx[i];
+    wl_path P = paths[pi];
+    if (P.prim != 0xffffffffu) {
+      wl_tri tri = tris[P.prim];
+      float3 v0 = wl_xyz(pos[tri.v0]), v1 = wl_xyz(pos[tri.v1]), v2 = wl_xyz(pos[tri.v2]);
+      float3 x = v0 + P.u * (v1 - v0) + P.v * (v2 - v0);
+      float3 ng = normalize(cross(v1 - v0, v2 - v0));
+      float3 ns = (1.0f - P.u - P.v) * wl_xyz(nrm[tri.v0]) + P.u * wl_xyz(nrm[tri.v1]) +
+                  P.v * wl_xyz(nrm[tri.v2]);
+      float nl = length(ns);
+      float3 n = nl > 0.0f ? ns / nl : ng;
+      float3 dir = wl_xyz(P.dir), beta = wl_xyz(P.beta);
+      wl_material mat = materials[tri.mat];
+      if (pm_diffuse_prob(&mat) > 0.0f) {
+        uint type = ph_store_type(pp->map, P.flags);
+        if (type) {
+          rec = photon_make(x, beta, dir, type);
+          keep = 1;
+        }
+      }
+      uint key = rng_hash(pp->seed ^ (0x9e3779b9u * (pp->map + 1u)));
+      float4 r = rng_u4(P.pixel, pp->pass, key, 2u + P.depth);
+      bsdf_sample_t bs;
+      if (mat.type != WL_MAT_EMITTER && P.depth + 1u < pp->max_depth &&
+          bsdf_sample(&mat, n, -dir, r.xyz, 1, &bs) && dot(bs.wi, ng) * dot(bs.wi, n) > 0.0f) {
+        uint flags = P.flags | ((bs.lobe & WL_LOBE_DIFFUSE) ? WL_PPF_DIFFUSE : WL_PPF_SPECULAR);
+        float q = fmin(wl_max3(bs.weight), 1.0f);
+        int useful = !(pp->map == WL_PMAP_CAUSTIC && (flags & WL_PPF_DIFFUSE));
+        if (useful && r.w < q) {
+          beta *= bs.weight / q;
+          if (wl_finite3(beta) && wl_max3(beta) > 0.0f) {
+            P.org = (float4)(math_offset_ray(x, dot(bs.wi, ng) > 0.0f ? ng : -ng,
+                                             math_offset_scale(v0, v1, v2)), 0.0f);
+            P.dir = (float4)(bs.wi, 0.0f);
+            P.beta = (float4)(beta, 0.0f);
+            P.depth += 1u;
+            P.flags = flags;
+            paths[pi] = P;
+            go_on = 1;
+          }
+        }
+      }
+    }
+  }
+  queue_push2(next_count, store_count, go_on, keep, scratch, &slot_next, &slot_store);
+  if (go_on) next_idx[slot_next] = pi;
+  if (keep && slot_store < pp->capacity) store[slot_store] = rec;
+  (void)fp;
+}
+#endif

@@ -1,0 +1,103 @@
+/* pm.h: what photon mapping needs from the materials, and the radiance estimate.
+ *
+ * Photon mapping splits every BSDF into a diffuse part D (Lambert; the seed material's kd and
+ * ktd lobes) and a specular part S (everything else: smooth and rough dielectrics, the seed
+ * material's Phong or mirror lobes). Photons are stored where D is nonzero; a camera path
+ * stops at the first vertex where it picks D (with probability pm_diffuse_prob) and keeps
+ * going through S. Which estimator counts which light path is in docs/photon-mapping.md.
+ *
+ * Radiance estimate (Jensen 2001, eq. 7.6): L(x, wo) ~ sum_p f(wo, wp) dPhi_p w_p / (pi r^2 c)
+ * over the k nearest photons within max_radius, r = distance of the k-th (max_radius when
+ * fewer were found), w_p = 1 - d_p / (k_c r) with c = 1 - 2 / (3 k_c) for the cone filter,
+ * w = c = 1 for the box filter. Photons from the other side of the surface are rejected by
+ * the kd-tree query (kdtree.h) when the material has no diffuse transmission. */
+#ifndef WL_PM_H
+#define WL_PM_H
+#include "shared/wl_config.h"
+#include "shared/wl_types.h"
+#include "shared/wl_math.h"
+#include "shared/photon.h"
+#include "shared/bsdf.h"
+#include "shared/kdtree.h"
+
+/* Probability that a camera or gather path takes the diffuse part of m at a vertex. */
+static inline float pm_diffuse_prob(const wl_material *m) {
+  switch (m->type) {
+    case WL_MAT_LAMBERT: return 1.0f;
+#if WL_FEAT_SEED
+    case WL_MAT_SEED: {
+      float d = m->kd + m->ktd, t = d + m->ks + m->kts;
+      return t > 0.0f ? d / t : 0.0f;
+    }
+#endif
+    default: return 0.0f;
+  }
+}
+
+/* m with only its diffuse (part = 0) or only its specular (part = 1) lobes. */
+static inline wl_material pm_part(const wl_material *m, int part) {
+  wl_material r = *m;
+#if WL_FEAT_SEED
+  if (m->type == WL_MAT_SEED) {
+    if (part == 0) { r.ks = 0.0f; r.kts = 0.0f; }
+    else { r.kd = 0.0f; r.ktd = 0.0f; }
+  }
+#endif
+  (void)part;
+  return r;
+}
+
+/* The diffuse BRDF value (no cosine) for light arriving from wi, seen from wo; nn is the
+ * shading normal on wo's side. */
+static inline float3 pm_diffuse_f(const wl_material *m, float3 nn, float3 wi) {
+  float3 a = wl_xyz(m->albedo) * WL_INV_PI;
+  int same = dot(wi, nn) > 0.0f;
+  switch (m->type) {
+    case WL_MAT_LAMBERT: return same ? a : (float3)(0.0f);
+#if WL_FEAT_SEED
+    case WL_MAT_SEED: return a * (same ? m->kd : m->ktd);
+#endif
+    default: return (float3)(0.0f);
+  }
+}
+
+/* Whether the diffuse part lets light through (then both sides' photons count). */
+static inline int pm_two_sided(const wl_material *m) {
+#if WL_FEAT_SEED
+  return m->type == WL_MAT_SEED && m->ktd > 0.0f;
+#else
+  (void)m;
+  return 0;
+#endif
+}
+
+/* Estimate knobs, from wl_pm_params on the host. */
+typedef struct {
+  int k;
+  float max_r2;
+  float cone_k;  /* 0: box filter */
+  float flat;    /* ellipsoid: d^2 + flat (d.n)^2 */
+} pm_knobs;
+
+/* Reflected radiance at x towards wo from the photons of one map (mask: WL_PHF_* types). */
+static inline float3 pm_estimate(__global const wl_photon *ph, uint n, float3 x, float3 nn,
+                                 const wl_material *m, uint mask, const pm_knobs *kn) {
+  if (n == 0u) return (float3)(0.0f);
+  uint idx[KD_MAX_K];
+  float d2[KD_MAX_K], r2;
+  int two = pm_two_sided(m);
+  int cnt = kd_knn(ph, n, x, two ? (float3)(0.0f) : nn, kn->flat, kn->max_r2, mask, kn->k,
+                   idx, d2, &r2);
+  if (cnt == 0 || !(r2 > 0.0f)) return (float3)(0.0f);
+  float r = sqrt(r2);
+  float3 sum = (float3)(0.0f);
+  for (int i = 0; i < cnt; ++i) {
+    wl_photon p = ph[idx[i]];
+    float3 f = pm_diffuse_f(m, nn, -photon_dir(&p));
+    float w = kn->cone_k > 0.0f ? fmax(0.0f, 1.0f - sqrt(d2[i]) / (kn->cone_k * r)) : 1.0f;
+    sum += w * f * wl_xyz(p.power);
+  }
+  float c = kn->cone_k > 0.0f ? 1.0f - 2.0f / (3.0f * kn->cone_k) : 1.0f;
+  return sum / (WL_PI * r2 * c);
+}
+#endif

@@ -1,0 +1,225 @@
+/* test_pm.c: photon tracing and the pm / sppm integrators against closed forms and pt.
+ *
+ *  - flux: in a closed box of albedo rho around a point light, every photon hits a wall, so
+ *    the stored flux of the global map is Phi (1 + rho + ... + rho^(D-1)) for max_depth D,
+ *    and each bounce generation d holds Phi rho^d; the photon count's binomial noise sets the
+ *    tolerance.
+ *  - analytic caustic: a flat water surface under a delta sun over a diffuse floor; the floor
+ *    photons of the caustic map carry E cos(theta_i) T(theta_i) per unit floor area (Fresnel
+ *    transmittance T, closed form here in double precision).
+ *  - density: the rendered pm image of that floor, seen from under the water with
+ *    max_depth 2 (so no light comes back from the water's underside), matches
+ *    rho / pi E cos T within the estimate's noise.
+ *  - pm and sppm agree with a long pt render of a small diffuse box within statistical error.
+ */
+#include "cl_fixture.h"
+#include "kernel_run.h"
+
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "pathtrace.h"
+#include "scene.h"
+
+static const double PI = 3.14159265358979323846;
+
+/* Fresnel transmittance of unpolarised light from air into water at incidence cos ci. */
+static double fresnel_t(double ci, double n) {
+  double st = sqrt(1 - ci * ci) / n, ct = sqrt(1 - st * st);
+  double rs = (ci - n * ct) / (ci + n * ct), rp = (n * ci - ct) / (n * ci + ct);
+  return 1 - 0.5 * (rs * rs + rp * rp);
+}
+
+static void load(const char *json, const char *const *sets, int nsets, wl_scene *sc) {
+  char err[1024];
+  int rc = wl_scene_load_string(json, "test.json", ".", sets, nsets, sc, err, sizeof err);
+  if (rc) print_error("scene: %s\n", err);
+  assert_int_equal(rc, 0);
+}
+
+static uint32_t photon_flags(const wl_photon *p) {
+  uint32_t b;
+  memcpy(&b, &p->pos.s[3], sizeof b);
+  return b & ~WL_PH_AXIS_MASK;
+}
+
+/* A closed box, albedo 0.6, inward normals, point light of intensity 1 W/sr inside. */
+static const char *BOX_POINT =
+    "{\"camera\": {\"position\": [0, 0, 0.5], \"look_at\": [0, 0, 0], \"fov_deg\": 60},"
+    " \"film\": {\"width\": 8, \"height\": 8, \"spp\": 1},"
+    " \"integrator\": {\"type\": \"pm\", \"max_depth\": 5, \"global_photons\": 400000,"
+    "                  \"caustic_photons\": 0, \"seed\": 3},"
+    " \"materials\": [{\"name\": \"w\", \"type\": \"lambert\", \"albedo\": [0.6, 0.6, 0.6]}],"
+    " \"shapes\": [{\"type\": \"box\", \"material\": \"w\", \"min\": [-1, -1, -1],"
+    "              \"max\": [1, 1, 1], \"inward\": true}],"
+    " \"lights\": [{\"type\": \"point\", \"position\": [0.1, 0.2, -0.3], \"intensity\": 1}]}";
+
+static void test_pm_flux_closed_box(void **state) {
+  wl_cl *cl = wl_test_cl(state);
+  wl_scene sc;
+  load(BOX_POINT, NULL, 0, &sc);
+  wl_render_opts o = {1, NULL, 0, 0};
+  wl_render_stats st;
+  wl_photon *g = NULL, *c = NULL;
+  uint32_t ng = 0, nc = 0;
+  assert_int_equal(wl_trace_photon_maps(cl, &sc, &o, &g, &ng, &c, &nc, &st), CL_SUCCESS);
+  const double phi = 4 * PI, rho = 0.6;
+  const int depth = sc.max_depth;
+  const double n_emit = (double)sc.pm.global_photons;
+  double sum_direct = 0, sum_all = 0;
+  size_t n_direct = 0;
+  for (uint32_t i = 0; i < ng; ++i) {
+    double p = (g[i].power.s[0] + g[i].power.s[1] + g[i].power.s[2]) / 3;
+    sum_all += p;
+    if (photon_flags(&g[i]) & WL_PHF_DIRECT) {
+      sum_direct += p;
+      ++n_direct;
+    }
+    /* grey walls keep each photon's power at phi / N */
+    assert_true(fabs(p - phi / n_emit) < 1e-6 * phi / n_emit);
+  }
+  /* every emitted photon hits a wall once: exactly N direct photons carrying phi */
+  assert_int_equal(n_direct, sc.pm.global_photons);
+  assert_true(fabs(sum_direct - phi) < 1e-4 * phi);
+  /* bounce generations survive with probability rho each: sum_d rho^d over d < depth.
+   * Stored count is a sum of N dependent Bernoulli chains; its variance is below
+   * N * E[K^2] with K <= depth, so 5 sigma < 5 sqrt(N depth^2) photons. */
+  double expect = 0;
+  for (int d = 0; d < depth; ++d) expect += pow(rho, d);
+  double tol = 5.0 * sqrt(n_emit) * depth / n_emit;
+  print_message("closed box: stored flux %.5f / emitted %.5f, expected ratio %.5f +- %.5f\n",
+                sum_all, phi, expect, tol);
+  assert_true(fabs(sum_all / phi - expect) < tol);
+  assert_int_equal(nc, 0);
+  free(g);
+  free(c);
+  wl_scene_free(&sc);
+}
+
+/* A flat water sheet at y = 1 over a floor at y = 0 (albedo 0.5), delta sun at 60 degrees
+ * elevation; max_depth 2 stops photons and camera paths before any interreflection. */
+static const char *SUN_FLAT =
+    "{\"camera\": {\"position\": [0, 0.5, 0], \"look_at\": [0, 0, 0.001], \"up\": [0, 0, 1],"
+    "             \"fov_deg\": 30},"
+    " \"film\": {\"width\": 32, \"height\": 32, \"spp\": 8},"
+    " \"integrator\": {\"type\": \"pm\", \"max_depth\": 2, \"global_photons\": 0,"
+    "                  \"caustic_photons\": 1000000, \"k\": 100, \"final_gather\": false,"
+    "                  \"seed\": 5},"
+    " \"materials\": [{\"name\": \"floor\", \"type\": \"lambert\", \"albedo\": [0.5, 0.5, 0.5]},"
+    "               {\"name\": \"water\", \"type\": \"dielectric\", \"ior_inside\": 1.33,"
+    "                \"ior_outside\": 1.0}],"
+    " \"shapes\": [{\"type\": \"quad\", \"material\": \"floor\","
+    "              \"corners\": [[-4, 0, -4], [-4, 0, 4], [4, 0, 4], [4, 0, -4]]},"
+    "             {\"type\": \"quad\", \"material\": \"water\","
+    "              \"corners\": [[-4, 1, -4], [-4, 1, 4], [4, 1, 4], [4, 1, -4]]}],"
+    " \"lights\": [{\"type\": \"sun\", \"elevation_deg\": 60, \"irradiance\": 1,"
+    "              \"angular_radius_deg\": 0}]}";
+
+static void test_pm_caustic_flux_flat_water(void **state) {
+  wl_cl *cl = wl_test_cl(state);
+  wl_scene sc;
+  load(SUN_FLAT, NULL, 0, &sc);
+  wl_render_opts o = {1, NULL, 0, 0};
+  wl_render_stats st;
+  wl_photon *g = NULL, *c = NULL;
+  uint32_t ng = 0, nc = 0;
+  assert_int_equal(wl_trace_photon_maps(cl, &sc, &o, &g, &ng, &c, &nc, &st), CL_SUCCESS);
+  assert_int_equal(ng, 0);
+  /* floor photons in the central 4 x 4 m (away from the sheet's edges, where the slanted
+   * beam leaves the covered area) */
+  double sum = 0;
+  size_t cnt = 0;
+  for (uint32_t i = 0; i < nc; ++i) {
+    assert_true(photon_flags(&c[i]) == WL_PHF_CAUSTIC);
+    if (fabs(c[i].pos.s[0]) < 2 && fabs(c[i].pos.s[2]) < 2 && fabs(c[i].pos.s[1]) < 1e-3) {
+      sum += (c[i].power.s[0] + c[i].power.s[1] + c[i].power.s[2]) / 3;
+      ++cnt;
+    }
+  }
+  double ci = cos(30 * PI / 180), e = ci * fresnel_t(ci, 1.33);
+  double got = sum / 16.0;
+  /* Poisson noise of the photon count in the area */
+  double tol = 5.0 * got / sqrt((double)cnt);
+  print_message("flat water: floor irradiance %.5f (%zu photons), closed form %.5f +- %.5f\n",
+                got, cnt, e, tol);
+  assert_true(fabs(got - e) < tol);
+  free(g);
+  free(c);
+  wl_scene_free(&sc);
+}
+
+static void test_pm_caustic_render_flat_water(void **state) {
+  wl_cl *cl = wl_test_cl(state);
+  wl_scene sc;
+  wl_render_stats st;
+  float *img = wl_test_render_json(cl, SUN_FLAT, NULL, 0, &sc, &st);
+  size_t npix = (size_t)sc.width * sc.height;
+  double mean, se;
+  wl_test_image_mean(img, npix, 0, &mean, &se);
+  double ci = cos(30 * PI / 180), expect = 0.5 / PI * ci * fresnel_t(ci, 1.33);
+  /* k = 100 photons per estimate: relative noise 1/sqrt(100) per pixel, averaged over
+   * 1024 pixels whose estimates overlap (take them as ~100 independent): 1%; 5 sigma */
+  double tol = 5 * 0.01 * expect;
+  print_message("flat water render: floor radiance %.5f, closed form %.5f +- %.5f\n", mean,
+                expect, tol);
+  assert_true(fabs(mean - expect) < tol);
+  free(img);
+  wl_scene_free(&sc);
+}
+
+/* A small diffuse box lit from a ceiling emitter: pm, pm without final gather and sppm
+ * against a long pt render. */
+static const char *DIFFUSE_BOX =
+    "{\"camera\": {\"position\": [0, 0, 0.95], \"look_at\": [0, 0, 0], \"fov_deg\": 70},"
+    " \"film\": {\"width\": 24, \"height\": 24, \"spp\": 16},"
+    " \"integrator\": {\"type\": \"pt\", \"max_depth\": 6, \"seed\": 7,"
+    "                  \"global_photons\": 200000, \"k\": 100, \"photons_per_pass\": 100000},"
+    " \"materials\": [{\"name\": \"w\", \"type\": \"lambert\", \"albedo\": [0.7, 0.5, 0.3]},"
+    "               {\"name\": \"e\", \"type\": \"emitter\", \"radiance\": 5}],"
+    " \"shapes\": [{\"type\": \"box\", \"material\": \"w\", \"min\": [-1, -1, -1],"
+    "              \"max\": [1, 1, 1], \"inward\": true},"
+    "             {\"type\": \"quad\", \"material\": \"e\","
+    "              \"corners\": [[-0.3, 0.99, -0.3], [0.3, 0.99, -0.3], [0.3, 0.99, 0.3],"
+    "                            [-0.3, 0.99, 0.3]]}]}";
+
+static void test_pm_sppm_match_pt(void **state) {
+  wl_cl *cl = wl_test_cl(state);
+  const char *pt_sets[] = {"film.spp=1024"};
+  const char *v[][2] = {{"integrator.type=\"pm\"", "integrator.final_gather=true"},
+                        {"integrator.type=\"pm\"", "integrator.final_gather=false"},
+                        {"integrator.type=\"sppm\"", "film.spp=64"}};
+  wl_scene sc;
+  wl_render_stats st;
+  float *ref = wl_test_render_json(cl, DIFFUSE_BOX, pt_sets, 1, &sc, &st);
+  size_t npix = (size_t)sc.width * sc.height;
+  wl_scene_free(&sc);
+  for (int i = 0; i < 3; ++i) {
+    float *img = wl_test_render_json(cl, DIFFUSE_BOX, v[i], 2, &sc, &st);
+    for (int c = 0; c < 3; ++c) {
+      double m_ref, se_ref, m, se;
+      wl_test_image_mean(ref, npix, c, &m_ref, &se_ref);
+      wl_test_image_mean(img, npix, c, &m, &se);
+      /* image means: noise of both (pixels as independent), plus 3% for the density
+       * estimate's bias (blur at the box's edges, k = 100) */
+      double tol = 5 * sqrt(se * se + se_ref * se_ref) + 0.03 * m_ref;
+      print_message("%s %s channel %d: %.5f vs pt %.5f (tol %.5f)\n", v[i][0], v[i][1], c, m,
+                    m_ref, tol);
+      assert_true(fabs(m - m_ref) < tol);
+    }
+    free(img);
+    wl_scene_free(&sc);
+  }
+  free(ref);
+}
+
+int main(void) {
+  const struct CMUnitTest tests[] = {
+      cmocka_unit_test(test_pm_flux_closed_box),
+      cmocka_unit_test(test_pm_caustic_flux_flat_water),
+      cmocka_unit_test(test_pm_caustic_render_flat_water),
+      cmocka_unit_test(test_pm_sppm_match_pt),
+  };
+  return cmocka_run_group_tests(tests, wl_test_cl_setup, wl_test_cl_teardown);
+}
