@@ -98,8 +98,8 @@ sanitize: deps
 
 # Fuzzing (libFuzzer, clang): the scene parser and the Assimp mesh path, FUZZ_SECONDS each.
 # fuzz-ci: a short scene-parser pass plus every saved regression input of the mesh fuzzer
-# (mesh_ply_bad_header_assimp_hang.bin loops Assimp 5.2's PLY parser forever: scene.c's PLY
-# header pre-check refuses it first, and -timeout=10 turns a regression into a failure).
+# (the mesh_*_assimp_hang.bin inputs loop Assimp 5.2's PLY parser forever: scene.c's PLY
+# header pre-check refuses them first, and -timeout=10 turns a regression into a failure).
 FUZZ_SECONDS ?= 60
 FUZZ_CFLAGS := -g -O1 -fsanitize=fuzzer,address,undefined -iquote host -iquote kernels \
                -DCL_TARGET_OPENCL_VERSION=120

@@ -33,6 +33,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <strings.h>
 #include <sys/stat.h>
 
 #include "wl_error.h"
@@ -1233,7 +1234,7 @@ static int sc_ply_check(FILE *f, long long size, char *why, size_t n) {
     for (char *t = strtok_r(line, " \t", &save); t && nt < 8; t = strtok_r(NULL, " \t", &save))
       tok[nt++] = t;
     if (line_no == 1) {
-      if (nt != 1 || strcmp(tok[0], "ply")) {
+      if (nt != 1 || strcasecmp(tok[0], "ply")) {
         rc = sc_why(why, n, "not a PLY file (the first line is not 'ply')");
         break;
       }
@@ -1338,11 +1339,13 @@ static int sc_mesh_precheck(const char *path, char *why, size_t n) {
   else if (S_ISREG(st.st_mode) && st.st_size == 0)
     rc = sc_why(why, n, "empty file");
   if (!rc && S_ISREG(st.st_mode)) {
-    char magic[4] = {0};
-    size_t got = fread(magic, 1, 4, f);
+    /* Assimp falls back to its PLY reader for any file starting with "ply" in any case
+     * (a fuzzed .gltf starting "plyply" looped it too), so those are checked as well */
+    char magic[3] = {0};
+    size_t got = fread(magic, 1, 3, f);
     size_t pl = strlen(path);
-    int is_ply = (got == 4 && !memcmp(magic, "ply", 3) && (magic[3] == '\n' || magic[3] == '\r')) ||
-                 (pl >= 4 && (!strcmp(path + pl - 4, ".ply") || !strcmp(path + pl - 4, ".PLY")));
+    int is_ply = (got == 3 && !strncasecmp(magic, "ply", 3)) ||
+                 (pl >= 4 && !strcasecmp(path + pl - 4, ".ply"));
     if (is_ply) {
       rewind(f);
       rc = sc_ply_check(f, (long long)st.st_size, why, n);

@@ -850,21 +850,29 @@ static void test_scene_mesh_degenerate_faces_dropped(void **state) {
 }
 
 static void test_scene_mesh_assimp_hang_refused(void **state) {
-  /* bad_mesh_assimp_hang.ply, the fuzzer's input on which Assimp 5.2's PLY parser loops
-   * forever (tests/fuzz/regressions/mesh_ply_bad_header_assimp_hang.bin without its format
-   * byte), is refused by the header pre-check in well under the 20 s alarm */
+  /* the fuzzer's two inputs on which Assimp 5.2's PLY parser loops forever (the files of
+   * tests/fuzz/regressions/mesh_*_assimp_hang.bin without their format byte; the second is
+   * named .gltf, and Assimp falls back to its PLY reader for its "ply" start) are refused by
+   * the header pre-check, each in well under the 20 s alarm */
   (void)state;
-  alarm(20); /* a hang kills the binary: a failure, not a stuck CI */
-  wl_scene s;
-  char err[512] = "";
-  int rc = wl_scene_load_string(json(MESH_SCENE("bad_mesh_assimp_hang.ply")), "inline.json",
-                                "tests/scenes", NULL, 0, &s, err, sizeof err);
-  alarm(0);
-  assert_int_equal(rc, WL_ERR_SCENE);
-  if (!strstr(err, "'tests/scenes/bad_mesh_assimp_hang.ply': PLY header line 8: expected "
-                   "'property <type> <name>'"))
-    fail_msg("message: %s", err);
-  assert_true(is_zero(&s, sizeof s));
+  static const char *const cases[][2] = {
+      {MESH_SCENE("bad_mesh_assimp_hang.ply"),
+       "'tests/scenes/bad_mesh_assimp_hang.ply': PLY header line 8: expected 'property <type> "
+       "<name>'"},
+      {MESH_SCENE("bad_mesh_ply_as_gltf.gltf"),
+       "'tests/scenes/bad_mesh_ply_as_gltf.gltf': not a PLY file (the first line is not 'ply')"},
+  };
+  for (int k = 0; k < 2; ++k) {
+    alarm(20); /* a hang kills the binary: a failure, not a stuck CI */
+    wl_scene s;
+    char err[512] = "";
+    int rc = wl_scene_load_string(json(cases[k][0]), "inline.json", "tests/scenes", NULL, 0, &s,
+                                  err, sizeof err);
+    alarm(0);
+    assert_int_equal(rc, WL_ERR_SCENE);
+    if (!strstr(err, cases[k][1])) fail_msg("case %d: message: %s", k, err);
+    assert_true(is_zero(&s, sizeof s));
+  }
 }
 
 static void test_scene_light_power(void **state) {

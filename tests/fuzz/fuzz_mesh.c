@@ -13,6 +13,14 @@
 
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size);
 
+/* Assimp 5.2's importers leak on their exception paths (e.g. 1.4 KB when the ASCII PLY reader
+ * throws on a malformed number, inside BaseImporter::ReadFile): not our code. Suppressing them
+ * needs the allocation's full stack (Assimp has no frame pointers for the fast unwinder). */
+const char *__asan_default_options(void);
+const char *__asan_default_options(void) { return "fast_unwind_on_malloc=0"; }
+const char *__lsan_default_suppressions(void);
+const char *__lsan_default_suppressions(void) { return "leak:Assimp::BaseImporter::ReadFile\n"; }
+
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size) {
   static const char *exts[3] = {"ply", "obj", "gltf"};
   if (size < 1) return 0;
