@@ -4,15 +4,55 @@
  *   kd_build_subtree at level KD_HOST_LEVELS (one subtree per work-item); kd_build_gather
  *   (copy_buf -> photons in heap order).
  */
+#define _DEFAULT_SOURCE /* madvise */
 #include "kdtree.h"
+#include <stdlib.h>
 #include <string.h>
+#include <sys/mman.h>
 
 #define KD_HOST_LEVELS 6 /* levels built one node per work-group: up to 32 nodes a level */
 #define KD_WG_GATHER 64
 #define KD_KEY_BYTES 16u /* uint4 */
+#define KD_HUGE ((size_t)2 << 20) /* scratch alignment: one huge page */
 
 size_t wl_kdtree_scratch_bytes(uint32_t n) {
   return (size_t)n * (KD_KEY_BYTES + sizeof(wl_photon));
+}
+
+/* Scratch buffer over host memory in 2 MiB pages where the kernel gives them (madvise): the
+ * gather reads the photon copy in random order, and under virtualisation a TLB miss per read
+ * costs more than the read. PoCL's CPU devices use such memory in place. */
+static cl_int kd_scratch_buffer(wl_cl *cl, size_t bytes, void **host, cl_mem *buf) {
+  cl_int err = CL_SUCCESS;
+  size_t sz = (bytes + KD_HUGE - 1) / KD_HUGE * KD_HUGE;
+  *host = aligned_alloc(KD_HUGE, sz);
+  if (!*host) return WL_ERR_NOMEM;
+#ifdef MADV_HUGEPAGE
+  (void)madvise(*host, sz, MADV_HUGEPAGE); /* a hint: without it the build is only slower */
+#endif
+  *buf = clCreateBuffer(cl->ctx, CL_MEM_READ_WRITE | CL_MEM_USE_HOST_PTR, sz, *host, &err);
+  CL_CHECK(err);
+  cl->device_bytes += sz;
+  if (cl->device_bytes > cl->device_bytes_peak) cl->device_bytes_peak = cl->device_bytes;
+  return CL_SUCCESS;
+fail:
+  *buf = NULL;
+  free(*host);
+  *host = NULL;
+  return err;
+}
+
+static void kd_free_scratch(wl_cl *cl, wl_kdtree *kd) {
+  size_t kb = ((size_t)kd->capacity * KD_KEY_BYTES + KD_HUGE - 1) / KD_HUGE * KD_HUGE;
+  size_t cb = ((size_t)kd->capacity * sizeof(wl_photon) + KD_HUGE - 1) / KD_HUGE * KD_HUGE;
+  if ((kd->keys_buf || kd->copy_buf) && cl) clFinish(cl->queue); /* nothing reads them now */
+  wl_cl_release(cl, &kd->keys_buf, kb);
+  wl_cl_release(cl, &kd->copy_buf, cb);
+  free(kd->keys_host);
+  free(kd->copy_host);
+  kd->keys_host = kd->copy_host = NULL;
+  kd->capacity = 0;
+  kd->scratch_bytes = 0;
 }
 
 void wl_kdtree_release(wl_cl *cl, wl_kdtree *kd) {
@@ -23,10 +63,7 @@ void wl_kdtree_release(wl_cl *cl, wl_kdtree *kd) {
       clReleaseKernel(*ks[i]);
       *ks[i] = NULL;
     }
-  wl_cl_release(cl, &kd->keys_buf, (size_t)kd->capacity * KD_KEY_BYTES);
-  wl_cl_release(cl, &kd->copy_buf, (size_t)kd->capacity * sizeof(wl_photon));
-  kd->capacity = 0;
-  kd->scratch_bytes = 0;
+  kd_free_scratch(cl, kd);
 }
 
 cl_int wl_kdtree_init(wl_cl *cl, cl_program prog, wl_kdtree *kd) {
@@ -46,16 +83,14 @@ fail:
 static cl_int kd_reserve(wl_cl *cl, wl_kdtree *kd, uint32_t n) {
   cl_int err = CL_SUCCESS;
   if (n <= kd->capacity && kd->keys_buf && kd->copy_buf) return CL_SUCCESS;
-  wl_cl_release(cl, &kd->keys_buf, (size_t)kd->capacity * KD_KEY_BYTES);
-  wl_cl_release(cl, &kd->copy_buf, (size_t)kd->capacity * sizeof(wl_photon));
-  kd->capacity = 0;
-  CL_CHECK(wl_cl_buffer(cl, CL_MEM_READ_WRITE, (size_t)n * KD_KEY_BYTES, NULL, &kd->keys_buf));
-  CL_CHECK(wl_cl_buffer(cl, CL_MEM_READ_WRITE, (size_t)n * sizeof(wl_photon), NULL,
-                        &kd->copy_buf));
+  kd_free_scratch(cl, kd);
+  CL_CHECK(kd_scratch_buffer(cl, (size_t)n * KD_KEY_BYTES, &kd->keys_host, &kd->keys_buf));
+  CL_CHECK(kd_scratch_buffer(cl, (size_t)n * sizeof(wl_photon), &kd->copy_host, &kd->copy_buf));
   kd->capacity = n;
   kd->scratch_bytes = wl_kdtree_scratch_bytes(n);
   return CL_SUCCESS;
 fail:
+  kd_free_scratch(cl, kd);
   return err;
 }
 
@@ -71,19 +106,23 @@ cl_int wl_kdtree_build(wl_cl *cl, wl_kdtree *kd, cl_mem photons, uint32_t n, dou
                                (size_t)n * sizeof(wl_photon), 0, NULL, NULL));
   CL_CHECK(wl_cl_args(kd->k_init, 3, WL_ARG(photons), WL_ARG(nn), WL_ARG(kd->keys_buf)));
   CL_CHECK(wl_cl_run1d(cl, kd->k_init, n, KD_WG_GATHER));
+  if (getenv("KD_PROF")) { clFinish(cl->queue); fprintf(stderr, "init %.1f ms\n", 1e3 * (wl_now() - t0)); t0 = wl_now(); }
   cl_uint level = 0;
   for (; level < KD_HOST_LEVELS && ((1u << level) - 1u) < n; ++level) {
     CL_CHECK(wl_cl_args(kd->k_level, 3, WL_ARG(kd->keys_buf), WL_ARG(nn), WL_ARG(level)));
     CL_CHECK(wl_cl_run1d(cl, kd->k_level, (size_t)1 << level, 1));
+    if (getenv("KD_PROF")) { clFinish(cl->queue); fprintf(stderr, "level %u %.1f ms\n", level, 1e3 * (wl_now() - t0)); t0 = wl_now(); }
   }
   if (((1u << level) - 1u) < n) {
     CL_CHECK(wl_cl_args(kd->k_subtree, 3, WL_ARG(kd->keys_buf), WL_ARG(nn), WL_ARG(level)));
     CL_CHECK(wl_cl_run1d(cl, kd->k_subtree, (size_t)1 << level, 1));
+    if (getenv("KD_PROF")) { clFinish(cl->queue); fprintf(stderr, "subtree %.1f ms\n", 1e3 * (wl_now() - t0)); t0 = wl_now(); }
   }
   CL_CHECK(wl_cl_args(kd->k_gather, 4, WL_ARG(kd->copy_buf), WL_ARG(nn), WL_ARG(kd->keys_buf),
                       WL_ARG(photons)));
   CL_CHECK(wl_cl_run1d(cl, kd->k_gather, n, KD_WG_GATHER));
   CL_CHECK(clFinish(cl->queue));
+  if (getenv("KD_PROF")) fprintf(stderr, "gather %.1f ms\n", 1e3 * (wl_now() - t0));
   kd->last_ms = 1e3 * (wl_now() - t0);
   if (ms) *ms = kd->last_ms;
   return CL_SUCCESS;

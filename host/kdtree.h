@@ -25,6 +25,7 @@ typedef struct {
   cl_kernel k_init, k_level, k_subtree, k_gather;
   cl_mem keys_buf; /* uint4 per photon: the working array */
   cl_mem copy_buf; /* wl_photon per photon: the input, read by the gather */
+  void *keys_host, *copy_host; /* their memory (CL_MEM_USE_HOST_PTR, huge pages) */
   uint32_t capacity;  /* photons the scratch buffers hold */
   size_t scratch_bytes;
   double last_ms;

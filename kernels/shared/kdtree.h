@@ -84,40 +84,65 @@ static inline float kd_key(__global const uint4 *e, uint i, uint a) {
   return as_float(((__global const uint *)e)[4u * i + a]);
 }
 
-static inline void kd_swap(__global uint4 *e, uint i, uint j) {
-  uint4 t = e[i];
-  e[i] = e[j];
-  e[j] = t;
+static inline float kd_med3(float x, float y, float z) {
+  return fmax(fmin(x, y), fmin(fmax(x, y), z));
+}
+
+/* Branch-free Lomuto partition of e[lo, hi] on axis a: returns j with keys of e[lo, j) < pv
+ * (le = 0) or <= pv (le = 1), and of e[j, hi] >= / > pv. Two loads and two stores of 16 bytes
+ * per element and no data-dependent branch: on CPUs the select is bound by branch
+ * mispredictions otherwise. */
+static inline uint kd_partition(__global uint4 *e, uint lo, uint hi, uint a, float pv, int le) {
+  uint j = lo;
+  __global const uint *w = (__global const uint *)e;
+  for (uint i = lo; i <= hi; ++i) {
+    float k = as_float(w[4u * i + a]);
+    uint4 x = e[i];
+    e[i] = e[j];
+    e[j] = x;
+    j += (uint)(le ? k <= pv : k < pv);
+  }
+  return j;
 }
 
 /* Rearranges e[lo..hi] (inclusive) so that e[k] holds the element of rank k on axis a, every
- * element before it <= and every one after it >= (Numerical Recipes' select: median of three,
- * Hoare partition with sentinels; equal keys split evenly, so duplicates stay O(m)). */
+ * element before it <= and every one after it >= (quickselect: pivot the median of three, or
+ * of three medians of three above 256 elements; branch-free partitions; when nothing is below
+ * the pivot a second partition takes the keys equal to it, so duplicates stay O(m); insertion
+ * sort below 16 elements). Invariant: keys before lo <= keys in [lo, hi] <= keys after hi. */
 static inline void kd_select(__global uint4 *e, uint lo, uint hi, uint k, uint a) {
-  uint l = lo, r = hi;
   for (;;) {
-    if (r <= l + 1u) {
-      if (r == l + 1u && kd_key(e, r, a) < kd_key(e, l, a)) kd_swap(e, l, r);
+    uint m = hi - lo + 1u;
+    if (m <= 16u) {
+      for (uint i = lo + 1u; i <= hi; ++i) {
+        uint4 x = e[i];
+        float kx = kd_key(e, i, a);
+        uint j = i;
+        for (; j > lo && kd_key(e, j - 1u, a) > kx; --j) e[j] = e[j - 1u];
+        e[j] = x;
+      }
       return;
     }
-    uint mid = l + ((r - l) >> 1);
-    kd_swap(e, mid, l + 1u);
-    if (kd_key(e, l, a) > kd_key(e, r, a)) kd_swap(e, l, r);
-    if (kd_key(e, l + 1u, a) > kd_key(e, r, a)) kd_swap(e, l + 1u, r);
-    if (kd_key(e, l, a) > kd_key(e, l + 1u, a)) kd_swap(e, l, l + 1u);
-    uint i = l + 1u, j = r;
-    uint4 pe = e[l + 1u];
-    float pv = kd_key(e, l + 1u, a);
-    for (;;) {
-      do ++i; while (kd_key(e, i, a) < pv);
-      do --j; while (kd_key(e, j, a) > pv);
-      if (j < i) break;
-      kd_swap(e, i, j);
+    uint mid = lo + (m >> 1);
+    float pv;
+    if (m > 256u) {
+      uint d = m >> 3;
+      pv = kd_med3(kd_med3(kd_key(e, lo, a), kd_key(e, lo + d, a), kd_key(e, lo + 2u * d, a)),
+                   kd_med3(kd_key(e, mid - d, a), kd_key(e, mid, a), kd_key(e, mid + d, a)),
+                   kd_med3(kd_key(e, hi - 2u * d, a), kd_key(e, hi - d, a), kd_key(e, hi, a)));
+    } else {
+      pv = kd_med3(kd_key(e, lo, a), kd_key(e, mid, a), kd_key(e, hi, a));
     }
-    e[l + 1u] = e[j];
-    e[j] = pe;
-    if (j >= k) r = j - 1u;
-    if (j <= k) l = i;
+    uint j = kd_partition(e, lo, hi, a, pv, 0);
+    if (k < j) {
+      hi = j - 1u;
+    } else if (j > lo) {
+      lo = j;
+    } else { /* nothing < pv: split off the keys == pv */
+      j = kd_partition(e, lo, hi, a, pv, 1);
+      if (k < j) return; /* e[lo, j) all == pv */
+      lo = j;
+    }
   }
 }
 
@@ -181,15 +206,26 @@ __kernel void kd_build_subtree(__global uint4 *keys, uint n, uint level) {
   }
 }
 
+/* In-order rank of node i in a tree of n nodes, branch-free: the rank in the perfect tree
+ * of the same height, less the missing last-level slots before it (they have the even ranks
+ * 2r, 2r+2, ... where r is the number of last-level nodes). Equals s + kd_left_size(m) of
+ * kd_segment. */
+static inline uint kd_inorder(uint n, uint i) {
+  uint h = 31u - clz(n);               /* levels 0..h-1 full */
+  uint r = n - ((1u << h) - 1u);       /* nodes on level h, 1..2^h */
+  uint l = 31u - clz(i + 1u);          /* level of i */
+  uint j = i + 1u - (1u << l);         /* position in the level */
+  uint R = ((2u * j + 1u) << (h - l)) - 1u;
+  return R - (R >= 2u * r ? (R - 2u * r + 1u) >> 1 : 0u);
+}
+
 /* photons[i] = src[photon of keys[inorder(i)]] with the axis bits; src: a copy of the
  * photons made before kd_build_init. */
 __kernel void kd_build_gather(__global const wl_photon *src, uint n, __global const uint4 *keys,
                               __global wl_photon *ph) {
   uint i = get_global_id(0);
   if (i >= n) return;
-  uint s, m;
-  kd_segment(n, i, &s, &m);
-  uint w = keys[s + kd_left_size(m)].w;
+  uint w = keys[kd_inorder(n, i)].w;
   uint axis = 2u * i + 1u < n ? w >> 30 : WL_PH_LEAF;
   wl_photon p = src[w & KD_IDX_MASK];
   p.pos.w = as_float((as_uint(p.pos.w) & ~WL_PH_AXIS_MASK) | axis);
