@@ -554,7 +554,7 @@ static int sc_integrator(sc_ctx *c, const cJSON *root, wl_scene *s) {
   static const char *const keys[] = {"type", "max_depth", "rr_depth", "seed", "global_photons",
                                      "caustic_photons", "k", "max_radius", "final_gather",
                                      "cone_filter", "ellipsoid", "alpha", "photons_per_pass",
-                                     "initial_radius", NULL};
+                                     "initial_radius", "precompute", NULL};
   static const int64_t depth_def = 8, rr_def = 3, seed_def = 0;
   static const int64_t global_def = 200000, caustic_def = 2000000, k_def = 50;
   static const int64_t ppp_def = 200000;
@@ -563,7 +563,7 @@ static int sc_integrator(sc_ctx *c, const cJSON *root, wl_scene *s) {
   static const sc_range R_CONE = {0, 1e3, 0, 0};             /* 0: off, else >= 1 */
   static const sc_range R_ALPHA = {0, 1, 1, 0};
   static const sc_range R_FLAT = {0, 1, 0, 1};
-  int type = 0, gather = 1;
+  int type = 0, gather = 1, precompute = 1;
   int64_t max_depth = depth_def, rr_depth = rr_def, seed = seed_def;
   int64_t nglobal = global_def, ncaustic = caustic_def, k = k_def, ppp = ppp_def;
   double max_radius = 0, cone = cone_def, alpha = alpha_def, ell = ell_def, r0 = 0;
@@ -590,6 +590,7 @@ static int sc_integrator(sc_ctx *c, const cJSON *root, wl_scene *s) {
     TRY(sc_field_num(c, in, &p, "alpha", R_ALPHA, &alpha_def, &alpha));
     TRY(sc_field_int(c, in, &p, "photons_per_pass", 1, WL_SCENE_MAX_PHOTONS, &ppp_def, &ppp));
     TRY(sc_field_num(c, in, &p, "initial_radius", R_RADIUS, &zero, &r0));
+    TRY(sc_field_bool(c, in, &p, "precompute", 1, &precompute));
   }
   snprintf(s->integrator, sizeof s->integrator, "%s", sc_integrators[type]);
   s->integrator_type = type;
@@ -605,6 +606,7 @@ static int sc_integrator(sc_ctx *c, const cJSON *root, wl_scene *s) {
   pm->alpha = alpha;
   pm->photons_per_pass = (uint32_t)ppp;
   pm->initial_radius = r0;
+  pm->precompute = precompute;
   return 0;
 }
 

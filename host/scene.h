@@ -48,6 +48,7 @@ typedef struct {
   double alpha;              /* sppm: radius reduction, (0,1] */
   uint32_t photons_per_pass; /* sppm */
   double initial_radius;     /* sppm: first-pass radius (m); 0 = automatic */
+  int precompute;            /* pm: irradiance precomputed at the photons (Christensen 1999) */
 } wl_pm_params;
 
 typedef struct {
