@@ -58,9 +58,9 @@
 #include "scene.h"
 
 /* tools/bench_render.c: whole renders through the CLI (sections "compile" and "render"):
- * runs processes for the compile figures, runs_full for each integrator's pool render;
- * -1 on failure. */
-int bench_render(int runs, int runs_full);
+ * runs processes for the compile figures, runs_full for pt's pool render, runs_photons for
+ * pm's and sppm's; -1 on failure. */
+int bench_render(int runs, int runs_full, int runs_photons);
 /* tools/bench_ocean.c: FFT ocean ms per frame (N = 256, 512, 1024), FFTW side by side
  * (section "ocean"); 0 or 1. */
 int bench_ocean(void);
@@ -196,7 +196,10 @@ static void machine_start(bench_machine *m) {
   struct tm tm;
   gmtime_r(&now, &tm);
   strftime(m->date, sizeof m->date, "%Y-%m-%dT%H:%M:%SZ", &tm);
-  first_line("git describe --always --dirty 2>/dev/null", m->commit, sizeof m->commit);
+  if (getenv("WL_BENCH_COMMIT")) /* a tree exported with git archive has no .git */
+    snprintf(m->commit, sizeof m->commit, "%s", getenv("WL_BENCH_COMMIT"));
+  else
+    first_line("git describe --always --dirty 2>/dev/null", m->commit, sizeof m->commit);
   char v[96];
   bench_ocean_versions(v, sizeof v);
   snprintf(m->libs, sizeof m->libs, "Embree %s, %s", RTC_VERSION_STRING, v);
@@ -819,7 +822,7 @@ static void compare_hits(const wl_hit *a, const wl_hit *b, size_t n, size_t *hit
 
 
 typedef struct {
-  int runs, width, height, sweep, embree, scanline, pool_runs;
+  int runs, width, height, sweep, embree, scanline, pool_runs, pool_runs_photons;
   int trace, render, ocean, photons; /* the parts that run (--only, --no-*) */
   size_t wg, wg_packet;
   wl_bvh_params bvh; /* zero fields: wl_bvh_build defaults */
@@ -1069,12 +1072,14 @@ fail:
 /* ---- main ---- */
 
 static const char usage[] =
-    "usage: wl_bench [--runs N] [--pool-runs N] [--json [FILE|-]] [--size WxH] [--wg N]\n"
+    "usage: wl_bench [--runs N] [--pool-runs N] [--pool-runs-photons N] [--json [FILE|-]]\n"
+    "                [--size WxH] [--wg N]\n"
     "                [--wg-packet N] [--sweep] [--no-embree] [--no-render] [--no-ocean]\n"
     "                [--no-photons] [--scanline] [--leaf N] [--bins N] [--cost-node X]\n"
     "                [--cost-packet X] [--build-threads N] [--only PARTS]\n"
     "  --runs N       rounds of every timed job and processes of the compile figures (5)\n"
-    "  --pool-runs N  whole pool renders per integrator (5)\n"
+    "  --pool-runs N  whole pool renders with pt (5)\n"
+    "  --pool-runs-photons N  the same with pm and with sppm (1: minutes a render; 0: skip)\n"
     "  --json FILE    also write the table as JSON to FILE (--json=FILE; '-' or no FILE:\n"
     "                 stdout, and the table goes to stderr)\n"
     "  --only PARTS   comma list of trace (BVH build and Mrays/s), render (compile and\n"
@@ -1084,6 +1089,7 @@ static int parse_args(int argc, char **argv, bench_opts *o) {
   memset(o, 0, sizeof *o);
   o->runs = 5;
   o->pool_runs = 5;
+  o->pool_runs_photons = 1;
   o->width = o->height = 500;
   o->embree = 1;
   o->trace = 1;
@@ -1098,6 +1104,8 @@ static int parse_args(int argc, char **argv, bench_opts *o) {
       exit(0);
     } else if (!strcmp(argv[i], "--runs") && i + 1 < argc) o->runs = atoi(argv[++i]);
     else if (!strcmp(argv[i], "--pool-runs") && i + 1 < argc) o->pool_runs = atoi(argv[++i]);
+    else if (!strcmp(argv[i], "--pool-runs-photons") && i + 1 < argc)
+      o->pool_runs_photons = atoi(argv[++i]);
     else if (!strncmp(argv[i], "--json=", 7)) o->json = *(argv[i] + 7) ? argv[i] + 7 : "-";
     else if (!strcmp(argv[i], "--json"))
       o->json = i + 1 < argc && (argv[i + 1][0] != '-' || !strcmp(argv[i + 1], "-"))
@@ -1143,7 +1151,8 @@ static int parse_args(int argc, char **argv, bench_opts *o) {
       return WL_ERR_ARGS;
     }
   }
-  if (o->runs < 1 || o->runs > 63 || o->pool_runs < 1 || o->pool_runs > 16 || o->width < 1 ||
+  if (o->runs < 1 || o->runs > 63 || o->pool_runs < 1 || o->pool_runs > 16 ||
+      o->pool_runs_photons < 0 || o->pool_runs_photons > 16 || o->width < 1 ||
       o->height < 1 || o->wg < 1 || o->wg_packet < 1) {
     fputs(usage, stderr);
     return WL_ERR_ARGS;
@@ -1153,7 +1162,7 @@ static int parse_args(int argc, char **argv, bench_opts *o) {
 
 /* The parts after the ray tracing figures; each adds its own sections. */
 static void bench_parts(const bench_opts *o) {
-  if (o->render && bench_render(o->runs, o->pool_runs) != 0) {
+  if (o->render && bench_render(o->runs, o->pool_runs, o->pool_runs_photons) != 0) {
     bench_section("render");
     bench_row("whole-render figures", NAN, "", "failed (is build/waterlight built? see stderr)");
   }

@@ -7,14 +7,17 @@
  *            cold/warm is a row of its own.
  *   render   scenes/pool.json at its own 500x500 x 100 spp, once per integrator of
  *            bench_integrators[] that the renderer implements: whole-process seconds,
- *            render-loop seconds and Mrays/s, median of `runs_full` renders, interleaved
- *            over the integrators; each integrator but pt gets its ratio to pt of the same
- *            run. An integrator counts as implemented when a 16x16 probe render with
- *            --set integrator.type=X exits 0 and its --stats-json names X and carries a
- *            photon figure (a key containing "photon"): the scene parser accepts pm and sppm
- *            before their kernels exist and then renders pt, which must not be timed as pm.
+ *            render-loop seconds and Mrays/s (pt) or photons/s and kd-tree ms (pm, sppm),
+ *            median of `runs_full` renders for pt and `runs_photons` for the photon maps
+ *            (their pool renders take minutes), interleaved over the integrators; each
+ *            integrator but pt gets its ratio to pt of the same run. An integrator counts
+ *            as implemented when a 16x16 probe render with --set integrator.type=X exits 0
+ *            and its --stats-json names X and carries a photon figure (a key containing
+ *            "photon"): the scene parser accepted pm and sppm before their kernels existed
+ *            and rendered pt then, which must not be timed as pm.
  *            An integrator that is not implemented gets an n/a row saying so.
- * int bench_render(int runs, int runs_full) returns 0, or -1 when a render failed. */
+ * int bench_render(int runs, int runs_full, int runs_photons) returns 0, or -1 when a render
+ * failed. */
 #define _POSIX_C_SOURCE 200809L
 #include <cJSON.h>
 #include <math.h>
@@ -33,18 +36,27 @@
  * (issue 4). Extra --set overrides per integrator go in `sets`. */
 static const struct {
   const char *type, *sets;
+  int photons; /* runs: the photon-map renders of the pool take minutes (runs_photons) */
 } bench_integrators[] = {
-    {"pt", ""},
-    {"pm", "--set integrator.type=pm"},
-    {"sppm", "--set integrator.type=sppm"},
+    {"pt", "", 0},
+    {"pm", "--set integrator.type=pm", 1},
+    {"sppm", "--set integrator.type=sppm", 1},
 };
 enum { BR_NINTEG = sizeof bench_integrators / sizeof bench_integrators[0] };
 
 typedef struct {
   double seconds, compile_s, render_s, rays_per_s;
   char integrator[16];
-  int has_photons; /* a stats key containing "photon" */
+  int has_photons;         /* a stats key containing "photon" */
+  double photons_per_s;    /* photons.photons_per_second (pm, sppm), else NAN */
+  double photon_trace_s;   /* photons.trace_seconds */
+  double kdtree_ms;        /* photons.kdtree_ms */
 } render_result;
+
+static double num_or_nan(const cJSON *o, const char *key) {
+  const cJSON *v = o ? cJSON_GetObjectItem(o, key) : NULL;
+  return cJSON_IsNumber(v) ? v->valuedouble : NAN;
+}
 
 /* Runs one render; env is prepended to the command (e.g. "POCL_CACHE_DIR=..."). */
 static int run_render(const char *bin, const char *env, const char *args, render_result *r) {
@@ -77,6 +89,10 @@ static int run_render(const char *bin, const char *env, const char *args, render
   snprintf(r->integrator, sizeof r->integrator, "%s", integ ? integ : "");
   for (const cJSON *c = j->child; c; c = c->next)
     if (c->string && strstr(c->string, "photon")) r->has_photons = 1;
+  const cJSON *ph = cJSON_GetObjectItem(j, "photons");
+  r->photons_per_s = num_or_nan(ph, "photons_per_second");
+  r->photon_trace_s = num_or_nan(ph, "trace_seconds");
+  r->kdtree_ms = num_or_nan(ph, "kdtree_ms");
   cJSON_Delete(j);
   remove(json);
   return 0;
@@ -136,21 +152,27 @@ static int integrator_available(const char *bin, int k, char *why, size_t n) {
   return 1;
 }
 
-static int bench_pool(const char *bin, int runs) {
+static int bench_pool(const char *bin, int runs_pt, int runs_photons) {
   static double t[BR_NINTEG][BR_MAX_RUNS], rs[BR_NINTEG][BR_MAX_RUNS], mr[BR_NINTEG][BR_MAX_RUNS];
-  int avail[BR_NINTEG];
+  static double pps[BR_NINTEG][BR_MAX_RUNS], kd[BR_NINTEG][BR_MAX_RUNS];
+  int avail[BR_NINTEG], nruns[BR_NINTEG];
   char why[BR_NINTEG][160], args[512];
-  for (int k = 0; k < BR_NINTEG; ++k)
-    avail[k] = integrator_available(bin, k, why[k], sizeof why[k]);
-  for (int i = 0; i < runs; ++i)
+  for (int k = 0; k < BR_NINTEG; ++k) {
+    nruns[k] = bench_integrators[k].photons ? runs_photons : runs_pt;
+    avail[k] = nruns[k] > 0 && integrator_available(bin, k, why[k], sizeof why[k]);
+    if (nruns[k] <= 0) snprintf(why[k], sizeof why[k], "skipped (--pool-runs-photons 0)");
+  }
+  for (int i = 0; i < BR_MAX_RUNS; ++i)
     for (int k = 0; k < BR_NINTEG; ++k) {
-      if (!avail[k]) continue;
+      if (!avail[k] || i >= nruns[k]) continue;
       render_result r;
       snprintf(args, sizeof args, "scenes/pool.json %s", bench_integrators[k].sets);
       if (run_render(bin, "", args, &r)) return -1;
       t[k][i] = r.seconds;
       rs[k][i] = r.render_s;
       mr[k][i] = r.rays_per_s * 1e-6;
+      pps[k][i] = r.photons_per_s * 1e-6;
+      kd[k][i] = r.kdtree_ms;
     }
   bench_section("render");
   double pt_s = NAN;
@@ -162,13 +184,22 @@ static int bench_pool(const char *bin, int runs) {
       bench_row(name, NAN, "s", "%s", why[k]);
       continue;
     }
+    int runs = nruns[k];
     double s = bench_median(t[k], runs);
     if (k == 0) pt_s = s;
     bench_row(name, s, "s", "500x500 x 100 spp (scene defaults); median of %d", runs);
     snprintf(name, sizeof name, "pool %s, render loop", ty);
-    bench_row(name, bench_median(rs[k], runs), "s", "render_seconds: no compile, no BVH");
-    snprintf(name, sizeof name, "pool %s rays", ty);
-    bench_row(name, bench_median(mr[k], runs), "Mrays/s", "closest + shadow rays / render s");
+    bench_row(name, bench_median(rs[k], runs), "s", "render_seconds: no compile, BVH, photons");
+    if (!bench_integrators[k].photons) {
+      snprintf(name, sizeof name, "pool %s rays", ty);
+      bench_row(name, bench_median(mr[k], runs), "Mrays/s", "closest + shadow rays / render s");
+    } else {
+      snprintf(name, sizeof name, "pool %s photons traced", ty);
+      bench_row(name, bench_median(pps[k], runs), "Mphotons/s",
+                "photons.photons_per_second of the stats (emission + tracing)");
+      snprintf(name, sizeof name, "pool %s kd-tree build", ty);
+      bench_row(name, bench_median(kd[k], runs), "ms", "photons.kdtree_ms (all maps)");
+    }
     if (k) {
       snprintf(name, sizeof name, "ratio pool %s/pt", ty);
       bench_row(name, s / pt_s, "x", "whole process, same run (pt: the baseline)");
@@ -177,11 +208,12 @@ static int bench_pool(const char *bin, int runs) {
   return 0;
 }
 
-int bench_render(int runs, int runs_full) {
+int bench_render(int runs, int runs_full, int runs_photons) {
   const char *bin = getenv("WL_BIN") && *getenv("WL_BIN") ? getenv("WL_BIN") : "build/waterlight";
   if (runs > BR_MAX_RUNS) runs = BR_MAX_RUNS;
   if (runs_full > BR_MAX_RUNS) runs_full = BR_MAX_RUNS;
+  if (runs_photons > BR_MAX_RUNS) runs_photons = BR_MAX_RUNS;
   fprintf(stderr, "wl_bench: whole renders through %s\n", bin);
   if (bench_compile(bin, runs)) return -1;
-  return bench_pool(bin, runs_full);
+  return bench_pool(bin, runs_full, runs_photons);
 }
