@@ -14,9 +14,10 @@ seconds from `waterlight render --stats-json`:
   triangles   scenes/pool.json with its water surface at N = 64 .. 1024 (2 N^2 triangles, the
               same picture finer) at 250x250 x 4 spp, and scenes/ocean.json's FFT sea as one
               patch (extent = the 128 m patch, no tiling) at N = 64 .. 1024 at 320x180 x 4 spp
-  photons     integrator.type=pm with integrator.caustic_photons = 1e4 .. 1e6, once the
-              renderer implements pm (a probe render must report a photon figure in its
-              stats); otherwise the axis is skipped with a note
+  photons     scenes/pool.json with integrator.type=pm at 128x128 x 4 spp, caustic photons
+              3e4 .. 3e6 (global photons a tenth of that): photon tracing, kd-tree build,
+              the render loop's k-NN gathers; skipped with a note when the renderer does not
+              implement pm (a probe render must report a photon figure in its stats)
 Before each series one untimed render fills PoCL's kernel cache, so no point pays the JIT.
 kernels/ and scenes/ are copied to a temporary directory first (WL_KERNEL_DIR points there),
 so that edits to the tree during a run do not change what is measured (--live: no copy).
@@ -25,7 +26,8 @@ with min..max bars, the fitted power law dashed) and DIR/fits.txt; prints the fi
 
 Fits, on the medians: the power law t = c x^k (least squares in log-log; k is "the fitted
 exponent") and, where it reads better, t = a + b x (resolution, spp: a is the fixed cost of a
-render loop) or t = a + b log2(x) (triangles: BVH traversal cost grows with the tree depth).
+render loop) or t = a + b log2(x) (the render loop against triangles or photons: a traversal
+of a BVH or kd-tree costs about its depth).
 
 Seconds: render_seconds (the render loop: no scene load, kernel compile or BVH build),
 bvh_build_ms / 1000 and the whole process (seconds). Needs Debian's /usr/bin/python3 with
@@ -51,12 +53,13 @@ POOL = os.path.join(ROOT, "scenes", "pool.json")
 OCEAN = os.path.join(ROOT, "scenes", "ocean.json")
 
 COLUMNS = ["axis", "series", "x", "rep", "status", "seconds", "render_seconds",
-           "compile_seconds", "bvh_build_s", "triangles", "width", "height", "spp",
-           "integrator", "photons", "load1", "message"]
+           "compile_seconds", "bvh_build_s", "photon_trace_s", "kdtree_s", "triangles",
+           "photons_emitted", "photons_stored", "width", "height", "spp", "integrator",
+           "load1", "message"]
 
 # What each axis's x is, for labels.
 XLABEL = {"resolution": "pixels (width x height)", "spp": "paths a pixel (spp)",
-          "triangles": "triangles", "photons": "caustic photons"}
+          "triangles": "triangles", "photons": "photons emitted (caustic + global map)"}
 
 
 def series_defs(quick):
@@ -64,7 +67,7 @@ def series_defs(quick):
     sides = [125, 177, 250, 354, 500, 707, 1000] if not quick else [125, 250, 500]
     spps = [1, 2, 4, 8, 16, 32, 64, 128, 256] if not quick else [1, 4, 16]
     ns = [64, 128, 256, 512, 1024] if not quick else [64, 256]
-    photons = [10000, 31623, 100000, 316228, 1000000] if not quick else [10000, 100000]
+    photons = [31623, 100000, 316228, 1000000, 3162278] if not quick else [31623, 316228]
     return [
         ("resolution", "pool 4 spp", POOL,
          [(s * s, ["film.width=%d" % s, "film.height=%d" % s, "film.spp=4"]) for s in sides]),
@@ -76,9 +79,10 @@ def series_defs(quick):
         ("triangles", "ocean patch N=64..1024, 320x180 x 4 spp", OCEAN,
          [(n, ["shapes[sea].resolution=%d" % n, "shapes[sea].extent=[-64,-64,64,64]",
                "film.spp=4"]) for n in ns]),
-        ("photons", "pool pm, 250x250 x 4 spp", POOL,
-         [(p, ["integrator.type=pm", "integrator.caustic_photons=%d" % p, "film.width=250",
-               "film.height=250", "film.spp=4"]) for p in photons]),
+        ("photons", "pool pm, 128x128 x 4 spp", POOL,
+         [(p, ["integrator.type=pm", "integrator.caustic_photons=%d" % p,
+               "integrator.global_photons=%d" % (p // 10), "film.width=128",
+               "film.height=128", "film.spp=4"]) for p in photons]),
     ]
 
 
@@ -171,9 +175,16 @@ def run(args):
                                             if "bvh_build_ms" in st else ""),
                                triangles=st.get("triangles", ""), width=st.get("width", ""),
                                height=st.get("height", ""), spp=st.get("spp_done", ""),
-                               integrator=st.get("integrator", ""),
-                               photons=next((st[k] for k in st if "photon" in k and
-                                             isinstance(st[k], (int, float))), ""))
+                               integrator=st.get("integrator", ""))
+                    ph = st.get("photons")
+                    if isinstance(ph, dict):
+                        maps = [m for m in ph.values() if isinstance(m, dict) and
+                                "emitted" in m]
+                        row.update(photons_emitted=sum(m["emitted"] for m in maps),
+                                   photons_stored=sum(m.get("stored", 0) for m in maps),
+                                   photon_trace_s=ph.get("trace_seconds", ""),
+                                   kdtree_s=(ph["kdtree_ms"] / 1000.0 if "kdtree_ms" in ph
+                                             else ""))
                 rows.append(row)
                 if not args.quiet:
                     print("scaling.py: %s %s x=%s rep %d: %s" % (
@@ -199,14 +210,17 @@ def run(args):
 
 # ---- fits and plots ----
 
+# The column that is x on the plots: what the renderer reports, not the knob that was set.
+XCOL = {"triangles": "triangles", "photons": "photons_emitted"}
+
+
 def medians(rows, axis, series, col):
-    """[(x, median, min, max)] over the reps of each x, sorted by x; x as on the axis, except
-    the triangles axis, whose x is the triangle count the renderer reports."""
+    """[(x, median, min, max)] over the reps of each x, sorted by x (x from XCOL)."""
     by = {}
     for r in rows:
         if r["axis"] != axis or r["series"] != series or r["status"] != "ok" or r[col] == "":
             continue
-        x = float(r["triangles"]) if axis == "triangles" else float(r["x"])
+        x = float(r[XCOL[axis]] if r.get(XCOL.get(axis, ""), "") != "" else r["x"])
         by.setdefault(x, []).append(float(r[col]))
     out = []
     for x in sorted(by):
@@ -251,27 +265,29 @@ CURVES = {
     "spp": [("render_seconds", "render loop"), ("seconds", "whole process")],
     "triangles": [("render_seconds", "render loop"), ("bvh_build_s", "BVH build"),
                   ("seconds", "whole process")],
-    "photons": [("render_seconds", "render loop"), ("seconds", "whole process")],
+    "photons": [("render_seconds", "render loop (k-NN gathers)"),
+                ("photon_trace_s", "photon tracing"), ("kdtree_s", "kd-tree build"),
+                ("seconds", "whole process")],
 }
 
 
 def fit_lines(axis, series, col, pts):
-    """The fits worth reading: power law for every curve but the whole process of the
-    resolution and spp axes (a fixed start-up cost bends those), affine in x (resolution,
-    spp, photons) or in log2 x (triangles) for the render loop and the whole process."""
+    """The fits worth reading, as text lines:
+    - the power law t ~ x^k, except for the whole process on the resolution and spp axes
+      (a fixed start-up cost bends those; the affine fit says more);
+    - t = a + b x for the resolution and spp axes and the photons' whole process;
+    - t = a + b log2 x for the render loop against triangles or photons (tree depth)."""
     lines = []
     p = fit_power(pts)
-    if p and not (col == "seconds" and axis in ("resolution", "spp", "photons")):
+    if p and not (col == "seconds" and axis in ("resolution", "spp")):
         lines.append("%s | %s | %s: t ~ x^%.3f (R^2 %.4f) over x = %g..%g"
                      % (axis, series, col, p[0], p[2], pts[0][0], pts[-1][0]))
-    if col == "bvh_build_s":
-        return lines
-    if axis in ("resolution", "spp", "photons"):
+    if axis in ("resolution", "spp") or (axis == "photons" and col == "seconds"):
         a = fit_affine(pts)
         if a:
             lines.append("%s | %s | %s: t = %.4g s + %.4g s * x (R^2 %.4f)"
                          % (axis, series, col, a[0], a[1], a[2]))
-    elif axis == "triangles" and col == "render_seconds":
+    if axis in ("triangles", "photons") and col == "render_seconds":
         a = fit_affine(pts, log2x=True)
         if a:
             lines.append("%s | %s | %s: t = %.4g s + %.4g s * log2(x) (R^2 %.4f)"
