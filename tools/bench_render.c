@@ -13,7 +13,7 @@
  *            integrator but pt gets its ratio to pt of the same run. An integrator counts
  *            as implemented when a 16x16 probe render with --set integrator.type=X exits 0
  *            and its --stats-json names X and carries a photon figure (a key containing
- *            "photon"): the scene parser accepted pm and sppm before their kernels existed
+ *            "photon") or WL_FEAT_PHOTONS=1 in its feature_flags: the scene parser accepted pm and sppm before their kernels existed
  *            and rendered pt then, which must not be timed as pm.
  *            An integrator that is not implemented gets an n/a row saying so.
  * int bench_render(int runs, int runs_full, int runs_photons) returns 0, or -1 when a render
@@ -89,6 +89,8 @@ static int run_render(const char *bin, const char *env, const char *args, render
   snprintf(r->integrator, sizeof r->integrator, "%s", integ ? integ : "");
   for (const cJSON *c = j->child; c; c = c->next)
     if (c->string && strstr(c->string, "photon")) r->has_photons = 1;
+  const char *flags = cJSON_GetStringValue(cJSON_GetObjectItem(j, "feature_flags"));
+  if (flags && strstr(flags, "WL_FEAT_PHOTONS=1")) r->has_photons = 1;
   const cJSON *ph = cJSON_GetObjectItem(j, "photons");
   r->photons_per_s = num_or_nan(ph, "photons_per_second");
   r->photon_trace_s = num_or_nan(ph, "trace_seconds");

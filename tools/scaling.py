@@ -21,8 +21,10 @@ seconds from `waterlight render --stats-json`:
 Before each series one untimed render fills PoCL's kernel cache, so no point pays the JIT.
 kernels/ and scenes/ are copied to a temporary directory first (WL_KERNEL_DIR points there),
 so that edits to the tree during a run do not change what is measured (--live: no copy).
-Writes DIR/scaling.csv (one row per render), DIR/<axis>.png (log-log, median of the reps
-with min..max bars, the fitted power law dashed) and DIR/fits.txt; prints the fits.
+Writes DIR/scaling.csv (one row per render; rows of axes not run this time are kept from
+the previous file, so axes can be measured one at a time), DIR/<axis>.png (log-log, median
+of the reps with min..max bars, the fitted power law dashed) and DIR/fits.txt; prints the
+fits.
 
 Fits, on the medians: the power law t = c x^k (least squares in log-log; k is "the fitted
 exponent") and, where it reads better, t = a + b x (resolution, spp: a is the fixed cost of a
@@ -121,7 +123,9 @@ def render_once(bin_path, scene, sets, tmp, env=None):
 
 
 def has_photons(st):
-    return any("photon" in k for k in st)
+    """The render traced photons: a photon figure in the stats, or the photon kernels on."""
+    return any("photon" in k for k in st) or \
+        "WL_FEAT_PHOTONS=1" in str(st.get("feature_flags", ""))
 
 
 def run(args):
@@ -146,7 +150,7 @@ def run(args):
         if axis == "photons" and (rc != 0 or st.get("integrator") != "pm" or
                                   not has_photons(st)):
             why = ("exit %d: %s" % (rc, msg)) if rc != 0 else \
-                "accepted but no photon figure in --stats-json"
+                "accepted but renders without photons"
             notes.append("photons: skipped, integrator.type=pm is not implemented yet (%s)"
                          % why)
             print("scaling.py: " + notes[-1], file=sys.stderr)
@@ -194,10 +198,19 @@ def run(args):
                      % (axis, series, len(points), args.reps, time.time() - t0))
         print("scaling.py: " + notes[-1], file=sys.stderr)
     shutil.rmtree(tmp, ignore_errors=True)
-    notes.append("all: %.0f s of machine time, %s" % (time.time() - t_all,
-                                                     time.strftime("%Y-%m-%d %H:%M UTC",
-                                                                   time.gmtime())))
+    notes.append("run of %s: %.0f s of machine time, ended %s, load %s at the end"
+                 % (",".join(axes), time.time() - t_all,
+                    time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()), load1()))
     path = os.path.join(args.out, "scaling.csv")
+    # rows and notes of the axes not run this time stay from the previous DIR/scaling.csv
+    old_rows, old_notes = read_out(args.out)
+    rows = [r for r in old_rows if r.get("axis") not in axes] + rows
+    def kept(n):  # "AXIS / series: ...", "AXIS: ..." or "run of AXIS,AXIS: ..."
+        words = n.split(" ")
+        if n.startswith("run of "):
+            return not set(words[2].rstrip(":").split(",")) & set(axes)
+        return words[0].rstrip(":") not in axes
+    notes = [n for n in old_notes if kept(n)] + notes
     with open(path + ".tmp", "w", newline="") as f:
         w = csv.DictWriter(f, fieldnames=COLUMNS, lineterminator="\n")
         w.writeheader()
@@ -353,19 +366,25 @@ def report(rows, out_dir, notes=()):
             f.write("# " + n + "\n")
 
 
-def replot(out_dir):
+def read_out(out_dir):
+    """(rows of DIR/scaling.csv, notes of DIR/fits.txt); empty when they are not there."""
+    rows, notes = [], []
     path = os.path.join(out_dir, "scaling.csv")
-    try:
+    if os.path.exists(path):
         with open(path, newline="") as f:
-            rows = list(csv.DictReader(f))
-    except OSError as e:
-        sweep.fail("%s: %s" % (path, e.strerror))
-    notes = []
+            rows = [{c: r.get(c, "") or "" for c in COLUMNS} for r in csv.DictReader(f)]
     old = os.path.join(out_dir, "fits.txt")
     if os.path.exists(old):
         with open(old) as f:
             notes = [l[2:].rstrip("\n") for l in f if l.startswith("# ") and
                      not l.startswith("# tools/")]
+    return rows, notes
+
+
+def replot(out_dir):
+    if not os.path.exists(os.path.join(out_dir, "scaling.csv")):
+        sweep.fail("%s: no scaling.csv there" % out_dir)
+    rows, notes = read_out(out_dir)
     report(rows, out_dir, notes)
     return 0
 
