@@ -13,9 +13,10 @@
  *            integrator but pt gets its ratio to pt of the same run. An integrator counts
  *            as implemented when a 16x16 probe render with --set integrator.type=X exits 0
  *            and its --stats-json names X and carries a photon figure (a key containing
- *            "photon") or WL_FEAT_PHOTONS=1 in its feature_flags: the scene parser accepted pm and sppm before their kernels existed
- *            and rendered pt then, which must not be timed as pm.
- *            An integrator that is not implemented gets an n/a row saying so.
+ *            "photon") or WL_FEAT_PHOTONS=1 in its feature_flags: the scene parser
+ *            accepted pm and sppm before their kernels existed and rendered pt then, which
+ *            must not be timed as pm. An integrator that is not implemented gets an n/a row
+ *            saying so.
  * int bench_render(int runs, int runs_full, int runs_photons) returns 0, or -1 when a render
  * failed. */
 #define _POSIX_C_SOURCE 200809L
