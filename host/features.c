@@ -44,6 +44,7 @@ void wl_features_from_scene(const wl_scene *s, wl_features *f) {
   f->photons = s->integrator_type != WL_INTEGRATOR_PT;
   f->caustic_map = s->integrator_type == WL_INTEGRATOR_PM && s->pm.caustic_photons > 0 && specular;
   f->knn_k = s->integrator_type == WL_INTEGRATOR_PM ? s->pm.k : 0;
+  f->pm_precompute = s->integrator_type == WL_INTEGRATOR_PM && s->pm.precompute;
 }
 
 int wl_features_rays_per_item(const wl_features *f) {
@@ -62,8 +63,9 @@ cl_int wl_features_options(const wl_features *f, char *buf, size_t n) {
   if (k >= 0 && (size_t)k < n && f->photons) {
     int k2 = snprintf(buf + k, n - (size_t)k,
                       " -DWL_INTEGRATOR=%d -DWL_FEAT_PHOTONS=1 -DWL_FEAT_CAUSTIC_MAP=%d"
-                      " -DKD_MAX_K=%d",
-                      f->integrator, f->caustic_map, f->knn_k > 0 ? f->knn_k : 1);
+                      " -DKD_MAX_K=%d -DWL_PM_PRECOMPUTE=%d",
+                      f->integrator, f->caustic_map, f->knn_k > 0 ? f->knn_k : 1,
+                      f->pm_precompute);
     k = k2 < 0 ? k2 : k + k2;
   }
   return (k < 0 || (size_t)k >= n) ? WL_ERR_OPTIONS_TOO_LONG : CL_SUCCESS;

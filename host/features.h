@@ -15,6 +15,7 @@ typedef struct {
   int photons;         /* pm or sppm: photon tracing, kd-tree and estimate code */
   int caustic_map;     /* pm with caustic photons and specular objects to aim them at */
   int knn_k;           /* KD_MAX_K: the k of the estimates (pm), 0 when no photons */
+  int pm_precompute;   /* pm: estimates read irradiance precomputed at the photons */
 } wl_features;
 
 /* The value the kernels are built with for f->rays_per_item. */

@@ -185,6 +185,30 @@ static char *stats_json(const wl_scene *s, const wl_render_stats *st, const wl_c
   for (int i = 0; i < WL_NUM_BUFFERS; ++i)
     cJSON_AddNumberToObject(bufs, wl_buffer_names[i], (double)st->buffer_bytes[i]);
   cJSON_AddNumberToObject(j, "host_peak_rss_bytes", (double)wl_peak_rss_bytes());
+  if (s->integrator_type != WL_INTEGRATOR_PT) {
+    cJSON *pm = cJSON_AddObjectToObject(j, "photons");
+    const char *names[2] = {s->integrator_type == WL_INTEGRATOR_SPPM ? "sppm" : "global",
+                            "caustic"};
+    for (int m = 0; m < 2; ++m) {
+      cJSON *o = cJSON_AddObjectToObject(pm, names[m]);
+      cJSON_AddNumberToObject(o, "emitted", (double)st->photons_emitted[m]);
+      cJSON_AddNumberToObject(o, "stored", (double)st->photons_stored[m]);
+    }
+    cJSON_AddNumberToObject(pm, "bytes_per_photon", (double)sizeof(wl_photon));
+    cJSON_AddNumberToObject(pm, "trace_seconds", st->photon_s);
+    double emitted = (double)(st->photons_emitted[0] + st->photons_emitted[1]);
+    cJSON_AddNumberToObject(pm, "photons_per_second", st->photon_s > 0 ? emitted / st->photon_s : 0);
+    cJSON_AddNumberToObject(pm, "kdtree_ms", st->kdtree_ms);
+    cJSON_AddNumberToObject(pm, "precompute_ms", st->precompute_ms);
+    cJSON_AddNumberToObject(pm, "gather_seconds", st->gather_s);
+    if (s->integrator_type == WL_INTEGRATOR_PM) {
+      cJSON_AddNumberToObject(pm, "k", s->pm.k);
+      cJSON_AddNumberToObject(pm, "max_radius", st->max_radius);
+    } else {
+      cJSON_AddNumberToObject(pm, "initial_radius", st->sppm_radius0);
+      cJSON_AddNumberToObject(pm, "mean_radius", st->sppm_radius_mean);
+    }
+  }
   char *txt = cJSON_Print(j);
   cJSON_Delete(j);
   return txt;
@@ -200,7 +224,8 @@ static void print_stats(FILE *f, const wl_scene *s, const wl_render_stats *st, c
     fprintf(f, "  error          estimated relMSE %.4g (even/odd half films), stopped by %s\n",
             st->estimated_relmse, wl_stop_names[st->stop]);
   else
-    fprintf(f, "  error          no estimate (fewer than 2 passes), stopped by %s\n",
+    fprintf(f, "  error          no estimate (%s), stopped by %s\n",
+            s->integrator_type == WL_INTEGRATOR_SPPM ? "sppm" : "fewer than 2 passes",
             wl_stop_names[st->stop]);
   fprintf(f, "  feature flags  %s\n", st->options);
   fprintf(f, "  total          %.3f s (kernel compile %.3f s, BVH %.1f ms, upload %.3f s, "
@@ -211,6 +236,23 @@ static void print_stats(FILE *f, const wl_scene *s, const wl_render_stats *st, c
           (double)st->rays_closest, (double)st->rays_shadow,
           st->render_s > 0 ? rays / st->render_s * 1e-6 : 0,
           st->render_s > 0 ? (double)st->paths / st->render_s * 1e-6 : 0);
+  if (s->integrator_type != WL_INTEGRATOR_PT) {
+    double emitted = (double)(st->photons_emitted[0] + st->photons_emitted[1]);
+    fprintf(f, "  photons        %s %.3g emitted, %.3g stored; caustic %.3g emitted, %.3g stored"
+               "; %.3f s (%.2f Mphotons/s), kd-trees %.1f ms, %zu B each\n",
+            s->integrator_type == WL_INTEGRATOR_SPPM ? "sppm" : "global",
+            (double)st->photons_emitted[0], (double)st->photons_stored[0],
+            (double)st->photons_emitted[1], (double)st->photons_stored[1], st->photon_s,
+            st->photon_s > 0 ? emitted / st->photon_s * 1e-6 : 0, st->kdtree_ms,
+            sizeof(wl_photon));
+    if (s->integrator_type == WL_INTEGRATOR_PM)
+      fprintf(f, "  estimates      k %d, max radius %.4g m%s (%.1f ms)\n", s->pm.k,
+              st->max_radius, s->pm.precompute ? ", irradiance precomputed at the photons" : "",
+              st->precompute_ms);
+    else
+      fprintf(f, "  sppm radius    %.4g m initially, %.4g m mean now; gather %.3f s\n",
+              st->sppm_radius0, st->sppm_radius_mean, st->gather_s);
+  }
   fprintf(f, "  rays by depth ");
   for (int i = 0; i < WL_STATS_DEPTHS && st->rays_at_depth[i]; ++i)
     fprintf(f, " %llu", (unsigned long long)st->rays_at_depth[i]);
@@ -423,6 +465,13 @@ static int cmd_render(int argc, char **argv) {
   if (err) {
     fprintf(stderr, "waterlight: %s\n", err_msg);
     return exit_code_for(err);
+  }
+  if (lim.target_relmse > 0 && scene.integrator_type == WL_INTEGRATOR_SPPM) {
+    fprintf(stderr, "waterlight: render: --target-error: integrator \"sppm\" has no error "
+                    "estimate (its photon part is not in the half films); use --time or "
+                    "film.spp\n");
+    wl_scene_free(&scene);
+    return 2;
   }
   char default_out[WL_PATH_MAX];
   if (nout == 0) {

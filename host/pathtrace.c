@@ -21,12 +21,12 @@ const char *const wl_buffer_names[WL_NUM_BUFFERS] = {
     "materials", "lights", "light_cdf", "prim_light", "paths", "queue_a", "queue_b",
     "count_a", "count_b", "shadow_rays", "shadow_count", "film", "counters", "film_odd",
     "photon_params", "global_map", "caustic_map", "store_count", "visible_points",
-    "sppm_stats", "sppm_radius"};
+    "sppm_stats", "sppm_radius", "global_irradiance", "caustic_irradiance"};
 
 typedef struct {
   cl_mem fp, nodes, packets, tris, pos, nrm, materials, lights, cdf, prim_light;
   cl_mem paths, q[2], count[2], shadows, shadow_count, film, stats, film_odd;
-  cl_mem pp, map[2], store_count, vps, sppm_stats, sppm_radius;
+  cl_mem pp, map[2], store_count, vps, sppm_stats, sppm_radius, irr[2];
   size_t bytes[WL_NUM_BUFFERS];
 } pt_buffers;
 
@@ -34,7 +34,7 @@ typedef struct {
 #define WL_PM_MAX_STORED (1u << 27) /* photons in one store: 4 GiB */
 
 typedef struct {
-  cl_kernel emit, interact, gather;
+  cl_kernel emit, interact, gather, precompute;
   wl_kdtree kd;
   wl_photon_params pp;
   uint32_t count[2];  /* photons stored in map[0], map[1] */
@@ -85,7 +85,7 @@ static void release_all(wl_cl *cl, pt_buffers *b) {
                  &b->lights, &b->cdf, &b->prim_light, &b->paths, &b->q[0], &b->q[1],
                  &b->count[0], &b->count[1], &b->shadows, &b->shadow_count, &b->film,
                  &b->stats, &b->film_odd, &b->pp, &b->map[0], &b->map[1], &b->store_count,
-                 &b->vps, &b->sppm_stats, &b->sppm_radius};
+                 &b->vps, &b->sppm_stats, &b->sppm_radius, &b->irr[0], &b->irr[1]};
   for (size_t i = 0; i < sizeof m / sizeof m[0]; ++i) wl_cl_release(cl, m[i], b->bytes[i]);
 }
 
@@ -356,6 +356,7 @@ static cl_int render_impl(wl_cl *cl, const wl_scene *s, const wl_render_opts *o,
     CL_CHECK(wl_cl_kernel(cl, prog, "ph_emit", &ps.emit));
     CL_CHECK(wl_cl_kernel(cl, prog, "ph_interact", &ps.interact));
     if (sppm) CL_CHECK(wl_cl_kernel(cl, prog, "sppm_gather", &ps.gather));
+    if (feat.pm_precompute) CL_CHECK(wl_cl_kernel(cl, prog, "pm_precompute", &ps.precompute));
     CL_CHECK(wl_kdtree_init(cl, prog, &ps.kd));
   }
 
@@ -499,6 +500,23 @@ static cl_int render_impl(wl_cl *cl, const wl_scene *s, const wl_render_opts *o,
                                        ? 1.0 / ((1 - s->pm.ellipsoid) * (1 - s->pm.ellipsoid)) - 1
                                        : 0.0);
   const cl_uint final_gather = (cl_uint)s->pm.final_gather;
+  if (feat.pm_precompute) { /* irradiance at every photon; shading then reads the nearest */
+    double t0 = wl_now();
+    for (int m = 0; m < 2; ++m) {
+      cl_uint n = ps.count[m];
+      cl_uint mask = m == 1 ? WL_PHF_CAUSTIC : final_gather ? WL_PHF_ANY : WL_PHF_INDIRECT;
+      cl_int k = s->pm.k;
+      PT_BUF(27 + m, irr[m], RW, (n ? n : 1) * sizeof(wl_photon), NULL);
+      if (!n) continue;
+      CL_CHECK(wl_cl_args(ps.precompute, 8, WL_ARG(b.map[m]), WL_ARG(n), WL_ARG(mask), WL_ARG(k),
+                          WL_ARG(max_r2), WL_ARG(cone_k), WL_ARG(flat), WL_ARG(b.irr[m])));
+      CL_CHECK(wl_cl_run1d(cl, ps.precompute, n, local));
+    }
+    CL_CHECK(clFinish(cl->queue));
+    st->precompute_ms = (wl_now() - t0) * 1e3;
+  }
+  const cl_mem est_map[2] = {feat.pm_precompute ? b.irr[0] : b.map[0],
+                             feat.pm_precompute ? b.irr[1] : b.map[1]};
   const cl_float alpha = (cl_float)s->pm.alpha;
 
   /* the passes */
@@ -558,7 +576,7 @@ static cl_int render_impl(wl_cl *cl, const wl_scene *s, const wl_render_opts *o,
                               WL_ARG(b.cdf), WL_ARG(b.prim_light), WL_ARG(b.paths),
                               WL_ARG(b.q[c]), WL_ARG(b.count[c]), WL_ARG(b.q[c ^ 1]),
                               WL_ARG(b.count[c ^ 1]), WL_ARG(b.shadows), WL_ARG(b.shadow_count),
-                              WL_ARG(b.map[0]), WL_ARG(ps.count[0]), WL_ARG(b.map[1]),
+                              WL_ARG(est_map[0]), WL_ARG(ps.count[0]), WL_ARG(est_map[1]),
                               WL_ARG(ps.count[1]), WL_ARG(max_r2), WL_ARG(cone_k), WL_ARG(flat),
                               WL_ARG(final_gather), WL_ARG(b.vps)));
         else
@@ -656,6 +674,7 @@ fail:
   if (ps.emit) clReleaseKernel(ps.emit);
   if (ps.interact) clReleaseKernel(ps.interact);
   if (ps.gather) clReleaseKernel(ps.gather);
+  if (ps.precompute) clReleaseKernel(ps.precompute);
   wl_kdtree_release(cl, &ps.kd);
   free(sppm_stats);
   free(sppm_radius);

@@ -60,7 +60,7 @@ typedef struct {
 #define WL_STOP_INTERRUPT 3   /* the interrupt flag */
 extern const char *const wl_stop_names[4];
 
-#define WL_NUM_BUFFERS 27
+#define WL_NUM_BUFFERS 29
 
 typedef struct {
   double bvh_ms, upload_s, compile_s, render_s;
@@ -80,6 +80,7 @@ typedef struct {
   uint64_t photons_emitted[2], photons_stored[2];
   double photon_s;                          /* photon tracing, all maps and passes */
   double kdtree_ms;                         /* kd-tree builds, all maps and passes */
+  double precompute_ms;                     /* pm: irradiance at the photons (integrator.precompute) */
   double gather_s;                          /* sppm_gather kernels */
   double max_radius;                        /* pm: the k-NN search radius cap used (m) */
   double sppm_radius0, sppm_radius_mean;    /* sppm: initial and final mean radius (m) */

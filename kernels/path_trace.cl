@@ -391,7 +391,7 @@ static int pm_shade_path(__constant wl_frame_params *fp, __global const wl_tri *
 #if WL_INTEGRATOR == 1
       if (!(flags & WL_PATHF_BG_ONLY)) {
         pm_knobs kn = {KD_MAX_K, max_r2, cone_k, flat};
-        L += beta * pm_estimate(gmap, n_gmap, x, nn, &part, WL_PHF_ANY, &kn);
+        L += beta * pm_estimate(gmap, n_gmap, x, nn, &part, WL_PHF_ANY, WL_PM_PRECOMPUTE, &kn);
       }
 #endif
       paths[pi].radiance = (float4)(L, 0.0f);
@@ -426,10 +426,10 @@ static int pm_shade_path(__constant wl_frame_params *fp, __global const wl_tri *
     {
       pm_knobs kn = {KD_MAX_K, max_r2, cone_k, flat};
 #if WL_FEAT_CAUSTIC_MAP
-      L += beta * pm_estimate(cmap, n_cmap, x, nn, &part, WL_PHF_CAUSTIC, &kn);
+      L += beta * pm_estimate(cmap, n_cmap, x, nn, &part, WL_PHF_CAUSTIC, WL_PM_PRECOMPUTE, &kn);
 #endif
       if (!final_gather)
-        L += beta * pm_estimate(gmap, n_gmap, x, nn, &part, WL_PHF_INDIRECT, &kn);
+        L += beta * pm_estimate(gmap, n_gmap, x, nn, &part, WL_PHF_INDIRECT, WL_PM_PRECOMPUTE, &kn);
     }
     flags = WL_PATHF_GATHER | (final_gather ? 0u : WL_PATHF_BG_ONLY);
 #else

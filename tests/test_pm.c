@@ -42,7 +42,7 @@ static void load(const char *json, const char *const *sets, int nsets, wl_scene 
 static uint32_t photon_flags(const wl_photon *p) {
   uint32_t b;
   memcpy(&b, &p->pos.s[3], sizeof b);
-  return b & ~WL_PH_AXIS_MASK;
+  return b & WL_PHF_MASK;
 }
 
 /* A closed box, albedo 0.6, inward normals, point light of intensity 1 W/sr inside. */
@@ -152,21 +152,24 @@ static void test_pm_caustic_flux_flat_water(void **state) {
 
 static void test_pm_caustic_render_flat_water(void **state) {
   wl_cl *cl = wl_test_cl(state);
-  wl_scene sc;
-  wl_render_stats st;
-  float *img = wl_test_render_json(cl, SUN_FLAT, NULL, 0, &sc, &st);
-  size_t npix = (size_t)sc.width * sc.height;
-  double mean, se;
-  wl_test_image_mean(img, npix, 0, &mean, &se);
-  double ci = cos(30 * PI / 180), expect = 0.5 / PI * ci * fresnel_t(ci, 1.33);
-  /* k = 100 photons per estimate: relative noise 1/sqrt(100) per pixel, averaged over
-   * 1024 pixels whose estimates overlap (take them as ~100 independent): 1%; 5 sigma */
-  double tol = 5 * 0.01 * expect;
-  print_message("flat water render: floor radiance %.5f, closed form %.5f +- %.5f\n", mean,
-                expect, tol);
-  assert_true(fabs(mean - expect) < tol);
-  free(img);
-  wl_scene_free(&sc);
+  const char *sets[][1] = {{"integrator.precompute=true"}, {"integrator.precompute=false"}};
+  for (int v = 0; v < 2; ++v) {
+    wl_scene sc;
+    wl_render_stats st;
+    float *img = wl_test_render_json(cl, SUN_FLAT, sets[v], 1, &sc, &st);
+    size_t npix = (size_t)sc.width * sc.height;
+    double mean, se;
+    wl_test_image_mean(img, npix, 0, &mean, &se);
+    double ci = cos(30 * PI / 180), expect = 0.5 / PI * ci * fresnel_t(ci, 1.33);
+    /* k = 100 photons per estimate: relative noise 1/sqrt(100) per pixel, averaged over
+     * 1024 pixels whose estimates overlap (take them as ~100 independent): 1%; 5 sigma */
+    double tol = 5 * 0.01 * expect;
+    print_message("flat water render (%s): floor radiance %.5f, closed form %.5f +- %.5f\n",
+                  sets[v][0], mean, expect, tol);
+    assert_true(fabs(mean - expect) < tol);
+    free(img);
+    wl_scene_free(&sc);
+  }
 }
 
 /* A small diffuse box lit from a ceiling emitter: pm, pm without final gather and sppm
@@ -189,13 +192,14 @@ static void test_pm_sppm_match_pt(void **state) {
   const char *pt_sets[] = {"film.spp=1024"};
   const char *v[][2] = {{"integrator.type=\"pm\"", "integrator.final_gather=true"},
                         {"integrator.type=\"pm\"", "integrator.final_gather=false"},
+                        {"integrator.type=\"pm\"", "integrator.precompute=false"},
                         {"integrator.type=\"sppm\"", "film.spp=64"}};
   wl_scene sc;
   wl_render_stats st;
   float *ref = wl_test_render_json(cl, DIFFUSE_BOX, pt_sets, 1, &sc, &st);
   size_t npix = (size_t)sc.width * sc.height;
   wl_scene_free(&sc);
-  for (int i = 0; i < 3; ++i) {
+  for (int i = 0; i < 4; ++i) {
     float *img = wl_test_render_json(cl, DIFFUSE_BOX, v[i], 2, &sc, &st);
     for (int c = 0; c < 3; ++c) {
       double m_ref, se_ref, m, se;

@@ -6,20 +6,19 @@
 #define WL_PHOTON_H
 #include "shared/wl_types.h"
 
-static inline uint photon_pack_dir(float3 d) {
+/* Octahedral map of a unit vector to [0,1]^2. */
+static inline float2 photon_oct(float3 d) {
   float s = fabs(d.x) + fabs(d.y) + fabs(d.z);
   float2 p = s > 0.0f ? d.xy / s : (float2)(0.0f);
   if (d.z < 0.0f) {
     float2 q = (float2)(1.0f) - fabs(p.yx);
     p = (float2)(p.x >= 0.0f ? q.x : -q.x, p.y >= 0.0f ? q.y : -q.y);
   }
-  uint ux = (uint)clamp(rint((p.x * 0.5f + 0.5f) * 65535.0f), 0.0f, 65535.0f);
-  uint uy = (uint)clamp(rint((p.y * 0.5f + 0.5f) * 65535.0f), 0.0f, 65535.0f);
-  return ux | (uy << 16);
+  return p * 0.5f + 0.5f;
 }
 
-static inline float3 photon_unpack_dir(uint b) {
-  float2 p = (float2)((float)(b & 0xffffu), (float)(b >> 16)) * (2.0f / 65535.0f) - 1.0f;
+static inline float3 photon_unoct(float2 u) {
+  float2 p = u * 2.0f - 1.0f;
   float3 d = (float3)(p, 1.0f - fabs(p.x) - fabs(p.y));
   if (d.z < 0.0f) {
     float2 q = (float2)(1.0f) - fabs(d.yx);
@@ -29,14 +28,33 @@ static inline float3 photon_unpack_dir(uint b) {
   return normalize(d);
 }
 
+static inline uint photon_pack_dir(float3 d) {
+  float2 o = photon_oct(d);
+  uint ux = (uint)clamp(rint(o.x * 65535.0f), 0.0f, 65535.0f);
+  uint uy = (uint)clamp(rint(o.y * 65535.0f), 0.0f, 65535.0f);
+  return ux | (uy << 16);
+}
+
+static inline float3 photon_unpack_dir(uint b) {
+  return photon_unoct((float2)((float)(b & 0xffffu), (float)(b >> 16)) * (1.0f / 65535.0f));
+}
+
 static inline float3 photon_dir(const wl_photon *p) { return photon_unpack_dir(as_uint(p->power.w)); }
 static inline uint photon_bits(const wl_photon *p) { return as_uint(p->pos.w); }
 static inline uint photon_axis(const wl_photon *p) { return photon_bits(p) & WL_PH_AXIS_MASK; }
-static inline uint photon_flags(const wl_photon *p) { return photon_bits(p) & ~WL_PH_AXIS_MASK; }
+static inline uint photon_flags(const wl_photon *p) { return photon_bits(p) & WL_PHF_MASK; }
+static inline float3 photon_normal(const wl_photon *p) {
+  uint b = photon_bits(p);
+  return photon_unoct((float2)((float)((b >> 16) & 0xffu), (float)(b >> 24)) * (1.0f / 255.0f));
+}
 
-static inline wl_photon photon_make(float3 x, float3 power, float3 dir, uint flags) {
+/* nn: the surface's shading normal on the side the photon arrived from. */
+static inline wl_photon photon_make(float3 x, float3 power, float3 dir, uint flags, float3 nn) {
   wl_photon p;
-  p.pos = (float4)(x, as_float(flags | WL_PH_LEAF));
+  float2 o = photon_oct(nn);
+  uint nb = (uint)clamp(rint(o.x * 255.0f), 0.0f, 255.0f) |
+            ((uint)clamp(rint(o.y * 255.0f), 0.0f, 255.0f) << 8);
+  p.pos = (float4)(x, as_float(flags | (nb << 16) | WL_PH_LEAF));
   p.power = (float4)(power, as_float(photon_pack_dir(dir)));
   return p;
 }

@@ -180,7 +180,7 @@ __kernel void ph_interact(__constant wl_frame_params *fp, __constant wl_photon_p
       if (pm_diffuse_prob(&mat) > 0.0f) {
         uint type = ph_store_type(pp->map, P.flags);
         if (type) {
-          rec = photon_make(x, beta, dir, type);
+          rec = photon_make(x, beta, dir, type, dot(dir, n) < 0.0f ? n : -n);
           keep = 1;
         }
       }

@@ -79,25 +79,61 @@ typedef struct {
   float flat;    /* ellipsoid: d^2 + flat (d.n)^2 */
 } pm_knobs;
 
-/* Reflected radiance at x towards wo from the photons of one map (mask: WL_PHF_* types). */
-static inline float3 pm_estimate(__global const wl_photon *ph, uint n, float3 x, float3 nn,
-                                 const wl_material *m, uint mask, const pm_knobs *kn) {
+/* Irradiance at x from the photons of one map (mask: WL_PHF_* types) that arrived on the
+ * side of nn (the flattened ellipsoid, if any, is flattened along nn). */
+static inline float3 pm_irradiance(__global const wl_photon *ph, uint n, float3 x, float3 nn,
+                                   uint mask, const pm_knobs *kn) {
   if (n == 0u) return (float3)(0.0f);
   uint idx[KD_MAX_K];
   float d2[KD_MAX_K], r2;
-  int two = pm_two_sided(m);
-  int cnt = kd_knn(ph, n, x, two ? (float3)(0.0f) : nn, kn->flat, kn->max_r2, mask, kn->k,
-                   idx, d2, &r2);
+  int cnt = kd_knn(ph, n, x, nn, kn->flat, kn->max_r2, mask, kn->k, idx, d2, &r2);
   if (cnt == 0 || !(r2 > 0.0f)) return (float3)(0.0f);
   float r = sqrt(r2);
   float3 sum = (float3)(0.0f);
   for (int i = 0; i < cnt; ++i) {
-    wl_photon p = ph[idx[i]];
-    float3 f = pm_diffuse_f(m, nn, -photon_dir(&p));
     float w = kn->cone_k > 0.0f ? fmax(0.0f, 1.0f - sqrt(d2[i]) / (kn->cone_k * r)) : 1.0f;
-    sum += w * f * wl_xyz(p.power);
+    sum += w * wl_xyz(ph[idx[i]].power);
   }
   float c = kn->cone_k > 0.0f ? 1.0f - 2.0f / (3.0f * kn->cone_k) : 1.0f;
   return sum / (WL_PI * r2 * c);
+}
+
+/* The irradiance stored at the photon nearest to x (within max_radius, same side) in a map
+ * whose power fields pm_precompute replaced by irradiance estimates (Christensen 1999):
+ * one nearest-neighbour search instead of a k-NN estimate. */
+static inline float3 pm_lookup(__global const wl_photon *irr, uint n, float3 x, float3 nn,
+                               const pm_knobs *kn) {
+  if (n == 0u) return (float3)(0.0f);
+  uint idx[KD_MAX_K];
+  float d2[KD_MAX_K], r2;
+  int cnt = kd_knn(irr, n, x, nn, kn->flat, kn->max_r2, WL_PHF_ANY, 1, idx, d2, &r2);
+  return cnt ? wl_xyz(irr[idx[0]].power) : (float3)(0.0f);
+}
+
+/* Reflected radiance at x from one map: f times the irradiance of each side the diffuse
+ * part sees (the front nn, and the back for diffuse transmission). precomputed: the map
+ * holds pm_precompute's irradiance. */
+static inline float3 pm_estimate(__global const wl_photon *ph, uint n, float3 x, float3 nn,
+                                 const wl_material *m, uint mask, int precomputed,
+                                 const pm_knobs *kn) {
+  float3 L = pm_diffuse_f(m, nn, nn) *
+             (precomputed ? pm_lookup(ph, n, x, nn, kn) : pm_irradiance(ph, n, x, nn, mask, kn));
+  if (pm_two_sided(m))
+    L += pm_diffuse_f(m, nn, -nn) * (precomputed ? pm_lookup(ph, n, x, -nn, kn)
+                                                 : pm_irradiance(ph, n, x, -nn, mask, kn));
+  return L;
+}
+
+/* irr[i] = ph[i] with power replaced by the irradiance estimate of the photons of `mask` at
+ * its position, on its side. The tree order is kept, so irr is a valid kd-tree. */
+__kernel void pm_precompute(__global const wl_photon *ph, uint n, uint mask, int k,
+                            float max_r2, float cone_k, float flat, __global wl_photon *irr) {
+  uint i = get_global_id(0);
+  if (i >= n) return;
+  wl_photon p = ph[i];
+  pm_knobs kn = {k, max_r2, cone_k, flat};
+  float3 E = pm_irradiance(ph, n, p.pos.xyz, photon_normal(&p), mask, &kn);
+  p.power = (float4)(wl_finite3(E) ? E : (float3)(0.0f), p.power.w);
+  irr[i] = p;
 }
 #endif

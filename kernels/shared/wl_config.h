@@ -40,6 +40,9 @@
 #ifndef WL_FEAT_PHOTONS
 #define WL_FEAT_PHOTONS 0
 #endif
+#ifndef WL_PM_PRECOMPUTE
+#define WL_PM_PRECOMPUTE 0
+#endif
 #ifndef WL_FEAT_CAUSTIC_MAP
 #define WL_FEAT_CAUSTIC_MAP 0
 #endif

@@ -153,13 +153,16 @@ typedef struct {
 
 /* ---- photons (kernels/shared/photon.h, kd-tree: kernels/shared/kdtree.h) ---- 32 bytes
  * pos:   xyz position (m); w = as_float(bits): bits 0-1 the kd-tree split axis (0 x, 1 y,
- *        2 z, 3 leaf; written by the tree build), bits 8-15 WL_PHF_* path-type flags.
+ *        2 z, 3 leaf; written by the tree build), bits 8-15 WL_PHF_* path-type flags,
+ *        bits 16-31 the surface's shading normal on the side the photon arrived from
+ *        (octahedral 8+8 bits, about 1 degree: photon_normal in photon.h).
  * power: rgb flux (W); w = as_float(the direction the photon travelled, unit, octahedral
  *        16+16 bits: photon_pack_dir / photon_dir in photon.h). It points INTO the surface,
  *        so a photon arrived on the side of n when dot(photon_dir, n) < 0. */
 #define WL_PH_AXIS_MASK 3u
 #define WL_PH_LEAF 3u
 #define WL_PHF_SHIFT 8u
+#define WL_PHF_MASK 0xff00u
 #define WL_PHF_DIRECT (1u << 8)   /* first hit from the light: L D */
 #define WL_PHF_CAUSTIC (1u << 9)  /* only specular bounces before: L S+ D */
 #define WL_PHF_INDIRECT (1u << 10) /* a diffuse bounce before: L (S|D)* D (S|D)* D */
