@@ -1,11 +1,21 @@
 /* ocean.c: the Tessendorf ocean on the device (conventions and contract in ocean.h).
  *
  * Once per ocean: clfftSetup (first live ocean only, reference-counted), one 2-D complex
- * interleaved in-place plan of batch 4 for N x N with both scales set explicitly, baked on
- * the queue (this compiles clFFT's kernels: seconds cold, PoCL's cache makes it fast later),
- * and h0 computed on the host in double (wl_ocean_update repeats only this).
- * Per frame: ocean_spectrum -> clfftEnqueueTransform (backward) -> ocean_assemble, then the
- * requested reads. Every clFFT status is checked (codes >= 4096 are named by wl_cl_err_name).
+ * interleaved out-of-place plan of batch 4 for N x N with a transposed result
+ * (CLFFT_TRANSPOSED: clFFT skips its last transpose pass; clFFT 2.12 implements it for
+ * N >= 64, smaller N fall back to a normal result and layout) and both scales set explicitly,
+ * baked on the queue (this compiles clFFT's kernels: seconds cold, PoCL's cache makes it fast
+ * later), and h0 computed on the host in double (wl_ocean_update repeats only this).
+ * Transposed layout: h0, omega and the spectra live on the device with the x mode index
+ * slowest (index i*N + j for mode column i, row j); the plan's transposed result of that
+ * transposed input is then the fields in the normal layout (j*N + i), since the 2-D DFT
+ * commutes with transposition. The interleaved medians on this machine (N = 512: 30.3 ms
+ * against 39.0 ms in place, N = 1024: 208 against 231 ms, N = 256 equal; docs/performance.md)
+ * are why. The test helpers (wl_ocean_read_spectrum, wl_ocean_transform) transpose on the host
+ * so that they keep the normal layout.
+ * Per frame: ocean_spectrum -> clfftEnqueueTransform (backward, spec_buf -> fft_buf) ->
+ * ocean_assemble, then the requested reads. Every clFFT status is checked (codes >= 4096 are
+ * named by wl_cl_err_name).
  */
 #define _POSIX_C_SOURCE 200809L
 #include "ocean.h"
@@ -32,10 +42,11 @@ struct wl_ocean {
   int packed;
   int counted;     /* holds a reference on clfftSetup */
   int has_plan, has_plan2;
+  int transposed;  /* plans give transposed results, device spectra in i*N + j order */
   clfftPlanHandle plan;  /* batch 4: all eight fields */
   clfftPlanHandle plan2; /* batch 2: (h, hx), (hz, dDx/dx) only, for lambda == 0; lazy */
   cl_kernel k_spec, k_asm;
-  cl_mem h0_buf, omega_buf, spec_buf, disp_buf, nrm_buf, slope_buf;
+  cl_mem h0_buf, omega_buf, spec_buf, fft_buf, disp_buf, nrm_buf, slope_buf;
   size_t h0_bytes, omega_bytes, spec_bytes, disp_bytes, nrm_bytes, slope_bytes;
 };
 
@@ -250,11 +261,12 @@ static cl_int oc_bake_h0(wl_ocean *o) {
       double a[2], b[2];
       oc_h0(o, mi, mj, a);
       oc_h0(o, -mi, -mj, b);
-      cl_float4 *v = &h0[(size_t)j * n + i];
+      size_t at = o->transposed ? (size_t)i * n + j : (size_t)j * n + i; /* see the top */
+      cl_float4 *v = &h0[at];
       v->s[0] = (float)a[0], v->s[1] = (float)a[1];
       v->s[2] = (float)b[0], v->s[3] = (float)-b[1]; /* conj(h0(-K)) */
       if (mi == -half || mj == -half) v->s[0] = v->s[1] = v->s[2] = v->s[3] = 0;
-      om[(size_t)j * n + i] = (float)oc_omega(dk * hypot(mi, mj), o->d.depth_m);
+      om[at] = (float)oc_omega(dk * hypot(mi, mj), o->d.depth_m);
     }
   CL_CHECK(clEnqueueWriteBuffer(o->cl->queue, o->h0_buf, CL_TRUE, 0, nn * sizeof *h0, h0, 0,
                                 NULL, NULL));
@@ -270,27 +282,38 @@ fail:
 
 #define FFT_CHECK(expr) CL_CHECK((cl_int)(expr))
 
-/* Creates and bakes an N x N in-place complex plan of `batch` transforms with both scales
- * set explicitly (backward 1, forward 1/N^2). */
+/* Creates and bakes an N x N out-of-place complex plan of `batch` transforms with both
+ * scales set explicitly (backward 1, forward 1/N^2), with a transposed result when asked;
+ * on failure nothing is left allocated. */
+static clfftStatus oc_try_plan(wl_ocean *o, size_t batch, int transposed, clfftPlanHandle *plan) {
+  size_t nn = (size_t)o->n * (size_t)o->n, lens[2] = {(size_t)o->n, (size_t)o->n};
+  clfftStatus st = clfftCreateDefaultPlan(plan, o->cl->ctx, CLFFT_2D, lens);
+  if (st != CLFFT_SUCCESS) return st;
+  if (!(st = clfftSetPlanPrecision(*plan, CLFFT_SINGLE)) &&
+      !(st = clfftSetLayout(*plan, CLFFT_COMPLEX_INTERLEAVED, CLFFT_COMPLEX_INTERLEAVED)) &&
+      !(st = clfftSetResultLocation(*plan, CLFFT_OUTOFPLACE)) &&
+      !(st = clfftSetPlanTransposeResult(*plan, transposed ? CLFFT_TRANSPOSED : CLFFT_NOTRANSPOSE)) &&
+      !(st = clfftSetPlanBatchSize(*plan, batch)) && !(st = clfftSetPlanDistance(*plan, nn, nn)) &&
+      !(st = clfftSetPlanScale(*plan, CLFFT_BACKWARD, 1.0f)) &&
+      !(st = clfftSetPlanScale(*plan, CLFFT_FORWARD, (cl_float)(1.0 / (double)nn))))
+    st = clfftBakePlan(*plan, 1, &o->cl->queue, NULL, NULL);
+  if (st != CLFFT_SUCCESS) clfftDestroyPlan(plan);
+  return st;
+}
+
+/* The plan for `batch` transforms in the ocean's layout: transposed while o->transposed;
+ * where clFFT does not implement that for N (CLFFT_TRANSPOSED_NOTIMPLEMENTED, N < 64 in
+ * clFFT 2.12), clears o->transposed and bakes the normal one (the first plan is made before
+ * h0 is baked, so the layout is settled then). */
 static cl_int oc_make_plan(wl_ocean *o, size_t batch, clfftPlanHandle *plan) {
-  cl_int err = CL_SUCCESS;
-  size_t nn = (size_t)o->n * (size_t)o->n;
-  size_t lens[2] = {(size_t)o->n, (size_t)o->n};
-  int made = 0;
-  FFT_CHECK(clfftCreateDefaultPlan(plan, o->cl->ctx, CLFFT_2D, lens));
-  made = 1;
-  FFT_CHECK(clfftSetPlanPrecision(*plan, CLFFT_SINGLE));
-  FFT_CHECK(clfftSetLayout(*plan, CLFFT_COMPLEX_INTERLEAVED, CLFFT_COMPLEX_INTERLEAVED));
-  FFT_CHECK(clfftSetResultLocation(*plan, CLFFT_INPLACE));
-  FFT_CHECK(clfftSetPlanBatchSize(*plan, batch));
-  FFT_CHECK(clfftSetPlanDistance(*plan, nn, nn));
-  FFT_CHECK(clfftSetPlanScale(*plan, CLFFT_BACKWARD, 1.0f));
-  FFT_CHECK(clfftSetPlanScale(*plan, CLFFT_FORWARD, (cl_float)(1.0 / (double)nn)));
-  FFT_CHECK(clfftBakePlan(*plan, 1, &o->cl->queue, NULL, NULL));
-  return CL_SUCCESS;
-fail:
-  if (made) clfftDestroyPlan(plan);
-  return err;
+  clfftStatus st = CLFFT_TRANSPOSED_NOTIMPLEMENTED;
+  if (o->transposed) st = oc_try_plan(o, batch, 1, plan);
+  if (st == CLFFT_TRANSPOSED_NOTIMPLEMENTED) {
+    o->transposed = 0;
+    st = oc_try_plan(o, batch, 0, plan);
+  }
+  if (st != CLFFT_SUCCESS) wl_cl_report(__FILE__, __LINE__, "oc_make_plan", (cl_int)st);
+  return (cl_int)st;
 }
 
 cl_int wl_ocean_create(wl_cl *cl, const wl_ocean_desc *desc, wl_ocean **out) {
@@ -308,6 +331,7 @@ cl_int wl_ocean_create(wl_cl *cl, const wl_ocean_desc *desc, wl_ocean **out) {
   oc_defaults(desc, &o->d);
   o->n = o->d.resolution;
   o->packed = 1;
+  o->transposed = 1; /* cleared by oc_make_plan where clFFT lacks it */
   size_t nn = (size_t)o->n * (size_t)o->n;
   if (oc_fft_refs == 0) {
     /* what clFFT.h's clfftInitSetupData does; that one is a C99 `__inline` without an
@@ -332,6 +356,7 @@ cl_int wl_ocean_create(wl_cl *cl, const wl_ocean_desc *desc, wl_ocean **out) {
   CL_CHECK(wl_cl_buffer(cl, CL_MEM_READ_ONLY, o->h0_bytes, NULL, &o->h0_buf));
   CL_CHECK(wl_cl_buffer(cl, CL_MEM_READ_ONLY, o->omega_bytes, NULL, &o->omega_buf));
   CL_CHECK(wl_cl_buffer(cl, CL_MEM_READ_WRITE, o->spec_bytes, NULL, &o->spec_buf));
+  CL_CHECK(wl_cl_buffer(cl, CL_MEM_READ_WRITE, o->spec_bytes, NULL, &o->fft_buf));
   CL_CHECK(wl_cl_buffer(cl, CL_MEM_READ_WRITE, o->disp_bytes, NULL, &o->disp_buf));
   CL_CHECK(wl_cl_buffer(cl, CL_MEM_READ_WRITE, o->nrm_bytes, NULL, &o->nrm_buf));
   CL_CHECK(wl_cl_buffer(cl, CL_MEM_READ_WRITE, o->slope_bytes, NULL, &o->slope_buf));
@@ -369,10 +394,10 @@ void wl_ocean_destroy(wl_ocean *o) {
     clfftStatus st = clfftDestroyPlan(plans[i]);
     if (st != CLFFT_SUCCESS) wl_cl_report(__FILE__, __LINE__, "clfftDestroyPlan", (cl_int)st);
   }
-  cl_mem *bufs[] = {&o->h0_buf, &o->omega_buf, &o->spec_buf, &o->disp_buf, &o->nrm_buf,
-                    &o->slope_buf};
-  size_t bytes[] = {o->h0_bytes, o->omega_bytes, o->spec_bytes, o->disp_bytes, o->nrm_bytes,
-                    o->slope_bytes};
+  cl_mem *bufs[] = {&o->h0_buf,   &o->omega_buf, &o->spec_buf, &o->fft_buf,
+                    &o->disp_buf, &o->nrm_buf,   &o->slope_buf};
+  size_t bytes[] = {o->h0_bytes,   o->omega_bytes, o->spec_bytes, o->spec_bytes,
+                    o->disp_bytes, o->nrm_bytes,   o->slope_bytes};
   for (size_t i = 0; i < sizeof bufs / sizeof *bufs; ++i)
     if (*bufs[i]) wl_cl_release(o->cl, bufs[i], bytes[i]);
   if (o->k_spec) clReleaseKernel(o->k_spec);
@@ -392,10 +417,11 @@ static int oc_slots(const wl_ocean *o) { return o->packed && o->d.choppiness == 
 static cl_int oc_spectrum(wl_ocean *o, double time_s, int slots) {
   cl_int err = CL_SUCCESS;
   cl_uint n = (cl_uint)o->n, packed = (cl_uint)o->packed, ns = (cl_uint)slots;
+  cl_uint tr = (cl_uint)o->transposed;
   cl_float dk = (cl_float)(2 * OC_PI / o->d.size_m), t = (cl_float)time_s;
-  CL_CHECK(wl_cl_args(o->k_spec, 8, WL_ARG(o->h0_buf), WL_ARG(o->omega_buf),
+  CL_CHECK(wl_cl_args(o->k_spec, 9, WL_ARG(o->h0_buf), WL_ARG(o->omega_buf),
                       WL_ARG(o->spec_buf), WL_ARG(n), WL_ARG(dk), WL_ARG(t), WL_ARG(packed),
-                      WL_ARG(ns)));
+                      WL_ARG(ns), WL_ARG(tr)));
   CL_CHECK(wl_cl_run1d(o->cl, o->k_spec, (size_t)n * n, OC_WG));
 fail:
   return err;
@@ -408,27 +434,47 @@ static cl_int oc_fft(wl_ocean *o, clfftDirection dir, int slots) {
     o->has_plan2 = 1;
   }
   FFT_CHECK(clfftEnqueueTransform(slots == 2 ? o->plan2 : o->plan, dir, 1, &o->cl->queue, 0,
-                                  NULL, NULL, &o->spec_buf, NULL, NULL));
+                                  NULL, NULL, &o->spec_buf, &o->fft_buf, NULL));
 fail:
   return err;
 }
 
+/* Transposes each of the 4 N x N slots of a (out-of-place, into b); copies when !tr. */
+static void oc_transpose4(const cl_float2 *a, cl_float2 *b, int n, int tr) {
+  size_t nn = (size_t)n * (size_t)n;
+  if (!tr) {
+    memcpy(b, a, 4 * nn * sizeof *a);
+    return;
+  }
+  for (size_t s = 0; s < 4; ++s)
+    for (size_t j = 0; j < (size_t)n; ++j)
+      for (size_t i = 0; i < (size_t)n; ++i) b[s * nn + i * n + j] = a[s * nn + j * n + i];
+}
+
 cl_int wl_ocean_read_spectrum(wl_ocean *o, double time_s, cl_float2 *out) {
   cl_int err = CL_SUCCESS;
+  cl_float2 *tmp = malloc(o->spec_bytes);
+  if (!tmp) return WL_ERR_NOMEM;
   CL_CHECK(oc_spectrum(o, time_s, 4));
-  CL_CHECK(clEnqueueReadBuffer(o->cl->queue, o->spec_buf, CL_TRUE, 0, o->spec_bytes, out, 0,
+  CL_CHECK(clEnqueueReadBuffer(o->cl->queue, o->spec_buf, CL_TRUE, 0, o->spec_bytes, tmp, 0,
                                NULL, NULL));
+  oc_transpose4(tmp, out, o->n, o->transposed); /* the device's layout */
 fail:
+  free(tmp);
   return err;
 }
 
 cl_int wl_ocean_transform(wl_ocean *o, int forward, cl_float2 *data) {
   cl_int err = CL_SUCCESS;
   cl_command_queue q = o->cl->queue;
-  CL_CHECK(clEnqueueWriteBuffer(q, o->spec_buf, CL_TRUE, 0, o->spec_bytes, data, 0, NULL, NULL));
+  cl_float2 *tmp = malloc(o->spec_bytes);
+  if (!tmp) return WL_ERR_NOMEM;
+  oc_transpose4(data, tmp, o->n, o->transposed); /* transposed result of X^T is FFT(X) */
+  CL_CHECK(clEnqueueWriteBuffer(q, o->spec_buf, CL_TRUE, 0, o->spec_bytes, tmp, 0, NULL, NULL));
   CL_CHECK(oc_fft(o, forward ? CLFFT_FORWARD : CLFFT_BACKWARD, 4));
-  CL_CHECK(clEnqueueReadBuffer(q, o->spec_buf, CL_TRUE, 0, o->spec_bytes, data, 0, NULL, NULL));
+  CL_CHECK(clEnqueueReadBuffer(q, o->fft_buf, CL_TRUE, 0, o->spec_bytes, data, 0, NULL, NULL));
 fail:
+  free(tmp);
   return err;
 }
 
@@ -452,7 +498,7 @@ cl_int wl_ocean_evaluate(wl_ocean *o, double time_s, wl_ocean_fields *out) {
   double t2 = wl_now();
   cl_uint n = (cl_uint)o->n;
   cl_float lambda = (cl_float)o->d.choppiness;
-  CL_CHECK(wl_cl_args(o->k_asm, 6, WL_ARG(o->spec_buf), WL_ARG(o->disp_buf),
+  CL_CHECK(wl_cl_args(o->k_asm, 6, WL_ARG(o->fft_buf), WL_ARG(o->disp_buf),
                       WL_ARG(o->nrm_buf), WL_ARG(o->slope_buf), WL_ARG(n), WL_ARG(lambda)));
   CL_CHECK(wl_cl_run1d(o->cl, o->k_asm, nn, OC_WG));
   CL_CHECK(clFinish(q));
@@ -461,7 +507,7 @@ cl_int wl_ocean_evaluate(wl_ocean *o, double time_s, wl_ocean_fields *out) {
   out->spectrum_ms = 1e3 * (t1 - t0), out->fft_ms = 1e3 * (t2 - t1);
   out->assembly_ms = 1e3 * (t3 - t2);
   if (out->raw)
-    CL_CHECK(clEnqueueReadBuffer(q, o->spec_buf, CL_TRUE, 0, o->spec_bytes, out->raw, 0, NULL,
+    CL_CHECK(clEnqueueReadBuffer(q, o->fft_buf, CL_TRUE, 0, o->spec_bytes, out->raw, 0, NULL,
                                  NULL));
   if (out->normal)
     CL_CHECK(clEnqueueReadBuffer(q, o->nrm_buf, CL_TRUE, 0, o->nrm_bytes, out->normal, 0, NULL,

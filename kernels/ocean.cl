@@ -2,10 +2,13 @@
 /* ocean.cl: the per-frame kernels of the Tessendorf ocean (host/ocean.c, conventions in
  * host/ocean.h).
  *
- * ocean_spectrum: one work-item per wave vector (FFT order, index j*N + i, mode n = i for
- *   i < N/2 else i - N); From: h0 pairs (h0(K), conj(h0(-K))) and w(K) baked by the host;
- *   To: four packed complex spectra (f1 + i f2) for the backward FFT, each multiplied by
- *   (-1)^(n+m) so that the FFT output sample i is the field at x = (i - N/2) L/N.
+ * ocean_spectrum: one work-item per wave vector, in FFT order (index j*N + i for x mode
+ *   column i, z mode row j, mode n = i for i < N/2 else i - N), or with `transposed` in the
+ *   transposed order i*N + j of the host's plan (whose transposed result then comes out in
+ *   the normal j*N + i order); From: h0 pairs
+ *   (h0(K), conj(h0(-K))) and w(K) baked by the host in that order; To: four packed complex
+ *   spectra (f1 + i f2) for the backward FFT, each multiplied by (-1)^(n+m) so that the FFT
+ *   output sample i is the field at x = (i - N/2) L/N.
  * ocean_assemble: one work-item per grid point; From: the four transformed fields; To:
  *   disp (-lambda Dx, h, -lambda Dz, J), the unit normal, and the slopes (hx, hz).
  * No per-frame value is a -D: N, time, lambda and dk are arguments.
@@ -17,11 +20,12 @@ static cplx c_i(cplx a) { return (cplx)(-a.y, a.x); } /* i * a */
 
 __kernel void ocean_spectrum(__global const float4 *h0, __global const float *omega,
                              __global float2 *spec, uint n, float dk, float time_s,
-                             uint packed, uint slots) {
+                             uint packed, uint slots, uint transposed) {
   uint gid = get_global_id(0);
   uint nn = n * n;
   if (gid >= nn) return;
-  uint i = gid & (n - 1u), j = gid / n; /* n is a power of two */
+  uint fast = gid & (n - 1u), slow = gid / n; /* n is a power of two */
+  uint i = transposed ? slow : fast, j = transposed ? fast : slow;
   int mi = (int)i - (int)(i >= n / 2 ? n : 0u);
   int mj = (int)j - (int)(j >= n / 2 ? n : 0u);
   float kx = dk * (float)mi, kz = dk * (float)mj;
