@@ -46,6 +46,17 @@ int wl_image_write(const char *path, int w, int h, int ch, const float *px,
 int wl_image_read(const char *path, int *w, int *h, int *ch, float **px, char *err,
                   size_t errn);
 
+/* Reads the first subimage as RGBA floats for textures: *px is malloc'd, w*h*4 floats, rows
+ * top first (as above); free() it. Channels: 1 -> (Y, Y, Y, 1), 2 -> (Y, Y, Y, A),
+ * 3 -> (R, G, B, 1), 4 or more -> the first four. Integer files give code/max (not decoded);
+ * *is_srgb (may be NULL) is 1 for an integer-format file whose oiio:ColorSpace is not a
+ * linear one (8-bit PNG/JPEG/PPM are sRGB), 0 for float/half files and linear-tagged ones.
+ * max_pixels > 0 refuses a file with more than that many pixels (w*h) before reading any
+ * pixel: "<path>: image is WxH (N pixels), more than the limit of M". On failure *px is
+ * NULL. */
+int wl_image_read_rgba(const char *path, size_t max_pixels, int *w, int *h, float **px,
+                       int *is_srgb, char *err, size_t errn);
+
 /* Copies the metadata value of key (non-string values formatted as text) into value[n].
  * Missing key, or a value that does not fit in n bytes with its NUL, is an error. */
 int wl_image_read_attr(const char *path, const char *key, char *value, size_t n, char *err,

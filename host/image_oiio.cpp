@@ -284,6 +284,66 @@ int read_attr_impl(const char *path, const char *key, char *value, size_t n, cha
   return 0;
 }
 
+// wl_image_read_rgba: see image.h.
+int read_rgba_impl(const char *path, size_t max_pixels, int *w, int *h, float **px, int *is_srgb,
+                   char *err, size_t errn) {
+  if (px) *px = nullptr;
+  if (!path || !*path) return wl_fail(err, errn, "", "no input path given");
+  if (!w || !h || !px) return wl_fail(err, errn, path, "null output argument");
+  auto in = open_input(path, err, errn);
+  if (!in) return -1;
+  const OIIO::ImageSpec &spec = in->spec();
+  if (spec.deep) return wl_fail(err, errn, path, "deep images are not supported");
+  if (spec.width <= 0 || spec.height <= 0 || spec.depth != 1 || spec.nchannels <= 0)
+    return wl_fail(err, errn, path, "unsupported image shape " + std::to_string(spec.width) +
+                   "x" + std::to_string(spec.height) + "x" + std::to_string(spec.depth) +
+                   ", " + std::to_string(spec.nchannels) + " channels");
+  const uint64_t npix = (uint64_t)spec.width * (uint64_t)spec.height;
+  if (max_pixels > 0 && npix > (uint64_t)max_pixels)
+    return wl_fail(err, errn, path, "image is " + std::to_string(spec.width) + "x" +
+                   std::to_string(spec.height) + " (" + std::to_string(npix) +
+                   " pixels), more than the limit of " + std::to_string(max_pixels));
+  const int nch = spec.nchannels < 4 ? spec.nchannels : 4;
+  if (npix > (uint64_t)SIZE_MAX / (4 * sizeof(float)))
+    return wl_fail(err, errn, path, "image too large");
+  std::vector<float> src((size_t)npix * (size_t)nch);
+  if (!in->read_image(0, 0, 0, nch, OIIO::TypeDesc::FLOAT, src.data()))
+    return wl_fail(err, errn, path, "read failed: " + or_unknown(in->geterror()));
+  std::unique_ptr<float, void (*)(void *)> data(
+      (float *)std::malloc((size_t)npix * 4 * sizeof(float)), std::free);
+  if (!data) return wl_fail(err, errn, path, "out of memory");
+  float *d = data.get();
+  for (size_t i = 0; i < (size_t)npix; ++i) {
+    const float *s = src.data() + i * (size_t)nch;
+    float *o = d + 4 * i;
+    if (nch <= 2) {
+      o[0] = o[1] = o[2] = s[0];
+      o[3] = nch == 2 ? s[1] : 1.0f;
+    } else {
+      o[0] = s[0];
+      o[1] = s[1];
+      o[2] = s[2];
+      o[3] = nch == 4 ? s[3] : 1.0f;
+    }
+  }
+  if (is_srgb) {
+    const OIIO::TypeDesc f = spec.format;
+    const bool integer = f.basetype != OIIO::TypeDesc::FLOAT &&
+                         f.basetype != OIIO::TypeDesc::HALF &&
+                         f.basetype != OIIO::TypeDesc::DOUBLE;
+    std::string cs = spec.get_string_attribute("oiio:ColorSpace");
+    for (auto &c : cs) c = (char)((c >= 'A' && c <= 'Z') ? c - 'A' + 'a' : c);
+    const bool linear = cs == "linear" || cs == "scene_linear" || cs == "lin_srgb" ||
+                        cs == "raw";
+    *is_srgb = integer && !linear ? 1 : 0;
+  }
+  *w = spec.width;
+  *h = spec.height;
+  in->close();
+  *px = data.release();
+  return 0;
+}
+
 } // namespace
 
 extern "C" int wl_image_write(const char *path, int w, int h, int ch, const float *px,
@@ -313,6 +373,17 @@ extern "C" int wl_image_read_attr(const char *path, const char *key, char *value
                                   char *err, size_t errn) {
   try {
     return read_attr_impl(path, key, value, n, err, errn);
+  } catch (const std::exception &e) {
+    return fail_c(err, errn, path, "C++ exception: ", e.what());
+  } catch (...) {
+    return fail_c(err, errn, path, "unexpected C++ exception", "");
+  }
+}
+
+extern "C" int wl_image_read_rgba(const char *path, size_t max_pixels, int *w, int *h,
+                                  float **px, int *is_srgb, char *err, size_t errn) {
+  try {
+    return read_rgba_impl(path, max_pixels, w, h, px, is_srgb, err, errn);
   } catch (const std::exception &e) {
     return fail_c(err, errn, path, "C++ exception: ", e.what());
   } catch (...) {
