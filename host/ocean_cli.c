@@ -135,14 +135,17 @@ static cl_int oc_export_exr(wl_ocean *o, const wl_scene_ocean *so, double t, con
   for (size_t i = 0; i < nn; ++i)
     px[4 * i] = h[i], px[4 * i + 1] = sl[2 * i], px[4 * i + 2] = sl[2 * i + 1],
     px[4 * i + 3] = jac[i];
-  char size[32], tbuf[32], nbuf[16];
+  char size[32], tbuf[32], nbuf[16], obuf[64];
   snprintf(size, sizeof size, "%.17g", so->desc.size_m);
+  snprintf(obuf, sizeof obuf, "%.17g %.17g", so->origin_m[0], so->origin_m[1]);
   snprintf(tbuf, sizeof tbuf, "%.17g", t);
   snprintf(nbuf, sizeof nbuf, "%d", n);
   wl_image_attr attrs[] = {
       {"waterlight:channels", "R=height_m,G=slope_x,B=slope_z,A=jacobian"},
-      {"waterlight:grid", "row j = z index, column i = x index, x = (i - N/2) L/N"},
+      {"waterlight:grid",
+       "row j = z index, column i = x index, x = origin_x + (i - N/2) L/N, z likewise"},
       {"waterlight:size_m", size},
+      {"waterlight:origin_m", obuf},
       {"waterlight:resolution", nbuf},
       {"waterlight:time_s", tbuf},
   };
