@@ -1,8 +1,8 @@
 /* kdtree.c: see kdtree.h. The host's part of the build is a sequence of launches:
- *   copy photons -> copy_buf; kd_build_init; kd_build_level for levels 0 .. KD_HOST_LEVELS-1
- *   (one node per work-group, so the two or more nodes of a level run on different cores);
- *   kd_build_subtree at level KD_HOST_LEVELS (one subtree per work-item); kd_build_gather
- *   (copy_buf -> photons in heap order).
+ *   kd_build_init (keys, and the photons -> copy_buf); kd_build_level for levels 0 ..
+ *   KD_HOST_LEVELS-1 (one node per work-group, so the nodes of a level run on different
+ *   cores); kd_build_subtree at level KD_HOST_LEVELS (one subtree per work-item, 64 of them
+ *   spread over the cores); kd_build_gather (copy_buf -> photons in heap order).
  */
 #define _DEFAULT_SOURCE /* madvise */
 #include "kdtree.h"
@@ -12,6 +12,7 @@
 
 #define KD_HOST_LEVELS 6 /* levels built one node per work-group: up to 32 nodes a level */
 #define KD_WG_GATHER 64
+#define KD_GATHER 8 /* photons per work-item of kd_build_gather: KD_GATHER of shared/kdtree.h */
 #define KD_KEY_BYTES 16u /* uint4 */
 #define KD_HUGE ((size_t)2 << 20) /* scratch alignment: one huge page */
 
@@ -102,27 +103,22 @@ cl_int wl_kdtree_build(wl_cl *cl, wl_kdtree *kd, cl_mem photons, uint32_t n, dou
   if (n == 0) return CL_SUCCESS;
   CL_CHECK(kd_reserve(cl, kd, n));
   cl_uint nn = n;
-  CL_CHECK(clEnqueueCopyBuffer(cl->queue, photons, kd->copy_buf, 0, 0,
-                               (size_t)n * sizeof(wl_photon), 0, NULL, NULL));
-  CL_CHECK(wl_cl_args(kd->k_init, 3, WL_ARG(photons), WL_ARG(nn), WL_ARG(kd->keys_buf)));
+  CL_CHECK(wl_cl_args(kd->k_init, 4, WL_ARG(photons), WL_ARG(nn), WL_ARG(kd->keys_buf),
+                      WL_ARG(kd->copy_buf)));
   CL_CHECK(wl_cl_run1d(cl, kd->k_init, n, KD_WG_GATHER));
-  if (getenv("KD_PROF")) { clFinish(cl->queue); fprintf(stderr, "init %.1f ms\n", 1e3 * (wl_now() - t0)); t0 = wl_now(); }
   cl_uint level = 0;
   for (; level < KD_HOST_LEVELS && ((1u << level) - 1u) < n; ++level) {
     CL_CHECK(wl_cl_args(kd->k_level, 3, WL_ARG(kd->keys_buf), WL_ARG(nn), WL_ARG(level)));
     CL_CHECK(wl_cl_run1d(cl, kd->k_level, (size_t)1 << level, 1));
-    if (getenv("KD_PROF")) { clFinish(cl->queue); fprintf(stderr, "level %u %.1f ms\n", level, 1e3 * (wl_now() - t0)); t0 = wl_now(); }
   }
   if (((1u << level) - 1u) < n) {
     CL_CHECK(wl_cl_args(kd->k_subtree, 3, WL_ARG(kd->keys_buf), WL_ARG(nn), WL_ARG(level)));
     CL_CHECK(wl_cl_run1d(cl, kd->k_subtree, (size_t)1 << level, 1));
-    if (getenv("KD_PROF")) { clFinish(cl->queue); fprintf(stderr, "subtree %.1f ms\n", 1e3 * (wl_now() - t0)); t0 = wl_now(); }
   }
   CL_CHECK(wl_cl_args(kd->k_gather, 4, WL_ARG(kd->copy_buf), WL_ARG(nn), WL_ARG(kd->keys_buf),
                       WL_ARG(photons)));
-  CL_CHECK(wl_cl_run1d(cl, kd->k_gather, n, KD_WG_GATHER));
+  CL_CHECK(wl_cl_run1d(cl, kd->k_gather, (n + KD_GATHER - 1) / KD_GATHER, KD_WG_GATHER));
   CL_CHECK(clFinish(cl->queue));
-  if (getenv("KD_PROF")) fprintf(stderr, "gather %.1f ms\n", 1e3 * (wl_now() - t0));
   kd->last_ms = 1e3 * (wl_now() - t0);
   if (ms) *ms = kd->last_ms;
   return CL_SUCCESS;

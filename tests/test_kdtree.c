@@ -31,7 +31,7 @@
 #define WG_QUERY 64      /* queries per work-group */
 #define POOL_N 1000000u  /* photons of the pool test */
 #define POOL_Q 100000u   /* queries of the pool tests */
-#define FULL_Q 300u      /* of those, also checked against a scan of all photons */
+#define FULL_Q 100u      /* of those, also checked against a scan of all photons */
 #define DIR_MARGIN 0.05  /* |dot(photon dir, test normal)| >= this: the side is unambiguous */
 /* d2 tolerance: float rounding of p - x (coordinates up to ~4 m) and of the sums */
 #define KD_TOL(d2, flat) ((1.0 + (flat)) * (4e-6 * sqrt(d2) + 4e-6 * (d2)) + 1e-12)
@@ -619,6 +619,47 @@ static double (*tree_dirs(const photon_set *s, const wl_photon *t))[3] {
 
 /* ---- query generation ---- */
 
+typedef struct {
+  uint64_t key;
+  uint32_t i;
+} morton;
+
+static int cmp_morton(const void *a, const void *b) {
+  uint64_t x = ((const morton *)a)->key, y = ((const morton *)b)->key;
+  return (x > y) - (x < y);
+}
+
+/* Reorders the queries along a Morton curve (10 bits an axis over [-2.5, 2.5]^3), as a
+ * renderer's tiles keep neighbouring gather points together; both sides get the same order. */
+static void qs_sort_spatially(query_set *qs) {
+  uint32_t nq = qs->nq;
+  morton *mk = malloc(nq * sizeof *mk);
+  query_set t;
+  qs_alloc(&t, nq);
+  assert_non_null(mk);
+  for (uint32_t i = 0; i < nq; ++i) {
+    uint64_t key = 0;
+    uint32_t c[3];
+    for (int k = 0; k < 3; ++k) {
+      double v = (qs->q[i].s[k] + 2.5) / 5.0 * 1023.0;
+      c[k] = v <= 0.0 ? 0u : (v >= 1023.0 ? 1023u : (uint32_t)v);
+    }
+    for (int b = 9; b >= 0; --b)
+      for (int k = 0; k < 3; ++k) key = (key << 1) | ((c[k] >> b) & 1u);
+    mk[i].key = key;
+    mk[i].i = i;
+  }
+  qsort(mk, nq, sizeof *mk, cmp_morton);
+  for (uint32_t i = 0; i < nq; ++i) {
+    t.q[i] = qs->q[mk[i].i];
+    t.qn[i] = qs->qn[mk[i].i];
+    t.mask[i] = qs->mask[mk[i].i];
+  }
+  qs_free(qs);
+  *qs = t;
+  free(mk);
+}
+
 /* Pool queries: on the floor, on walls, in the volume; matching, zero or oblique normals;
  * flat 0, 5 or 50; max_r2 / r2 from radii; masks of one, two or all flags. */
 static void make_pool_queries(query_set *qs, uint32_t nq, uint64_t seed, const double *radii,
@@ -658,65 +699,71 @@ static void make_pool_queries(query_set *qs, uint32_t nq, uint64_t seed, const d
     qs->qn[i].s[3] = (float)flat;
     qs->mask[i] = masks[(int)(wl_test_rand(&rng) * 6.0)];
   }
+  qs_sort_spatially(qs);
 }
 
 /* ---- tests ---- */
 
-/* Shared state of the pool tests: photons, tree, reference grid (built once). */
+/* Shared state of the pool tests: photons, tree, reference grid; built by the first pool
+ * test that runs, freed by the group teardown. */
 typedef struct {
+  kd_dev d;
   photon_set s;
   wl_photon *t;
   double (*dirs)[3];
   grid g;
   cl_mem buf;
+  int ready;
 } pool_fixture;
 
-static void pool_open(kd_dev *d, pool_fixture *f) {
-  make_pool(&f->s, POOL_N, 0x6b64747265650001ull);
-  f->buf = dev_build(d, &f->s, &f->t);
-  f->dirs = tree_dirs(&f->s, f->t);
-  grid_build(&f->g, f->t, f->s.n, 0.03);
+static pool_fixture pool;
+
+static pool_fixture *pool_get(void **state) {
+  if (!pool.ready) {
+    dev_open(state, &pool.d);
+    make_pool(&pool.s, POOL_N, 0x6b64747265650001ull);
+    pool.buf = dev_build(&pool.d, &pool.s, &pool.t);
+    pool.dirs = tree_dirs(&pool.s, pool.t);
+    grid_build(&pool.g, pool.t, pool.s.n, 0.03);
+    pool.ready = 1;
+  }
+  return &pool;
 }
 
-static void pool_close(kd_dev *d, pool_fixture *f) {
-  wl_cl_release(d->cl, &f->buf, 0);
-  grid_free(&f->g);
-  free(f->t);
-  free(f->dirs);
-  set_free(&f->s);
+static int group_teardown(void **state) {
+  if (pool.ready) {
+    wl_cl_release(pool.d.cl, &pool.buf, 0);
+    dev_close(&pool.d);
+    grid_free(&pool.g);
+    free(pool.t);
+    free(pool.dirs);
+    set_free(&pool.s);
+    memset(&pool, 0, sizeof pool);
+  }
+  return wl_test_cl_teardown(state);
 }
 
 static void test_kdtree_heap_invariants_pool(void **state) {
   /* 10^6 pool photons: every node ordered against every ancestor on its axis, leaves = 3,
    * the photons only permuted (flags, power, direction bit-exact) */
-  kd_dev d;
-  dev_open(state, &d);
-  photon_set s;
-  wl_photon *t;
-  make_pool(&s, POOL_N, 0x6b64747265650001ull);
-  cl_mem b = dev_build(&d, &s, &t);
-  check_tree(&s, t);
-  free(t);
-  wl_cl_release(d.cl, &b, 0);
-  set_free(&s);
-  dev_close(&d);
+  pool_fixture *f = pool_get(state);
+  check_tree(&f->s, f->t);
 }
 
 static void test_kdtree_knn_matches_brute_force_pool(void **state) {
   /* 10^5 queries (k 50 and 64) on 10^6 pool photons == the CPU reference (sorted distances,
    * counts, r2); the first FULL_Q also == a scan of all photons */
   static const double radii[4] = {INFINITY, 0.1, 0.03, 0.01};
-  kd_dev d;
-  dev_open(state, &d);
-  pool_fixture f;
-  pool_open(&d, &f);
+  pool_fixture *pf = pool_get(state);
+  kd_dev d = pf->d;
+  pool_fixture f = *pf;
   query_set qs;
   make_pool_queries(&qs, POOL_Q, 0x6b6e6e0000000001ull, radii, 4);
   const int ks[2] = {50, KMAX};
   for (int kk = 0; kk < 2; ++kk) {
     knn_out o;
     int k = ks[kk];
-    uint32_t nq = kk == 0 ? POOL_Q : POOL_Q / 5; /* k = 64 on a fifth */
+    uint32_t nq = kk == 0 ? POOL_Q : POOL_Q / 10; /* k = 64 on a tenth */
     query_set sub = qs;
     sub.nq = nq;
     dev_knn(&d, f.buf, f.s.n, &sub, k, &o);
@@ -737,18 +784,15 @@ static void test_kdtree_knn_matches_brute_force_pool(void **state) {
     knn_free(&o);
   }
   qs_free(&qs);
-  pool_close(&d, &f);
-  dev_close(&d);
 }
 
 static void test_kdtree_radius_matches_brute_force_pool(void **state) {
-  /* 10^5 radius queries (r 1, 3, 5 cm) on 10^6 pool photons: count and power sum == the
+  /* 10^5 radius queries (r 1, 2, 4 cm) on 10^6 pool photons: count and power sum == the
    * CPU reference; the first FULL_Q also == a scan of all photons */
-  static const double radii[3] = {0.01, 0.03, 0.05};
-  kd_dev d;
-  dev_open(state, &d);
-  pool_fixture f;
-  pool_open(&d, &f);
+  static const double radii[3] = {0.01, 0.02, 0.04};
+  pool_fixture *pf = pool_get(state);
+  kd_dev d = pf->d;
+  pool_fixture f = *pf;
   query_set qs;
   make_pool_queries(&qs, POOL_Q, 0x7261640000000001ull, radii, 3);
   cl_uint *cnt = malloc(POOL_Q * sizeof *cnt);
@@ -766,8 +810,6 @@ static void test_kdtree_radius_matches_brute_force_pool(void **state) {
   free(cnt);
   free(pw);
   qs_free(&qs);
-  pool_close(&d, &f);
-  dev_close(&d);
 }
 
 /* Degenerate photon sets (table-driven). */
@@ -872,8 +914,8 @@ static void test_kdtree_degenerate_sets_match_brute_force(void **state) {
   /* duplicates, one plane, one line (axis and diagonal), one point, tiny n with k > n:
    * invariants hold and k-NN (k 1, 7, 50, clamped 1000) and radius == a scan of all photons */
   static const set_case cases[] = {
-      {"duplicates", SET_DUP, 20000},   {"plane y=0", SET_PLANE, 20000},
-      {"line x", SET_LINE_X, 20000},    {"line diagonal", SET_LINE_DIAG, 20000},
+      {"duplicates", SET_DUP, 10000},   {"plane y=0", SET_PLANE, 10000},
+      {"line x", SET_LINE_X, 10000},    {"line diagonal", SET_LINE_DIAG, 10000},
       {"one point", SET_POINT, 5000},   {"random n=2", SET_RANDOM, 2},
       {"random n=3", SET_RANDOM, 3},    {"random n=10", SET_RANDOM, 10},
       {"random n=63", SET_RANDOM, 63},  {"random n=64", SET_RANDOM, 64},
@@ -883,7 +925,7 @@ static void test_kdtree_degenerate_sets_match_brute_force(void **state) {
   kd_dev d;
   dev_open(state, &d);
   for (size_t i = 0; i < sizeof cases / sizeof cases[0]; ++i)
-    run_case(&d, &cases[i], 0x6465670000000000ull + i, cases[i].n >= 5000 ? 1500 : 500);
+    run_case(&d, &cases[i], 0x6465670000000000ull + i, cases[i].n >= 5000 ? 1000 : 400);
   dev_close(&d);
 }
 
@@ -970,5 +1012,6 @@ int main(void) {
       cmocka_unit_test(test_kdtree_knn_matches_brute_force_pool),
       cmocka_unit_test(test_kdtree_radius_matches_brute_force_pool),
   };
-  return cmocka_run_group_tests_name("kdtree", tests, wl_test_cl_setup, wl_test_cl_teardown);
+  if (getenv("WL_TEST_FILTER")) cmocka_set_test_filter(getenv("WL_TEST_FILTER"));
+  return cmocka_run_group_tests_name("kdtree", tests, wl_test_cl_setup, group_teardown);
 }

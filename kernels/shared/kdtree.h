@@ -19,16 +19,20 @@
  *   (fixed by the shape) and s the in-order rank of its leftmost node; its median sits at
  *   s + kd_left_size(m) and its children own the segments to the left and right of it, so
  *   after the build keys[] is the in-order sequence of the tree.
- *   kd_build_init:    keys[i] = (photons[i].xyz, i); NaN coordinates order as +inf.
- *   kd_build_level:   one work-item per node of level l: tight bounds of its segment, axis =
- *                     largest extent, nth_element so the left part has exactly the
- *                     left-balanced subtree size; the axis goes into the median's key.
- *                     Invariant afterwards: every node of levels <= l is final.
+ *   kd_build_init:    keys[i] = (photons[i].xyz, i), copy[i] = photons[i]; NaN coordinates
+ *                     order as +inf.
+ *   kd_build_level:   one work-item per node of level l (kd_split): axis = largest extent of
+ *                     the bounds of its segment (of 64 evenly spaced keys above 512), then
+ *                     nth_element (kd_select) so the left part has exactly the left-balanced
+ *                     subtree size; the axis goes into the median's key. Invariant
+ *                     afterwards: every node of levels <= l is final.
  *   kd_build_subtree: one work-item per node of level l: the same split applied depth first
  *                     to the whole subtree (explicit stack), for levels whose segments fit
  *                     in cache.
- *   kd_build_gather:  photons[i] = copy[index of keys[inorder(i)]] with the axis bits
- *                     (leaf: WL_PH_LEAF). Reads the copy the host made before the build.
+ *   kd_build_gather:  photons[i] = copy[index of keys[kd_inorder(i)]] with the axis bits
+ *                     (leaf: WL_PH_LEAF), KD_GATHER nodes per work-item.
+ *   Cost: O(n log n) work, about 5 ns a photon and level on this project's CPU; the two
+ *   first levels run on one and two cores.
  *   Limits: n < 2^30 (the index shares a word with the axis).
  *
  * Queries: kd_knn (bounded max-heap of at most KD_MAX_K, explicit stack) and kd_radius_sum.
@@ -105,11 +109,21 @@ static inline uint kd_partition(__global uint4 *e, uint lo, uint hi, uint a, flo
   return j;
 }
 
+#define KD_SAMPLE 63 /* sample size of the two-pivot step */
+#ifndef KD_SAMPLE_MIN
+#define KD_SAMPLE_MIN 4096u /* ranges above this take the two-pivot step */
+#endif
+
 /* Rearranges e[lo..hi] (inclusive) so that e[k] holds the element of rank k on axis a, every
- * element before it <= and every one after it >= (quickselect: pivot the median of three, or
- * of three medians of three above 256 elements; branch-free partitions; when nothing is below
- * the pivot a second partition takes the keys equal to it, so duplicates stay O(m); insertion
- * sort below 16 elements). Invariant: keys before lo <= keys in [lo, hi] <= keys after hi. */
+ * element before it <= and every one after it >= . Invariant of the loop: keys before lo <=
+ * keys in [lo, hi] <= keys after hi.
+ *  - above KD_SAMPLE_MIN elements (Floyd & Rivest's idea): two pivots from a sorted sample of
+ *    KD_SAMPLE keys, about 2 standard deviations of the sample quantile below and above rank
+ *    k; partitioning by the lower one and then the rest by the upper one leaves a range of
+ *    about 1/4 of the elements around k for ~1.5 passes (instead of ~1/2 for one pass);
+ *  - else quickselect: pivot the median of three, or of three medians of three above 256;
+ *  - every partition is branch-free; when nothing is below a pivot, a second partition takes
+ *    the keys equal to it, so duplicates stay O(m); insertion sort at 16 elements or fewer. */
 static inline void kd_select(__global uint4 *e, uint lo, uint hi, uint k, uint a) {
   for (;;) {
     uint m = hi - lo + 1u;
@@ -124,8 +138,21 @@ static inline void kd_select(__global uint4 *e, uint lo, uint hi, uint k, uint a
       return;
     }
     uint mid = lo + (m >> 1);
-    float pv;
-    if (m > 256u) {
+    float pv, pv2 = 0.0f;
+    int two = m > KD_SAMPLE_MIN;
+    if (two) {
+      float smp[KD_SAMPLE];
+      uint step = m / KD_SAMPLE;
+      for (int i = 0; i < KD_SAMPLE; ++i) { /* evenly spaced, insertion-sorted */
+        float v = kd_key(e, lo + (uint)i * step, a);
+        int j = i;
+        for (; j > 0 && smp[j - 1] > v; --j) smp[j] = smp[j - 1];
+        smp[j] = v;
+      }
+      int t = (int)((float)(k - lo) / (float)m * (float)KD_SAMPLE);
+      pv = smp[clamp(t - 8, 0, KD_SAMPLE - 1)];
+      pv2 = smp[clamp(t + 8, 0, KD_SAMPLE - 1)];
+    } else if (m > 256u) {
       uint d = m >> 3;
       pv = kd_med3(kd_med3(kd_key(e, lo, a), kd_key(e, lo + d, a), kd_key(e, lo + 2u * d, a)),
                    kd_med3(kd_key(e, mid - d, a), kd_key(e, mid, a), kd_key(e, mid + d, a)),
@@ -136,21 +163,53 @@ static inline void kd_select(__global uint4 *e, uint lo, uint hi, uint k, uint a
     uint j = kd_partition(e, lo, hi, a, pv, 0);
     if (k < j) {
       hi = j - 1u;
-    } else if (j > lo) {
-      lo = j;
-    } else { /* nothing < pv: split off the keys == pv */
+      continue;
+    }
+    if (j == lo) { /* nothing < pv: split off the keys == pv */
       j = kd_partition(e, lo, hi, a, pv, 1);
       if (k < j) return; /* e[lo, j) all == pv */
-      lo = j;
+    }
+    lo = j;
+    if (two && pv2 > pv) { /* the upper pivot on what is left: [lo, j2) < pv2 <= [j2, hi] */
+      uint j2 = kd_partition(e, lo, hi, a, pv2, 0);
+      if (k < j2) hi = j2 - 1u;
+      else lo = j2;
     }
   }
 }
 
-/* Splits the segment e[s, s+m), m >= 2: axis of the largest extent of its tight bounds, the
- * median at s + L (L = kd_left_size(m)) with the axis in its key. Returns L. */
+#ifndef KD_AXIS_SAMPLE_MIN
+#define KD_AXIS_SAMPLE_MIN 512u /* larger segments choose the axis from KD_AXIS_SAMPLE keys */
+#endif
+#define KD_AXIS_SAMPLE 64u
+
+/* Splits the segment e[s, s+m), m >= 2: axis of the largest extent of the bounds of its keys
+ * (of KD_AXIS_SAMPLE evenly spaced keys when m > KD_AXIS_SAMPLE_MIN: that saves a pass over
+ * the segment per level, and a sample that misses a few outliers, such as the wall photons in
+ * a segment of floor photons, picks the more useful axis), the median at s + L
+ * (L = kd_left_size(m)) with the axis in its key. Returns L. */
 static inline uint kd_split(__global uint4 *e, uint s, uint m) {
+  if (m <= 3u) { /* a quarter of all nodes: the node at s + 1, children at s (and s + 2) */
+    uint4 x = e[s], y = e[s + 1u], z = m == 3u ? e[s + 2u] : y;
+    float3 px = as_float4(x).xyz, py = as_float4(y).xyz, pz = as_float4(z).xyz;
+    float3 ext = fmax(fmax(px, py), pz) - fmin(fmin(px, py), pz);
+    uint a = ext.x >= ext.y ? (ext.x >= ext.z ? 0u : 2u) : (ext.y >= ext.z ? 1u : 2u);
+    float kx = a == 0u ? px.x : (a == 1u ? px.y : px.z);
+    float ky = a == 0u ? py.x : (a == 1u ? py.y : py.z);
+    float kz = m == 3u ? (a == 0u ? pz.x : (a == 1u ? pz.y : pz.z)) : INFINITY;
+    /* sort the three on the axis (when m == 2, z is a stand-in that stays last) */
+    if (kx > ky) { uint4 t = x; x = y; y = t; float f = kx; kx = ky; ky = f; }
+    if (ky > kz) { uint4 t = y; y = z; z = t; float f = ky; ky = kz; kz = f; }
+    if (kx > ky) { uint4 t = x; x = y; y = t; }
+    y.w = (y.w & KD_IDX_MASK) | (a << 30);
+    e[s] = x;
+    e[s + 1u] = y;
+    if (m == 3u) e[s + 2u] = z;
+    return 1u;
+  }
   float3 lo = as_float4(e[s]).xyz, hi = lo;
-  for (uint i = s + 1u; i < s + m; ++i) {
+  uint step = m > KD_AXIS_SAMPLE_MIN ? m / KD_AXIS_SAMPLE : 1u;
+  for (uint i = s + step; i < s + m; i += step) {
     float3 v = as_float4(e[i]).xyz;
     lo = fmin(lo, v);
     hi = fmax(hi, v);
@@ -163,12 +222,15 @@ static inline uint kd_split(__global uint4 *e, uint s, uint m) {
   return L;
 }
 
-/* keys[i] = (photon i's position, i); NaN coordinates become +inf so the select terminates. */
-__kernel void kd_build_init(__global const wl_photon *ph, uint n, __global uint4 *keys) {
+/* keys[i] = (photon i's position, i), copy[i] = photon i (read back by the gather); NaN
+ * coordinates become +inf so the select terminates. */
+__kernel void kd_build_init(__global const wl_photon *ph, uint n, __global uint4 *keys,
+                            __global wl_photon *copy) {
   uint i = get_global_id(0);
   if (i >= n) return;
-  float3 p = ph[i].pos.xyz;
-  p = select(p, (float3)(INFINITY), isnan(p));
+  wl_photon q = ph[i];
+  copy[i] = q;
+  float3 p = select(q.pos.xyz, (float3)(INFINITY), isnan(q.pos.xyz));
   keys[i] = (uint4)(as_uint(p.x), as_uint(p.y), as_uint(p.z), i);
 }
 
@@ -219,17 +281,28 @@ static inline uint kd_inorder(uint n, uint i) {
   return R - (R >= 2u * r ? (R - 2u * r + 1u) >> 1 : 0u);
 }
 
-/* photons[i] = src[photon of keys[inorder(i)]] with the axis bits; src: a copy of the
- * photons made before kd_build_init. */
+#define KD_GATHER 8 /* photons per work-item of kd_build_gather (host/kdtree.c launches n/8) */
+
+/* photons[i] = src[photon of keys[inorder(i)]] with the axis bits, for KD_GATHER consecutive
+ * nodes i per work-item (their random reads of src issued together); src: the copy that
+ * kd_build_init made. */
 __kernel void kd_build_gather(__global const wl_photon *src, uint n, __global const uint4 *keys,
                               __global wl_photon *ph) {
-  uint i = get_global_id(0);
-  if (i >= n) return;
-  uint w = keys[kd_inorder(n, i)].w;
-  uint axis = 2u * i + 1u < n ? w >> 30 : WL_PH_LEAF;
-  wl_photon p = src[w & KD_IDX_MASK];
-  p.pos.w = as_float((as_uint(p.pos.w) & ~WL_PH_AXIS_MASK) | axis);
-  ph[i] = p;
+  uint i0 = get_global_id(0) * KD_GATHER;
+  if (i0 >= n) return;
+  uint w[KD_GATHER];
+  for (int t = 0; t < KD_GATHER; ++t) {
+    uint i = min(i0 + (uint)t, n - 1u);
+    w[t] = keys[kd_inorder(n, i)].w;
+  }
+  for (int t = 0; t < KD_GATHER; ++t) {
+    uint i = i0 + (uint)t;
+    if (i >= n) break;
+    uint axis = 2u * i + 1u < n ? w[t] >> 30 : WL_PH_LEAF;
+    wl_photon p = src[w[t] & KD_IDX_MASK];
+    p.pos.w = as_float((as_uint(p.pos.w) & ~WL_PH_AXIS_MASK) | axis);
+    ph[i] = p;
+  }
 }
 
 /* ---- queries ---- */
