@@ -352,7 +352,8 @@ static void test_texture_nearest_matches_file_pixels(void **state) {
 static void test_texture_bilinear_matches_double_reference(void **state) {
   /* The same 13x7 image: bilinear lookups at 4096 random (u, v) in [-2, 3]^2, at texel
    * centres and on texel borders match a double-precision bilinear of the file pixels, for
-   * each wrap mode, within the float rounding bound of bilinear_tol; texel centres exactly. */
+   * each wrap mode, within the float rounding bound of bilinear_tol (13 and 7 are not powers
+ * of two, so even a centre's u w - 0.5 is not exactly an integer in float). */
   wl_cl *cl = wl_test_cl(state);
   const int w = 13, h = 7;
   float *px = random_pixels(w, h, 12);
@@ -386,7 +387,6 @@ static void test_texture_bilinear_matches_double_reference(void **state) {
       double want[4];
       ref_bilinear(img, w, h, wrap, q[i].s[0], q[i].s[1], want);
       double tol = bilinear_tol(q[i].s[0], q[i].s[1], w, h, 1.0);
-      if (i >= (cl_uint)N_RAND && i < (cl_uint)(N_RAND + w * h)) tol = 0.0; /* centres */
       for (int c = 0; c < 4; ++c) {
         double d = fabs(out[i].s[c] - want[c]);
         if (d > worst) worst = d;
@@ -842,9 +842,9 @@ static void test_texture_tiles_box_limits(void **state) {
   cl_float4 q1[1] = {f4(123.0, 0.7, 2 * p, 0)}, o1[1];
   run_eval(cl, &t, NULL, q1, 1, o1);
   double want[4];
-  ref_tiles_box_exact(&t, 0.3, 0.7, 0.0 + 1e-300, p, want); /* rs -> 0: a point in s */
+  ref_tiles_box_exact(&t, 0.3, 0.7, 1e-6, p, want); /* rs -> 0 inside a face: a point in s */
   double ss[4];
-  ref_tiles_box_sampled(&t, 0.3, 0.7, 1e-9, p, 2048, ss);
+  ref_tiles_box_sampled(&t, 0.3, 0.7, 1e-6, p, 2048, ss);
   for (int c = 0; c < 3; ++c) {
     assert_true(fabs(ss[c] - want[c]) < 4.0 / 2048);
     if (fabs(o1[0].s[c] - want[c]) > 64 * EPS)

@@ -68,8 +68,9 @@ static inline float4 tex_image_nearest(__global const float4 *texels, wl_tex_ima
 }
 
 /* Bilinear on `level`: s = u w - 0.5, t = v h - 0.5; the four texels (floor(s) + {0,1},
- * floor(t) + {0,1}), each wrapped, weighted by the fractions of s and t. Texel centres give
- * the texel exactly; continuous everywhere (also across the wrap). */
+ * floor(t) + {0,1}), each wrapped, weighted by the fractions of s and t (a texel centre gives
+ * that texel exactly when u w - 0.5 is exact in float, e.g. power-of-two sizes). Continuous
+ * everywhere, also across the wrap. */
 static inline float4 tex_image_bilinear(__global const float4 *texels, wl_tex_image im,
                                         float2 uv, int level) {
   int w, h;
