@@ -225,9 +225,8 @@ static void test_texture_srgb_decode_matches_formula(void **state) {
 
 static void test_texture_png_is_decoded_exr_is_not(void **state) {
   /* A 256x1 RGBA PNG holding every code: AUTO and SRGB decode RGB with the formula and keep
-   * alpha = code/255; LINEAR keeps code/255; an EXR with AUTO is loaded bit-exact. */
-  wl_cl *cl = wl_test_cl(state);
-  (void)cl;
+   * alpha = code/255; LINEAR keeps code/255; an EXR with AUTO is loaded bit-exact. Host only. */
+  (void)state;
   float px[256 * 4];
   int code[256][4];
   for (int k = 0; k < 256; ++k) {
