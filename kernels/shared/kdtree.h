@@ -52,7 +52,7 @@
 #endif
 #define KD_STACK 32
 #define KD_IDX_MASK 0x3fffffffu /* keys[].w: photon index | axis << 30 */
-#define KD_SUBTREE_STACK 64      /* kd_build_subtree: two pending segments per level */
+#define KD_SUBTREE_STACK 64      /* kd_build_subtree: one pending segment per level (<= 30) */
 
 /* ---- shape ---- */
 
@@ -109,21 +109,12 @@ static inline uint kd_partition(__global uint4 *e, uint lo, uint hi, uint a, flo
   return j;
 }
 
-#define KD_SAMPLE 63 /* sample size of the two-pivot step */
-#ifndef KD_SAMPLE_MIN
-#define KD_SAMPLE_MIN 4096u /* ranges above this take the two-pivot step */
-#endif
-
 /* Rearranges e[lo..hi] (inclusive) so that e[k] holds the element of rank k on axis a, every
- * element before it <= and every one after it >= . Invariant of the loop: keys before lo <=
- * keys in [lo, hi] <= keys after hi.
- *  - above KD_SAMPLE_MIN elements (Floyd & Rivest's idea): two pivots from a sorted sample of
- *    KD_SAMPLE keys, about 2 standard deviations of the sample quantile below and above rank
- *    k; partitioning by the lower one and then the rest by the upper one leaves a range of
- *    about 1/4 of the elements around k for ~1.5 passes (instead of ~1/2 for one pass);
- *  - else quickselect: pivot the median of three, or of three medians of three above 256;
- *  - every partition is branch-free; when nothing is below a pivot, a second partition takes
- *    the keys equal to it, so duplicates stay O(m); insertion sort at 16 elements or fewer. */
+ * element before it <= and every one after it >= (quickselect: pivot the median of three, or
+ * of three medians of three above 256 elements; branch-free partitions; when nothing is below
+ * the pivot a second partition takes the keys equal to it, so duplicates stay O(m); insertion
+ * sort at 16 elements or fewer). Invariant: keys before lo <= keys in [lo, hi] <= keys after
+ * hi. (A Floyd-Rivest step with two sampled pivots measured no faster here.) */
 static inline void kd_select(__global uint4 *e, uint lo, uint hi, uint k, uint a) {
   for (;;) {
     uint m = hi - lo + 1u;
@@ -138,21 +129,8 @@ static inline void kd_select(__global uint4 *e, uint lo, uint hi, uint k, uint a
       return;
     }
     uint mid = lo + (m >> 1);
-    float pv, pv2 = 0.0f;
-    int two = m > KD_SAMPLE_MIN;
-    if (two) {
-      float smp[KD_SAMPLE];
-      uint step = m / KD_SAMPLE;
-      for (int i = 0; i < KD_SAMPLE; ++i) { /* evenly spaced, insertion-sorted */
-        float v = kd_key(e, lo + (uint)i * step, a);
-        int j = i;
-        for (; j > 0 && smp[j - 1] > v; --j) smp[j] = smp[j - 1];
-        smp[j] = v;
-      }
-      int t = (int)((float)(k - lo) / (float)m * (float)KD_SAMPLE);
-      pv = smp[clamp(t - 8, 0, KD_SAMPLE - 1)];
-      pv2 = smp[clamp(t + 8, 0, KD_SAMPLE - 1)];
-    } else if (m > 256u) {
+    float pv;
+    if (m > 256u) {
       uint d = m >> 3;
       pv = kd_med3(kd_med3(kd_key(e, lo, a), kd_key(e, lo + d, a), kd_key(e, lo + 2u * d, a)),
                    kd_med3(kd_key(e, mid - d, a), kd_key(e, mid, a), kd_key(e, mid + d, a)),
@@ -163,17 +141,12 @@ static inline void kd_select(__global uint4 *e, uint lo, uint hi, uint k, uint a
     uint j = kd_partition(e, lo, hi, a, pv, 0);
     if (k < j) {
       hi = j - 1u;
-      continue;
-    }
-    if (j == lo) { /* nothing < pv: split off the keys == pv */
+    } else if (j > lo) {
+      lo = j;
+    } else { /* nothing < pv: split off the keys == pv */
       j = kd_partition(e, lo, hi, a, pv, 1);
       if (k < j) return; /* e[lo, j) all == pv */
-    }
-    lo = j;
-    if (two && pv2 > pv) { /* the upper pivot on what is left: [lo, j2) < pv2 <= [j2, hi] */
-      uint j2 = kd_partition(e, lo, hi, a, pv2, 0);
-      if (k < j2) hi = j2 - 1u;
-      else lo = j2;
+      lo = j;
     }
   }
 }
