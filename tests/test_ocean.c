@@ -28,6 +28,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/stat.h>
 
 #include <assimp/cimport.h>
 #include <assimp/scene.h>
@@ -699,6 +700,8 @@ static void test_ocean_cli_exports(void **state) {
    * vertex and face counts and the applied heights, and a 4-channel N x N EXR whose height
    * channel is the device's heights; bad arguments exit with 2 */
   fixture *f = fx(state);
+  mkdir("build", 0777); /* present under make's default BUILD, not always otherwise */
+  mkdir("build/tests", 0777);
   FILE *sf = fopen("build/tests/ocean_cli.json", "w");
   assert_non_null(sf);
   fputs(OCEAN_SCENE("{\"type\":\"ocean\",\"material\":\"water\",\"resolution\":32,"
