@@ -16,8 +16,11 @@
 #define KD_KEY_BYTES 16u /* uint4 */
 #define KD_HUGE ((size_t)2 << 20) /* scratch alignment: one huge page */
 
+static size_t kd_round_huge(size_t bytes) { return (bytes + KD_HUGE - 1) / KD_HUGE * KD_HUGE; }
+
 size_t wl_kdtree_scratch_bytes(uint32_t n) {
-  return (size_t)n * (KD_KEY_BYTES + sizeof(wl_photon));
+  if (n == 0) return 0;
+  return kd_round_huge((size_t)n * KD_KEY_BYTES) + kd_round_huge((size_t)n * sizeof(wl_photon));
 }
 
 /* Scratch buffer over host memory in 2 MiB pages where the kernel gives them (madvise): the
@@ -25,7 +28,7 @@ size_t wl_kdtree_scratch_bytes(uint32_t n) {
  * costs more than the read. PoCL's CPU devices use such memory in place. */
 static cl_int kd_scratch_buffer(wl_cl *cl, size_t bytes, void **host, cl_mem *buf) {
   cl_int err = CL_SUCCESS;
-  size_t sz = (bytes + KD_HUGE - 1) / KD_HUGE * KD_HUGE;
+  size_t sz = kd_round_huge(bytes);
   *host = aligned_alloc(KD_HUGE, sz);
   if (!*host) return WL_ERR_NOMEM;
 #ifdef MADV_HUGEPAGE
@@ -44,8 +47,8 @@ fail:
 }
 
 static void kd_free_scratch(wl_cl *cl, wl_kdtree *kd) {
-  size_t kb = ((size_t)kd->capacity * KD_KEY_BYTES + KD_HUGE - 1) / KD_HUGE * KD_HUGE;
-  size_t cb = ((size_t)kd->capacity * sizeof(wl_photon) + KD_HUGE - 1) / KD_HUGE * KD_HUGE;
+  size_t kb = kd_round_huge((size_t)kd->capacity * KD_KEY_BYTES);
+  size_t cb = kd_round_huge((size_t)kd->capacity * sizeof(wl_photon));
   if ((kd->keys_buf || kd->copy_buf) && cl) clFinish(cl->queue); /* nothing reads them now */
   wl_cl_release(cl, &kd->keys_buf, kb);
   wl_cl_release(cl, &kd->copy_buf, cb);

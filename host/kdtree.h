@@ -10,7 +10,8 @@
  *  - prog is a built program that #includes shared/kdtree.h (the renderer's path_trace.cl with
  *    photon features on, or kernels/kdtree_test.cl); the kd_build_* kernels come from it.
  *  - The build runs on cl->queue and ends with clFinish; photons must not be in use by other
- *    queues meanwhile. Positions should be finite (NaN photons are ordered as +inf).
+ *    queues meanwhile. Positions must be finite: a NaN photon is kept (ordered as +inf) but
+ *    can hide its subtree from the queries.
  *  - n < 2^30. Scratch buffers grow to the largest n seen and live until release; the build
  *    needs wl_kdtree_scratch_bytes(n) besides the photons.
  *  - The host only orchestrates level launches: levels with few nodes run one node per
@@ -38,6 +39,7 @@ cl_int wl_kdtree_init(wl_cl *cl, cl_program prog, wl_kdtree *kd);
 cl_int wl_kdtree_build(wl_cl *cl, wl_kdtree *kd, cl_mem photons, uint32_t n, double *ms);
 /* NULL-safe, idempotent. */
 void wl_kdtree_release(wl_cl *cl, wl_kdtree *kd);
-/* Device memory the build needs besides the photons (bytes). */
+/* Device memory the build needs besides the photons (bytes): 16 + 32 bytes a photon, each
+ * of the two buffers rounded up to 2 MiB; 0 for n = 0. */
 size_t wl_kdtree_scratch_bytes(uint32_t n);
 #endif

@@ -16,6 +16,7 @@
  * distance may pick any photon), each returned index must be distinct, pass the filters and
  * have the distance the device reported; a photon whose distance is within KD_TOL of the
  * search radius may be in or out. Seeds are fixed; the tolerances are the constants below.
+ * WL_TEST_FILTER=<cmocka pattern> runs a subset (e.g. test_kdtree_empty*).
  */
 #include "cl_fixture.h" /* first: stdarg, stddef, setjmp, stdint, cmocka */
 
@@ -982,7 +983,7 @@ static void test_kdtree_empty_and_single(void **state) {
 
 static void test_kdtree_rebuild_and_scratch(void **state) {
   /* the same wl_kdtree builds 1000, then 50000 (scratch grows), then 777 photons correctly;
-   * wl_kdtree_scratch_bytes grows with n and is at least 16 bytes a photon */
+   * wl_kdtree_scratch_bytes grows with n and is at least 48 bytes a photon */
   kd_dev d;
   dev_open(state, &d);
   const uint32_t ns[3] = {1000, 50000, 777};
@@ -998,8 +999,9 @@ static void test_kdtree_rebuild_and_scratch(void **state) {
     set_free(&s);
   }
   assert_int_equal(wl_kdtree_scratch_bytes(0), 0);
-  assert_true(wl_kdtree_scratch_bytes(1000) >= 16000);
-  assert_true(wl_kdtree_scratch_bytes(2000) > wl_kdtree_scratch_bytes(1000));
+  assert_true(wl_kdtree_scratch_bytes(1000) >= 1000 * 48);
+  assert_true(wl_kdtree_scratch_bytes(1000000) >= 1000000 * 48);
+  assert_true(wl_kdtree_scratch_bytes(1000000) > wl_kdtree_scratch_bytes(1000));
   dev_close(&d);
 }
 
