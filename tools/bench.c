@@ -22,7 +22,10 @@
  *            cold/warm, the pool scene's seconds per integrator (pt, and pm/sppm once the
  *            renderer implements them)
  *   ocean    (tools/bench_ocean.c) FFT ocean ms per frame, N = 256..1024, FFTW alongside
- *   photons  (tools/bench_kdtree.c, when it exists) kd-tree build, k-NN queries/s
+ *   photons  (tools/bench_kdtree.c) kd-tree build, k-NN queries/s
+ *   texture  (tools/bench_texture.c, when it exists) texture lookups/s
+ * The last two are weak symbols: a part whose file is not there is left out (photons: an
+ * n/a row says so), and `make bench` still links.
  *
  * Scene: scenes/pool.json through wl_scene_load() (run from the repository root). Primary
  * rays: pinhole at (0, 4.2, 3)
@@ -69,6 +72,8 @@ void bench_ocean_versions(char *buf, size_t n); /* "clFFT a.b.c, fftw-x" */
  * queries/s; 0 on success. Weak: until that file exists (the Makefile compiles every
  * tools/bench*.c) the symbol is NULL and the table says the figures are not there yet. */
 int bench_kdtree(void) __attribute__((weak));
+/* tools/bench_texture.c (section "texture"): texture lookups/s, mip chain build; weak too. */
+int bench_texture(void) __attribute__((weak));
 
 #define BENCH_DEFAULT_WG 64        /* single-ray kernel: rays per work-group */
 #define BENCH_DEFAULT_WG_PACKET 8  /* packet kernel: work-items per work-group */
@@ -823,7 +828,7 @@ static void compare_hits(const wl_hit *a, const wl_hit *b, size_t n, size_t *hit
 
 typedef struct {
   int runs, width, height, sweep, embree, scanline, pool_runs, pool_runs_photons;
-  int trace, render, ocean, photons; /* the parts that run (--only, --no-*) */
+  int trace, render, ocean, photons, texture; /* the parts that run (--only, --no-*) */
   size_t wg, wg_packet;
   wl_bvh_params bvh; /* zero fields: wl_bvh_build defaults */
   const char *json;  /* --json: file, or "-" for stdout (the table then goes to stderr) */
@@ -1075,7 +1080,8 @@ static const char usage[] =
     "usage: wl_bench [--runs N] [--pool-runs N] [--pool-runs-photons N] [--json [FILE|-]]\n"
     "                [--size WxH] [--wg N]\n"
     "                [--wg-packet N] [--sweep] [--no-embree] [--no-render] [--no-ocean]\n"
-    "                [--no-photons] [--scanline] [--leaf N] [--bins N] [--cost-node X]\n"
+    "                [--no-photons] [--no-texture] [--scanline] [--leaf N] [--bins N]\n"
+    "                [--cost-node X]\n"
     "                [--cost-packet X] [--build-threads N] [--only PARTS]\n"
     "  --runs N       rounds of every timed job and processes of the compile figures (5)\n"
     "  --pool-runs N  whole pool renders with pt (5)\n"
@@ -1083,7 +1089,7 @@ static const char usage[] =
     "  --json FILE    also write the table as JSON to FILE (--json=FILE; '-' or no FILE:\n"
     "                 stdout, and the table goes to stderr)\n"
     "  --only PARTS   comma list of trace (BVH build and Mrays/s), render (compile and\n"
-    "                 pool seconds), ocean, photons; default all\n";
+    "                 pool seconds), ocean, photons (kd-tree), texture; default all\n";
 
 static int parse_args(int argc, char **argv, bench_opts *o) {
   memset(o, 0, sizeof *o);
@@ -1096,6 +1102,7 @@ static int parse_args(int argc, char **argv, bench_opts *o) {
   o->render = 1;
   o->ocean = 1;
   o->photons = 1;
+  o->texture = 1;
   o->wg = BENCH_DEFAULT_WG;
   o->wg_packet = BENCH_DEFAULT_WG_PACKET;
   for (int i = 1; i < argc; ++i) {
@@ -1128,11 +1135,12 @@ static int parse_args(int argc, char **argv, bench_opts *o) {
     else if (!strcmp(argv[i], "--no-render")) o->render = 0;
     else if (!strcmp(argv[i], "--no-ocean")) o->ocean = 0;
     else if (!strcmp(argv[i], "--no-photons")) o->photons = 0;
+    else if (!strcmp(argv[i], "--no-texture")) o->texture = 0;
     else if (!strcmp(argv[i], "--scanline")) o->scanline = 1;
     else if (!strcmp(argv[i], "--only") && i + 1 < argc) {
       const char *l = argv[++i];
       char part[32];
-      o->trace = o->render = o->ocean = o->photons = 0;
+      o->trace = o->render = o->ocean = o->photons = o->texture = 0;
       while (*l) {
         size_t k = strcspn(l, ",");
         snprintf(part, sizeof part, "%.*s", (int)(k < 31 ? k : 31), l);
@@ -1140,6 +1148,7 @@ static int parse_args(int argc, char **argv, bench_opts *o) {
         else if (!strcmp(part, "render")) o->render = 1;
         else if (!strcmp(part, "ocean")) o->ocean = 1;
         else if (!strcmp(part, "photons")) o->photons = 1;
+        else if (!strcmp(part, "texture")) o->texture = 1;
         else {
           fprintf(stderr, "wl_bench: --only: unknown part '%s'\n", part);
           return WL_ERR_ARGS;
@@ -1179,6 +1188,10 @@ static void bench_parts(const bench_opts *o) {
       bench_section("photons");
       bench_row("photon figures", NAN, "", "bench_kdtree failed (see stderr)");
     }
+  }
+  if (o->texture && bench_texture && bench_texture() != 0) {
+    bench_section("texture");
+    bench_row("texture figures", NAN, "", "bench_texture failed (see stderr)");
   }
 }
 

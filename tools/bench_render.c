@@ -52,6 +52,7 @@ typedef struct {
   double photons_per_s;    /* photons.photons_per_second (pm, sppm), else NAN */
   double photon_trace_s;   /* photons.trace_seconds */
   double kdtree_ms;        /* photons.kdtree_ms */
+  double precompute_ms;    /* photons.precompute_ms (pm's irradiance at the photons) */
 } render_result;
 
 static double num_or_nan(const cJSON *o, const char *key) {
@@ -96,6 +97,7 @@ static int run_render(const char *bin, const char *env, const char *args, render
   r->photons_per_s = num_or_nan(ph, "photons_per_second");
   r->photon_trace_s = num_or_nan(ph, "trace_seconds");
   r->kdtree_ms = num_or_nan(ph, "kdtree_ms");
+  r->precompute_ms = num_or_nan(ph, "precompute_ms");
   cJSON_Delete(j);
   remove(json);
   return 0;
@@ -158,6 +160,7 @@ static int integrator_available(const char *bin, int k, char *why, size_t n) {
 static int bench_pool(const char *bin, int runs_pt, int runs_photons) {
   static double t[BR_NINTEG][BR_MAX_RUNS], rs[BR_NINTEG][BR_MAX_RUNS], mr[BR_NINTEG][BR_MAX_RUNS];
   static double pps[BR_NINTEG][BR_MAX_RUNS], kd[BR_NINTEG][BR_MAX_RUNS];
+  static double pre[BR_NINTEG][BR_MAX_RUNS];
   int avail[BR_NINTEG], nruns[BR_NINTEG];
   char why[BR_NINTEG][160], args[512];
   for (int k = 0; k < BR_NINTEG; ++k) {
@@ -176,6 +179,7 @@ static int bench_pool(const char *bin, int runs_pt, int runs_photons) {
       mr[k][i] = r.rays_per_s * 1e-6;
       pps[k][i] = r.photons_per_s * 1e-6;
       kd[k][i] = r.kdtree_ms;
+      pre[k][i] = r.precompute_ms;
     }
   bench_section("render");
   double pt_s = NAN;
@@ -202,6 +206,9 @@ static int bench_pool(const char *bin, int runs_pt, int runs_photons) {
                 "photons.photons_per_second of the stats (emission + tracing)");
       snprintf(name, sizeof name, "pool %s kd-tree build", ty);
       bench_row(name, bench_median(kd[k], runs), "ms", "photons.kdtree_ms (all maps)");
+      double pc = bench_median(pre[k], runs);
+      snprintf(name, sizeof name, "pool %s irradiance precompute", ty);
+      if (!isnan(pc)) bench_row(name, pc, "ms", "photons.precompute_ms");
     }
     if (k) {
       snprintf(name, sizeof name, "ratio pool %s/pt", ty);

@@ -55,7 +55,8 @@ POOL = os.path.join(ROOT, "scenes", "pool.json")
 OCEAN = os.path.join(ROOT, "scenes", "ocean.json")
 
 COLUMNS = ["axis", "series", "x", "rep", "status", "seconds", "render_seconds",
-           "compile_seconds", "bvh_build_s", "photon_trace_s", "kdtree_s", "triangles",
+           "compile_seconds", "bvh_build_s", "photon_trace_s", "kdtree_s", "precompute_s",
+           "triangles",
            "photons_emitted", "photons_stored", "width", "height", "spp", "integrator",
            "load1", "message"]
 
@@ -188,7 +189,9 @@ def run(args):
                                    photons_stored=sum(m.get("stored", 0) for m in maps),
                                    photon_trace_s=ph.get("trace_seconds", ""),
                                    kdtree_s=(ph["kdtree_ms"] / 1000.0 if "kdtree_ms" in ph
-                                             else ""))
+                                             else ""),
+                                   precompute_s=(ph["precompute_ms"] / 1000.0
+                                                 if "precompute_ms" in ph else ""))
                 rows.append(row)
                 if not args.quiet:
                     print("scaling.py: %s %s x=%s rep %d: %s" % (
@@ -280,7 +283,7 @@ CURVES = {
                   ("seconds", "whole process")],
     "photons": [("render_seconds", "render loop (k-NN gathers)"),
                 ("photon_trace_s", "photon tracing"), ("kdtree_s", "kd-tree build"),
-                ("seconds", "whole process")],
+                ("precompute_s", "irradiance precompute"), ("seconds", "whole process")],
 }
 
 
@@ -335,6 +338,8 @@ def report(rows, out_dir, notes=()):
                 fl = fit_lines(axis, s, col, pts)
                 fits += fl
                 pw = fit_power(pts)
+                if col == "seconds" and axis in ("resolution", "spp"):
+                    pw = None  # bent by the fixed start-up cost: the affine fit in fits.txt
                 name = "%s: %s" % (s, lab) if len(series) > 1 else lab
                 if pw:
                     name += " (k = %.2f)" % pw[0]
