@@ -16,6 +16,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
 #include "scene.h"
@@ -932,6 +933,8 @@ static void test_scene_light_power(void **state) {
 }
 
 int main(void) {
+  mkdir("build", 0777); /* TMP_DIR exists under make's default BUILD, not always otherwise */
+  mkdir(TMP_DIR, 0777);
   static const struct CMUnitTest fixed[] = {
       cmocka_unit_test(test_scene_rejects_oversized_file),
       cmocka_unit_test(test_scene_rejects_nul_byte),
