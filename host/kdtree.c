@@ -88,9 +88,9 @@ static cl_int kd_reserve(wl_cl *cl, wl_kdtree *kd, uint32_t n) {
   cl_int err = CL_SUCCESS;
   if (n <= kd->capacity && kd->keys_buf && kd->copy_buf) return CL_SUCCESS;
   kd_free_scratch(cl, kd);
+  kd->capacity = n; /* also the sizes kd_free_scratch accounts for on failure */
   CL_CHECK(kd_scratch_buffer(cl, (size_t)n * KD_KEY_BYTES, &kd->keys_host, &kd->keys_buf));
   CL_CHECK(kd_scratch_buffer(cl, (size_t)n * sizeof(wl_photon), &kd->copy_host, &kd->copy_buf));
-  kd->capacity = n;
   kd->scratch_bytes = wl_kdtree_scratch_bytes(n);
   return CL_SUCCESS;
 fail:

@@ -114,7 +114,8 @@ static inline uint kd_partition(__global uint4 *e, uint lo, uint hi, uint a, flo
  * of three medians of three above 256 elements; branch-free partitions; when nothing is below
  * the pivot a second partition takes the keys equal to it, so duplicates stay O(m); insertion
  * sort at 16 elements or fewer). Invariant: keys before lo <= keys in [lo, hi] <= keys after
- * hi. (A Floyd-Rivest step with two sampled pivots measured no faster here.) */
+ * hi. Measured no faster here: a Floyd-Rivest step with two sampled pivots, and out-of-place
+ * partitions between two buffers (2.5 times faster per element in C, slower under PoCL). */
 static inline void kd_select(__global uint4 *e, uint lo, uint hi, uint k, uint a) {
   for (;;) {
     uint m = hi - lo + 1u;
