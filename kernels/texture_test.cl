@@ -52,8 +52,10 @@ __kernel void t_tex_eval(__global const wl_texture *tex, __global const wl_tex_i
   out[i] = tex_eval(*tex, images, texels, (float2)(a.x, a.y), a.z);
 }
 
-/* Bench: `reps` lookups per work-item at points spread from (u0 + i du, v0), summed (so
- * nothing is optimized away); one float4 per item. */
+/* Bench: `reps` lookups per work-item, summed (so nothing is optimized away); one float4 per
+ * item. Item i starts at p.xy + (i % 1024, i / 1024) * p.z (p.z >= 0: coherent, neighbouring
+ * items at neighbouring points) or, p.z < 0, at a hashed point of [0, 1)^2 (scattered); each
+ * rep steps by (0.0137, 0.0071); p.w is the footprint width. */
 __kernel void t_tex_bench(__global const wl_texture *tex, __global const wl_tex_image *images,
                           __global const float4 *texels, float4 p, uint reps, uint n,
                           __global float4 *out) {
@@ -61,7 +63,14 @@ __kernel void t_tex_bench(__global const wl_texture *tex, __global const wl_tex_
   if (i >= n) return;
   wl_texture t = *tex;
   float4 acc = (float4)(0.0f);
-  float u = p.x + (float)i * p.z, v = p.y;
+  float u, v;
+  if (p.z >= 0.0f) {
+    u = p.x + (float)(i & 1023u) * p.z;
+    v = p.y + (float)(i >> 10) * p.z;
+  } else {
+    u = (float)(tex_tiles_hash((int)i, 1, 2u) >> 8) * 0x1p-24f;
+    v = (float)(tex_tiles_hash((int)i, 2, 3u) >> 8) * 0x1p-24f;
+  }
   for (uint r = 0; r < reps; ++r) {
     acc += tex_eval(t, images, texels, (float2)(u, v), p.w);
     u += 0.0137f;

@@ -225,7 +225,8 @@ static void test_texture_srgb_decode_matches_formula(void **state) {
 
 static void test_texture_png_is_decoded_exr_is_not(void **state) {
   /* A 256x1 RGBA PNG holding every code: AUTO and SRGB decode RGB with the formula and keep
-   * alpha = code/255; LINEAR keeps code/255; an EXR with AUTO is loaded bit-exact. Host only. */
+   * alpha = code/255; LINEAR keeps code/255; a 1-channel PGM becomes (Y, Y, Y, 1) decoded;
+   * an EXR with AUTO is loaded bit-exact. Host only. */
   (void)state;
   float px[256 * 4];
   int code[256][4];
@@ -254,6 +255,26 @@ static void test_texture_png_is_decoded_exr_is_not(void **state) {
         if (fabs(got - want) > 3.0 * EPS * want + 1e-30)
           fail_msg("mode %d code %d channel %d: %.9g, want %.9g", m, code[k][c], c, got, want);
       }
+    wl_texture_set_free(NULL, &ts);
+  }
+  /* one channel (a binary PGM written by hand: codes 0, 128, 255): (Y, Y, Y, 1), sRGB */
+  tmp_path(path, sizeof path, "grey.pgm");
+  FILE *f = fopen(path, "wb");
+  assert_non_null(f);
+  const unsigned char pgm[] = {'P', '5', '\n', '3', ' ', '1', '\n', '2', '5', '5', '\n', 0, 128, 255};
+  assert_int_equal(fwrite(pgm, 1, sizeof pgm, f), sizeof pgm);
+  fclose(f);
+  {
+    wl_texture_set ts;
+    wl_texture_set_init(&ts);
+    wl_texture_image_desc d = {path, 0, 0, WL_TEX_CS_AUTO, 0};
+    if (wl_texture_set_add_file(&ts, &d, NULL, err, sizeof err) != CL_SUCCESS) fail_msg("%s", err);
+    const int codes[3] = {0, 128, 255};
+    for (int x = 0; x < 3; ++x) {
+      double want = ref_srgb_decode(codes[x] / 255.0);
+      for (int c = 0; c < 3; ++c) assert_true(fabs(ts.texels[x].s[c] - want) <= 3.0 * EPS * want);
+      assert_true(ts.texels[x].s[3] == 1.0f);
+    }
     wl_texture_set_free(NULL, &ts);
   }
   /* EXR: linear, bit-exact (values > 1 and tiny ones too) */

@@ -79,10 +79,10 @@ static inline float4 tex_image_bilinear(__global const float4 *texels, wl_tex_im
   float s0 = floor(s), t0 = floor(t);
   float fs = s - s0, ft = t - t0;
   int x0 = tex_floor_i(s0), y0 = tex_floor_i(t0);
-  float4 a = tex_texel(texels, base, w, h, im.wrap, x0, y0);
-  float4 b = tex_texel(texels, base, w, h, im.wrap, x0 + 1, y0);
-  float4 c = tex_texel(texels, base, w, h, im.wrap, x0, y0 + 1);
-  float4 d = tex_texel(texels, base, w, h, im.wrap, x0 + 1, y0 + 1);
+  uint xa = (uint)tex_wrap(x0, w, im.wrap), xb = (uint)tex_wrap(x0 + 1, w, im.wrap);
+  uint ra = base + (uint)(tex_wrap(y0, h, im.wrap) * w);
+  uint rb = base + (uint)(tex_wrap(y0 + 1, h, im.wrap) * w);
+  float4 a = texels[ra + xa], b = texels[ra + xb], c = texels[rb + xa], d = texels[rb + xb];
   return mix(mix(a, b, fs), mix(c, d, fs), ft);
 }
 
