@@ -19,6 +19,7 @@ _Static_assert(offsetof(wl_texture, tile) == 80, "wl_texture tile params");
 _Static_assert(sizeof(wl_tex_image) == 32, "wl_tex_image layout changed: update wl_texture_types.h");
 _Static_assert(offsetof(wl_tex_image, wrap) == 16, "wl_tex_image wrap/filter in the 2nd row");
 _Static_assert(WL_TEX_MAX_TOTAL <= UINT32_MAX, "wl_tex_image.offset is a 32-bit texel index");
+_Static_assert(sizeof(cl_float4) == 4 * sizeof(float), "rows are copied as packed floats");
 
 static cl_int tex_fail(char *err, size_t errn, cl_int code, const char *path, const char *msg) {
   if (err && errn > 0) snprintf(err, errn, "%s: %s", path && *path ? path : "(pixels)", msg);
@@ -51,6 +52,24 @@ static double tex_box_weight(int k, int i, double r) {
 
 void wl_texture_downsample(const cl_float4 *src, int w, int h, cl_float4 *dst) {
   int w2 = w > 1 ? w / 2 : 1, h2 = h > 1 ? h / 2 : 1;
+  if ((w % 2 == 0 || w == 1) && (h % 2 == 0 || h == 1)) {
+    /* even sizes (or 1): each destination texel is the plain mean of its 2x2 (2x1, 1x2)
+     * source block; the same weights as the general path below, without computing them */
+    int sx = w > 1 ? 2 : 1, sy = h > 1 ? 2 : 1;
+    double scale = 1.0 / (sx * sy);
+    for (int j = 0; j < h2; ++j)
+      for (int i = 0; i < w2; ++i) {
+        double acc[4] = {0, 0, 0, 0};
+        for (int l = 0; l < sy; ++l)
+          for (int k = 0; k < sx; ++k) {
+            const cl_float4 *s = &src[(size_t)(j * sy + l) * (size_t)w + (size_t)(i * sx + k)];
+            for (int c = 0; c < 4; ++c) acc[c] += s->s[c];
+          }
+        for (int c = 0; c < 4; ++c)
+          dst[(size_t)j * (size_t)w2 + (size_t)i].s[c] = (float)(acc[c] * scale);
+      }
+    return;
+  }
   double rx = (double)w / w2, ry = (double)h / h2;
   for (int j = 0; j < h2; ++j) {
     int l0 = (int)floor(j * ry), l1 = (int)ceil((j + 1) * ry);
@@ -128,6 +147,10 @@ static cl_int tex_add(wl_texture_set *ts, const char *path, int w, int h, const 
   cl_float4 *base = ts->texels + ts->num_texels;
   for (int y = 0; y < h; ++y) {
     const float *row = rgba + (size_t)(h - 1 - y) * (size_t)w * 4;
+    if (!srgb) { /* a cl_float4 is 4 packed floats: the row as it is */
+      memcpy(&base[(size_t)y * (size_t)w], row, (size_t)w * sizeof(cl_float4));
+      continue;
+    }
     for (int x = 0; x < w; ++x) {
       cl_float4 *t = &base[(size_t)y * (size_t)w + (size_t)x];
       for (int c = 0; c < 4; ++c) {

@@ -779,7 +779,7 @@ static void ref_tiles_box_sampled(const wl_texture *t, double s, double tt, doub
 
 static void test_texture_tiles_box_matches_integral(void **state) {
   /* Box-filtered tiles (tex_eval, width > 0) for solid, checker and random at 300 random
-   * centres in [-10, 10]^2 with footprints from 0.01 to 3 tiles (random: up to 0.9 tiles so
+   * centres in [-10, 10]^2 with footprints from 0.01 to 3 tiles (random: up to 2 tiles so
    * that it stays exact) equal the exact clipped-face integral within float rounding, and
    * 40 of them a 512 x 512 supersampling within its discretisation bound; for solid and
    * checker footprints of 4 to 40 tiles too. */
@@ -793,7 +793,7 @@ static void test_texture_tiles_box_matches_integral(void **state) {
       wl_texture t = make_tiles(pat, 0.5f, 0.05f);
       uint64_t seed = 300 + pat * 2 + big;
       for (int i = 0; i < NQ; ++i) {
-        double lo = big ? 4.0 : 0.01, hi = big ? 40.0 : (pat == WL_TILES_RANDOM ? 0.9 : 3.0);
+        double lo = big ? 4.0 : 0.01, hi = big ? 40.0 : (pat == WL_TILES_RANDOM ? 2.0 : 3.0);
         double wt = t.tile * lo * pow(hi / lo, wl_test_rand(&seed)); /* log-uniform */
         q[i] = f4(wl_test_rand(&seed) * 20 - 10, wl_test_rand(&seed) * 20 - 10, wt, 0);
       }

@@ -16,8 +16,9 @@
  *   bilinear / trilinear scattered   2048 x 2048 (64 MiB + mips), every item starts at a
  *                        hashed point of the image: cache misses on most lookups
  *   trilinear footprint is 2 texels of level 0 (lod 1)
- * plus the host side: loading cost of the mip chain (ms to build it for 2048 x 2048) and its
- * memory (texels of the chain / texels of level 0).
+ * plus the host side, each measured once: the box levels of a 2048 x 2048 image
+ * (wl_texture_downsample down to 1 x 1), the whole wl_texture_set_add_pixels of it (growing
+ * the packed buffer, flipping rows, the levels) and the chain's memory (all levels / level 0).
  *
  * int bench_texture(void) returns 0 or 1; -DBENCH_TEXTURE_MAIN gives a standalone main()
  * that prints the rows:
@@ -162,8 +163,31 @@ int bench_texture(void) {
   double tiles_net = secs[1] - secs[0], bil_net = secs[5] - secs[0];
   bench_row("bilinear / tiles point", tiles_net > 0 ? bil_net / tiles_net : NAN, "x",
             "net of 'none', coherent 1024^2 image");
-  bench_row("mip chain build 2048^2", add_s * 1e3, "ms",
-            "wl_texture_set_add_pixels with TRILINEAR (copy + box levels, host, 1 thread)");
+  {
+    /* the box levels alone: wl_texture_downsample down the chain of level 0 of i_tri2 */
+    const wl_tex_image *im = &ts.images[i_tri2];
+    size_t n0 = (size_t)im->width * im->height;
+    cl_float4 *chain_buf = malloc((size_t)(chain * (double)n0 + 16) * sizeof *chain_buf);
+    double box_s = NAN;
+    if (chain_buf) {
+      memcpy(chain_buf, ts.texels + im->offset, n0 * sizeof *chain_buf);
+      double t1 = wl_now();
+      cl_float4 *lev = chain_buf;
+      for (int lw = (int)im->width, lh = (int)im->height; lw > 1 || lh > 1;) {
+        cl_float4 *next = lev + (size_t)lw * (size_t)lh;
+        wl_texture_downsample(lev, lw, lh, next);
+        lev = next;
+        lw = lw > 1 ? lw / 2 : 1;
+        lh = lh > 1 ? lh / 2 : 1;
+      }
+      box_s = wl_now() - t1;
+      free(chain_buf);
+    }
+    bench_row("mip levels 2048^2", box_s * 1e3, "ms",
+              "wl_texture_downsample down to 1x1 (host, 1 thread, once)");
+  }
+  bench_row("add_pixels 2048^2 trilinear", add_s * 1e3, "ms",
+            "wl_texture_set_add_pixels: buffer growth, row flip, mip levels (once)");
   bench_row("mip chain memory", chain, "x level 0", "all levels / level 0 texels");
 fail:
   if (err != CL_SUCCESS) {
