@@ -114,8 +114,9 @@ static inline uint kd_partition(__global uint4 *e, uint lo, uint hi, uint a, flo
  * of three medians of three above 256 elements; branch-free partitions; when nothing is below
  * the pivot a second partition takes the keys equal to it, so duplicates stay O(m); insertion
  * sort at 16 elements or fewer). Invariant: keys before lo <= keys in [lo, hi] <= keys after
- * hi. Measured no faster here: a Floyd-Rivest step with two sampled pivots, and out-of-place
- * partitions between two buffers (2.5 times faster per element in C, slower under PoCL). */
+ * hi. Measured no faster here (the partitions already run at about 2 ns an element): a
+ * Floyd-Rivest step with two sampled pivots, out-of-place partitions between two buffers, and
+ * BlockQuicksort-style partitions that move only the misplaced elements. */
 static inline void kd_select(__global uint4 *e, uint lo, uint hi, uint k, uint a) {
   for (;;) {
     uint m = hi - lo + 1u;
@@ -349,11 +350,9 @@ static inline int kd_knn(__global const wl_photon *ph, uint n, float3 x, float3 
       uint nearc = 2u * node + (delta > 0.0f ? 1u : 2u);
       uint farc = 4u * node + 3u - nearc;
       float pd2 = delta * delta;
-      if (farc < n && pd2 <= rr) {
-        st_node[sp] = farc;
-        st_d2[sp] = pd2;
-        ++sp;
-      }
+      st_node[sp] = farc; /* branch-free push; sp < depth <= KD_STACK: always in range */
+      st_d2[sp] = pd2;
+      sp += (int)(farc < n && pd2 <= rr);
       node = nearc;
     }
     for (;;) {
@@ -396,7 +395,8 @@ static inline uint kd_radius_sum(__global const wl_photon *ph, uint n, float3 x,
         float delta = a == 0u ? d.x : (a == 1u ? d.y : d.z);
         uint nearc = 2u * node + (delta > 0.0f ? 1u : 2u);
         uint farc = 4u * node + 3u - nearc;
-        if (farc < n && delta * delta <= r2) st_node[sp++] = farc;
+        st_node[sp] = farc;
+        sp += (int)(farc < n && delta * delta <= r2);
         node = nearc;
       }
       if (sp == 0) break;
