@@ -13,7 +13,16 @@
  * - Values are linear RGBA (sRGB files are decoded when loaded), never clamped.
  * - Texel coordinates u w beyond +-2^30 are clamped there before the float-to-int conversion
  *   (no undefined behaviour; floats that large have no texel resolution left anyway).
- * - Include after shared/wl_types.h; no other dependency. Costs nothing unless called.
+ * - Nothing is bounds-checked on the device: an IMAGE texture's `image` must be below the
+ *   number of images uploaded (host/texture.c hands out the indices), and images/texels must
+ *   be host/texture.c's buffers (wl_texture_set.images_buf, .texels_buf).
+ * - TILES needs tile > 0 (a zero tile gives NaN); validate when parsing scenes.
+ * - Include after shared/wl_types.h; no other dependency. Costs nothing unless called (to
+ *   compile texture code only for scenes that use textures, guard the include and the calls
+ *   with a feature flag in features.c).
+ *
+ * Typical use in a material (albedo from a texture, footprint from ray differentials or 0):
+ *   float4 a = tex_eval(materials_tex[m], tex_images, tex_texels, (float2)(hit_u, hit_v), 0.0f);
  */
 #ifndef WL_TEXTURE_H
 #define WL_TEXTURE_H
