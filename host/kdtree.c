@@ -2,7 +2,8 @@
  *   kd_build_init (keys, and the photons -> copy_buf); kd_build_level for levels 0 ..
  *   KD_HOST_LEVELS-1 (one node per work-group, so the nodes of a level run on different
  *   cores); kd_build_subtree at level KD_HOST_LEVELS (one subtree per work-item, 64 of them
- *   spread over the cores); kd_build_gather (copy_buf -> photons in heap order).
+ *   spread over the cores, each also gathering its photons into heap order); kd_build_gather
+ *   for the nodes above the subtrees (copy_buf -> photons).
  */
 #define _DEFAULT_SOURCE /* madvise */
 #include "kdtree.h"
@@ -114,13 +115,16 @@ cl_int wl_kdtree_build(wl_cl *cl, wl_kdtree *kd, cl_mem photons, uint32_t n, dou
     CL_CHECK(wl_cl_args(kd->k_level, 3, WL_ARG(kd->keys_buf), WL_ARG(nn), WL_ARG(level)));
     CL_CHECK(wl_cl_run1d(cl, kd->k_level, (size_t)1 << level, 1));
   }
+  cl_uint above = n; /* nodes kd_build_gather writes: those above the subtrees */
   if (((1u << level) - 1u) < n) {
-    CL_CHECK(wl_cl_args(kd->k_subtree, 3, WL_ARG(kd->keys_buf), WL_ARG(nn), WL_ARG(level)));
+    above = (1u << level) - 1u;
+    CL_CHECK(wl_cl_args(kd->k_subtree, 5, WL_ARG(kd->keys_buf), WL_ARG(nn), WL_ARG(level),
+                        WL_ARG(kd->copy_buf), WL_ARG(photons)));
     CL_CHECK(wl_cl_run1d(cl, kd->k_subtree, (size_t)1 << level, 1));
   }
-  CL_CHECK(wl_cl_args(kd->k_gather, 4, WL_ARG(kd->copy_buf), WL_ARG(nn), WL_ARG(kd->keys_buf),
-                      WL_ARG(photons)));
-  CL_CHECK(wl_cl_run1d(cl, kd->k_gather, (n + KD_GATHER - 1) / KD_GATHER, KD_WG_GATHER));
+  CL_CHECK(wl_cl_args(kd->k_gather, 5, WL_ARG(kd->copy_buf), WL_ARG(nn), WL_ARG(above),
+                      WL_ARG(kd->keys_buf), WL_ARG(photons)));
+  CL_CHECK(wl_cl_run1d(cl, kd->k_gather, (above + KD_GATHER - 1) / KD_GATHER, KD_WG_GATHER));
   CL_CHECK(clFinish(cl->queue));
   kd->last_ms = 1e3 * (wl_now() - t0);
   if (ms) *ms = kd->last_ms;

@@ -28,9 +28,10 @@
  *                     afterwards: every node of levels <= l is final.
  *   kd_build_subtree: one work-item per node of level l: the same split applied depth first
  *                     to the whole subtree (explicit stack), for levels whose segments fit
- *                     in cache.
+ *                     in cache; then the subtree's gather (below) while its keys are hot.
  *   kd_build_gather:  photons[i] = copy[index of keys[kd_inorder(i)]] with the axis bits
- *                     (leaf: WL_PH_LEAF), KD_GATHER nodes per work-item.
+ *                     (leaf: WL_PH_LEAF) for the nodes above the subtrees (all nodes when the
+ *                     tree is too shallow for kd_build_subtree), KD_GATHER a work-item.
  *   Cost: O(n log n) work, about 5 ns a photon and level on this project's CPU; the two
  *   first levels run on one and two cores.
  *   Limits: n < 2^30 (the index shares a word with the axis).
@@ -219,9 +220,46 @@ __kernel void kd_build_level(__global uint4 *keys, uint n, uint level) {
   if (m >= 2u) kd_split(keys, s, m);
 }
 
-/* One work-item per node of level `level`: builds its whole subtree depth first.
- * Requires: levels < level done. Afterwards: the tree is done below those nodes. */
-__kernel void kd_build_subtree(__global uint4 *keys, uint n, uint level) {
+/* In-order rank of node i in a tree of n nodes, branch-free: the rank in the perfect tree
+ * of the same height, less the missing last-level slots before it (they have the even ranks
+ * 2r, 2r+2, ... where r is the number of last-level nodes). Equals s + kd_left_size(m) of
+ * kd_segment. */
+static inline uint kd_inorder(uint n, uint i) {
+  uint h = 31u - clz(n);               /* levels 0..h-1 full */
+  uint r = n - ((1u << h) - 1u);       /* nodes on level h, 1..2^h */
+  uint l = 31u - clz(i + 1u);          /* level of i */
+  uint j = i + 1u - (1u << l);         /* position in the level */
+  uint R = ((2u * j + 1u) << (h - l)) - 1u;
+  return R - (R >= 2u * r ? (R - 2u * r + 1u) >> 1 : 0u);
+}
+
+#define KD_GATHER 8 /* photons per work-item of kd_build_gather (host/kdtree.c: the same) */
+
+/* photons[i] = src[photon of keys[kd_inorder(i)]] with the axis bits, for the count nodes
+ * from first, KD_GATHER at a time (their random reads of src issued together). */
+static inline void kd_gather(__global const wl_photon *src, uint n, __global const uint4 *keys,
+                             __global wl_photon *ph, uint first, uint count) {
+  for (uint i0 = first; i0 < first + count; i0 += KD_GATHER) {
+    uint w[KD_GATHER];
+    uint end = min(i0 + KD_GATHER, first + count);
+    for (int t = 0; t < KD_GATHER; ++t) w[t] = keys[kd_inorder(n, min(i0 + (uint)t, end - 1u))].w;
+    for (int t = 0; t < KD_GATHER; ++t) {
+      uint i = i0 + (uint)t;
+      if (i >= end) break;
+      uint axis = 2u * i + 1u < n ? w[t] >> 30 : WL_PH_LEAF;
+      wl_photon p = src[w[t] & KD_IDX_MASK];
+      p.pos.w = as_float((as_uint(p.pos.w) & ~WL_PH_AXIS_MASK) | axis);
+      ph[i] = p;
+    }
+  }
+}
+
+/* One work-item per node of level `level`: builds its whole subtree depth first, then
+ * gathers its photons into heap order while its keys are in cache (kd_gather, level by level).
+ * Requires: levels < level done. Afterwards: the tree and photons[] are done below those
+ * nodes; kd_build_gather does the nodes above. */
+__kernel void kd_build_subtree(__global uint4 *keys, uint n, uint level,
+                               __global const wl_photon *src, __global wl_photon *ph) {
   uint i = ((1u << level) - 1u) + get_global_id(0);
   if (i >= n || get_global_id(0) >= (1u << level)) return;
   uint st_s[KD_SUBTREE_STACK], st_m[KD_SUBTREE_STACK];
@@ -241,43 +279,16 @@ __kernel void kd_build_subtree(__global uint4 *keys, uint n, uint level) {
     s = st_s[sp];
     m = st_m[sp];
   }
+  for (ulong w = 1ul, f = i; f < n; w <<= 1, f = 2ul * f + 1ul) /* f: first node, w: width */
+    kd_gather(src, n, keys, ph, (uint)f, (uint)min(w, (ulong)n - f));
 }
 
-/* In-order rank of node i in a tree of n nodes, branch-free: the rank in the perfect tree
- * of the same height, less the missing last-level slots before it (they have the even ranks
- * 2r, 2r+2, ... where r is the number of last-level nodes). Equals s + kd_left_size(m) of
- * kd_segment. */
-static inline uint kd_inorder(uint n, uint i) {
-  uint h = 31u - clz(n);               /* levels 0..h-1 full */
-  uint r = n - ((1u << h) - 1u);       /* nodes on level h, 1..2^h */
-  uint l = 31u - clz(i + 1u);          /* level of i */
-  uint j = i + 1u - (1u << l);         /* position in the level */
-  uint R = ((2u * j + 1u) << (h - l)) - 1u;
-  return R - (R >= 2u * r ? (R - 2u * r + 1u) >> 1 : 0u);
-}
-
-#define KD_GATHER 8 /* photons per work-item of kd_build_gather (host/kdtree.c launches n/8) */
-
-/* photons[i] = src[photon of keys[inorder(i)]] with the axis bits, for KD_GATHER consecutive
- * nodes i per work-item (their random reads of src issued together); src: the copy that
- * kd_build_init made. */
-__kernel void kd_build_gather(__global const wl_photon *src, uint n, __global const uint4 *keys,
-                              __global wl_photon *ph) {
+/* kd_gather of nodes [0, count), KD_GATHER per work-item: the nodes above the subtrees. */
+__kernel void kd_build_gather(__global const wl_photon *src, uint n, uint count,
+                              __global const uint4 *keys, __global wl_photon *ph) {
   uint i0 = get_global_id(0) * KD_GATHER;
-  if (i0 >= n) return;
-  uint w[KD_GATHER];
-  for (int t = 0; t < KD_GATHER; ++t) {
-    uint i = min(i0 + (uint)t, n - 1u);
-    w[t] = keys[kd_inorder(n, i)].w;
-  }
-  for (int t = 0; t < KD_GATHER; ++t) {
-    uint i = i0 + (uint)t;
-    if (i >= n) break;
-    uint axis = 2u * i + 1u < n ? w[t] >> 30 : WL_PH_LEAF;
-    wl_photon p = src[w[t] & KD_IDX_MASK];
-    p.pos.w = as_float((as_uint(p.pos.w) & ~WL_PH_AXIS_MASK) | axis);
-    ph[i] = p;
-  }
+  if (i0 >= count) return;
+  kd_gather(src, n, keys, ph, i0, min((uint)KD_GATHER, count - i0));
 }
 
 /* ---- queries ---- */
