@@ -260,7 +260,8 @@ int bench_kdtree(void) {
       CL_CHECK(wl_cl_args(k_knn, 8, WL_ARG(ph_buf), WL_ARG(nn), WL_ARG(bq), WL_ARG(bn),
                           WL_ARG(mask_buf), WL_ARG(nqq), WL_ARG(kk), WL_ARG(out_buf)));
       CL_CHECK(bk_time(cl, k_knn, nqq, &s));
-      snprintf(name, sizeof name, "k-NN queries, k=%d, %s", ks[i], order ? "random order" : "coherent");
+      snprintf(name, sizeof name, "k-NN queries, k=%d, %s", ks[i],
+               order ? "random order" : "coherent");
       bench_row(name, (double)nqq / s / 1e6, "Mq/s",
                 "median of %d; %u queries on 2.2 M photons, normal filter, max_r = 10 cm",
                 BENCH_KD_QRUNS, nqq);
