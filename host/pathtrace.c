@@ -32,6 +32,7 @@ typedef struct {
 
 /* The photon stage's kernels and state (pm, sppm). */
 #define WL_PM_MAX_STORED (1u << 27) /* photons in one store: 4 GiB */
+#define WL_PM_BATCH ((size_t)1 << 18) /* photon paths per batch, at least */
 
 typedef struct {
   cl_kernel emit, interact, gather, precompute;
@@ -152,7 +153,7 @@ fail:
 }
 
 /* Traces `total` photons of map type `type` into store m (emptied first) and builds its
- * kd-tree. Uses the camera paths' ray buffers (tile entries) in batches. */
+ * kd-tree. Uses the camera paths' ray buffers (`tile` entries) in batches. */
 static cl_int pm_trace_map(wl_cl *cl, pt_buffers *b, pm_state *ps, cl_kernel k_isect,
                            int m, uint32_t type, uint32_t total, uint32_t pass, size_t tile,
                            size_t local, size_t local_trace, size_t rpi, wl_render_stats *st) {
@@ -373,9 +374,11 @@ static cl_int render_impl(wl_cl *cl, const wl_scene *s, const wl_render_opts *o,
   PT_BUF(7, lights, RO, s->num_lights * sizeof(wl_light), s->lights);
   PT_BUF(8, cdf, RO, (s->num_lights ? s->num_lights : 1) * sizeof(float), cdf);
   PT_BUF(9, prim_light, RO, (s->num_tris ? s->num_tris : 1) * sizeof(wl_u32), prim_light);
-  PT_BUF(10, paths, RW, tile * sizeof(wl_path), NULL);
-  PT_BUF(11, q[0], RW, tile * sizeof(wl_u32), NULL);
-  PT_BUF(12, q[1], RW, tile * sizeof(wl_u32), NULL);
+  /* photon batches share the ray buffers: at least WL_PM_BATCH entries when photons are on */
+  const size_t batch = feat.photons && tile < WL_PM_BATCH ? WL_PM_BATCH : tile;
+  PT_BUF(10, paths, RW, batch * sizeof(wl_path), NULL);
+  PT_BUF(11, q[0], RW, batch * sizeof(wl_u32), NULL);
+  PT_BUF(12, q[1], RW, batch * sizeof(wl_u32), NULL);
   PT_BUF(13, count[0], RW, sizeof(wl_u32), NULL);
   PT_BUF(14, count[1], RW, sizeof(wl_u32), NULL);
   PT_BUF(15, shadows, RW, tile * sizeof(wl_shadow), NULL);
@@ -395,13 +398,14 @@ static cl_int render_impl(wl_cl *cl, const wl_scene *s, const wl_render_opts *o,
           !wl_material_is_specular(&s->materials[s->tris[t].mat]))
         continue;
       const wl_u32 v[3] = {s->tris[t].v0, s->tris[t].v1, s->tris[t].v2};
-      for (int j = 0; j < 3; ++j)
+      for (int j = 0; j < 3; ++j) {
         for (int a = 0; a < 3; ++a) {
           float x = s->pos[v[j]].s[a];
           if (!any || x < lo[a]) lo[a] = x;
           if (!any || x > hi[a]) hi[a] = x;
-          any = 1;
         }
+        any = 1;
+      }
     }
     double sr = 0, tr = 0;
     for (int a = 0; a < 3; ++a) {
@@ -463,12 +467,12 @@ static cl_int render_impl(wl_cl *cl, const wl_scene *s, const wl_render_opts *o,
   if (photons && !sppm) {
     if (s->pm.global_photons > 0 && s->num_lights > 0)
       CL_CHECK(pm_trace_map(cl, &b, &ps, k_isect, 0, WL_PMAP_GLOBAL, s->pm.global_photons, 0,
-                            tile, local, local_trace, rpi, st));
+                            batch, local, local_trace, rpi, st));
     else
       CL_CHECK(pm_reserve(cl, &b, &ps, 0, 1, 0));
     if (feat.caustic_map && s->num_lights > 0)
       CL_CHECK(pm_trace_map(cl, &b, &ps, k_isect, 1, WL_PMAP_CAUSTIC, s->pm.caustic_photons, 0,
-                            tile, local, local_trace, rpi, st));
+                            batch, local, local_trace, rpi, st));
     else
       CL_CHECK(pm_reserve(cl, &b, &ps, 1, 1, 0));
   }
@@ -535,7 +539,7 @@ static cl_int render_impl(wl_cl *cl, const wl_scene *s, const wl_render_opts *o,
     if (sppm) {
       if (s->num_lights > 0)
         CL_CHECK(pm_trace_map(cl, &b, &ps, k_isect, 0, WL_PMAP_SPPM, s->pm.photons_per_pass,
-                              (uint32_t)pass, tile, local, local_trace, rpi, st));
+                              (uint32_t)pass, batch, local, local_trace, rpi, st));
       else
         CL_CHECK(pm_reserve(cl, &b, &ps, 0, 1, 0));
       CL_CHECK(pm_reserve(cl, &b, &ps, 1, 1, 0));

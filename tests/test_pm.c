@@ -172,6 +172,109 @@ static void test_pm_caustic_render_flat_water(void **state) {
   }
 }
 
+/* P(N < k) for N ~ Poisson(mu). */
+static double poisson_cdf_below(int k, double mu) {
+  double term = exp(-mu), sum = 0;
+  for (int i = 0; i < k; ++i) {
+    sum += term;
+    term *= mu / (i + 1);
+  }
+  return sum;
+}
+
+/* The k-NN density estimate k / (pi r_k^2) of a Poisson process of rate lambda exceeds
+ * (1 + d) lambda exactly when the disk of mean count k / (1 + d) holds >= k points, and falls
+ * below (1 - d) lambda when the disk of mean k / (1 - d) holds < k. Returns the d at which
+ * either tail has probability p (bisection). */
+static double knn_bound(int k, double p, int upper) {
+  double lo = 0, hi = upper ? 10 : 1;
+  for (int it = 0; it < 60; ++it) {
+    double d = 0.5 * (lo + hi);
+    double q = upper ? 1 - poisson_cdf_below(k, k / (1 + d)) : poisson_cdf_below(k, k / (1 - d));
+    if (q > p) lo = d; else hi = d;
+  }
+  return hi;
+}
+
+/* A 20 x 20 m diffuse plane 1 m under a point light of intensity 1 W/sr. */
+static const char *PLANE_POINT =
+    "{\"camera\": {\"position\": [0, 2, 0.1], \"look_at\": [0, 0, 0], \"fov_deg\": 60},"
+    " \"film\": {\"width\": 8, \"height\": 8, \"spp\": 1},"
+    " \"integrator\": {\"type\": \"pm\", \"max_depth\": 1, \"global_photons\": 2000000,"
+    "                  \"caustic_photons\": 0, \"seed\": 11},"
+    " \"materials\": [{\"name\": \"w\", \"type\": \"lambert\", \"albedo\": [0.5, 0.5, 0.5]}],"
+    " \"shapes\": [{\"type\": \"quad\", \"material\": \"w\","
+    "              \"corners\": [[-10, 0, -10], [-10, 0, 10], [10, 0, 10], [10, 0, -10]]}],"
+    " \"lights\": [{\"type\": \"point\", \"position\": [0, 1, 0], \"intensity\": 1}]}";
+
+/* The k-NN irradiance estimate (pm_irradiance, box filter) at points of the plane against
+ * I cos(theta) / d^2. Each point's estimate must lie inside the Poisson bounds that give a
+ * 1e-4 chance over all points (knn_bound); the mean relative error over nq points has noise
+ * 1/sqrt(k nq) (the disks do not overlap: points are 0.3 m apart, radii < 10 cm), plus the
+ * k/(k-1) bias of counting the k-th photon inside the disk and the O((r/h)^2) curvature of the
+ * irradiance over the disk (< 1e-3 here). The cone filter (k_c = 1.5) weights photons by
+ * 1 - d/(k_c r) and normalises by 1 - 2/(3 k_c): unbiased for a uniform density, with a
+ * noise no larger than the box's times 1/sqrt(mean of w^2)/(mean of w) < 1.3. */
+static void test_pm_density_point_light(void **state) {
+  wl_cl *cl = wl_test_cl(state);
+  wl_scene sc;
+  load(PLANE_POINT, NULL, 0, &sc);
+  wl_render_opts o = {1, NULL, 0, 0};
+  wl_render_stats st;
+  wl_photon *g = NULL, *c = NULL;
+  uint32_t ng = 0, nc = 0;
+  assert_int_equal(wl_trace_photon_maps(cl, &sc, &o, &g, &ng, &c, &nc, &st), CL_SUCCESS);
+  const int k = 64;
+  const cl_uint nq = 400;
+  cl_float4 *q = calloc(nq, sizeof *q), *nrm = calloc(nq, sizeof *nrm), *out = calloc(nq, sizeof *out);
+  assert_non_null(q); assert_non_null(nrm); assert_non_null(out);
+  for (cl_uint i = 0; i < nq; ++i) { /* a 20 x 20 grid over [-3, 3]^2, away from the edges */
+    q[i].s[0] = (float)(-3.0 + 6.0 * (i % 20) / 19.0);
+    q[i].s[2] = (float)(-3.0 + 6.0 * (i / 20) / 19.0);
+    nrm[i].s[1] = 1;
+  }
+  cl_kernel kern = wl_test_kernel(cl, "pm_test.cl", "t_pm_irradiance");
+  cl_mem bp = wl_test_buffer(cl, ng * sizeof(wl_photon), g);
+  cl_mem bq = wl_test_buffer(cl, nq * sizeof *q, q), bn = wl_test_buffer(cl, nq * sizeof *nrm, nrm);
+  cl_mem bo = wl_test_buffer(cl, nq * sizeof *out, NULL);
+  const cl_uint mask = WL_PHF_DIRECT;
+  const cl_int kk = k;
+  const cl_float max_r2 = 1.0f;
+  for (int filt = 0; filt < 2; ++filt) {
+    const cl_float cone = filt ? 1.5f : 0.0f;
+    assert_int_equal(wl_cl_args(kern, 10, WL_ARG(bp), WL_ARG(ng), WL_ARG(bq), WL_ARG(bn),
+                                WL_ARG(nq), WL_ARG(mask), WL_ARG(kk), WL_ARG(max_r2), WL_ARG(cone),
+                                WL_ARG(bo)),
+                     CL_SUCCESS);
+    wl_test_run(cl, kern, nq);
+    wl_test_read(cl, bo, nq * sizeof *out, out);
+    double sum = 0, worst = 0, worst_up = 0, worst_down = 0;
+    for (cl_uint i = 0; i < nq; ++i) {
+      double x = q[i].s[0], z = q[i].s[2], d2 = x * x + z * z + 1;
+      double e = 1.0 / d2 * (1.0 / sqrt(d2)); /* I cos / d^2, cos = 1 / d */
+      double rel = out[i].s[0] / e - 1;
+      sum += rel;
+      if (fabs(rel) > worst) worst = fabs(rel);
+      if (rel > worst_up) worst_up = rel;
+      if (-rel > worst_down) worst_down = -rel;
+    }
+    double mean = sum / nq;
+    double sig = (filt ? 1.3 : 1.0) / sqrt((double)k);
+    double up = knn_bound(k, 1e-4 / nq, 1), down = knn_bound(k, 1e-4 / nq, 0);
+    if (filt) up *= 1.3, down *= 1.3;
+    print_message("point light density (%s): mean relative error %+.4f (bound %.4f), worst "
+                  "%.3f (bounds +%.3f / -%.3f)\n", filt ? "cone 1.5" : "box", mean,
+                  5 * sig / sqrt((double)nq) + 1.0 / (k - 1), worst, up, down);
+    assert_true(fabs(mean) < 5 * sig / sqrt((double)nq) + 1.0 / (k - 1));
+    assert_true(worst_up < up && worst_down < down);
+  }
+  cl_mem *bs[4] = {&bp, &bq, &bn, &bo};
+  for (int i = 0; i < 4; ++i) wl_cl_release(cl, bs[i], 0);
+  clReleaseKernel(kern);
+  free(q); free(nrm); free(out); free(g); free(c);
+  wl_scene_free(&sc);
+}
+
 /* A small diffuse box lit from a ceiling emitter: pm, pm without final gather and sppm
  * against a long pt render. */
 static const char *DIFFUSE_BOX =
@@ -223,6 +326,7 @@ int main(void) {
       cmocka_unit_test(test_pm_flux_closed_box),
       cmocka_unit_test(test_pm_caustic_flux_flat_water),
       cmocka_unit_test(test_pm_caustic_render_flat_water),
+      cmocka_unit_test(test_pm_density_point_light),
       cmocka_unit_test(test_pm_sppm_match_pt),
   };
   return cmocka_run_group_tests(tests, wl_test_cl_setup, wl_test_cl_teardown);
