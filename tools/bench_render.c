@@ -208,7 +208,7 @@ static int bench_pool(const char *bin, int runs_pt, int runs_photons) {
       bench_row(name, bench_median(kd[k], runs), "ms", "photons.kdtree_ms (all maps)");
       double pc = bench_median(pre[k], runs);
       snprintf(name, sizeof name, "pool %s irradiance precompute", ty);
-      if (!isnan(pc)) bench_row(name, pc, "ms", "photons.precompute_ms");
+      if (pc > 0) bench_row(name, pc, "ms", "photons.precompute_ms");
     }
     if (k) {
       snprintf(name, sizeof name, "ratio pool %s/pt", ty);
