@@ -99,10 +99,24 @@ fail:
   return err;
 }
 
+/* With kd->profile: waits for the queue and books the time since *t into phase_ms[phase]. */
+static cl_int kd_phase(wl_cl *cl, wl_kdtree *kd, int phase, double *t) {
+  cl_int err = CL_SUCCESS;
+  if (!kd->profile) return CL_SUCCESS;
+  CL_CHECK(clFinish(cl->queue));
+  double now = wl_now();
+  kd->phase_ms[phase] += 1e3 * (now - *t);
+  *t = now;
+  return CL_SUCCESS;
+fail:
+  return err;
+}
+
 cl_int wl_kdtree_build(wl_cl *cl, wl_kdtree *kd, cl_mem photons, uint32_t n, double *ms) {
   cl_int err = CL_SUCCESS;
-  double t0 = wl_now();
+  double t0 = wl_now(), tp = t0;
   if (ms) *ms = 0.0;
+  for (int i = 0; i < 4; ++i) kd->phase_ms[i] = 0.0;
   if (n >= (1u << 30)) return CL_INVALID_VALUE;
   if (n == 0) return CL_SUCCESS;
   CL_CHECK(kd_reserve(cl, kd, n));
@@ -110,11 +124,13 @@ cl_int wl_kdtree_build(wl_cl *cl, wl_kdtree *kd, cl_mem photons, uint32_t n, dou
   CL_CHECK(wl_cl_args(kd->k_init, 4, WL_ARG(photons), WL_ARG(nn), WL_ARG(kd->keys_buf),
                       WL_ARG(kd->copy_buf)));
   CL_CHECK(wl_cl_run1d(cl, kd->k_init, n, KD_WG_GATHER));
+  CL_CHECK(kd_phase(cl, kd, 0, &tp));
   cl_uint level = 0;
   for (; level < KD_HOST_LEVELS && ((1u << level) - 1u) < n; ++level) {
     CL_CHECK(wl_cl_args(kd->k_level, 3, WL_ARG(kd->keys_buf), WL_ARG(nn), WL_ARG(level)));
     CL_CHECK(wl_cl_run1d(cl, kd->k_level, (size_t)1 << level, 1));
   }
+  CL_CHECK(kd_phase(cl, kd, 1, &tp));
   cl_uint above = n; /* nodes kd_build_gather writes: those above the subtrees */
   if (((1u << level) - 1u) < n) {
     above = (1u << level) - 1u;
@@ -122,10 +138,12 @@ cl_int wl_kdtree_build(wl_cl *cl, wl_kdtree *kd, cl_mem photons, uint32_t n, dou
                         WL_ARG(kd->copy_buf), WL_ARG(photons)));
     CL_CHECK(wl_cl_run1d(cl, kd->k_subtree, (size_t)1 << level, 1));
   }
+  CL_CHECK(kd_phase(cl, kd, 2, &tp));
   CL_CHECK(wl_cl_args(kd->k_gather, 5, WL_ARG(kd->copy_buf), WL_ARG(nn), WL_ARG(above),
                       WL_ARG(kd->keys_buf), WL_ARG(photons)));
   CL_CHECK(wl_cl_run1d(cl, kd->k_gather, (above + KD_GATHER - 1) / KD_GATHER, KD_WG_GATHER));
   CL_CHECK(clFinish(cl->queue));
+  CL_CHECK(kd_phase(cl, kd, 3, &tp));
   kd->last_ms = 1e3 * (wl_now() - t0);
   if (ms) *ms = kd->last_ms;
   return CL_SUCCESS;

@@ -30,9 +30,11 @@ typedef struct {
   uint32_t capacity;  /* photons the scratch buffers hold */
   size_t scratch_bytes;
   double last_ms;
+  int profile;          /* set: clFinish after each phase and fill phase_ms (slower) */
+  double phase_ms[4];   /* init, levels (kd_build_level), subtrees, gather of the top */
 } wl_kdtree;
 
-/* Creates the build kernels from prog. On failure kd is left released. */
+/* Creates the build kernels from prog (kd is zeroed first). On failure kd is left released. */
 cl_int wl_kdtree_init(wl_cl *cl, cl_program prog, wl_kdtree *kd);
 /* Rearranges photons[0..n) (a device buffer of wl_photon) into heap order in place, writing
  * the axis bits. n = 0 and 1 work. ms: build time (ms, clFinish included), may be NULL. */

@@ -231,6 +231,23 @@ int bench_kdtree(void) {
             "median of %d; aim <= 100 ms; CPU time %.0f ms (all threads); load avg %.1f; "
             "scratch %.0f MiB",
             BENCH_KD_RUNS, build_cpu, load, (double)wl_kdtree_scratch_bytes(n) / 1048576.0);
+  { /* the phases, each ended by clFinish (medians over separate profiled builds) */
+    double phs[4][BENCH_KD_RUNS];
+    kd.profile = 1;
+    for (int r = 0; r < BENCH_KD_RUNS; ++r) {
+      CL_CHECK(clEnqueueWriteBuffer(cl->queue, ph_buf, CL_TRUE, 0, (size_t)n * sizeof *ph, ph, 0,
+                                    NULL, NULL));
+      CL_CHECK(wl_kdtree_build(cl, &kd, ph_buf, n, NULL));
+      for (int p = 0; p < 4; ++p) phs[p][r] = kd.phase_ms[p];
+    }
+    kd.profile = 0;
+    double m[4];
+    for (int p = 0; p < 4; ++p) m[p] = bk_med(phs[p], BENCH_KD_RUNS);
+    bench_row("kd-tree build phases, sum", m[0] + m[1] + m[2] + m[3], "ms",
+              "median of %d each: init %.1f, levels 0-5 %.1f, subtrees+gather %.1f, top "
+              "gather %.1f",
+              BENCH_KD_RUNS, m[0], m[1], m[2], m[3]);
+  }
 
   /* queries */
   CL_CHECK(wl_cl_buffer(cl, CL_MEM_READ_ONLY, (size_t)nq * sizeof *q, q, &q_buf));
