@@ -96,7 +96,10 @@ static inline float media_hg_q(float g, float q) {
   return WL_INV_4PI * om * (1.0f + a) / (den * sqrt(den));
 }
 
-/* HG value (= pdf) for the cosine of the scattering angle. */
+/* HG value (= pdf) for the cosine of the scattering angle. Near the peak of a strong lobe
+ * the float cosine itself is the limit (relative error up to ~3 |g| 2^-25 / (1 - |g|)^2:
+ * 9 % at g = 0.999 within 1e-3 rad of the peak): prefer media_hg_eval_dir / media_phase_eval,
+ * which see the small angle through |dir_out - s dir_in|^2. */
 static inline float media_hg_eval(float cos_theta, float g) {
   float s = g < 0.0f ? -1.0f : 1.0f;
   return media_hg_q(g, 2.0f * (1.0f - s * cos_theta));
@@ -139,8 +142,8 @@ static inline float2 media_hg_sample_cs(float g, float u, float *pdf) {
 static inline float3 media_hg_sample(float3 dir, float g, float2 u, float *pdf) {
   float2 cs = media_hg_sample_cs(g, u.x, pdf);
   float phi = 2.0f * WL_PI * u.y;
-  float3 local = (float3)(cs.y * cos(phi), cs.y * sin(phi), cs.x);
-  return math_to_world(local, dir);
+  float3 v = (float3)(cs.y * cos(phi), cs.y * sin(phi), cs.x);
+  return math_to_world(v, dir);
 }
 
 /* The same in the (wo, wi) convention, both pointing away from the point: */
