@@ -346,33 +346,46 @@ void wl_cl_release(wl_cl *cl, cl_mem *buf, size_t bytes) {
   if (cl) cl->device_bytes = cl->device_bytes >= n ? cl->device_bytes - n : 0;
 }
 
-cl_int wl_cl_args(cl_kernel k, int n, ...) {
+/* Sets n arguments from index first; with exact, first + n must be the kernel's count. */
+static cl_int cl_args_va(cl_kernel k, int first, int n, int exact, va_list ap) {
   cl_int err = CL_SUCCESS;
   cl_uint want = 0;
-  va_list ap;
+  char name[128] = "?";
   CL_CHECK(clGetKernelInfo(k, CL_KERNEL_NUM_ARGS, sizeof want, &want, NULL));
-  if ((cl_uint)n != want) {
-    char name[128] = "?";
+  if (exact ? (cl_uint)(first + n) != want : (cl_uint)(first + n) > want) {
     clGetKernelInfo(k, CL_KERNEL_FUNCTION_NAME, sizeof name, name, NULL);
-    fprintf(stderr, "waterlight: kernel %s takes %u arguments, %d given\n", name, want, n);
+    fprintf(stderr, "waterlight: kernel %s takes %u arguments, %d given\n", name, want,
+            first + n);
     return CL_INVALID_KERNEL_ARGS;
   }
-  va_start(ap, n);
   for (int i = 0; i < n; ++i) {
     size_t sz = va_arg(ap, size_t);
     const void *ptr = va_arg(ap, const void *);
-    cl_int e = clSetKernelArg(k, (cl_uint)i, sz, ptr);
+    cl_int e = clSetKernelArg(k, (cl_uint)(first + i), sz, ptr);
     if (e != CL_SUCCESS) {
-      va_end(ap);
-      char name[128] = "?";
       clGetKernelInfo(k, CL_KERNEL_FUNCTION_NAME, sizeof name, name, NULL);
-      fprintf(stderr, "waterlight: clSetKernelArg(%s, %d): %s\n", name, i, wl_cl_err_name(e));
+      fprintf(stderr, "waterlight: clSetKernelArg(%s, %d): %s\n", name, first + i,
+              wl_cl_err_name(e));
       return e;
     }
   }
-  va_end(ap);
-  return CL_SUCCESS;
 fail:
+  return err;
+}
+
+cl_int wl_cl_args(cl_kernel k, int n, ...) {
+  va_list ap;
+  va_start(ap, n);
+  cl_int err = cl_args_va(k, 0, n, 1, ap);
+  va_end(ap);
+  return err;
+}
+
+cl_int wl_cl_args_at(cl_kernel k, int first, int last, int n, ...) {
+  va_list ap;
+  va_start(ap, n);
+  cl_int err = cl_args_va(k, first, n, last, ap);
+  va_end(ap);
   return err;
 }
 

@@ -75,6 +75,9 @@ void wl_cl_release(wl_cl *cl, cl_mem *buf, size_t bytes);
  * CL_KERNEL_NUM_ARGS. Use the WL_ARG(x) macro: wl_cl_args(k, 3, WL_ARG(a), WL_ARG(b), ...). */
 #define WL_ARG(x) sizeof(x), (const void *)&(x)
 cl_int wl_cl_args(cl_kernel k, int n, ...);
+/* Sets n arguments from index first (kernels whose argument list grows with features);
+ * last != 0: these are the final ones, so first + n must equal the kernel's count. */
+cl_int wl_cl_args_at(cl_kernel k, int first, int last, int n, ...);
 /* Enqueues a 1-D range of at least n items rounded up to the work-group size `local`. */
 cl_int wl_cl_run1d(wl_cl *cl, cl_kernel k, size_t n, size_t local);
 

@@ -22,6 +22,7 @@ void wl_features_from_scene(const wl_scene *s, wl_features *f) {
     wl_u32 m = s->tris[i].mat;
     if (m >= s->num_materials) continue;
     specular |= wl_material_is_specular(&s->materials[m]);
+    if (s->materials[m].albedo_tex != WL_NO_TEXTURE) f->textures = 1;
     switch (s->materials[m].type) {
       case WL_MAT_LAMBERT: f->lambert = 1; break;
       case WL_MAT_DIELECTRIC: f->dielectric = 1; break;
@@ -56,10 +57,10 @@ cl_int wl_features_options(const wl_features *f, char *buf, size_t n) {
                    "-DWL_FEAT_LAMBERT=%d -DWL_FEAT_DIELECTRIC=%d -DWL_FEAT_COOK_TORRANCE=%d "
                    "-DWL_FEAT_SEED=%d -DWL_FEAT_EMITTER=%d -DWL_FEAT_AREA_LIGHTS=%d "
                    "-DWL_FEAT_SUN=%d -DWL_FEAT_POINT_LIGHTS=%d -DWL_FEAT_BACKGROUND=%d "
-                   "-DWL_DEBUG=%d -DPT_RAYS_PER_ITEM=%d",
+                   "-DWL_DEBUG=%d -DPT_RAYS_PER_ITEM=%d -DWL_FEAT_TEXTURES=%d",
                    f->lambert, f->dielectric, f->cook_torrance, f->seed, f->emitter,
                    f->area_lights, f->sun, f->point_lights, f->background, f->debug,
-                   wl_features_rays_per_item(f));
+                   wl_features_rays_per_item(f), f->textures);
   if (k >= 0 && (size_t)k < n && f->photons) {
     int k2 = snprintf(buf + k, n - (size_t)k,
                       " -DWL_INTEGRATOR=%d -DWL_FEAT_PHOTONS=1 -DWL_FEAT_CAUSTIC_MAP=%d"

@@ -10,6 +10,7 @@
 #include "compare.h"
 #include "kdtree.h"
 #include "progress.h"
+#include "texture.h"
 
 const char *const wl_stage_names[5] = {"generate", "intersect", "shade", "shadow",
                                        "accumulate"};
@@ -21,14 +22,25 @@ const char *const wl_buffer_names[WL_NUM_BUFFERS] = {
     "materials", "lights", "light_cdf", "prim_light", "paths", "queue_a", "queue_b",
     "count_a", "count_b", "shadow_rays", "shadow_count", "film", "counters", "film_odd",
     "photon_params", "global_map", "caustic_map", "store_count", "visible_points",
-    "sppm_stats", "sppm_radius", "global_irradiance", "caustic_irradiance"};
+    "sppm_stats", "sppm_radius", "global_irradiance", "caustic_irradiance", "uvs", "textures",
+    "tex_images", "texels"};
 
 typedef struct {
   cl_mem fp, nodes, packets, tris, pos, nrm, materials, lights, cdf, prim_light;
   cl_mem paths, q[2], count[2], shadows, shadow_count, film, stats, film_odd;
   cl_mem pp, map[2], store_count, vps, sppm_stats, sppm_radius, irr[2];
+  cl_mem uvs, texs;
+  cl_mem tex_images, texels; /* borrowed from the texture set, which releases them */
+  int textures;              /* the kernels take the 4 texture arguments last */
   size_t bytes[WL_NUM_BUFFERS];
 } pt_buffers;
+
+/* The texture arguments, last in the kernels that shade surfaces (surface.h). */
+static cl_int pt_tex_args(cl_kernel k, int first, const pt_buffers *b) {
+  if (!b->textures) return CL_SUCCESS;
+  return wl_cl_args_at(k, first, 1, 4, WL_ARG(b->uvs), WL_ARG(b->texs), WL_ARG(b->tex_images),
+                       WL_ARG(b->texels));
+}
 
 /* The photon stage's kernels and state (pm, sppm). */
 #define WL_PM_MAX_STORED (1u << 27) /* photons in one store: 4 GiB */
@@ -86,7 +98,8 @@ static void release_all(wl_cl *cl, pt_buffers *b) {
                  &b->lights, &b->cdf, &b->prim_light, &b->paths, &b->q[0], &b->q[1],
                  &b->count[0], &b->count[1], &b->shadows, &b->shadow_count, &b->film,
                  &b->stats, &b->film_odd, &b->pp, &b->map[0], &b->map[1], &b->store_count,
-                 &b->vps, &b->sppm_stats, &b->sppm_radius, &b->irr[0], &b->irr[1]};
+                 &b->vps, &b->sppm_stats, &b->sppm_radius, &b->irr[0], &b->irr[1], &b->uvs,
+                 &b->texs};
   for (size_t i = 0; i < sizeof m / sizeof m[0]; ++i) wl_cl_release(cl, m[i], b->bytes[i]);
 }
 
@@ -197,11 +210,12 @@ static cl_int pm_trace_map(wl_cl *cl, pt_buffers *b, pm_state *ps, cl_kernel k_i
       CL_CHECK(wl_cl_args(k_isect, 5, WL_ARG(b->nodes), WL_ARG(b->packets), WL_ARG(b->paths),
                           WL_ARG(b->q[c]), WL_ARG(b->count[c])));
       CL_CHECK(wl_cl_run1d(cl, k_isect, (live + rpi - 1) / rpi, local_trace));
-      CL_CHECK(wl_cl_args(ps->interact, 13, WL_ARG(b->fp), WL_ARG(b->pp), WL_ARG(b->tris),
-                          WL_ARG(b->pos), WL_ARG(b->nrm), WL_ARG(b->materials),
-                          WL_ARG(b->paths), WL_ARG(b->q[c]), WL_ARG(b->count[c]),
-                          WL_ARG(b->q[c ^ 1]), WL_ARG(b->count[c ^ 1]), WL_ARG(b->map[m]),
-                          WL_ARG(b->store_count)));
+      CL_CHECK(wl_cl_args_at(ps->interact, 0, !b->textures, 13, WL_ARG(b->fp), WL_ARG(b->pp),
+                             WL_ARG(b->tris), WL_ARG(b->pos), WL_ARG(b->nrm),
+                             WL_ARG(b->materials), WL_ARG(b->paths), WL_ARG(b->q[c]),
+                             WL_ARG(b->count[c]), WL_ARG(b->q[c ^ 1]), WL_ARG(b->count[c ^ 1]),
+                             WL_ARG(b->map[m]), WL_ARG(b->store_count)));
+      CL_CHECK(pt_tex_args(ps->interact, 13, b));
       CL_CHECK(wl_cl_run1d(cl, ps->interact, live, local));
       CL_CHECK(clEnqueueReadBuffer(cl->queue, b->store_count, CL_TRUE, 0, sizeof stored,
                                    &stored, 0, NULL, NULL));
@@ -280,6 +294,8 @@ static cl_int render_impl(wl_cl *cl, const wl_scene *s, const wl_render_opts *o,
   wl_u32 *prim_light = NULL;
   wl_progress prog_bar;
   pm_state ps;
+  wl_texture_set texset;
+  wl_texture_set_init(&texset);
   cl_float4 *sppm_stats = NULL;
   float *sppm_radius = NULL;
   memset(&ps, 0, sizeof ps);
@@ -386,6 +402,27 @@ static cl_int render_impl(wl_cl *cl, const wl_scene *s, const wl_render_opts *o,
   PT_BUF(17, film, RW, npix * sizeof(cl_float4), NULL);
   PT_BUF(18, stats, RW, 4 * sizeof(wl_u32), NULL);
   PT_BUF(19, film_odd, RW, npix * sizeof(cl_float4), NULL);
+  b.textures = feat.textures;
+  if (feat.textures) { /* images from the scene's files, then the texel buffer */
+    char terr[WL_PATH_MAX + 256];
+    for (size_t i = 0; i < s->num_images; ++i) {
+      const wl_scene_image *im = &s->images[i];
+      wl_texture_image_desc d = {im->path, im->wrap, im->filter, im->colorspace, 0};
+      wl_u32 idx;
+      if ((err = wl_texture_set_add_file(&texset, &d, &idx, terr, sizeof terr)) != CL_SUCCESS) {
+        fprintf(stderr, "waterlight: %s: texture %s\n", s->path, terr);
+        goto fail;
+      }
+    }
+    CL_CHECK(wl_texture_set_upload(cl, &texset));
+    b.tex_images = texset.images_buf;
+    b.texels = texset.texels_buf;
+    b.bytes[31] = texset.images_bytes;
+    b.bytes[32] = texset.texels_bytes;
+    PT_BUF(29, uvs, RO, s->num_verts * sizeof(cl_float2), s->uv);
+    PT_BUF(30, texs, RO, (s->num_textures ? s->num_textures : 1) * sizeof(wl_texture),
+           s->num_textures ? (const void *)s->textures : NULL);
+  }
   double r0 = 0;
   if (photons) {
     PT_BUF(20, pp, RO, sizeof(wl_photon_params), NULL);
@@ -514,7 +551,8 @@ static cl_int render_impl(wl_cl *cl, const wl_scene *s, const wl_render_opts *o,
       if (!n) continue;
       CL_CHECK(wl_cl_args(ps.precompute, 8, WL_ARG(b.map[m]), WL_ARG(n), WL_ARG(mask), WL_ARG(k),
                           WL_ARG(max_r2), WL_ARG(cone_k), WL_ARG(flat), WL_ARG(b.irr[m])));
-      CL_CHECK(wl_cl_run1d(cl, ps.precompute, n, local));
+      CL_CHECK(wl_cl_run1d(cl, ps.precompute, (n + WL_PM_IRR_STRIDE - 1) / WL_PM_IRR_STRIDE,
+                           local));
     }
     CL_CHECK(clFinish(cl->queue));
     st->precompute_ms = (wl_now() - t0) * 1e3;
@@ -575,7 +613,7 @@ static cl_int render_impl(wl_cl *cl, const wl_scene *s, const wl_render_opts *o,
                              &st->stage_s[1]));
         }
         if (photons)
-          CL_CHECK(wl_cl_args(k_shade, 24, WL_ARG(b.fp), WL_ARG(b.tris), WL_ARG(b.pos),
+          CL_CHECK(wl_cl_args_at(k_shade, 0, !b.textures, 24, WL_ARG(b.fp), WL_ARG(b.tris), WL_ARG(b.pos),
                               WL_ARG(b.nrm), WL_ARG(b.materials), WL_ARG(b.lights),
                               WL_ARG(b.cdf), WL_ARG(b.prim_light), WL_ARG(b.paths),
                               WL_ARG(b.q[c]), WL_ARG(b.count[c]), WL_ARG(b.q[c ^ 1]),
@@ -584,12 +622,13 @@ static cl_int render_impl(wl_cl *cl, const wl_scene *s, const wl_render_opts *o,
                               WL_ARG(ps.count[1]), WL_ARG(max_r2), WL_ARG(cone_k), WL_ARG(flat),
                               WL_ARG(final_gather), WL_ARG(b.vps)));
         else
-          CL_CHECK(wl_cl_args(k_shade, 15, WL_ARG(b.fp), WL_ARG(b.tris), WL_ARG(b.pos),
-                              WL_ARG(b.nrm), WL_ARG(b.materials), WL_ARG(b.lights),
+          CL_CHECK(wl_cl_args_at(k_shade, 0, !b.textures, 15, WL_ARG(b.fp), WL_ARG(b.tris),
+                              WL_ARG(b.pos), WL_ARG(b.nrm), WL_ARG(b.materials), WL_ARG(b.lights),
                               WL_ARG(b.cdf), WL_ARG(b.prim_light), WL_ARG(b.paths),
                               WL_ARG(b.q[c]), WL_ARG(b.count[c]), WL_ARG(b.q[c ^ 1]),
                               WL_ARG(b.count[c ^ 1]), WL_ARG(b.shadows),
                               WL_ARG(b.shadow_count)));
+        CL_CHECK(pt_tex_args(k_shade, photons ? 24 : 15, &b));
         CL_CHECK(run_stage(cl, k_shade, live, local, &st->stage_s[2]));
         wl_u32 counts[2];
         CL_CHECK(clEnqueueReadBuffer(cl->queue, b.shadow_count, CL_TRUE, 0, sizeof counts[0],
@@ -680,6 +719,7 @@ fail:
   if (ps.gather) clReleaseKernel(ps.gather);
   if (ps.precompute) clReleaseKernel(ps.precompute);
   wl_kdtree_release(cl, &ps.kd);
+  wl_texture_set_free(cl, &texset);
   free(sppm_stats);
   free(sppm_radius);
   release_all(cl, &b);

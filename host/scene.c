@@ -72,6 +72,7 @@ typedef struct {
   int nsets;
   /* geometry under construction */
   wl_f4 *pos, *nrm;
+  cl_float2 *uv;
   size_t nv, cap_v;
   wl_tri *tris;
   size_t nt, cap_t;
@@ -83,6 +84,10 @@ typedef struct {
   wl_scene_ocean *oceans;
   size_t no, cap_o;
   size_t nrm_repaired; /* mesh vertex normals that were zero or not finite */
+  wl_texture *texs;    /* textures the materials reference (wl_material.albedo_tex) */
+  size_t ntex;
+  wl_scene_image *images;
+  size_t nimg;
 } sc_ctx;
 
 static sc_path sc_root(void) {
@@ -458,6 +463,9 @@ static int sc_reserve(sc_ctx *c, const cJSON *shape, const sc_path *p, size_t ad
     wl_f4 *nrm = realloc(c->nrm, cap * sizeof *nrm);
     if (!nrm) return sc_nomem(c);
     c->nrm = nrm;
+    cl_float2 *uv = realloc(c->uv, cap * sizeof *uv);
+    if (!uv) return sc_nomem(c);
+    c->uv = uv;
     c->cap_v = cap;
   }
   if (c->nt + add_t > c->cap_t) {
@@ -479,7 +487,13 @@ static wl_u32 sc_vert(sc_ctx *c, const double p[3], const double n[3]) {
   if (!v3_normalize(u)) u[0] = 0, u[1] = 1, u[2] = 0; /* only reached by degenerate input */
   c->pos[c->nv] = f4(p, 0);
   c->nrm[c->nv] = f4(u, 0);
+  c->uv[c->nv].s[0] = 0.0f, c->uv[c->nv].s[1] = 0.0f;
   return (wl_u32)c->nv++;
+}
+
+/* Sets the texture coordinates of vertex v (docs/scenes.md lists each shape's). */
+static void sc_uv(sc_ctx *c, wl_u32 v, double u, double w) {
+  c->uv[v].s[0] = (float)u, c->uv[v].s[1] = (float)w;
 }
 
 static void sc_tri(sc_ctx *c, wl_u32 a, wl_u32 b, wl_u32 d, wl_u32 mat) {
@@ -615,6 +629,104 @@ static int sc_integrator(sc_ctx *c, const cJSON *root, wl_scene *s) {
 static const char *const sc_mat_types[] = {"lambert", "dielectric", "cook_torrance", "seed",
                                            "emitter", NULL};
 
+/* An "albedo" given as an object: a texture. Appends it to c->texs (and its image to
+ * c->images), writes its index and a representative mean colour. */
+static int sc_texture(sc_ctx *c, const cJSON *t, const sc_path *p, wl_u32 *index,
+                      double mean[3]) {
+  static const char *const kinds[] = {"tiles", "image", NULL};
+  static const char *const k_tiles[] = {"texture", "tile", "grout", "color", "color_b",
+                                        "grout_color", "pattern", "mix", "seed", "scale",
+                                        "offset", NULL};
+  static const char *const k_image[] = {"texture", "file", "wrap", "filter", "colorspace",
+                                        "scale", "offset", NULL};
+  static const char *const patterns[] = {"solid", "checker", "random", NULL};
+  static const char *const wraps[] = {"repeat", "clamp", "mirror", NULL};
+  static const char *const filters[] = {"nearest", "bilinear", "trilinear", NULL};
+  static const char *const spaces[] = {"auto", "srgb", "linear", NULL};
+  static const sc_range R_TILE = {0, 1e6, 1, 0}, R_MIX = {0, 1, 0, 0}, R_GROUT = {0, 1e6, 0, 0};
+  static const double one2[2] = {1, 1}, zero2[2] = {0, 0}, half = 0.5, zero = 0;
+  static const double white[3] = {0.9, 0.9, 0.9}, grey[3] = {0.5, 0.5, 0.5};
+  static const int64_t seed_def = 1;
+  int kind;
+  TRY(sc_field_enum(c, t, p, "texture", kinds, -1, &kind));
+  TRY(sc_keys(c, t, p, kind == 0 ? k_tiles : k_image));
+  if (c->ntex >= WL_SCENE_MAX_TEXTURES)
+    return sc_fail(c, t, p, "more than %d textures", WL_SCENE_MAX_TEXTURES);
+  wl_texture *nt = realloc(c->texs, (c->ntex + 1) * sizeof *nt);
+  if (!nt) return sc_nomem(c);
+  c->texs = nt;
+  wl_texture *x = &c->texs[c->ntex];
+  memset(x, 0, sizeof *x);
+  double scale[2], offset[2];
+  TRY(sc_field_vec(c, t, p, "scale", 2, R_SCALE, 0, one2, scale));
+  TRY(sc_field_vec(c, t, p, "offset", 2, R_COORD, 0, zero2, offset));
+  x->uv_xform.s[0] = (float)scale[0], x->uv_xform.s[1] = (float)scale[1];
+  x->uv_xform.s[2] = (float)offset[0], x->uv_xform.s[3] = (float)offset[1];
+  if (kind == 0) {
+    double tile, grout, a[3], b[3], g[3], mix;
+    int pattern;
+    int64_t seed;
+    TRY(sc_field_num(c, t, p, "tile", R_TILE, NULL, &tile));
+    TRY(sc_field_num(c, t, p, "grout", R_GROUT, &zero, &grout));
+    if (!(grout < tile)) {
+      sc_path q = sc_key(p, "grout");
+      return sc_fail(c, sc_get(t, "grout"), &q, "expected a width below tile (%g)", tile);
+    }
+    TRY(sc_field_vec(c, t, p, "color", 3, R_UNIT, 1, white, a));
+    TRY(sc_field_vec(c, t, p, "color_b", 3, R_UNIT, 1, a, b));
+    TRY(sc_field_vec(c, t, p, "grout_color", 3, R_UNIT, 1, grey, g));
+    TRY(sc_field_enum(c, t, p, "pattern", patterns, 0, &pattern));
+    TRY(sc_field_num(c, t, p, "mix", R_MIX, &half, &mix));
+    TRY(sc_field_int(c, t, p, "seed", 0, 4294967295.0, &seed_def, &seed));
+    x->type = WL_TEX_TILES;
+    x->tile = (float)tile, x->grout = (float)grout, x->mix = (float)mix;
+    x->pattern = (wl_u32)pattern, x->seed = (wl_u32)seed;
+    x->color_a = f4(a, 1), x->color_b = f4(b, 1), x->color_grout = f4(g, 1);
+    /* area fractions: grout covers 1 - (1 - g/t)^2 of the plane */
+    double fg = 1 - (1 - grout / tile) * (1 - grout / tile);
+    double fb = pattern == 0 ? 0 : pattern == 1 ? 0.5 : mix;
+    for (int k = 0; k < 3; ++k) mean[k] = fg * g[k] + (1 - fg) * ((1 - fb) * a[k] + fb * b[k]);
+  } else {
+    const char *file;
+    int wrap, filter, cs;
+    TRY(sc_field_str(c, t, p, "file", 1, WL_PATH_MAX - 1, NULL, &file));
+    TRY(sc_field_enum(c, t, p, "wrap", wraps, 0, &wrap));
+    TRY(sc_field_enum(c, t, p, "filter", filters, 1, &filter));
+    TRY(sc_field_enum(c, t, p, "colorspace", spaces, 0, &cs));
+    wl_scene_image *ni = realloc(c->images, (c->nimg + 1) * sizeof *ni);
+    if (!ni) return sc_nomem(c);
+    c->images = ni;
+    wl_scene_image *im = &c->images[c->nimg];
+    memset(im, 0, sizeof *im);
+    int k = file[0] == '/' || !c->base_dir || !c->base_dir[0]
+                ? snprintf(im->path, sizeof im->path, "%s", file)
+                : snprintf(im->path, sizeof im->path, "%s/%s", c->base_dir, file);
+    if (k < 0 || (size_t)k >= sizeof im->path) {
+      sc_path q = sc_key(p, "file");
+      return sc_fail(c, sc_get(t, "file"), &q, "path too long");
+    }
+    im->wrap = (uint32_t)wrap, im->filter = (uint32_t)filter, im->colorspace = cs;
+    x->type = WL_TEX_IMAGE;
+    x->image = (wl_u32)c->nimg++;
+    x->color_a.s[0] = x->color_a.s[1] = x->color_a.s[2] = x->color_a.s[3] = 1.0f;
+    for (int j = 0; j < 3; ++j) mean[j] = 0.5; /* unknown until loaded */
+  }
+  *index = (wl_u32)c->ntex++;
+  return 0;
+}
+
+/* A colour field that may also be a texture object ("albedo"). */
+static int sc_field_color_tex(sc_ctx *c, const cJSON *m, const sc_path *p, const char *key,
+                              const double *def, double out[3], wl_u32 *tex) {
+  const cJSON *it = sc_get(m, key);
+  *tex = WL_NO_TEXTURE;
+  if (it && cJSON_IsObject(it)) {
+    sc_path q = sc_key(p, key);
+    return sc_texture(c, it, &q, tex, out);
+  }
+  return sc_field_vec(c, m, p, key, 3, R_UNIT, 0, def, out);
+}
+
 static int sc_material(sc_ctx *c, const cJSON *m, const sc_path *p, wl_material *out,
                        const char **name) {
   static const char *const k_lambert[] = {"name", "type", "albedo", NULL};
@@ -638,12 +750,13 @@ static int sc_material(sc_ctx *c, const cJSON *m, const sc_path *p, wl_material 
   TRY(sc_field_str(c, m, p, "name", 1, WL_SCENE_NAME_MAX - 1, NULL, name));
   memset(out, 0, sizeof *out);
   out->type = (wl_u32)type;
+  out->albedo_tex = WL_NO_TEXTURE;
   double albedo[3] = {0, 0, 0}, tint[3] = {1, 1, 1}, em[3] = {0, 0, 0};
   double ior_in = 0, ior_out = 0, rough = 0, phong = 0, k[4] = {0, 0, 0, 0};
   int has_tint = 1;
   switch (type) {
   case WL_MAT_LAMBERT:
-    TRY(sc_field_vec(c, m, p, "albedo", 3, R_UNIT, 0, NULL, albedo));
+    TRY(sc_field_color_tex(c, m, p, "albedo", NULL, albedo, &out->albedo_tex));
     has_tint = 0;
     break;
   case WL_MAT_DIELECTRIC:
@@ -673,7 +786,7 @@ static int sc_material(sc_ctx *c, const cJSON *m, const sc_path *p, wl_material 
       return sc_fail(c, m, p, "ks + kd + kts + ktd = %s exceeds 1", v);
     }
     TRY(sc_field_num(c, m, p, "phong_exponent", R_PHONG, &zero, &phong));
-    TRY(sc_field_vec(c, m, p, "albedo", 3, R_UNIT, 0, one3, albedo));
+    TRY(sc_field_color_tex(c, m, p, "albedo", one3, albedo, &out->albedo_tex));
     TRY(sc_field_vec(c, m, p, "tint", 3, R_UNIT, 0, one3, tint));
     TRY(sc_field_num(c, m, p, "ior_inside", R_IOR, &ior_in_def, &ior_in));
     TRY(sc_field_num(c, m, p, "ior_outside", R_IOR, &ior_out_def, &ior_out));
@@ -744,7 +857,16 @@ static int sc_quad(sc_ctx *c, const cJSON *sh, const sc_path *p, wl_u32 mat) {
   if (!v3_normalize(n)) return sc_fail(c, arr, &cp, "the quad has zero area");
   TRY(sc_reserve(c, sh, p, 4, 2));
   wl_u32 v[4];
-  for (int k = 0; k < 4; ++k) v[k] = sc_vert(c, q[k], n);
+  double eu[3], ew[3], d[3];
+  v3_sub(q[1], q[0], eu);
+  v3_sub(q[3], q[0], ew);
+  v3_normalize(eu);
+  v3_normalize(ew);
+  for (int k = 0; k < 4; ++k) { /* uv: metres along edges 0-1 and 0-3 from corner 0 */
+    v[k] = sc_vert(c, q[k], n);
+    v3_sub(q[k], q[0], d);
+    sc_uv(c, v[k], v3_dot(d, eu), v3_dot(d, ew));
+  }
   sc_tri(c, v[0], v[1], v[2], mat);
   sc_tri(c, v[0], v[2], v[3], mat);
   return 0;
@@ -777,7 +899,11 @@ static int sc_box(sc_ctx *c, const cJSON *sh, const sc_path *p, wl_u32 mat) {
       /* (u,w) order faces +e_a: keep it when the normal is +e_a, reverse it otherwise */
       int reverse = n[a] < 0;
       wl_u32 v[4];
-      for (int k = 0; k < 4; ++k) v[k] = sc_vert(c, corner[reverse ? 3 - k : k], n);
+      for (int k = 0; k < 4; ++k) { /* uv: metres along the face's two axes from min */
+        const double *cp = corner[reverse ? 3 - k : k];
+        v[k] = sc_vert(c, cp, n);
+        sc_uv(c, v[k], cp[u] - lo[u], cp[w] - lo[w]);
+      }
       sc_tri(c, v[0], v[1], v[2], mat);
       sc_tri(c, v[0], v[2], v[3], mat);
     }
@@ -868,7 +994,9 @@ static int sc_sphere(sc_ctx *c, const cJSON *sh, const sc_path *p, wl_u32 mat) {
                      center[2] + radius * v[i][2]};
     double n[3] = {inward ? -v[i][0] : v[i][0], inward ? -v[i][1] : v[i][1],
                    inward ? -v[i][2] : v[i][2]};
-    sc_vert(c, pos, n);
+    wl_u32 vi = sc_vert(c, pos, n); /* uv: longitude / 2pi, latitude from the south pole / pi */
+    sc_uv(c, vi, 0.5 + atan2(v[i][2], v[i][0]) / (2 * SC_PI),
+          acos(fmax(-1.0, fmin(1.0, -v[i][1]))) / SC_PI);
   }
   for (size_t i = 0; i < nf; ++i) {
     if (inward)
@@ -1034,7 +1162,7 @@ static int sc_grid(sc_ctx *c, const cJSON *sh, const sc_path *p, wl_u32 mat) {
       double h, hx, hz;
       sc_height(waves, nw, y0, x, z, &h, &hx, &hz);
       double pos[3] = {x, h, z}, nrm[3] = {-hx, 1.0, -hz};
-      sc_vert(c, pos, nrm);
+      sc_uv(c, sc_vert(c, pos, nrm), x, z); /* uv: world x, z */
     }
   for (size_t j = 0; j + 1 < nz; ++j)
     for (size_t i = 0; i + 1 < nx; ++i) {
@@ -1107,6 +1235,9 @@ static int sc_mesh_emit(sc_ctx *c, const sc_mesh_job *job, const struct aiMesh *
       for (int k = 0; k < 3; ++k) n[k] = sgn * (nm[k][0] * t[0] + nm[k][1] * t[1] + nm[k][2] * t[2]);
     }
     wl_u32 v = sc_vert(c, o, n);
+    if (me->mTextureCoords[0] && isfinite(me->mTextureCoords[0][i].x) &&
+        isfinite(me->mTextureCoords[0][i].y))
+      sc_uv(c, v, me->mTextureCoords[0][i].x, me->mTextureCoords[0][i].y);
     if (!v3_normalize(n)) { /* missing or broken normal: rebuilt from the faces below */
       c->nrm[v].s[0] = c->nrm[v].s[1] = c->nrm[v].s[2] = 0, c->nrm[v].s[3] = 1;
       need_repair = 1;
@@ -1572,7 +1703,7 @@ static int sc_ocean(sc_ctx *c, const cJSON *sh, const sc_path *p, wl_u32 mat) {
   for (size_t j = 0; j < nz; ++j)
     for (size_t i = 0; i < nx; ++i) {
       double pos[3] = {wl_scene_ocean_coord(so, 0, i), y, wl_scene_ocean_coord(so, 1, j)};
-      sc_vert(c, pos, up);
+      sc_uv(c, sc_vert(c, pos, up), pos[0], pos[2]); /* uv: world x, z at rest */
     }
   for (size_t j = 0; j + 1 < nz; ++j)
     for (size_t i = 0; i + 1 < nx; ++i) {
@@ -1709,7 +1840,7 @@ static int sc_finish_geometry(sc_ctx *c, const cJSON *root, wl_scene *s) {
   for (size_t v = 0; v < c->nv; ++v) {
     if (!remap[v]) continue;
     remap[v] = (wl_u32)nv;
-    c->pos[nv] = c->pos[v], c->nrm[nv] = c->nrm[v];
+    c->pos[nv] = c->pos[v], c->nrm[nv] = c->nrm[v], c->uv[nv] = c->uv[v];
     ++nv;
   }
   for (size_t t = 0; t < c->nt; ++t) {
@@ -2050,6 +2181,10 @@ static int sc_apply_set(sc_ctx *c, cJSON *root, int idx) {
 static void sc_ctx_free(sc_ctx *c) {
   free(c->pos);
   free(c->nrm);
+  free(c->uv);
+  free(c->texs);
+  free(c->images);
+  c->uv = NULL, c->texs = NULL, c->images = NULL;
   free(c->tris);
   free(c->lights);
   free(c->mats);
@@ -2156,7 +2291,8 @@ static int sc_load(const char *text, const char *name, const char *base_dir, con
     return rc;
   }
   snprintf(s.path, sizeof s.path, "%s", path);
-  s.pos = c.pos, s.nrm = c.nrm, s.num_verts = c.nv;
+  s.pos = c.pos, s.nrm = c.nrm, s.uv = c.uv, s.num_verts = c.nv;
+  s.textures = c.texs, s.num_textures = c.ntex, s.images = c.images, s.num_images = c.nimg;
   s.tris = c.tris, s.num_tris = c.nt;
   s.materials = c.mats, s.material_names = c.mat_names, s.num_materials = c.nm;
   s.lights = c.lights, s.num_lights = c.nl;
@@ -2275,6 +2411,9 @@ void wl_scene_free(wl_scene *s) {
   if (!s) return;
   free(s->pos);
   free(s->nrm);
+  free(s->uv);
+  free(s->textures);
+  free(s->images);
   free(s->tris);
   free(s->materials);
   free(s->material_names);

@@ -12,6 +12,7 @@
 #include <stddef.h>
 #include <stdint.h>
 #include "../kernels/shared/wl_types.h"
+#include "../kernels/shared/wl_texture_types.h"
 #include "ocean.h"
 
 #define WL_SCENE_NAME_MAX 64
@@ -77,6 +78,15 @@ typedef struct {
 /* Undisplaced coordinate of lattice column idx (axis 0: x) or row idx (axis 1: z). */
 double wl_scene_ocean_coord(const wl_scene_ocean *so, int axis, size_t idx);
 
+/* An image file a texture reads (loaded at render time by host/texture.c). */
+typedef struct {
+  char path[WL_PATH_MAX]; /* resolved against the scene file's directory */
+  uint32_t wrap, filter;  /* WL_TEX_WRAP_*, WL_TEX_FILTER_* */
+  int colorspace;         /* WL_TEX_CS_* (host/texture.h) */
+} wl_scene_image;
+
+#define WL_SCENE_MAX_TEXTURES 1024
+
 typedef struct wl_scene {
   /* camera, film, integrator */
   wl_camera_desc camera;
@@ -93,12 +103,18 @@ typedef struct wl_scene {
   /* geometry: every shape flattened into one indexed triangle list */
   wl_f4 *pos;       /* num_verts positions, w = 0 */
   wl_f4 *nrm;       /* num_verts unit shading normals, w = 0 */
+  cl_float2 *uv;    /* num_verts texture coordinates (docs/scenes.md: per shape) */
   size_t num_verts;
   wl_tri *tris;     /* num_tris triangles, .mat indexes materials */
   size_t num_tris;
   size_t num_degenerate; /* zero-area triangles dropped while loading (counted, not fatal) */
   size_t num_normals_repaired; /* mesh vertex normals that were zero-length or not finite,
                                   replaced by the area-weighted normal of the vertex's faces */
+
+  wl_texture *textures;    /* referenced by wl_material.albedo_tex (WL_NO_TEXTURE: none) */
+  size_t num_textures;
+  wl_scene_image *images;  /* wl_texture.image indexes these */
+  size_t num_images;
 
   wl_material *materials;
   char (*material_names)[WL_SCENE_NAME_MAX];

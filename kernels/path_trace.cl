@@ -21,6 +21,7 @@
 #include "shared/lights.h"
 #include "shared/bvh.h"
 #include "shared/queue.h"
+#include "shared/surface.h"
 #if WL_FEAT_PHOTONS
 #include "shared/pm.h"
 #include "shared/photon_trace.h"
@@ -194,29 +195,6 @@ static inline float3 pt_escape(__constant wl_frame_params *fp, __global const wl
   return L;
 }
 
-/* The hit point of path P: position, geometric and shading normals, offset scale. */
-typedef struct {
-  float3 x, ng, n;
-  float oscale;
-  uint mat;
-} pt_surface_t;
-
-static inline pt_surface_t pt_surface(__global const wl_tri *tris, __global const float4 *pos,
-                                      __global const float4 *nrm, const wl_path *P) {
-  pt_surface_t sf;
-  wl_tri tri = tris[P->prim];
-  float3 v0 = wl_xyz(pos[tri.v0]), v1 = wl_xyz(pos[tri.v1]), v2 = wl_xyz(pos[tri.v2]);
-  sf.x = v0 + P->u * (v1 - v0) + P->v * (v2 - v0);
-  sf.ng = normalize(cross(v1 - v0, v2 - v0));
-  float3 ns = (1.0f - P->u - P->v) * wl_xyz(nrm[tri.v0]) + P->u * wl_xyz(nrm[tri.v1]) +
-              P->v * wl_xyz(nrm[tri.v2]);
-  float nl = length(ns);
-  sf.n = nl > 0.0f ? ns / nl : sf.ng;
-  sf.oscale = math_offset_scale(v0, v1, v2);
-  sf.mat = tri.mat;
-  return sf;
-}
-
 #if !WL_FEAT_PHOTONS
 /* Shades path pi at its hit (or miss). Returns 1 when the path continues (state written
  * back), 0 when it terminated (radiance written back); *want_shadow and *sh give the
@@ -225,7 +203,8 @@ static int pt_shade_path(__constant wl_frame_params *fp, __global const wl_tri *
                          __global const float4 *pos, __global const float4 *nrm,
                          __global const wl_material *materials, __global const wl_light *lights,
                          __global const float *light_cdf, __global const uint *prim_light,
-                         __global wl_path *paths, uint pi, wl_shadow *sh, int *want_shadow) {
+                         __global wl_path *paths, uint pi, wl_shadow *sh, int *want_shadow
+                         PT_TEX_PARAMS) {
   wl_path P = paths[pi];
   float3 beta = wl_xyz(P.beta), L = wl_xyz(P.radiance), dir = wl_xyz(P.dir);
   float last_pdf = P.beta.w;
@@ -236,10 +215,10 @@ static int pt_shade_path(__constant wl_frame_params *fp, __global const wl_tri *
     paths[pi].radiance = (float4)(L, 0.0f);
     return 0;
   }
-  pt_surface_t sf = pt_surface(tris, pos, nrm, &P);
+  pt_surface_t sf = pt_surface(tris, pos, nrm, &P PT_TEX_ARGS);
   float3 x = sf.x, ng = sf.ng, n = sf.n, wo = -dir;
   float oscale = sf.oscale;
-  wl_material mat = materials[sf.mat];
+  wl_material mat = pt_material_at(materials, &sf PT_TEX_ARGS);
 
 #if WL_FEAT_EMITTER
   if (mat.type == WL_MAT_EMITTER) {
@@ -346,7 +325,7 @@ static int pm_shade_path(__constant wl_frame_params *fp, __global const wl_tri *
                          __global const float4 *pos, __global const float4 *nrm,
                          __global const wl_material *materials, __global const wl_light *lights,
                          __global const float *light_cdf, __global wl_path *paths, uint pi,
-                         wl_shadow *sh, int *want_shadow PT_PM_PARAMS) {
+                         wl_shadow *sh, int *want_shadow PT_PM_PARAMS PT_TEX_PARAMS) {
   wl_path P = paths[pi];
   float3 beta = wl_xyz(P.beta), L = wl_xyz(P.radiance), dir = wl_xyz(P.dir);
   uint depth = P.depth, flags = P.flags;
@@ -363,9 +342,9 @@ static int pm_shade_path(__constant wl_frame_params *fp, __global const wl_tri *
     paths[pi].radiance = (float4)(L, 0.0f);
     return 0;
   }
-  pt_surface_t sf = pt_surface(tris, pos, nrm, &P);
+  pt_surface_t sf = pt_surface(tris, pos, nrm, &P PT_TEX_ARGS);
   float3 x = sf.x, ng = sf.ng, n = sf.n, wo = -dir;
-  wl_material mat = materials[sf.mat];
+  wl_material mat = pt_material_at(materials, &sf PT_TEX_ARGS);
 #if WL_FEAT_EMITTER
   if (mat.type == WL_MAT_EMITTER) {
     if (!gather && dot(wo, ng) > 0.0f) L += beta * wl_xyz(mat.emission);
@@ -481,7 +460,7 @@ __kernel void pt_shade(__constant wl_frame_params *fp, __global const wl_tri *tr
                        __global wl_path *paths, __global const uint *q_idx,
                        __global const uint *q_count, __global uint *next_idx,
                        __global uint *next_count, __global wl_shadow *shadows,
-                       __global uint *shadow_count PT_PM_PARAMS) {
+                       __global uint *shadow_count PT_PM_PARAMS PT_TEX_PARAMS) {
   __local uint scratch[4];
   uint i = get_global_id(0), pi = 0u, slot_next, slot_shadow;
   int want_next = 0, want_shadow = 0;
@@ -491,10 +470,10 @@ __kernel void pt_shade(__constant wl_frame_params *fp, __global const wl_tri *tr
 #if WL_FEAT_PHOTONS
     (void)prim_light;
     want_next = pm_shade_path(fp, tris, pos, nrm, materials, lights, light_cdf, paths, pi, &sh,
-                              &want_shadow PT_PM_ARGS);
+                              &want_shadow PT_PM_ARGS PT_TEX_ARGS);
 #else
     want_next = pt_shade_path(fp, tris, pos, nrm, materials, lights, light_cdf, prim_light,
-                              paths, pi, &sh, &want_shadow);
+                              paths, pi, &sh, &want_shadow PT_TEX_ARGS);
 #endif
   }
   queue_push2(next_count, shadow_count, want_next, want_shadow, scratch, &slot_next,

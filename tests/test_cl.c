@@ -104,13 +104,14 @@ static void test_cl_feature_combinations_compile(void **state) {
     assert_int_equal(wl_cl_program(cl, "path_trace.cl", opts, &again), CL_SUCCESS);
     assert_ptr_equal(p, again); /* memoized */
   }
-  /* the photon integrators, with every feature and with Lambert alone */
+  /* the photon integrators, with every feature (textures too) and with Lambert alone */
   for (int integ = 1; integ <= 2; ++integ)
     for (int all = 0; all < 2; ++all)
       for (int caustic = 0; caustic < 2; ++caustic) {
         wl_features f = {.lambert = 1, .dielectric = all, .cook_torrance = all, .seed = all,
                          .emitter = all, .area_lights = 1, .sun = all, .point_lights = all,
-                         .background = all, .integrator = integ, .photons = 1,
+                         .background = all, .textures = all, .integrator = integ,
+                         .photons = 1,
                          .caustic_map = integ == 1 && caustic, .knn_k = integ == 1 ? 50 : 0};
         char opts[512];
         assert_int_equal(wl_features_options(&f, opts, sizeof opts), CL_SUCCESS);

@@ -99,10 +99,17 @@ static void test_pm_flux_closed_box(void **state) {
 }
 
 /* A flat water sheet at y = 1 over a floor at y = 0 (albedo 0.5), delta sun at 60 degrees
- * elevation; max_depth 2 stops photons and camera paths before any interreflection. */
+ * elevation; max_depth 2 stops photons and camera paths before any interreflection. The camera
+ * 0.9 m above the floor with a 60 degree field sees a 1.04 x 1.04 m patch of it.
+ * Tolerance of a rendered mean there: the caustic map puts about 5.1e5 photons on the 64 m^2
+ * floor (8e3 per m^2), so the k = 100 estimates have radii near sqrt(100 / (pi 8e3)) = 6.3 cm
+ * and the patch holds about 1.08 / (pi 0.063^2) = 87 independent disks, each with relative
+ * noise 1/sqrt(k) = 0.1: the mean's sigma is 0.1 / sqrt(87) = 1.1%. Five sigma plus the
+ * k/(k-1) bias of the estimator: 6.4%. */
+#define PM_RENDER_TOL (5 * 0.1 / sqrt(87.0) + 1.0 / 99.0)
 static const char *SUN_FLAT =
-    "{\"camera\": {\"position\": [0, 0.5, 0], \"look_at\": [0, 0, 0.001], \"up\": [0, 0, 1],"
-    "             \"fov_deg\": 30},"
+    "{\"camera\": {\"position\": [0, 0.9, 0], \"look_at\": [0, 0, 0.001], \"up\": [0, 0, 1],"
+    "             \"fov_deg\": 60},"
     " \"film\": {\"width\": 32, \"height\": 32, \"spp\": 8},"
     " \"integrator\": {\"type\": \"pm\", \"max_depth\": 2, \"global_photons\": 0,"
     "                  \"caustic_photons\": 1000000, \"k\": 100, \"final_gather\": false,"
@@ -161,9 +168,7 @@ static void test_pm_caustic_render_flat_water(void **state) {
     double mean, se;
     wl_test_image_mean(img, npix, 0, &mean, &se);
     double ci = cos(30 * PI / 180), expect = 0.5 / PI * ci * fresnel_t(ci, 1.33);
-    /* k = 100 photons per estimate: relative noise 1/sqrt(100) per pixel, averaged over
-     * 1024 pixels whose estimates overlap (take them as ~100 independent): 1%; 5 sigma */
-    double tol = 5 * 0.01 * expect;
+    double tol = PM_RENDER_TOL * expect;
     print_message("flat water render (%s): floor radiance %.5f, closed form %.5f +- %.5f\n",
                   sets[v][0], mean, expect, tol);
     assert_true(fabs(mean - expect) < tol);
@@ -275,6 +280,44 @@ static void test_pm_density_point_light(void **state) {
   wl_scene_free(&sc);
 }
 
+/* Issue 8's check: the tiled floor (2 m checker tiles, no grout) under flat water and the
+ * sun; a camera looking straight down at the middle of a tile of each colour sees
+ * albedo/pi * E cos(theta) T(theta) of that tile's albedo, per channel. */
+static void test_pm_tiles_under_sun(void **state) {
+  wl_cl *cl = wl_test_cl(state);
+  const double ca[3] = {0.8, 0.6, 0.4}, cb[3] = {0.1, 0.3, 0.7};
+  const char *tiles = "materials[0].albedo={\"texture\": \"tiles\", \"tile\": 2, \"grout\": 0,"
+                      " \"pattern\": \"checker\", \"color\": [0.8, 0.6, 0.4],"
+                      " \"color_b\": [0.1, 0.3, 0.7]}";
+  /* the floor quad's uv: u = z + 4 (edge 0-1), v = x + 4 (edge 0-3), metres from corner
+   * (-4, 0, -4). 2 m tiles: tile (i, j) = (2, 2) (even: colour a) is z, x in [0, 2), tile
+   * (2, 1) (odd: colour b) is z in [0, 2), x in [-2, 0). The cameras see 1.04 m squares
+   * centred on (1, 1) and (-1, 1), away from x > 3.4 where the sun also reaches the floor
+   * past the sheet's edge. */
+  const char *cams[2][2] = {{"camera.position=[1, 0.9, 1]", "camera.look_at=[1, 0, 1.001]"},
+                            {"camera.position=[-1, 0.9, 1]", "camera.look_at=[-1, 0, 1.001]"}};
+  double ci = cos(30 * PI / 180), e = ci * fresnel_t(ci, 1.33);
+  for (int t = 0; t < 2; ++t) {
+    const char *sets[3] = {tiles, cams[t][0], cams[t][1]};
+    wl_scene sc;
+    wl_render_stats st;
+    float *img = wl_test_render_json(cl, SUN_FLAT, sets, 3, &sc, &st);
+    assert_true(strstr(st.options, "-DWL_FEAT_TEXTURES=1") != NULL);
+    size_t npix = (size_t)sc.width * sc.height;
+    for (int c = 0; c < 3; ++c) {
+      double mean, se;
+      wl_test_image_mean(img, npix, c, &mean, &se);
+      double expect = (t ? cb[c] : ca[c]) / PI * e;
+      double tol = PM_RENDER_TOL * expect; /* as in the flat-water render test */
+      print_message("tile %c channel %d: %.5f, closed form %.5f +- %.5f\n", t ? 'b' : 'a', c,
+                    mean, expect, tol);
+      assert_true(fabs(mean - expect) < tol);
+    }
+    free(img);
+    wl_scene_free(&sc);
+  }
+}
+
 /* A small diffuse box lit from a ceiling emitter: pm, pm without final gather and sppm
  * against a long pt render. */
 static const char *DIFFUSE_BOX =
@@ -327,6 +370,7 @@ int main(void) {
       cmocka_unit_test(test_pm_caustic_flux_flat_water),
       cmocka_unit_test(test_pm_caustic_render_flat_water),
       cmocka_unit_test(test_pm_density_point_light),
+      cmocka_unit_test(test_pm_tiles_under_sun),
       cmocka_unit_test(test_pm_sppm_match_pt),
   };
   return cmocka_run_group_tests(tests, wl_test_cl_setup, wl_test_cl_teardown);

@@ -293,6 +293,20 @@ static const bad_case bad_cases[] = {
               NO_SETS, WL_ERR_SCENE,
               "'tests/scenes/quad.ply': vertex 1 lies at (2e+06, 0, 0) after the transforms, "
               "outside the coordinate limit of 1e6 m"},
+    {NULL, SCENE(BASE), {"materials[m].albedo={\"texture\":\"tiles\",\"tile\":0.1,\"grout\":0.2}"},
+     WL_ERR_SCENE, "materials[0].albedo.grout: expected a width below tile (0.1)"},
+    {NULL, SCENE(BASE), {"materials[m].albedo={\"texture\":\"marble\"}"}, WL_ERR_SCENE,
+     "materials[0].albedo.texture: expected one of \"tiles\", \"image\""},
+    {NULL, SCENE(BASE), {"materials[m].albedo={\"texture\":\"tiles\",\"tile\":0}"}, WL_ERR_SCENE,
+     "materials[0].albedo.tile: expected a number in (0,1000000], got 0"},
+    {NULL, SCENE(BASE), {"materials[m].albedo={\"texture\":\"image\",\"file\":\"x.png\",\"wrap\":\"loop\"}"},
+     WL_ERR_SCENE, "materials[0].albedo.wrap: expected one of \"repeat\", \"clamp\", \"mirror\""},
+    {NULL, SCENE(BASE), {"integrator.k=0"}, WL_ERR_SCENE,
+     "integrator.k: expected an integer in [1,256], got 0"},
+    {NULL, SCENE(BASE), {"integrator.cone_filter=0.5"}, WL_ERR_SCENE,
+     "integrator.cone_filter: expected 0 (off) or a cone constant k >= 1, got 0.5"},
+    {NULL, SCENE(BASE), {"integrator.alpha=0"}, WL_ERR_SCENE,
+     "integrator.alpha: expected a number in (0,1], got 0"},
 };
 #define NUM_BAD (sizeof bad_cases / sizeof bad_cases[0])
 

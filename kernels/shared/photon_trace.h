@@ -29,6 +29,7 @@
 #include "shared/photon.h"
 #include "shared/pm.h"
 #include "shared/queue.h"
+#include "shared/surface.h"
 
 /* Origin, direction and power of photon g; returns 0 when it carries nothing. */
 static inline int ph_emit_one(__constant wl_frame_params *fp, __constant wl_photon_params *pp,
@@ -158,7 +159,7 @@ __kernel void ph_interact(__constant wl_frame_params *fp, __constant wl_photon_p
                           __global wl_path *paths, __global const uint *q_idx,
                           __global const uint *q_count, __global uint *next_idx,
                           __global uint *next_count, __global wl_photon *store,
-                          __global uint *store_count) {
+                          __global uint *store_count PT_TEX_PARAMS) {
   __local uint scratch[4];
   uint i = get_global_id(0), pi = 0u, slot_next, slot_store;
   int go_on = 0, keep = 0;
@@ -167,16 +168,10 @@ __kernel void ph_interact(__constant wl_frame_params *fp, __constant wl_photon_p
     pi = q_idx[i];
     wl_path P = paths[pi];
     if (P.prim != 0xffffffffu) {
-      wl_tri tri = tris[P.prim];
-      float3 v0 = wl_xyz(pos[tri.v0]), v1 = wl_xyz(pos[tri.v1]), v2 = wl_xyz(pos[tri.v2]);
-      float3 x = v0 + P.u * (v1 - v0) + P.v * (v2 - v0);
-      float3 ng = normalize(cross(v1 - v0, v2 - v0));
-      float3 ns = (1.0f - P.u - P.v) * wl_xyz(nrm[tri.v0]) + P.u * wl_xyz(nrm[tri.v1]) +
-                  P.v * wl_xyz(nrm[tri.v2]);
-      float nl = length(ns);
-      float3 n = nl > 0.0f ? ns / nl : ng;
+      pt_surface_t sf = pt_surface(tris, pos, nrm, &P PT_TEX_ARGS);
+      float3 x = sf.x, ng = sf.ng, n = sf.n;
       float3 dir = wl_xyz(P.dir), beta = wl_xyz(P.beta);
-      wl_material mat = materials[tri.mat];
+      wl_material mat = pt_material_at(materials, &sf PT_TEX_ARGS);
       if (pm_diffuse_prob(&mat) > 0.0f) {
         uint type = ph_store_type(pp->map, P.flags);
         if (type) {
@@ -195,8 +190,8 @@ __kernel void ph_interact(__constant wl_frame_params *fp, __constant wl_photon_p
         if (useful && r.w < q) {
           beta *= bs.weight / q;
           if (wl_finite3(beta) && wl_max3(beta) > 0.0f) {
-            P.org = (float4)(math_offset_ray(x, dot(bs.wi, ng) > 0.0f ? ng : -ng,
-                                             math_offset_scale(v0, v1, v2)), 0.0f);
+            P.org = (float4)(math_offset_ray(x, dot(bs.wi, ng) > 0.0f ? ng : -ng, sf.oscale),
+                             0.0f);
             P.dir = (float4)(bs.wi, 0.0f);
             P.beta = (float4)(beta, 0.0f);
             P.depth += 1u;

@@ -50,12 +50,16 @@ typedef cl_int wl_i32;
  * emission: rgb radiance of an emitter (front side = side of the shading normal); w unused
  * ior_in:   index on the side opposite the normal (water below a sheet), ior_out: normal side
  * roughness: microfacet alpha (GGX/Beckmann), phong_n: seed-material Phong exponent
- * ks, kd, kts, ktd: seed-material probabilities (sum <= 1, remainder absorbed) */
+ * ks, kd, kts, ktd: seed-material probabilities (sum <= 1, remainder absorbed)
+ * albedo_tex: index into the scene's textures (wl_texture, kernels/shared/texture.h) that
+ *   replaces albedo at each hit, or WL_NO_TEXTURE; albedo then holds the texture's mean
+ *   colour (for the host's power and roulette heuristics) */
+#define WL_NO_TEXTURE 0xffffffffu
 typedef struct {
   wl_f4 albedo;
   wl_f4 spec;
   wl_f4 emission;
-  wl_u32 type, distribution, flags, pad0;
+  wl_u32 type, distribution, flags, albedo_tex;
   float ior_in, ior_out, roughness, phong_n;
   float ks, kd, kts, ktd;
 } wl_material;
@@ -167,6 +171,8 @@ typedef struct {
 #define WL_PHF_CAUSTIC (1u << 9)  /* only specular bounces before: L S+ D */
 #define WL_PHF_INDIRECT (1u << 10) /* a diffuse bounce before: L (S|D)* D (S|D)* D */
 #define WL_PHF_ANY (WL_PHF_DIRECT | WL_PHF_CAUSTIC | WL_PHF_INDIRECT)
+#define WL_PHF_IRR (1u << 11)      /* precomputed irradiance map: this photon holds a value */
+#define WL_PM_IRR_STRIDE 4u        /* every 4th photon (heap order) gets one (Christensen) */
 typedef struct {
   wl_f4 pos;
   wl_f4 power;

@@ -1,0 +1,68 @@
+/* surface.h: the hit point of a path (camera or photon) and its material there.
+ * pt_surface rebuilds position, geometric and shading normals, texture coordinates and the
+ * ray-offset scale from the hit record (prim, u, v); pt_material_at copies the material and
+ * replaces its albedo by its texture's value at the hit (only compiled with
+ * WL_FEAT_TEXTURES). Shared by kernels/path_trace.cl and kernels/shared/photon_trace.h. */
+#ifndef WL_SURFACE_H
+#define WL_SURFACE_H
+#include "shared/wl_config.h"
+#include "shared/wl_types.h"
+#include "shared/wl_math.h"
+#if WL_FEAT_TEXTURES
+#include "shared/texture.h"
+#endif
+
+/* Texture buffers as kernel parameters and arguments (empty without textures). */
+#if WL_FEAT_TEXTURES
+#define PT_TEX_PARAMS                                                                        \
+  , __global const float2 *uvs, __global const wl_texture *texs,                             \
+      __global const wl_tex_image *tex_images, __global const float4 *texels
+#define PT_TEX_ARGS , uvs, texs, tex_images, texels
+#else
+#define PT_TEX_PARAMS
+#define PT_TEX_ARGS
+#endif
+
+typedef struct {
+  float3 x, ng, n;
+  float2 uv;
+  float oscale;
+  uint mat;
+} pt_surface_t;
+
+static inline pt_surface_t pt_surface(__global const wl_tri *tris, __global const float4 *pos,
+                                      __global const float4 *nrm, const wl_path *P
+                                      PT_TEX_PARAMS) {
+  pt_surface_t sf;
+  wl_tri tri = tris[P->prim];
+  float3 v0 = wl_xyz(pos[tri.v0]), v1 = wl_xyz(pos[tri.v1]), v2 = wl_xyz(pos[tri.v2]);
+  float w = 1.0f - P->u - P->v;
+  sf.x = v0 + P->u * (v1 - v0) + P->v * (v2 - v0);
+  sf.ng = normalize(cross(v1 - v0, v2 - v0));
+  float3 ns = w * wl_xyz(nrm[tri.v0]) + P->u * wl_xyz(nrm[tri.v1]) + P->v * wl_xyz(nrm[tri.v2]);
+  float nl = length(ns);
+  sf.n = nl > 0.0f ? ns / nl : sf.ng;
+  sf.oscale = math_offset_scale(v0, v1, v2);
+  sf.mat = tri.mat;
+#if WL_FEAT_TEXTURES
+  sf.uv = w * uvs[tri.v0] + P->u * uvs[tri.v1] + P->v * uvs[tri.v2];
+  (void)texs; (void)tex_images; (void)texels;
+#else
+  sf.uv = (float2)(0.0f);
+#endif
+  return sf;
+}
+
+static inline wl_material pt_material_at(__global const wl_material *materials,
+                                         const pt_surface_t *sf PT_TEX_PARAMS) {
+  wl_material m = materials[sf->mat];
+#if WL_FEAT_TEXTURES
+  (void)uvs;
+  if (m.albedo_tex != WL_NO_TEXTURE) {
+    float4 a = tex_eval(texs[m.albedo_tex], tex_images, texels, sf->uv, 0.0f);
+    m.albedo = (float4)(clamp(a.xyz, 0.0f, 1.0f), 0.0f);
+  }
+#endif
+  return m;
+}
+#endif
