@@ -802,7 +802,8 @@ static void test_media_furnace_conserves_energy(void **state) {
   const fcase cases[] = {
       {{0, 0, 0}, {3, 3, 3}, 0.0f, 0},  {{0, 0, 0}, {1, 2, 4}, 0.7f, 0},
       {{0, 0, 0}, {5, 5, 5}, -0.5f, 1}, {{0, 0, 0}, {1, 2, 4}, 0.3f, 1},
-      {{0, 0, 0}, {2, 2, 2}, 0.999f, 0},
+      {{0, 0, 0}, {2, 2, 2}, 0.999f, 0},  {{0, 0, 0}, {3, 6, 12}, 0.5f, 0},
+      {{0, 0, 0}, {3, 6, 12}, -0.3f, 1},
   };
   for (size_t ci = 0; ci < sizeof cases / sizeof cases[0]; ++ci) {
     const fcase *fc = &cases[ci];
