@@ -5,6 +5,7 @@
 #include <CL/cl_ext.h>
 #include <clFFT.h>
 #include <limits.h>
+#include <stdint.h>
 #include <stdarg.h>
 #include <stdlib.h>
 #include <string.h>
@@ -39,7 +40,8 @@
   X(CLFFT_FILE_NOT_FOUND) X(CLFFT_FILE_CREATE_FAILURE) X(CLFFT_VERSION_MISMATCH)              \
   X(CLFFT_INVALID_PLAN) X(CLFFT_DEVICE_NO_DOUBLE) X(CLFFT_DEVICE_MISMATCH)                    \
   X(WL_ERR_SCENE) X(WL_ERR_ARGS) X(WL_ERR_IO) X(WL_ERR_NO_DEVICE) X(WL_ERR_NOMEM)             \
-  X(WL_ERR_OPTIONS_TOO_LONG) X(WL_ERR_KERNEL_DIR) X(WL_ERR_INTERRUPTED) X(WL_ERR_INTERNAL)
+  X(WL_ERR_OPTIONS_TOO_LONG) X(WL_ERR_KERNEL_DIR) X(WL_ERR_INTERRUPTED) X(WL_ERR_INTERNAL) \
+  X(WL_ERR_DEVICE_MEMORY)
 
 const char *wl_cl_err_name(cl_int e) {
 #define X(n) \
@@ -321,12 +323,25 @@ fail:
   return err;
 }
 
+size_t wl_cl_budget(const wl_cl *cl) {
+  size_t dev = cl->global_mem > (cl_ulong)SIZE_MAX ? SIZE_MAX : (size_t)cl->global_mem;
+  return cl->max_bytes && cl->max_bytes < dev ? cl->max_bytes : dev;
+}
+
 cl_int wl_cl_buffer(wl_cl *cl, cl_mem_flags flags, size_t bytes, const void *host,
                     cl_mem *out) {
   cl_int err = CL_SUCCESS;
   size_t n = bytes ? bytes : 16;
   if (host && bytes) flags |= CL_MEM_COPY_HOST_PTR;
   else host = NULL;
+  size_t budget = wl_cl_budget(cl);
+  if (n > budget || cl->device_bytes > budget - n) {
+    fprintf(stderr, "waterlight: device memory: %.1f MiB more would exceed the budget of %.1f "
+                    "MiB (%.1f MiB in use; --max-memory)\n", (double)n / 1048576.0,
+            (double)budget / 1048576.0, (double)cl->device_bytes / 1048576.0);
+    *out = NULL;
+    return WL_ERR_DEVICE_MEMORY;
+  }
   *out = clCreateBuffer(cl->ctx, flags, n, (void *)host, &err);
   CL_CHECK(err);
   cl->device_bytes += n;

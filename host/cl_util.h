@@ -51,6 +51,7 @@ typedef struct wl_cl {
   double compile_s;      /* total seconds spent in clBuildProgram */
   size_t device_bytes;   /* bytes allocated through wl_cl_buffer */
   size_t device_bytes_peak;
+  size_t max_bytes;      /* device memory budget of wl_cl_buffer (--max-memory); 0: global_mem */
 } wl_cl;
 
 /* Lists platforms and devices to f, one line each: "N: platform / device (type, CUs, MiB)". */
@@ -75,6 +76,8 @@ void wl_cl_release(wl_cl *cl, cl_mem *buf, size_t bytes);
  * CL_KERNEL_NUM_ARGS. Use the WL_ARG(x) macro: wl_cl_args(k, 3, WL_ARG(a), WL_ARG(b), ...). */
 #define WL_ARG(x) sizeof(x), (const void *)&(x)
 cl_int wl_cl_args(cl_kernel k, int n, ...);
+/* The device memory budget: max_bytes when set and smaller than the device's memory. */
+size_t wl_cl_budget(const wl_cl *cl);
 /* Sets n arguments from index first (kernels whose argument list grows with features);
  * last != 0: these are the final ones, so first + n must equal the kernel's count. */
 cl_int wl_cl_args_at(cl_kernel k, int first, int last, int n, ...);

@@ -1,6 +1,7 @@
 /* main.c: the waterlight command line.
  *   waterlight render SCENE [-o OUT]... [--set path=value]... [--quiet] [--stats-json FILE]
  *                     [--exposure STOPS] [--device N] [--time S] [--target-error X]
+ *                     [--max-memory SIZE]
  *                     [--quality draft|preview|final]
  *   waterlight compare A.exr B.exr [--json] [--threshold X]
  *   waterlight devices
@@ -55,6 +56,8 @@ static const char *usage_render =
     "  --device N            OpenCL device number from 'waterlight devices'\n"
     "                        (default: $WATERLIGHT_DEVICE, else the PoCL CPU device)\n"
     "  --stats-json FILE     write the render statistics as JSON\n"
+    "  --max-memory SIZE     device memory budget, e.g. 512M or 2G (default: the device's);\n"
+    "                        over it, tiles shrink, then the render is refused\n"
     "  --time SECONDS        stop after the pass in flight once the render loop has run\n"
     "                        SECONDS (kernel compile and BVH build not counted)\n"
     "  --target-error X      stop once the estimated relMSE is <= X (checked every 2 passes)\n"
@@ -114,6 +117,23 @@ static int parse_double(const char *s, double *out) {
   errno = 0;
   double v = strtod(s, &end);
   if (errno || !end || *end || end == s || !isfinite(v)) return -1;
+  *out = v;
+  return 0;
+}
+
+/* "512M", "2G", "1.5G", "65536": bytes, with binary K/M/G/T suffixes; > 0. */
+static int parse_size(const char *s, double *out) {
+  char *end = NULL;
+  errno = 0;
+  double v = strtod(s, &end);
+  if (errno || !end || end == s || !isfinite(v) || !(v > 0)) return -1;
+  static const char suf[] = "KMGT";
+  if (*end) {
+    const char *p = strchr(suf, *end >= 'a' ? *end - 32 : *end);
+    if (!p || !*p || end[1]) return -1;
+    for (int k = 0; k <= p - suf; ++k) v *= 1024;
+  }
+  if (v < 1 || v > 1.8e19) return -1;
   *out = v;
   return 0;
 }
@@ -181,6 +201,9 @@ static char *stats_json(const wl_scene *s, const wl_render_stats *st, const wl_c
     cJSON_AddItemToArray(depths, cJSON_CreateNumber((double)st->rays_at_depth[i]));
   cJSON_AddNumberToObject(j, "nonfinite_samples", (double)st->nonfinite_samples);
   cJSON_AddNumberToObject(j, "device_bytes_peak", (double)st->device_bytes_peak);
+  cJSON_AddNumberToObject(j, "device_bytes_estimate", st->device_bytes_estimate);
+  cJSON_AddNumberToObject(j, "device_budget_bytes", (double)st->device_budget);
+  cJSON_AddNumberToObject(j, "tile_pixels", (double)st->tile_pixels);
   cJSON *bufs = cJSON_AddObjectToObject(j, "device_buffer_bytes");
   for (int i = 0; i < WL_NUM_BUFFERS; ++i)
     cJSON_AddNumberToObject(bufs, wl_buffer_names[i], (double)st->buffer_bytes[i]);
@@ -256,8 +279,11 @@ static void print_stats(FILE *f, const wl_scene *s, const wl_render_stats *st, c
   fprintf(f, "  rays by depth ");
   for (int i = 0; i < WL_STATS_DEPTHS && st->rays_at_depth[i]; ++i)
     fprintf(f, " %llu", (unsigned long long)st->rays_at_depth[i]);
-  fprintf(f, "\n  memory         device %.1f MiB (peak allocated), host peak RSS %.1f MiB\n",
-          (double)st->device_bytes_peak / 1048576.0, (double)wl_peak_rss_bytes() / 1048576.0);
+  fprintf(f, "\n  memory         device %.1f MiB (peak allocated; estimated %.1f, budget %.0f, "
+             "tiles of %zu paths), host peak RSS %.1f MiB\n",
+          (double)st->device_bytes_peak / 1048576.0, st->device_bytes_estimate / 1048576.0,
+          (double)st->device_budget / 1048576.0, st->tile_pixels,
+          (double)wl_peak_rss_bytes() / 1048576.0);
   fprintf(f, "  buffers (KiB) ");
   for (int i = 0; i < WL_NUM_BUFFERS; ++i)
     if (st->buffer_bytes[i] >= 1024)
@@ -361,7 +387,7 @@ static int cmd_render(int argc, char **argv) {
   wl_render_limits lim = {0, 0};
   const wl_quality_preset *quality = NULL;
   int frame_first = 0, frame_last = 0, frames = 0, resume = 0;
-  double fps = 24.0;
+  double fps = 24.0, max_memory = 0;
   for (int i = 0; i < argc; ++i) {
     const char *a = argv[i];
     int has_next = i + 1 < argc;
@@ -396,6 +422,12 @@ static int cmd_render(int argc, char **argv) {
       if (!quality) {
         fprintf(stderr, "waterlight: render: --quality '%s': expected draft, preview or "
                         "final\n", q);
+        return 2;
+      }
+    } else if (!strcmp(a, "--max-memory") && has_next) {
+      if (parse_size(argv[++i], &max_memory)) {
+        fprintf(stderr, "waterlight: render: --max-memory '%s': expected a size such as 512M "
+                        "or 2G\n", argv[i]);
         return 2;
       }
     } else if (!strcmp(a, "--time") && has_next) {
@@ -502,6 +534,7 @@ static int cmd_render(int argc, char **argv) {
     rc = err == WL_ERR_ARGS ? 2 : 1;
     goto done;
   }
+  if (max_memory > 0) cl->max_bytes = max_memory >= (double)SIZE_MAX ? SIZE_MAX : (size_t)max_memory;
   struct sigaction sa;
   memset(&sa, 0, sizeof sa);
   sa.sa_handler = on_signal;

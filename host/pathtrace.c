@@ -149,6 +149,10 @@ static cl_int pm_reserve(wl_cl *cl, pt_buffers *b, pm_state *ps, int m, uint64_t
   uint64_t cap = ps->cap[m] ? ps->cap[m] : 1024;
   while (cap < need) cap *= 2;
   if (cap > WL_PM_MAX_STORED) cap = WL_PM_MAX_STORED;
+  { /* doubling past the memory budget: take only what is needed */
+    size_t budget = wl_cl_budget(cl), used = cl->device_bytes;
+    if (used + cap * sizeof(wl_photon) > budget) cap = need;
+  }
   size_t bytes = (size_t)cap * sizeof(wl_photon);
   CL_CHECK(wl_cl_buffer(cl, CL_MEM_READ_WRITE, bytes, NULL, &nb));
   if (keep && b->map[m])
@@ -237,6 +241,41 @@ fail:
   return err;
 }
 
+/* Device memory a render will allocate (bytes), by kind. Photon maps are an estimate: a global
+ * map stores about one photon per emitted photon and bounce (taken as min(max_depth, 4)), a
+ * caustic map about one per emitted photon, with up to 2x slack from the store's doubling, a
+ * copy for the precomputed irradiance and the kd-tree build's scratch. */
+typedef struct {
+  double geometry, film, queues, photons, total;
+} pt_memory;
+
+static void pt_estimate_memory(const wl_scene *s, const wl_features *f, const wl_bvh *bvh,
+                               size_t npix, size_t tile, pt_memory *m) {
+  const double nt = (double)s->num_tris, nv = (double)s->num_verts;
+  m->geometry = bvh->num_nodes * (double)sizeof(wl_bvh4_node) +
+                bvh->num_packets * (double)sizeof(wl_tri4) + nt * (sizeof(wl_tri) + 4.0) +
+                nv * 2.0 * sizeof(wl_f4) + (f->textures ? nv * sizeof(cl_float2) : 0.0) +
+                s->num_materials * (double)sizeof(wl_material) +
+                s->num_lights * (sizeof(wl_light) + 4.0);
+  m->film = (double)npix * 2.0 * sizeof(cl_float4);
+  double batch = f->photons && tile < WL_PM_BATCH ? (double)WL_PM_BATCH : (double)tile;
+  m->queues = batch * (sizeof(wl_path) + 8.0) + (double)tile * sizeof(wl_shadow);
+  m->photons = 0;
+  if (f->integrator == WL_INTEGRATOR_PM) {
+    double d = s->max_depth < 4 ? s->max_depth : 4;
+    double n[2] = {(double)s->pm.global_photons * d,
+                   f->caustic_map ? (double)s->pm.caustic_photons : 0.0};
+    for (int i = 0; i < 2; ++i)
+      m->photons += n[i] * sizeof(wl_photon) * (2.0 + (f->pm_precompute ? 1.0 : 0.0)) +
+                    (double)wl_kdtree_scratch_bytes((uint32_t)(n[i] < 4e9 ? n[i] : 4e9));
+  } else if (f->integrator == WL_INTEGRATOR_SPPM) {
+    double n = (double)s->pm.photons_per_pass * (s->max_depth < 4 ? s->max_depth : 4);
+    m->photons = n * sizeof(wl_photon) * 2.0 + (double)wl_kdtree_scratch_bytes((uint32_t)n) +
+                 (double)tile * sizeof(wl_vpoint) + (double)npix * (sizeof(cl_float4) + 4.0);
+  }
+  m->total = m->geometry + m->film + m->queues + m->photons;
+}
+
 /* wl_trace_photon_maps's output: the maps read back instead of rendering. */
 typedef struct {
   wl_photon *map[2];
@@ -307,8 +346,8 @@ static cl_int render_impl(wl_cl *cl, const wl_scene *s, const wl_render_opts *o,
   *rgb = NULL;
   const size_t npix = (size_t)s->width * (size_t)s->height;
   const size_t local = o->local_size ? o->local_size : 64;
-  const size_t tile = o->tile_pixels ? (o->tile_pixels < npix ? o->tile_pixels : npix)
-                                     : (npix < ((size_t)1 << 20) ? npix : ((size_t)1 << 20));
+  size_t tile = o->tile_pixels ? (o->tile_pixels < npix ? o->tile_pixels : npix)
+                               : (npix < ((size_t)1 << 20) ? npix : ((size_t)1 << 20));
 
   /* frame parameters */
   if ((err = camera_params(s, &fp)) != CL_SUCCESS) {
@@ -375,6 +414,30 @@ static cl_int render_impl(wl_cl *cl, const wl_scene *s, const wl_render_opts *o,
     if (sppm) CL_CHECK(wl_cl_kernel(cl, prog, "sppm_gather", &ps.gather));
     if (feat.pm_precompute) CL_CHECK(wl_cl_kernel(cl, prog, "pm_precompute", &ps.precompute));
     CL_CHECK(wl_kdtree_init(cl, prog, &ps.kd));
+  }
+
+  /* device memory: estimated before allocating; over the budget, smaller tiles, then refuse */
+  {
+    const size_t budget = wl_cl_budget(cl);
+    pt_memory m;
+    for (;;) {
+      pt_estimate_memory(s, &feat, &bvh, npix, tile, &m);
+      if (m.total + (double)cl->device_bytes <= budget || tile <= 4096) break;
+      tile /= 2;
+    }
+    st->device_bytes_estimate = m.total;
+    st->device_budget = budget;
+    st->tile_pixels = tile;
+    if (m.total + (double)cl->device_bytes > budget) {
+      fprintf(stderr, "waterlight: %s: needs about %.1f MiB of device memory (geometry %.1f, "
+              "film %.1f, ray queues %.1f, photon maps %.1f; %.1f already in use), over the "
+              "budget of %.1f MiB (--max-memory, or the device's memory)\n", s->path,
+              m.total / 1048576.0, m.geometry / 1048576.0, m.film / 1048576.0,
+              m.queues / 1048576.0, m.photons / 1048576.0, cl->device_bytes / 1048576.0,
+              budget / 1048576.0);
+      err = WL_ERR_DEVICE_MEMORY;
+      goto fail;
+    }
   }
 
   /* buffers */

@@ -74,6 +74,9 @@ typedef struct {
   int estimate_checks;                      /* how often the estimate was computed in the loop */
   char options[512];                        /* the -D flags the program was built with */
   size_t device_bytes_peak;
+  double device_bytes_estimate;             /* what the render expected to allocate */
+  size_t device_budget;                     /* wl_cl_budget: --max-memory or the device's */
+  size_t tile_pixels;                       /* paths per tile, after fitting the budget */
   size_t bvh_nodes, bvh_packets;
   size_t buffer_bytes[WL_NUM_BUFFERS];      /* per device buffer, names in wl_buffer_names */
   /* photon mapping (pm, sppm); map 0 = global (pm) or all passes' photons (sppm), 1 = caustic */

@@ -12,4 +12,5 @@
 #define WL_ERR_KERNEL_DIR 8198    /* kernels directory missing or has spaces */
 #define WL_ERR_INTERRUPTED 8199   /* SIGINT (exit 130) */
 #define WL_ERR_INTERNAL 8200
+#define WL_ERR_DEVICE_MEMORY 8201 /* over the device memory budget (--max-memory) (exit 1) */
 #endif

@@ -301,6 +301,45 @@ static void test_cli_frames_and_resume(void **state) {
   assert_int_equal(run("@ render scenes/tiny_pool.json --resume", out, sizeof out), 2);
 }
 
+static void test_cli_max_memory(void **state) {
+  /* --max-memory: a budget the render fits only with smaller tiles gives the same image as
+   * the default tiling (bit for bit: tiling never changes the samples); one below what the
+   * scene's geometry and film need is refused with exit 1 and the breakdown, before
+   * anything is written; a malformed size is exit 2 */
+  wl_test_cl(state);
+  char out[16384];
+  const char *base = "@ render scenes/tiny_pool.json --set film.width=256 --set film.height=256"
+                     " --set film.spp=2";
+  char cmd[1024];
+  snprintf(cmd, sizeof cmd, "%s -o " TMP "/mm_a.exr --stats-json " TMP "/mm_a.json", base);
+  assert_int_equal(run(cmd, out, sizeof out), 0);
+  snprintf(cmd, sizeof cmd, "%s --max-memory 8M -o " TMP "/mm_b.exr --stats-json " TMP
+           "/mm_b.json", base);
+  int rc = run(cmd, out, sizeof out);
+  if (rc) print_error("%s\n", out);
+  assert_int_equal(rc, 0);
+  char js[16384];
+  FILE *f = fopen(TMP "/mm_b.json", "r");
+  assert_non_null(f);
+  size_t n = fread(js, 1, sizeof js - 1, f);
+  js[n] = 0;
+  fclose(f);
+  const char *t = strstr(js, "\"tile_pixels\":");
+  assert_non_null(t);
+  assert_true(atof(t + 14) < 65536); /* 256 x 256 paths did not fit in 8 MiB */
+  assert_int_equal(run("@ compare " TMP "/mm_a.exr " TMP "/mm_b.exr --json", out, sizeof out), 0);
+  assert_non_null(strstr(out, "\"rmse\":0,"));
+  assert_non_null(strstr(out, "\"max_abs\":0,"));
+  remove(TMP "/mm_c.exr");
+  rc = run("@ render scenes/tiny_pool.json --max-memory 64K -o " TMP "/mm_c.exr", out, sizeof out);
+  assert_int_equal(rc, 1);
+  assert_non_null(strstr(out, "of device memory (geometry"));
+  assert_non_null(strstr(out, "over the budget of 0.1 MiB"));
+  assert_false(exists(TMP "/mm_c.exr"));
+  assert_int_equal(run("@ render scenes/tiny_pool.json --max-memory 12Q", out, sizeof out), 2);
+  assert_int_equal(run("@ render scenes/tiny_pool.json --max-memory -5M", out, sizeof out), 2);
+}
+
 int main(void) {
   setup(NULL);
   const struct CMUnitTest tests[] = {
@@ -312,6 +351,7 @@ int main(void) {
       cmocka_unit_test(test_cli_frames_and_resume),
       cmocka_unit_test(test_cli_compare_metrics_and_refusals),
       cmocka_unit_test(test_cli_render_stopping_rules),
+      cmocka_unit_test(test_cli_max_memory),
   };
   return cmocka_run_group_tests_name("cli", tests, wl_test_cl_setup, wl_test_cl_teardown);
 }
