@@ -567,7 +567,8 @@ static void test_media_free_flight_weights_unbiased(void **state) {
   /* per channel: E[weight; pass] = Tr(t_max), E[weight; scatter] = albedo (1 - Tr(t_max)),
    * E[weight t; scatter] = sigma_s integral_0^t_max t e^{-sigma_t t} dt, E[coll; scatter] =
    * 1 - Tr; the pass frequency = sum_c p_c Tr_c(t_max) (binomial); uniform and skewed
-   * channel choice; sigma_t from 1e-6 to 1e4, t_max up to 1e6 */
+   * channel choice; sigma_t from 1e-6 to 1e4, t_max up to 1e6; every weight within the
+   * bound the defensive channel mix gives (12, scatter 12 albedo) */
   wl_cl *cl = wl_test_cl(state);
   typedef struct {
     float sa[3], ss[3], t_max;
@@ -604,6 +605,8 @@ static void test_media_free_flight_weights_unbiased(void **state) {
       }
       for (int c = 0; c < 3; ++c) {
         double w = o.wt[i].s[c];
+        /* every p_c >= 1/12 bounds each weight: pass <= 12, scatter <= 12 albedo_c */
+        if (!(w >= 0 && w <= 12 * (sc ? al[c] : 1) * (1 + 1e-5) + 1e-30)) ++bad;
         double coll = c == 0 ? o.wt[i].s[3] : c == 1 ? o.tr[i].s[3] : -1;
         double x[4] = {sc ? 0 : w, sc ? w : 0, sc ? w * tt / uc->t_max : 0, sc && coll >= 0 ? coll : 0};
         for (int q = 0; q < 4; ++q) {
@@ -653,7 +656,8 @@ static void test_media_single_scattering_slab(void **state) {
    * scattering (free flight + HG) then escape with Tr: the reflected flux per mu bin equals
    * 2 pi integral albedo p(-mu) mu (1 - e^{-tau (1 + 1/mu)}) / (1 + mu) dmu (Simpson in
    * double), and the next-event radiance estimate at three mu equals the closed form, per
-   * channel, within Z_TOL se */
+   * channel, within Z_TOL se; finite slabs and a semi-infinite one (H = +INF, where the
+   * bracket is 1; its blue channel, sigma_t = 2e-6, is a nearly transparent half-space) */
   wl_cl *cl = wl_test_cl(state);
   typedef struct {
     float sa[3], ss[3], g, H;
@@ -662,6 +666,7 @@ static void test_media_single_scattering_slab(void **state) {
       {{0.5f, 0.2f, 0.05f}, {0.5f, 1.0f, 2.0f}, 0.3f, 1.0f},
       {{0.1f, 0.1f, 3.0f}, {2.0f, 0.3f, 1.0f}, -0.5f, 2.0f},
       {{0.02f, 0.02f, 0.02f}, {0.3f, 0.3f, 0.3f}, 0.9f, 5.0f},
+      {{0.4f, 0.04f, 1e-6f}, {0.6f, 0.5f, 1e-6f}, 0.6f, INFINITY}, /* semi-infinite */
   };
   cl_float4 *hist = malloc(SLAB_N * sizeof *hist), *pt = malloc(3 * SLAB_N * sizeof *pt);
   assert_non_null(hist);
