@@ -23,13 +23,13 @@ const char *const wl_buffer_names[WL_NUM_BUFFERS] = {
     "count_a", "count_b", "shadow_rays", "shadow_count", "film", "counters", "film_odd",
     "photon_params", "global_map", "caustic_map", "store_count", "visible_points",
     "sppm_stats", "sppm_radius", "global_irradiance", "caustic_irradiance", "uvs", "textures",
-    "tex_images", "texels"};
+    "tex_images", "texels", "photon_staging", "photon_chunks"};
 
 typedef struct {
   cl_mem fp, nodes, packets, tris, pos, nrm, materials, lights, cdf, prim_light;
   cl_mem paths, q[2], count[2], shadows, shadow_count, film, stats, film_odd;
   cl_mem pp, map[2], store_count, vps, sppm_stats, sppm_radius, irr[2];
-  cl_mem uvs, texs;
+  cl_mem uvs, texs, staging, chunks;
   cl_mem tex_images, texels; /* borrowed from the texture set, which releases them */
   int textures;              /* the kernels take the 4 texture arguments last */
   size_t bytes[WL_NUM_BUFFERS];
@@ -47,7 +47,7 @@ static cl_int pt_tex_args(cl_kernel k, int first, const pt_buffers *b) {
 #define WL_PM_BATCH ((size_t)1 << 18) /* photon paths per batch, at least */
 
 typedef struct {
-  cl_kernel emit, interact, gather, precompute;
+  cl_kernel emit, interact, gather, precompute, count_k, compact;
   wl_kdtree kd;
   wl_photon_params pp;
   uint32_t count[2];  /* photons stored in map[0], map[1] */
@@ -94,12 +94,14 @@ static float *light_cdf(const wl_scene *s, float *total) {
 }
 
 static void release_all(wl_cl *cl, pt_buffers *b) {
+  cl_mem none = NULL;
   cl_mem *m[] = {&b->fp, &b->nodes, &b->packets, &b->tris, &b->pos, &b->nrm, &b->materials,
                  &b->lights, &b->cdf, &b->prim_light, &b->paths, &b->q[0], &b->q[1],
                  &b->count[0], &b->count[1], &b->shadows, &b->shadow_count, &b->film,
                  &b->stats, &b->film_odd, &b->pp, &b->map[0], &b->map[1], &b->store_count,
                  &b->vps, &b->sppm_stats, &b->sppm_radius, &b->irr[0], &b->irr[1], &b->uvs,
-                 &b->texs};
+                 &b->texs, &none, &none, &b->staging, &b->chunks}; /* 31, 32: the texture
+                 set's buffers, released with it */
   for (size_t i = 0; i < sizeof m / sizeof m[0]; ++i) wl_cl_release(cl, m[i], b->bytes[i]);
 }
 
@@ -169,28 +171,50 @@ fail:
   return err;
 }
 
+/* Photon paths per batch: the staging buffer holds batch * stride photons, at most
+ * WL_PM_STAGING_SLOTS (64 MiB), and the ray buffers hold `tile` paths. */
+#define WL_PM_STAGING_SLOTS ((size_t)1 << 21)
+static size_t pm_batch(size_t tile, uint32_t stride) {
+  size_t b = WL_PM_STAGING_SLOTS / (stride ? stride : 1);
+  if (b < 256) b = 256;
+  return b < tile ? b : tile;
+}
+
 /* Traces `total` photons of map type `type` into store m (emptied first) and builds its
- * kd-tree. Uses the camera paths' ray buffers (`tile` entries) in batches. */
+ * kd-tree. Uses the camera paths' ray buffers (`tile` entries) in batches; each batch stages
+ * its photons at fixed slots and compacts them into the map in slot order (photon_trace.h),
+ * so the map is the same on every run. */
 static cl_int pm_trace_map(wl_cl *cl, pt_buffers *b, pm_state *ps, cl_kernel k_isect,
                            int m, uint32_t type, uint32_t total, uint32_t pass, size_t tile,
                            size_t local, size_t local_trace, size_t rpi, wl_render_stats *st) {
   cl_int err = CL_SUCCESS;
   double t0 = wl_now();
   uint32_t stored = 0;
+  const uint32_t stride = ps->pp.max_depth;
+  const size_t batch = pm_batch(tile, stride);
+  const size_t nchunks_max = (batch * stride + WL_PH_CHUNK - 1) / WL_PH_CHUNK;
+  cl_uint *counts = malloc(nchunks_max * sizeof *counts);
+  if (!counts) return WL_ERR_NOMEM;
   ps->count[m] = 0;
   ps->pp.map = type;
   ps->pp.total = total;
   ps->pp.pass = pass;
-  for (uint64_t first = 0; first < total; first += tile) {
-    uint32_t n = (uint32_t)((uint64_t)total - first < tile ? (uint64_t)total - first : tile);
+  ps->pp.stride = stride;
+  for (uint64_t first = 0; first < total; first += batch) {
+    uint32_t n = (uint32_t)((uint64_t)total - first < batch ? (uint64_t)total - first : batch);
     const wl_u32 zero = 0;
+    const cl_uint nslots = n * stride, nchunks = (nslots + WL_PH_CHUNK - 1) / WL_PH_CHUNK;
     ps->pp.first = (uint32_t)first;
     ps->pp.count = n;
-    ps->pp.capacity = ps->cap[m];
     CL_CHECK(clEnqueueWriteBuffer(cl->queue, b->pp, CL_TRUE, 0, sizeof ps->pp, &ps->pp, 0, NULL,
                                   NULL));
     CL_CHECK(clEnqueueWriteBuffer(cl->queue, b->count[0], CL_TRUE, 0, sizeof zero, &zero, 0,
                                   NULL, NULL));
+    {
+      const cl_float zero4[4] = {0, 0, 0, 0};
+      CL_CHECK(clEnqueueFillBuffer(cl->queue, b->staging, zero4, sizeof zero4, 0,
+                                   (size_t)nslots * sizeof(wl_photon), 0, NULL, NULL));
+    }
     CL_CHECK(wl_cl_args(ps->emit, 7, WL_ARG(b->fp), WL_ARG(b->pp), WL_ARG(b->lights),
                         WL_ARG(b->cdf), WL_ARG(b->paths), WL_ARG(b->q[0]), WL_ARG(b->count[0])));
     CL_CHECK(wl_cl_run1d(cl, ps->emit, n, local));
@@ -200,32 +224,41 @@ static cl_int pm_trace_map(wl_cl *cl, pt_buffers *b, pm_state *ps, cl_kernel k_i
     st->photons_emitted[m] += n;
     for (int depth = 0; live > 0; ++depth) {
       int c = depth & 1;
-      /* every live photon stores at most once per bounce */
-      CL_CHECK(pm_reserve(cl, b, ps, m, (uint64_t)stored + live, stored));
-      if (ps->pp.capacity != ps->cap[m]) {
-        ps->pp.capacity = ps->cap[m];
-        CL_CHECK(clEnqueueWriteBuffer(cl->queue, b->pp, CL_TRUE, 0, sizeof ps->pp, &ps->pp, 0,
-                                      NULL, NULL));
-      }
       CL_CHECK(clEnqueueWriteBuffer(cl->queue, b->count[c ^ 1], CL_TRUE, 0, sizeof zero, &zero,
                                     0, NULL, NULL));
-      CL_CHECK(clEnqueueWriteBuffer(cl->queue, b->store_count, CL_TRUE, 0, sizeof stored,
-                                    &stored, 0, NULL, NULL));
       CL_CHECK(wl_cl_args(k_isect, 5, WL_ARG(b->nodes), WL_ARG(b->packets), WL_ARG(b->paths),
                           WL_ARG(b->q[c]), WL_ARG(b->count[c])));
       CL_CHECK(wl_cl_run1d(cl, k_isect, (live + rpi - 1) / rpi, local_trace));
-      CL_CHECK(wl_cl_args_at(ps->interact, 0, !b->textures, 13, WL_ARG(b->fp), WL_ARG(b->pp),
+      CL_CHECK(wl_cl_args_at(ps->interact, 0, !b->textures, 12, WL_ARG(b->fp), WL_ARG(b->pp),
                              WL_ARG(b->tris), WL_ARG(b->pos), WL_ARG(b->nrm),
                              WL_ARG(b->materials), WL_ARG(b->paths), WL_ARG(b->q[c]),
                              WL_ARG(b->count[c]), WL_ARG(b->q[c ^ 1]), WL_ARG(b->count[c ^ 1]),
-                             WL_ARG(b->map[m]), WL_ARG(b->store_count)));
-      CL_CHECK(pt_tex_args(ps->interact, 13, b));
+                             WL_ARG(b->staging)));
+      CL_CHECK(pt_tex_args(ps->interact, 12, b));
       CL_CHECK(wl_cl_run1d(cl, ps->interact, live, local));
-      CL_CHECK(clEnqueueReadBuffer(cl->queue, b->store_count, CL_TRUE, 0, sizeof stored,
-                                   &stored, 0, NULL, NULL));
       CL_CHECK(clEnqueueReadBuffer(cl->queue, b->count[c ^ 1], CL_TRUE, 0, sizeof live, &live, 0,
                                    NULL, NULL));
     }
+    /* staging -> map in slot order: chunk counts, prefix sum here, scatter */
+    CL_CHECK(wl_cl_args(ps->count_k, 3, WL_ARG(b->staging), WL_ARG(nslots), WL_ARG(b->chunks)));
+    CL_CHECK(wl_cl_run1d(cl, ps->count_k, nchunks, local));
+    CL_CHECK(clEnqueueReadBuffer(cl->queue, b->chunks, CL_TRUE, 0, nchunks * sizeof *counts,
+                                 counts, 0, NULL, NULL));
+    uint64_t add = 0;
+    for (cl_uint k = 0; k < nchunks; ++k) {
+      cl_uint v = counts[k];
+      counts[k] = (cl_uint)add;
+      add += v;
+    }
+    if (add == 0) continue;
+    CL_CHECK(pm_reserve(cl, b, ps, m, (uint64_t)stored + add, stored));
+    CL_CHECK(clEnqueueWriteBuffer(cl->queue, b->chunks, CL_TRUE, 0, nchunks * sizeof *counts,
+                                  counts, 0, NULL, NULL));
+    CL_CHECK(wl_cl_args(ps->compact, 5, WL_ARG(b->staging), WL_ARG(nslots), WL_ARG(b->chunks),
+                        WL_ARG(b->map[m]), WL_ARG(stored)));
+    CL_CHECK(wl_cl_run1d(cl, ps->compact, nchunks, local));
+    CL_CHECK(clFinish(cl->queue));
+    stored += (uint32_t)add;
   }
   ps->count[m] = stored;
   st->photons_stored[m] += stored;
@@ -238,6 +271,7 @@ static cl_int pm_trace_map(wl_cl *cl, pt_buffers *b, pm_state *ps, cl_kernel k_i
     CL_CHECK(pm_reserve(cl, b, ps, m, 1, 0)); /* a valid (empty) buffer for the kernels */
   }
 fail:
+  free(counts);
   return err;
 }
 
@@ -411,6 +445,8 @@ static cl_int render_impl(wl_cl *cl, const wl_scene *s, const wl_render_opts *o,
   if (photons) {
     CL_CHECK(wl_cl_kernel(cl, prog, "ph_emit", &ps.emit));
     CL_CHECK(wl_cl_kernel(cl, prog, "ph_interact", &ps.interact));
+    CL_CHECK(wl_cl_kernel(cl, prog, "ph_count", &ps.count_k));
+    CL_CHECK(wl_cl_kernel(cl, prog, "ph_compact", &ps.compact));
     if (sppm) CL_CHECK(wl_cl_kernel(cl, prog, "sppm_gather", &ps.gather));
     if (feat.pm_precompute) CL_CHECK(wl_cl_kernel(cl, prog, "pm_precompute", &ps.precompute));
     CL_CHECK(wl_kdtree_init(cl, prog, &ps.kd));
@@ -490,6 +526,13 @@ static cl_int render_impl(wl_cl *cl, const wl_scene *s, const wl_render_opts *o,
   if (photons) {
     PT_BUF(20, pp, RO, sizeof(wl_photon_params), NULL);
     PT_BUF(23, store_count, RW, sizeof(wl_u32), NULL);
+    {
+      uint32_t stride = (uint32_t)s->max_depth;
+      size_t pb = pm_batch(batch, stride);
+      PT_BUF(33, staging, RW, pb * stride * sizeof(wl_photon), NULL);
+      PT_BUF(34, chunks, RW, ((pb * stride + WL_PH_CHUNK - 1) / WL_PH_CHUNK) * sizeof(cl_uint),
+             NULL);
+    }
     PT_BUF(24, vps, RW, (sppm ? tile : 1) * sizeof(wl_vpoint), NULL);
     float lo[3], hi[3];
     int any = 0;
@@ -614,8 +657,7 @@ static cl_int render_impl(wl_cl *cl, const wl_scene *s, const wl_render_opts *o,
       if (!n) continue;
       CL_CHECK(wl_cl_args(ps.precompute, 8, WL_ARG(b.map[m]), WL_ARG(n), WL_ARG(mask), WL_ARG(k),
                           WL_ARG(max_r2), WL_ARG(cone_k), WL_ARG(flat), WL_ARG(b.irr[m])));
-      CL_CHECK(wl_cl_run1d(cl, ps.precompute, (n + WL_PM_IRR_STRIDE - 1) / WL_PM_IRR_STRIDE,
-                           local));
+      CL_CHECK(wl_cl_run1d(cl, ps.precompute, n, local));
     }
     CL_CHECK(clFinish(cl->queue));
     st->precompute_ms = (wl_now() - t0) * 1e3;
@@ -781,6 +823,8 @@ fail:
   if (ps.interact) clReleaseKernel(ps.interact);
   if (ps.gather) clReleaseKernel(ps.gather);
   if (ps.precompute) clReleaseKernel(ps.precompute);
+  if (ps.count_k) clReleaseKernel(ps.count_k);
+  if (ps.compact) clReleaseKernel(ps.compact);
   wl_kdtree_release(cl, &ps.kd);
   wl_texture_set_free(cl, &texset);
   free(sppm_stats);

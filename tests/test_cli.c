@@ -340,6 +340,45 @@ static void test_cli_max_memory(void **state) {
   assert_int_equal(run("@ render scenes/tiny_pool.json --max-memory -5M", out, sizeof out), 2);
 }
 
+/* rmse of A against B through `waterlight compare --json` */
+static double cli_rmse(const char *a, const char *b) {
+  char cmd[1024], out[4096];
+  snprintf(cmd, sizeof cmd, "@ compare %s %s --json", a, b);
+  assert_int_equal(run(cmd, out, sizeof out), 0);
+  const char *r = strstr(out, "\"rmse\":");
+  assert_non_null(r);
+  return atof(r + 7);
+}
+
+static void test_cli_frames_no_flicker(void **state) {
+  /* issue 8's temporal stability: every frame of an animation uses the scene's seed (photon
+   * and camera streams, and which photons hold precomputed irradiance), so with the ocean
+   * frozen (--fps 1e6: 1 us between frames) two successive pm frames of pool-sun differ by
+   * far less than the render's noise, measured as the rmse between two seeds of frame 0;
+   * with the sea moving (24 fps) they differ by more than the frozen pair */
+  wl_test_cl(state);
+  char out[16384];
+  const char *base = "@ render scenes/pool-sun.json --set film.width=48 --set film.height=48"
+                     " --set film.spp=2 --set integrator.global_photons=20000"
+                     " --set integrator.caustic_photons=100000 --quiet";
+  char cmd[1024];
+  snprintf(cmd, sizeof cmd, "%s --frames 0:1 --fps 1e6 -o " TMP "/fl.exr", base);
+  int rc = run(cmd, out, sizeof out);
+  if (rc) print_error("%s\n", out);
+  assert_int_equal(rc, 0);
+  snprintf(cmd, sizeof cmd, "%s --frames 0:1 --fps 24 -o " TMP "/mv.exr", base);
+  assert_int_equal(run(cmd, out, sizeof out), 0);
+  snprintf(cmd, sizeof cmd, "%s --set integrator.seed=2 -o " TMP "/s2.exr", base);
+  assert_int_equal(run(cmd, out, sizeof out), 0);
+  double frozen = cli_rmse(TMP "/fl_0000.exr", TMP "/fl_0001.exr");
+  double moving = cli_rmse(TMP "/mv_0000.exr", TMP "/mv_0001.exr");
+  double noise = cli_rmse(TMP "/fl_0000.exr", TMP "/s2.exr");
+  print_message("frame-to-frame rmse: frozen sea %.3g, moving sea %.3g; seed noise %.3g\n",
+                frozen, moving, noise);
+  assert_true(frozen < 0.2 * noise);
+  assert_true(moving > 2 * frozen);
+}
+
 int main(void) {
   setup(NULL);
   const struct CMUnitTest tests[] = {
@@ -352,6 +391,7 @@ int main(void) {
       cmocka_unit_test(test_cli_compare_metrics_and_refusals),
       cmocka_unit_test(test_cli_render_stopping_rules),
       cmocka_unit_test(test_cli_max_memory),
+      cmocka_unit_test(test_cli_frames_no_flicker),
   };
   return cmocka_run_group_tests_name("cli", tests, wl_test_cl_setup, wl_test_cl_teardown);
 }

@@ -2,7 +2,13 @@
  * on). Stages, like the camera paths', each a kernel over a queue:
  *   ph_emit      From: host (batch)       To: the ray queue (photons with nonzero power)
  *   pt_intersect From: ray queue          To: same queue (the camera paths' kernel, reused)
- *   ph_interact  From: ray queue          To: next ray queue and/or the photon store
+ *   ph_interact  From: ray queue          To: next ray queue and/or the staging store
+ *   ph_count, ph_compact  after the batch: staging -> the map, in slot order
+ * Determinism: queue order depends on atomics, so a photon is staged at the fixed slot
+ * (batch-local path index) * stride + bounce, and ph_count/ph_compact copy the staged photons
+ * into the map in slot order (host-side prefix sum over chunk counts). The map, its kd-tree
+ * (whose median splits depend on input order where coordinates tie, as on walls) and the
+ * image are then the same on every run.
  * A photon path is a wl_path: beta = power (W, already divided by the map's photon count),
  * pixel = photon index, flags = WL_PPF_* (which lobe kinds it went through).
  *
@@ -158,15 +164,16 @@ __kernel void ph_interact(__constant wl_frame_params *fp, __constant wl_photon_p
                           __global const float4 *nrm, __global const wl_material *materials,
                           __global wl_path *paths, __global const uint *q_idx,
                           __global const uint *q_count, __global uint *next_idx,
-                          __global uint *next_count, __global wl_photon *store,
-                          __global uint *store_count PT_TEX_PARAMS) {
+                          __global uint *next_count, __global wl_photon *staging
+                          PT_TEX_PARAMS) {
   __local uint scratch[4];
-  uint i = get_global_id(0), pi = 0u, slot_next, slot_store;
+  uint i = get_global_id(0), pi = 0u, slot_next, unused, depth = 0u;
   int go_on = 0, keep = 0;
   wl_photon rec;
   if (i < *q_count) {
     pi = q_idx[i];
     wl_path P = paths[pi];
+    depth = P.depth;
     if (P.prim != 0xffffffffu) {
       pt_surface_t sf = pt_surface(tris, pos, nrm, &P PT_TEX_ARGS);
       float3 x = sf.x, ng = sf.ng, n = sf.n;
@@ -175,7 +182,8 @@ __kernel void ph_interact(__constant wl_frame_params *fp, __constant wl_photon_p
       if (pm_diffuse_prob(&mat) > 0.0f) {
         uint type = ph_store_type(pp->map, P.flags);
         if (type) {
-          rec = photon_make(x, beta, dir, type, dot(dir, n) < 0.0f ? n : -n);
+          uint pick = (rng_hash(P.pixel * 0x9e3779b1u + P.depth) & 3u) == 0u ? WL_PHF_IRR_PICK : 0u;
+          rec = photon_make(x, beta, dir, type | pick, dot(dir, n) < 0.0f ? n : -n);
           keep = 1;
         }
       }
@@ -203,9 +211,34 @@ __kernel void ph_interact(__constant wl_frame_params *fp, __constant wl_photon_p
       }
     }
   }
-  queue_push2(next_count, store_count, go_on, keep, scratch, &slot_next, &slot_store);
+  queue_push2(next_count, next_count, go_on, 0, scratch, &slot_next, &unused);
   if (go_on) next_idx[slot_next] = pi;
-  if (keep && slot_store < pp->capacity) store[slot_store] = rec;
+  if (keep && depth < pp->stride) staging[pi * pp->stride + depth] = rec;
   (void)fp;
+}
+
+/* A staged slot holds a photon when its flags are set (the staging buffer is zeroed before
+ * each batch; every stored photon has a WL_PHF_* type). Work-item c counts chunk c of
+ * WL_PH_CHUNK slots. */
+static inline int ph_staged(__global const wl_photon *st, uint k) {
+  return (as_uint(st[k].pos.w) & WL_PHF_ANY) != 0u;
+}
+
+__kernel void ph_count(__global const wl_photon *staging, uint nslots, __global uint *counts) {
+  uint c = get_global_id(0), k0 = c * WL_PH_CHUNK;
+  if (k0 >= nslots) return;
+  uint n = 0u, k1 = min(nslots, k0 + WL_PH_CHUNK);
+  for (uint k = k0; k < k1; ++k) n += (uint)ph_staged(staging, k);
+  counts[c] = n;
+}
+
+/* map[base + offsets[c] + j] = the j-th staged photon of chunk c. */
+__kernel void ph_compact(__global const wl_photon *staging, uint nslots,
+                         __global const uint *offsets, __global wl_photon *map, uint base) {
+  uint c = get_global_id(0), k0 = c * WL_PH_CHUNK;
+  if (k0 >= nslots) return;
+  uint o = base + offsets[c], k1 = min(nslots, k0 + WL_PH_CHUNK);
+  for (uint k = k0; k < k1; ++k)
+    if (ph_staged(staging, k)) map[o++] = staging[k];
 }
 #endif

@@ -99,9 +99,8 @@ static inline float3 pm_irradiance(__global const wl_photon *ph, uint n, float3 
 }
 
 /* The irradiance stored at the nearest photon carrying one (WL_PHF_IRR; within max_radius,
- * same side) in a map whose every WL_PM_IRR_STRIDE-th photon pm_precompute gave an
- * irradiance estimate (Christensen 1999): one nearest-neighbour search instead of a k-NN
- * estimate. */
+ * same side) in a map where pm_precompute gave 1 photon in 4 an irradiance estimate
+ * (Christensen 1999): one nearest-neighbour search instead of a k-NN estimate. */
 static inline float3 pm_lookup(__global const wl_photon *irr, uint n, float3 x, float3 nn,
                                const pm_knobs *kn) {
   if (n == 0u) return (float3)(0.0f);
@@ -125,23 +124,20 @@ static inline float3 pm_estimate(__global const wl_photon *ph, uint n, float3 x,
   return L;
 }
 
-/* irr[i] = ph[i]; every WL_PM_IRR_STRIDE-th one (a uniform thinning: heap order is not
- * spatial) gets the irradiance estimate of the photons of `mask` at its position, on its
- * side, in power, and the WL_PHF_IRR flag. The tree order is kept, so irr is a valid
- * kd-tree. Work-item j handles photon j * WL_PM_IRR_STRIDE + s for s < stride. */
+/* irr[i] = ph[i]; the photons marked WL_PHF_IRR_PICK at tracing (1 in 4) get the irradiance
+ * estimate of the photons of `mask` at their position, on their side, in power, and the
+ * WL_PHF_IRR flag. The tree order is kept, so irr is a valid kd-tree. */
 __kernel void pm_precompute(__global const wl_photon *ph, uint n, uint mask, int k,
                             float max_r2, float cone_k, float flat, __global wl_photon *irr) {
-  uint i0 = get_global_id(0) * WL_PM_IRR_STRIDE;
-  if (i0 >= n) return;
-  for (uint i = i0; i < min(n, i0 + WL_PM_IRR_STRIDE); ++i) {
-    wl_photon p = ph[i];
-    if (i == i0) {
-      pm_knobs kn = {k, max_r2, cone_k, flat};
-      float3 E = pm_irradiance(ph, n, p.pos.xyz, photon_normal(&p), mask, &kn);
-      p.power = (float4)(wl_finite3(E) ? E : (float3)(0.0f), p.power.w);
-      p.pos.w = as_float(as_uint(p.pos.w) | WL_PHF_IRR);
-    }
-    irr[i] = p;
+  uint i = get_global_id(0);
+  if (i >= n) return;
+  wl_photon p = ph[i];
+  if (as_uint(p.pos.w) & WL_PHF_IRR_PICK) {
+    pm_knobs kn = {k, max_r2, cone_k, flat};
+    float3 E = pm_irradiance(ph, n, p.pos.xyz, photon_normal(&p), mask, &kn);
+    p.power = (float4)(wl_finite3(E) ? E : (float3)(0.0f), p.power.w);
+    p.pos.w = as_float(as_uint(p.pos.w) | WL_PHF_IRR);
   }
+  irr[i] = p;
 }
 #endif

@@ -172,7 +172,9 @@ typedef struct {
 #define WL_PHF_INDIRECT (1u << 10) /* a diffuse bounce before: L (S|D)* D (S|D)* D */
 #define WL_PHF_ANY (WL_PHF_DIRECT | WL_PHF_CAUSTIC | WL_PHF_INDIRECT)
 #define WL_PHF_IRR (1u << 11)      /* precomputed irradiance map: this photon holds a value */
-#define WL_PM_IRR_STRIDE 4u        /* every 4th photon (heap order) gets one (Christensen) */
+#define WL_PHF_IRR_PICK (1u << 12) /* chosen to hold one: 1 in 4 photons, by a hash of the
+                                      photon path and bounce, so the choice is the same in
+                                      every frame of an animation (Christensen) */
 typedef struct {
   wl_f4 pos;
   wl_f4 power;
@@ -182,7 +184,9 @@ typedef struct {
  * scene_sphere: bounding sphere of all geometry (xyz centre, w radius); target_sphere: of the
  * specular objects, at which the caustic map's photons are aimed (w = 0: none).
  * Photons [first, first + count) of a map of `total` emitted photons; each carries
- * power / total. map: WL_PMAP_*. capacity: slots in the photon store. */
+ * power / total. map: WL_PMAP_*. stride: staging slots per photon path (= max_depth):
+ * the photon stored at bounce d of batch path i goes to staging slot i * stride + d. */
+#define WL_PH_CHUNK 256u  /* staging slots counted and compacted per work-item */
 #define WL_PMAP_GLOBAL 0u  /* stores every diffuse hit, typed DIRECT/CAUSTIC/INDIRECT */
 #define WL_PMAP_CAUSTIC 1u /* aimed at the specular objects, stores only L S+ D */
 #define WL_PMAP_SPPM 2u    /* stores every diffuse hit but the direct ones (NEE has those) */
@@ -190,7 +194,7 @@ typedef struct {
   wl_f4 scene_sphere;
   wl_f4 target_sphere;
   wl_u32 first, count, total, map;
-  wl_u32 seed, max_depth, capacity, pass;
+  wl_u32 seed, max_depth, stride, pass;
 } wl_photon_params;
 
 /* SPPM visible point of a camera path in this pass (Hachisuka & Jensen 2009). 48 bytes.
