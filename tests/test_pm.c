@@ -139,7 +139,7 @@ static void test_pm_caustic_flux_flat_water(void **state) {
   double sum = 0;
   size_t cnt = 0;
   for (uint32_t i = 0; i < nc; ++i) {
-    assert_true(photon_flags(&c[i]) == WL_PHF_CAUSTIC);
+    assert_true((photon_flags(&c[i]) & WL_PHF_ANY) == WL_PHF_CAUSTIC);
     if (fabs(c[i].pos.s[0]) < 2 && fabs(c[i].pos.s[2]) < 2 && fabs(c[i].pos.s[1]) < 1e-3) {
       sum += (c[i].power.s[0] + c[i].power.s[1] + c[i].power.s[2]) / 3;
       ++cnt;
