@@ -318,6 +318,49 @@ static void test_pm_tiles_under_sun(void **state) {
   }
 }
 
+/* Issue 7's extremes: one photon per map, k far above the photons stored, and 10^7 photons;
+ * every image finite and non-negative, the stats' photon counts exact; and pm, whose photon
+ * queues run on atomics, gives the same image bit for bit on a second run. */
+static void check_finite(const float *img, size_t n) {
+  for (size_t i = 0; i < 3 * n; ++i) assert_true(isfinite(img[i]) && img[i] >= 0);
+}
+
+static void test_pm_extremes_and_determinism(void **state) {
+  wl_cl *cl = wl_test_cl(state);
+  const char *one[] = {"integrator.global_photons=1", "integrator.caustic_photons=1"};
+  const char *bigk[] = {"integrator.global_photons=40", "integrator.caustic_photons=60",
+                        "integrator.k=256", "integrator.final_gather=false"};
+  const char *many[] = {"integrator.caustic_photons=10000000", "integrator.precompute=false",
+                        "film.width=8", "film.height=8", "film.spp=1"};
+  struct { const char *const *sets; int n; uint64_t caustic; } v[] = {
+      {one, 2, 1}, {bigk, 4, 60}, {many, 5, 10000000}};
+  for (int i = 0; i < 3; ++i) {
+    wl_scene sc;
+    wl_render_stats st;
+    float *img = wl_test_render_json(cl, SUN_FLAT, v[i].sets, v[i].n, &sc, &st);
+    check_finite(img, (size_t)sc.width * sc.height);
+    assert_int_equal(st.photons_emitted[1], v[i].caustic);
+    assert_true(st.photons_stored[1] <= v[i].caustic); /* max_depth 2: one store a path */
+    assert_int_equal(st.nonfinite_samples, 0);
+    print_message("extremes: %llu caustic photons emitted, %llu stored\n",
+                  (unsigned long long)st.photons_emitted[1],
+                  (unsigned long long)st.photons_stored[1]);
+    free(img);
+    wl_scene_free(&sc);
+  }
+  const char *det[] = {"integrator.global_photons=20000", "integrator.caustic_photons=50000",
+                       "integrator.max_depth=5"};
+  wl_scene sa, sb;
+  wl_render_stats st;
+  float *a = wl_test_render_json(cl, SUN_FLAT, det, 3, &sa, &st);
+  float *b = wl_test_render_json(cl, SUN_FLAT, det, 3, &sb, &st);
+  assert_memory_equal(a, b, (size_t)sa.width * sa.height * 3 * sizeof *a);
+  free(a);
+  free(b);
+  wl_scene_free(&sa);
+  wl_scene_free(&sb);
+}
+
 /* A small diffuse box lit from a ceiling emitter: pm, pm without final gather and sppm
  * against a long pt render. */
 static const char *DIFFUSE_BOX =
@@ -371,6 +414,7 @@ int main(void) {
       cmocka_unit_test(test_pm_caustic_render_flat_water),
       cmocka_unit_test(test_pm_density_point_light),
       cmocka_unit_test(test_pm_tiles_under_sun),
+      cmocka_unit_test(test_pm_extremes_and_determinism),
       cmocka_unit_test(test_pm_sppm_match_pt),
   };
   return cmocka_run_group_tests(tests, wl_test_cl_setup, wl_test_cl_teardown);
