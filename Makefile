@@ -14,6 +14,7 @@ DEB_PKGS := pkg-config g++ pocl-opencl-icd ocl-icd-opencl-dev opencl-headers lib
 #  tests/test_sweep.c)
 BENCH_DEB_PKGS := libembree-dev libfftw3-dev
 FUZZ_DEB_PKGS := clang libclang-rt-14-dev
+VALGRIND_DEB_PKGS := valgrind
 
 PKG_CFLAGS = $(shell pkg-config --cflags $(PKGS) 2>/dev/null)
 PKG_LIBS   = $(shell pkg-config --libs $(PKGS) 2>/dev/null)
@@ -37,7 +38,7 @@ export POCL_CACHE_DIR ?= $(abspath $(BUILD)/pocl-cache)
 export WL_KERNEL_DIR ?= $(KDIR)
 export WL_BIN := $(abspath $(BUILD)/waterlight)
 
-.PHONY: all deps deps-bench deps-fuzz run test unit bench sanitize fuzz fuzz-ci clean
+.PHONY: all deps deps-bench deps-fuzz run test unit bench sanitize valgrind fuzz fuzz-ci clean
 all: $(BUILD)/waterlight
 
 deps:
@@ -95,6 +96,22 @@ sanitize: deps
 	LSAN_OPTIONS=suppressions=$(abspath tests/lsan.supp):print_suppressions=0 \
 	$(MAKE) BUILD=$(BUILD)/san OPT="-O1 -g" \
 	  SAN="-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined" unit
+
+# A small render (the pool, pt and pm) under valgrind: any invalid access, use of an
+# uninitialised value or definite leak outside PoCL/LLVM (tests/valgrind.supp) fails.
+VALGRIND := valgrind --error-exitcode=3 --leak-check=full --errors-for-leak-kinds=definite \
+            --show-leak-kinds=definite --suppressions=$(abspath tests/valgrind.supp)
+VG_PT := scenes/tiny_pool.json --set film.width=8 --set film.height=8 --set film.spp=1 \
+         -o $(BUILD)/test-tmp/vg.exr --quiet
+VG_PM := $(VG_PT) --set integrator.type=pm --set integrator.global_photons=2000 \
+         --set integrator.caustic_photons=5000
+# each render runs once natively first, so PoCL's kernel cache is warm (a cold JIT under
+# valgrind takes many minutes)
+valgrind: deps all
+	@bash tools/deps.sh $(VALGRIND_DEB_PKGS)
+	@mkdir -p $(BUILD)/test-tmp
+	$(BUILD)/waterlight render $(VG_PT) && $(VALGRIND) $(BUILD)/waterlight render $(VG_PT)
+	$(BUILD)/waterlight render $(VG_PM) && $(VALGRIND) $(BUILD)/waterlight render $(VG_PM)
 
 # Fuzzing (libFuzzer, clang): the scene parser and the Assimp mesh path, FUZZ_SECONDS each.
 # fuzz-ci: a short scene-parser pass plus every saved regression input of the mesh fuzzer
