@@ -195,6 +195,53 @@ static inline float3 pt_escape(__constant wl_frame_params *fp, __global const wl
   return L;
 }
 
+/* The next-event shadow ray from x (offset off the surface towards the light) to the light
+ * sample ls, carrying contribution c for path pi. */
+static inline void pt_make_shadow(float3 x, float3 ng, float oscale, const light_sample_t *ls,
+                                  float3 c, uint pi, wl_shadow *sh) {
+  float3 o = math_offset_ray(x, dot(ls->wi, ng) > 0.0f ? ng : -ng, oscale);
+  float3 d = ls->wi;
+  float tmax = WL_INF;
+  if (isfinite(ls->dist)) {
+    float3 dd = math_offset_ray(ls->p, ls->nl, ls->scale) - o;
+    tmax = length(dd);
+    d = dd / tmax;
+  }
+  sh->org = (float4)(o, 0.0f);
+  sh->dir = (float4)(d, tmax);
+  sh->contrib = (float4)(c, as_float(pi));
+}
+
+/* Continues path P from x along the BSDF sample bs: throughput, Russian roulette from
+ * rr_depth on (survival min(max(beta), 0.95), uniform rr_u), then the new ray. Returns 1 with
+ * the state written back, 0 when the path ends (its radiance L written back). */
+static inline int pt_continue(__constant wl_frame_params *fp, __global wl_path *paths, uint pi,
+                              wl_path P, float3 x, float3 ng, float oscale,
+                              const bsdf_sample_t *bs, float3 beta, float3 L, float rr_u,
+                              uint flags) {
+  beta *= bs->weight;
+  if (P.depth + 1u >= fp->rr_depth) {
+    float q = fmin(wl_max3(beta), 0.95f);
+    if (!(rr_u < q)) {
+      paths[pi].radiance = (float4)(L, 0.0f);
+      return 0;
+    }
+    beta /= q;
+  }
+  if (!wl_finite3(beta) || !(wl_max3(beta) > 0.0f)) {
+    paths[pi].radiance = (float4)(L, 0.0f);
+    return 0;
+  }
+  P.org = (float4)(math_offset_ray(x, dot(bs->wi, ng) > 0.0f ? ng : -ng, oscale), 0.0f);
+  P.dir = (float4)(bs->wi, 0.0f);
+  P.beta = (float4)(beta, bs->pdf);
+  P.radiance = (float4)(L, 0.0f);
+  P.depth += 1u;
+  P.flags = flags;
+  paths[pi] = P;
+  return 1;
+}
+
 #if !WL_FEAT_PHOTONS
 /* Shades path pi at its hit (or miss). Returns 1 when the path continues (state written
  * back), 0 when it terminated (radiance written back); *want_shadow and *sh give the
@@ -255,18 +302,7 @@ static int pt_shade_path(__constant wl_frame_params *fp, __global const wl_tri *
       float3 c = beta * f * ls.le;
       if (ls.pdf > 0.0f) c *= math_power_heuristic(ls.pdf, pdf_b) / ls.pdf;
       if (wl_max3(c) > 0.0f && wl_finite3(c)) {
-        float3 o = math_offset_ray(x, dot(ls.wi, ng) > 0.0f ? ng : -ng, oscale);
-        float3 d = ls.wi;
-        float tmax = WL_INF;
-        if (isfinite(ls.dist)) {
-          float3 target = math_offset_ray(ls.p, ls.nl, ls.scale);
-          float3 dd = target - o;
-          tmax = length(dd);
-          d = dd / tmax;
-        }
-        sh->org = (float4)(o, 0.0f);
-        sh->dir = (float4)(d, tmax);
-        sh->contrib = (float4)(c, as_float(pi));
+        pt_make_shadow(x, ng, oscale, &ls, c, pi, sh);
         *want_shadow = 1;
       }
     }
@@ -286,27 +322,8 @@ static int pt_shade_path(__constant wl_frame_params *fp, __global const wl_tri *
     paths[pi].radiance = (float4)(L, 0.0f);
     return 0;
   }
-  beta *= bs.weight;
-  if (depth + 1u >= fp->rr_depth) {
-    float q = fmin(wl_max3(beta), 0.95f);
-    if (!(r1.w < q)) {
-      paths[pi].radiance = (float4)(L, 0.0f);
-      return 0;
-    }
-    beta /= q;
-  }
-  if (!wl_finite3(beta) || !(wl_max3(beta) > 0.0f)) {
-    paths[pi].radiance = (float4)(L, 0.0f);
-    return 0;
-  }
-  P.org = (float4)(math_offset_ray(x, dot(bs.wi, ng) > 0.0f ? ng : -ng, oscale), 0.0f);
-  P.dir = (float4)(bs.wi, 0.0f);
-  P.beta = (float4)(beta, bs.pdf);
-  P.radiance = (float4)(L, 0.0f);
-  P.depth = depth + 1u;
-  P.flags = (bs.lobe & WL_LOBE_DELTA) ? WL_PATHF_SPECULAR : 0u;
-  paths[pi] = P;
-  return 1;
+  return pt_continue(fp, paths, pi, P, x, ng, oscale, &bs, beta, L, r1.w,
+                     (bs.lobe & WL_LOBE_DELTA) ? WL_PATHF_SPECULAR : 0u);
 }
 #endif
 
@@ -385,17 +402,7 @@ static int pm_shade_path(__constant wl_frame_params *fp, __global const wl_tri *
         float3 c = beta * bsdf_eval(&part, n, wo, ls.wi, 0, &pdf_b) * ls.le;
         if (ls.pdf > 0.0f) c /= ls.pdf;
         if (wl_max3(c) > 0.0f && wl_finite3(c)) {
-          float3 o = math_offset_ray(x, dot(ls.wi, ng) > 0.0f ? ng : -ng, sf.oscale);
-          float3 d = ls.wi;
-          float tmax = WL_INF;
-          if (isfinite(ls.dist)) {
-            float3 dd = math_offset_ray(ls.p, ls.nl, ls.scale) - o;
-            tmax = length(dd);
-            d = dd / tmax;
-          }
-          sh->org = (float4)(o, 0.0f);
-          sh->dir = (float4)(d, tmax);
-          sh->contrib = (float4)(c, as_float(pi));
+          pt_make_shadow(x, ng, sf.oscale, &ls, c, pi, sh);
           *want_shadow = 1;
         }
       }
@@ -429,27 +436,7 @@ static int pm_shade_path(__constant wl_frame_params *fp, __global const wl_tri *
     paths[pi].radiance = (float4)(L, 0.0f);
     return 0;
   }
-  beta *= bs.weight;
-  if (depth + 1u >= fp->rr_depth) {
-    float q = fmin(wl_max3(beta), 0.95f);
-    if (!(r1.w < q)) {
-      paths[pi].radiance = (float4)(L, 0.0f);
-      return 0;
-    }
-    beta /= q;
-  }
-  if (!wl_finite3(beta) || !(wl_max3(beta) > 0.0f)) {
-    paths[pi].radiance = (float4)(L, 0.0f);
-    return 0;
-  }
-  P.org = (float4)(math_offset_ray(x, dot(bs.wi, ng) > 0.0f ? ng : -ng, sf.oscale), 0.0f);
-  P.dir = (float4)(bs.wi, 0.0f);
-  P.beta = (float4)(beta, bs.pdf);
-  P.radiance = (float4)(L, 0.0f);
-  P.depth = depth + 1u;
-  P.flags = flags;
-  paths[pi] = P;
-  return 1;
+  return pt_continue(fp, paths, pi, P, x, ng, sf.oscale, &bs, beta, L, r1.w, flags);
 }
 #endif
 
