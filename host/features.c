@@ -41,6 +41,7 @@ void wl_features_from_scene(const wl_scene *s, wl_features *f) {
     }
   }
   f->background = s->background[0] > 0.0f || s->background[1] > 0.0f || s->background[2] > 0.0f;
+  if (s->env_map) f->envmap = f->textures = f->background = 1;
   f->integrator = s->integrator_type;
   f->photons = s->integrator_type != WL_INTEGRATOR_PT;
   f->caustic_map = s->integrator_type == WL_INTEGRATOR_PM && s->pm.caustic_photons > 0 && specular;
@@ -57,10 +58,11 @@ cl_int wl_features_options(const wl_features *f, char *buf, size_t n) {
                    "-DWL_FEAT_LAMBERT=%d -DWL_FEAT_DIELECTRIC=%d -DWL_FEAT_COOK_TORRANCE=%d "
                    "-DWL_FEAT_SEED=%d -DWL_FEAT_EMITTER=%d -DWL_FEAT_AREA_LIGHTS=%d "
                    "-DWL_FEAT_SUN=%d -DWL_FEAT_POINT_LIGHTS=%d -DWL_FEAT_BACKGROUND=%d "
-                   "-DWL_DEBUG=%d -DPT_RAYS_PER_ITEM=%d -DWL_FEAT_TEXTURES=%d",
+                   "-DWL_DEBUG=%d -DPT_RAYS_PER_ITEM=%d -DWL_FEAT_TEXTURES=%d "
+                   "-DWL_FEAT_ENVMAP=%d",
                    f->lambert, f->dielectric, f->cook_torrance, f->seed, f->emitter,
                    f->area_lights, f->sun, f->point_lights, f->background, f->debug,
-                   wl_features_rays_per_item(f), f->textures);
+                   wl_features_rays_per_item(f), f->textures, f->envmap);
   if (k >= 0 && (size_t)k < n && f->photons) {
     int k2 = snprintf(buf + k, n - (size_t)k,
                       " -DWL_INTEGRATOR=%d -DWL_FEAT_PHOTONS=1 -DWL_FEAT_CAUSTIC_MAP=%d"

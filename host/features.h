@@ -16,7 +16,8 @@ typedef struct {
   int caustic_map;     /* pm with caustic photons and specular objects to aim them at */
   int knn_k;           /* KD_MAX_K: the k of the estimates (pm), 0 when no photons */
   int pm_precompute;   /* pm: estimates read irradiance precomputed at the photons */
-  int textures;        /* some used material has a texture */
+  int textures;        /* some used material, or the background, has a texture */
+  int envmap;          /* the background is an environment image */
 } wl_features;
 
 /* The value the kernels are built with for f->rays_per_item. */

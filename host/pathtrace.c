@@ -406,6 +406,7 @@ static cl_int render_impl(wl_cl *cl, const wl_scene *s, const wl_render_opts *o,
   }
   for (size_t i = 0; i < s->num_lights; ++i)
     if (s->lights[i].type == WL_LIGHT_AREA) fp.num_area_lights = (wl_u32)(i + 1);
+  fp.env_tex = s->env_tex;
   if (!(cdf = light_cdf(s, &fp.total_light_power))) { err = WL_ERR_NOMEM; goto fail; }
   if (!(prim_light = malloc((s->num_tris ? s->num_tris : 1) * sizeof *prim_light))) {
     err = WL_ERR_NOMEM;

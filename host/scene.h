@@ -98,7 +98,9 @@ typedef struct wl_scene {
   int max_depth;            /* maximum path vertices after the camera (default 8) */
   int rr_depth;             /* Russian roulette starts at this depth (default 3) */
   uint32_t seed;
-  float background[3];      /* radiance of escaping rays (default 0) */
+  float background[3];      /* radiance of escaping rays (default 0); with env_tex its scale */
+  int env_map;              /* the background is a lat-long environment image ... */
+  uint32_t env_tex;         /* ... textures[env_tex] */
 
   /* geometry: every shape flattened into one indexed triangle list */
   wl_f4 *pos;       /* num_verts positions, w = 0 */

@@ -172,14 +172,30 @@ __kernel void pt_intersect_camera(__global const wl_bvh4_node *nodes,
   }
 }
 
-/* Radiance of an escaped ray: the constant background and any sun disk it points into. */
+/* The background's radiance in direction dir: the constant, or the environment image's
+ * lat-long value times it (u = 0.5 + atan2(z, x) / 2pi + rotation, v = 1 - acos(y) / pi: the
+ * image's top row is the zenith). Not a light for next-event estimation: only rays that
+ * escape see it. */
+static inline float3 pt_background(__constant wl_frame_params *fp, float3 dir PT_TEX_PARAMS) {
+#if WL_FEAT_ENVMAP
+  float2 uv = (float2)(0.5f + atan2(dir.z, dir.x) * (0.5f * WL_INV_PI),
+                       1.0f - acos(clamp(dir.y, -1.0f, 1.0f)) * WL_INV_PI);
+  float4 e = tex_eval(texs[fp->env_tex], tex_images, texels, uv, 0.0f);
+  return wl_xyz(fp->background) * fmax(e.xyz, 0.0f);
+#elif WL_FEAT_BACKGROUND
+  (void)dir;
+  return wl_xyz(fp->background);
+#else
+  (void)fp; (void)dir;
+  return (float3)(0.0f);
+#endif
+}
+
+/* Radiance of an escaped ray: the background and any sun disk it points into. */
 static inline float3 pt_escape(__constant wl_frame_params *fp, __global const wl_light *lights,
                                __global const float *cdf, float3 dir, uint flags,
-                               float last_pdf) {
-  float3 L = (float3)(0.0f);
-#if WL_FEAT_BACKGROUND
-  L += wl_xyz(fp->background);
-#endif
+                               float last_pdf PT_TEX_PARAMS) {
+  float3 L = pt_background(fp, dir PT_TEX_ARGS);
 #if WL_FEAT_SUN
   for (uint i = fp->num_area_lights; i < fp->num_lights; ++i) {
     if (lights[i].type != WL_LIGHT_SUN || lights[i].p0.w >= 1.0f) continue;
@@ -258,7 +274,7 @@ static int pt_shade_path(__constant wl_frame_params *fp, __global const wl_tri *
   uint depth = P.depth;
 
   if (P.prim == PT_MISS) {
-    L += beta * pt_escape(fp, lights, light_cdf, dir, P.flags, last_pdf);
+    L += beta * pt_escape(fp, lights, light_cdf, dir, P.flags, last_pdf PT_TEX_ARGS);
     paths[pi].radiance = (float4)(L, 0.0f);
     return 0;
   }
@@ -350,11 +366,9 @@ static int pm_shade_path(__constant wl_frame_params *fp, __global const wl_tri *
 
   if (P.prim == PT_MISS) {
     if (gather) {
-#if WL_FEAT_BACKGROUND
-      L += beta * wl_xyz(fp->background);
-#endif
+      L += beta * pt_background(fp, dir PT_TEX_ARGS);
     } else {
-      L += beta * pt_escape(fp, lights, light_cdf, dir, WL_PATHF_SPECULAR, 0.0f);
+      L += beta * pt_escape(fp, lights, light_cdf, dir, WL_PATHF_SPECULAR, 0.0f PT_TEX_ARGS);
     }
     paths[pi].radiance = (float4)(L, 0.0f);
     return 0;

@@ -110,7 +110,8 @@ static void test_cl_feature_combinations_compile(void **state) {
       for (int caustic = 0; caustic < 2; ++caustic) {
         wl_features f = {.lambert = 1, .dielectric = all, .cook_torrance = all, .seed = all,
                          .emitter = all, .area_lights = 1, .sun = all, .point_lights = all,
-                         .background = all, .textures = all, .integrator = integ,
+                         .background = all, .textures = all, .envmap = all,
+                         .integrator = integ,
                          .photons = 1,
                          .caustic_map = integ == 1 && caustic, .knn_k = integ == 1 ? 50 : 0};
         char opts[512];

@@ -14,6 +14,8 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/stat.h>
+#include "image.h"
 #include "pathtrace.h"
 #include "scene.h"
 
@@ -293,6 +295,55 @@ static void test_render_deterministic(void **state) {
   wl_scene_free(&c);
 }
 
+/* An environment image (EXR, lat-long): the upper half (1, 0.5, 0.25), the lower half
+ * (0.1, 0.2, 0.3), times background.scale (2, 2, 2). A camera looking straight up sees twice
+ * the upper colour; a Lambert plane (albedo 0.5) facing up sees only the upper hemisphere,
+ * uniform, so its radiance is albedo * 2 * upper exactly (pt: BSDF-sampled rays escape). */
+static void test_render_environment_image(void **state) {
+  wl_cl *cl = wl_test_cl(state);
+  mkdir("build", 0755);
+  mkdir("build/test-tmp", 0755);
+  const char *path = "build/test-tmp/env.exr";
+  enum { W = 64, H = 32 };
+  static float px[W * H * 3];
+  for (int y = 0; y < H; ++y) /* row 0 is the image's top: the zenith */
+    for (int x = 0; x < W; ++x) {
+      const float up[3] = {1, 0.5f, 0.25f}, down[3] = {0.1f, 0.2f, 0.3f};
+      for (int c = 0; c < 3; ++c) px[3 * (y * W + x) + c] = y < H / 2 ? up[c] : down[c];
+    }
+  char err[512];
+  assert_int_equal(wl_image_write(path, W, H, 3, px, NULL, 0, 0, err, sizeof err), 0);
+  const char *json =
+      "{\"camera\": {\"position\": [0, 1, 0], \"look_at\": [0, 2, 0.0001], \"up\": [0, 0, 1],"
+      " \"fov_deg\": 20}, \"film\": {\"width\": 16, \"height\": 16, \"spp\": 64},"
+      " \"integrator\": {\"max_depth\": 2, \"rr_depth\": 8},"
+      " \"background\": {\"file\": \"build/test-tmp/env.exr\", \"scale\": 2},"
+      " \"materials\": [{\"name\": \"w\", \"type\": \"lambert\", \"albedo\": [0.5, 0.5, 0.5]}],"
+      " \"shapes\": [{\"type\": \"quad\", \"material\": \"w\","
+      " \"corners\": [[-1e3, 0, -1e3], [-1e3, 0, 1e3], [1e3, 0, 1e3], [1e3, 0, -1e3]]}]}";
+  const double upc[3] = {1, 0.5, 0.25};
+  for (int look = 0; look < 2; ++look) {
+    const char *sets[1] = {"camera.look_at=[0, -1, 0.0001]"};
+    wl_scene sc;
+    wl_render_stats st;
+    float *img = wl_test_render_json(cl, json, look ? sets : NULL, look, &sc, &st);
+    assert_non_null(strstr(st.options, "-DWL_FEAT_ENVMAP=1"));
+    size_t npix = (size_t)sc.width * sc.height;
+    for (int c = 0; c < 3; ++c) {
+      double mean, se;
+      wl_test_image_mean(img, npix, c, &mean, &se);
+      double expect = (look ? 0.5 : 1.0) * 2 * upc[c];
+      /* looking up: exact texel values (no noise); looking down: Monte Carlo, 5 sigma */
+      double tol = look ? 5 * se + 1e-6 : 1e-5 * expect;
+      print_message("environment, looking %s, channel %d: %.5f (expected %.5f +- %.5f)\n",
+                    look ? "down at the plane" : "up", c, mean, expect, tol);
+      assert_true(fabs(mean - expect) <= tol);
+    }
+    free(img);
+    wl_scene_free(&sc);
+  }
+}
+
 int main(void) {
   const struct CMUnitTest tests[] = {
       cmocka_unit_test(test_render_white_furnace_lambert),
@@ -301,6 +352,7 @@ int main(void) {
       cmocka_unit_test(test_render_direct_light_matches_integral),
       cmocka_unit_test(test_render_scale_invariant),
       cmocka_unit_test(test_render_deterministic),
+      cmocka_unit_test(test_render_environment_image),
   };
   return cmocka_run_group_tests_name("render", tests, wl_test_cl_setup, wl_test_cl_teardown);
 }

@@ -46,6 +46,9 @@
 #ifndef WL_FEAT_CAUSTIC_MAP
 #define WL_FEAT_CAUSTIC_MAP 0
 #endif
+#ifndef WL_FEAT_ENVMAP
+#define WL_FEAT_ENVMAP 0
+#endif
 #ifndef WL_FEAT_TEXTURES
 #define WL_FEAT_TEXTURES 0
 #endif

@@ -127,7 +127,9 @@ typedef struct {
   wl_u32 max_depth, rr_depth, num_lights, num_tris;
   wl_u32 pass, num_pixels, first_pixel, num_area_lights; /* pass = sample index; area
                                   lights are lights[0..num_area_lights), suns/points follow */
-  float total_light_power, scene_scale, pad1, pad2;
+  float total_light_power, scene_scale;
+  wl_u32 env_tex, pad2; /* env_tex: textures index of the environment image (WL_FEAT_ENVMAP):
+                           background = its lat-long value at the direction times background */
 } wl_frame_params;
 
 /* ---- path state (AoS, accessed only through kernels/path_trace.cl) ---- 96 bytes
