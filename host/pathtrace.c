@@ -240,7 +240,9 @@ static cl_int pm_trace_map(wl_cl *cl, pt_buffers *b, pm_state *ps, cl_kernel k_i
                                    NULL, NULL));
     }
     /* staging -> map in slot order: chunk counts, prefix sum here, scatter */
-    CL_CHECK(wl_cl_args(ps->count_k, 3, WL_ARG(b->staging), WL_ARG(nslots), WL_ARG(b->chunks)));
+    const cl_uint keep = WL_PHF_ANY;
+    CL_CHECK(wl_cl_args(ps->count_k, 4, WL_ARG(b->staging), WL_ARG(nslots), WL_ARG(keep),
+                        WL_ARG(b->chunks)));
     CL_CHECK(wl_cl_run1d(cl, ps->count_k, nchunks, local));
     CL_CHECK(clEnqueueReadBuffer(cl->queue, b->chunks, CL_TRUE, 0, nchunks * sizeof *counts,
                                  counts, 0, NULL, NULL));
@@ -254,7 +256,8 @@ static cl_int pm_trace_map(wl_cl *cl, pt_buffers *b, pm_state *ps, cl_kernel k_i
     CL_CHECK(pm_reserve(cl, b, ps, m, (uint64_t)stored + add, stored));
     CL_CHECK(clEnqueueWriteBuffer(cl->queue, b->chunks, CL_TRUE, 0, nchunks * sizeof *counts,
                                   counts, 0, NULL, NULL));
-    CL_CHECK(wl_cl_args(ps->compact, 5, WL_ARG(b->staging), WL_ARG(nslots), WL_ARG(b->chunks),
+    CL_CHECK(wl_cl_args(ps->compact, 6, WL_ARG(b->staging), WL_ARG(nslots), WL_ARG(keep),
+                        WL_ARG(b->chunks),
                         WL_ARG(b->map[m]), WL_ARG(stored)));
     CL_CHECK(wl_cl_run1d(cl, ps->compact, nchunks, local));
     CL_CHECK(clFinish(cl->queue));
@@ -271,6 +274,54 @@ static cl_int pm_trace_map(wl_cl *cl, pt_buffers *b, pm_state *ps, cl_kernel k_i
     CL_CHECK(pm_reserve(cl, b, ps, m, 1, 0)); /* a valid (empty) buffer for the kernels */
   }
 fail:
+  free(counts);
+  return err;
+}
+
+/* Keeps only the photons of irr[m] (n of them) that hold a precomputed irradiance, in order,
+ * and builds their own kd-tree: lookups then search a map a quarter the size with no photon
+ * to skip. *n_irr gets their count. */
+static cl_int pm_compact_irr(wl_cl *cl, pt_buffers *b, pm_state *ps, int m, cl_uint n,
+                             size_t local, cl_uint *n_irr, wl_render_stats *st) {
+  cl_int err = CL_SUCCESS;
+  const cl_uint nchunks = (n + WL_PH_CHUNK - 1) / WL_PH_CHUNK, keep = WL_PHF_IRR;
+  cl_mem cnt = NULL, out = NULL;
+  cl_uint *counts = malloc((nchunks ? nchunks : 1) * sizeof *counts);
+  *n_irr = 0;
+  if (!counts) return WL_ERR_NOMEM;
+  CL_CHECK(wl_cl_buffer(cl, CL_MEM_READ_WRITE, nchunks * sizeof *counts, NULL, &cnt));
+  CL_CHECK(wl_cl_args(ps->count_k, 4, WL_ARG(b->irr[m]), WL_ARG(n), WL_ARG(keep), WL_ARG(cnt)));
+  CL_CHECK(wl_cl_run1d(cl, ps->count_k, nchunks, local));
+  CL_CHECK(clEnqueueReadBuffer(cl->queue, cnt, CL_TRUE, 0, nchunks * sizeof *counts, counts, 0,
+                               NULL, NULL));
+  cl_uint total = 0;
+  for (cl_uint k = 0; k < nchunks; ++k) {
+    cl_uint v = counts[k];
+    counts[k] = total;
+    total += v;
+  }
+  const cl_uint zero = 0;
+  CL_CHECK(clEnqueueWriteBuffer(cl->queue, cnt, CL_TRUE, 0, nchunks * sizeof *counts, counts, 0,
+                                NULL, NULL));
+  CL_CHECK(wl_cl_buffer(cl, CL_MEM_READ_WRITE, (total ? total : 1) * sizeof(wl_photon), NULL,
+                        &out));
+  CL_CHECK(wl_cl_args(ps->compact, 6, WL_ARG(b->irr[m]), WL_ARG(n), WL_ARG(keep), WL_ARG(cnt),
+                      WL_ARG(out), WL_ARG(zero)));
+  CL_CHECK(wl_cl_run1d(cl, ps->compact, nchunks, local));
+  CL_CHECK(clFinish(cl->queue));
+  wl_cl_release(cl, &b->irr[m], b->bytes[27 + m]);
+  b->irr[m] = out;
+  b->bytes[27 + m] = (total ? total : 1) * sizeof(wl_photon);
+  out = NULL;
+  if (total > 0) {
+    double ms = 0;
+    CL_CHECK(wl_kdtree_build(cl, &ps->kd, b->irr[m], total, &ms));
+    st->kdtree_ms += ms;
+  }
+  *n_irr = total;
+fail:
+  if (out) wl_cl_release(cl, &out, 0);
+  if (cnt) wl_cl_release(cl, &cnt, nchunks * sizeof *counts);
   free(counts);
   return err;
 }
@@ -648,7 +699,8 @@ static cl_int render_impl(wl_cl *cl, const wl_scene *s, const wl_render_opts *o,
                                        ? 1.0 / ((1 - s->pm.ellipsoid) * (1 - s->pm.ellipsoid)) - 1
                                        : 0.0);
   const cl_uint final_gather = (cl_uint)s->pm.final_gather;
-  if (feat.pm_precompute) { /* irradiance at every photon; shading then reads the nearest */
+  cl_uint n_est[2] = {ps.count[0], ps.count[1]}; /* photons in the maps shading reads */
+  if (feat.pm_precompute) { /* irradiance at 1 photon in 4, in a map of their own */
     double t0 = wl_now();
     for (int m = 0; m < 2; ++m) {
       cl_uint n = ps.count[m];
@@ -659,6 +711,7 @@ static cl_int render_impl(wl_cl *cl, const wl_scene *s, const wl_render_opts *o,
       CL_CHECK(wl_cl_args(ps.precompute, 8, WL_ARG(b.map[m]), WL_ARG(n), WL_ARG(mask), WL_ARG(k),
                           WL_ARG(max_r2), WL_ARG(cone_k), WL_ARG(flat), WL_ARG(b.irr[m])));
       CL_CHECK(wl_cl_run1d(cl, ps.precompute, n, local));
+      CL_CHECK(pm_compact_irr(cl, &b, &ps, m, n, local, &n_est[m], st));
     }
     CL_CHECK(clFinish(cl->queue));
     st->precompute_ms = (wl_now() - t0) * 1e3;
@@ -724,8 +777,8 @@ static cl_int render_impl(wl_cl *cl, const wl_scene *s, const wl_render_opts *o,
                               WL_ARG(b.cdf), WL_ARG(b.prim_light), WL_ARG(b.paths),
                               WL_ARG(b.q[c]), WL_ARG(b.count[c]), WL_ARG(b.q[c ^ 1]),
                               WL_ARG(b.count[c ^ 1]), WL_ARG(b.shadows), WL_ARG(b.shadow_count),
-                              WL_ARG(est_map[0]), WL_ARG(ps.count[0]), WL_ARG(est_map[1]),
-                              WL_ARG(ps.count[1]), WL_ARG(max_r2), WL_ARG(cone_k), WL_ARG(flat),
+                              WL_ARG(est_map[0]), WL_ARG(n_est[0]), WL_ARG(est_map[1]),
+                              WL_ARG(n_est[1]), WL_ARG(max_r2), WL_ARG(cone_k), WL_ARG(flat),
                               WL_ARG(final_gather), WL_ARG(b.vps)));
         else
           CL_CHECK(wl_cl_args_at(k_shade, 0, !b.textures, 15, WL_ARG(b.fp), WL_ARG(b.tris),

@@ -217,28 +217,30 @@ __kernel void ph_interact(__constant wl_frame_params *fp, __constant wl_photon_p
   (void)fp;
 }
 
-/* A staged slot holds a photon when its flags are set (the staging buffer is zeroed before
- * each batch; every stored photon has a WL_PHF_* type). Work-item c counts chunk c of
+/* Order-keeping compaction of the slots whose flags meet `mask`: a staged slot holds a photon
+ * when a WL_PHF_ANY type bit is set (the staging buffer is zeroed before each batch); the
+ * precomputed irradiance map keeps the WL_PHF_IRR photons. Work-item c counts chunk c of
  * WL_PH_CHUNK slots. */
-static inline int ph_staged(__global const wl_photon *st, uint k) {
-  return (as_uint(st[k].pos.w) & WL_PHF_ANY) != 0u;
+static inline int ph_kept(__global const wl_photon *st, uint k, uint mask) {
+  return (as_uint(st[k].pos.w) & mask) != 0u;
 }
 
-__kernel void ph_count(__global const wl_photon *staging, uint nslots, __global uint *counts) {
+__kernel void ph_count(__global const wl_photon *staging, uint nslots, uint mask,
+                       __global uint *counts) {
   uint c = get_global_id(0), k0 = c * WL_PH_CHUNK;
   if (k0 >= nslots) return;
   uint n = 0u, k1 = min(nslots, k0 + WL_PH_CHUNK);
-  for (uint k = k0; k < k1; ++k) n += (uint)ph_staged(staging, k);
+  for (uint k = k0; k < k1; ++k) n += (uint)ph_kept(staging, k, mask);
   counts[c] = n;
 }
 
-/* map[base + offsets[c] + j] = the j-th staged photon of chunk c. */
-__kernel void ph_compact(__global const wl_photon *staging, uint nslots,
+/* map[base + offsets[c] + j] = the j-th kept slot of chunk c. */
+__kernel void ph_compact(__global const wl_photon *staging, uint nslots, uint mask,
                          __global const uint *offsets, __global wl_photon *map, uint base) {
   uint c = get_global_id(0), k0 = c * WL_PH_CHUNK;
   if (k0 >= nslots) return;
   uint o = base + offsets[c], k1 = min(nslots, k0 + WL_PH_CHUNK);
   for (uint k = k0; k < k1; ++k)
-    if (ph_staged(staging, k)) map[o++] = staging[k];
+    if (ph_kept(staging, k, mask)) map[o++] = staging[k];
 }
 #endif

@@ -98,9 +98,10 @@ static inline float3 pm_irradiance(__global const wl_photon *ph, uint n, float3 
   return sum / (WL_PI * r2 * c);
 }
 
-/* The irradiance stored at the nearest photon carrying one (WL_PHF_IRR; within max_radius,
- * same side) in a map where pm_precompute gave 1 photon in 4 an irradiance estimate
- * (Christensen 1999): one nearest-neighbour search instead of a k-NN estimate. */
+/* The irradiance stored at the nearest photon (within max_radius, same side) of the
+ * precomputed map: the 1 photon in 4 to which pm_precompute gave an irradiance estimate
+ * (Christensen 1999), compacted into a kd-tree of their own (host/pathtrace.c). One
+ * nearest-neighbour search instead of a k-NN estimate. */
 static inline float3 pm_lookup(__global const wl_photon *irr, uint n, float3 x, float3 nn,
                                const pm_knobs *kn) {
   if (n == 0u) return (float3)(0.0f);
