@@ -379,6 +379,30 @@ static void test_cli_frames_no_flicker(void **state) {
   assert_true(moving > 2 * frozen);
 }
 
+static void test_cli_signals_keep_the_work(void **state) {
+  /* SIGINT / SIGTERM in the middle of a long render: the pass in flight finishes, the image so
+   * far is written (waterlight:partial = 1, waterlight:spp = the passes done, fewer than
+   * asked), the exit code is 130 / 143 */
+  wl_test_cl(state);
+  char out[16384], cmd[1024];
+  const char *sig[2] = {"INT", "TERM"};
+  const int code[2] = {130, 143};
+  for (int i = 0; i < 2; ++i) {
+    remove(TMP "/sig.exr");
+    snprintf(cmd, sizeof cmd,
+             "@ render scenes/tiny_pool.json --set film.spp=1000000 --quiet -o " TMP "/sig.exr"
+             " & pid=$!; sleep 4; kill -%s $pid; wait $pid", sig[i]);
+    int rc = run(cmd, out, sizeof out);
+    if (rc != code[i]) print_error("%s\n", out);
+    assert_int_equal(rc, code[i]);
+    assert_true(exists(TMP "/sig.exr"));
+    assert_string_equal(attr(TMP "/sig.exr", "waterlight:partial"), "1");
+    long spp = atol(attr(TMP "/sig.exr", "waterlight:spp"));
+    print_message("SIG%s: exit %d, %ld passes written\n", sig[i], rc, spp);
+    assert_true(spp >= 1 && spp < 1000000);
+  }
+}
+
 int main(void) {
   setup(NULL);
   const struct CMUnitTest tests[] = {
@@ -392,6 +416,7 @@ int main(void) {
       cmocka_unit_test(test_cli_render_stopping_rules),
       cmocka_unit_test(test_cli_max_memory),
       cmocka_unit_test(test_cli_frames_no_flicker),
+      cmocka_unit_test(test_cli_signals_keep_the_work),
   };
   return cmocka_run_group_tests_name("cli", tests, wl_test_cl_setup, wl_test_cl_teardown);
 }
