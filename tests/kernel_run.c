@@ -103,3 +103,23 @@ double wl_test_chi2(const double *obs, const double *expct, int n, int *dof) {
   *dof = bins > 1 ? bins - 1 : 1;
   return chi;
 }
+
+void wl_test_layout_probe(wl_cl *cl, const char *file, const char *kernel, const wl_u32 *host,
+                          size_t n) {
+  wl_u32 *dev = calloc(n + 1, sizeof *dev);
+  assert_non_null(dev);
+  cl_kernel k = wl_test_kernel(cl, file, kernel);
+  cl_mem b = wl_test_buffer(cl, (n + 1) * sizeof *dev, NULL);
+  assert_int_equal(wl_cl_args(k, 1, WL_ARG(b)), CL_SUCCESS);
+  wl_test_run(cl, k, 1);
+  wl_test_read(cl, b, (n + 1) * sizeof *dev, dev);
+  assert_int_equal(dev[0], n);
+  for (size_t i = 0; i < n; ++i) {
+    if (dev[1 + i] != host[i])
+      print_error("%s entry %zu: device %u host %u\n", kernel, i, dev[1 + i], host[i]);
+    assert_int_equal(dev[1 + i], host[i]);
+  }
+  wl_cl_release(cl, &b, 0);
+  clReleaseKernel(k);
+  free(dev);
+}

@@ -28,6 +28,11 @@ float *wl_test_render_json(wl_cl *cl, const char *json, const char *const *sets,
 /* Mean and standard error of channel c over npix pixels (taken as independent). */
 void wl_test_image_mean(const float *rgb, size_t npix, int c, double *mean, double *se);
 
+/* Runs the one-item layout probe `kernel` of kernels/<file>, which writes (count, entries...)
+ * of a layout list, and asserts every entry equals host[0..n) (the host's sizeof/offsetof). */
+void wl_test_layout_probe(wl_cl *cl, const char *file, const char *kernel, const wl_u32 *host,
+                          size_t n);
+
 /* Chi-square critical value for k degrees of freedom at upper-tail probability given by the
  * standard normal quantile z (Wilson-Hilferty). */
 double wl_test_chi2_crit(int k, double z);

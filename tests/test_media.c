@@ -64,23 +64,12 @@ static int finite4(const cl_float4 *v) {
 static void test_media_layout_device_matches_host(void **state) {
   /* wl_medium (48 B): every size and offset agrees between gcc and the OpenCL compiler */
   wl_cl *cl = wl_test_cl(state);
-  wl_u32 host[WL_MEDIA_LAYOUT_COUNT], dev[WL_MEDIA_LAYOUT_COUNT + 1];
+  wl_u32 host[WL_MEDIA_LAYOUT_COUNT];
   size_t n = 0;
   WL_MEDIA_LAYOUT_LIST(MEDIA_HOST_STORE, offsetof)
   assert_int_equal(n, WL_MEDIA_LAYOUT_COUNT);
   assert_int_equal(host[0], 48);
-  cl_kernel k = wl_test_kernel(cl, "media_test.cl", "t_media_layout");
-  cl_mem b = wl_test_buffer(cl, sizeof dev, NULL);
-  assert_int_equal(wl_cl_args(k, 1, WL_ARG(b)), CL_SUCCESS);
-  wl_test_run(cl, k, 1);
-  wl_test_read(cl, b, sizeof dev, dev);
-  assert_int_equal(dev[0], n);
-  for (size_t i = 0; i < n; ++i) {
-    if (dev[1 + i] != host[i]) print_error("entry %zu: device %u host %u\n", i, dev[1 + i], host[i]);
-    assert_int_equal(dev[1 + i], host[i]);
-  }
-  wl_cl_release(cl, &b, 0);
-  clReleaseKernel(k);
+  wl_test_layout_probe(cl, "media_test.cl", "t_media_layout", host, n);
 }
 
 /* ---- presets and validation (host only) ---- */

@@ -39,6 +39,15 @@ static void load(const char *json, const char *const *sets, int nsets, wl_scene 
   assert_int_equal(rc, 0);
 }
 
+/* Loads json and traces its photon maps as a pm render would (wl_trace_photon_maps). */
+static void trace_maps(wl_cl *cl, const char *json, wl_scene *sc, wl_photon **g, uint32_t *ng,
+                       wl_photon **c, uint32_t *nc) {
+  load(json, NULL, 0, sc);
+  wl_render_opts o = {1, NULL, 0, 0};
+  wl_render_stats st;
+  assert_int_equal(wl_trace_photon_maps(cl, sc, &o, g, ng, c, nc, &st), CL_SUCCESS);
+}
+
 static uint32_t photon_flags(const wl_photon *p) {
   uint32_t b;
   memcpy(&b, &p->pos.s[3], sizeof b);
@@ -59,12 +68,9 @@ static const char *BOX_POINT =
 static void test_pm_flux_closed_box(void **state) {
   wl_cl *cl = wl_test_cl(state);
   wl_scene sc;
-  load(BOX_POINT, NULL, 0, &sc);
-  wl_render_opts o = {1, NULL, 0, 0};
-  wl_render_stats st;
   wl_photon *g = NULL, *c = NULL;
   uint32_t ng = 0, nc = 0;
-  assert_int_equal(wl_trace_photon_maps(cl, &sc, &o, &g, &ng, &c, &nc, &st), CL_SUCCESS);
+  trace_maps(cl, BOX_POINT, &sc, &g, &ng, &c, &nc);
   const double phi = 4 * PI, rho = 0.6;
   const int depth = sc.max_depth;
   const double n_emit = (double)sc.pm.global_photons;
@@ -127,12 +133,9 @@ static const char *SUN_FLAT =
 static void test_pm_caustic_flux_flat_water(void **state) {
   wl_cl *cl = wl_test_cl(state);
   wl_scene sc;
-  load(SUN_FLAT, NULL, 0, &sc);
-  wl_render_opts o = {1, NULL, 0, 0};
-  wl_render_stats st;
   wl_photon *g = NULL, *c = NULL;
   uint32_t ng = 0, nc = 0;
-  assert_int_equal(wl_trace_photon_maps(cl, &sc, &o, &g, &ng, &c, &nc, &st), CL_SUCCESS);
+  trace_maps(cl, SUN_FLAT, &sc, &g, &ng, &c, &nc);
   assert_int_equal(ng, 0);
   /* floor photons in the central 4 x 4 m (away from the sheet's edges, where the slanted
    * beam leaves the covered area) */
@@ -223,12 +226,9 @@ static const char *PLANE_POINT =
 static void test_pm_density_point_light(void **state) {
   wl_cl *cl = wl_test_cl(state);
   wl_scene sc;
-  load(PLANE_POINT, NULL, 0, &sc);
-  wl_render_opts o = {1, NULL, 0, 0};
-  wl_render_stats st;
   wl_photon *g = NULL, *c = NULL;
   uint32_t ng = 0, nc = 0;
-  assert_int_equal(wl_trace_photon_maps(cl, &sc, &o, &g, &ng, &c, &nc, &st), CL_SUCCESS);
+  trace_maps(cl, PLANE_POINT, &sc, &g, &ng, &c, &nc);
   const int k = 64;
   const cl_uint nq = 400;
   cl_float4 *q = calloc(nq, sizeof *q), *nrm = calloc(nq, sizeof *nrm), *out = calloc(nq, sizeof *out);

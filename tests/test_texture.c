@@ -178,24 +178,13 @@ static void test_texture_layout_device_matches_host(void **state) {
   /* wl_texture (96 B) and wl_tex_image (32 B): every size and offset agrees between gcc and
    * the OpenCL compiler. */
   wl_cl *cl = wl_test_cl(state);
-  wl_u32 host[WL_TEXTURE_LAYOUT_COUNT], dev[WL_TEXTURE_LAYOUT_COUNT + 1];
+  wl_u32 host[WL_TEXTURE_LAYOUT_COUNT];
   size_t n = 0;
   WL_TEXTURE_LAYOUT_LIST(TEX_HOST_STORE, offsetof)
   assert_int_equal(n, WL_TEXTURE_LAYOUT_COUNT);
   assert_int_equal(host[0], 96);
   assert_int_equal(host[12], 32);
-  cl_kernel k = wl_test_kernel(cl, "texture_test.cl", "t_tex_layout");
-  cl_mem b = wl_test_buffer(cl, sizeof dev, NULL);
-  assert_int_equal(wl_cl_args(k, 1, WL_ARG(b)), CL_SUCCESS);
-  wl_test_run(cl, k, 1);
-  wl_test_read(cl, b, sizeof dev, dev);
-  assert_int_equal(dev[0], n);
-  for (size_t i = 0; i < n; ++i) {
-    if (dev[1 + i] != host[i]) print_error("entry %zu: device %u host %u\n", i, dev[1 + i], host[i]);
-    assert_int_equal(dev[1 + i], host[i]);
-  }
-  wl_cl_release(cl, &b, 0);
-  clReleaseKernel(k);
+  wl_test_layout_probe(cl, "texture_test.cl", "t_tex_layout", host, n);
 }
 
 /* ---- sRGB ---- */
