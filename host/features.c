@@ -13,6 +13,14 @@ int wl_material_is_specular(const wl_material *m) {
   }
 }
 
+int wl_medium_active(const wl_scene *s, wl_u32 m) {
+  if (m == 0 || m >= s->num_media) return 0;
+  const wl_medium *d = &s->media[m];
+  for (int a = 0; a < 3; ++a)
+    if (d->sigma_a.s[a] > 0 || d->sigma_s.s[a] > 0) return 1;
+  return 0;
+}
+
 void wl_features_from_scene(const wl_scene *s, wl_features *f) {
   wl_features z = {0};
   *f = z;
@@ -47,6 +55,16 @@ void wl_features_from_scene(const wl_scene *s, wl_features *f) {
   f->caustic_map = s->integrator_type == WL_INTEGRATOR_PM && s->pm.caustic_photons > 0 && specular;
   f->knn_k = s->integrator_type == WL_INTEGRATOR_PM ? s->pm.k : 0;
   f->pm_precompute = s->integrator_type == WL_INTEGRATOR_PM && s->pm.precompute;
+  /* media: only those something refers to, and only if they do something */
+  for (size_t i = 0; i < s->num_tris && s->num_media > 1; ++i) {
+    const wl_material *m = &s->materials[s->tris[i].mat < s->num_materials ? s->tris[i].mat : 0];
+    if (m->medium_in != WL_MEDIUM_KEEP) {
+      f->media |= wl_medium_active(s, m->medium_in) || wl_medium_active(s, m->medium_out);
+    }
+  }
+  f->media |= wl_medium_active(s, s->camera_medium);
+  for (size_t i = 0; i < s->num_lights; ++i) f->media |= wl_medium_active(s, s->lights[i].medium);
+  f->volume_beam = s->pm.volume_beam;
 }
 
 int wl_features_rays_per_item(const wl_features *f) {
@@ -59,16 +77,16 @@ cl_int wl_features_options(const wl_features *f, char *buf, size_t n) {
                    "-DWL_FEAT_SEED=%d -DWL_FEAT_EMITTER=%d -DWL_FEAT_AREA_LIGHTS=%d "
                    "-DWL_FEAT_SUN=%d -DWL_FEAT_POINT_LIGHTS=%d -DWL_FEAT_BACKGROUND=%d "
                    "-DWL_DEBUG=%d -DPT_RAYS_PER_ITEM=%d -DWL_FEAT_TEXTURES=%d "
-                   "-DWL_FEAT_ENVMAP=%d",
+                   "-DWL_FEAT_ENVMAP=%d -DWL_FEAT_MEDIA=%d",
                    f->lambert, f->dielectric, f->cook_torrance, f->seed, f->emitter,
                    f->area_lights, f->sun, f->point_lights, f->background, f->debug,
-                   wl_features_rays_per_item(f), f->textures, f->envmap);
+                   wl_features_rays_per_item(f), f->textures, f->envmap, f->media);
   if (k >= 0 && (size_t)k < n && f->photons) {
     int k2 = snprintf(buf + k, n - (size_t)k,
                       " -DWL_INTEGRATOR=%d -DWL_FEAT_PHOTONS=1 -DWL_FEAT_CAUSTIC_MAP=%d"
-                      " -DKD_MAX_K=%d -DWL_PM_PRECOMPUTE=%d",
+                      " -DKD_MAX_K=%d -DWL_PM_PRECOMPUTE=%d -DWL_VOL_BEAM=%d",
                       f->integrator, f->caustic_map, f->knn_k > 0 ? f->knn_k : 1,
-                      f->pm_precompute);
+                      f->pm_precompute, f->volume_beam);
     k = k2 < 0 ? k2 : k + k2;
   }
   return (k < 0 || (size_t)k >= n) ? WL_ERR_OPTIONS_TOO_LONG : CL_SUCCESS;

@@ -18,6 +18,8 @@ typedef struct {
   int pm_precompute;   /* pm: estimates read irradiance precomputed at the photons */
   int textures;        /* some used material, or the background, has a texture */
   int envmap;          /* the background is an environment image */
+  int media;           /* some camera, light or interface is in a medium with sigma_t > 0 */
+  int volume_beam;     /* pm with media: beam estimate (else ray marching) */
 } wl_features;
 
 /* The value the kernels are built with for f->rays_per_item. */
@@ -25,6 +27,9 @@ int wl_features_rays_per_item(const wl_features *f);
 
 /* Whether material m has a non-diffuse part (a caustic map target; pm.h's specular part). */
 int wl_material_is_specular(const wl_material *m);
+
+/* Whether media index m of s absorbs or scatters (0, the vacuum, never). */
+int wl_medium_active(const wl_scene *s, wl_u32 m);
 
 /* Fills f from the scene's materials, lights, background and integrator. */
 void wl_features_from_scene(const wl_scene *s, wl_features *f);

@@ -4,7 +4,7 @@
 #include <stddef.h>
 #include "../kernels/shared/wl_layout.h"
 
-_Static_assert(sizeof(wl_material) == 96, "wl_material layout changed: update wl_types.h docs and the probe");
+_Static_assert(sizeof(wl_material) == 112, "wl_material layout changed: update wl_types.h docs and the probe");
 _Static_assert(sizeof(wl_light) == 96, "wl_light layout changed: update wl_types.h docs and the probe");
 _Static_assert(sizeof(wl_photon) == 32, "wl_photon layout changed: update wl_types.h docs and the probe");
 _Static_assert(sizeof(wl_photon_params) == 64, "wl_photon_params layout changed: update wl_types.h docs and the probe");

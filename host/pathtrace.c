@@ -23,13 +23,13 @@ const char *const wl_buffer_names[WL_NUM_BUFFERS] = {
     "count_a", "count_b", "shadow_rays", "shadow_count", "film", "counters", "film_odd",
     "photon_params", "global_map", "caustic_map", "store_count", "visible_points",
     "sppm_stats", "sppm_radius", "global_irradiance", "caustic_irradiance", "uvs", "textures",
-    "tex_images", "texels", "photon_staging", "photon_chunks"};
+    "tex_images", "texels", "photon_staging", "photon_chunks", "volume_map", "media"};
 
 typedef struct {
   cl_mem fp, nodes, packets, tris, pos, nrm, materials, lights, cdf, prim_light;
   cl_mem paths, q[2], count[2], shadows, shadow_count, film, stats, film_odd;
-  cl_mem pp, map[2], store_count, vps, sppm_stats, sppm_radius, irr[2];
-  cl_mem uvs, texs, staging, chunks;
+  cl_mem pp, map[3], store_count, vps, sppm_stats, sppm_radius, irr[2];
+  cl_mem uvs, texs, staging, chunks, media;
   cl_mem tex_images, texels; /* borrowed from the texture set, which releases them */
   int textures;              /* the kernels take the 4 texture arguments last */
   size_t bytes[WL_NUM_BUFFERS];
@@ -42,6 +42,17 @@ static cl_int pt_tex_args(cl_kernel k, int first, const pt_buffers *b) {
                        WL_ARG(b->texels));
 }
 
+/* The media argument (surface.h: PT_MED_PARAMS) at index first, then the texture arguments;
+ * a scene without media has neither. */
+static cl_int pt_med_tex_args(cl_kernel k, int first, const pt_buffers *b, int media) {
+  cl_int err = CL_SUCCESS;
+  if (media) {
+    if ((err = wl_cl_args_at(k, first, !b->textures, 1, WL_ARG(b->media)))) return err;
+    ++first;
+  }
+  return pt_tex_args(k, first, b);
+}
+
 /* The photon stage's kernels and state (pm, sppm). */
 #define WL_PM_MAX_STORED (1u << 27) /* photons in one store: 4 GiB */
 #define WL_PM_BATCH ((size_t)1 << 18) /* photon paths per batch, at least */
@@ -50,9 +61,13 @@ typedef struct {
   cl_kernel emit, interact, gather, precompute, count_k, compact;
   wl_kdtree kd;
   wl_photon_params pp;
-  uint32_t count[2];  /* photons stored in map[0], map[1] */
-  uint32_t cap[2];    /* their capacity (photons) */
+  uint32_t count[3];  /* photons stored in map[0], map[1], map[2] (volume) */
+  uint32_t cap[3];    /* their capacity (photons) */
+  int media;          /* volume photons are compacted into map[2] too */
 } pm_state;
+
+/* Buffer slot (pt_buffers.bytes) of photon store m. */
+static int pm_slot(int m) { return m < 2 ? 21 + m : 35; }
 
 static cl_int camera_params(const wl_scene *s, wl_frame_params *fp) {
   const double *p = s->camera.position, *l = s->camera.look_at, *up = s->camera.up;
@@ -100,8 +115,8 @@ static void release_all(wl_cl *cl, pt_buffers *b) {
                  &b->count[0], &b->count[1], &b->shadows, &b->shadow_count, &b->film,
                  &b->stats, &b->film_odd, &b->pp, &b->map[0], &b->map[1], &b->store_count,
                  &b->vps, &b->sppm_stats, &b->sppm_radius, &b->irr[0], &b->irr[1], &b->uvs,
-                 &b->texs, &none, &none, &b->staging, &b->chunks}; /* 31, 32: the texture
-                 set's buffers, released with it */
+                 &b->texs, &none, &none, &b->staging, &b->chunks, &b->map[2],
+                 &b->media}; /* 31, 32: the texture set's buffers, released with it */
   for (size_t i = 0; i < sizeof m / sizeof m[0]; ++i) wl_cl_release(cl, m[i], b->bytes[i]);
 }
 
@@ -161,10 +176,10 @@ static cl_int pm_reserve(wl_cl *cl, pt_buffers *b, pm_state *ps, int m, uint64_t
     CL_CHECK(clEnqueueCopyBuffer(cl->queue, b->map[m], nb, 0, 0, (size_t)keep * sizeof(wl_photon),
                                  0, NULL, NULL));
   CL_CHECK(clFinish(cl->queue));
-  wl_cl_release(cl, &b->map[m], b->bytes[21 + m]);
+  wl_cl_release(cl, &b->map[m], b->bytes[pm_slot(m)]);
   b->map[m] = nb;
   nb = NULL;
-  b->bytes[21 + m] = bytes;
+  b->bytes[pm_slot(m)] = bytes;
   ps->cap[m] = (uint32_t)cap;
 fail:
   if (nb) clReleaseMemObject(nb);
@@ -178,6 +193,38 @@ static size_t pm_batch(size_t tile, uint32_t stride) {
   size_t b = WL_PM_STAGING_SLOTS / (stride ? stride : 1);
   if (b < 256) b = 256;
   return b < tile ? b : tile;
+}
+
+/* Appends the staged photons whose flags meet keep to store m (*stored photons so far) in
+ * slot order: chunk counts, a prefix sum here, the scatter. counts: scratch of one entry per
+ * WL_PH_CHUNK slots. */
+static cl_int pm_compact_staging(wl_cl *cl, pt_buffers *b, pm_state *ps, int m, cl_uint keep,
+                                 cl_uint nslots, cl_uint *counts, size_t local,
+                                 uint32_t *stored) {
+  cl_int err = CL_SUCCESS;
+  const cl_uint nchunks = (nslots + WL_PH_CHUNK - 1) / WL_PH_CHUNK, base = *stored;
+  CL_CHECK(wl_cl_args(ps->count_k, 4, WL_ARG(b->staging), WL_ARG(nslots), WL_ARG(keep),
+                      WL_ARG(b->chunks)));
+  CL_CHECK(wl_cl_run1d(cl, ps->count_k, nchunks, local));
+  CL_CHECK(clEnqueueReadBuffer(cl->queue, b->chunks, CL_TRUE, 0, nchunks * sizeof *counts,
+                               counts, 0, NULL, NULL));
+  uint64_t add = 0;
+  for (cl_uint k = 0; k < nchunks; ++k) {
+    cl_uint v = counts[k];
+    counts[k] = (cl_uint)add;
+    add += v;
+  }
+  if (add == 0) return CL_SUCCESS;
+  CL_CHECK(pm_reserve(cl, b, ps, m, (uint64_t)base + add, base));
+  CL_CHECK(clEnqueueWriteBuffer(cl->queue, b->chunks, CL_TRUE, 0, nchunks * sizeof *counts,
+                                counts, 0, NULL, NULL));
+  CL_CHECK(wl_cl_args(ps->compact, 6, WL_ARG(b->staging), WL_ARG(nslots), WL_ARG(keep),
+                      WL_ARG(b->chunks), WL_ARG(b->map[m]), WL_ARG(base)));
+  CL_CHECK(wl_cl_run1d(cl, ps->compact, nchunks, local));
+  CL_CHECK(clFinish(cl->queue));
+  *stored = base + (uint32_t)add;
+fail:
+  return err;
 }
 
 /* Traces `total` photons of map type `type` into store m (emptied first) and builds its
@@ -203,7 +250,7 @@ static cl_int pm_trace_map(wl_cl *cl, pt_buffers *b, pm_state *ps, cl_kernel k_i
   for (uint64_t first = 0; first < total; first += batch) {
     uint32_t n = (uint32_t)((uint64_t)total - first < batch ? (uint64_t)total - first : batch);
     const wl_u32 zero = 0;
-    const cl_uint nslots = n * stride, nchunks = (nslots + WL_PH_CHUNK - 1) / WL_PH_CHUNK;
+    const cl_uint nslots = n * stride;
     ps->pp.first = (uint32_t)first;
     ps->pp.count = n;
     CL_CHECK(clEnqueueWriteBuffer(cl->queue, b->pp, CL_TRUE, 0, sizeof ps->pp, &ps->pp, 0, NULL,
@@ -229,39 +276,21 @@ static cl_int pm_trace_map(wl_cl *cl, pt_buffers *b, pm_state *ps, cl_kernel k_i
       CL_CHECK(wl_cl_args(k_isect, 5, WL_ARG(b->nodes), WL_ARG(b->packets), WL_ARG(b->paths),
                           WL_ARG(b->q[c]), WL_ARG(b->count[c])));
       CL_CHECK(wl_cl_run1d(cl, k_isect, (live + rpi - 1) / rpi, local_trace));
-      CL_CHECK(wl_cl_args_at(ps->interact, 0, !b->textures, 12, WL_ARG(b->fp), WL_ARG(b->pp),
+      CL_CHECK(wl_cl_args_at(ps->interact, 0, !b->textures && !ps->media, 12, WL_ARG(b->fp), WL_ARG(b->pp),
                              WL_ARG(b->tris), WL_ARG(b->pos), WL_ARG(b->nrm),
                              WL_ARG(b->materials), WL_ARG(b->paths), WL_ARG(b->q[c]),
                              WL_ARG(b->count[c]), WL_ARG(b->q[c ^ 1]), WL_ARG(b->count[c ^ 1]),
                              WL_ARG(b->staging)));
-      CL_CHECK(pt_tex_args(ps->interact, 12, b));
+      CL_CHECK(pt_med_tex_args(ps->interact, 12, b, ps->media));
       CL_CHECK(wl_cl_run1d(cl, ps->interact, live, local));
       CL_CHECK(clEnqueueReadBuffer(cl->queue, b->count[c ^ 1], CL_TRUE, 0, sizeof live, &live, 0,
                                    NULL, NULL));
     }
-    /* staging -> map in slot order: chunk counts, prefix sum here, scatter */
-    const cl_uint keep = WL_PHF_ANY;
-    CL_CHECK(wl_cl_args(ps->count_k, 4, WL_ARG(b->staging), WL_ARG(nslots), WL_ARG(keep),
-                        WL_ARG(b->chunks)));
-    CL_CHECK(wl_cl_run1d(cl, ps->count_k, nchunks, local));
-    CL_CHECK(clEnqueueReadBuffer(cl->queue, b->chunks, CL_TRUE, 0, nchunks * sizeof *counts,
-                                 counts, 0, NULL, NULL));
-    uint64_t add = 0;
-    for (cl_uint k = 0; k < nchunks; ++k) {
-      cl_uint v = counts[k];
-      counts[k] = (cl_uint)add;
-      add += v;
-    }
-    if (add == 0) continue;
-    CL_CHECK(pm_reserve(cl, b, ps, m, (uint64_t)stored + add, stored));
-    CL_CHECK(clEnqueueWriteBuffer(cl->queue, b->chunks, CL_TRUE, 0, nchunks * sizeof *counts,
-                                  counts, 0, NULL, NULL));
-    CL_CHECK(wl_cl_args(ps->compact, 6, WL_ARG(b->staging), WL_ARG(nslots), WL_ARG(keep),
-                        WL_ARG(b->chunks),
-                        WL_ARG(b->map[m]), WL_ARG(stored)));
-    CL_CHECK(wl_cl_run1d(cl, ps->compact, nchunks, local));
-    CL_CHECK(clFinish(cl->queue));
-    stored += (uint32_t)add;
+    /* staging -> map in slot order (surface photons), and -> the volume map */
+    CL_CHECK(pm_compact_staging(cl, b, ps, m, WL_PHF_ANY, nslots, counts, local, &stored));
+    if (ps->media)
+      CL_CHECK(pm_compact_staging(cl, b, ps, 2, WL_PHF_VOLUME, nslots, counts, local,
+                                  &ps->count[2]));
   }
   ps->count[m] = stored;
   st->photons_stored[m] += stored;
@@ -363,8 +392,8 @@ static void pt_estimate_memory(const wl_scene *s, const wl_features *f, const wl
 
 /* wl_trace_photon_maps's output: the maps read back instead of rendering. */
 typedef struct {
-  wl_photon *map[2];
-  uint32_t count[2];
+  wl_photon *map[3];
+  uint32_t count[3];
 } pm_dump;
 
 static cl_int render_impl(wl_cl *cl, const wl_scene *s, const wl_render_opts *o,
@@ -381,23 +410,30 @@ cl_int wl_render_limited(wl_cl *cl, const wl_scene *s, const wl_render_opts *o,
   return render_impl(cl, s, o, lim, rgb, st, NULL);
 }
 
-cl_int wl_trace_photon_maps(wl_cl *cl, const wl_scene *s, const wl_render_opts *o,
-                            wl_photon **global, uint32_t *n_global, wl_photon **caustic,
-                            uint32_t *n_caustic, wl_render_stats *st) {
+cl_int wl_trace_photon_maps3(wl_cl *cl, const wl_scene *s, const wl_render_opts *o,
+                             wl_photon *maps[3], uint32_t counts[3], wl_render_stats *st) {
   pm_dump d;
   memset(&d, 0, sizeof d);
   float *rgb = NULL;
   cl_int err = render_impl(cl, s, o, NULL, &rgb, st, &d);
   free(rgb);
   if (err != CL_SUCCESS) {
-    free(d.map[0]);
-    free(d.map[1]);
+    for (int m = 0; m < 3; ++m) free(d.map[m]);
     memset(&d, 0, sizeof d);
   }
-  *global = d.map[0];
-  *n_global = d.count[0];
-  *caustic = d.map[1];
-  *n_caustic = d.count[1];
+  for (int m = 0; m < 3; ++m) maps[m] = d.map[m], counts[m] = d.count[m];
+  return err;
+}
+
+cl_int wl_trace_photon_maps(wl_cl *cl, const wl_scene *s, const wl_render_opts *o,
+                            wl_photon **global, uint32_t *n_global, wl_photon **caustic,
+                            uint32_t *n_caustic, wl_render_stats *st) {
+  wl_photon *maps[3];
+  uint32_t counts[3];
+  cl_int err = wl_trace_photon_maps3(cl, s, o, maps, counts, st);
+  free(maps[2]);
+  *global = maps[0], *n_global = counts[0];
+  *caustic = maps[1], *n_caustic = counts[1];
   return err;
 }
 
@@ -458,6 +494,7 @@ static cl_int render_impl(wl_cl *cl, const wl_scene *s, const wl_render_opts *o,
   for (size_t i = 0; i < s->num_lights; ++i)
     if (s->lights[i].type == WL_LIGHT_AREA) fp.num_area_lights = (wl_u32)(i + 1);
   fp.env_tex = s->env_tex;
+  fp.camera_medium = s->camera_medium;
   if (!(cdf = light_cdf(s, &fp.total_light_power))) { err = WL_ERR_NOMEM; goto fail; }
   if (!(prim_light = malloc((s->num_tris ? s->num_tris : 1) * sizeof *prim_light))) {
     err = WL_ERR_NOMEM;
@@ -541,6 +578,8 @@ static cl_int render_impl(wl_cl *cl, const wl_scene *s, const wl_render_opts *o,
   PT_BUF(7, lights, RO, s->num_lights * sizeof(wl_light), s->lights);
   PT_BUF(8, cdf, RO, (s->num_lights ? s->num_lights : 1) * sizeof(float), cdf);
   PT_BUF(9, prim_light, RO, (s->num_tris ? s->num_tris : 1) * sizeof(wl_u32), prim_light);
+  if (feat.media) PT_BUF(36, media, RO, s->num_media * sizeof(wl_medium), s->media);
+  ps.media = feat.media && photons && !sppm;
   /* photon batches share the ray buffers: at least WL_PM_BATCH entries when photons are on */
   const size_t batch = feat.photons && tile < WL_PM_BATCH ? WL_PM_BATCH : tile;
   PT_BUF(10, paths, RW, batch * sizeof(wl_path), NULL);
@@ -658,8 +697,9 @@ static cl_int render_impl(wl_cl *cl, const wl_scene *s, const wl_render_opts *o,
     goto fail;
   }
 
-  /* pm: the photon maps, once */
+  /* pm: the photon maps, once (and the volume map from both) */
   if (photons && !sppm) {
+    ps.count[2] = 0;
     if (s->pm.global_photons > 0 && s->num_lights > 0)
       CL_CHECK(pm_trace_map(cl, &b, &ps, k_isect, 0, WL_PMAP_GLOBAL, s->pm.global_photons, 0,
                             batch, local, local_trace, rpi, st));
@@ -670,6 +710,15 @@ static cl_int render_impl(wl_cl *cl, const wl_scene *s, const wl_render_opts *o,
                             batch, local, local_trace, rpi, st));
     else
       CL_CHECK(pm_reserve(cl, &b, &ps, 1, 1, 0));
+    if (ps.count[2] > 0) {
+      double ms = 0;
+      CL_CHECK(wl_kdtree_build(cl, &ps.kd, b.map[2], ps.count[2], &ms));
+      st->kdtree_ms += ms;
+      st->volume_kdtree_ms = ms;
+    } else {
+      CL_CHECK(pm_reserve(cl, &b, &ps, 2, 1, 0));
+    }
+    st->volume_photons = ps.count[2];
   }
   if (dump) {
     if (!photons || sppm) {
@@ -677,13 +726,13 @@ static cl_int render_impl(wl_cl *cl, const wl_scene *s, const wl_render_opts *o,
       err = WL_ERR_SCENE;
       goto fail;
     }
-    for (int m = 0; m < 2; ++m) {
-      dump->count[m] = ps.count[m];
+    for (int m = 0; m < 3; ++m) {
+      dump->count[m] = m < 2 || ps.media ? ps.count[m] : 0;
       if (!(dump->map[m] = malloc((ps.count[m] ? ps.count[m] : 1) * sizeof(wl_photon)))) {
         err = WL_ERR_NOMEM;
         goto fail;
       }
-      if (ps.count[m])
+      if (dump->count[m])
         CL_CHECK(clEnqueueReadBuffer(cl->queue, b.map[m], CL_TRUE, 0,
                                      ps.count[m] * sizeof(wl_photon), dump->map[m], 0, NULL,
                                      NULL));
@@ -719,6 +768,37 @@ static cl_int render_impl(wl_cl *cl, const wl_scene *s, const wl_render_opts *o,
   const cl_mem est_map[2] = {feat.pm_precompute ? b.irr[0] : b.map[0],
                              feat.pm_precompute ? b.irr[1] : b.map[1]};
   const cl_float alpha = (cl_float)s->pm.alpha;
+  /* the volume estimate's radius: given, or the radius of a sphere that would hold k
+   * photons if the volume photons filled their bounding box evenly */
+  cl_float vol_r = (cl_float)s->pm.volume_radius;
+  const cl_uint vol_steps = (cl_uint)s->pm.volume_steps;
+  if (ps.media && !(vol_r > 0)) {
+    vol_r = (cl_float)st->max_radius;
+    if (ps.count[2] > 0) {
+      wl_photon *vp = malloc(ps.count[2] * sizeof *vp);
+      if (!vp) { err = WL_ERR_NOMEM; goto fail; }
+      err = clEnqueueReadBuffer(cl->queue, b.map[2], CL_TRUE, 0, ps.count[2] * sizeof *vp, vp,
+                                0, NULL, NULL);
+      if (err != CL_SUCCESS) {
+        free(vp);
+        CL_CHECK(err);
+      }
+      double lo[3] = {INFINITY, INFINITY, INFINITY}, hi[3] = {-INFINITY, -INFINITY, -INFINITY};
+      for (uint32_t i = 0; i < ps.count[2]; ++i)
+        for (int a = 0; a < 3; ++a) {
+          double x = vp[i].pos.s[a];
+          lo[a] = x < lo[a] ? x : lo[a];
+          hi[a] = x > hi[a] ? x : hi[a];
+        }
+      free(vp);
+      double floor_m = 1e-3 * fp.scene_scale, vol = 1;
+      for (int a = 0; a < 3; ++a) vol *= (hi[a] - lo[a]) > floor_m ? hi[a] - lo[a] : floor_m;
+      double r = cbrt(3.0 * s->pm.k * vol / (4.0 * 3.14159265358979323846 * ps.count[2]));
+      if (r > 0.1 * fp.scene_scale) r = 0.1 * fp.scene_scale;
+      if (r > 0) vol_r = (cl_float)r;
+    }
+  }
+  st->volume_radius = ps.media ? vol_r : 0;
 
   /* the passes */
   wl_progress_begin(&prog_bar, "render", (double)s->spp * (double)npix, o->quiet);
@@ -772,7 +852,7 @@ static cl_int render_impl(wl_cl *cl, const wl_scene *s, const wl_render_opts *o,
                              &st->stage_s[1]));
         }
         if (photons)
-          CL_CHECK(wl_cl_args_at(k_shade, 0, !b.textures, 24, WL_ARG(b.fp), WL_ARG(b.tris), WL_ARG(b.pos),
+          CL_CHECK(wl_cl_args_at(k_shade, 0, !b.textures && !feat.media, 24, WL_ARG(b.fp), WL_ARG(b.tris), WL_ARG(b.pos),
                               WL_ARG(b.nrm), WL_ARG(b.materials), WL_ARG(b.lights),
                               WL_ARG(b.cdf), WL_ARG(b.prim_light), WL_ARG(b.paths),
                               WL_ARG(b.q[c]), WL_ARG(b.count[c]), WL_ARG(b.q[c ^ 1]),
@@ -781,13 +861,19 @@ static cl_int render_impl(wl_cl *cl, const wl_scene *s, const wl_render_opts *o,
                               WL_ARG(n_est[1]), WL_ARG(max_r2), WL_ARG(cone_k), WL_ARG(flat),
                               WL_ARG(final_gather), WL_ARG(b.vps)));
         else
-          CL_CHECK(wl_cl_args_at(k_shade, 0, !b.textures, 15, WL_ARG(b.fp), WL_ARG(b.tris),
+          CL_CHECK(wl_cl_args_at(k_shade, 0, !b.textures && !feat.media, 15, WL_ARG(b.fp), WL_ARG(b.tris),
                               WL_ARG(b.pos), WL_ARG(b.nrm), WL_ARG(b.materials), WL_ARG(b.lights),
                               WL_ARG(b.cdf), WL_ARG(b.prim_light), WL_ARG(b.paths),
                               WL_ARG(b.q[c]), WL_ARG(b.count[c]), WL_ARG(b.q[c ^ 1]),
                               WL_ARG(b.count[c ^ 1]), WL_ARG(b.shadows),
                               WL_ARG(b.shadow_count)));
-        CL_CHECK(pt_tex_args(k_shade, photons ? 24 : 15, &b));
+        int nargs = photons ? 24 : 15;
+        if (ps.media) {
+          CL_CHECK(wl_cl_args_at(k_shade, nargs, 0, 4, WL_ARG(b.map[2]), WL_ARG(ps.count[2]),
+                                 WL_ARG(vol_r), WL_ARG(vol_steps)));
+          nargs += 4;
+        }
+        CL_CHECK(pt_med_tex_args(k_shade, nargs, &b, feat.media));
         CL_CHECK(run_stage(cl, k_shade, live, local, &st->stage_s[2]));
         wl_u32 counts[2];
         CL_CHECK(clEnqueueReadBuffer(cl->queue, b.shadow_count, CL_TRUE, 0, sizeof counts[0],

@@ -60,7 +60,7 @@ typedef struct {
 #define WL_STOP_INTERRUPT 3   /* the interrupt flag */
 extern const char *const wl_stop_names[4];
 
-#define WL_NUM_BUFFERS 35
+#define WL_NUM_BUFFERS 37
 
 typedef struct {
   double bvh_ms, upload_s, compile_s, render_s;
@@ -87,6 +87,10 @@ typedef struct {
   double gather_s;                          /* sppm_gather kernels */
   double max_radius;                        /* pm: the k-NN search radius cap used (m) */
   double sppm_radius0, sppm_radius_mean;    /* sppm: initial and final mean radius (m) */
+  /* pm with media: the volume photon map (from both maps' photon paths) */
+  uint64_t volume_photons;                  /* volume photons stored */
+  double volume_radius;                     /* the beam radius / march search cap used (m) */
+  double volume_kdtree_ms;                  /* its kd-tree build (also in kdtree_ms) */
 } wl_render_stats;
 
 extern const char *const wl_stage_names[5];
@@ -103,4 +107,7 @@ cl_int wl_render_limited(wl_cl *cl, const wl_scene *s, const wl_render_opts *o,
 cl_int wl_trace_photon_maps(wl_cl *cl, const wl_scene *s, const wl_render_opts *o,
                             wl_photon **global, uint32_t *n_global, wl_photon **caustic,
                             uint32_t *n_caustic, wl_render_stats *st);
+/* The same with the volume photon map too: maps[0..2] = global, caustic, volume. */
+cl_int wl_trace_photon_maps3(wl_cl *cl, const wl_scene *s, const wl_render_opts *o,
+                             wl_photon *maps[3], uint32_t counts[3], wl_render_stats *st);
 #endif

@@ -36,6 +36,7 @@
 #include <strings.h>
 #include <sys/stat.h>
 
+#include "media.h"
 #include "wl_error.h"
 
 #define SC_PI 3.14159265358979323846
@@ -88,6 +89,9 @@ typedef struct {
   size_t ntex;
   wl_scene_image *images;
   size_t nimg;
+  wl_medium *media; /* media[0] is the vacuum */
+  char (*med_names)[WL_SCENE_NAME_MAX];
+  size_t nmed;
 } sc_ctx;
 
 static sc_path sc_root(void) {
@@ -521,7 +525,7 @@ static void sc_tri_cross(const sc_ctx *c, const wl_tri *t, double o[3]) {
 static int sc_camera(sc_ctx *c, const cJSON *root, wl_scene *s) {
   sc_path r = sc_root(), p = sc_key(&r, "camera");
   const cJSON *cam = sc_get(root, "camera");
-  static const char *const keys[] = {"position", "look_at", "up", "fov_deg", NULL};
+  static const char *const keys[] = {"position", "look_at", "up", "fov_deg", "medium", NULL};
   static const double up_def[3] = {0, 1, 0};
   if (!cam) return sc_missing(c, root, &r, "camera", "an object");
   TRY(sc_keys(c, cam, &p, keys));
@@ -568,7 +572,10 @@ static int sc_integrator(sc_ctx *c, const cJSON *root, wl_scene *s) {
   static const char *const keys[] = {"type", "max_depth", "rr_depth", "seed", "global_photons",
                                      "caustic_photons", "k", "max_radius", "final_gather",
                                      "cone_filter", "ellipsoid", "alpha", "photons_per_pass",
-                                     "initial_radius", "precompute", NULL};
+                                     "initial_radius", "precompute", "volume_estimate",
+                                     "volume_radius", "volume_steps", NULL};
+  static const char *const vol_modes[] = {"beam", "march", NULL};
+  static const int64_t steps_def = 16;
   static const int64_t depth_def = 8, rr_def = 3, seed_def = 0;
   static const int64_t global_def = 200000, caustic_def = 2000000, k_def = 50;
   static const int64_t ppp_def = 200000;
@@ -577,7 +584,9 @@ static int sc_integrator(sc_ctx *c, const cJSON *root, wl_scene *s) {
   static const sc_range R_CONE = {0, 1e3, 0, 0};             /* 0: off, else >= 1 */
   static const sc_range R_ALPHA = {0, 1, 1, 0};
   static const sc_range R_FLAT = {0, 1, 0, 1};
-  int type = 0, gather = 1, precompute = 1;
+  int type = 0, gather = 1, precompute = 1, vol_mode = 0;
+  int64_t vol_steps = steps_def;
+  double vol_r = 0;
   int64_t max_depth = depth_def, rr_depth = rr_def, seed = seed_def;
   int64_t nglobal = global_def, ncaustic = caustic_def, k = k_def, ppp = ppp_def;
   double max_radius = 0, cone = cone_def, alpha = alpha_def, ell = ell_def, r0 = 0;
@@ -605,6 +614,9 @@ static int sc_integrator(sc_ctx *c, const cJSON *root, wl_scene *s) {
     TRY(sc_field_int(c, in, &p, "photons_per_pass", 1, WL_SCENE_MAX_PHOTONS, &ppp_def, &ppp));
     TRY(sc_field_num(c, in, &p, "initial_radius", R_RADIUS, &zero, &r0));
     TRY(sc_field_bool(c, in, &p, "precompute", 1, &precompute));
+    TRY(sc_field_enum(c, in, &p, "volume_estimate", vol_modes, 0, &vol_mode));
+    TRY(sc_field_num(c, in, &p, "volume_radius", R_RADIUS, &zero, &vol_r));
+    TRY(sc_field_int(c, in, &p, "volume_steps", 1, 4096, &steps_def, &vol_steps));
   }
   snprintf(s->integrator, sizeof s->integrator, "%s", sc_integrators[type]);
   s->integrator_type = type;
@@ -621,6 +633,9 @@ static int sc_integrator(sc_ctx *c, const cJSON *root, wl_scene *s) {
   pm->photons_per_pass = (uint32_t)ppp;
   pm->initial_radius = r0;
   pm->precompute = precompute;
+  pm->volume_beam = vol_mode == 0;
+  pm->volume_radius = vol_r;
+  pm->volume_steps = (int)vol_steps;
   return 0;
 }
 
@@ -727,6 +742,122 @@ static int sc_field_color_tex(sc_ctx *c, const cJSON *m, const sc_path *p, const
   return sc_field_vec(c, m, p, key, 3, R_UNIT, 0, def, out);
 }
 
+/* ---------------------------------------------------------------- media */
+
+static const sc_range R_SIGMA = {0, WL_MEDIUM_SIGMA_MAX, 0, 0};
+static const sc_range R_G = {-1, 1, 0, 0};
+static const sc_range R_DENSITY = {0, 1e6, 0, 0};
+
+/* One entry of "media": {"preset": name} or {"sigma_a": rgb, "sigma_s": rgb}, optionally
+ * "g" (overrides a preset's) and "scale" (multiplies sigma_a and sigma_s). */
+static int sc_medium(sc_ctx *c, const cJSON *it, const sc_path *p, wl_medium *out) {
+  static const char *const keys[] = {"preset", "sigma_a", "sigma_s", "g", "scale", NULL};
+  static const double zero3[3] = {0, 0, 0}, zero = 0, one = 1;
+  char msg[256];
+  TRY(sc_keys(c, it, p, keys));
+  const cJSON *pre = sc_get(it, "preset");
+  double g, scale;
+  if (pre) {
+    sc_path q = sc_key(p, "preset");
+    if (!cJSON_IsString(pre)) return sc_fail(c, pre, &q, "expected a string");
+    if (sc_get(it, "sigma_a") || sc_get(it, "sigma_s"))
+      return sc_fail(c, it, p, "give either preset or sigma_a/sigma_s, not both");
+    if (wl_medium_preset(pre->valuestring, out, msg, sizeof msg))
+      return sc_fail(c, pre, &q, "%s", msg);
+    double gd = out->g;
+    TRY(sc_field_num(c, it, p, "g", R_G, &gd, &g));
+    out->g = (float)g;
+    wl_medium_update_flags(out);
+  } else {
+    double sa[3], ss[3];
+    TRY(sc_field_vec(c, it, p, "sigma_a", 3, R_SIGMA, 1, zero3, sa));
+    TRY(sc_field_vec(c, it, p, "sigma_s", 3, R_SIGMA, 1, zero3, ss));
+    TRY(sc_field_num(c, it, p, "g", R_G, &zero, &g));
+    float fa[3], fs[3];
+    for (int a = 0; a < 3; ++a) fa[a] = (float)sa[a], fs[a] = (float)ss[a];
+    if (wl_medium_set(out, fa, fs, (float)g, msg, sizeof msg)) return sc_fail(c, it, p, "%s", msg);
+  }
+  TRY(sc_field_num(c, it, p, "scale", R_DENSITY, &one, &scale));
+  if (scale != 1 && wl_medium_scale(out, (float)scale, msg, sizeof msg)) {
+    sc_path q = sc_key(p, "scale");
+    return sc_fail(c, sc_get(it, "scale"), &q, "%s", msg);
+  }
+  return 0;
+}
+
+static int sc_media(sc_ctx *c, const cJSON *root) {
+  sc_path r = sc_root(), p = sc_key(&r, "media");
+  const cJSON *obj = sc_get(root, "media");
+  int n = obj && cJSON_IsObject(obj) ? cJSON_GetArraySize(obj) : 0;
+  if (obj && (!cJSON_IsObject(obj) || n > WL_SCENE_MAX_MEDIA))
+    return sc_fail(c, obj, &p, "expected an object of at most %d named media", WL_SCENE_MAX_MEDIA);
+  c->media = calloc((size_t)n + 1, sizeof *c->media);
+  c->med_names = calloc((size_t)n + 1, sizeof *c->med_names);
+  if (!c->media || !c->med_names) return sc_nomem(c);
+  char msg[256];
+  if (wl_medium_preset("vacuum", &c->media[0], msg, sizeof msg)) return sc_nomem(c);
+  memcpy(c->med_names[0], "vacuum", 7);
+  c->nmed = 1;
+  for (const cJSON *it = obj ? obj->child : NULL; it; it = it->next) {
+    sc_path q = sc_key(&p, it->string ? it->string : "");
+    size_t len = it->string ? strlen(it->string) : 0;
+    if (len < 1 || len >= WL_SCENE_NAME_MAX)
+      return sc_fail(c, it, &q, "a medium name must have 1 to %d characters", WL_SCENE_NAME_MAX - 1);
+    if (!strcmp(it->string, "vacuum"))
+      return sc_fail(c, it, &q, "'vacuum' is built in (no absorption, no scattering)");
+    for (size_t j = 1; j < c->nmed; ++j)
+      if (!strcmp(c->med_names[j], it->string)) return sc_fail(c, it, &q, "duplicate medium name");
+    TRY(sc_medium(c, it, &q, &c->media[c->nmed]));
+    memcpy(c->med_names[c->nmed], it->string, len + 1);
+    ++c->nmed;
+  }
+  return 0;
+}
+
+/* The medium named by obj[key] (a string; "vacuum" = 0); *out = def when absent. */
+static int sc_field_medium(sc_ctx *c, const cJSON *obj, const sc_path *p, const char *key,
+                           wl_u32 def, wl_u32 *out) {
+  const cJSON *it = sc_get(obj, key);
+  *out = def;
+  if (!it) return 0;
+  sc_path q = sc_key(p, key);
+  if (!cJSON_IsString(it)) return sc_fail(c, it, &q, "expected the name of a medium");
+  for (size_t j = 0; j < c->nmed; ++j)
+    if (!strcmp(c->med_names[j], it->valuestring)) {
+      *out = (wl_u32)j;
+      return 0;
+    }
+  char list[256] = "vacuum";
+  for (size_t j = 1; j < c->nmed && strlen(list) + WL_SCENE_NAME_MAX + 3 < sizeof list; ++j) {
+    strcat(list, ", ");
+    strcat(list, c->med_names[j]);
+  }
+  return sc_fail(c, it, &q, "unknown medium '%s' (media: %s)", it->valuestring, list);
+}
+
+/* The material index for base material mat with the medium interface (in, out): mat itself
+ * when the shape gives none, else a copy made once per distinct interface. */
+static int sc_material_interface(sc_ctx *c, size_t mat, wl_u32 in, wl_u32 out, size_t *res) {
+  wl_material m = c->mats[mat];
+  m.medium_in = in, m.medium_out = out;
+  for (size_t j = 0; j < c->nm; ++j)
+    if (!memcmp(&c->mats[j], &m, sizeof m) && !strcmp(c->mat_names[j], c->mat_names[mat])) {
+      *res = j;
+      return 0;
+    }
+  if (c->nm >= WL_SCENE_MAX_MATERIALS * 2) return sc_fail(c, NULL, NULL, "too many material/medium pairs");
+  wl_material *nm = realloc(c->mats, (c->nm + 1) * sizeof *nm);
+  if (!nm) return sc_nomem(c);
+  c->mats = nm;
+  char (*nn)[WL_SCENE_NAME_MAX] = realloc(c->mat_names, (c->nm + 1) * sizeof *nn);
+  if (!nn) return sc_nomem(c);
+  c->mat_names = nn;
+  c->mats[c->nm] = m;
+  memcpy(c->mat_names[c->nm], c->mat_names[mat], WL_SCENE_NAME_MAX);
+  *res = c->nm++;
+  return 0;
+}
+
 static int sc_material(sc_ctx *c, const cJSON *m, const sc_path *p, wl_material *out,
                        const char **name) {
   static const char *const k_lambert[] = {"name", "type", "albedo", NULL};
@@ -751,6 +882,7 @@ static int sc_material(sc_ctx *c, const cJSON *m, const sc_path *p, wl_material 
   memset(out, 0, sizeof *out);
   out->type = (wl_u32)type;
   out->albedo_tex = WL_NO_TEXTURE;
+  out->medium_in = out->medium_out = WL_MEDIUM_KEEP;
   double albedo[3] = {0, 0, 0}, tint[3] = {1, 1, 1}, em[3] = {0, 0, 0};
   double ior_in = 0, ior_out = 0, rough = 0, phong = 0, k[4] = {0, 0, 0, 0};
   int has_tint = 1;
@@ -1719,18 +1851,18 @@ static const char *const sc_shape_types[] = {"quad", "box", "sphere", "triangles
                                              "grid", "ocean", NULL};
 
 static int sc_shape(sc_ctx *c, const cJSON *sh, const sc_path *p) {
-  static const char *const k_quad[] = {"type", "material", "name", "corners", NULL};
-  static const char *const k_box[] = {"type", "material", "name", "min", "max", "inward", NULL};
-  static const char *const k_sphere[] = {"type",   "material",     "name", "center",
+  static const char *const k_quad[] = {"type", "material", "name", "medium_inside", "medium_outside", "corners", NULL};
+  static const char *const k_box[] = {"type", "material", "name", "medium_inside", "medium_outside", "min", "max", "inward", NULL};
+  static const char *const k_sphere[] = {"type",   "material",     "name", "medium_inside", "medium_outside", "center",
                                          "radius", "subdivisions", "inward", NULL};
-  static const char *const k_tris[] = {"type",    "material", "name", "vertices",
+  static const char *const k_tris[] = {"type",    "material", "name", "medium_inside", "medium_outside", "vertices",
                                        "indices", "normals",  NULL};
-  static const char *const k_mesh[] = {"type",  "material",   "name", "file", "translate",
+  static const char *const k_mesh[] = {"type",  "material",   "name", "medium_inside", "medium_outside", "file", "translate",
                                        "scale", "rotate_deg", NULL};
-  static const char *const k_grid[] = {"type", "material", "name", "resolution",
+  static const char *const k_grid[] = {"type", "material", "name", "medium_inside", "medium_outside", "resolution",
                                        "min",  "max",      "y",    "waves", NULL};
   static const char *const k_ocean[] = {
-      "type",       "material", "name",  "resolution", "size", "wind_speed", "wind_dir",
+      "type",       "material", "name",  "medium_inside", "medium_outside", "resolution", "size", "wind_speed", "wind_dir",
       "a",          "rms_height", "l",   "depth",      "choppiness", "time", "seed",
       "spectrum",   "fetch",    "gamma", "extent",     "origin", "y",  NULL};
   static const char *const *const keys[] = {k_quad, k_box,  k_sphere, k_tris,
@@ -1750,6 +1882,12 @@ static int sc_shape(sc_ctx *c, const cJSON *sh, const sc_path *p) {
   if (mat == c->nm) {
     sc_path q = sc_key(p, "material");
     return sc_fail(c, sc_get(sh, "material"), &q, "unknown material '%s'", mat_name);
+  }
+  if (sc_get(sh, "medium_inside") || sc_get(sh, "medium_outside")) {
+    wl_u32 in, out;
+    TRY(sc_field_medium(c, sh, p, "medium_inside", 0, &in));
+    TRY(sc_field_medium(c, sh, p, "medium_outside", 0, &out));
+    TRY(sc_material_interface(c, mat, in, out, &mat));
   }
   return build[type](c, sh, p, (wl_u32)mat);
 }
@@ -1905,6 +2043,7 @@ static int sc_finish_geometry(sc_ctx *c, const cJSON *root, wl_scene *s) {
     l->p0 = f4(p0, 0), l->e1 = f4(e1, 0), l->e2 = f4(e2, 0), l->n_area = f4(n, area);
     l->radiance = f4(rad, 0);
     l->type = WL_LIGHT_AREA, l->prim = (wl_u32)t;
+    l->medium = m->medium_out == WL_MEDIUM_KEEP ? 0u : m->medium_out;
     l->power = (float)(mean3(rad) * SC_PI * area);
   }
   return 0;
@@ -1915,7 +2054,7 @@ static int sc_lights(sc_ctx *c, const cJSON *root, const wl_scene *s) {
   static const char *const k_sun[] = {"type",         "name",        "direction",
                                       "elevation_deg", "azimuth_deg", "irradiance",
                                       "angular_radius_deg", NULL};
-  static const char *const k_point[] = {"type", "name", "position", "intensity", NULL};
+  static const char *const k_point[] = {"type", "name", "position", "intensity", "medium", NULL};
   static const double zero = 0, sun_radius_def = 0.27;
   sc_path r = sc_root(), p = sc_key(&r, "lights");
   const cJSON *arr = sc_get(root, "lights");
@@ -1972,6 +2111,7 @@ static int sc_lights(sc_ctx *c, const cJSON *root, const wl_scene *s) {
       double pos[3], in[3];
       TRY(sc_field_vec(c, it, &q, "position", 3, R_COORD, 0, NULL, pos));
       TRY(sc_field_vec(c, it, &q, "intensity", 3, R_RADIANCE, 1, NULL, in));
+      TRY(sc_field_medium(c, it, &q, "medium", 0, &l->medium));
       l->type = WL_LIGHT_POINT;
       l->p0 = f4(pos, 0);
       l->radiance = f4(in, 0);
@@ -2191,7 +2331,9 @@ static void sc_ctx_free(sc_ctx *c) {
   free(c->mat_names);
   free(c->set_node);
   free(c->oceans);
-  c->oceans = NULL;
+  free(c->media);
+  free(c->med_names);
+  c->oceans = NULL, c->media = NULL, c->med_names = NULL;
   c->pos = c->nrm = NULL, c->tris = NULL, c->lights = NULL, c->mats = NULL;
   c->mat_names = NULL, c->set_node = NULL;
 }
@@ -2241,7 +2383,7 @@ static int sc_parse_text(sc_ctx *c, const char *text, cJSON **out) {
 
 static int sc_build(sc_ctx *c, cJSON *root, wl_scene *s) {
   static const char *const keys[] = {"description", "camera", "film", "integrator", "background",
-                                     "materials", "shapes", "lights", NULL};
+                                     "media", "materials", "shapes", "lights", NULL};
   static const double zero3[3] = {0, 0, 0};
   sc_path r = sc_root();
   if (c->nsets > SC_MAX_SETS)
@@ -2296,8 +2438,24 @@ static int sc_build(sc_ctx *c, cJSON *root, wl_scene *s) {
     TRY(sc_field_vec(c, root, &r, "background", 3, R_RADIANCE, 1, zero3, bg));
     for (int a = 0; a < 3; ++a) s->background[a] = (float)bg[a];
   }
+  TRY(sc_media(c, root));
+  {
+    sc_path cq = sc_key(&r, "camera");
+    TRY(sc_field_medium(c, sc_get(root, "camera"), &cq, "medium", 0, &s->camera_medium));
+  }
   TRY(sc_materials(c, root));
   TRY(sc_shapes(c, root));
+  if (s->integrator_type == WL_INTEGRATOR_SPPM) {
+    int med = s->camera_medium != 0;
+    for (size_t i = 0; i < c->nm; ++i) med |= c->mats[i].medium_in != WL_MEDIUM_KEEP;
+    if (med) {
+      sc_path q = sc_key(&r, "integrator");
+      q = sc_key(&q, "type");
+      const cJSON *in = sc_get(root, "integrator");
+      return sc_fail(c, in ? sc_get(in, "type") : NULL, &q,
+                     "sppm does not render participating media (use pm or pt)");
+    }
+  }
   TRY(sc_finish_geometry(c, root, s));
   TRY(sc_lights(c, root, s));
   return 0;
@@ -2328,6 +2486,7 @@ static int sc_load(const char *text, const char *name, const char *base_dir, con
   s.materials = c.mats, s.material_names = c.mat_names, s.num_materials = c.nm;
   s.lights = c.lights, s.num_lights = c.nl;
   s.oceans = c.oceans, s.num_oceans = c.no;
+  s.media = c.media, s.medium_names = c.med_names, s.num_media = c.nmed;
   s.num_normals_repaired = c.nrm_repaired;
   free(c.set_node);
   *out = s;
@@ -2450,5 +2609,7 @@ void wl_scene_free(wl_scene *s) {
   free(s->material_names);
   free(s->lights);
   free(s->oceans);
+  free(s->media);
+  free(s->medium_names);
   memset(s, 0, sizeof *s);
 }

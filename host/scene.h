@@ -13,6 +13,7 @@
 #include <stdint.h>
 #include "../kernels/shared/wl_types.h"
 #include "../kernels/shared/wl_texture_types.h"
+#include "../kernels/shared/wl_media_types.h"
 #include "ocean.h"
 
 #define WL_SCENE_NAME_MAX 64
@@ -31,6 +32,7 @@
 #define WL_SCENE_MAX_LIGHTS 1024           /* entries of the "lights" array */
 #define WL_SCENE_MAX_PHOTONS 100000000     /* photons of one map or one sppm pass */
 #define WL_SCENE_MAX_K 256                 /* nearest photons per estimate */
+#define WL_SCENE_MAX_MEDIA 64              /* entries of the "media" object */
 
 /* integrator.type */
 #define WL_INTEGRATOR_PT 0
@@ -50,6 +52,9 @@ typedef struct {
   uint32_t photons_per_pass; /* sppm */
   double initial_radius;     /* sppm: first-pass radius (m); 0 = automatic */
   int precompute;            /* pm: irradiance precomputed at the photons (Christensen 1999) */
+  int volume_beam;           /* pm with media: beam radiance estimate (1) or ray marching (0) */
+  double volume_radius;      /* pm with media: beam radius / march search cap (m); 0 = auto */
+  int volume_steps;          /* pm with media, ray marching: points per segment */
 } wl_pm_params;
 
 typedef struct {
@@ -126,6 +131,13 @@ typedef struct wl_scene {
    * emitter), then the "lights" array's sun and point lights. power filled in (W). */
   wl_light *lights;
   size_t num_lights;
+
+  /* participating media: media[0] is the vacuum, then the "media" object's entries in file
+   * order; wl_material.medium_in/out, wl_light.medium and camera_medium index them */
+  wl_medium *media;
+  char (*medium_names)[WL_SCENE_NAME_MAX];
+  size_t num_media;
+  uint32_t camera_medium;
 
   wl_scene_ocean *oceans; /* "ocean" shapes, in shape order (placeholder vertices) */
   size_t num_oceans;

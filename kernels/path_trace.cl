@@ -22,6 +22,9 @@
 #include "shared/bvh.h"
 #include "shared/queue.h"
 #include "shared/surface.h"
+#if WL_FEAT_PHOTONS && WL_FEAT_MEDIA
+#include "shared/volume.h"
+#endif
 #if WL_FEAT_PHOTONS
 #include "shared/pm.h"
 #include "shared/photon_trace.h"
@@ -32,7 +35,16 @@
 /* pm and sppm add their photon maps and visible points to the shading kernels' arguments:
  * gmap/n_gmap the global (pm) or pass (sppm) map, cmap/n_cmap the caustic map, max_r2, cone_k, flat the
  * estimate knobs (pm.h), final_gather = integrator.final_gather, vps the visible points (sppm). */
-#if WL_FEAT_PHOTONS
+#if WL_FEAT_PHOTONS && WL_FEAT_MEDIA
+/* pm with media adds the volume photon map (vmap, n_vmap) and the volume estimate's radius
+ * (the beam's, or ray marching's search cap) and march steps. */
+#define PT_PM_PARAMS                                                                         \
+  , __global const wl_photon *gmap, uint n_gmap, __global const wl_photon *cmap, uint n_cmap,         \
+      float max_r2, float cone_k, float flat, uint final_gather, __global wl_vpoint *vps,    \
+      __global const wl_photon *vmap, uint n_vmap, float vol_r, uint vol_steps
+#define PT_PM_ARGS , gmap, n_gmap, cmap, n_cmap, max_r2, cone_k, flat, final_gather, vps, \
+      vmap, n_vmap, vol_r, vol_steps
+#elif WL_FEAT_PHOTONS
 #define PT_PM_PARAMS                                                                         \
   , __global const wl_photon *gmap, uint n_gmap, __global const wl_photon *cmap, uint n_cmap,         \
       float max_r2, float cone_k, float flat, uint final_gather, __global wl_vpoint *vps
@@ -76,7 +88,7 @@ __kernel void pt_generate(__constant wl_frame_params *fp, __global wl_path *path
   p.beta = (float4)(1.0f, 1.0f, 1.0f, 0.0f);
   p.radiance = (float4)(0.0f);
   p.t = WL_INF; p.u = 0.0f; p.v = 0.0f; p.prim = PT_MISS;
-  p.pixel = pixel; p.depth = 0u; p.flags = WL_PATHF_SPECULAR; p.pad0 = 0u;
+  p.pixel = pixel; p.depth = 0u; p.flags = WL_PATHF_SPECULAR; p.medium = fp->camera_medium;
   paths[i] = p;
   q_idx[i] = i;
 #if WL_INTEGRATOR == 2
@@ -213,9 +225,8 @@ static inline float3 pt_escape(__constant wl_frame_params *fp, __global const wl
 
 /* The next-event shadow ray from x (offset off the surface towards the light) to the light
  * sample ls, carrying contribution c for path pi. */
-static inline void pt_make_shadow(float3 x, float3 ng, float oscale, const light_sample_t *ls,
-                                  float3 c, uint pi, wl_shadow *sh) {
-  float3 o = math_offset_ray(x, dot(ls->wi, ng) > 0.0f ? ng : -ng, oscale);
+static inline void pt_shadow_from(float3 o, const light_sample_t *ls, float3 c, uint pi,
+                                  wl_shadow *sh) {
   float3 d = ls->wi;
   float tmax = WL_INF;
   if (isfinite(ls->dist)) {
@@ -228,14 +239,17 @@ static inline void pt_make_shadow(float3 x, float3 ng, float oscale, const light
   sh->contrib = (float4)(c, as_float(pi));
 }
 
+static inline void pt_make_shadow(float3 x, float3 ng, float oscale, const light_sample_t *ls,
+                                  float3 c, uint pi, wl_shadow *sh) {
+  pt_shadow_from(math_offset_ray(x, dot(ls->wi, ng) > 0.0f ? ng : -ng, oscale), ls, c, pi, sh);
+}
+
 /* Continues path P from x along the BSDF sample bs: throughput, Russian roulette from
  * rr_depth on (survival min(max(beta), 0.95), uniform rr_u), then the new ray. Returns 1 with
  * the state written back, 0 when the path ends (its radiance L written back). */
-static inline int pt_continue(__constant wl_frame_params *fp, __global wl_path *paths, uint pi,
-                              wl_path P, float3 x, float3 ng, float oscale,
-                              const bsdf_sample_t *bs, float3 beta, float3 L, float rr_u,
-                              uint flags) {
-  beta *= bs->weight;
+static inline int pt_continue_from(__constant wl_frame_params *fp, __global wl_path *paths,
+                                   uint pi, wl_path P, float3 o, float3 wi, float pdf,
+                                   float3 beta, float3 L, float rr_u, uint flags) {
   if (P.depth + 1u >= fp->rr_depth) {
     float q = fmin(wl_max3(beta), 0.95f);
     if (!(rr_u < q)) {
@@ -248,15 +262,66 @@ static inline int pt_continue(__constant wl_frame_params *fp, __global wl_path *
     paths[pi].radiance = (float4)(L, 0.0f);
     return 0;
   }
-  P.org = (float4)(math_offset_ray(x, dot(bs->wi, ng) > 0.0f ? ng : -ng, oscale), 0.0f);
-  P.dir = (float4)(bs->wi, 0.0f);
-  P.beta = (float4)(beta, bs->pdf);
+  P.org = (float4)(o, 0.0f);
+  P.dir = (float4)(wi, 0.0f);
+  P.beta = (float4)(beta, pdf);
   P.radiance = (float4)(L, 0.0f);
   P.depth += 1u;
   P.flags = flags;
   paths[pi] = P;
   return 1;
 }
+
+static inline int pt_continue(__constant wl_frame_params *fp, __global wl_path *paths, uint pi,
+                              wl_path P, float3 x, float3 ng, float oscale,
+                              const bsdf_sample_t *bs, float3 beta, float3 L, float rr_u,
+                              uint flags) {
+  float3 o = math_offset_ray(x, dot(bs->wi, ng) > 0.0f ? ng : -ng, oscale);
+  return pt_continue_from(fp, paths, pi, P, o, bs->wi, bs->pdf, beta * bs->weight, L, rr_u,
+                          flags);
+}
+
+/* Ends path pi with radiance L. */
+static inline int pt_end(__global wl_path *paths, uint pi, float3 L) {
+  paths[pi].radiance = (float4)(L, 0.0f);
+  return 0;
+}
+
+#if WL_FEAT_MEDIA && !WL_FEAT_PHOTONS
+/* pt: a real scattering event at x inside medium med (beta already holds the free-flight
+ * weight, sigma_s Tr / pdf). Next-event estimation with the phase function as the BSDF
+ * (MIS against phase sampling; no NEE for a delta lobe), the shadow ray's transmittance in
+ * the same medium (a free shadow ray stays in it), then a phase-sampled continuation. */
+static int pt_medium_vertex(__constant wl_frame_params *fp, __global const wl_light *lights,
+                            __global const float *light_cdf, __global wl_path *paths, uint pi,
+                            wl_path P, wl_medium med, float3 x, float3 beta, float3 L,
+                            float2 u_phase, wl_shadow *sh, int *want_shadow) {
+  float3 wo = -wl_xyz(P.dir);
+  if (P.depth >= fp->max_depth) return pt_end(paths, pi, L);
+  uint key = rng_hash(fp->seed);
+  float4 r0 = rng_u4(P.pixel, fp->pass, key, P.depth * 8u + 0u);
+  float4 r1 = rng_u4(P.pixel, fp->pass, key, P.depth * 8u + 1u);
+#if WL_FEAT_ANY_LIGHT
+  light_sample_t ls;
+  if (fp->num_lights && fabs(med.g) < 1.0f &&
+      lights_sample(lights, light_cdf, fp->num_lights, x, r0.xyz, &ls)) {
+    float ph = media_phase_eval(wo, ls.wi, med.g);
+    float3 c = beta * ph * ls.le * media_transmittance(med, ls.dist);
+    if (ls.pdf > 0.0f) c *= math_power_heuristic(ls.pdf, ph) / ls.pdf;
+    if (wl_max3(c) > 0.0f && wl_finite3(c)) {
+      pt_shadow_from(x, &ls, c, pi, sh);
+      *want_shadow = 1;
+    }
+  }
+#else
+  (void)lights; (void)light_cdf; (void)sh; (void)want_shadow; (void)r0;
+#endif
+  float pdf;
+  float3 wi = media_phase_sample(wo, med.g, u_phase, &pdf);
+  return pt_continue_from(fp, paths, pi, P, x, wi, pdf, beta, L, r1.w,
+                          pdf > 0.0f ? 0u : WL_PATHF_SPECULAR);
+}
+#endif
 
 #if !WL_FEAT_PHOTONS
 /* Shades path pi at its hit (or miss). Returns 1 when the path continues (state written
@@ -267,11 +332,24 @@ static int pt_shade_path(__constant wl_frame_params *fp, __global const wl_tri *
                          __global const wl_material *materials, __global const wl_light *lights,
                          __global const float *light_cdf, __global const uint *prim_light,
                          __global wl_path *paths, uint pi, wl_shadow *sh, int *want_shadow
-                         PT_TEX_PARAMS) {
+                         PT_MED_PARAMS PT_TEX_PARAMS) {
   wl_path P = paths[pi];
   float3 beta = wl_xyz(P.beta), L = wl_xyz(P.radiance), dir = wl_xyz(P.dir);
   float last_pdf = P.beta.w;
   uint depth = P.depth;
+  uint key = rng_hash(fp->seed);
+#if WL_FEAT_MEDIA
+  if (P.medium != 0u) { /* free flight to the hit (or to infinity on a miss) */
+    wl_medium med = media[P.medium];
+    float4 rm = rng_u4(P.pixel, fp->pass, key, depth * 8u + 2u);
+    media_event e = media_sample_distance(med, beta, P.t, rm.xy);
+    beta *= e.weight;
+    if (e.scattered)
+      return pt_medium_vertex(fp, lights, light_cdf, paths, pi, P, med,
+                              wl_xyz(P.org) + e.t * dir, beta, L, rm.zw, sh, want_shadow);
+    if (!(wl_max3(beta) > 0.0f) || !wl_finite3(beta)) return pt_end(paths, pi, L);
+  }
+#endif
 
   if (P.prim == PT_MISS) {
     L += beta * pt_escape(fp, lights, light_cdf, dir, P.flags, last_pdf PT_TEX_ARGS);
@@ -304,7 +382,6 @@ static int pt_shade_path(__constant wl_frame_params *fp, __global const wl_tri *
     paths[pi].radiance = (float4)(L, 0.0f);
     return 0;
   }
-  uint key = rng_hash(fp->seed);
   float4 r0 = rng_u4(P.pixel, fp->pass, key, depth * 8u + 0u);
   float4 r1 = rng_u4(P.pixel, fp->pass, key, depth * 8u + 1u);
 
@@ -316,6 +393,9 @@ static int pt_shade_path(__constant wl_frame_params *fp, __global const wl_tri *
       float pdf_b;
       float3 f = bsdf_eval(&mat, n, wo, ls.wi, 0, &pdf_b);
       float3 c = beta * f * ls.le;
+#if WL_FEAT_MEDIA
+      c *= pt_medium_tr(media, pt_medium_after(&mat, n, wo, ls.wi, P.medium), ls.dist);
+#endif
       if (ls.pdf > 0.0f) c *= math_power_heuristic(ls.pdf, pdf_b) / ls.pdf;
       if (wl_max3(c) > 0.0f && wl_finite3(c)) {
         pt_make_shadow(x, ng, oscale, &ls, c, pi, sh);
@@ -338,8 +418,23 @@ static int pt_shade_path(__constant wl_frame_params *fp, __global const wl_tri *
     paths[pi].radiance = (float4)(L, 0.0f);
     return 0;
   }
+#if WL_FEAT_MEDIA
+  P.medium = pt_medium_after(&mat, n, wo, bs.wi, P.medium);
+#endif
   return pt_continue(fp, paths, pi, P, x, ng, oscale, &bs, beta, L, r1.w,
                      (bs.lobe & WL_LOBE_DELTA) ? WL_PATHF_SPECULAR : 0u);
+}
+#endif
+
+#if WL_FEAT_PHOTONS && WL_FEAT_MEDIA
+/* Distance along o + t dir to where the ray leaves the scene's bounds (0 if it misses them):
+ * no photon lies beyond, so the volume estimate stops there. */
+static inline float pm_scene_exit(__constant wl_frame_params *fp, float3 o, float3 dir) {
+  float3 inv = 1.0f / dir;
+  float3 ta = (wl_xyz(fp->scene_min) - o) * inv, tb = (wl_xyz(fp->scene_max) - o) * inv;
+  float3 tf = fmax(ta, tb), tn = fmin(ta, tb);
+  float t_far = fmin(tf.x, fmin(tf.y, tf.z)), t_near = fmax(tn.x, fmax(tn.y, tn.z));
+  return t_far >= fmax(t_near, 0.0f) ? t_far : 0.0f;
 }
 #endif
 
@@ -358,11 +453,31 @@ static int pm_shade_path(__constant wl_frame_params *fp, __global const wl_tri *
                          __global const float4 *pos, __global const float4 *nrm,
                          __global const wl_material *materials, __global const wl_light *lights,
                          __global const float *light_cdf, __global wl_path *paths, uint pi,
-                         wl_shadow *sh, int *want_shadow PT_PM_PARAMS PT_TEX_PARAMS) {
+                         wl_shadow *sh, int *want_shadow PT_PM_PARAMS PT_MED_PARAMS
+                         PT_TEX_PARAMS) {
   wl_path P = paths[pi];
   float3 beta = wl_xyz(P.beta), L = wl_xyz(P.radiance), dir = wl_xyz(P.dir);
   uint depth = P.depth, flags = P.flags;
   int gather = (flags & WL_PATHF_GATHER) != 0;
+#if WL_FEAT_MEDIA
+  if (P.medium != 0u) { /* the segment to the hit: in-scattering, then its transmittance */
+    wl_medium med = media[P.medium];
+    if (!(flags & WL_PATHF_BG_ONLY) && n_vmap > 0u) {
+      float3 o = wl_xyz(P.org);
+      float t1 = fmin(P.t, pm_scene_exit(fp, o, dir));
+#if WL_VOL_BEAM
+      L += beta * vol_beam(vmap, n_vmap, o, dir, 0.0f, t1, vol_r, media_sigma_t(med), med.g,
+                           WL_PHF_VOLUME);
+#else
+      float jit = rng_u4(P.pixel, fp->pass, rng_hash(fp->seed), depth * 8u + 2u).x;
+      L += beta * vol_march(vmap, n_vmap, o, dir, 0.0f, t1, vol_steps, jit, KD_MAX_K,
+                            vol_r * vol_r, media_sigma_t(med), med.g, WL_PHF_VOLUME);
+#endif
+    }
+    beta *= media_transmittance(med, P.t);
+    if (!(wl_max3(beta) > 0.0f)) return pt_end(paths, pi, L);
+  }
+#endif
 
   if (P.prim == PT_MISS) {
     if (gather) {
@@ -414,6 +529,9 @@ static int pm_shade_path(__constant wl_frame_params *fp, __global const wl_tri *
           dot(ls.wi, ng) * dot(ls.wi, n) > 0.0f) {
         float pdf_b;
         float3 c = beta * bsdf_eval(&part, n, wo, ls.wi, 0, &pdf_b) * ls.le;
+#if WL_FEAT_MEDIA
+        c *= pt_medium_tr(media, pt_medium_after(&part, n, wo, ls.wi, P.medium), ls.dist);
+#endif
         if (ls.pdf > 0.0f) c /= ls.pdf;
         if (wl_max3(c) > 0.0f && wl_finite3(c)) {
           pt_make_shadow(x, ng, sf.oscale, &ls, c, pi, sh);
@@ -450,6 +568,9 @@ static int pm_shade_path(__constant wl_frame_params *fp, __global const wl_tri *
     paths[pi].radiance = (float4)(L, 0.0f);
     return 0;
   }
+#if WL_FEAT_MEDIA
+  P.medium = pt_medium_after(&part, n, wo, bs.wi, P.medium);
+#endif
   return pt_continue(fp, paths, pi, P, x, ng, sf.oscale, &bs, beta, L, r1.w, flags);
 }
 #endif
@@ -461,7 +582,7 @@ __kernel void pt_shade(__constant wl_frame_params *fp, __global const wl_tri *tr
                        __global wl_path *paths, __global const uint *q_idx,
                        __global const uint *q_count, __global uint *next_idx,
                        __global uint *next_count, __global wl_shadow *shadows,
-                       __global uint *shadow_count PT_PM_PARAMS PT_TEX_PARAMS) {
+                       __global uint *shadow_count PT_PM_PARAMS PT_MED_PARAMS PT_TEX_PARAMS) {
   __local uint scratch[4];
   uint i = get_global_id(0), pi = 0u, slot_next, slot_shadow;
   int want_next = 0, want_shadow = 0;
@@ -471,10 +592,10 @@ __kernel void pt_shade(__constant wl_frame_params *fp, __global const wl_tri *tr
 #if WL_FEAT_PHOTONS
     (void)prim_light;
     want_next = pm_shade_path(fp, tris, pos, nrm, materials, lights, light_cdf, paths, pi, &sh,
-                              &want_shadow PT_PM_ARGS PT_TEX_ARGS);
+                              &want_shadow PT_PM_ARGS PT_MED_ARGS PT_TEX_ARGS);
 #else
     want_next = pt_shade_path(fp, tris, pos, nrm, materials, lights, light_cdf, prim_light,
-                              paths, pi, &sh, &want_shadow PT_TEX_ARGS);
+                              paths, pi, &sh, &want_shadow PT_MED_ARGS PT_TEX_ARGS);
 #endif
   }
   queue_push2(next_count, shadow_count, want_next, want_shadow, scratch, &slot_next,

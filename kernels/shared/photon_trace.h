@@ -40,13 +40,14 @@
 /* Origin, direction and power of photon g; returns 0 when it carries nothing. */
 static inline int ph_emit_one(__constant wl_frame_params *fp, __constant wl_photon_params *pp,
                               __global const wl_light *lights, __global const float *cdf,
-                              uint g, float3 *org, float3 *dir, float3 *power) {
+                              uint g, float3 *org, float3 *dir, float3 *power, uint *medium) {
   uint key = rng_hash(pp->seed ^ (0x9e3779b9u * (pp->map + 1u)));
   float4 r0 = rng_u4(g, pp->pass, key, 0u), r1 = rng_u4(g, pp->pass, key, 1u);
   float psel;
   uint li = lights_pick(cdf, fp->num_lights, r0.x, &psel);
   if (!(psel > 0.0f)) return 0;
   wl_light l = lights[li];
+  *medium = l.medium;
   int caustic = pp->map == WL_PMAP_CAUSTIC;
   float4 sph = caustic ? pp->target_sphere : pp->scene_sphere;
   float norm = 1.0f / (psel * (float)pp->total);
@@ -134,8 +135,8 @@ __kernel void ph_emit(__constant wl_frame_params *fp, __constant wl_photon_param
   int live = 0;
   if (i < pp->count) {
     float3 o, d, pw;
-    uint g = pp->first + i;
-    live = fp->num_lights > 0u && ph_emit_one(fp, pp, lights, cdf, g, &o, &d, &pw) &&
+    uint g = pp->first + i, medium = 0u;
+    live = fp->num_lights > 0u && ph_emit_one(fp, pp, lights, cdf, g, &o, &d, &pw, &medium) &&
            wl_finite3(pw) && wl_max3(pw) > 0.0f;
     wl_path p;
     p.org = (float4)(o, 0.0f);
@@ -143,12 +144,61 @@ __kernel void ph_emit(__constant wl_frame_params *fp, __constant wl_photon_param
     p.beta = (float4)(live ? pw : (float3)(0.0f), 0.0f);
     p.radiance = (float4)(0.0f);
     p.t = WL_INF; p.u = 0.0f; p.v = 0.0f; p.prim = 0xffffffffu;
-    p.pixel = g; p.depth = 0u; p.flags = 0u; p.pad0 = 0u;
+    p.pixel = g; p.depth = 0u; p.flags = 0u; p.medium = medium;
     paths[i] = p;
   }
   queue_push2(q_count, q_count, live, 0, scratch, &slot, &unused);
   if (live) q_idx[slot] = i;
 }
+
+#if WL_FEAT_MEDIA
+/* Whether map stores a volume photon for a path with flags (WL_PHF_VOLUME, or 0). Every
+ * path type goes into the one volume map exactly once: L S+ V from the caustic map when
+ * there is one (then not from the global map), everything else from the global map; sppm
+ * has no volume map. */
+static inline uint ph_store_volume(uint map, uint flags) {
+  int caustic_path = (flags & WL_PPF_SPECULAR) && !(flags & WL_PPF_DIFFUSE);
+  if (map == WL_PMAP_CAUSTIC) return caustic_path ? WL_PHF_VOLUME : 0u;
+  if (map == WL_PMAP_GLOBAL) return (WL_FEAT_CAUSTIC_MAP && caustic_path) ? 0u : WL_PHF_VOLUME;
+  return 0u;
+}
+
+/* The medium part of a photon's step: free flight in medium m over [0, t_hit) (t_hit = INF
+ * on a miss), power *= coll (1 for a grey medium). A real collision stores a volume photon
+ * with the power times the albedo (flags WL_PHF_VOLUME, normal bits 0) when the map keeps
+ * it, plays the albedo roulette (power * albedo / P on survival) and scatters by HG;
+ * returns 1 then (state in *P, *keep / *rec set), 0 when the photon passes to the surface. */
+static inline int ph_medium_step(__constant wl_photon_params *pp, wl_medium med, wl_path *P,
+                                 float4 r, float r_az, int *go_on, int *keep, wl_photon *rec) {
+  float3 dir = wl_xyz(P->dir), beta = wl_xyz(P->beta);
+  media_event e = media_sample_distance(med, beta, P->t, r.xy);
+  beta *= e.coll;
+  P->beta = (float4)(beta, 0.0f);
+  if (!e.scattered) return 0;
+  float3 x = wl_xyz(P->org) + e.t * dir, alb = media_albedo(med);
+  uint vol = ph_store_volume(pp->map, P->flags);
+  if (vol) {
+    wl_photon v;
+    v.pos = (float4)(x, as_float(vol | WL_PH_LEAF));
+    v.power = (float4)(beta * alb, as_float(photon_pack_dir(dir)));
+    *rec = v;
+    *keep = 1;
+  }
+  *go_on = 0;
+  int useful = pp->map != WL_PMAP_CAUSTIC; /* a caustic path ends at its first diffuse event */
+  if (useful && P->depth + 1u < pp->max_depth && media_rr_scatter(&beta, alb, r.z) &&
+      wl_finite3(beta) && wl_max3(beta) > 0.0f) {
+    float pdf;
+    P->org = (float4)(x, 0.0f);
+    P->dir = (float4)(media_hg_sample(dir, med.g, (float2)(r.w, r_az), &pdf), 0.0f);
+    P->beta = (float4)(beta, 0.0f);
+    P->depth += 1u;
+    P->flags |= WL_PPF_DIFFUSE;
+    *go_on = 1;
+  }
+  return 1;
+}
+#endif
 
 /* Whether map stores a photon of path flags at a diffuse vertex, and its WL_PHF_* type. */
 static inline uint ph_store_type(uint map, uint flags) {
@@ -165,7 +215,7 @@ __kernel void ph_interact(__constant wl_frame_params *fp, __constant wl_photon_p
                           __global wl_path *paths, __global const uint *q_idx,
                           __global const uint *q_count, __global uint *next_idx,
                           __global uint *next_count, __global wl_photon *staging
-                          PT_TEX_PARAMS) {
+                          PT_MED_PARAMS PT_TEX_PARAMS) {
   __local uint scratch[4];
   uint i = get_global_id(0), pi = 0u, slot_next, unused, depth = 0u;
   int go_on = 0, keep = 0;
@@ -174,7 +224,17 @@ __kernel void ph_interact(__constant wl_frame_params *fp, __constant wl_photon_p
     pi = q_idx[i];
     wl_path P = paths[pi];
     depth = P.depth;
-    if (P.prim != 0xffffffffu) {
+    int in_medium = 0;
+#if WL_FEAT_MEDIA
+    if (P.medium != 0u) {
+      uint mkey = rng_hash(pp->seed ^ (0x85ebca6bu * (pp->map + 1u)));
+      float4 rm = rng_u4(P.pixel, pp->pass, mkey, 2u * P.depth);
+      float r_az = rng_u4(P.pixel, pp->pass, mkey, 2u * P.depth + 1u).x;
+      in_medium = ph_medium_step(pp, media[P.medium], &P, rm, r_az, &go_on, &keep, &rec);
+      if (in_medium && go_on) paths[pi] = P;
+    }
+#endif
+    if (!in_medium && P.prim != 0xffffffffu) {
       pt_surface_t sf = pt_surface(tris, pos, nrm, &P PT_TEX_ARGS);
       float3 x = sf.x, ng = sf.ng, n = sf.n;
       float3 dir = wl_xyz(P.dir), beta = wl_xyz(P.beta);
@@ -204,6 +264,9 @@ __kernel void ph_interact(__constant wl_frame_params *fp, __constant wl_photon_p
             P.beta = (float4)(beta, 0.0f);
             P.depth += 1u;
             P.flags = flags;
+#if WL_FEAT_MEDIA
+            P.medium = pt_medium_after(&mat, n, -dir, bs.wi, P.medium);
+#endif
             paths[pi] = P;
             go_on = 1;
           }

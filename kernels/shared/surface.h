@@ -23,6 +23,16 @@
 #define PT_TEX_ARGS
 #endif
 
+/* The media (wl_medium, index 0 the vacuum) as a kernel parameter and argument. */
+#if WL_FEAT_MEDIA
+#include "shared/media.h"
+#define PT_MED_PARAMS , __global const wl_medium *media
+#define PT_MED_ARGS , media
+#else
+#define PT_MED_PARAMS
+#define PT_MED_ARGS
+#endif
+
 typedef struct {
   float3 x, ng, n;
   float2 uv;
@@ -65,4 +75,21 @@ static inline wl_material pt_material_at(__global const wl_material *materials,
 #endif
   return m;
 }
+
+#if WL_FEAT_MEDIA
+/* The medium a path is in after leaving a surface of material mat (shading normal n) along
+ * wi, having arrived from wo in medium cur: reflection keeps cur, so does a surface that is
+ * not an interface (WL_MEDIUM_KEEP); a crossing enters the medium of the side wi leaves to
+ * (medium_in opposite n, medium_out on its side). */
+static inline uint pt_medium_after(const wl_material *mat, float3 n, float3 wo, float3 wi,
+                                   uint cur) {
+  if (dot(wo, n) * dot(wi, n) > 0.0f || mat->medium_in == WL_MEDIUM_KEEP) return cur;
+  return dot(wi, n) < 0.0f ? mat->medium_in : mat->medium_out;
+}
+
+/* Transmittance of a straight segment of length d in medium m (1 in the vacuum). */
+static inline float3 pt_medium_tr(__global const wl_medium *media, uint m, float d) {
+  return m == 0u ? (float3)(1.0f) : media_transmittance(media[m], d);
+}
+#endif
 #endif

@@ -49,6 +49,15 @@
 #ifndef WL_FEAT_ENVMAP
 #define WL_FEAT_ENVMAP 0
 #endif
+/* participating media (kernels/shared/media.h): some camera, light or interface is in a
+ * medium that absorbs or scatters; WL_VOL_BEAM: pm's volume estimate is the beam radiance
+ * estimate (1) or ray marching with point queries (0) */
+#ifndef WL_FEAT_MEDIA
+#define WL_FEAT_MEDIA 0
+#endif
+#ifndef WL_VOL_BEAM
+#define WL_VOL_BEAM 1
+#endif
 #ifndef WL_FEAT_TEXTURES
 #define WL_FEAT_TEXTURES 0
 #endif

@@ -20,6 +20,9 @@
   X(offsetof(wl_material, kd)) \
   X(offsetof(wl_material, kts)) \
   X(offsetof(wl_material, ktd)) \
+  X(offsetof(wl_material, albedo_tex)) \
+  X(offsetof(wl_material, medium_in)) \
+  X(offsetof(wl_material, medium_out)) \
   X(sizeof(wl_light)) \
   X(offsetof(wl_light, p0)) \
   X(offsetof(wl_light, e1)) \
@@ -29,6 +32,7 @@
   X(offsetof(wl_light, type)) \
   X(offsetof(wl_light, prim)) \
   X(offsetof(wl_light, power)) \
+  X(offsetof(wl_light, medium)) \
   X(sizeof(wl_photon)) \
   X(offsetof(wl_photon, pos)) \
   X(offsetof(wl_photon, power)) \
@@ -83,6 +87,8 @@
   X(offsetof(wl_frame_params, num_area_lights)) \
   X(offsetof(wl_frame_params, total_light_power)) \
   X(offsetof(wl_frame_params, scene_scale)) \
+  X(offsetof(wl_frame_params, env_tex)) \
+  X(offsetof(wl_frame_params, camera_medium)) \
   X(sizeof(wl_path)) \
   X(offsetof(wl_path, org)) \
   X(offsetof(wl_path, dir)) \
@@ -95,6 +101,7 @@
   X(offsetof(wl_path, pixel)) \
   X(offsetof(wl_path, depth)) \
   X(offsetof(wl_path, flags)) \
+  X(offsetof(wl_path, medium)) \
   X(sizeof(wl_shadow)) \
   X(offsetof(wl_shadow, org)) \
   X(offsetof(wl_shadow, dir)) \

@@ -44,7 +44,7 @@ typedef cl_int wl_i32;
 #define WL_MATF_REFLECT 1u  /* Cook-Torrance: reflection lobe on */
 #define WL_MATF_TRANSMIT 2u /* Cook-Torrance: transmission lobe on */
 
-/* 96 bytes.
+/* 112 bytes.
  * albedo:   rgb Lambert albedo / seed-material diffuse colour; w unused (0)
  * spec:     rgb tint of specular reflection and transmission; w unused (1)
  * emission: rgb radiance of an emitter (front side = side of the shading normal); w unused
@@ -53,8 +53,15 @@ typedef cl_int wl_i32;
  * ks, kd, kts, ktd: seed-material probabilities (sum <= 1, remainder absorbed)
  * albedo_tex: index into the scene's textures (wl_texture, kernels/shared/texture.h) that
  *   replaces albedo at each hit, or WL_NO_TEXTURE; albedo then holds the texture's mean
- *   colour (for the host's power and roulette heuristics) */
+ *   colour (for the host's power and roulette heuristics)
+ * medium_in, medium_out: the medium interface (pbrt's MediumInterface) of the shape using
+ *   this material: indices into the scene's media (wl_medium, 0 = vacuum/air) on the side
+ *   opposite the shading normal (in) and on its side (out). A path that crosses the surface
+ *   (transmission) moves into the medium of the side it leaves to; WL_MEDIUM_KEEP in both:
+ *   not an interface, a crossing path stays in its medium. The host makes one copy of a
+ *   material per distinct interface its shapes give it. */
 #define WL_NO_TEXTURE 0xffffffffu
+#define WL_MEDIUM_KEEP 0xffffffffu
 typedef struct {
   wl_f4 albedo;
   wl_f4 spec;
@@ -62,6 +69,7 @@ typedef struct {
   wl_u32 type, distribution, flags, albedo_tex;
   float ior_in, ior_out, roughness, phong_n;
   float ks, kd, kts, ktd;
+  wl_u32 medium_in, medium_out, pad0, pad1;
 } wl_material;
 
 /* ---- lights (wl_light.type) ---- */
@@ -76,7 +84,10 @@ typedef struct {
  *        radiance = rgb radiance of the disk, n_area.w = solid angle of the disk (sr).
  *        A sun of angular radius 0 is a delta light: radiance then holds the irradiance.
  * POINT: p0 = position, radiance = rgb intensity (W/sr).
- * power (rgb-average, W) selects lights in proportion; cdf array is separate. */
+ * power (rgb-average, W) selects lights in proportion; cdf array is separate.
+ * medium: the medium the light emits into (index into the scene's media, 0 = vacuum): an
+ *   area light's is its material's medium_out (its front side), a point light's its
+ *   "medium", the sun's always 0 (it shines from outside everything). */
 typedef struct {
   wl_f4 p0;
   wl_f4 e1;
@@ -84,7 +95,8 @@ typedef struct {
   wl_f4 n_area;
   wl_f4 radiance;
   wl_u32 type, prim;
-  float power, pad0;
+  float power;
+  wl_u32 medium;
 } wl_light;
 
 /* Triangle for shading: vertex indices and material. 16 bytes. */
@@ -128,17 +140,20 @@ typedef struct {
   wl_u32 pass, num_pixels, first_pixel, num_area_lights; /* pass = sample index; area
                                   lights are lights[0..num_area_lights), suns/points follow */
   float total_light_power, scene_scale;
-  wl_u32 env_tex, pad2; /* env_tex: textures index of the environment image (WL_FEAT_ENVMAP):
+  wl_u32 env_tex;       /* textures index of the environment image (WL_FEAT_ENVMAP):
                            background = its lat-long value at the direction times background */
+  wl_u32 camera_medium; /* the medium the camera is in (media index, 0 = vacuum) */
 } wl_frame_params;
 
 /* ---- path state (AoS, accessed only through kernels/path_trace.cl) ---- 96 bytes
  * org.w: unused; dir.w: unused
  * beta: path throughput (rgb), w = pdf of the last BSDF sample (solid angle), 0 = delta
  * radiance: accumulated rgb, w unused
- * hit: t (INF = miss), u, v, prim (as float bits) */
+ * hit: t (INF = miss), u, v, prim (as float bits)
+ * medium: the medium the ray travels in (index into the scene's media, 0 = vacuum); set from
+ *   the camera's (or the light's) and changed where a path crosses an interface */
 #define WL_PATHF_SPECULAR 1u /* last bounce was a delta lobe (no MIS on emitters hit) */
-#define WL_PATHF_INSIDE 2u   /* unused by pt for now, reserved for media */
+#define WL_PATHF_INSIDE 2u   /* unused, reserved */
 #define WL_PATHF_GATHER 4u   /* pm/sppm: a gather ray leaving the first diffuse vertex */
 #define WL_PATHF_BG_ONLY 8u  /* with GATHER: counts only the background it escapes to */
 /* photon paths (wl_path reused: beta = photon power, pixel = photon index) */
@@ -148,7 +163,7 @@ typedef struct {
   wl_f4 org, dir, beta, radiance;
   float t, u, v;
   wl_u32 prim;
-  wl_u32 pixel, depth, flags, pad0;
+  wl_u32 pixel, depth, flags, medium;
 } wl_path;
 
 /* Shadow ray for next-event estimation: contribution added to path[path].radiance when the
@@ -177,6 +192,13 @@ typedef struct {
 #define WL_PHF_IRR_PICK (1u << 12) /* chosen to hold one: 1 in 4 photons, by a hash of the
                                       photon path and bounce, so the choice is the same in
                                       every frame of an animation (Christensen) */
+#define WL_PHF_VOLUME (1u << 13)   /* a volume photon (media): stored at a real collision in
+                                      a medium, power = the arriving flux times the albedo
+                                      sigma_s / sigma_t, so that sum p(theta) dPhi / V
+                                      estimates the in-scattered radiance per metre,
+                                      sigma_s int p L dw. No DIRECT/CAUSTIC/INDIRECT bits and
+                                      no normal (bits 16-31 zero): surface queries with
+                                      WL_PHF_ANY never see it (kernels/shared/volume.h) */
 typedef struct {
   wl_f4 pos;
   wl_f4 power;
