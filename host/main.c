@@ -227,6 +227,13 @@ static char *stats_json(const wl_scene *s, const wl_render_stats *st, const wl_c
     if (s->integrator_type == WL_INTEGRATOR_PM) {
       cJSON_AddNumberToObject(pm, "k", s->pm.k);
       cJSON_AddNumberToObject(pm, "max_radius", st->max_radius);
+      if (st->volume_radius > 0) {
+        cJSON *v = cJSON_AddObjectToObject(pm, "volume");
+        cJSON_AddNumberToObject(v, "stored", (double)st->volume_photons);
+        cJSON_AddStringToObject(v, "estimate", s->pm.volume_beam ? "beam" : "march");
+        cJSON_AddNumberToObject(v, "radius", st->volume_radius);
+        cJSON_AddNumberToObject(v, "kdtree_ms", st->volume_kdtree_ms);
+      }
     } else {
       cJSON_AddNumberToObject(pm, "initial_radius", st->sppm_radius0);
       cJSON_AddNumberToObject(pm, "mean_radius", st->sppm_radius_mean);
@@ -272,6 +279,11 @@ static void print_stats(FILE *f, const wl_scene *s, const wl_render_stats *st, c
       fprintf(f, "  estimates      k %d, max radius %.4g m%s (%.1f ms)\n", s->pm.k,
               st->max_radius, s->pm.precompute ? ", irradiance precomputed at the photons" : "",
               st->precompute_ms);
+    if (st->volume_radius > 0)
+      fprintf(f, "  volume map     %.3g photons (kd-tree %.1f ms), %s estimate, radius %.4g m%s\n",
+              (double)st->volume_photons, st->volume_kdtree_ms,
+              s->pm.volume_beam ? "beam" : "march", st->volume_radius,
+              s->pm.volume_radius > 0 ? "" : " (auto)");
     else
       fprintf(f, "  sppm radius    %.4g m initially, %.4g m mean now; gather %.3f s\n",
               st->sppm_radius0, st->sppm_radius_mean, st->gather_s);

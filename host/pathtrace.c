@@ -355,6 +355,37 @@ fail:
   return err;
 }
 
+static int pm_cmp_float(const void *a, const void *b) {
+  float x = *(const float *)a, y = *(const float *)b;
+  return (x > y) - (x < y);
+}
+
+/* The box where the volume photons are, for the automatic volume radius: per axis from the
+ * 1st to the 99th percentile of (a sample of up to 2^16 of) their coordinates, clipped to the
+ * scene's bounds (photons that wander off into an unbounded medium do not count), and how
+ * many photons lie in it. */
+static void pm_volume_box(const wl_photon *vp, uint32_t n, const float smin[3],
+                          const float smax[3], double lo[3], double hi[3], uint32_t *inside) {
+  enum { SAMPLE = 1 << 16 };
+  static float xs[SAMPLE];
+  uint32_t step = n > SAMPLE ? n / SAMPLE : 1, m = 0;
+  for (int a = 0; a < 3; ++a) {
+    m = 0;
+    for (uint32_t i = 0; i < n && m < SAMPLE; i += step) xs[m++] = vp[i].pos.s[a];
+    qsort(xs, m, sizeof xs[0], pm_cmp_float);
+    lo[a] = xs[(size_t)(0.01 * (m - 1))];
+    hi[a] = xs[(size_t)(0.99 * (m - 1))];
+    if (lo[a] < smin[a]) lo[a] = smin[a];
+    if (hi[a] > smax[a]) hi[a] = smax[a];
+  }
+  *inside = 0;
+  for (uint32_t i = 0; i < n; ++i) {
+    int in = 1;
+    for (int a = 0; a < 3; ++a) in &= vp[i].pos.s[a] >= lo[a] && vp[i].pos.s[a] <= hi[a];
+    *inside += (uint32_t)in;
+  }
+}
+
 /* Device memory a render will allocate (bytes), by kind. Photon maps are an estimate: a global
  * map stores about one photon per emitted photon and bounce (taken as min(max_depth, 4)), a
  * caustic map about one per emitted photon, with up to 2x slack from the store's doubling, a
@@ -783,17 +814,14 @@ static cl_int render_impl(wl_cl *cl, const wl_scene *s, const wl_render_opts *o,
         free(vp);
         CL_CHECK(err);
       }
-      double lo[3] = {INFINITY, INFINITY, INFINITY}, hi[3] = {-INFINITY, -INFINITY, -INFINITY};
-      for (uint32_t i = 0; i < ps.count[2]; ++i)
-        for (int a = 0; a < 3; ++a) {
-          double x = vp[i].pos.s[a];
-          lo[a] = x < lo[a] ? x : lo[a];
-          hi[a] = x > hi[a] ? x : hi[a];
-        }
+      double lo[3], hi[3];
+      uint32_t inside;
+      pm_volume_box(vp, ps.count[2], s->bounds_min, s->bounds_max, lo, hi, &inside);
       free(vp);
       double floor_m = 1e-3 * fp.scene_scale, vol = 1;
       for (int a = 0; a < 3; ++a) vol *= (hi[a] - lo[a]) > floor_m ? hi[a] - lo[a] : floor_m;
-      double r = cbrt(3.0 * s->pm.k * vol / (4.0 * 3.14159265358979323846 * ps.count[2]));
+      double r = cbrt(3.0 * s->pm.k * vol /
+                      (4.0 * 3.14159265358979323846 * (inside ? inside : 1)));
       if (r > 0.1 * fp.scene_scale) r = 0.1 * fp.scene_scale;
       if (r > 0) vol_r = (cl_float)r;
     }
