@@ -121,6 +121,25 @@ static void test_cl_feature_combinations_compile(void **state) {
         if (err) print_error("build failed with %s\n", opts);
         assert_int_equal(err, CL_SUCCESS);
       }
+  /* media: pt, and pm with the beam or the marching volume estimate, with every feature and
+   * with Lambert alone */
+  for (int integ = 0; integ <= 1; ++integ)
+    for (int all = 0; all < 2; ++all)
+      for (int beam = 0; beam < 2; ++beam) {
+        if (integ == 0 && beam) continue;
+        wl_features f = {.lambert = 1, .dielectric = all, .cook_torrance = all, .seed = all,
+                         .emitter = all, .area_lights = 1, .sun = all, .point_lights = all,
+                         .background = all, .textures = all, .envmap = all,
+                         .integrator = integ, .photons = integ, .caustic_map = integ && all,
+                         .knn_k = integ ? 50 : 0, .media = 1, .volume_beam = beam};
+        char opts[512];
+        assert_int_equal(wl_features_options(&f, opts, sizeof opts), CL_SUCCESS);
+        assert_non_null(strstr(opts, "-DWL_FEAT_MEDIA=1"));
+        cl_program p = NULL;
+        cl_int err = wl_cl_program(cl, "path_trace.cl", opts, &p);
+        if (err) print_error("build failed with %s\n", opts);
+        assert_int_equal(err, CL_SUCCESS);
+      }
 }
 
 static void test_cl_features_from_scene(void **state) {
@@ -152,6 +171,37 @@ static void test_cl_features_from_scene(void **state) {
   assert_int_equal(wl_features_options(&f, opts, sizeof opts), CL_SUCCESS);
   assert_non_null(strstr(opts, "-DWL_FEAT_COOK_TORRANCE=0"));
   assert_non_null(strstr(opts, "-DWL_FEAT_SUN=1"));
+  assert_non_null(strstr(opts, "-DWL_FEAT_MEDIA=0"));
+  /* a medium turns media on only when something refers to it and it does something */
+  wl_medium media[3];
+  memset(media, 0, sizeof media);
+  media[2].sigma_s.s[1] = 0.5f;
+  char names[3][WL_SCENE_NAME_MAX] = {"vacuum", "clear", "fog"};
+  s.media = media;
+  s.medium_names = names;
+  s.num_media = 3;
+  for (int i = 0; i < 3; ++i) mats[i].medium_in = mats[i].medium_out = WL_MEDIUM_KEEP;
+  wl_features_from_scene(&s, &f);
+  assert_false(f.media);
+  mats[1].medium_in = 2; /* fog, but on the unused material */
+  wl_features_from_scene(&s, &f);
+  assert_false(f.media);
+  mats[0].medium_in = 1, mats[0].medium_out = 0; /* a vacuum-like medium */
+  wl_features_from_scene(&s, &f);
+  assert_false(f.media);
+  mats[0].medium_out = 2;
+  wl_features_from_scene(&s, &f);
+  assert_true(f.media);
+  mats[0].medium_in = mats[0].medium_out = WL_MEDIUM_KEEP;
+  s.camera_medium = 2;
+  wl_features_from_scene(&s, &f);
+  assert_true(f.media);
+  s.camera_medium = 0;
+  light.medium = 2;
+  wl_features_from_scene(&s, &f);
+  assert_true(f.media);
+  assert_int_equal(wl_features_options(&f, opts, sizeof opts), CL_SUCCESS);
+  assert_non_null(strstr(opts, "-DWL_FEAT_MEDIA=1"));
   char tiny[16];
   assert_int_equal(wl_features_options(&f, tiny, sizeof tiny), WL_ERR_OPTIONS_TOO_LONG);
 }
