@@ -11,6 +11,12 @@
  *    max_depth 2 (so no light comes back from the water's underside), matches
  *    rho / pi E cos T within the estimate's noise.
  *  - pm and sppm agree with a long pt render of a small diffuse box within statistical error.
+ *  - volume photons: a point light inside a medium that fills a black sphere 30 mean free
+ *    paths in radius (so every photon collides before it could reach the wall): the volume
+ *    map's flux is Phi_c (w_c + w_c^2 + ... + w_c^D) per channel for albedo w and max_depth
+ *    D (each collision stores the arriving power times w; survivors keep power in
+ *    expectation), first collisions lie at exponentially distributed distances of mean
+ *    1/sigma_t, and nothing but WL_PHF_VOLUME is set on them.
  */
 #include "cl_fixture.h"
 #include "kernel_run.h"
@@ -407,6 +413,74 @@ static void test_pm_sppm_match_pt(void **state) {
   free(ref);
 }
 
+/* A point light (1 W/sr) at the centre of a black sphere of radius 15 m filled with fog. */
+static const char *FOG_POINT =
+    "{\"camera\": {\"position\": [0, 0, 0.5], \"look_at\": [0, 0, 0], \"fov_deg\": 60,"
+    "             \"medium\": \"fog\"},"
+    " \"film\": {\"width\": 8, \"height\": 8, \"spp\": 1},"
+    " \"integrator\": {\"type\": \"pm\", \"max_depth\": 1, \"global_photons\": 200000,"
+    "                  \"caustic_photons\": 0, \"seed\": 5},"
+    " \"media\": {\"fog\": {\"sigma_a\": [1, 0.5, 0.1], \"sigma_s\": [1, 2, 3], \"g\": 0.7}},"
+    " \"materials\": [{\"name\": \"black\", \"type\": \"lambert\", \"albedo\": [0, 0, 0]}],"
+    " \"shapes\": [{\"type\": \"sphere\", \"material\": \"black\", \"center\": [0, 0, 0],"
+    "              \"radius\": 15, \"subdivisions\": 3, \"medium_inside\": \"fog\"}],"
+    " \"lights\": [{\"type\": \"point\", \"position\": [0, 0, 0], \"intensity\": 1,"
+    "              \"medium\": \"fog\"}]}";
+
+static void test_pm_volume_photons_flux(void **state) {
+  wl_cl *cl = wl_test_cl(state);
+  const double sa[3] = {1, 0.5, 0.1}, ss[3] = {1, 2, 3}, phi = 4 * PI;
+  for (int grey = 1; grey >= 0; --grey)
+    for (int depth = 1; depth <= 6; depth += 5) {
+      char d_set[64];
+      snprintf(d_set, sizeof d_set, "integrator.max_depth=%d", depth);
+      const char *sets[3] = {d_set, "media.fog.sigma_a=0.5", "media.fog.sigma_s=2"};
+      wl_scene sc;
+      load(FOG_POINT, sets, grey ? 3 : 1, &sc);
+      wl_render_opts o = {1, NULL, 0, 0};
+      wl_render_stats st;
+      wl_photon *maps[3];
+      uint32_t counts[3];
+      assert_int_equal(wl_trace_photon_maps3(cl, &sc, &o, maps, counts, &st), CL_SUCCESS);
+      assert_true(counts[2] > 0);
+      double sum[3] = {0, 0, 0}, sq = 0, rsum = 0;
+      for (uint32_t i = 0; i < counts[2]; ++i) {
+        const wl_photon *p = &maps[2][i];
+        assert_int_equal(photon_flags(p), WL_PHF_VOLUME);
+        uint32_t b;
+        memcpy(&b, &p->pos.s[3], sizeof b);
+        assert_int_equal(b >> 16, 0); /* no normal */
+        for (int c = 0; c < 3; ++c) {
+          assert_true(isfinite(p->power.s[c]) && p->power.s[c] >= 0);
+          sum[c] += p->power.s[c];
+          sq += (double)p->power.s[c] * p->power.s[c];
+        }
+        rsum += sqrt((double)p->pos.s[0] * p->pos.s[0] + (double)p->pos.s[1] * p->pos.s[1] +
+                     (double)p->pos.s[2] * p->pos.s[2]);
+      }
+      /* sum over emitted photons of Y_j (what photon j stores, <= depth collisions):
+       * N Var(Y) <= N E[Y^2] <= depth E[sum of squares of all stored powers] */
+      double se = sqrt(depth * sq);
+      for (int c = 0; c < 3; ++c) {
+        double a = grey ? 0.5 : sa[c], s = grey ? 2 : ss[c], w = s / (a + s), expect = 0;
+        for (int n = 1; n <= depth; ++n) expect += pow(w, n);
+        expect *= phi;
+        print_message("volume flux %s D=%d channel %d: %.5f expected %.5f (5 se %.5f), %u photons\n",
+                      grey ? "grey" : "chromatic", depth, c, sum[c], expect, 5 * se, counts[2]);
+        assert_true(fabs(sum[c] - expect) < 5 * se);
+      }
+      if (grey && depth == 1) { /* every photon collides once: count N, mean distance 1/st */
+        assert_int_equal(counts[2], sc.pm.global_photons);
+        double mean = rsum / counts[2], want = 1 / 2.5, se_r = want / sqrt(counts[2]);
+        print_message("first collisions: mean distance %.5f, expected %.5f +- %.5f\n", mean, want,
+                      se_r);
+        assert_true(fabs(mean - want) < 5 * se_r);
+      }
+      for (int m = 0; m < 3; ++m) free(maps[m]);
+      wl_scene_free(&sc);
+    }
+}
+
 int main(void) {
   const struct CMUnitTest tests[] = {
       cmocka_unit_test(test_pm_flux_closed_box),
@@ -416,6 +490,7 @@ int main(void) {
       cmocka_unit_test(test_pm_tiles_under_sun),
       cmocka_unit_test(test_pm_extremes_and_determinism),
       cmocka_unit_test(test_pm_sppm_match_pt),
+      cmocka_unit_test(test_pm_volume_photons_flux),
   };
   return cmocka_run_group_tests(tests, wl_test_cl_setup, wl_test_cl_teardown);
 }
