@@ -559,7 +559,8 @@ static cl_int render_impl(wl_cl *cl, const wl_scene *s, const wl_render_opts *o,
   CL_CHECK(wl_cl_kernel(cl, prog, "pt_intersect", &k_isect));
   CL_CHECK(wl_cl_kernel(cl, prog, "pt_intersect_camera", &k_isect_cam));
   CL_CHECK(wl_cl_kernel(cl, prog, "pt_shade", &k_shade));
-  CL_CHECK(wl_cl_kernel(cl, prog, "pt_shadow", &k_shadow));
+  CL_CHECK(wl_cl_kernel(cl, prog, feat.thesis_shadows ? "pt_shadow_thesis" : "pt_shadow",
+                        &k_shadow));
   CL_CHECK(wl_cl_kernel(cl, prog, "pt_accumulate", &k_acc));
   const int sppm = feat.integrator == WL_INTEGRATOR_SPPM, photons = feat.photons;
   if (photons) {
@@ -719,8 +720,15 @@ static cl_int render_impl(wl_cl *cl, const wl_scene *s, const wl_render_opts *o,
     CL_CHECK(wl_cl_args(k_gen, 4, WL_ARG(b.fp), WL_ARG(b.paths), WL_ARG(b.q[0]), WL_ARG(b.vps)));
   else
     CL_CHECK(wl_cl_args(k_gen, 3, WL_ARG(b.fp), WL_ARG(b.paths), WL_ARG(b.q[0])));
-  CL_CHECK(wl_cl_args(k_shadow, 5, WL_ARG(b.nodes), WL_ARG(b.packets), WL_ARG(b.paths),
-                      WL_ARG(b.shadows), WL_ARG(b.shadow_count)));
+  CL_CHECK(wl_cl_args_at(k_shadow, 0, !feat.thesis_shadows, 5, WL_ARG(b.nodes),
+                         WL_ARG(b.packets), WL_ARG(b.paths), WL_ARG(b.shadows),
+                         WL_ARG(b.shadow_count)));
+  if (feat.thesis_shadows) {
+    CL_CHECK(wl_cl_args_at(k_shadow, 5, !feat.media, 4, WL_ARG(b.tris), WL_ARG(b.pos),
+                           WL_ARG(b.nrm), WL_ARG(b.materials)));
+    if (feat.media) CL_CHECK(wl_cl_args_at(k_shadow, 9, 1, 1, WL_ARG(b.media)));
+  }
+  const size_t shadow_rpi = feat.thesis_shadows ? 1 : rpi;
   CL_CHECK(wl_cl_args(k_acc, 5, WL_ARG(b.fp), WL_ARG(b.paths), WL_ARG(b.film),
                       WL_ARG(b.film_odd), WL_ARG(b.stats)));
   if (!(film = malloc(npix * sizeof *film)) || !(film_odd = malloc(npix * sizeof *film_odd))) {
@@ -909,7 +917,7 @@ static cl_int render_impl(wl_cl *cl, const wl_scene *s, const wl_render_opts *o,
         CL_CHECK(clEnqueueReadBuffer(cl->queue, b.count[c ^ 1], CL_TRUE, 0, sizeof counts[1],
                                      &counts[1], 0, NULL, NULL));
         st->rays_shadow += counts[0];
-        CL_CHECK(run_stage(cl, k_shadow, (counts[0] + rpi - 1) / rpi,
+        CL_CHECK(run_stage(cl, k_shadow, (counts[0] + shadow_rpi - 1) / shadow_rpi,
                            local_trace, &st->stage_s[3]));
         live = counts[1];
       }

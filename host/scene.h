@@ -102,6 +102,7 @@ typedef struct wl_scene {
   wl_pm_params pm;
   int max_depth;            /* maximum path vertices after the camera (default 8) */
   int rr_depth;             /* Russian roulette starts at this depth (default 3) */
+  int thesis_shadows;       /* pt: shadow rays pass smooth dielectrics unrefracted (thesis) */
   uint32_t seed;
   float background[3];      /* radiance of escaping rays (default 0); with env_tex its scale */
   int env_map;              /* the background is a lat-long environment image ... */

@@ -306,10 +306,14 @@ static int pt_medium_vertex(__constant wl_frame_params *fp, __global const wl_li
   if (fp->num_lights && fabs(med.g) < 1.0f &&
       lights_sample(lights, light_cdf, fp->num_lights, x, r0.xyz, &ls)) {
     float ph = media_phase_eval(wo, ls.wi, med.g);
-    float3 c = beta * ph * ls.le * media_transmittance(med, ls.dist);
+    float3 c = beta * ph * ls.le;
+#if !WL_THESIS_SHADOWS
+    c *= media_transmittance(med, ls.dist);
+#endif
     if (ls.pdf > 0.0f) c *= math_power_heuristic(ls.pdf, ph) / ls.pdf;
     if (wl_max3(c) > 0.0f && wl_finite3(c)) {
       pt_shadow_from(x, &ls, c, pi, sh);
+      sh->org.w = as_float(P.medium); /* pt_shadow_thesis attenuates per segment */
       *want_shadow = 1;
     }
   }
@@ -394,11 +398,17 @@ static int pt_shade_path(__constant wl_frame_params *fp, __global const wl_tri *
       float3 f = bsdf_eval(&mat, n, wo, ls.wi, 0, &pdf_b);
       float3 c = beta * f * ls.le;
 #if WL_FEAT_MEDIA
-      c *= pt_medium_tr(media, pt_medium_after(&mat, n, wo, ls.wi, P.medium), ls.dist);
+      uint light_side = pt_medium_after(&mat, n, wo, ls.wi, P.medium);
+#if !WL_THESIS_SHADOWS
+      c *= pt_medium_tr(media, light_side, ls.dist);
+#endif
 #endif
       if (ls.pdf > 0.0f) c *= math_power_heuristic(ls.pdf, pdf_b) / ls.pdf;
       if (wl_max3(c) > 0.0f && wl_finite3(c)) {
         pt_make_shadow(x, ng, oscale, &ls, c, pi, sh);
+#if WL_FEAT_MEDIA && WL_THESIS_SHADOWS
+        sh->org.w = as_float(light_side);
+#endif
         *want_shadow = 1;
       }
     }
@@ -626,6 +636,59 @@ __kernel void pt_shadow(__global const wl_bvh4_node *nodes, __global const wl_tr
     paths[pi].radiance += (float4)(wl_xyz(shadows[base + k].contrib), 0.0f);
   }
 }
+
+#if WL_THESIS_SHADOWS
+/* The thesis's shadow rays (integrator.thesis_shadows, pt only): a shadow ray goes straight
+ * through smooth dielectric surfaces instead of stopping there, weighted by their Fresnel
+ * transmittance 1 - F at its incidence (0 under total internal reflection) and tint, and by
+ * the transmittance of each medium it crosses (org.w: the medium it starts in). This ignores
+ * the refraction of the light's direction, as the thesis does: a light seen straight through
+ * the waves. Any other surface blocks it; at most 16 crossings. One ray per work-item. */
+__kernel void pt_shadow_thesis(__global const wl_bvh4_node *nodes,
+                               __global const wl_tri4 *packets, __global wl_path *paths,
+                               __global const wl_shadow *shadows,
+                               __global const uint *shadow_count, __global const wl_tri *tris,
+                               __global const float4 *pos, __global const float4 *nrm,
+                               __global const wl_material *materials PT_MED_PARAMS) {
+  uint i = get_global_id(0);
+  if (i >= *shadow_count) return;
+  wl_shadow s = shadows[i];
+  float3 o = wl_xyz(s.org), d = wl_xyz(s.dir), c = wl_xyz(s.contrib);
+  float tmax = s.dir.w;
+  float3 target = o + tmax * d; /* finite lights: where the ray must arrive */
+  uint med = as_uint(s.org.w), pi = as_uint(s.contrib.w);
+  for (int k = 0; k < 16; ++k) {
+    wl_hit h;
+    int hit = bvh_closest(nodes, packets, o, d, tmax, &h);
+#if WL_FEAT_MEDIA
+    c *= pt_medium_tr(media, med, hit ? h.t : tmax);
+#endif
+    if (!hit) {
+      paths[pi].radiance += (float4)(c, 0.0f);
+      return;
+    }
+    wl_tri tri = tris[h.prim];
+    wl_material mat = materials[tri.mat];
+    if (mat.type != WL_MAT_DIELECTRIC) return;
+    float3 v0 = wl_xyz(pos[tri.v0]), v1 = wl_xyz(pos[tri.v1]), v2 = wl_xyz(pos[tri.v2]);
+    float3 ng = normalize(cross(v1 - v0, v2 - v0));
+    float3 ns = (1.0f - h.u - h.v) * wl_xyz(nrm[tri.v0]) + h.u * wl_xyz(nrm[tri.v1]) +
+                h.v * wl_xyz(nrm[tri.v2]);
+    float3 n = length(ns) > 0.0f ? normalize(ns) : ng;
+    bsdf_side sd = bsdf_side_of(&mat, n, -d);
+    float ct;
+    float F = water_fresnel(sd.cos_o, sd.eta_o, sd.eta_t, &ct);
+    c *= (1.0f - F) * wl_xyz(mat.spec);
+    if (!(wl_max3(c) > 0.0f)) return;
+#if WL_FEAT_MEDIA
+    med = pt_medium_after(&mat, n, -d, d, med);
+#endif
+    float3 x = o + h.t * d;
+    o = math_offset_ray(x, dot(d, ng) > 0.0f ? ng : -ng, math_offset_scale(v0, v1, v2));
+    if (isfinite(tmax)) tmax = fmax(dot(target - o, d), 0.0f);
+  }
+}
+#endif
 
 /* film[pixel] += (radiance, 1); stats[0] counts dropped non-finite samples. */
 /* film holds every pass, film_odd the odd passes only: the host's half-buffer error estimate

@@ -58,6 +58,10 @@
 #ifndef WL_VOL_BEAM
 #define WL_VOL_BEAM 1
 #endif
+/* pt with integrator.thesis_shadows: shadow rays pass smooth dielectrics (pt_shadow_thesis) */
+#ifndef WL_THESIS_SHADOWS
+#define WL_THESIS_SHADOWS 0
+#endif
 #ifndef WL_FEAT_TEXTURES
 #define WL_FEAT_TEXTURES 0
 #endif
