@@ -152,14 +152,22 @@ __kernel void ph_emit(__constant wl_frame_params *fp, __constant wl_photon_param
 }
 
 #if WL_FEAT_MEDIA
+/* Whether a path with flags is in the class L S (S|D|V)*: its first event was a specular
+ * bounce. With media and a caustic map, the caustic map's photons (aimed at the specular
+ * objects, 10x as many) carry every volume photon of this class: they go on through volume
+ * scatterings and diffuse bounces, storing only volume photons after their L S+ D surface
+ * photons, so that light entering the water through the waves reaches the volume map from
+ * one dense, evenly weighted set of photons. */
+static inline int ph_svol_class(uint flags) { return (flags & WL_PPF_SFIRST) != 0u; }
+
 /* Whether map stores a volume photon for a path with flags (WL_PHF_VOLUME, or 0). Every
- * path type goes into the one volume map exactly once: L S+ V from the caustic map when
- * there is one (then not from the global map), everything else from the global map; sppm
- * has no volume map. */
+ * light path goes into the one volume map exactly once: the class L S (S|D|V)* from the
+ * caustic map when there is one, then not from the global map; every other path from the
+ * global map. sppm has no volume map. */
 static inline uint ph_store_volume(uint map, uint flags) {
-  int caustic_path = (flags & WL_PPF_SPECULAR) && !(flags & WL_PPF_DIFFUSE);
-  if (map == WL_PMAP_CAUSTIC) return caustic_path ? WL_PHF_VOLUME : 0u;
-  if (map == WL_PMAP_GLOBAL) return (WL_FEAT_CAUSTIC_MAP && caustic_path) ? 0u : WL_PHF_VOLUME;
+  int svol = ph_svol_class(flags);
+  if (map == WL_PMAP_CAUSTIC) return svol ? WL_PHF_VOLUME : 0u;
+  if (map == WL_PMAP_GLOBAL) return (WL_FEAT_CAUSTIC_MAP && svol) ? 0u : WL_PHF_VOLUME;
   return 0u;
 }
 
@@ -185,7 +193,9 @@ static inline int ph_medium_step(__constant wl_photon_params *pp, wl_medium med,
     *keep = 1;
   }
   *go_on = 0;
-  int useful = pp->map != WL_PMAP_CAUSTIC; /* a caustic path ends at its first diffuse event */
+  int svol = ph_svol_class(P->flags);
+  /* the caustic map follows only its own class */
+  int useful = pp->map != WL_PMAP_CAUSTIC || svol;
   if (useful && P->depth + 1u < pp->max_depth && media_rr_scatter(&beta, alb, r.z) &&
       wl_finite3(beta) && wl_max3(beta) > 0.0f) {
     float pdf;
@@ -193,7 +203,7 @@ static inline int ph_medium_step(__constant wl_photon_params *pp, wl_medium med,
     P->dir = (float4)(media_hg_sample(dir, med.g, (float2)(r.w, r_az), &pdf), 0.0f);
     P->beta = (float4)(beta, 0.0f);
     P->depth += 1u;
-    P->flags |= WL_PPF_DIFFUSE;
+    P->flags |= WL_PPF_VOLUME;
     *go_on = 1;
   }
   return 1;
@@ -202,7 +212,7 @@ static inline int ph_medium_step(__constant wl_photon_params *pp, wl_medium med,
 
 /* Whether map stores a photon of path flags at a diffuse vertex, and its WL_PHF_* type. */
 static inline uint ph_store_type(uint map, uint flags) {
-  uint type = (flags & WL_PPF_DIFFUSE) ? WL_PHF_INDIRECT
+  uint type = (flags & (WL_PPF_DIFFUSE | WL_PPF_VOLUME)) ? WL_PHF_INDIRECT
             : (flags & WL_PPF_SPECULAR) ? WL_PHF_CAUSTIC : WL_PHF_DIRECT;
   if (map == WL_PMAP_CAUSTIC && type != WL_PHF_CAUSTIC) return 0u;
   if (map == WL_PMAP_SPPM && type == WL_PHF_DIRECT) return 0u;
@@ -253,8 +263,12 @@ __kernel void ph_interact(__constant wl_frame_params *fp, __constant wl_photon_p
       if (mat.type != WL_MAT_EMITTER && P.depth + 1u < pp->max_depth &&
           bsdf_sample(&mat, n, -dir, r.xyz, 1, &bs) && dot(bs.wi, ng) * dot(bs.wi, n) > 0.0f) {
         uint flags = P.flags | ((bs.lobe & WL_LOBE_DIFFUSE) ? WL_PPF_DIFFUSE : WL_PPF_SPECULAR);
+        if (P.depth == 0u && !(bs.lobe & WL_LOBE_DIFFUSE)) flags |= WL_PPF_SFIRST;
         float q = fmin(wl_max3(bs.weight), 1.0f);
         int useful = !(pp->map == WL_PMAP_CAUSTIC && (flags & WL_PPF_DIFFUSE));
+#if WL_FEAT_MEDIA
+        useful |= ph_svol_class(flags); /* it may still scatter in a medium */
+#endif
         if (useful && r.w < q) {
           beta *= bs.weight / q;
           if (wl_finite3(beta) && wl_max3(beta) > 0.0f) {

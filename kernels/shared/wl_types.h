@@ -159,6 +159,8 @@ typedef struct {
 /* photon paths (wl_path reused: beta = photon power, pixel = photon index) */
 #define WL_PPF_DIFFUSE 16u   /* a diffuse bounce happened */
 #define WL_PPF_SPECULAR 32u  /* a non-diffuse (delta or glossy) bounce happened */
+#define WL_PPF_VOLUME 64u    /* a scattering in a medium happened */
+#define WL_PPF_SFIRST 128u   /* the path's first event was a specular bounce (L S ...) */
 typedef struct {
   wl_f4 org, dir, beta, radiance;
   float t, u, v;
