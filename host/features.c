@@ -65,6 +65,7 @@ void wl_features_from_scene(const wl_scene *s, wl_features *f) {
   f->media |= wl_medium_active(s, s->camera_medium);
   for (size_t i = 0; i < s->num_lights; ++i) f->media |= wl_medium_active(s, s->lights[i].medium);
   f->volume_beam = s->pm.volume_beam;
+  f->volume_biweight = s->pm.volume_biweight;
   f->thesis_shadows = s->thesis_shadows && s->integrator_type == WL_INTEGRATOR_PT;
 }
 
@@ -86,9 +87,10 @@ cl_int wl_features_options(const wl_features *f, char *buf, size_t n) {
   if (k >= 0 && (size_t)k < n && f->photons) {
     int k2 = snprintf(buf + k, n - (size_t)k,
                       " -DWL_INTEGRATOR=%d -DWL_FEAT_PHOTONS=1 -DWL_FEAT_CAUSTIC_MAP=%d"
-                      " -DKD_MAX_K=%d -DWL_PM_PRECOMPUTE=%d -DWL_VOL_BEAM=%d",
+                      " -DKD_MAX_K=%d -DWL_PM_PRECOMPUTE=%d -DWL_VOL_BEAM=%d"
+                      " -DWL_VOL_BIWEIGHT=%d",
                       f->integrator, f->caustic_map, f->knn_k > 0 ? f->knn_k : 1,
-                      f->pm_precompute, f->volume_beam);
+                      f->pm_precompute, f->volume_beam, f->volume_biweight);
     k = k2 < 0 ? k2 : k + k2;
   }
   return (k < 0 || (size_t)k >= n) ? WL_ERR_OPTIONS_TOO_LONG : CL_SUCCESS;

@@ -20,6 +20,7 @@ typedef struct {
   int envmap;          /* the background is an environment image */
   int media;           /* some camera, light or interface is in a medium with sigma_t > 0 */
   int volume_beam;     /* pm with media: beam estimate (else ray marching) */
+  int volume_biweight; /* pm with media, beam: Silverman's biweight kernel (else box) */
   int thesis_shadows;  /* pt: shadow rays through smooth dielectrics (pt_shadow_thesis) */
 } wl_features;
 

@@ -72,7 +72,7 @@ typedef struct {
   int stop;                                 /* WL_STOP_* */
   double estimated_relmse;                  /* half-buffer estimate at the end; -1: < 2 passes */
   int estimate_checks;                      /* how often the estimate was computed in the loop */
-  char options[512];                        /* the -D flags the program was built with */
+  char options[768];                        /* the -D flags the program was built with */
   size_t device_bytes_peak;
   double device_bytes_estimate;             /* what the render expected to allocate */
   size_t device_budget;                     /* wl_cl_budget: --max-memory or the device's */

@@ -573,7 +573,8 @@ static int sc_integrator(sc_ctx *c, const cJSON *root, wl_scene *s) {
                                      "caustic_photons", "k", "max_radius", "final_gather",
                                      "cone_filter", "ellipsoid", "alpha", "photons_per_pass",
                                      "initial_radius", "precompute", "volume_estimate",
-                                     "volume_radius", "volume_steps", "thesis_shadows", NULL};
+                                     "volume_radius", "volume_steps", "thesis_shadows", "volume_kernel", NULL};
+  static const char *const vol_kernels[] = {"biweight", "box", NULL};
   static const char *const vol_modes[] = {"beam", "march", NULL};
   static const int64_t steps_def = 16;
   static const int64_t depth_def = 8, rr_def = 3, seed_def = 0;
@@ -584,7 +585,7 @@ static int sc_integrator(sc_ctx *c, const cJSON *root, wl_scene *s) {
   static const sc_range R_CONE = {0, 1e3, 0, 0};             /* 0: off, else >= 1 */
   static const sc_range R_ALPHA = {0, 1, 1, 0};
   static const sc_range R_FLAT = {0, 1, 0, 1};
-  int type = 0, gather = 1, precompute = 1, vol_mode = 0, thesis = 0;
+  int type = 0, gather = 1, precompute = 1, vol_mode = 0, thesis = 0, vol_kernel = 0;
   int64_t vol_steps = steps_def;
   double vol_r = 0;
   int64_t max_depth = depth_def, rr_depth = rr_def, seed = seed_def;
@@ -618,6 +619,7 @@ static int sc_integrator(sc_ctx *c, const cJSON *root, wl_scene *s) {
     TRY(sc_field_num(c, in, &p, "volume_radius", R_RADIUS, &zero, &vol_r));
     TRY(sc_field_int(c, in, &p, "volume_steps", 1, 4096, &steps_def, &vol_steps));
     TRY(sc_field_bool(c, in, &p, "thesis_shadows", 0, &thesis));
+    TRY(sc_field_enum(c, in, &p, "volume_kernel", vol_kernels, 0, &vol_kernel));
     if (thesis && type != WL_INTEGRATOR_PT) {
       sc_path q = sc_key(&p, "thesis_shadows");
       return sc_fail(c, sc_get(in, "thesis_shadows"), &q,
@@ -642,6 +644,7 @@ static int sc_integrator(sc_ctx *c, const cJSON *root, wl_scene *s) {
   pm->initial_radius = r0;
   pm->precompute = precompute;
   pm->volume_beam = vol_mode == 0;
+  pm->volume_biweight = vol_kernel == 0;
   pm->volume_radius = vol_r;
   pm->volume_steps = (int)vol_steps;
   return 0;

@@ -55,6 +55,7 @@ typedef struct {
   int volume_beam;           /* pm with media: beam radiance estimate (1) or ray marching (0) */
   double volume_radius;      /* pm with media: beam radius / march search cap (m); 0 = auto */
   int volume_steps;          /* pm with media, ray marching: points per segment */
+  int volume_biweight;       /* pm with media, beam: biweight kernel (1) or box (0) */
 } wl_pm_params;
 
 typedef struct {

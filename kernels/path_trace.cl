@@ -476,8 +476,8 @@ static int pm_shade_path(__constant wl_frame_params *fp, __global const wl_tri *
       float3 o = wl_xyz(P.org);
       float t1 = fmin(P.t, pm_scene_exit(fp, o, dir));
 #if WL_VOL_BEAM
-      L += beta * vol_beam(vmap, n_vmap, o, dir, 0.0f, t1, vol_r, media_sigma_t(med), med.g,
-                           WL_PHF_VOLUME);
+      L += beta * vol_beam_k(vmap, n_vmap, o, dir, 0.0f, t1, vol_r, media_sigma_t(med), med.g,
+                             WL_PHF_VOLUME, WL_VOL_BIWEIGHT);
 #else
       float jit = rng_u4(P.pixel, fp->pass, rng_hash(fp->seed), depth * 8u + 2u).x;
       L += beta * vol_march(vmap, n_vmap, o, dir, 0.0f, t1, vol_steps, jit, KD_MAX_K,

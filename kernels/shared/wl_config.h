@@ -58,6 +58,9 @@
 #ifndef WL_VOL_BEAM
 #define WL_VOL_BEAM 1
 #endif
+#ifndef WL_VOL_BIWEIGHT /* the beam's kernel across the ray: Silverman's biweight (1) or box */
+#define WL_VOL_BIWEIGHT 1
+#endif
 /* pt with integrator.thesis_shadows: shadow rays pass smooth dielectrics (pt_shadow_thesis) */
 #ifndef WL_THESIS_SHADOWS
 #define WL_THESIS_SHADOWS 0
