@@ -1894,6 +1894,10 @@ static int sc_shape(sc_ctx *c, const cJSON *sh, const sc_path *p) {
     sc_path q = sc_key(p, "material");
     return sc_fail(c, sc_get(sh, "material"), &q, "unknown material '%s'", mat_name);
   }
+  if (c->nmed > 1 && c->mats[mat].type == WL_MAT_EMITTER && !sc_get(sh, "medium_outside"))
+    return sc_missing(c, sh, p, "medium_outside",
+                      "the medium this emitter shines into, since the scene has media; "
+                      "\"vacuum\" if none");
   if (sc_get(sh, "medium_inside") || sc_get(sh, "medium_outside")) {
     wl_u32 in, out;
     TRY(sc_field_medium(c, sh, p, "medium_inside", 0, &in));
