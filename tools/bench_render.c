@@ -53,6 +53,9 @@ typedef struct {
   double photon_trace_s;   /* photons.trace_seconds */
   double kdtree_ms;        /* photons.kdtree_ms */
   double precompute_ms;    /* photons.precompute_ms (pm's irradiance at the photons) */
+  double volume_stored;    /* photons.volume.stored (pm with media), else NAN */
+  double volume_kdtree_ms; /* photons.volume.kdtree_ms */
+  double shade_s;          /* stage_seconds.shade (where the volume estimate runs) */
 } render_result;
 
 static double num_or_nan(const cJSON *o, const char *key) {
@@ -98,6 +101,10 @@ static int run_render(const char *bin, const char *env, const char *args, render
   r->photon_trace_s = num_or_nan(ph, "trace_seconds");
   r->kdtree_ms = num_or_nan(ph, "kdtree_ms");
   r->precompute_ms = num_or_nan(ph, "precompute_ms");
+  const cJSON *vol = ph ? cJSON_GetObjectItem(ph, "volume") : NULL;
+  r->volume_stored = num_or_nan(vol, "stored");
+  r->volume_kdtree_ms = num_or_nan(vol, "kdtree_ms");
+  r->shade_s = num_or_nan(cJSON_GetObjectItem(j, "stage_seconds"), "shade");
   cJSON_Delete(j);
   remove(json);
   return 0;
@@ -218,6 +225,39 @@ static int bench_pool(const char *bin, int runs_pt, int runs_photons) {
   return 0;
 }
 
+/* scenes/underwater.json (issue 5) at 200x200 x 4 spp with the beam and the marching volume
+ * estimate, interleaved: whole seconds, the volume map's size and kd-tree build, and the share
+ * of the render loop spent shading (the volume estimate is almost all of it). */
+static int bench_underwater(const char *bin, int runs) {
+  static const char *const est[2] = {"beam", "march"};
+  static double t[2][BR_MAX_RUNS], shade[2][BR_MAX_RUNS];
+  render_result r;
+  if (runs <= 0) {
+    bench_row("underwater pm beam, whole process", NAN, "s", "skipped (--pool-runs-photons 0)");
+    return 0;
+  }
+  for (int i = 0; i < runs; ++i)
+    for (int e = 0; e < 2; ++e) {
+      char args[512];
+      snprintf(args, sizeof args, "scenes/underwater.json --set film.width=200 --set "
+               "film.height=200 --set film.spp=4 --set integrator.volume_estimate=%s", est[e]);
+      if (run_render(bin, "", args, &r)) return -1;
+      t[e][i] = r.seconds;
+      shade[e][i] = r.render_s > 0 ? r.shade_s / r.render_s : NAN;
+    }
+  for (int e = 0; e < 2; ++e) {
+    char name[96];
+    snprintf(name, sizeof name, "underwater pm %s, whole process", est[e]);
+    bench_row(name, bench_median(t[e], runs), "s",
+              "200x200 x 4 spp, 4e6 caustic photons; median of %d", runs);
+    snprintf(name, sizeof name, "underwater %s: shading share of render", est[e]);
+    bench_row(name, 100 * bench_median(shade[e], runs), "%", "volume estimate + surfaces");
+  }
+  bench_row("underwater volume photons stored", r.volume_stored, "photons", "32 B each");
+  bench_row("underwater volume kd-tree build", r.volume_kdtree_ms, "ms", "photons.volume.kdtree_ms");
+  return 0;
+}
+
 int bench_render(int runs, int runs_full, int runs_photons) {
   const char *bin = getenv("WL_BIN") && *getenv("WL_BIN") ? getenv("WL_BIN") : "build/waterlight";
   if (runs > BR_MAX_RUNS) runs = BR_MAX_RUNS;
@@ -225,5 +265,6 @@ int bench_render(int runs, int runs_full, int runs_photons) {
   if (runs_photons > BR_MAX_RUNS) runs_photons = BR_MAX_RUNS;
   fprintf(stderr, "wl_bench: whole renders through %s\n", bin);
   if (bench_compile(bin, runs)) return -1;
-  return bench_pool(bin, runs_full, runs_photons);
+  if (bench_pool(bin, runs_full, runs_photons)) return -1;
+  return bench_underwater(bin, runs_photons);
 }
