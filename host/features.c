@@ -30,7 +30,9 @@ void wl_features_from_scene(const wl_scene *s, wl_features *f) {
     wl_u32 m = s->tris[i].mat;
     if (m >= s->num_materials) continue;
     specular |= wl_material_is_specular(&s->materials[m]);
-    if (s->materials[m].albedo_tex != WL_NO_TEXTURE) f->textures = 1;
+    if (s->materials[m].albedo_tex != WL_NO_TEXTURE ||
+        (s->materials[m].type == WL_MAT_EMITTER && s->materials[m].emission_tex != WL_NO_TEXTURE))
+      f->textures = 1;
     switch (s->materials[m].type) {
       case WL_MAT_LAMBERT: f->lambert = 1; break;
       case WL_MAT_DIELECTRIC: f->dielectric = 1; break;

@@ -262,8 +262,10 @@ static cl_int pm_trace_map(wl_cl *cl, pt_buffers *b, pm_state *ps, cl_kernel k_i
       CL_CHECK(clEnqueueFillBuffer(cl->queue, b->staging, zero4, sizeof zero4, 0,
                                    (size_t)nslots * sizeof(wl_photon), 0, NULL, NULL));
     }
-    CL_CHECK(wl_cl_args(ps->emit, 7, WL_ARG(b->fp), WL_ARG(b->pp), WL_ARG(b->lights),
-                        WL_ARG(b->cdf), WL_ARG(b->paths), WL_ARG(b->q[0]), WL_ARG(b->count[0])));
+    CL_CHECK(wl_cl_args_at(ps->emit, 0, !b->textures, 9, WL_ARG(b->fp), WL_ARG(b->pp),
+                           WL_ARG(b->lights), WL_ARG(b->cdf), WL_ARG(b->paths), WL_ARG(b->q[0]),
+                           WL_ARG(b->count[0]), WL_ARG(b->tris), WL_ARG(b->materials)));
+    CL_CHECK(pt_tex_args(ps->emit, 9, b));
     CL_CHECK(wl_cl_run1d(cl, ps->emit, n, local));
     wl_u32 live;
     CL_CHECK(clEnqueueReadBuffer(cl->queue, b->count[0], CL_TRUE, 0, sizeof live, &live, 0, NULL,

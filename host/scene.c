@@ -881,7 +881,7 @@ static int sc_material(sc_ctx *c, const cJSON *m, const sc_path *p, wl_material 
   static const char *const k_seed[] = {"name", "type", "ks", "kd", "kts", "ktd",
                                        "phong_exponent", "albedo", "tint", "ior_inside",
                                        "ior_outside", NULL};
-  static const char *const k_emitter[] = {"name", "type", "radiance", NULL};
+  static const char *const k_emitter[] = {"name", "type", "radiance", "radiance_scale", NULL};
   static const char *const *const keys[] = {k_lambert, k_dielectric, k_ct, k_seed, k_emitter};
   static const char *const dists[] = {"ggx", "beckmann", NULL};
   static const double one3[3] = {1, 1, 1}, zero = 0, ior_in_def = 1.33, ior_out_def = 1.0;
@@ -892,7 +892,7 @@ static int sc_material(sc_ctx *c, const cJSON *m, const sc_path *p, wl_material 
   TRY(sc_field_str(c, m, p, "name", 1, WL_SCENE_NAME_MAX - 1, NULL, name));
   memset(out, 0, sizeof *out);
   out->type = (wl_u32)type;
-  out->albedo_tex = WL_NO_TEXTURE;
+  out->albedo_tex = out->emission_tex = WL_NO_TEXTURE;
   out->medium_in = out->medium_out = WL_MEDIUM_KEEP;
   double albedo[3] = {0, 0, 0}, tint[3] = {1, 1, 1}, em[3] = {0, 0, 0};
   double ior_in = 0, ior_out = 0, rough = 0, phong = 0, k[4] = {0, 0, 0, 0};
@@ -935,10 +935,27 @@ static int sc_material(sc_ctx *c, const cJSON *m, const sc_path *p, wl_material 
     TRY(sc_field_num(c, m, p, "ior_outside", R_IOR, &ior_out_def, &ior_out));
     break;
   }
-  default: /* WL_MAT_EMITTER */
-    TRY(sc_field_vec(c, m, p, "radiance", 3, R_RADIANCE, 1, NULL, em));
+  default: { /* WL_MAT_EMITTER */
+    const cJSON *rad = sc_get(m, "radiance");
+    double scale[3];
+    if (rad && cJSON_IsObject(rad)) { /* a texture times radiance_scale */
+      sc_path q = sc_key(p, "radiance");
+      static const double one[3] = {1, 1, 1};
+      TRY(sc_texture(c, rad, &q, &out->emission_tex, em));
+      TRY(sc_field_vec(c, m, p, "radiance_scale", 3, R_RADIANCE, 1, one, scale));
+      for (int a = 0; a < 3; ++a) em[a] *= scale[a];
+      out->spec = f4(scale, 1);
+    } else {
+      if (sc_get(m, "radiance_scale")) {
+        sc_path q = sc_key(p, "radiance_scale");
+        return sc_fail(c, sc_get(m, "radiance_scale"), &q,
+                       "only with a texture as radiance ({\"texture\": ...})");
+      }
+      TRY(sc_field_vec(c, m, p, "radiance", 3, R_RADIANCE, 1, NULL, em));
+    }
     has_tint = 0;
     break;
+  }
   }
   out->albedo = f4(albedo, 0);
   if (has_tint) out->spec = f4(tint, 1);

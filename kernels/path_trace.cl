@@ -295,7 +295,9 @@ static inline int pt_end(__global wl_path *paths, uint pi, float3 L) {
 static int pt_medium_vertex(__constant wl_frame_params *fp, __global const wl_light *lights,
                             __global const float *light_cdf, __global wl_path *paths, uint pi,
                             wl_path P, wl_medium med, float3 x, float3 beta, float3 L,
-                            float2 u_phase, wl_shadow *sh, int *want_shadow) {
+                            float2 u_phase, wl_shadow *sh, int *want_shadow,
+                            __global const wl_tri *tris,
+                            __global const wl_material *materials PT_TEX_PARAMS) {
   float3 wo = -wl_xyz(P.dir);
   if (P.depth >= fp->max_depth) return pt_end(paths, pi, L);
   uint key = rng_hash(fp->seed);
@@ -304,7 +306,8 @@ static int pt_medium_vertex(__constant wl_frame_params *fp, __global const wl_li
 #if WL_FEAT_ANY_LIGHT
   light_sample_t ls;
   if (fp->num_lights && fabs(med.g) < 1.0f &&
-      lights_sample(lights, light_cdf, fp->num_lights, x, r0.xyz, &ls)) {
+      pt_sample_light(lights, light_cdf, fp->num_lights, x, r0.xyz, &ls, tris,
+                      materials PT_TEX_ARGS)) {
     float ph = media_phase_eval(wo, ls.wi, med.g);
     float3 c = beta * ph * ls.le;
 #if !WL_THESIS_SHADOWS
@@ -318,7 +321,8 @@ static int pt_medium_vertex(__constant wl_frame_params *fp, __global const wl_li
     }
   }
 #else
-  (void)lights; (void)light_cdf; (void)sh; (void)want_shadow; (void)r0;
+  (void)lights; (void)light_cdf; (void)sh; (void)want_shadow; (void)r0; (void)tris;
+  (void)materials;
 #endif
   float pdf;
   float3 wi = media_phase_sample(wo, med.g, u_phase, &pdf);
@@ -350,7 +354,8 @@ static int pt_shade_path(__constant wl_frame_params *fp, __global const wl_tri *
     beta *= e.weight;
     if (e.scattered)
       return pt_medium_vertex(fp, lights, light_cdf, paths, pi, P, med,
-                              wl_xyz(P.org) + e.t * dir, beta, L, rm.zw, sh, want_shadow);
+                              wl_xyz(P.org) + e.t * dir, beta, L, rm.zw, sh, want_shadow, tris,
+                              materials PT_TEX_ARGS);
     if (!(wl_max3(beta) > 0.0f) || !wl_finite3(beta)) return pt_end(paths, pi, L);
   }
 #endif
@@ -392,7 +397,8 @@ static int pt_shade_path(__constant wl_frame_params *fp, __global const wl_tri *
 #if WL_FEAT_ANY_LIGHT
   if (fp->num_lights && bsdf_has_smooth_lobe(&mat)) {
     light_sample_t ls;
-    if (lights_sample(lights, light_cdf, fp->num_lights, x, r0.xyz, &ls) &&
+    if (pt_sample_light(lights, light_cdf, fp->num_lights, x, r0.xyz, &ls, tris,
+                        materials PT_TEX_ARGS) &&
         dot(ls.wi, ng) * dot(ls.wi, n) > 0.0f) {
       float pdf_b;
       float3 f = bsdf_eval(&mat, n, wo, ls.wi, 0, &pdf_b);
@@ -535,7 +541,8 @@ static int pm_shade_path(__constant wl_frame_params *fp, __global const wl_tri *
 #if WL_FEAT_ANY_LIGHT
     if (fp->num_lights) {
       light_sample_t ls;
-      if (lights_sample(lights, light_cdf, fp->num_lights, x, r0.xyz, &ls) &&
+      if (pt_sample_light(lights, light_cdf, fp->num_lights, x, r0.xyz, &ls, tris,
+                        materials PT_TEX_ARGS) &&
           dot(ls.wi, ng) * dot(ls.wi, n) > 0.0f) {
         float pdf_b;
         float3 c = beta * bsdf_eval(&part, n, wo, ls.wi, 0, &pdf_b) * ls.le;

@@ -948,6 +948,122 @@ static void test_texture_load_errors(void **state) {
   wl_texture_set_free(NULL, &ts);
 }
 
+/* An emitter whose radiance is a texture: a 2 x 1 m quad 0.5 m above a grey floor, facing
+ * down, with a checker of 1 m tiles (x < 1: colour A = (1, 1, 1), x > 1: colour B =
+ * (0.2, 0.4, 0.8), times radiance_scale 3), against the same light built as two untextured
+ * quads of radiance 3A and 3B. Seen directly the halves are exactly 3A and 3B; the floor lit by
+ * next-event estimation (pt) and by photons (pm) must match the two-quad scene within the
+ * noise of both images, half by half. A renderer that lit the floor by the texture's mean
+ * radiance would put 3 (A + B)/2 on both halves: the halves' difference is checked to be far
+ * above the tolerance, so that mistake fails. */
+static char *emissive_scene(int textured, const char *integrator, int look_up) {
+  char *s = malloc(4096);
+  assert_non_null(s);
+  const char *cam = look_up
+      ? "\"camera\": {\"position\": [1, 0.1, 0.5], \"look_at\": [1, 0.5, 0.5], \"up\": [0, 0, 1],"
+        " \"fov_deg\": 30}"
+      : "\"camera\": {\"position\": [1, 0.3, -1.6], \"look_at\": [1, 0, 0.5], \"fov_deg\": 40}";
+  const char *mats = textured
+      ? "{\"name\": \"lamp\", \"type\": \"emitter\", \"radiance_scale\": 3, \"radiance\":"
+        " {\"texture\": \"tiles\", \"tile\": 1, \"grout\": 0, \"pattern\": \"checker\","
+        " \"color\": [1, 1, 1], \"color_b\": [0.2, 0.4, 0.8]}}"
+      : "{\"name\": \"lamp\", \"type\": \"emitter\", \"radiance\": 3},"
+        " {\"name\": \"lamp_b\", \"type\": \"emitter\", \"radiance\": [0.6, 1.2, 2.4]}";
+  const char *lamps = textured
+      ? "{\"type\": \"quad\", \"material\": \"lamp\","
+        " \"corners\": [[0, 0.5, 0], [2, 0.5, 0], [2, 0.5, 1], [0, 0.5, 1]]}"
+      : "{\"type\": \"quad\", \"material\": \"lamp\","
+        " \"corners\": [[0, 0.5, 0], [1, 0.5, 0], [1, 0.5, 1], [0, 0.5, 1]]},"
+        " {\"type\": \"quad\", \"material\": \"lamp_b\","
+        " \"corners\": [[1, 0.5, 0], [2, 0.5, 0], [2, 0.5, 1], [1, 0.5, 1]]}";
+  snprintf(s, 4096,
+           "{%s, \"film\": {\"width\": 48, \"height\": 48, \"spp\": 32},"
+           " \"integrator\": %s,"
+           " \"materials\": [{\"name\": \"grey\", \"type\": \"lambert\", \"albedo\": [0.5, 0.5, 0.5]}, %s],"
+           " \"shapes\": [{\"type\": \"quad\", \"material\": \"grey\","
+           " \"corners\": [[-4, 0, -4], [-4, 0, 6], [6, 0, 6], [6, 0, -4]]}, %s]}",
+           cam, integrator, mats, lamps);
+  return s;
+}
+
+/* Mean of channel c over the columns [x0, x1) of the 48-wide image a (minus image b, if
+ * given), and the standard error of that mean with the pixels taken as independent: for a
+ * difference of two renders of the same geometry the smooth shading cancels and the spread is
+ * the two renders' noise. */
+static void half_mean(const float *a, const float *b, int x0, int x1, int c, double *m,
+                      double *se) {
+  double s = 0, s2 = 0;
+  int n = 0;
+  for (int y = 0; y < 48; ++y)
+    for (int x = x0; x < x1; ++x) {
+      size_t i = 3 * (size_t)(y * 48 + x) + (size_t)c;
+      double v = a[i] - (b ? b[i] : 0.0);
+      s += v, s2 += v * v, ++n;
+    }
+  *m = s / n;
+  *se = sqrt(fmax(s2 / n - *m * *m, 0) / (n - 1));
+}
+
+static void test_texture_emission_lights_like_separate_lights(void **state) {
+  wl_cl *cl = wl_test_cl(state);
+  /* seen directly: exact texel values times the scale */
+  {
+    char *json = emissive_scene(1, "{\"type\": \"pt\", \"max_depth\": 1}", 1);
+    wl_scene sc;
+    wl_render_stats st;
+    float *img = wl_test_render_json(cl, json, NULL, 0, &sc, &st);
+    assert_non_null(strstr(st.options, "-DWL_FEAT_TEXTURES=1"));
+    /* the camera 0.4 m below the lamp sees 0.21 m across in 30 degrees: columns near the
+     * image's edges are inside one tile each (right = -x with up = +z, looking up +y) */
+    for (int y = 16; y < 32; ++y) {
+      const float *l = &img[3 * (y * 48 + 4)], *r = &img[3 * (y * 48 + 43)];
+      const float a[3] = {3, 3, 3}, b[3] = {0.6f, 1.2f, 2.4f};
+      for (int c = 0; c < 3; ++c) {
+        int left_is_a = fabsf(l[c] - a[c]) < 1e-5f * a[c];
+        assert_true(left_is_a ? fabsf(r[c] - b[c]) < 1e-5f * b[c]
+                              : fabsf(l[c] - b[c]) < 1e-5f * b[c] && fabsf(r[c] - a[c]) < 1e-5f * a[c]);
+      }
+    }
+    free(img);
+    free(json);
+    wl_scene_free(&sc);
+  }
+  const char *integ[2] = {"{\"type\": \"pt\", \"max_depth\": 2, \"seed\": 1}",
+                          "{\"type\": \"pm\", \"max_depth\": 2, \"seed\": 1, \"global_photons\": 400000,"
+                          " \"caustic_photons\": 0, \"k\": 100, \"final_gather\": false}"};
+  for (int k = 0; k < 2; ++k) {
+    float *img[2];
+    wl_scene sc[2];
+    wl_render_stats st;
+    for (int t = 0; t < 2; ++t) {
+      char *json = emissive_scene(t, integ[k], 0);
+      img[t] = wl_test_render_json(cl, json, NULL, 0, &sc[t], &st);
+      free(json);
+    }
+    for (int h = 0; h < 2; ++h)
+      for (int c = 0; c < 3; ++c) {
+        double m0, m1, mo, d, sed, unused;
+        const int x0 = h ? 26 : 0, x1 = h ? 48 : 22;
+        half_mean(img[0], NULL, x0, x1, c, &m0, &unused);
+        half_mean(img[1], NULL, x0, x1, c, &m1, &unused);
+        half_mean(img[1], img[0], x0, x1, c, &d, &sed);
+        half_mean(img[0], NULL, h ? 0 : 26, h ? 22 : 48, c, &mo, &unused);
+        /* pm: besides the noise, 3 % for the two photon sets' different density-estimate bias
+         * (k = 100) */
+        double tol = 4.5 * sed + (k ? 0.03 * m0 : 0);
+        print_message("%s half %d channel %d: textured %.5f, two lamps %.5f (diff %.5f, tol "
+                      "%.5f), other half %.5f\n", k ? "pm" : "pt", h, c, m1, m0, d, tol, mo);
+        assert_true(fabs(d) < tol);
+        /* the halves differ (red: 3 against 0.6): lighting by the mean radiance would fail */
+        if (c == 0) assert_true(fabs(m0 - mo) > 4 * tol);
+      }
+    for (int t = 0; t < 2; ++t) {
+      free(img[t]);
+      wl_scene_free(&sc[t]);
+    }
+  }
+}
+
 int main(void) {
   const struct CMUnitTest tests[] = {
       cmocka_unit_test(test_texture_layout_device_matches_host),
@@ -964,6 +1080,7 @@ int main(void) {
       cmocka_unit_test(test_texture_tiles_box_limits),
       cmocka_unit_test(test_texture_eval_dispatch),
       cmocka_unit_test(test_texture_load_errors),
+      cmocka_unit_test(test_texture_emission_lights_like_separate_lights),
   };
   return cmocka_run_group_tests_name("texture", tests, group_setup, group_teardown);
 }

@@ -21,6 +21,9 @@ typedef struct {
   float3 nl;    /* light normal at p (area) */
   float scale;  /* coordinate magnitude of the light's triangle, for math_offset_ray */
   uint type;
+  uint prim;    /* area light: its triangle, and the sampled barycentrics (b.x on v1, b.y on
+                   v2), for an emission texture (surface.h pt_area_le) */
+  float2 bary;
 } light_sample_t;
 
 static inline uint lights_pick(__global const float *cdf, uint n, float u, float *p_sel) {
@@ -64,6 +67,8 @@ static inline int lights_sample(__global const wl_light *lights, __global const 
                                    wl_xyz(l.p0) + wl_xyz(l.e2));
       s->le = wl_xyz(l.radiance);
       s->pdf = psel * d2 / (cl * l.n_area.w);
+      s->prim = l.prim;
+      s->bary = b;
       return 1;
     }
 #endif

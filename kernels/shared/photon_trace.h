@@ -40,7 +40,9 @@
 /* Origin, direction and power of photon g; returns 0 when it carries nothing. */
 static inline int ph_emit_one(__constant wl_frame_params *fp, __constant wl_photon_params *pp,
                               __global const wl_light *lights, __global const float *cdf,
-                              uint g, float3 *org, float3 *dir, float3 *power, uint *medium) {
+                              uint g, float3 *org, float3 *dir, float3 *power, uint *medium,
+                              __global const wl_tri *tris,
+                              __global const wl_material *materials PT_TEX_PARAMS) {
   uint key = rng_hash(pp->seed ^ (0x9e3779b9u * (pp->map + 1u)));
   float4 r0 = rng_u4(g, pp->pass, key, 0u), r1 = rng_u4(g, pp->pass, key, 1u);
   float psel;
@@ -74,7 +76,8 @@ static inline int ph_emit_one(__constant wl_frame_params *fp, __constant wl_phot
       *org = math_offset_ray(p, nl, math_offset_scale(wl_xyz(l.p0), wl_xyz(l.p0) + wl_xyz(l.e1),
                                                       wl_xyz(l.p0) + wl_xyz(l.e2)));
       *dir = d;
-      *power = wl_xyz(l.radiance) * (w * norm);
+      *power = pt_area_le(tris, materials, l.prim, b, wl_xyz(l.radiance) PT_TEX_ARGS) *
+               (w * norm);
       return 1;
     }
 #endif
@@ -123,20 +126,25 @@ static inline int ph_emit_one(__constant wl_frame_params *fp, __constant wl_phot
     }
 #endif
     default: (void)org; (void)dir; (void)power; (void)norm; (void)sph; (void)caustic;
+      (void)tris; (void)materials;
       return 0;
   }
 }
 
 __kernel void ph_emit(__constant wl_frame_params *fp, __constant wl_photon_params *pp,
                       __global const wl_light *lights, __global const float *cdf,
-                      __global wl_path *paths, __global uint *q_idx, __global uint *q_count) {
+                      __global wl_path *paths, __global uint *q_idx, __global uint *q_count,
+                      __global const wl_tri *tris,
+                      __global const wl_material *materials PT_TEX_PARAMS) {
   __local uint scratch[4];
   uint i = get_global_id(0), slot, unused;
   int live = 0;
   if (i < pp->count) {
     float3 o, d, pw;
     uint g = pp->first + i, medium = 0u;
-    live = fp->num_lights > 0u && ph_emit_one(fp, pp, lights, cdf, g, &o, &d, &pw, &medium) &&
+    live = fp->num_lights > 0u &&
+           ph_emit_one(fp, pp, lights, cdf, g, &o, &d, &pw, &medium, tris,
+                       materials PT_TEX_ARGS) &&
            wl_finite3(pw) && wl_max3(pw) > 0.0f;
     wl_path p;
     p.org = (float4)(o, 0.0f);

@@ -72,8 +72,55 @@ static inline wl_material pt_material_at(__global const wl_material *materials,
     float4 a = tex_eval(texs[m.albedo_tex], tex_images, texels, sf->uv, 0.0f);
     m.albedo = (float4)(clamp(a.xyz, 0.0f, 1.0f), 0.0f);
   }
+#if WL_FEAT_EMITTER
+  if (m.type == WL_MAT_EMITTER && m.emission_tex != WL_NO_TEXTURE) {
+    float4 e = tex_eval(texs[m.emission_tex], tex_images, texels, sf->uv, 0.0f);
+    m.emission = (float4)(fmax(e.xyz, 0.0f) * wl_xyz(m.spec), 0.0f);
+  }
+#endif
 #endif
   return m;
+}
+
+#include "shared/lights.h"
+
+/* lights_sample, with an area light's radiance read from its emission texture, if any. */
+static inline int pt_sample_light(__global const wl_light *lights, __global const float *cdf,
+                                  uint nlights, float3 x, float3 u, light_sample_t *ls,
+                                  __global const wl_tri *tris,
+                                  __global const wl_material *materials PT_TEX_PARAMS);
+
+/* The radiance of area light triangle prim at barycentrics b (weights 1 - b.x - b.y, b.x, b.y
+ * on v0, v1, v2, as lights.h samples it): its material's emission, or the emission texture
+ * there times the radiance scale. le: the light's constant radiance (untextured). */
+static inline float3 pt_area_le(__global const wl_tri *tris, __global const wl_material *materials,
+                                uint prim, float2 b, float3 le PT_TEX_PARAMS) {
+#if WL_FEAT_TEXTURES && WL_FEAT_EMITTER
+  wl_tri t = tris[prim];
+  wl_material m = materials[t.mat];
+  if (m.emission_tex != WL_NO_TEXTURE) {
+    float2 uv = (1.0f - b.x - b.y) * uvs[t.v0] + b.x * uvs[t.v1] + b.y * uvs[t.v2];
+    float4 e = tex_eval(texs[m.emission_tex], tex_images, texels, uv, 0.0f);
+    return fmax(e.xyz, 0.0f) * wl_xyz(m.spec);
+  }
+#else
+  (void)tris; (void)materials; (void)prim; (void)b;
+#endif
+  return le;
+}
+
+static inline int pt_sample_light(__global const wl_light *lights, __global const float *cdf,
+                                  uint nlights, float3 x, float3 u, light_sample_t *ls,
+                                  __global const wl_tri *tris,
+                                  __global const wl_material *materials PT_TEX_PARAMS) {
+  if (!lights_sample(lights, cdf, nlights, x, u, ls)) return 0;
+#if WL_FEAT_TEXTURES && WL_FEAT_EMITTER && WL_FEAT_AREA_LIGHTS
+  if (ls->type == WL_LIGHT_AREA)
+    ls->le = pt_area_le(tris, materials, ls->prim, ls->bary, ls->le PT_TEX_ARGS);
+#else
+  (void)tris; (void)materials;
+#endif
+  return 1;
 }
 
 #if WL_FEAT_MEDIA

@@ -23,6 +23,7 @@
   X(offsetof(wl_material, albedo_tex)) \
   X(offsetof(wl_material, medium_in)) \
   X(offsetof(wl_material, medium_out)) \
+  X(offsetof(wl_material, emission_tex)) \
   X(sizeof(wl_light)) \
   X(offsetof(wl_light, p0)) \
   X(offsetof(wl_light, e1)) \

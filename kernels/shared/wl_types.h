@@ -54,6 +54,9 @@ typedef cl_int wl_i32;
  * albedo_tex: index into the scene's textures (wl_texture, kernels/shared/texture.h) that
  *   replaces albedo at each hit, or WL_NO_TEXTURE; albedo then holds the texture's mean
  *   colour (for the host's power and roulette heuristics)
+ * emission_tex: for an emitter, the texture whose value times spec.xyz (the radiance scale)
+ *   is the emitted radiance at each point, or WL_NO_TEXTURE; emission then holds the
+ *   texture's mean times the scale (the light's power, its selection by power)
  * medium_in, medium_out: the medium interface (pbrt's MediumInterface) of the shape using
  *   this material: indices into the scene's media (wl_medium, 0 = vacuum/air) on the side
  *   opposite the shading normal (in) and on its side (out). A path that crosses the surface
@@ -69,7 +72,7 @@ typedef struct {
   wl_u32 type, distribution, flags, albedo_tex;
   float ior_in, ior_out, roughness, phong_n;
   float ks, kd, kts, ktd;
-  wl_u32 medium_in, medium_out, pad0, pad1;
+  wl_u32 medium_in, medium_out, emission_tex, pad1;
 } wl_material;
 
 /* ---- lights (wl_light.type) ---- */
