@@ -64,6 +64,9 @@
  * runs processes for the compile figures, runs_full for pt's pool render, runs_photons for
  * pm's and sppm's; -1 on failure. */
 int bench_render(int runs, int runs_full, int runs_photons);
+/* tools/bench_render.c (section "media"): scenes/underwater.json, beam against march; runs:
+ * renders of each (pool_runs_photons); -1 on failure. */
+int bench_media(int runs);
 /* tools/bench_ocean.c: FFT ocean ms per frame (N = 256, 512, 1024), FFTW side by side
  * (section "ocean"); 0 or 1. */
 int bench_ocean(void);
@@ -828,7 +831,7 @@ static void compare_hits(const wl_hit *a, const wl_hit *b, size_t n, size_t *hit
 
 typedef struct {
   int runs, width, height, sweep, embree, scanline, pool_runs, pool_runs_photons;
-  int trace, render, ocean, photons, texture; /* the parts that run (--only, --no-*) */
+  int trace, render, ocean, photons, texture, media; /* the parts that run (--only, --no-*) */
   size_t wg, wg_packet;
   wl_bvh_params bvh; /* zero fields: wl_bvh_build defaults */
   const char *json;  /* --json: file, or "-" for stdout (the table then goes to stderr) */
@@ -1089,7 +1092,8 @@ static const char usage[] =
     "  --json FILE    also write the table as JSON to FILE (--json=FILE; '-' or no FILE:\n"
     "                 stdout, and the table goes to stderr)\n"
     "  --only PARTS   comma list of trace (BVH build and Mrays/s), render (compile and\n"
-    "                 pool seconds), ocean, photons (kd-tree), texture; default all\n";
+    "                 pool seconds), ocean, photons (kd-tree), texture, media (the\n"
+    "                 underwater scene, beam and march); default all\n";
 
 static int parse_args(int argc, char **argv, bench_opts *o) {
   memset(o, 0, sizeof *o);
@@ -1100,6 +1104,7 @@ static int parse_args(int argc, char **argv, bench_opts *o) {
   o->embree = 1;
   o->trace = 1;
   o->render = 1;
+  o->media = 1;
   o->ocean = 1;
   o->photons = 1;
   o->texture = 1;
@@ -1140,7 +1145,7 @@ static int parse_args(int argc, char **argv, bench_opts *o) {
     else if (!strcmp(argv[i], "--only") && i + 1 < argc) {
       const char *l = argv[++i];
       char part[32];
-      o->trace = o->render = o->ocean = o->photons = o->texture = 0;
+      o->trace = o->render = o->ocean = o->photons = o->texture = o->media = 0;
       while (*l) {
         size_t k = strcspn(l, ",");
         snprintf(part, sizeof part, "%.*s", (int)(k < 31 ? k : 31), l);
@@ -1149,6 +1154,7 @@ static int parse_args(int argc, char **argv, bench_opts *o) {
         else if (!strcmp(part, "ocean")) o->ocean = 1;
         else if (!strcmp(part, "photons")) o->photons = 1;
         else if (!strcmp(part, "texture")) o->texture = 1;
+        else if (!strcmp(part, "media")) o->media = 1;
         else {
           fprintf(stderr, "wl_bench: --only: unknown part '%s'\n", part);
           return WL_ERR_ARGS;
@@ -1188,6 +1194,10 @@ static void bench_parts(const bench_opts *o) {
       bench_section("photons");
       bench_row("photon figures", NAN, "", "bench_kdtree failed (see stderr)");
     }
+  }
+  if (o->media && bench_media(o->pool_runs_photons) != 0) {
+    bench_section("media");
+    bench_row("underwater figures", NAN, "", "failed (see stderr)");
   }
   if (o->texture && bench_texture && bench_texture() != 0) {
     bench_section("texture");

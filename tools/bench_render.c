@@ -228,7 +228,10 @@ static int bench_pool(const char *bin, int runs_pt, int runs_photons) {
 /* scenes/underwater.json (issue 5) at 200x200 x 4 spp with the beam and the marching volume
  * estimate, interleaved: whole seconds, the volume map's size and kd-tree build, and the share
  * of the render loop spent shading (the volume estimate is almost all of it). */
-static int bench_underwater(const char *bin, int runs) {
+int bench_media(int runs) {
+  const char *bin = getenv("WL_BIN") && *getenv("WL_BIN") ? getenv("WL_BIN") : "build/waterlight";
+  if (runs > BR_MAX_RUNS) runs = BR_MAX_RUNS;
+  bench_section("media");
   static const char *const est[2] = {"beam", "march"};
   static double t[2][BR_MAX_RUNS], shade[2][BR_MAX_RUNS];
   render_result r;
@@ -265,6 +268,5 @@ int bench_render(int runs, int runs_full, int runs_photons) {
   if (runs_photons > BR_MAX_RUNS) runs_photons = BR_MAX_RUNS;
   fprintf(stderr, "wl_bench: whole renders through %s\n", bin);
   if (bench_compile(bin, runs)) return -1;
-  if (bench_pool(bin, runs_full, runs_photons)) return -1;
-  return bench_underwater(bin, runs_photons);
+  return bench_pool(bin, runs_full, runs_photons);
 }
