@@ -1,6 +1,7 @@
 /* kernel_run.c: see kernel_run.h. */
 #include "kernel_run.h"
 #include <math.h>
+#include <stdio.h>
 #include <stdlib.h>
 #include "features.h"
 
@@ -122,4 +123,67 @@ void wl_test_layout_probe(wl_cl *cl, const char *file, const char *kernel, const
   wl_cl_release(cl, &b, 0);
   clReleaseKernel(k);
   free(dev);
+}
+
+/* ---- scene text builders (test_render.c, test_media_render.c) ---- */
+
+
+void sb_printf(sbuf *b, const char *fmt, ...) {
+  va_list ap;
+  for (;;) {
+    va_start(ap, fmt);
+    int k = vsnprintf(b->s + b->n, b->cap - b->n, fmt, ap);
+    va_end(ap);
+    assert_true(k >= 0);
+    if (b->n + (size_t)k < b->cap) { b->n += (size_t)k; return; }
+    b->cap = 2 * b->cap + (size_t)k + 1024;
+    b->s = realloc(b->s, b->cap);
+    assert_non_null(b->s);
+  }
+}
+
+sbuf sb_new(void) {
+  sbuf b = {malloc(1 << 16), 0, 1 << 16};
+  assert_non_null(b.s);
+  b.s[0] = 0;
+  return b;
+}
+
+/* Appends a "triangles" shape (extra: more keys, e.g. the medium interface, or ""): an
+ * octahedron subdivided into 4^level triangles per face, vertices on the sphere of radius r,
+ * each triangle with its own 3 vertices (flat normals). inward flips the winding so the
+ * normals point into the sphere (an emitter seen from inside). */
+void sb_sphere(sbuf *b, const char *mat, const char *extra, double r, int level,
+                      int inward) {
+  static const double oct[6][3] = {{1, 0, 0}, {-1, 0, 0}, {0, 1, 0}, {0, -1, 0}, {0, 0, 1}, {0, 0, -1}};
+  static const int faces[8][3] = {{0, 2, 4}, {2, 1, 4}, {1, 3, 4}, {3, 0, 4},
+                                  {2, 0, 5}, {1, 2, 5}, {3, 1, 5}, {0, 3, 5}};
+  int nseg = 1 << level, nv = 0;
+  sb_printf(b, "{\"type\":\"triangles\",\"material\":\"%s\"%s%s,\"vertices\":[", mat,
+            extra[0] ? "," : "", extra);
+  for (int f = 0; f < 8; ++f) {
+    const double *a = oct[faces[f][0]], *c1 = oct[faces[f][1]], *c2 = oct[faces[f][2]];
+    for (int i = 0; i < nseg; ++i)
+      for (int j = 0; j < nseg - i; ++j)
+        for (int up = 0; up < 2; ++up) {
+          if (up && j == nseg - i - 1) continue;
+          int ij[3][2] = {{i, j}, {i + 1, j}, {i, j + 1}};
+          if (up) {
+            ij[0][0] = i + 1, ij[0][1] = j + 1;
+            ij[1][0] = i, ij[1][1] = j + 1;
+            ij[2][0] = i + 1, ij[2][1] = j;
+          }
+          for (int k = 0; k < 3; ++k) {
+            int kk = inward ? 2 - k : k;
+            double u = (double)ij[kk][0] / nseg, v = (double)ij[kk][1] / nseg, w = 1 - u - v, p[3];
+            for (int c = 0; c < 3; ++c) p[c] = w * a[c] + u * c1[c] + v * c2[c];
+            double l = sqrt(p[0] * p[0] + p[1] * p[1] + p[2] * p[2]);
+            sb_printf(b, "%s[%.9g,%.9g,%.9g]", nv ? "," : "", r * p[0] / l, r * p[1] / l, r * p[2] / l);
+            ++nv;
+          }
+        }
+  }
+  sb_printf(b, "],\"indices\":[");
+  for (int t = 0; t < nv / 3; ++t) sb_printf(b, "%s[%d,%d,%d]", t ? "," : "", 3 * t, 3 * t + 1, 3 * t + 2);
+  sb_printf(b, "]}");
 }

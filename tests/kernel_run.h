@@ -39,4 +39,16 @@ double wl_test_chi2_crit(int k, double z);
 /* Pearson chi-square of observed vs expected counts, merging bins with expected < 5 into one;
  * writes the degrees of freedom. */
 double wl_test_chi2(const double *obs, const double *expct, int n, int *dof);
+/* A growing string for scene JSON built in code: sb_new() (free .s), sb_printf appends;
+ * sb_sphere appends a "triangles" shape: an octahedron subdivided into 4^level triangles per
+ * face, vertices on the sphere of radius r, each triangle with its own 3 vertices (flat
+ * normals); extra: more keys (e.g. a medium interface) or ""; inward flips the winding. */
+typedef struct {
+  char *s;
+  size_t n, cap;
+} sbuf;
+sbuf sb_new(void);
+void sb_printf(sbuf *b, const char *fmt, ...);
+void sb_sphere(sbuf *b, const char *mat, const char *extra, double r, int level, int inward);
+
 #endif

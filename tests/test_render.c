@@ -21,69 +21,16 @@
 
 #define PI 3.14159265358979323846
 
-typedef struct {
-  char *s;
-  size_t n, cap;
-} sbuf;
-
-static void sb_printf(sbuf *b, const char *fmt, ...) {
-  va_list ap;
-  for (;;) {
-    va_start(ap, fmt);
-    int k = vsnprintf(b->s + b->n, b->cap - b->n, fmt, ap);
-    va_end(ap);
-    assert_true(k >= 0);
-    if (b->n + (size_t)k < b->cap) { b->n += (size_t)k; return; }
-    b->cap = 2 * b->cap + (size_t)k + 1024;
-    b->s = realloc(b->s, b->cap);
-    assert_non_null(b->s);
-  }
-}
-
-/* Appends a "triangles" shape: an octahedron subdivided `level` times, projected onto the
- * sphere; inward flips the winding (front = inside). */
-static void sb_sphere(sbuf *b, const char *mat, double r, int level, int inward) {
-  const double oct[6][3] = {{1, 0, 0}, {-1, 0, 0}, {0, 1, 0}, {0, -1, 0}, {0, 0, 1}, {0, 0, -1}};
-  const int faces[8][3] = {{0, 2, 4}, {2, 1, 4}, {1, 3, 4}, {3, 0, 4},
-                           {2, 0, 5}, {1, 2, 5}, {3, 1, 5}, {0, 3, 5}};
-  int nseg = 1 << level, first = 1;
-  sb_printf(b, "{\"type\":\"triangles\",\"material\":\"%s\",\"vertices\":[", mat);
-  int nv = 0;
-  for (int f = 0; f < 8; ++f) {
-    const double *a = oct[faces[f][0]], *c1 = oct[faces[f][1]], *c2 = oct[faces[f][2]];
-    for (int i = 0; i < nseg; ++i)
-      for (int j = 0; j < nseg - i; ++j)
-        for (int up = 0; up < 2; ++up) {
-          if (up && j == nseg - i - 1) continue;
-          int ij[3][2] = {{i, j}, {i + 1, j}, {i, j + 1}};
-          if (up) { ij[0][0] = i + 1; ij[0][1] = j + 1; ij[1][0] = i; ij[1][1] = j + 1; ij[2][0] = i + 1; ij[2][1] = j; }
-          for (int k = 0; k < 3; ++k) {
-            int kk = inward ? 2 - k : k;
-            double u = (double)ij[kk][0] / nseg, v = (double)ij[kk][1] / nseg, w = 1 - u - v;
-            double p[3];
-            for (int c = 0; c < 3; ++c) p[c] = w * a[c] + u * c1[c] + v * c2[c];
-            double l = sqrt(p[0] * p[0] + p[1] * p[1] + p[2] * p[2]);
-            sb_printf(b, "%s[%.9g,%.9g,%.9g]", first ? "" : ",", r * p[0] / l, r * p[1] / l, r * p[2] / l);
-            first = 0;
-            ++nv;
-          }
-        }
-  }
-  sb_printf(b, "],\"indices\":[");
-  for (int t = 0; t < nv / 3; ++t) sb_printf(b, "%s[%d,%d,%d]", t ? "," : "", 3 * t, 3 * t + 1, 3 * t + 2);
-  sb_printf(b, "]}");
-}
-
 static char *furnace_scene(const char *ball_material_json) {
-  sbuf b = {malloc(1 << 16), 0, 1 << 16};
+  sbuf b = sb_new();
   sb_printf(&b, "{\"camera\":{\"position\":[0,0,4],\"look_at\":[0,0,0],\"fov_deg\":40},"
                 "\"film\":{\"width\":32,\"height\":32,\"spp\":64},"
                 "\"integrator\":{\"type\":\"pt\",\"max_depth\":64,\"rr_depth\":4,\"seed\":3},"
                 "\"materials\":[%s,{\"name\":\"sky\",\"type\":\"emitter\",\"radiance\":1}],"
                 "\"shapes\":[", ball_material_json);
-  sb_sphere(&b, "ball", 1.0, 4, 0);
+  sb_sphere(&b, "ball", "", 1.0, 4, 0);
   sb_printf(&b, ",");
-  sb_sphere(&b, "sky", 10.0, 3, 1);
+  sb_sphere(&b, "sky", "", 10.0, 3, 1);
   sb_printf(&b, "]}");
   return b.s;
 }
