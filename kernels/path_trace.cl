@@ -83,8 +83,8 @@ __kernel void pt_generate(__constant wl_frame_params *fp, __global wl_path *path
   float sy = 1.0f - 2.0f * ((float)py + j.y) / (float)fp->height;
   float3 d = normalize(wl_xyz(fp->cam_w) + sx * wl_xyz(fp->cam_u) + sy * wl_xyz(fp->cam_v));
   wl_path p;
-  p.org = fp->cam_pos;
-  p.dir = (float4)(d, 0.0f);
+  p.org = (float4)(wl_xyz(fp->cam_pos), 0.0f); /* w: the ray cone's width (surface.h) */
+  p.dir = (float4)(d, 2.0f * length(wl_xyz(fp->cam_v)) / (float)fp->height); /* its spread */
   p.beta = (float4)(1.0f, 1.0f, 1.0f, 0.0f);
   p.radiance = (float4)(0.0f);
   p.t = WL_INF; p.u = 0.0f; p.v = 0.0f; p.prim = PT_MISS;
@@ -262,8 +262,13 @@ static inline int pt_continue_from(__constant wl_frame_params *fp, __global wl_p
     paths[pi].radiance = (float4)(L, 0.0f);
     return 0;
   }
-  P.org = (float4)(o, 0.0f);
-  P.dir = (float4)(wi, 0.0f);
+  /* the ray cone goes on through delta bounces from its width here with the same spread (a
+   * flat surface's reflection or refraction; curvature is ignored). After any other bounce
+   * the path is a Monte Carlo sample of a wide lobe, which averages the texture by itself,
+   * and the lookups are points again, as next-event estimation's are. */
+  int cone = (flags & WL_PATHF_SPECULAR) != 0u;
+  P.org = (float4)(o, cone ? pt_cone_width(&P) : 0.0f);
+  P.dir = (float4)(wi, cone ? P.dir.w : 0.0f);
   P.beta = (float4)(beta, pdf);
   P.radiance = (float4)(L, 0.0f);
   P.depth += 1u;
@@ -366,6 +371,9 @@ static int pt_shade_path(__constant wl_frame_params *fp, __global const wl_tri *
     return 0;
   }
   pt_surface_t sf = pt_surface(tris, pos, nrm, &P PT_TEX_ARGS);
+#if WL_FEAT_TEXTURES
+  sf.fw = pt_cone_footprint(&P, &sf);
+#endif
   float3 x = sf.x, ng = sf.ng, n = sf.n, wo = -dir;
   float oscale = sf.oscale;
   wl_material mat = pt_material_at(materials, &sf PT_TEX_ARGS);
@@ -505,6 +513,9 @@ static int pm_shade_path(__constant wl_frame_params *fp, __global const wl_tri *
     return 0;
   }
   pt_surface_t sf = pt_surface(tris, pos, nrm, &P PT_TEX_ARGS);
+#if WL_FEAT_TEXTURES
+  sf.fw = pt_cone_footprint(&P, &sf);
+#endif
   float3 x = sf.x, ng = sf.ng, n = sf.n, wo = -dir;
   wl_material mat = pt_material_at(materials, &sf PT_TEX_ARGS);
 #if WL_FEAT_EMITTER

@@ -1019,9 +1019,13 @@ static void test_texture_emission_lights_like_separate_lights(void **state) {
       const float *l = &img[3 * (y * 48 + 4)], *r = &img[3 * (y * 48 + 43)];
       const float a[3] = {3, 3, 3}, b[3] = {0.6f, 1.2f, 2.4f};
       for (int c = 0; c < 3; ++c) {
-        int left_is_a = fabsf(l[c] - a[c]) < 1e-5f * a[c];
-        assert_true(left_is_a ? fabsf(r[c] - b[c]) < 1e-5f * b[c]
-                              : fabsf(l[c] - b[c]) < 1e-5f * b[c] && fabsf(r[c] - a[c]) < 1e-5f * a[c]);
+        /* 1e-4: float rounding of the ray cone's box-filtered tile integral */
+        int left_is_a = fabsf(l[c] - a[c]) < 1e-4f * a[c];
+        if (!(left_is_a ? fabsf(r[c] - b[c]) < 1e-4f * b[c]
+                        : fabsf(l[c] - b[c]) < 1e-4f * b[c] && fabsf(r[c] - a[c]) < 1e-4f * a[c]))
+          print_error("row %d channel %d: left %.7g right %.7g\n", y, c, l[c], r[c]);
+        assert_true(left_is_a ? fabsf(r[c] - b[c]) < 1e-4f * b[c]
+                              : fabsf(l[c] - b[c]) < 1e-4f * b[c] && fabsf(r[c] - a[c]) < 1e-4f * a[c]);
       }
     }
     free(img);
@@ -1064,6 +1068,55 @@ static void test_texture_emission_lights_like_separate_lights(void **state) {
   }
 }
 
+/* Ray cones: a black/white checker emitter facing a pinhole camera 2 m away, 32 x 32 pixels
+ * over 20 degrees: a pixel's cone there is 2 * 2 tan(10 deg) / 32 = 22 mm wide. With 2 mm
+ * tiles one pixel covers about 11 x 11 of them, and the box-filtered checker's value is 1/2 to
+ * within (1/2)(tile / width)^2 < 0.005 (the unpaired part of a square over a checker); a
+ * point lookup would give 0 or 1. With 0.5 m tiles the footprint is far below a tile, so
+ * pixels away from tile edges are exactly 0 or 1 (the filter does not blur what it need not).
+ * One sample a pixel, one bounce: the radiance seen is deterministic. */
+static void test_texture_ray_cone_filters_fine_checker(void **state) {
+  wl_cl *cl = wl_test_cl(state);
+  for (int fine = 1; fine >= 0; --fine) {
+    char json[2048];
+    snprintf(json, sizeof json,
+             "{\"camera\": {\"position\": [0, 0, 2], \"look_at\": [0, 0, 0], \"fov_deg\": 20},"
+             " \"film\": {\"width\": 32, \"height\": 32, \"spp\": 1},"
+             " \"integrator\": {\"type\": \"pt\", \"max_depth\": 1},"
+             " \"materials\": [{\"name\": \"lamp\", \"type\": \"emitter\", \"radiance\":"
+             " {\"texture\": \"tiles\", \"tile\": %g, \"grout\": 0, \"pattern\": \"checker\","
+             " \"color\": [1, 1, 1], \"color_b\": [0, 0, 0]}}],"
+             " \"shapes\": [{\"type\": \"quad\", \"material\": \"lamp\","
+             " \"corners\": [[-1, -1, 0], [1, -1, 0], [1, 1, 0], [-1, 1, 0]]}]}",
+             fine ? 0.002 : 0.5);
+    wl_scene sc;
+    wl_render_stats st;
+    float *img = wl_test_render_json(cl, json, NULL, 0, &sc, &st);
+    double worst = 0;
+    int binary = 0, n = 0;
+    for (int y = 0; y < 32; ++y)
+      for (int x = 0; x < 32; ++x) {
+        double v = img[3 * (y * 32 + x)];
+        if (fine) {
+          worst = fmax(worst, fabs(v - 0.5));
+        } else if ((x < 14 || x > 17) && (y < 14 || y > 17)) { /* the view is 0.71 m wide:
+                                       the only tile edges in it are x = 0 and y = 0, pixel 16 */
+          binary += fabs(v) < 1e-4 || fabs(v - 1) < 1e-4; /* float rounding of the integral */
+          ++n;
+        }
+      }
+    if (fine) {
+      print_message("2 mm checker: worst |pixel - 1/2| = %.5f\n", worst);
+      assert_true(worst < 0.005 + 1e-5);
+    } else {
+      print_message("0.5 m checker: %d of %d pixels away from the edges are 0 or 1\n", binary, n);
+      assert_int_equal(binary, n);
+    }
+    free(img);
+    wl_scene_free(&sc);
+  }
+}
+
 int main(void) {
   const struct CMUnitTest tests[] = {
       cmocka_unit_test(test_texture_layout_device_matches_host),
@@ -1081,6 +1134,7 @@ int main(void) {
       cmocka_unit_test(test_texture_eval_dispatch),
       cmocka_unit_test(test_texture_load_errors),
       cmocka_unit_test(test_texture_emission_lights_like_separate_lights),
+      cmocka_unit_test(test_texture_ray_cone_filters_fine_checker),
   };
   return cmocka_run_group_tests_name("texture", tests, group_setup, group_teardown);
 }

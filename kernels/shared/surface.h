@@ -33,10 +33,13 @@
 #define PT_MED_ARGS
 #endif
 
+/* fw: the texture lookup's footprint (side, UV units; 0 = a point lookup): the camera ray's
+ * cone at the hit (pt_cone_footprint), set by the camera paths' shading; photons use 0.
+ * uv_per_m: UV units per metre on the triangle, sqrt(UV area / world area). */
 typedef struct {
   float3 x, ng, n;
   float2 uv;
-  float oscale;
+  float oscale, fw, uv_per_m;
   uint mat;
 } pt_surface_t;
 
@@ -56,10 +59,17 @@ static inline pt_surface_t pt_surface(__global const wl_tri *tris, __global cons
   sf.mat = tri.mat;
 #if WL_FEAT_TEXTURES
   sf.uv = w * uvs[tri.v0] + P->u * uvs[tri.v1] + P->v * uvs[tri.v2];
+  {
+    float2 a = uvs[tri.v1] - uvs[tri.v0], b = uvs[tri.v2] - uvs[tri.v0];
+    float area_uv = fabs(a.x * b.y - a.y * b.x), area_w = length(cross(v1 - v0, v2 - v0));
+    sf.uv_per_m = area_w > 0.0f ? sqrt(area_uv / area_w) : 0.0f;
+  }
   (void)texs; (void)tex_images; (void)texels;
 #else
   sf.uv = (float2)(0.0f);
+  sf.uv_per_m = 0.0f;
 #endif
+  sf.fw = 0.0f;
   return sf;
 }
 
@@ -69,12 +79,12 @@ static inline wl_material pt_material_at(__global const wl_material *materials,
 #if WL_FEAT_TEXTURES
   (void)uvs;
   if (m.albedo_tex != WL_NO_TEXTURE) {
-    float4 a = tex_eval(texs[m.albedo_tex], tex_images, texels, sf->uv, 0.0f);
+    float4 a = tex_eval(texs[m.albedo_tex], tex_images, texels, sf->uv, sf->fw);
     m.albedo = (float4)(clamp(a.xyz, 0.0f, 1.0f), 0.0f);
   }
 #if WL_FEAT_EMITTER
   if (m.type == WL_MAT_EMITTER && m.emission_tex != WL_NO_TEXTURE) {
-    float4 e = tex_eval(texs[m.emission_tex], tex_images, texels, sf->uv, 0.0f);
+    float4 e = tex_eval(texs[m.emission_tex], tex_images, texels, sf->uv, sf->fw);
     m.emission = (float4)(fmax(e.xyz, 0.0f) * wl_xyz(m.spec), 0.0f);
   }
 #endif
@@ -89,6 +99,23 @@ static inline int pt_sample_light(__global const wl_light *lights, __global cons
                                   uint nlights, float3 x, float3 u, light_sample_t *ls,
                                   __global const wl_tri *tris,
                                   __global const wl_material *materials PT_TEX_PARAMS);
+
+/* Ray cones (Akenine-Moller et al. 2019, "Texture level of detail strategies for real-time
+ * ray tracing"): a camera path carries the width of its pixel's cone at its origin in org.w
+ * and the cone's spread angle in dir.w (pt_generate: 2 tan(fov/2) / height, a pixel's angle).
+ * At a hit at distance t the cone is org.w + t dir.w wide, and the square footprint is that
+ * width (uv_per_m turns metres into UV units). On a surface seen at an angle theta the true
+ * footprint is an ellipse stretched by 1 / cos theta along the view: a square of the long
+ * side would blur across the view too, so the short side is taken, which antialiases less
+ * than it could at grazing angles but never blurs beyond the pixel. The cone follows the camera ray through delta
+ * bounces only (path_trace.cl pt_continue_from). */
+static inline float pt_cone_width(const wl_path *P) {
+  float w = P->org.w + P->t * P->dir.w;
+  return isfinite(w) && w > 0.0f ? w : 0.0f;
+}
+static inline float pt_cone_footprint(const wl_path *P, const pt_surface_t *sf) {
+  return pt_cone_width(P) * sf->uv_per_m;
+}
 
 /* The radiance of area light triangle prim at barycentrics b (weights 1 - b.x - b.y, b.x, b.y
  * on v0, v1, v2, as lights.h samples it): its material's emission, or the emission texture

@@ -149,7 +149,8 @@ typedef struct {
 } wl_frame_params;
 
 /* ---- path state (AoS, accessed only through kernels/path_trace.cl) ---- 96 bytes
- * org.w: unused; dir.w: unused
+ * org.w: camera paths: the ray cone's width at org (m); dir.w: its spread angle (rad), for
+ *        texture footprints (surface.h pt_cone_footprint); photon paths: 0
  * beta: path throughput (rgb), w = pdf of the last BSDF sample (solid angle), 0 = delta
  * radiance: accumulated rgb, w unused
  * hit: t (INF = miss), u, v, prim (as float bits)
