@@ -120,7 +120,7 @@ valgrind: deps all
 FUZZ_SECONDS ?= 60
 FUZZ_CFLAGS := -g -O1 -fsanitize=fuzzer,address,undefined -iquote host -iquote kernels \
                -DCL_TARGET_OPENCL_VERSION=120
-FUZZ_SRC := host/scene.c host/ocean.c host/cl_util.c
+FUZZ_SRC := host/scene.c host/ocean.c host/cl_util.c host/media.c
 $(BUILD)/fuzz/fuzz_%: tests/fuzz/fuzz_%.c $(FUZZ_SRC) $(HDRS)
 	@mkdir -p $(dir $@)
 	clang $(FUZZ_CFLAGS) $(PKG_CFLAGS) -o $@ $< $(FUZZ_SRC) $(PKG_LIBS) -lm
