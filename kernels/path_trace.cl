@@ -36,14 +36,16 @@
  * gmap/n_gmap the global (pm) or pass (sppm) map, cmap/n_cmap the caustic map, max_r2, cone_k, flat the
  * estimate knobs (pm.h), final_gather = integrator.final_gather, vps the visible points (sppm). */
 #if WL_FEAT_PHOTONS && WL_FEAT_MEDIA
-/* pm with media adds the volume photon map (vmap, n_vmap) and the volume estimate's radius
- * (the beam's, or ray marching's search cap) and march steps. */
+/* pm with media adds the volume photon map (vmap, n_vmap), the volume estimate's radius
+ * (the beam's, or ray marching's search cap) and march steps, and the BVH for the
+ * single-scattering shadow rays traced in place (pm_medium_direct). */
 #define PT_PM_PARAMS                                                                         \
   , __global const wl_photon *gmap, uint n_gmap, __global const wl_photon *cmap, uint n_cmap,         \
       float max_r2, float cone_k, float flat, uint final_gather, __global wl_vpoint *vps,    \
-      __global const wl_photon *vmap, uint n_vmap, float vol_r, uint vol_steps
+      __global const wl_photon *vmap, uint n_vmap, float vol_r, uint vol_steps,             \
+      __global const wl_bvh4_node *nodes, __global const wl_tri4 *packets
 #define PT_PM_ARGS , gmap, n_gmap, cmap, n_cmap, max_r2, cone_k, flat, final_gather, vps, \
-      vmap, n_vmap, vol_r, vol_steps
+      vmap, n_vmap, vol_r, vol_steps, nodes, packets
 #elif WL_FEAT_PHOTONS
 #define PT_PM_PARAMS                                                                         \
   , __global const wl_photon *gmap, uint n_gmap, __global const wl_photon *cmap, uint n_cmap,         \
@@ -462,6 +464,51 @@ static inline float pm_scene_exit(__constant wl_frame_params *fp, float3 o, floa
 }
 #endif
 
+#if WL_FEAT_PHOTONS && WL_FEAT_MEDIA && WL_FEAT_ANY_LIGHT
+/* pm: single scattering of the lights' direct light along the segment [0, t1] of path P in
+ * medium med (L V E, which the volume map leaves out: photon_trace.h ph_store_volume): one
+ * point at t from the truncated exponential of the mean sigma_t, one light sample from there
+ * and its shadow ray traced here; the estimate Tr(t) sigma_s p(wo, wi) Le Tr(light) / (pdf_t
+ * pdf_light) is unbiased. A shadow ray blocked by any surface (a dielectric too) carries
+ * nothing: light refracted into the medium is the photons' (the correct default; pt has the
+ * thesis's straight shadow rays as an option). An unbounded segment (a miss) ends where the
+ * least attenuated channel's transmittance is 1e-4: the light beyond is below 1e-4 of it
+ * (the medium may reach past the scene's geometry, as the lights may). */
+static float3 pm_medium_direct(__constant wl_frame_params *fp, __global const wl_light *lights,
+                               __global const float *light_cdf,
+                               __global const wl_bvh4_node *nodes,
+                               __global const wl_tri4 *packets, const wl_path *P, wl_medium med,
+                               float t1, __global const wl_tri *tris,
+                               __global const wl_material *materials PT_TEX_PARAMS) {
+  float3 st = media_sigma_t(med);
+  float3 pos_st = select(st, (float3)(INFINITY), st <= (float3)(0.0f));
+  float st_min = fmin(pos_st.x, fmin(pos_st.y, pos_st.z)); /* smallest positive sigma_t */
+  if (!isfinite(t1) && isfinite(st_min)) t1 = 9.2103404f / st_min; /* -ln 1e-4 */
+  if (!(t1 > 0.0f) || !isfinite(t1)) return (float3)(0.0f);
+  float4 r = rng_u4(P->pixel, fp->pass, rng_hash(fp->seed), P->depth * 8u + 3u);
+  float pdf_t;
+  float t = media_segment_exp(wl_mean3(st), 0.0f, t1, r.x, &pdf_t);
+  if (!(pdf_t > 0.0f)) return (float3)(0.0f);
+  float3 dir = wl_xyz(P->dir), x = wl_xyz(P->org) + t * dir;
+  light_sample_t ls;
+  if (!pt_sample_light(lights, light_cdf, fp->num_lights, x, r.yzw, &ls, tris,
+                       materials PT_TEX_ARGS))
+    return (float3)(0.0f);
+  float3 c = media_tr_sigma(st, t) * media_sigma_s(med) *
+             media_phase_eval(-dir, ls.wi, med.g) * ls.le * media_tr_sigma(st, ls.dist) / pdf_t;
+  if (ls.pdf > 0.0f) c /= ls.pdf;
+  if (!(wl_max3(c) > 0.0f) || !wl_finite3(c)) return (float3)(0.0f);
+  float tmax = WL_INF;
+  float3 d = ls.wi;
+  if (isfinite(ls.dist)) {
+    float3 dd = math_offset_ray(ls.p, ls.nl, ls.scale) - x;
+    tmax = length(dd);
+    d = dd / tmax;
+  }
+  return bvh_occluded(nodes, packets, x, d, tmax) ? (float3)(0.0f) : c;
+}
+#endif
+
 #if WL_FEAT_PHOTONS
 /* pm and sppm camera paths (docs/photon-mapping.md has the bookkeeping of light paths).
  * At each vertex the path takes the material's diffuse part with probability pd
@@ -486,6 +533,11 @@ static int pm_shade_path(__constant wl_frame_params *fp, __global const wl_tri *
 #if WL_FEAT_MEDIA
   if (P.medium != 0u) { /* the segment to the hit: in-scattering, then its transmittance */
     wl_medium med = media[P.medium];
+#if WL_FEAT_ANY_LIGHT
+    if (!(flags & WL_PATHF_BG_ONLY) && fp->num_lights)
+      L += beta * pm_medium_direct(fp, lights, light_cdf, nodes, packets, &P, med, P.t, tris,
+                                   materials PT_TEX_ARGS);
+#endif
     if (!(flags & WL_PATHF_BG_ONLY) && n_vmap > 0u) {
       float3 o = wl_xyz(P.org);
       float t1 = fmin(P.t, pm_scene_exit(fp, o, dir));

@@ -660,17 +660,21 @@ static void test_media_render_single_scattering_point_light(void **state) {
   const double pos[3] = {0, 0, 0}, at[3] = {0, 0, 1}, up[3] = {0, 1, 0}, I = 3.0;
   const double gs[2] = {0.7, -0.7};
   cam_d cam = cam_make(pos, at, up, 40.0, 1.0);
-  for (int k = 0; k < 2; ++k) {
+  /* pt (k = 0, 1), then pm (k = 2): its camera segments estimate L V by next-event estimation
+   * at a sampled point (pm_medium_direct) and its volume map leaves L V out, so with
+   * max_depth 1 the map is empty and the image is the same single scattering */
+  for (int k = 0; k < 3; ++k) {
+    const char *integ = k < 2 ? "\"pt\"" : "\"pm\",\"global_photons\":1000,\"caustic_photons\":0";
     char json[2048];
     snprintf(json, sizeof json,
              "{\"camera\":{\"position\":[0,0,0],\"look_at\":[0,0,1],\"fov_deg\":40,\"medium\":\"fog\"},"
              "\"film\":{\"width\":%d,\"height\":%d,\"spp\":%d},"
-             "\"integrator\":{\"type\":\"pt\",\"max_depth\":1,\"rr_depth\":1024,\"seed\":%d},"
+             "\"integrator\":{\"type\":%s,\"max_depth\":1,\"rr_depth\":1024,\"seed\":%d},"
              "\"media\":{\"fog\":{\"sigma_a\":[0.05,0.1,0.2],\"sigma_s\":[0.4,0.3,0.2],\"g\":%g}},"
              "\"materials\":[{\"name\":\"black\",\"type\":\"lambert\",\"albedo\":[0,0,0]}],"
              "\"shapes\":[{\"type\":\"quad\",\"material\":\"black\",\"corners\":[[-1,-1,-50],[1,-1,-50],[1,1,-50],[-1,1,-50]]}],"
              "\"lights\":[{\"type\":\"point\",\"position\":[0,1.5,2],\"intensity\":3,\"medium\":\"fog\"}]}",
-             W, W, SPP, 11 + k, gs[k]);
+             W, W, SPP, integ, 11 + k, gs[k % 2]);
     wl_scene sc;
     wl_render_stats st;
     float *rgb = wl_test_render_json(cl, json, NULL, 0, &sc, &st);
@@ -684,7 +688,7 @@ static void test_media_render_single_scattering_point_light(void **state) {
             double d[3];
             cam_dir(&cam, 2.0 * (px + (qx + 0.5) / Q) / W - 1, 1 - 2.0 * (py + (qy + 0.5) / Q) / W, d);
             for (int c = 0; c < 3; ++c)
-              ref[c] += single_scatter(pos, d, lp, I, ss[c], ss[c] + sab[c], gs[k]) / (Q * Q);
+              ref[c] += single_scatter(pos, d, lp, I, ss[c], ss[c] + sab[c], gs[k % 2]) / (Q * Q);
           }
         if (py == W / 2 && px == W / 2) ref_c = ref[0];
         int half = py >= W / 2;
@@ -698,8 +702,8 @@ static void test_media_render_single_scattering_point_light(void **state) {
       double m_all = (sum[0][c] + sum[1][c]) / (2 * n);
       double v_all = fmax((sum2[0][c] + sum2[1][c]) / (2 * n) - m_all * m_all, 0) / (2 * n - 1);
       double se_all = sqrt(v_all);
-      print_message("  single scattering g = %+.1f channel %d: image / reference = %.6f +- %.4f "
-                    "(top %.4f, bottom %.4f)\n", gs[k], c, m_all, se_all, sum[0][c] / n, sum[1][c] / n);
+      print_message("  %s single scattering g = %+.1f channel %d: image / reference = %.6f +- %.4f "
+                    "(top %.4f, bottom %.4f)\n", k < 2 ? "pt" : "pm", gs[k % 2], c, m_all, se_all, sum[0][c] / n, sum[1][c] / n);
       assert_true(fabs(m_all - 1) <= Z_BOUND * se_all + 1e-3);
       for (int hf = 0; hf < 2; ++hf) {
         double m = sum[hf][c] / n, se = sqrt(fmax(sum2[hf][c] / n - m * m, 0) / (n - 1));

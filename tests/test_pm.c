@@ -13,10 +13,10 @@
  *  - pm and sppm agree with a long pt render of a small diffuse box within statistical error.
  *  - volume photons: a point light inside a medium that fills a black sphere 30 mean free
  *    paths in radius (so every photon collides before it could reach the wall): the volume
- *    map's flux is Phi_c (w_c + w_c^2 + ... + w_c^D) per channel for albedo w and max_depth
- *    D (each collision stores the arriving power times w; survivors keep power in
- *    expectation), first collisions lie at exponentially distributed distances of mean
- *    1/sigma_t, and nothing but WL_PHF_VOLUME is set on them.
+ *    map's flux is Phi_c (w_c^2 + ... + w_c^D) per channel for albedo w and max_depth D
+ *    (each collision stores the arriving power times w; survivors keep power in
+ *    expectation; the first collision, L V, is left to next-event estimation), the grey
+ *    second collisions number Binomial(N, w), and nothing but WL_PHF_VOLUME is set.
  */
 #include "cl_fixture.h"
 #include "kernel_run.h"
@@ -431,7 +431,7 @@ static void test_pm_volume_photons_flux(void **state) {
   wl_cl *cl = wl_test_cl(state);
   const double sa[3] = {1, 0.5, 0.1}, ss[3] = {1, 2, 3}, phi = 4 * PI;
   for (int grey = 1; grey >= 0; --grey)
-    for (int depth = 1; depth <= 6; depth += 5) {
+    for (int depth = 2; depth <= 6; depth += 4) {
       char d_set[64];
       snprintf(d_set, sizeof d_set, "integrator.max_depth=%d", depth);
       const char *sets[3] = {d_set, "media.fog.sigma_a=0.5", "media.fog.sigma_s=2"};
@@ -443,7 +443,7 @@ static void test_pm_volume_photons_flux(void **state) {
       uint32_t counts[3];
       assert_int_equal(wl_trace_photon_maps3(cl, &sc, &o, maps, counts, &st), CL_SUCCESS);
       assert_true(counts[2] > 0);
-      double sum[3] = {0, 0, 0}, sq = 0, rsum = 0;
+      double sum[3] = {0, 0, 0}, sq = 0;
       for (uint32_t i = 0; i < counts[2]; ++i) {
         const wl_photon *p = &maps[2][i];
         assert_int_equal(photon_flags(p), WL_PHF_VOLUME);
@@ -455,26 +455,23 @@ static void test_pm_volume_photons_flux(void **state) {
           sum[c] += p->power.s[c];
           sq += (double)p->power.s[c] * p->power.s[c];
         }
-        rsum += sqrt((double)p->pos.s[0] * p->pos.s[0] + (double)p->pos.s[1] * p->pos.s[1] +
-                     (double)p->pos.s[2] * p->pos.s[2]);
       }
       /* sum over emitted photons of Y_j (what photon j stores, <= depth collisions):
        * N Var(Y) <= N E[Y^2] <= depth E[sum of squares of all stored powers] */
       double se = sqrt(depth * sq);
       for (int c = 0; c < 3; ++c) {
         double a = grey ? 0.5 : sa[c], s = grey ? 2 : ss[c], w = s / (a + s), expect = 0;
-        for (int n = 1; n <= depth; ++n) expect += pow(w, n);
+        for (int n = 2; n <= depth; ++n) expect += pow(w, n);
         expect *= phi;
         print_message("volume flux %s D=%d channel %d: %.5f expected %.5f (5 se %.5f), %u photons\n",
                       grey ? "grey" : "chromatic", depth, c, sum[c], expect, 5 * se, counts[2]);
         assert_true(fabs(sum[c] - expect) < 5 * se);
       }
-      if (grey && depth == 1) { /* every photon collides once: count N, mean distance 1/st */
-        assert_int_equal(counts[2], sc.pm.global_photons);
-        double mean = rsum / counts[2], want = 1 / 2.5, se_r = want / sqrt(counts[2]);
-        print_message("first collisions: mean distance %.5f, expected %.5f +- %.5f\n", mean, want,
-                      se_r);
-        assert_true(fabs(mean - want) < 5 * se_r);
+      if (grey && depth == 2) { /* each photon survives its first collision with p = w */
+        double n = sc.pm.global_photons, w = 0.8, sd = sqrt(n * w * (1 - w));
+        print_message("second collisions: %u stored, expected %.0f +- %.0f\n", counts[2], n * w,
+                      sd);
+        assert_true(fabs(counts[2] - n * w) < 5 * sd);
       }
       for (int m = 0; m < 3; ++m) free(maps[m]);
       wl_scene_free(&sc);

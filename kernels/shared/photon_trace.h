@@ -169,10 +169,13 @@ __kernel void ph_emit(__constant wl_frame_params *fp, __constant wl_photon_param
 static inline int ph_svol_class(uint flags) { return (flags & WL_PPF_SFIRST) != 0u; }
 
 /* Whether map stores a volume photon for a path with flags (WL_PHF_VOLUME, or 0). Every
- * light path goes into the one volume map exactly once: the class L S (S|D|V)* from the
- * caustic map when there is one, then not from the global map; every other path from the
- * global map. sppm has no volume map. */
+ * light path but L V (single scattering of direct light: pm_medium_direct in path_trace.cl)
+ * goes into the one volume map exactly once: the class L S (S|D|V)* from the caustic map
+ * when there is one, then not from the global map; every other path from the global map.
+ * sppm has no volume map. */
 static inline uint ph_store_volume(uint map, uint flags) {
+  /* L V: straight from the light, the camera paths' next-event estimation has it */
+  if (!(flags & (WL_PPF_SPECULAR | WL_PPF_DIFFUSE | WL_PPF_VOLUME))) return 0u;
   int svol = ph_svol_class(flags);
   if (map == WL_PMAP_CAUSTIC) return svol ? WL_PHF_VOLUME : 0u;
   if (map == WL_PMAP_GLOBAL) return (WL_FEAT_CAUSTIC_MAP && svol) ? 0u : WL_PHF_VOLUME;
