@@ -219,6 +219,11 @@ static char *stats_json(const wl_scene *s, const wl_render_stats *st, const wl_c
     }
     cJSON_AddNumberToObject(pm, "bytes_per_photon", (double)sizeof(wl_photon));
     cJSON_AddNumberToObject(pm, "trace_seconds", st->photon_s);
+    {
+      static const char *const names[4] = {"fill_emit", "intersect", "interact", "compaction"};
+      cJSON *ps = cJSON_AddObjectToObject(pm, "trace_stage_seconds");
+      for (int i = 0; i < 4; ++i) cJSON_AddNumberToObject(ps, names[i], st->photon_stage_s[i]);
+    }
     double emitted = (double)(st->photons_emitted[0] + st->photons_emitted[1]);
     cJSON_AddNumberToObject(pm, "photons_per_second", st->photon_s > 0 ? emitted / st->photon_s : 0);
     cJSON_AddNumberToObject(pm, "kdtree_ms", st->kdtree_ms);
@@ -275,6 +280,9 @@ static void print_stats(FILE *f, const wl_scene *s, const wl_render_stats *st, c
             (double)st->photons_emitted[1], (double)st->photons_stored[1], st->photon_s,
             st->photon_s > 0 ? emitted / st->photon_s * 1e-6 : 0, st->kdtree_ms,
             sizeof(wl_photon));
+    fprintf(f, "  photon stages  fill+emit %.3f s, intersect %.3f s, interact %.3f s, compaction "
+               "%.3f s\n", st->photon_stage_s[0], st->photon_stage_s[1], st->photon_stage_s[2],
+            st->photon_stage_s[3]);
     if (s->integrator_type == WL_INTEGRATOR_PM)
       fprintf(f, "  estimates      k %d, max radius %.4g m%s (%.1f ms)\n", s->pm.k,
               st->max_radius, s->pm.precompute ? ", irradiance precomputed at the photons" : "",

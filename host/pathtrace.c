@@ -257,6 +257,7 @@ static cl_int pm_trace_map(wl_cl *cl, pt_buffers *b, pm_state *ps, cl_kernel k_i
                                   NULL));
     CL_CHECK(clEnqueueWriteBuffer(cl->queue, b->count[0], CL_TRUE, 0, sizeof zero, &zero, 0,
                                   NULL, NULL));
+    double ts = wl_now();
     {
       const cl_float zero4[4] = {0, 0, 0, 0};
       CL_CHECK(clEnqueueFillBuffer(cl->queue, b->staging, zero4, sizeof zero4, 0,
@@ -270,6 +271,7 @@ static cl_int pm_trace_map(wl_cl *cl, pt_buffers *b, pm_state *ps, cl_kernel k_i
     wl_u32 live;
     CL_CHECK(clEnqueueReadBuffer(cl->queue, b->count[0], CL_TRUE, 0, sizeof live, &live, 0, NULL,
                                  NULL));
+    st->photon_stage_s[0] += wl_now() - ts;
     st->photons_emitted[m] += n;
     for (int depth = 0; live > 0; ++depth) {
       int c = depth & 1;
@@ -277,7 +279,11 @@ static cl_int pm_trace_map(wl_cl *cl, pt_buffers *b, pm_state *ps, cl_kernel k_i
                                     0, NULL, NULL));
       CL_CHECK(wl_cl_args(k_isect, 5, WL_ARG(b->nodes), WL_ARG(b->packets), WL_ARG(b->paths),
                           WL_ARG(b->q[c]), WL_ARG(b->count[c])));
+      ts = wl_now();
       CL_CHECK(wl_cl_run1d(cl, k_isect, (live + rpi - 1) / rpi, local_trace));
+      CL_CHECK(clFinish(cl->queue));
+      st->photon_stage_s[1] += wl_now() - ts;
+      ts = wl_now();
       CL_CHECK(wl_cl_args_at(ps->interact, 0, !b->textures && !ps->media, 12, WL_ARG(b->fp), WL_ARG(b->pp),
                              WL_ARG(b->tris), WL_ARG(b->pos), WL_ARG(b->nrm),
                              WL_ARG(b->materials), WL_ARG(b->paths), WL_ARG(b->q[c]),
@@ -287,12 +293,15 @@ static cl_int pm_trace_map(wl_cl *cl, pt_buffers *b, pm_state *ps, cl_kernel k_i
       CL_CHECK(wl_cl_run1d(cl, ps->interact, live, local));
       CL_CHECK(clEnqueueReadBuffer(cl->queue, b->count[c ^ 1], CL_TRUE, 0, sizeof live, &live, 0,
                                    NULL, NULL));
+      st->photon_stage_s[2] += wl_now() - ts;
     }
+    ts = wl_now();
     /* staging -> map in slot order (surface photons), and -> the volume map */
     CL_CHECK(pm_compact_staging(cl, b, ps, m, WL_PHF_ANY, nslots, counts, local, &stored));
     if (ps->media)
       CL_CHECK(pm_compact_staging(cl, b, ps, 2, WL_PHF_VOLUME, nslots, counts, local,
                                   &ps->count[2]));
+    st->photon_stage_s[3] += wl_now() - ts;
   }
   ps->count[m] = stored;
   st->photons_stored[m] += stored;
@@ -907,9 +916,10 @@ static cl_int render_impl(wl_cl *cl, const wl_scene *s, const wl_render_opts *o,
                               WL_ARG(b.shadow_count)));
         int nargs = photons ? 24 : 15;
         if (ps.media) {
-          CL_CHECK(wl_cl_args_at(k_shade, nargs, 0, 4, WL_ARG(b.map[2]), WL_ARG(ps.count[2]),
-                                 WL_ARG(vol_r), WL_ARG(vol_steps)));
-          nargs += 4;
+          CL_CHECK(wl_cl_args_at(k_shade, nargs, 0, 6, WL_ARG(b.map[2]), WL_ARG(ps.count[2]),
+                                 WL_ARG(vol_r), WL_ARG(vol_steps), WL_ARG(b.nodes),
+                                 WL_ARG(b.packets)));
+          nargs += 6;
         }
         CL_CHECK(pt_med_tex_args(k_shade, nargs, &b, feat.media));
         CL_CHECK(run_stage(cl, k_shade, live, local, &st->stage_s[2]));

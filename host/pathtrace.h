@@ -82,6 +82,8 @@ typedef struct {
   /* photon mapping (pm, sppm); map 0 = global (pm) or all passes' photons (sppm), 1 = caustic */
   uint64_t photons_emitted[2], photons_stored[2];
   double photon_s;                          /* photon tracing, all maps and passes */
+  double photon_stage_s[4];                 /* of it: staging fill + emit, intersect,
+                                               interact, compaction */
   double kdtree_ms;                         /* kd-tree builds, all maps and passes */
   double precompute_ms;                     /* pm: irradiance at the photons (integrator.precompute) */
   double gather_s;                          /* sppm_gather kernels */
