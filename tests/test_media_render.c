@@ -235,6 +235,55 @@ static void test_media_render_furnace_albedo_one(void **state) {
   print_message("  furnace worst deviation %.2f se\n", worst_z);
 }
 
+static void test_media_render_extremes(void **state) {
+  /* the furnace ball at the extremes of the media parameters: sigma_s = 1e-6 (a vacuum in
+   * all but name) and g = +-0.999 (a near-delta lobe, albedo 1) must still read 1 (4.5 se, and
+   * 1e-4 where the pixels are all but noise-free); sigma_s = 1e4 (1e4 scatterings a metre,
+   * paths cut at max_depth, so darker than 1) and sigma_a = 1e4 (black inside; only the
+   * water's reflection of the emitter, F at most a few % inside the silhouette) must stay finite
+   * and in [0, 1]; pm on the dense medium likewise. No sample may be NaN or infinite. */
+  wl_cl *cl = wl_test_cl(state);
+  static const struct {
+    const char *medium, *integ;
+    int unity; /* 1: must read 1; 0: finite and in [0, 1] */
+  } cases[] = {
+      {"{\"sigma_a\":0,\"sigma_s\":1e-6,\"g\":0}", "\"pt\"", 1},
+      {"{\"sigma_a\":0,\"sigma_s\":2,\"g\":0.999}", "\"pt\"", 1},
+      {"{\"sigma_a\":0,\"sigma_s\":2,\"g\":-0.999}", "\"pt\"", 1},
+      {"{\"sigma_a\":0,\"sigma_s\":1e4,\"g\":0.5}", "\"pt\"", 0},
+      {"{\"sigma_a\":1e4,\"sigma_s\":0,\"g\":0}", "\"pt\"", 0},
+      {"{\"sigma_a\":0,\"sigma_s\":1e4,\"g\":0.5}",
+       "\"pm\",\"global_photons\":20000,\"caustic_photons\":20000", 0},
+  };
+  enum { W = 16, SPP = 32 };
+  for (size_t k = 0; k < sizeof cases / sizeof cases[0]; ++k) {
+    char integ[256];
+    snprintf(integ, sizeof integ, "{\"type\":%s,\"max_depth\":256,\"rr_depth\":8,\"seed\":5}",
+             cases[k].integ);
+    char *json = furnace_scene(cases[k].medium, integ, W, SPP);
+    wl_scene sc;
+    wl_render_stats st;
+    float *rgb = wl_test_render_json(cl, json, NULL, 0, &sc, &st);
+    double m[3], se[3];
+    int n = furnace_stats(rgb, W, m, se);
+    print_message("  extreme %s %s: (%.4f, %.4f, %.4f) +- (%.4f, %.4f, %.4f), %llu non-finite\n",
+                  cases[k].medium, cases[k].integ, m[0], m[1], m[2], se[0], se[1], se[2],
+                  (unsigned long long)st.nonfinite_samples);
+    assert_int_equal(st.nonfinite_samples, 0);
+    assert_true(n > 0);
+    for (size_t i = 0; i < (size_t)W * W * 3; ++i) assert_true(isfinite(rgb[i]) && rgb[i] >= 0);
+    for (int c = 0; c < 3; ++c) {
+      if (cases[k].unity)
+        assert_true(fabs(m[c] - 1.0) <= fmax(Z_BOUND * se[c], 1e-4));
+      else
+        assert_true(m[c] >= 0 && m[c] <= 1.0 + Z_BOUND * se[c]);
+    }
+    free(rgb);
+    free(json);
+    wl_scene_free(&sc);
+  }
+}
+
 static void test_media_render_furnace_filled(void **state) {
   /* the medium fills the emitter sphere, camera inside it, no ball: L = 1 solves the transfer
    * equation there (dL/ds = -sigma_t L + sigma_s int p L = 0 for sigma_a = 0), so the whole
@@ -804,6 +853,7 @@ int main(void) {
       cmocka_unit_test(test_media_render_snell_window),
       cmocka_unit_test(test_media_render_pm_furnace),
       cmocka_unit_test(test_media_render_pm_filled_furnace),
+      cmocka_unit_test(test_media_render_extremes),
       cmocka_unit_test(test_media_render_point_light_lambert_floor),
       cmocka_unit_test(test_media_render_single_scattering_point_light),
       cmocka_unit_test(test_media_render_bad_input_names_the_field),
