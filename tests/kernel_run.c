@@ -3,6 +3,7 @@
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
+#include <string.h>
 #include "features.h"
 
 cl_kernel wl_test_kernel(wl_cl *cl, const char *file, const char *name) {
@@ -186,4 +187,31 @@ void sb_sphere(sbuf *b, const char *mat, const char *extra, double r, int level,
   sb_printf(b, "],\"indices\":[");
   for (int t = 0; t < nv / 3; ++t) sb_printf(b, "%s[%d,%d,%d]", t ? "," : "", 3 * t, 3 * t + 1, 3 * t + 2);
   sb_printf(b, "]}");
+}
+
+/* ---- photon records on the host (test_kdtree.c, test_volume.c) ---- */
+
+uint32_t wl_test_pack_dir(const double d[3]) {
+  double s = fabs(d[0]) + fabs(d[1]) + fabs(d[2]);
+  double px = d[0] / s, py = d[1] / s;
+  if (d[2] < 0.0) {
+    double qx = 1.0 - fabs(py), qy = 1.0 - fabs(px);
+    px = px >= 0.0 ? qx : -qx;
+    py = py >= 0.0 ? qy : -qy;
+  }
+  double ux = fmin(fmax(rint((px * 0.5 + 0.5) * 65535.0), 0.0), 65535.0);
+  double uy = fmin(fmax(rint((py * 0.5 + 0.5) * 65535.0), 0.0), 65535.0);
+  return (uint32_t)ux | ((uint32_t)uy << 16);
+}
+
+float wl_test_u2f(uint32_t u) {
+  float f;
+  memcpy(&f, &u, 4);
+  return f;
+}
+
+uint32_t wl_test_f2u(float f) {
+  uint32_t u;
+  memcpy(&u, &f, 4);
+  return u;
 }

@@ -19,6 +19,7 @@
  * WL_TEST_FILTER=<cmocka pattern> runs a subset (e.g. test_kdtree_empty*).
  */
 #include "cl_fixture.h" /* first: stdarg, stddef, setjmp, stdint, cmocka */
+#include "kernel_run.h"
 
 #include <float.h>
 #include <math.h>
@@ -56,32 +57,10 @@ typedef struct {
   uint32_t n;
 } photon_set;
 
-static uint32_t pack_dir(const double d[3]) { /* photon_pack_dir of photon.h, on the host */
-  double s = fabs(d[0]) + fabs(d[1]) + fabs(d[2]);
-  double px = d[0] / s, py = d[1] / s;
-  if (d[2] < 0.0) {
-    double qx = 1.0 - fabs(py), qy = 1.0 - fabs(px);
-    px = px >= 0.0 ? qx : -qx;
-    py = py >= 0.0 ? qy : -qy;
-  }
-  double ux = fmin(fmax(rint((px * 0.5 + 0.5) * 65535.0), 0.0), 65535.0);
-  double uy = fmin(fmax(rint((py * 0.5 + 0.5) * 65535.0), 0.0), 65535.0);
-  return (uint32_t)ux | ((uint32_t)uy << 16);
-}
 
-static float u2f(uint32_t u) {
-  float f;
-  memcpy(&f, &u, 4);
-  return f;
-}
 
-static uint32_t f2u(float f) {
-  uint32_t u;
-  memcpy(&u, &f, 4);
-  return u;
-}
 
-static uint32_t ph_bits(const wl_photon *p) { return f2u(p->pos.s[3]); }
+static uint32_t ph_bits(const wl_photon *p) { return wl_test_f2u(p->pos.s[3]); }
 
 static void set_alloc(photon_set *s, uint32_t n) {
   s->n = n;
@@ -125,8 +104,8 @@ static void set_photon(photon_set *s, uint32_t i, const double p[3], int into_y,
     q->pos.s[k] = (float)p[k];
     q->power.s[k] = (float)(0.1 + 2.0 * wl_test_rand(rng));
   }
-  q->pos.s[3] = u2f(flags);
-  q->power.s[3] = u2f(pack_dir(s->dir[i]));
+  q->pos.s[3] = wl_test_u2f(flags);
+  q->power.s[3] = wl_test_u2f(wl_test_pack_dir(s->dir[i]));
 }
 
 /* Pool-like photons: 75 % on the 4 x 4 m floor (y = 0), 19 % on the four 2 m walls, 5 % in
@@ -317,8 +296,8 @@ static void check_tree(const photon_set *s, const wl_photon *t) {
   for (uint32_t i = 0; i < n; ++i) {
     x[i] = s->ph[i];
     y[i] = t[i];
-    x[i].pos.s[3] = u2f(ph_bits(&x[i]) & ~WL_PH_AXIS_MASK);
-    y[i].pos.s[3] = u2f(ph_bits(&y[i]) & ~WL_PH_AXIS_MASK);
+    x[i].pos.s[3] = wl_test_u2f(ph_bits(&x[i]) & ~WL_PH_AXIS_MASK);
+    y[i].pos.s[3] = wl_test_u2f(ph_bits(&y[i]) & ~WL_PH_AXIS_MASK);
   }
   qsort(x, n, sizeof *x, cmp_photon);
   qsort(y, n, sizeof *y, cmp_photon);
@@ -599,8 +578,8 @@ typedef struct {
 static int cmp_keyed(const void *a, const void *b) {
   const keyed *x = a, *y = b;
   wl_photon px = x->p, py = y->p;
-  px.pos.s[3] = u2f(ph_bits(&px) & ~WL_PH_AXIS_MASK);
-  py.pos.s[3] = u2f(ph_bits(&py) & ~WL_PH_AXIS_MASK);
+  px.pos.s[3] = wl_test_u2f(ph_bits(&px) & ~WL_PH_AXIS_MASK);
+  py.pos.s[3] = wl_test_u2f(ph_bits(&py) & ~WL_PH_AXIS_MASK);
   return memcmp(&px, &py, sizeof px);
 }
 

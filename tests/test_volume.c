@@ -36,6 +36,7 @@
  * WL_TEST_FILTER=<cmocka pattern> runs a subset.
  */
 #include "cl_fixture.h" /* first: stdarg, stddef, setjmp, stdint, cmocka */
+#include "kernel_run.h"
 
 #include <float.h>
 #include <math.h>
@@ -61,17 +62,7 @@
 
 /* ---- small host helpers ---- */
 
-static float u2f(uint32_t u) {
-  float f;
-  memcpy(&f, &u, 4);
-  return f;
-}
 
-static uint32_t f2u(float f) {
-  uint32_t u;
-  memcpy(&u, &f, 4);
-  return u;
-}
 
 static double dot3(const double a[3], const double b[3]) {
   return a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
@@ -84,19 +75,6 @@ static void norm3(double a[3]) {
 
 static double maxabs3(const double a[3]) { return fmax(fabs(a[0]), fmax(fabs(a[1]), fabs(a[2]))); }
 
-/* photon_pack_dir of photon.h (octahedral 16+16 bits), on the host */
-static uint32_t pack_dir(const double d[3]) {
-  double s = fabs(d[0]) + fabs(d[1]) + fabs(d[2]);
-  double px = d[0] / s, py = d[1] / s;
-  if (d[2] < 0.0) {
-    double qx = 1.0 - fabs(py), qy = 1.0 - fabs(px);
-    px = px >= 0.0 ? qx : -qx;
-    py = py >= 0.0 ? qy : -qy;
-  }
-  double ux = fmin(fmax(rint((px * 0.5 + 0.5) * 65535.0), 0.0), 65535.0);
-  double uy = fmin(fmax(rint((py * 0.5 + 0.5) * 65535.0), 0.0), 65535.0);
-  return (uint32_t)ux | ((uint32_t)uy << 16);
-}
 
 /* photon_unpack_dir of photon.h, in double */
 static void unpack_dir(uint32_t b, double d[3]) {
@@ -155,7 +133,7 @@ static void set_free(pset *s) {
   memset(s, 0, sizeof *s);
 }
 
-static uint32_t ph_bits(const wl_photon *p) { return f2u(p->pos.s[3]); }
+static uint32_t ph_bits(const wl_photon *p) { return wl_test_f2u(p->pos.s[3]); }
 
 /* Photon i at p (rounded to float), flags and garbage in the axis bits (the build overwrites
  * them); surface-type photons also get normal bits 16-31, volume photons none. */
@@ -168,9 +146,9 @@ static void set_photon(pset *s, uint32_t i, const double p[3], const double dir[
     q->pos.s[k] = (float)p[k];
     q->power.s[k] = (float)pw[k];
   }
-  uint32_t pd = pack_dir(dir);
-  q->pos.s[3] = u2f(bits);
-  q->power.s[3] = u2f(pd);
+  uint32_t pd = wl_test_pack_dir(dir);
+  q->pos.s[3] = wl_test_u2f(bits);
+  q->power.s[3] = wl_test_u2f(pd);
   unpack_dir(pd, s->dir[i]);
 }
 
@@ -354,7 +332,7 @@ static double dev_run(vdev *d, cl_kernel k, cl_mem ph, uint32_t n, const vq *q, 
   return t;
 }
 
-static uint32_t out_count(const cl_float4 *o) { return f2u(o->s[3]); }
+static uint32_t out_count(const cl_float4 *o) { return wl_test_f2u(o->s[3]); }
 
 /* ---- uniform grid over a set (reference acceleration for the beam) ---- */
 
