@@ -498,14 +498,9 @@ static float3 pm_medium_direct(__constant wl_frame_params *fp, __global const wl
              media_phase_eval(-dir, ls.wi, med.g) * ls.le * media_tr_sigma(st, ls.dist) / pdf_t;
   if (ls.pdf > 0.0f) c /= ls.pdf;
   if (!(wl_max3(c) > 0.0f) || !wl_finite3(c)) return (float3)(0.0f);
-  float tmax = WL_INF;
-  float3 d = ls.wi;
-  if (isfinite(ls.dist)) {
-    float3 dd = math_offset_ray(ls.p, ls.nl, ls.scale) - x;
-    tmax = length(dd);
-    d = dd / tmax;
-  }
-  return bvh_occluded(nodes, packets, x, d, tmax) ? (float3)(0.0f) : c;
+  wl_shadow sh; /* the same shadow segment the queued rays use, traced here */
+  pt_shadow_from(x, &ls, c, 0u, &sh);
+  return bvh_occluded(nodes, packets, x, wl_xyz(sh.dir), sh.dir.w) ? (float3)(0.0f) : c;
 }
 #endif
 
