@@ -23,13 +23,14 @@ const char *const wl_buffer_names[WL_NUM_BUFFERS] = {
     "count_a", "count_b", "shadow_rays", "shadow_count", "film", "counters", "film_odd",
     "photon_params", "global_map", "caustic_map", "store_count", "visible_points",
     "sppm_stats", "sppm_radius", "global_irradiance", "caustic_irradiance", "uvs", "textures",
-    "tex_images", "texels", "photon_staging", "photon_chunks", "volume_map", "media"};
+    "tex_images", "texels", "photon_staging", "photon_chunks", "volume_map", "media",
+    "photon_path_counts"};
 
 typedef struct {
   cl_mem fp, nodes, packets, tris, pos, nrm, materials, lights, cdf, prim_light;
   cl_mem paths, q[2], count[2], shadows, shadow_count, film, stats, film_odd;
   cl_mem pp, map[3], store_count, vps, sppm_stats, sppm_radius, irr[2];
-  cl_mem uvs, texs, staging, chunks, media;
+  cl_mem uvs, texs, staging, chunks, media, nstored;
   cl_mem tex_images, texels; /* borrowed from the texture set, which releases them */
   int textures;              /* the kernels take the 4 texture arguments last */
   size_t bytes[WL_NUM_BUFFERS];
@@ -58,7 +59,7 @@ static cl_int pt_med_tex_args(cl_kernel k, int first, const pt_buffers *b, int m
 #define WL_PM_BATCH ((size_t)1 << 18) /* photon paths per batch, at least */
 
 typedef struct {
-  cl_kernel emit, interact, gather, precompute, count_k, compact;
+  cl_kernel emit, interact, gather, precompute, count_k, compact, count_st, compact_st;
   wl_kdtree kd;
   wl_photon_params pp;
   uint32_t count[3];  /* photons stored in map[0], map[1], map[2] (volume) */
@@ -116,7 +117,7 @@ static void release_all(wl_cl *cl, pt_buffers *b) {
                  &b->stats, &b->film_odd, &b->pp, &b->map[0], &b->map[1], &b->store_count,
                  &b->vps, &b->sppm_stats, &b->sppm_radius, &b->irr[0], &b->irr[1], &b->uvs,
                  &b->texs, &none, &none, &b->staging, &b->chunks, &b->map[2],
-                 &b->media}; /* 31, 32: the texture set's buffers, released with it */
+                 &b->media, &b->nstored}; /* 31, 32: the texture set's, released with it */
   for (size_t i = 0; i < sizeof m / sizeof m[0]; ++i) wl_cl_release(cl, m[i], b->bytes[i]);
 }
 
@@ -195,17 +196,18 @@ static size_t pm_batch(size_t tile, uint32_t stride) {
   return b < tile ? b : tile;
 }
 
-/* Appends the staged photons whose flags meet keep to store m (*stored photons so far) in
- * slot order: chunk counts, a prefix sum here, the scatter. counts: scratch of one entry per
- * WL_PH_CHUNK slots. */
+/* Appends the staged photons of the batch's npaths paths whose flags meet keep to store m
+ * (*stored photons so far) in (path, k) order: chunk counts, a prefix sum here, the scatter.
+ * counts: scratch of one entry per WL_PH_CHUNK paths. */
 static cl_int pm_compact_staging(wl_cl *cl, pt_buffers *b, pm_state *ps, int m, cl_uint keep,
-                                 cl_uint nslots, cl_uint *counts, size_t local,
+                                 cl_uint npaths, cl_uint *counts, size_t local,
                                  uint32_t *stored) {
   cl_int err = CL_SUCCESS;
-  const cl_uint nchunks = (nslots + WL_PH_CHUNK - 1) / WL_PH_CHUNK, base = *stored;
-  CL_CHECK(wl_cl_args(ps->count_k, 4, WL_ARG(b->staging), WL_ARG(nslots), WL_ARG(keep),
-                      WL_ARG(b->chunks)));
-  CL_CHECK(wl_cl_run1d(cl, ps->count_k, nchunks, local));
+  const cl_uint nchunks = (npaths + WL_PH_CHUNK - 1) / WL_PH_CHUNK, base = *stored;
+  const cl_uint stride = ps->pp.stride;
+  CL_CHECK(wl_cl_args(ps->count_st, 6, WL_ARG(b->staging), WL_ARG(b->nstored), WL_ARG(npaths),
+                      WL_ARG(stride), WL_ARG(keep), WL_ARG(b->chunks)));
+  CL_CHECK(wl_cl_run1d(cl, ps->count_st, nchunks, local));
   CL_CHECK(clEnqueueReadBuffer(cl->queue, b->chunks, CL_TRUE, 0, nchunks * sizeof *counts,
                                counts, 0, NULL, NULL));
   uint64_t add = 0;
@@ -218,9 +220,10 @@ static cl_int pm_compact_staging(wl_cl *cl, pt_buffers *b, pm_state *ps, int m, 
   CL_CHECK(pm_reserve(cl, b, ps, m, (uint64_t)base + add, base));
   CL_CHECK(clEnqueueWriteBuffer(cl->queue, b->chunks, CL_TRUE, 0, nchunks * sizeof *counts,
                                 counts, 0, NULL, NULL));
-  CL_CHECK(wl_cl_args(ps->compact, 6, WL_ARG(b->staging), WL_ARG(nslots), WL_ARG(keep),
-                      WL_ARG(b->chunks), WL_ARG(b->map[m]), WL_ARG(base)));
-  CL_CHECK(wl_cl_run1d(cl, ps->compact, nchunks, local));
+  CL_CHECK(wl_cl_args(ps->compact_st, 8, WL_ARG(b->staging), WL_ARG(b->nstored),
+                      WL_ARG(npaths), WL_ARG(stride), WL_ARG(keep), WL_ARG(b->chunks),
+                      WL_ARG(b->map[m]), WL_ARG(base)));
+  CL_CHECK(wl_cl_run1d(cl, ps->compact_st, nchunks, local));
   CL_CHECK(clFinish(cl->queue));
   *stored = base + (uint32_t)add;
 fail:
@@ -239,7 +242,7 @@ static cl_int pm_trace_map(wl_cl *cl, pt_buffers *b, pm_state *ps, cl_kernel k_i
   uint32_t stored = 0;
   const uint32_t stride = ps->pp.max_depth;
   const size_t batch = pm_batch(tile, stride);
-  const size_t nchunks_max = (batch * stride + WL_PH_CHUNK - 1) / WL_PH_CHUNK;
+  const size_t nchunks_max = (batch + WL_PH_CHUNK - 1) / WL_PH_CHUNK;
   cl_uint *counts = malloc(nchunks_max * sizeof *counts);
   if (!counts) return WL_ERR_NOMEM;
   ps->count[m] = 0;
@@ -250,7 +253,6 @@ static cl_int pm_trace_map(wl_cl *cl, pt_buffers *b, pm_state *ps, cl_kernel k_i
   for (uint64_t first = 0; first < total; first += batch) {
     uint32_t n = (uint32_t)((uint64_t)total - first < batch ? (uint64_t)total - first : batch);
     const wl_u32 zero = 0;
-    const cl_uint nslots = n * stride;
     ps->pp.first = (uint32_t)first;
     ps->pp.count = n;
     CL_CHECK(clEnqueueWriteBuffer(cl->queue, b->pp, CL_TRUE, 0, sizeof ps->pp, &ps->pp, 0, NULL,
@@ -258,11 +260,8 @@ static cl_int pm_trace_map(wl_cl *cl, pt_buffers *b, pm_state *ps, cl_kernel k_i
     CL_CHECK(clEnqueueWriteBuffer(cl->queue, b->count[0], CL_TRUE, 0, sizeof zero, &zero, 0,
                                   NULL, NULL));
     double ts = wl_now();
-    {
-      const cl_float zero4[4] = {0, 0, 0, 0};
-      CL_CHECK(clEnqueueFillBuffer(cl->queue, b->staging, zero4, sizeof zero4, 0,
-                                   (size_t)nslots * sizeof(wl_photon), 0, NULL, NULL));
-    }
+    CL_CHECK(clEnqueueFillBuffer(cl->queue, b->nstored, &zero, sizeof zero, 0,
+                                 (size_t)n * sizeof zero, 0, NULL, NULL));
     CL_CHECK(wl_cl_args_at(ps->emit, 0, !b->textures, 9, WL_ARG(b->fp), WL_ARG(b->pp),
                            WL_ARG(b->lights), WL_ARG(b->cdf), WL_ARG(b->paths), WL_ARG(b->q[0]),
                            WL_ARG(b->count[0]), WL_ARG(b->tris), WL_ARG(b->materials)));
@@ -284,12 +283,12 @@ static cl_int pm_trace_map(wl_cl *cl, pt_buffers *b, pm_state *ps, cl_kernel k_i
       CL_CHECK(clFinish(cl->queue));
       st->photon_stage_s[1] += wl_now() - ts;
       ts = wl_now();
-      CL_CHECK(wl_cl_args_at(ps->interact, 0, !b->textures && !ps->media, 12, WL_ARG(b->fp), WL_ARG(b->pp),
+      CL_CHECK(wl_cl_args_at(ps->interact, 0, !b->textures && !ps->media, 13, WL_ARG(b->fp), WL_ARG(b->pp),
                              WL_ARG(b->tris), WL_ARG(b->pos), WL_ARG(b->nrm),
                              WL_ARG(b->materials), WL_ARG(b->paths), WL_ARG(b->q[c]),
                              WL_ARG(b->count[c]), WL_ARG(b->q[c ^ 1]), WL_ARG(b->count[c ^ 1]),
-                             WL_ARG(b->staging)));
-      CL_CHECK(pt_med_tex_args(ps->interact, 12, b, ps->media));
+                             WL_ARG(b->staging), WL_ARG(b->nstored)));
+      CL_CHECK(pt_med_tex_args(ps->interact, 13, b, ps->media));
       CL_CHECK(wl_cl_run1d(cl, ps->interact, live, local));
       CL_CHECK(clEnqueueReadBuffer(cl->queue, b->count[c ^ 1], CL_TRUE, 0, sizeof live, &live, 0,
                                    NULL, NULL));
@@ -297,9 +296,9 @@ static cl_int pm_trace_map(wl_cl *cl, pt_buffers *b, pm_state *ps, cl_kernel k_i
     }
     ts = wl_now();
     /* staging -> map in slot order (surface photons), and -> the volume map */
-    CL_CHECK(pm_compact_staging(cl, b, ps, m, WL_PHF_ANY, nslots, counts, local, &stored));
+    CL_CHECK(pm_compact_staging(cl, b, ps, m, WL_PHF_ANY, n, counts, local, &stored));
     if (ps->media)
-      CL_CHECK(pm_compact_staging(cl, b, ps, 2, WL_PHF_VOLUME, nslots, counts, local,
+      CL_CHECK(pm_compact_staging(cl, b, ps, 2, WL_PHF_VOLUME, n, counts, local,
                                   &ps->count[2]));
     st->photon_stage_s[3] += wl_now() - ts;
   }
@@ -579,6 +578,8 @@ static cl_int render_impl(wl_cl *cl, const wl_scene *s, const wl_render_opts *o,
     CL_CHECK(wl_cl_kernel(cl, prog, "ph_interact", &ps.interact));
     CL_CHECK(wl_cl_kernel(cl, prog, "ph_count", &ps.count_k));
     CL_CHECK(wl_cl_kernel(cl, prog, "ph_compact", &ps.compact));
+    CL_CHECK(wl_cl_kernel(cl, prog, "ph_count_staged", &ps.count_st));
+    CL_CHECK(wl_cl_kernel(cl, prog, "ph_compact_staged", &ps.compact_st));
     if (sppm) CL_CHECK(wl_cl_kernel(cl, prog, "sppm_gather", &ps.gather));
     if (feat.pm_precompute) CL_CHECK(wl_cl_kernel(cl, prog, "pm_precompute", &ps.precompute));
     CL_CHECK(wl_kdtree_init(cl, prog, &ps.kd));
@@ -664,8 +665,8 @@ static cl_int render_impl(wl_cl *cl, const wl_scene *s, const wl_render_opts *o,
       uint32_t stride = (uint32_t)s->max_depth;
       size_t pb = pm_batch(batch, stride);
       PT_BUF(33, staging, RW, pb * stride * sizeof(wl_photon), NULL);
-      PT_BUF(34, chunks, RW, ((pb * stride + WL_PH_CHUNK - 1) / WL_PH_CHUNK) * sizeof(cl_uint),
-             NULL);
+      PT_BUF(34, chunks, RW, ((pb + WL_PH_CHUNK - 1) / WL_PH_CHUNK) * sizeof(cl_uint), NULL);
+      PT_BUF(37, nstored, RW, pb * sizeof(cl_uint), NULL);
     }
     PT_BUF(24, vps, RW, (sppm ? tile : 1) * sizeof(wl_vpoint), NULL);
     float lo[3], hi[3];
@@ -1013,6 +1014,8 @@ fail:
   if (ps.precompute) clReleaseKernel(ps.precompute);
   if (ps.count_k) clReleaseKernel(ps.count_k);
   if (ps.compact) clReleaseKernel(ps.compact);
+  if (ps.count_st) clReleaseKernel(ps.count_st);
+  if (ps.compact_st) clReleaseKernel(ps.compact_st);
   wl_kdtree_release(cl, &ps.kd);
   wl_texture_set_free(cl, &texset);
   free(sppm_stats);

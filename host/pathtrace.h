@@ -60,7 +60,7 @@ typedef struct {
 #define WL_STOP_INTERRUPT 3   /* the interrupt flag */
 extern const char *const wl_stop_names[4];
 
-#define WL_NUM_BUFFERS 37
+#define WL_NUM_BUFFERS 38
 
 typedef struct {
   double bvh_ms, upload_s, compile_s, render_s;

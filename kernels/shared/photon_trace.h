@@ -5,8 +5,10 @@
  *   ph_interact  From: ray queue          To: next ray queue and/or the staging store
  *   ph_count, ph_compact  after the batch: staging -> the map, in slot order
  * Determinism: queue order depends on atomics, so a photon is staged at the fixed slot
- * (batch-local path index) * stride + bounce, and ph_count/ph_compact copy the staged photons
- * into the map in slot order (host-side prefix sum over chunk counts). The map, its kd-tree
+ * (batch-local path index) * stride + k, where k counts the photons its path has staged so far
+ * (nstored[path], zeroed per batch), and ph_count_staged/ph_compact_staged copy the staged
+ * photons into the map in (path, k) order (host-side prefix sum over chunk counts): they read
+ * only the staged photons, so nothing has to clear the staging slots. The map, its kd-tree
  * (whose median splits depend on input order where coordinates tie, as on walls) and the
  * image are then the same on every run.
  * A photon path is a wl_path: beta = power (W, already divided by the map's photon count),
@@ -235,16 +237,15 @@ __kernel void ph_interact(__constant wl_frame_params *fp, __constant wl_photon_p
                           __global const float4 *nrm, __global const wl_material *materials,
                           __global wl_path *paths, __global const uint *q_idx,
                           __global const uint *q_count, __global uint *next_idx,
-                          __global uint *next_count, __global wl_photon *staging
-                          PT_MED_PARAMS PT_TEX_PARAMS) {
+                          __global uint *next_count, __global wl_photon *staging,
+                          __global uint *nstored PT_MED_PARAMS PT_TEX_PARAMS) {
   __local uint scratch[4];
-  uint i = get_global_id(0), pi = 0u, slot_next, unused, depth = 0u;
+  uint i = get_global_id(0), pi = 0u, slot_next, unused;
   int go_on = 0, keep = 0;
   wl_photon rec;
   if (i < *q_count) {
     pi = q_idx[i];
     wl_path P = paths[pi];
-    depth = P.depth;
     int in_medium = 0;
 #if WL_FEAT_MEDIA
     if (P.medium != 0u) {
@@ -255,7 +256,17 @@ __kernel void ph_interact(__constant wl_frame_params *fp, __constant wl_photon_p
       if (in_medium && go_on) paths[pi] = P;
     }
 #endif
-    if (!in_medium && P.prim != 0xffffffffu) {
+    /* A caustic-map photon that meets a lambert or emitter surface before any specular
+     * bounce (L D) stores nothing and ends there: ph_store_type gives no caustic type and
+     * its next bounce would be diffuse (or none), outside the map's class also with media.
+     * Most of the photons that miss the specular objects' bounds end so: skip the surface. */
+    int dead = 0;
+    if (!in_medium && P.prim != 0xffffffffu && pp->map == WL_PMAP_CAUSTIC &&
+        !(P.flags & WL_PPF_SPECULAR)) {
+      uint mt = materials[tris[P.prim].mat].type;
+      dead = mt == WL_MAT_LAMBERT || mt == WL_MAT_EMITTER;
+    }
+    if (!in_medium && !dead && P.prim != 0xffffffffu) {
       pt_surface_t sf = pt_surface(tris, pos, nrm, &P PT_TEX_ARGS);
       float3 x = sf.x, ng = sf.ng, n = sf.n;
       float3 dir = wl_xyz(P.dir), beta = wl_xyz(P.beta);
@@ -301,16 +312,46 @@ __kernel void ph_interact(__constant wl_frame_params *fp, __constant wl_photon_p
   }
   queue_push2(next_count, next_count, go_on, 0, scratch, &slot_next, &unused);
   if (go_on) next_idx[slot_next] = pi;
-  if (keep && depth < pp->stride) staging[pi * pp->stride + depth] = rec;
+  if (keep) { /* a path stages at most one photon a bounce, < max_depth = stride in all */
+    uint k = nstored[pi];
+    if (k < pp->stride) {
+      staging[pi * pp->stride + k] = rec;
+      nstored[pi] = k + 1u;
+    }
+  }
   (void)fp;
 }
 
-/* Order-keeping compaction of the slots whose flags meet `mask`: a staged slot holds a photon
- * when a WL_PHF_ANY type bit is set (the staging buffer is zeroed before each batch); the
- * precomputed irradiance map keeps the WL_PHF_IRR photons. Work-item c counts chunk c of
- * WL_PH_CHUNK slots. */
+/* Order-keeping compaction of the photons whose flags meet `mask`: ph_count/ph_compact over
+ * a plain array (the precomputed irradiance map keeps its WL_PHF_IRR photons), work-item c
+ * counting chunk c of WL_PH_CHUNK slots; ph_count_staged/ph_compact_staged over the staged
+ * photons of a batch (the surface photons WL_PHF_ANY, the volume photons WL_PHF_VOLUME). */
 static inline int ph_kept(__global const wl_photon *st, uint k, uint mask) {
   return (as_uint(st[k].pos.w) & mask) != 0u;
+}
+
+/* The same over the staged photons of paths [0, npaths): path p's are the nstored[p] slots
+ * from p * stride; work-item c counts the paths of chunk c (WL_PH_CHUNK paths). */
+__kernel void ph_count_staged(__global const wl_photon *staging, __global const uint *nstored,
+                              uint npaths, uint stride, uint mask, __global uint *counts) {
+  uint c = get_global_id(0), p0 = c * WL_PH_CHUNK;
+  if (p0 >= npaths) return;
+  uint n = 0u, p1 = min(npaths, p0 + WL_PH_CHUNK);
+  for (uint p = p0; p < p1; ++p)
+    for (uint k = p * stride, e = k + nstored[p]; k < e; ++k) n += (uint)ph_kept(staging, k, mask);
+  counts[c] = n;
+}
+
+__kernel void ph_compact_staged(__global const wl_photon *staging, __global const uint *nstored,
+                                uint npaths, uint stride, uint mask,
+                                __global const uint *offsets, __global wl_photon *map,
+                                uint base) {
+  uint c = get_global_id(0), p0 = c * WL_PH_CHUNK;
+  if (p0 >= npaths) return;
+  uint o = base + offsets[c], p1 = min(npaths, p0 + WL_PH_CHUNK);
+  for (uint p = p0; p < p1; ++p)
+    for (uint k = p * stride, e = k + nstored[p]; k < e; ++k)
+      if (ph_kept(staging, k, mask)) map[o++] = staging[k];
 }
 
 __kernel void ph_count(__global const wl_photon *staging, uint nslots, uint mask,

@@ -215,8 +215,8 @@ typedef struct {
  * specular objects, at which the caustic map's photons are aimed (w = 0: none).
  * Photons [first, first + count) of a map of `total` emitted photons; each carries
  * power / total. map: WL_PMAP_*. stride: staging slots per photon path (= max_depth):
- * the photon stored at bounce d of batch path i goes to staging slot i * stride + d. */
-#define WL_PH_CHUNK 256u  /* staging slots counted and compacted per work-item */
+ * the k-th photon that batch path i stores goes to staging slot i * stride + k. */
+#define WL_PH_CHUNK 256u  /* slots (plain arrays) or paths (staging) counted per work-item */
 #define WL_PMAP_GLOBAL 0u  /* stores every diffuse hit, typed DIRECT/CAUSTIC/INDIRECT */
 #define WL_PMAP_CAUSTIC 1u /* aimed at the specular objects, stores only L S+ D */
 #define WL_PMAP_SPPM 2u    /* stores every diffuse hit but the direct ones (NEE has those) */
