@@ -114,13 +114,51 @@ static inline uint kd_partition(__global uint4 *e, uint lo, uint hi, uint a, flo
  * element before it <= and every one after it >= (quickselect: pivot the median of three, or
  * of three medians of three above 256 elements; branch-free partitions; when nothing is below
  * the pivot a second partition takes the keys equal to it, so duplicates stay O(m); insertion
- * sort at 16 elements or fewer). Invariant: keys before lo <= keys in [lo, hi] <= keys after
- * hi. Measured no faster here (the partitions already run at about 2 ns an element): a
- * Floyd-Rivest step with two sampled pivots, out-of-place partitions between two buffers, and
- * BlockQuicksort-style partitions that move only the misplaced elements. */
+ * sort at 16 elements or fewer). Segments of KD_FR_MIN or more first take a Floyd-Rivest
+ * step: two pivots from a sorted sample of S = 64 or 128 evenly spaced keys, two sample
+ * standard deviations (sqrt(S)/2 ranks) either side of rank k, and two partitions leave a
+ * middle of about a fifth of the segment that holds rank k: about 1.5 m element moves
+ * instead of quickselect's 2.5 m. A step that does not halve the range (equal keys) turns
+ * it off for the segment. Invariant: keys before lo <= keys in [lo, hi] <= keys after hi.
+ * Measured no faster here (the partitions already run at about 2 ns an element):
+ * out-of-place partitions between two buffers, BlockQuicksort-style partitions that move
+ * only the misplaced elements, and a partition loop per axis taking the key from the loaded
+ * element. */
+#ifndef KD_FR_MIN
+#define KD_FR_MIN 2048u /* segments this large first narrow [lo, hi] by two sampled pivots */
+#endif
+#define KD_FR_SMAX 128u
+
 static inline void kd_select(__global uint4 *e, uint lo, uint hi, uint k, uint a) {
+  int fr = 1;
   for (;;) {
     uint m = hi - lo + 1u;
+    if (fr && m >= KD_FR_MIN) {
+      float smp[KD_FR_SMAX];
+      uint S = m >= 16384u ? 128u : 64u, step = m / S;
+      int d = S == 128u ? 12 : 8; /* two standard deviations of a sample rank */
+      for (uint t = 0; t < S; ++t) {
+        float x = kd_key(e, lo + t * step + (step >> 1), a);
+        uint u = t;
+        for (; u > 0u && smp[u - 1u] > x; --u) smp[u] = smp[u - 1u];
+        smp[u] = x;
+      }
+      int c = (int)((ulong)(k - lo) * S / m);
+      int c1 = c - d, c2 = c + d;
+      if (c1 > 0) {
+        uint j = kd_partition(e, lo, hi, a, smp[c1], 0);
+        if (k < j) hi = j - 1u; /* the pivot came out too high */
+        else lo = j;
+      }
+      if (c2 < (int)S - 1 && k >= lo && k <= hi) {
+        uint j = kd_partition(e, lo, hi, a, smp[c2], 1);
+        if (k >= j) lo = j; /* too low */
+        else hi = j - 1u;
+      }
+      /* no halving (many equal keys, an unlucky sample): plain steps from here on */
+      fr = 2u * (hi - lo + 1u) <= m;
+      continue;
+    }
     if (m <= 16u) {
       for (uint i = lo + 1u; i <= hi; ++i) {
         uint4 x = e[i];
