@@ -117,7 +117,7 @@ static inline uint kd_partition(__global uint4 *e, uint lo, uint hi, uint a, flo
  * sort at 16 elements or fewer). Segments of KD_FR_MIN or more first take a Floyd-Rivest
  * step: two pivots from a sorted sample of S = 64 or 128 evenly spaced keys, two sample
  * standard deviations (sqrt(S)/2 ranks) either side of rank k, and two partitions leave a
- * middle of about a fifth of the segment that holds rank k: about 1.5 m element moves
+ * middle of a fifth to a quarter of the segment that holds rank k: about 1.5 m element moves
  * instead of quickselect's 2.5 m. A step that does not halve the range (equal keys) turns
  * it off for the segment. Invariant: keys before lo <= keys in [lo, hi] <= keys after hi.
  * Measured no faster here (the partitions already run at about 2 ns an element):
