@@ -140,6 +140,13 @@ __kernel void pt_intersect(__global const wl_bvh4_node *nodes, __global const wl
     dir[k] = wl_xyz(paths[pi[k]].dir);
     tmax[k] = WL_INF;
   }
+  /* the next work-item's path records (its rays, and the hit fields it writes), one traversal
+   * ahead (see pt_prefetch_hits) */
+  for (uint k = base + PT_RAYS_PER_ITEM; k < min(base + 2u * PT_RAYS_PER_ITEM, count); ++k) {
+    __global const uchar *p = (__global const uchar *)&paths[q_idx[k]];
+    WL_PREFETCH(p);
+    WL_PREFETCH(p + sizeof(wl_path) - 1u);
+  }
   bvh_closest_multi(nodes, packets, org, dir, tmax, h, n);
   for (int k = 0; k < n; ++k) pt_store_hit(&paths[pi[k]], &h[k]);
 }
@@ -664,6 +671,7 @@ __kernel void pt_shade(__constant wl_frame_params *fp, __global const wl_tri *tr
   wl_shadow sh;
   if (i < *q_count) {
     pi = q_idx[i];
+    pt_prefetch_hits(paths, q_idx, i, *q_count, tris, pos, nrm);
 #if WL_FEAT_PHOTONS
     (void)prim_light;
     want_next = pm_shade_path(fp, tris, pos, nrm, materials, lights, light_cdf, paths, pi, &sh,

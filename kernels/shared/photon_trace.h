@@ -245,6 +245,7 @@ __kernel void ph_interact(__constant wl_frame_params *fp, __constant wl_photon_p
   wl_photon rec;
   if (i < *q_count) {
     pi = q_idx[i];
+    pt_prefetch_hits(paths, q_idx, i, *q_count, tris, pos, nrm);
     wl_path P = paths[pi];
     int in_medium = 0;
 #if WL_FEAT_MEDIA

@@ -33,6 +33,49 @@
 #define PT_MED_ARGS
 #endif
 
+/* Software prefetch for the kernels that shade a queue of hits (pt_shade, ph_interact).
+ * PoCL runs the work-items of a work-group one after another on one core, so the work of
+ * item i cannot hide its own cache misses on the path record, its triangle and the triangle's
+ * vertices (each in random order: they are most of those kernels' stalls). Item i therefore
+ * asks for them ahead, in three stages: the path record of item i + 16; the triangle of item
+ * i + 8 (its path arrived meanwhile); the vertex positions and normals of item i + 4. A hint
+ * only: the results do not depend on it, and the prefetch builtin (clang's; OpenCL's own
+ * prefetch() is a no-op in PoCL) compiles to nothing elsewhere. */
+#if defined(__clang__)
+#define WL_PREFETCH(p) __builtin_prefetch(p)
+#else
+#define WL_PREFETCH(p) ((void)(p))
+#endif
+#define PT_PF_PATH 16u
+#define PT_PF_TRI 8u
+#define PT_PF_VERT 4u
+
+static inline void pt_prefetch_hits(__global const wl_path *paths, __global const uint *q_idx,
+                                    uint i, uint n, __global const wl_tri *tris,
+                                    __global const float4 *pos, __global const float4 *nrm) {
+  if (i + PT_PF_PATH < n) {
+    __global const uchar *p = (__global const uchar *)&paths[q_idx[i + PT_PF_PATH]];
+    WL_PREFETCH(p);
+    WL_PREFETCH(p + sizeof(wl_path) - 1u); /* a record spans two cache lines */
+  }
+  if (i + PT_PF_TRI < n) {
+    uint prim = paths[q_idx[i + PT_PF_TRI]].prim;
+    if (prim != 0xffffffffu) WL_PREFETCH(&tris[prim]);
+  }
+  if (i + PT_PF_VERT < n) {
+    uint prim = paths[q_idx[i + PT_PF_VERT]].prim;
+    if (prim != 0xffffffffu) {
+      wl_tri t = tris[prim];
+      WL_PREFETCH(&pos[t.v0]);
+      WL_PREFETCH(&pos[t.v1]);
+      WL_PREFETCH(&pos[t.v2]);
+      WL_PREFETCH(&nrm[t.v0]);
+      WL_PREFETCH(&nrm[t.v1]);
+      WL_PREFETCH(&nrm[t.v2]);
+    }
+  }
+}
+
 /* fw: the texture lookup's footprint (side, UV units; 0 = a point lookup): the camera ray's
  * cone at the hit (pt_cone_footprint), set by the camera paths' shading; photons use 0.
  * uv_per_m: UV units per metre on the triangle, sqrt(UV area / world area). */
