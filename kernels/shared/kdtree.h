@@ -45,6 +45,7 @@
  */
 #ifndef WL_KDTREE_H
 #define WL_KDTREE_H
+#include "shared/wl_config.h"
 #include "shared/wl_types.h"
 #include "shared/photon.h"
 
@@ -360,6 +361,10 @@ static inline int kd_knn(__global const wl_photon *ph, uint n, float3 x, float3 
   uint node = 0u;
   for (;;) {
     while (node < n) {
+      if (4u * node + 3u < n) { /* the grandchildren, 4 nodes in a row, while this one loads */
+        WL_PREFETCH(&ph[4u * node + 3u]);
+        WL_PREFETCH(&ph[4u * node + 6u]);
+      }
       float4 p = ph[node].pos;
       uint bits = as_uint(p.w);
       float3 d = p.xyz - x;
@@ -430,6 +435,10 @@ static inline uint kd_radius_sum(__global const wl_photon *ph, uint n, float3 x,
   if (n > 0u) {
     for (;;) {
       while (node < n) {
+        if (4u * node + 3u < n) { /* as in kd_knn */
+          WL_PREFETCH(&ph[4u * node + 3u]);
+          WL_PREFETCH(&ph[4u * node + 6u]);
+        }
         float4 p = ph[node].pos;
         uint bits = as_uint(p.w);
         float3 d = p.xyz - x;

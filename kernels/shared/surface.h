@@ -39,13 +39,7 @@
  * vertices (each in random order: they are most of those kernels' stalls). Item i therefore
  * asks for them ahead, in three stages: the path record of item i + 16; the triangle of item
  * i + 8 (its path arrived meanwhile); the vertex positions and normals of item i + 4. A hint
- * only: the results do not depend on it, and the prefetch builtin (clang's; OpenCL's own
- * prefetch() is a no-op in PoCL) compiles to nothing elsewhere. */
-#if defined(__clang__)
-#define WL_PREFETCH(p) __builtin_prefetch(p)
-#else
-#define WL_PREFETCH(p) ((void)(p))
-#endif
+ * only (WL_PREFETCH, wl_config.h): the results do not depend on it. */
 #define PT_PF_PATH 16u
 #define PT_PF_TRI 8u
 #define PT_PF_VERT 4u

@@ -76,4 +76,14 @@
 
 /* Phong exponents at or above this are treated as a perfect (delta) lobe. */
 #define WL_PHONG_DELTA 1.0e5f
+/* A cache prefetch hint: clang's builtin (OpenCL's own prefetch() compiles to nothing in
+ * PoCL, as objdump of its cached kernels shows); nothing on other compilers. Used where
+ * a work-item can name the data of a later one (surface.h) or of its next tree nodes
+ * (kdtree.h). */
+#if defined(__clang__)
+#define WL_PREFETCH(p) __builtin_prefetch(p)
+#else
+#define WL_PREFETCH(p) ((void)(p))
+#endif
+
 #endif
