@@ -90,8 +90,9 @@ static inline float3 mf_sample(uint dist, float alpha, float2 u) {
   float tan2 = dist == WL_MF_BECKMANN ? -alpha * alpha * log(1.0f - u.x)
                                       : alpha * alpha * u.x / fmax(1.0f - u.x, 1e-12f);
   float c = 1.0f / sqrt(1.0f + tan2);
-  float s = sqrt(fmax(0.0f, 1.0f - c * c)), phi = 2.0f * WL_PI * u.y;
-  return (float3)(s * cos(phi), s * sin(phi), c);
+  float s = sqrt(fmax(0.0f, 1.0f - c * c));
+  float2 cs = sampling_circle(u.y);
+  return (float3)(s * cs.x, s * cs.y, c);
 }
 
 /* Probability of choosing reflection given the Fresnel term at m. */

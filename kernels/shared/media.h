@@ -33,6 +33,7 @@
 #ifndef WL_MEDIA_H
 #define WL_MEDIA_H
 #include "shared/wl_math.h"
+#include "shared/sampling.h"
 #include "shared/wl_media_types.h"
 
 #define WL_INV_4PI 0.07957747154594766788f
@@ -141,8 +142,8 @@ static inline float2 media_hg_sample_cs(float g, float u, float *pdf) {
  * value / pdf is exactly 1 (HG is sampled perfectly). */
 static inline float3 media_hg_sample(float3 dir, float g, float2 u, float *pdf) {
   float2 cs = media_hg_sample_cs(g, u.x, pdf);
-  float phi = 2.0f * WL_PI * u.y;
-  float3 v = (float3)(cs.y * cos(phi), cs.y * sin(phi), cs.x);
+  float2 az = sampling_circle(u.y);
+  float3 v = (float3)(cs.y * az.x, cs.y * az.y, cs.x);
   return math_to_world(v, dir);
 }
 

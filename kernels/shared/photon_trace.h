@@ -95,7 +95,7 @@ static inline int ph_emit_one(__constant wl_frame_params *fp, __constant wl_phot
       }
       float tan_t = cmax < 1.0f ? sqrt(fmax(0.0f, 1.0f - cmax * cmax)) / cmax : 0.0f;
       float R = sph.w * (1.0f + tan_t);
-      float2 disk = sqrt(r0.y) * (float2)(cos(2.0f * WL_PI * r0.z), sin(2.0f * WL_PI * r0.z));
+      float2 disk = sqrt(r0.y) * sampling_circle(r0.z);
       float3 t, bt;
       math_onb(s, &t, &bt);
       float3 c = wl_xyz(sph) + R * (disk.x * t + disk.y * bt);
@@ -118,7 +118,8 @@ static inline int ph_emit_one(__constant wl_frame_params *fp, __constant wl_phot
         w = 2.0f * WL_PI * (1.0f - cmax);
       } else {
         float z = 1.0f - 2.0f * r1.x, rr = sqrt(fmax(0.0f, 1.0f - z * z));
-        d = (float3)(rr * cos(2.0f * WL_PI * r1.y), rr * sin(2.0f * WL_PI * r1.y), z);
+        float2 az = sampling_circle(r1.y);
+        d = (float3)(rr * az.x, rr * az.y, z);
         w = 4.0f * WL_PI;
       }
       *org = p;
