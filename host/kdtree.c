@@ -7,6 +7,7 @@
  */
 #define _DEFAULT_SOURCE /* madvise */
 #include "kdtree.h"
+#include <math.h>
 #include <stdlib.h>
 #include <string.h>
 #include <sys/mman.h>
@@ -149,4 +150,17 @@ cl_int wl_kdtree_build(wl_cl *cl, wl_kdtree *kd, cl_mem photons, uint32_t n, dou
   return CL_SUCCESS;
 fail:
   return err;
+}
+
+uint32_t wl_photon_pack_dir(const double d[3]) {
+  double s = fabs(d[0]) + fabs(d[1]) + fabs(d[2]);
+  double px = d[0] / s, py = d[1] / s;
+  if (d[2] < 0.0) {
+    double qx = 1.0 - fabs(py), qy = 1.0 - fabs(px);
+    px = px >= 0.0 ? qx : -qx;
+    py = py >= 0.0 ? qy : -qy;
+  }
+  double ux = fmin(fmax(rint((px * 0.5 + 0.5) * 65535.0), 0.0), 65535.0);
+  double uy = fmin(fmax(rint((py * 0.5 + 0.5) * 65535.0), 0.0), 65535.0);
+  return (uint32_t)ux | ((uint32_t)uy << 16);
 }

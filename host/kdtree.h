@@ -34,6 +34,11 @@ typedef struct {
   double phase_ms[4];   /* init, levels (kd_build_level), subtrees, gather of the top */
 } wl_kdtree;
 
+/* photon_pack_dir of kernels/shared/photon.h on the host: a unit direction d (d != 0) as the
+ * octahedral 16+16-bit word that wl_photon.power.w holds (as float bits), for photon records
+ * written by the host (tests, bench). */
+uint32_t wl_photon_pack_dir(const double d[3]);
+
 /* Creates the build kernels from prog (kd is zeroed first). On failure kd is left released. */
 cl_int wl_kdtree_init(wl_cl *cl, cl_program prog, wl_kdtree *kd);
 /* Rearranges photons[0..n) (a device buffer of wl_photon) into heap order in place, writing

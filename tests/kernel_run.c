@@ -191,19 +191,6 @@ void sb_sphere(sbuf *b, const char *mat, const char *extra, double r, int level,
 
 /* ---- photon records on the host (test_kdtree.c, test_volume.c) ---- */
 
-uint32_t wl_test_pack_dir(const double d[3]) {
-  double s = fabs(d[0]) + fabs(d[1]) + fabs(d[2]);
-  double px = d[0] / s, py = d[1] / s;
-  if (d[2] < 0.0) {
-    double qx = 1.0 - fabs(py), qy = 1.0 - fabs(px);
-    px = px >= 0.0 ? qx : -qx;
-    py = py >= 0.0 ? qy : -qy;
-  }
-  double ux = fmin(fmax(rint((px * 0.5 + 0.5) * 65535.0), 0.0), 65535.0);
-  double uy = fmin(fmax(rint((py * 0.5 + 0.5) * 65535.0), 0.0), 65535.0);
-  return (uint32_t)ux | ((uint32_t)uy << 16);
-}
-
 float wl_test_u2f(uint32_t u) {
   float f;
   memcpy(&f, &u, 4);

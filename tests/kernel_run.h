@@ -51,9 +51,8 @@ sbuf sb_new(void);
 void sb_printf(sbuf *b, const char *fmt, ...);
 void sb_sphere(sbuf *b, const char *mat, const char *extra, double r, int level, int inward);
 
-/* photon_pack_dir of kernels/shared/photon.h (octahedral 16+16 bits), on the host, and the
- * bit casts between float and uint32_t that photon records use. */
-uint32_t wl_test_pack_dir(const double d[3]);
+/* The bit casts between float and uint32_t that photon records use (the direction's packing
+ * is wl_photon_pack_dir of host/kdtree.h). */
 float wl_test_u2f(uint32_t u);
 uint32_t wl_test_f2u(float f);
 

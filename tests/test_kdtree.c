@@ -105,7 +105,7 @@ static void set_photon(photon_set *s, uint32_t i, const double p[3], int into_y,
     q->power.s[k] = (float)(0.1 + 2.0 * wl_test_rand(rng));
   }
   q->pos.s[3] = wl_test_u2f(flags);
-  q->power.s[3] = wl_test_u2f(wl_test_pack_dir(s->dir[i]));
+  q->power.s[3] = wl_test_u2f(wl_photon_pack_dir(s->dir[i]));
 }
 
 /* Pool-like photons: 75 % on the 4 x 4 m floor (y = 0), 19 % on the four 2 m walls, 5 % in

@@ -146,7 +146,7 @@ static void set_photon(pset *s, uint32_t i, const double p[3], const double dir[
     q->pos.s[k] = (float)p[k];
     q->power.s[k] = (float)pw[k];
   }
-  uint32_t pd = wl_test_pack_dir(dir);
+  uint32_t pd = wl_photon_pack_dir(dir);
   q->pos.s[3] = wl_test_u2f(bits);
   q->power.s[3] = wl_test_u2f(pd);
   unpack_dir(pd, s->dir[i]);

@@ -57,19 +57,6 @@ static float bk_u2f(uint32_t u) {
   return f;
 }
 
-static uint32_t bk_pack_dir(const double d[3]) { /* photon_pack_dir of photon.h */
-  double s = fabs(d[0]) + fabs(d[1]) + fabs(d[2]);
-  double px = d[0] / s, py = d[1] / s;
-  if (d[2] < 0.0) {
-    double qx = 1.0 - fabs(py), qy = 1.0 - fabs(px);
-    px = px >= 0.0 ? qx : -qx;
-    py = py >= 0.0 ? qy : -qy;
-  }
-  double ux = fmin(fmax(rint((px * 0.5 + 0.5) * 65535.0), 0.0), 65535.0);
-  double uy = fmin(fmax(rint((py * 0.5 + 0.5) * 65535.0), 0.0), 65535.0);
-  return (uint32_t)ux | ((uint32_t)uy << 16);
-}
-
 /* A point of the pool's floor (80 %) or walls and the surface's inward normal. */
 static void bk_surface_point(double p[3], double n[3]) {
   double a = 4.0 * bk_rand() - 2.0, b = 4.0 * bk_rand() - 2.0, h = 2.0 * bk_rand();
@@ -102,7 +89,7 @@ static void bk_photons(wl_photon *ph, uint32_t n) {
       ph[i].power.s[k] = (float)(1e-6 * (0.5 + bk_rand()));
     }
     ph[i].pos.s[3] = bk_u2f(fl[(int)(bk_rand() * 3.0)] | WL_PH_LEAF);
-    ph[i].power.s[3] = bk_u2f(bk_pack_dir(d));
+    ph[i].power.s[3] = bk_u2f(wl_photon_pack_dir(d));
   }
 }
 
