@@ -76,3 +76,21 @@ __kernel void t_rng(uint n, uint a, uint b, uint c, __global float4 *out) {
   if (i >= n) return;
   out[i] = rng_u4(i, a, b, c);
 }
+
+/* Hilbert cells: out[d] = rng_hilbert(d, order) for d < 4^order. */
+__kernel void t_hilbert(uint order, __global uint2 *out) {
+  uint d = get_global_id(0);
+  if (d >= (1u << (2u * order))) return;
+  out[d] = rng_hilbert(d, (int)order);
+}
+
+/* Stratified samples: out[i] = rng_stratum(i, n, random bits) and pts[i] its point along the
+ * Hilbert curve (rng_curve_point), as ph_emit draws them. */
+__kernel void t_stratum(uint n, uint seed, __global float *out, __global float2 *pts) {
+  uint i = get_global_id(0);
+  if (i >= n) return;
+  uint4 h = rng_pcg4d((uint4)(i, seed, 7u, 3u));
+  float u = rng_stratum(i, n, h.x);
+  out[i] = u;
+  pts[i] = rng_curve_point(u, h.y, h.z);
+}

@@ -6,7 +6,9 @@
  *  - consistency: for every sample, bsdf_eval at wi gives the sample's pdf, and
  *    weight = f|cos| / pdf;
  *  - energy: the mean weight (importance mode) never exceeds 1 beyond 4 sigma;
- *  - the multi-jittered pattern is stratified in both axes. */
+ *  - the multi-jittered pattern is stratified in both axes;
+ *  - the photon emission order: the Hilbert map visits every cell once along edge-adjacent
+ *    cells, and stratified samples mapped along it are uniform and local. */
 #include "kernel_run.h"
 #include <math.h>
 #include <stdlib.h>
@@ -262,6 +264,92 @@ static void test_sampling_cmj_is_stratified(void **state) {
   clReleaseKernel(k);
 }
 
+static void test_sampling_hilbert_walks_every_cell(void **state) {
+  /* rng_hilbert(d, order) for every d < 4^order: each cell of the 2^order grid exactly once
+   * (so a uniform d gives a uniform cell), consecutive d edge-adjacent */
+  wl_cl *cl = wl_test_cl(state);
+  const cl_uint orders[] = {1, 2, 5, 12};
+  cl_kernel k = wl_test_kernel(cl, "bsdf_test.cl", "t_hilbert");
+  for (size_t t = 0; t < sizeof orders / sizeof orders[0]; ++t) {
+    cl_uint order = orders[t], side = 1u << order, n = side * side;
+    cl_uint2 *c = malloc((size_t)n * sizeof *c);
+    unsigned char *seen = calloc(n, 1);
+    assert_non_null(c);
+    assert_non_null(seen);
+    cl_mem b = wl_test_buffer(cl, (size_t)n * sizeof *c, NULL);
+    assert_int_equal(wl_cl_args(k, 2, WL_ARG(order), WL_ARG(b)), CL_SUCCESS);
+    wl_test_run(cl, k, n);
+    wl_test_read(cl, b, (size_t)n * sizeof *c, c);
+    cl_uint bad_range = 0, repeats = 0, jumps = 0;
+    for (cl_uint d = 0; d < n; ++d) {
+      cl_uint x = c[d].s[0], y = c[d].s[1];
+      if (x >= side || y >= side) {
+        ++bad_range;
+        continue;
+      }
+      repeats += seen[(size_t)y * side + x]++ != 0;
+      if (d > 0) {
+        long dx = (long)x - (long)c[d - 1].s[0], dy = (long)y - (long)c[d - 1].s[1];
+        jumps += labs(dx) + labs(dy) != 1;
+      }
+    }
+    assert_int_equal(bad_range, 0);
+    assert_int_equal(repeats, 0); /* n cells, n values, no repeat: every cell once */
+    assert_int_equal(jumps, 0);
+    wl_cl_release(cl, &b, 0);
+    free(c);
+    free(seen);
+  }
+  clReleaseKernel(k);
+}
+
+static void test_sampling_stratum_curve_is_uniform_and_local(void **state) {
+  /* rng_stratum: sample i lies in [i/n, (i+1)/n) (less rng_float's 2^-24 truncation).
+   * rng_curve_point of the n samples: uniform over a 32 x 32 grid by chi-square (the
+   * stratified counts vary less than Poisson ones, so the Poisson critical value is an upper
+   * bound), and consecutive points close: parameters within D <= 4^-j (j < 12) fall in at most
+   * two consecutive, edge-adjacent Hilbert cells of side 2^-j < 2 sqrt(D), so the points are at
+   * most sqrt(5) 2^-j < sqrt(20 D) apart, with D = 2/n + 2^-24 for neighbouring samples. */
+  wl_cl *cl = wl_test_cl(state);
+  const cl_uint n = 100003, seed = 0x5eedu;
+  enum { G = 32 };
+  cl_kernel k = wl_test_kernel(cl, "bsdf_test.cl", "t_stratum");
+  float *u = malloc(n * sizeof *u);
+  cl_float2 *p = malloc(n * sizeof *p);
+  assert_non_null(u);
+  assert_non_null(p);
+  cl_mem bu = wl_test_buffer(cl, n * sizeof *u, NULL), bp = wl_test_buffer(cl, n * sizeof *p, NULL);
+  assert_int_equal(wl_cl_args(k, 4, WL_ARG(n), WL_ARG(seed), WL_ARG(bu), WL_ARG(bp)), CL_SUCCESS);
+  wl_test_run(cl, k, n);
+  wl_test_read(cl, bu, n * sizeof *u, u);
+  wl_test_read(cl, bp, n * sizeof *p, p);
+  static double cnt[G][G];
+  memset(cnt, 0, sizeof cnt);
+  cl_uint outside = 0;
+  double dmax = 0.0, lim = sqrt(20.0 * (2.0 / n + ldexp(1.0, -24)));
+  for (cl_uint i = 0; i < n; ++i) {
+    double lo = (double)i / n - ldexp(1.0, -24), hi = (double)(i + 1) / n;
+    outside += !(u[i] >= lo && u[i] < hi);
+    double x = p[i].s[0], y = p[i].s[1];
+    assert_true(x >= 0.0 && x < 1.0 && y >= 0.0 && y < 1.0);
+    cnt[(int)(y * G)][(int)(x * G)] += 1.0;
+    if (i > 0) dmax = fmax(dmax, hypot(x - p[i - 1].s[0], y - p[i - 1].s[1]));
+  }
+  assert_int_equal(outside, 0);
+  double e = (double)n / (G * G), chi2 = 0.0;
+  for (int a = 0; a < G; ++a)
+    for (int b = 0; b < G; ++b) chi2 += (cnt[a][b] - e) * (cnt[a][b] - e) / e;
+  /* dof = G^2 - 1; Wilson-Hilferty upper tail 1e-4 */
+  double dof = G * G - 1.0, z = Z_CRIT, c = 1.0 - 2.0 / (9.0 * dof) + z * sqrt(2.0 / (9.0 * dof));
+  assert_true(chi2 < dof * c * c * c);
+  assert_true(dmax < lim);
+  wl_cl_release(cl, &bu, 0);
+  wl_cl_release(cl, &bp, 0);
+  free(u);
+  free(p);
+  clReleaseKernel(k);
+}
+
 int main(void) {
   const struct CMUnitTest tests[] = {
       cmocka_unit_test(test_sampling_lambert_matches_pdf),
@@ -269,6 +357,8 @@ int main(void) {
       cmocka_unit_test(test_sampling_seed_material_matches_pdf),
       cmocka_unit_test(test_sampling_extreme_roughness_finite),
       cmocka_unit_test(test_sampling_cmj_is_stratified),
+      cmocka_unit_test(test_sampling_hilbert_walks_every_cell),
+      cmocka_unit_test(test_sampling_stratum_curve_is_uniform_and_local),
   };
   return cmocka_run_group_tests_name("sampling", tests, wl_test_cl_setup, wl_test_cl_teardown);
 }

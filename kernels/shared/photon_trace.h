@@ -26,6 +26,15 @@
  *    angle), Phi = E pi R'^2 / (p_sel N) for a delta sun.
  *  - point light (intensity I): uniform sphere, Phi = 4 pi I / (p_sel N); caustic: uniform in
  *    the target cone, Phi = I W / (p_sel N).
+ * Sample order: photon i of a batch of n draws u stratified in [i/n, (i+1)/n) (rng_stratum); u
+ * picks the light and, rescaled to that light's share, a point along a Hilbert curve over the
+ * 2-D sample that decides where the photon lands (rng_curve_point): the direction for area and
+ * point lights, the point on the disk for the sun; the other sample (the point on an area
+ * light, the sun's cone) is independent. Each photon is still exactly distributed as above
+ * (one sample per stratum: unbiased for any n, and less variance than independent samples),
+ * but consecutive photons, and so consecutive queue entries, travel nearly the same way, and
+ * the BVH walks of a work-group share their nodes in cache: on the pool's maps pt_intersect
+ * took 0.33 -> 0.25 s (docs/performance.md, 2026-12-14).
  * Interaction: the camera paths' bsdf_sample with importance = 1 (no radiance scaling), then
  * Russian roulette with survival q = min(1, max(weight)) so that a grey surface keeps the
  * photon's power unchanged (Jensen's albedo roulette). Photons are stored, before the bounce,
@@ -46,10 +55,16 @@ static inline int ph_emit_one(__constant wl_frame_params *fp, __constant wl_phot
                               __global const wl_tri *tris,
                               __global const wl_material *materials PT_TEX_PARAMS) {
   uint key = rng_hash(pp->seed ^ (0x9e3779b9u * (pp->map + 1u)));
-  float4 r0 = rng_u4(g, pp->pass, key, 0u), r1 = rng_u4(g, pp->pass, key, 1u);
-  float psel;
-  uint li = lights_pick(cdf, fp->num_lights, r0.x, &psel);
+  uint4 h0 = rng_pcg4d((uint4)(g, pp->pass, key, 0u));
+  uint4 h1 = rng_pcg4d((uint4)(g, pp->pass, key, 1u));
+  /* u: the light (by its cdf), then, rescaled to the light's share, where along the curve the
+   * photon's "landing" sample sc lies; sf: the other 2-D sample */
+  float u = rng_stratum(g - pp->first, pp->count, h0.x), psel;
+  uint li = lights_pick(cdf, fp->num_lights, u, &psel);
   if (!(psel > 0.0f)) return 0;
+  float prev = li ? cdf[li - 1u] : 0.0f;
+  float2 sc = rng_curve_point(fmin(fmax((u - prev) / psel, 0.0f), 1.0f), h0.y, h0.z);
+  float2 sf = (float2)(rng_float(h0.w), rng_float(h1.x));
   wl_light l = lights[li];
   *medium = l.medium;
   int caustic = pp->map == WL_PMAP_CAUSTIC;
@@ -58,7 +73,7 @@ static inline int ph_emit_one(__constant wl_frame_params *fp, __constant wl_phot
   switch (l.type) {
 #if WL_FEAT_AREA_LIGHTS
     case WL_LIGHT_AREA: {
-      float2 b = sampling_triangle(r0.yz);
+      float2 b = sampling_triangle(sf);
       float3 nl = wl_xyz(l.n_area);
       float3 p = wl_xyz(l.p0) + b.x * wl_xyz(l.e1) + b.y * wl_xyz(l.e2);
       float3 d;
@@ -67,12 +82,12 @@ static inline int ph_emit_one(__constant wl_frame_params *fp, __constant wl_phot
       float dist = length(to);
       if (caustic && dist > sph.w) {
         float cmax = sqrt(fmax(0.0f, 1.0f - wl_sqr(sph.w / dist)));
-        d = normalize(math_to_world(sampling_cone(r1.xy, cmax), to / dist));
+        d = normalize(math_to_world(sampling_cone(sc, cmax), to / dist));
         float c = dot(d, nl);
         if (!(c > 0.0f)) return 0;
         w = c * l.n_area.w * 2.0f * WL_PI * (1.0f - cmax);
       } else {
-        d = normalize(math_to_world(sampling_cosine(r1.xy), nl));
+        d = normalize(math_to_world(sampling_cosine(sc), nl));
         w = WL_PI * l.n_area.w;
       }
       *org = math_offset_ray(p, nl, math_offset_scale(wl_xyz(l.p0), wl_xyz(l.p0) + wl_xyz(l.e1),
@@ -89,13 +104,13 @@ static inline int ph_emit_one(__constant wl_frame_params *fp, __constant wl_phot
       float cmax = l.p0.w, w = 1.0f;
       float3 d = -s;
       if (cmax < 1.0f) {
-        float3 ds = normalize(math_to_world(sampling_cone(r1.xy, cmax), s));
+        float3 ds = normalize(math_to_world(sampling_cone(sf, cmax), s));
         d = -ds;
         w = dot(ds, s) * l.n_area.w;
       }
       float tan_t = cmax < 1.0f ? sqrt(fmax(0.0f, 1.0f - cmax * cmax)) / cmax : 0.0f;
       float R = sph.w * (1.0f + tan_t);
-      float2 disk = sqrt(r0.y) * sampling_circle(r0.z);
+      float2 disk = sqrt(sc.x) * sampling_circle(sc.y);
       float3 t, bt;
       math_onb(s, &t, &bt);
       float3 c = wl_xyz(sph) + R * (disk.x * t + disk.y * bt);
@@ -114,11 +129,11 @@ static inline int ph_emit_one(__constant wl_frame_params *fp, __constant wl_phot
       float3 d;
       if (caustic && dist > sph.w) {
         float cmax = sqrt(fmax(0.0f, 1.0f - wl_sqr(sph.w / dist)));
-        d = normalize(math_to_world(sampling_cone(r1.xy, cmax), to / dist));
+        d = normalize(math_to_world(sampling_cone(sc, cmax), to / dist));
         w = 2.0f * WL_PI * (1.0f - cmax);
       } else {
-        float z = 1.0f - 2.0f * r1.x, rr = sqrt(fmax(0.0f, 1.0f - z * z));
-        float2 az = sampling_circle(r1.y);
+        float z = 1.0f - 2.0f * sc.x, rr = sqrt(fmax(0.0f, 1.0f - z * z));
+        float2 az = sampling_circle(sc.y);
         d = (float3)(rr * az.x, rr * az.y, z);
         w = 4.0f * WL_PI;
       }
@@ -129,7 +144,7 @@ static inline int ph_emit_one(__constant wl_frame_params *fp, __constant wl_phot
     }
 #endif
     default: (void)org; (void)dir; (void)power; (void)norm; (void)sph; (void)caustic;
-      (void)tris; (void)materials;
+      (void)tris; (void)materials; (void)sc; (void)sf;
       return 0;
   }
 }

@@ -4,7 +4,9 @@
  *  - rng_u4: pcg4d (Jarzynski & Olano 2020, "Hash Functions for GPU Rendering") on the
  *    4-tuple, giving four 32-bit values; rng_float turns 24 bits into [0,1).
  *  - rng_cmj: Kensler's correlated multi-jittered sample s of N (2013): stratified in 2-D
- *    for any N, used for the pixel positions so the passes of a pixel cover its area. */
+ *    for any N, used for the pixel positions so the passes of a pixel cover its area.
+ *  - rng_stratum, rng_hilbert, rng_curve_point: 1-D stratified samples mapped along a
+ *    Hilbert curve, for the photon emission order (photon_trace.h). */
 #ifndef WL_RNG_H
 #define WL_RNG_H
 
@@ -41,6 +43,55 @@ static inline uint rng_permute(uint i, uint l, uint p) {
     i &= w; i ^= i >> 5;
   } while (i >= l);
   return (i + p) % l;
+}
+
+/* Even bits of x (bit 2j) packed into bit j. */
+static inline uint rng_even_bits(uint x) {
+  x &= 0x55555555u;
+  x = (x | (x >> 1)) & 0x33333333u;
+  x = (x | (x >> 2)) & 0x0f0f0f0fu;
+  x = (x | (x >> 4)) & 0x00ff00ffu;
+  return (x | (x >> 8)) & 0x0000ffffu;
+}
+
+/* Cell (x, y) of [0, 2^order)^2 (order <= 15) that is the d-th (d < 4^order) along a Hilbert
+ * curve: consecutive d are edge-adjacent cells and every cell is one d, so a uniform d gives a
+ * uniform cell. Branch-free, from the top digit down: base-4 digit q = 2a + b of d goes to the
+ * quadrant (a, a ^ b) of the U-shaped base pattern (0,0) (0,1) (1,1) (1,0), then transposed
+ * and/or mirrored (x, y -> 1-x, 1-y) by the digits above it: digit 0 transposes the sub-curve
+ * below it, digit 3 transposes and mirrors it. Both commute and are involutions, so a digit's
+ * transform is the xor of those of all higher digits: a prefix xor over 2-bit groups.
+ * tests/test_sampling.c walks the whole order-12 curve. */
+static inline uint2 rng_hilbert(uint d, int order) {
+  uint m = 0x55555555u & ((1u << (2 * order)) - 1u);
+  uint a = (d >> 1) & m, b = d & m;
+  uint t = ((a & b) << 1) | (~(a ^ b) & m); /* per group: mirror bit, transpose bit */
+  t ^= t >> 2;
+  t ^= t >> 4;
+  t ^= t >> 8;
+  t ^= t >> 16;
+  t >>= 2; /* exclusive: the digits above */
+  uint sw = t & m, mir = (t >> 1) & m, x = a, y = a ^ b;
+  uint xs = ((x & ~sw) | (y & sw)) ^ mir, ys = ((y & ~sw) | (x & sw)) ^ mir;
+  return (uint2)(rng_even_bits(xs), rng_even_bits(ys));
+}
+
+/* Sample i of n stratified ones: u in [i/n, (i+1)/n) (rounded down to rng_float's 24 bits),
+ * placed in its stratum by 32 random bits. Over all i and bits every 32-bit value of
+ * n u 2^32 comes up exactly once, so the union of the n samples is exactly uniform for any n:
+ * unbiased, with less variance than n independent samples. */
+static inline float rng_stratum(uint i, uint n, uint bits) {
+  return rng_float((uint)(((((ulong)i) << 32) | (ulong)bits) / (ulong)n));
+}
+
+/* The point at w in [0, 1) along the order-12 Hilbert curve over [0, 1)^2 (4096^2 cells),
+ * jittered in its cell by two more random words: uniform for a uniform w, and nearby w give
+ * nearby points. */
+static inline float2 rng_curve_point(float w, uint jx, uint jy) {
+  uint2 c = rng_hilbert(min((uint)(w * 16777216.0f), 16777215u), 12);
+  float2 p = ((float2)((float)c.x, (float)c.y) + (float2)(rng_float(jx), rng_float(jy))) *
+             (1.0f / 4096.0f);
+  return fmin(p, (float2)0x1.fffffep-1f);
 }
 
 static inline float rng_randfloat(uint i, uint p) { return rng_float(rng_hash(i ^ rng_hash(p))); }
