@@ -111,11 +111,52 @@ static inline uint kd_partition(__global uint4 *e, uint lo, uint hi, uint a, flo
   return j;
 }
 
+/* KD_COUNT16(mask): how many lanes of an int16 comparison mask are set. */
+#if defined(__has_builtin)
+#if __has_builtin(__builtin_reduce_add)
+#define KD_COUNT16(m) ((uint)__builtin_reduce_add(-(m)))
+#endif
+#endif
+#ifndef KD_COUNT16
+static inline uint kd_count16(int16 m) {
+  int16 c = -m;
+  int8 c8 = c.lo + c.hi;
+  int4 c4 = c8.lo + c8.hi;
+  int2 c2 = c4.lo + c4.hi;
+  return (uint)(c2.x + c2.y);
+}
+#define KD_COUNT16(m) kd_count16(m)
+#endif
+
+#define KD_SMALL 16u /* segments this small are sorted by rank counting */
+
+/* Sorts e[lo, lo+m) (1 <= m <= KD_SMALL) on axis a, stably: the rank of element t is the
+ * number of keys below it plus the equal ones before it, counted over all 16 lanes at once
+ * (padding lanes hold +inf at positions >= m, so they never count, even against a +inf key);
+ * every element then goes straight to its place. No data-dependent branch, where an insertion
+ * sort mispredicts about once an element. */
+static inline void kd_sort_small(__global uint4 *e, uint lo, uint m, uint a) {
+  uint4 v[KD_SMALL];
+  float kf[KD_SMALL];
+  for (uint t = 0; t < KD_SMALL; ++t) {
+    uint i = lo + min(t, m - 1u);
+    v[t] = e[i];
+    kf[t] = t < m ? kd_key(e, i, a) : INFINITY;
+  }
+  float16 K = vload16(0, kf);
+  const int16 I = (int16)(0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15);
+  for (uint t = 0; t < m; ++t) {
+    float k = kf[t];
+    uint r = KD_COUNT16((K < k) | ((K == k) & (I < (int)t)));
+    e[lo + r] = v[t];
+  }
+}
+
 /* Rearranges e[lo..hi] (inclusive) so that e[k] holds the element of rank k on axis a, every
  * element before it <= and every one after it >= (quickselect: pivot the median of three, or
  * of three medians of three above 256 elements; branch-free partitions; when nothing is below
- * the pivot a second partition takes the keys equal to it, so duplicates stay O(m); insertion
- * sort at 16 elements or fewer). Segments of KD_FR_MIN or more first take a Floyd-Rivest
+ * the pivot a second partition takes the keys equal to it, so duplicates stay O(m);
+ * kd_sort_small at KD_SMALL elements or fewer). Segments of KD_FR_MIN or more first take a Floyd-Rivest
  * step: two pivots from a sorted sample of S = 64 or 128 evenly spaced keys, two sample
  * standard deviations (sqrt(S)/2 ranks) either side of rank k, and two partitions leave a
  * middle of a fifth to a quarter of the segment that holds rank k: about 1.5 m element moves
@@ -160,14 +201,8 @@ static inline void kd_select(__global uint4 *e, uint lo, uint hi, uint k, uint a
       fr = 2u * (hi - lo + 1u) <= m;
       continue;
     }
-    if (m <= 16u) {
-      for (uint i = lo + 1u; i <= hi; ++i) {
-        uint4 x = e[i];
-        float kx = kd_key(e, i, a);
-        uint j = i;
-        for (; j > lo && kd_key(e, j - 1u, a) > kx; --j) e[j] = e[j - 1u];
-        e[j] = x;
-      }
+    if (m <= KD_SMALL) {
+      kd_sort_small(e, lo, m, a);
       return;
     }
     uint mid = lo + (m >> 1);
@@ -226,8 +261,8 @@ static inline uint kd_split(__global uint4 *e, uint s, uint m) {
   uint step = m > KD_AXIS_SAMPLE_MIN ? m / KD_AXIS_SAMPLE : 1u;
   for (uint i = s + step; i < s + m; i += step) {
     float3 v = as_float4(e[i]).xyz;
-    lo = fmin(lo, v);
-    hi = fmax(hi, v);
+    lo = min(lo, v); /* no NaN in keys: min/max, without fmin's NaN handling */
+    hi = max(hi, v);
   }
   float3 ext = hi - lo;
   uint a = ext.x >= ext.y ? (ext.x >= ext.z ? 0u : 2u) : (ext.y >= ext.z ? 1u : 2u);
