@@ -1,8 +1,8 @@
 /* kdtree.c: see kdtree.h. The host's part of the build is a sequence of launches:
- *   kd_build_init (keys, and the photons -> copy_buf); kd_build_level for levels 0 ..
+ *   kd_build_init (the photons -> copy_buf, the working array); kd_build_level for levels 0 ..
  *   KD_HOST_LEVELS-1 (one node per work-group, so the nodes of a level run on different
  *   cores); kd_build_subtree at level KD_HOST_LEVELS (one subtree per work-item, 64 of them
- *   spread over the cores, each also gathering its photons into heap order); kd_build_gather
+ *   spread over the cores, each also writing its photons into heap order); kd_build_gather
  *   for the nodes above the subtrees (copy_buf -> photons).
  */
 #define _DEFAULT_SOURCE /* madvise */
@@ -15,19 +15,18 @@
 #define KD_HOST_LEVELS 6 /* levels built one node per work-group: up to 32 nodes a level */
 #define KD_WG_GATHER 64
 #define KD_GATHER 8 /* photons per work-item of kd_build_gather: KD_GATHER of shared/kdtree.h */
-#define KD_KEY_BYTES 16u /* uint4 */
 #define KD_HUGE ((size_t)2 << 20) /* scratch alignment: one huge page */
 
 static size_t kd_round_huge(size_t bytes) { return (bytes + KD_HUGE - 1) / KD_HUGE * KD_HUGE; }
 
 size_t wl_kdtree_scratch_bytes(uint32_t n) {
   if (n == 0) return 0;
-  return kd_round_huge((size_t)n * KD_KEY_BYTES) + kd_round_huge((size_t)n * sizeof(wl_photon));
+  return kd_round_huge((size_t)n * sizeof(wl_photon));
 }
 
 /* Scratch buffer over host memory in 2 MiB pages where the kernel gives them (madvise): the
- * gather reads the photon copy in random order, and under virtualisation a TLB miss per read
- * costs more than the read. PoCL's CPU devices use such memory in place. */
+ * top levels' partitions sweep the whole array, and under virtualisation TLB misses cost more
+ * than on bare metal. PoCL's CPU devices use such memory in place. */
 static cl_int kd_scratch_buffer(wl_cl *cl, size_t bytes, void **host, cl_mem *buf) {
   cl_int err = CL_SUCCESS;
   size_t sz = kd_round_huge(bytes);
@@ -49,14 +48,11 @@ fail:
 }
 
 static void kd_free_scratch(wl_cl *cl, wl_kdtree *kd) {
-  size_t kb = kd_round_huge((size_t)kd->capacity * KD_KEY_BYTES);
   size_t cb = kd_round_huge((size_t)kd->capacity * sizeof(wl_photon));
-  if ((kd->keys_buf || kd->copy_buf) && cl) clFinish(cl->queue); /* nothing reads them now */
-  wl_cl_release(cl, &kd->keys_buf, kb);
+  if (kd->copy_buf && cl) clFinish(cl->queue); /* nothing reads it now */
   wl_cl_release(cl, &kd->copy_buf, cb);
-  free(kd->keys_host);
   free(kd->copy_host);
-  kd->keys_host = kd->copy_host = NULL;
+  kd->copy_host = NULL;
   kd->capacity = 0;
   kd->scratch_bytes = 0;
 }
@@ -88,10 +84,9 @@ fail:
 /* Grows the scratch buffers to hold n photons. */
 static cl_int kd_reserve(wl_cl *cl, wl_kdtree *kd, uint32_t n) {
   cl_int err = CL_SUCCESS;
-  if (n <= kd->capacity && kd->keys_buf && kd->copy_buf) return CL_SUCCESS;
+  if (n <= kd->capacity && kd->copy_buf) return CL_SUCCESS;
   kd_free_scratch(cl, kd);
-  kd->capacity = n; /* also the sizes kd_free_scratch accounts for on failure */
-  CL_CHECK(kd_scratch_buffer(cl, (size_t)n * KD_KEY_BYTES, &kd->keys_host, &kd->keys_buf));
+  kd->capacity = n; /* also the size kd_free_scratch accounts for on failure */
   CL_CHECK(kd_scratch_buffer(cl, (size_t)n * sizeof(wl_photon), &kd->copy_host, &kd->copy_buf));
   kd->scratch_bytes = wl_kdtree_scratch_bytes(n);
   return CL_SUCCESS;
@@ -122,26 +117,25 @@ cl_int wl_kdtree_build(wl_cl *cl, wl_kdtree *kd, cl_mem photons, uint32_t n, dou
   if (n == 0) return CL_SUCCESS;
   CL_CHECK(kd_reserve(cl, kd, n));
   cl_uint nn = n;
-  CL_CHECK(wl_cl_args(kd->k_init, 4, WL_ARG(photons), WL_ARG(nn), WL_ARG(kd->keys_buf),
-                      WL_ARG(kd->copy_buf)));
+  CL_CHECK(wl_cl_args(kd->k_init, 3, WL_ARG(photons), WL_ARG(nn), WL_ARG(kd->copy_buf)));
   CL_CHECK(wl_cl_run1d(cl, kd->k_init, n, KD_WG_GATHER));
   CL_CHECK(kd_phase(cl, kd, 0, &tp));
   cl_uint level = 0;
   for (; level < KD_HOST_LEVELS && ((1u << level) - 1u) < n; ++level) {
-    CL_CHECK(wl_cl_args(kd->k_level, 3, WL_ARG(kd->keys_buf), WL_ARG(nn), WL_ARG(level)));
+    CL_CHECK(wl_cl_args(kd->k_level, 3, WL_ARG(kd->copy_buf), WL_ARG(nn), WL_ARG(level)));
     CL_CHECK(wl_cl_run1d(cl, kd->k_level, (size_t)1 << level, 1));
   }
   CL_CHECK(kd_phase(cl, kd, 1, &tp));
   cl_uint above = n; /* nodes kd_build_gather writes: those above the subtrees */
   if (((1u << level) - 1u) < n) {
     above = (1u << level) - 1u;
-    CL_CHECK(wl_cl_args(kd->k_subtree, 5, WL_ARG(kd->keys_buf), WL_ARG(nn), WL_ARG(level),
-                        WL_ARG(kd->copy_buf), WL_ARG(photons)));
+    CL_CHECK(wl_cl_args(kd->k_subtree, 4, WL_ARG(kd->copy_buf), WL_ARG(nn), WL_ARG(level),
+                        WL_ARG(photons)));
     CL_CHECK(wl_cl_run1d(cl, kd->k_subtree, (size_t)1 << level, 1));
   }
   CL_CHECK(kd_phase(cl, kd, 2, &tp));
-  CL_CHECK(wl_cl_args(kd->k_gather, 5, WL_ARG(kd->copy_buf), WL_ARG(nn), WL_ARG(above),
-                      WL_ARG(kd->keys_buf), WL_ARG(photons)));
+  CL_CHECK(wl_cl_args(kd->k_gather, 4, WL_ARG(kd->copy_buf), WL_ARG(nn), WL_ARG(above),
+                      WL_ARG(photons)));
   CL_CHECK(wl_cl_run1d(cl, kd->k_gather, (above + KD_GATHER - 1) / KD_GATHER, KD_WG_GATHER));
   CL_CHECK(clFinish(cl->queue));
   CL_CHECK(kd_phase(cl, kd, 3, &tp));

@@ -3,16 +3,16 @@
  * The tree is a balanced, left-balanced kd-tree in heap layout: after wl_kdtree_build,
  * photons[i] is node i, its children are 2i+1 and 2i+2, pos.w bits 0-1 hold the split axis
  * (0/1/2) or WL_PH_LEAF (3) for a node without children, the WL_PHF_* flag bits and power are
- * preserved exactly, and the photons are only permuted. The queries (kd_knn, kd_radius_sum)
+ * preserved exactly, and the photons are only permuted (NaN coordinates aside, see Rules). The queries (kd_knn, kd_radius_sum)
  * are device functions in kernels/shared/kdtree.h; their contract is written there.
  *
  * Rules:
  *  - prog is a built program that #includes shared/kdtree.h (the renderer's path_trace.cl with
  *    photon features on, or kernels/kdtree_test.cl); the kd_build_* kernels come from it.
  *  - The build runs on cl->queue and ends with clFinish; photons must not be in use by other
- *    queues meanwhile. Positions must be finite: a NaN photon is kept (ordered as +inf) but
- *    can hide its subtree from the queries.
- *  - n < 2^30. Scratch buffers grow to the largest n seen and live until release; the build
+ *    queues meanwhile. Positions must be finite: a NaN coordinate becomes +inf (the photon
+ *    is kept) and can hide its subtree from the queries.
+ *  - n < 2^30. The scratch buffer grows to the largest n seen and lives until release; the build
  *    needs wl_kdtree_scratch_bytes(n) besides the photons.
  *  - The host only orchestrates level launches: levels with few nodes run one node per
  *    work-group (kd_build_level), the rest one subtree per work-item (kd_build_subtree).
@@ -24,10 +24,9 @@
 
 typedef struct {
   cl_kernel k_init, k_level, k_subtree, k_gather;
-  cl_mem keys_buf; /* uint4 per photon: the working array */
-  cl_mem copy_buf; /* wl_photon per photon: the input, read by the gather */
-  void *keys_host, *copy_host; /* their memory (CL_MEM_USE_HOST_PTR, huge pages) */
-  uint32_t capacity;  /* photons the scratch buffers hold */
+  cl_mem copy_buf; /* wl_photon per photon: the working array */
+  void *copy_host; /* its memory (CL_MEM_USE_HOST_PTR, huge pages) */
+  uint32_t capacity;  /* photons the scratch buffer holds */
   size_t scratch_bytes;
   double last_ms;
   int profile;          /* set: clFinish after each phase and fill phase_ms (slower) */
@@ -46,7 +45,7 @@ cl_int wl_kdtree_init(wl_cl *cl, cl_program prog, wl_kdtree *kd);
 cl_int wl_kdtree_build(wl_cl *cl, wl_kdtree *kd, cl_mem photons, uint32_t n, double *ms);
 /* NULL-safe, idempotent. */
 void wl_kdtree_release(wl_cl *cl, wl_kdtree *kd);
-/* Device memory the build needs besides the photons (bytes): 16 + 32 bytes a photon, each
- * of the two buffers rounded up to 2 MiB; 0 for n = 0. */
+/* Device memory the build needs besides the photons (bytes): 32 bytes a photon, rounded up
+ * to 2 MiB; 0 for n = 0. */
 size_t wl_kdtree_scratch_bytes(uint32_t n);
 #endif

@@ -962,7 +962,8 @@ static void test_kdtree_empty_and_single(void **state) {
 
 static void test_kdtree_rebuild_and_scratch(void **state) {
   /* the same wl_kdtree builds 1000, then 50000 (scratch grows), then 777 photons correctly;
-   * wl_kdtree_scratch_bytes grows with n and is at least 48 bytes a photon */
+   * wl_kdtree_scratch_bytes grows with n and is at least 32 bytes a photon (the working
+   * array of photon records) */
   kd_dev d;
   dev_open(state, &d);
   const uint32_t ns[3] = {1000, 50000, 777};
@@ -978,8 +979,8 @@ static void test_kdtree_rebuild_and_scratch(void **state) {
     set_free(&s);
   }
   assert_int_equal(wl_kdtree_scratch_bytes(0), 0);
-  assert_true(wl_kdtree_scratch_bytes(1000) >= 1000 * 48);
-  assert_true(wl_kdtree_scratch_bytes(1000000) >= 1000000 * 48);
+  assert_true(wl_kdtree_scratch_bytes(1000) >= 1000 * 32);
+  assert_true(wl_kdtree_scratch_bytes(1000000) >= 1000000 * 32);
   assert_true(wl_kdtree_scratch_bytes(1000000) > wl_kdtree_scratch_bytes(1000));
   dev_close(&d);
 }

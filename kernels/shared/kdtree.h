@@ -14,27 +14,30 @@
  * either side, so queries descend both sides of a plane at distance 0.
  *
  * Build (host/kdtree.c orchestrates; every kernel is one phase, work-item = node):
- *   The working array keys[] holds one uint4 per photon: (x, y, z as float bits, photon index
- *   | axis << 30). The subtree of node i owns the segment keys[s, s+m) where m is its size
- *   (fixed by the shape) and s the in-order rank of its leftmost node; its median sits at
- *   s + kd_left_size(m) and its children own the segments to the left and right of it, so
- *   after the build keys[] is the in-order sequence of the tree.
- *   kd_build_init:    keys[i] = (photons[i].xyz, i), copy[i] = photons[i]; NaN coordinates
- *                     order as +inf.
+ *   The working array e[] (the scratch buffer copy) holds the photons themselves, 32 bytes
+ *   each as a uint8 (kd_elem: pos.xyz float bits, pos.w, power). The subtree of node i owns
+ *   the segment e[s, s+m) where m is its size (fixed by the shape) and s the in-order rank of
+ *   its leftmost node; its median sits at s + kd_left_size(m) and its children own the
+ *   segments to the left and right of it, so after the build e[] is the in-order sequence of
+ *   the tree, the split axis in each median's pos.w bits 0-1. Moving whole records costs the
+ *   partitions nothing over 16-byte keys (one 32-byte load or store either way) and saves
+ *   the random read of every photon by index that a key-and-index build needs at the end.
+ *   kd_build_init:    e[i] = photons[i]; NaN coordinates become +inf (so the select ends).
  *   kd_build_level:   one work-item per node of level l (kd_split): axis = largest extent of
  *                     the bounds of its segment (of 64 evenly spaced keys above 512), then
  *                     nth_element (kd_select) so the left part has exactly the left-balanced
- *                     subtree size; the axis goes into the median's key. Invariant
+ *                     subtree size; the axis goes into the median's pos.w. Invariant
  *                     afterwards: every node of levels <= l is final.
  *   kd_build_subtree: one work-item per node of level l: the same split applied depth first
  *                     to the whole subtree (explicit stack), for levels whose segments fit
- *                     in cache; then the subtree's gather (below) while its keys are hot.
- *   kd_build_gather:  photons[i] = copy[index of keys[kd_inorder(i)]] with the axis bits
- *                     (leaf: WL_PH_LEAF) for the nodes above the subtrees (all nodes when the
- *                     tree is too shallow for kd_build_subtree), KD_GATHER a work-item.
+ *                     in cache; then the subtree's photons go to heap order (kd_gather)
+ *                     while they are in cache.
+ *   kd_build_gather:  photons[i] = e[kd_inorder(i)] with the axis bits (leaf: WL_PH_LEAF)
+ *                     for the nodes above the subtrees (all nodes when the tree is too
+ *                     shallow for kd_build_subtree), KD_GATHER a work-item.
  *   Cost: O(n log n) work, about 5 ns a photon and level on this project's CPU; the two
  *   first levels run on one and two cores.
- *   Limits: n < 2^30 (the index shares a word with the axis).
+ *   Limits: n < 2^30.
  *
  * Queries: kd_knn (bounded max-heap of at most KD_MAX_K, explicit stack) and kd_radius_sum.
  * Both use the metric d2 = |p-x|^2 + flat (dot(p-x, nrm))^2 with flat >= 0; since d2 >=
@@ -53,7 +56,7 @@
 #define KD_MAX_K 64 /* the renderer passes -DKD_MAX_K=<k> */
 #endif
 #define KD_STACK 32
-#define KD_IDX_MASK 0x3fffffffu /* keys[].w: photon index | axis << 30 */
+typedef uint8 kd_elem; /* a wl_photon as the build moves it: s0-s2 pos.xyz, s3 pos.w bits */
 #define KD_SUBTREE_STACK 64      /* kd_build_subtree: one pending segment per level (<= 30) */
 
 /* ---- shape ---- */
@@ -86,8 +89,14 @@ static inline void kd_segment(uint n, uint i, uint *s, uint *m) {
 
 /* ---- build ---- */
 
-static inline float kd_key(__global const uint4 *e, uint i, uint a) {
-  return as_float(((__global const uint *)e)[4u * i + a]);
+static inline float kd_key(__global const kd_elem *e, uint i, uint a) {
+  return as_float(((__global const uint *)e)[8u * i + a]);
+}
+
+/* e with the split axis a in pos.w bits 0-1 */
+static inline kd_elem kd_with_axis(kd_elem e, uint a) {
+  e.s3 = (e.s3 & ~WL_PH_AXIS_MASK) | a;
+  return e;
 }
 
 static inline float kd_med3(float x, float y, float z) {
@@ -95,15 +104,16 @@ static inline float kd_med3(float x, float y, float z) {
 }
 
 /* Branch-free Lomuto partition of e[lo, hi] on axis a: returns j with keys of e[lo, j) < pv
- * (le = 0) or <= pv (le = 1), and of e[j, hi] >= / > pv. Two loads and two stores of 16 bytes
+ * (le = 0) or <= pv (le = 1), and of e[j, hi] >= / > pv. Two loads and two stores of 32 bytes
  * per element and no data-dependent branch: on CPUs the select is bound by branch
  * mispredictions otherwise. */
-static inline uint kd_partition(__global uint4 *e, uint lo, uint hi, uint a, float pv, int le) {
+static inline uint kd_partition(__global kd_elem *e, uint lo, uint hi, uint a, float pv,
+                                int le) {
   uint j = lo;
   __global const uint *w = (__global const uint *)e;
   for (uint i = lo; i <= hi; ++i) {
-    float k = as_float(w[4u * i + a]);
-    uint4 x = e[i];
+    float k = as_float(w[8u * i + a]);
+    kd_elem x = e[i];
     e[i] = e[j];
     e[j] = x;
     j += (uint)(le ? k <= pv : k < pv);
@@ -135,8 +145,8 @@ static inline uint kd_count16(int16 m) {
  * (padding lanes hold +inf at positions >= m, so they never count, even against a +inf key);
  * every element then goes straight to its place. No data-dependent branch, where an insertion
  * sort mispredicts about once an element. */
-static inline void kd_sort_small(__global uint4 *e, uint lo, uint m, uint a) {
-  uint4 v[KD_SMALL];
+static inline void kd_sort_small(__global kd_elem *e, uint lo, uint m, uint a) {
+  kd_elem v[KD_SMALL];
   float kf[KD_SMALL];
   for (uint t = 0; t < KD_SMALL; ++t) {
     uint i = lo + min(t, m - 1u);
@@ -169,16 +179,17 @@ static inline void kd_sort_small(__global uint4 *e, uint lo, uint m, uint a) {
 #ifndef KD_FR_MIN
 #define KD_FR_MIN 2048u /* segments this large first narrow [lo, hi] by two sampled pivots */
 #endif
-#define KD_FR_SMAX 128u
+#define KD_FR_SMAX 512u
 
-static inline void kd_select(__global uint4 *e, uint lo, uint hi, uint k, uint a) {
+static inline void kd_select(__global kd_elem *e, uint lo, uint hi, uint k, uint a) {
   int fr = 1;
   for (;;) {
     uint m = hi - lo + 1u;
     if (fr && m >= KD_FR_MIN) {
       float smp[KD_FR_SMAX];
-      uint S = m >= 16384u ? 128u : 64u, step = m / S;
-      int d = S == 128u ? 12 : 8; /* two standard deviations of a sample rank */
+      uint S = m >= (1u << 20) ? 512u : (m >= (1u << 16) ? 256u : (m >= 16384u ? 128u : 64u));
+      uint step = m / S;
+      int d = S == 512u ? 23 : (S == 256u ? 16 : (S == 128u ? 12 : 8)); /* 2 sd: sqrt(S) */
       for (uint t = 0; t < S; ++t) {
         float x = kd_key(e, lo + t * step + (step >> 1), a);
         uint u = t;
@@ -238,29 +249,28 @@ static inline void kd_select(__global uint4 *e, uint lo, uint hi, uint k, uint a
  * the segment per level, and a sample that misses a few outliers, such as the wall photons in
  * a segment of floor photons, picks the more useful axis), the median at s + L
  * (L = kd_left_size(m)) with the axis in its key. Returns L. */
-static inline uint kd_split(__global uint4 *e, uint s, uint m) {
+static inline uint kd_split(__global kd_elem *e, uint s, uint m) {
   if (m <= 3u) { /* a quarter of all nodes: the node at s + 1, children at s (and s + 2) */
-    uint4 x = e[s], y = e[s + 1u], z = m == 3u ? e[s + 2u] : y;
-    float3 px = as_float4(x).xyz, py = as_float4(y).xyz, pz = as_float4(z).xyz;
+    kd_elem x = e[s], y = e[s + 1u], z = m == 3u ? e[s + 2u] : y;
+    float3 px = as_float3(x.s012), py = as_float3(y.s012), pz = as_float3(z.s012);
     float3 ext = fmax(fmax(px, py), pz) - fmin(fmin(px, py), pz);
     uint a = ext.x >= ext.y ? (ext.x >= ext.z ? 0u : 2u) : (ext.y >= ext.z ? 1u : 2u);
     float kx = a == 0u ? px.x : (a == 1u ? px.y : px.z);
     float ky = a == 0u ? py.x : (a == 1u ? py.y : py.z);
     float kz = m == 3u ? (a == 0u ? pz.x : (a == 1u ? pz.y : pz.z)) : INFINITY;
     /* sort the three on the axis (when m == 2, z is a stand-in that stays last) */
-    if (kx > ky) { uint4 t = x; x = y; y = t; float f = kx; kx = ky; ky = f; }
-    if (ky > kz) { uint4 t = y; y = z; z = t; float f = ky; ky = kz; kz = f; }
-    if (kx > ky) { uint4 t = x; x = y; y = t; }
-    y.w = (y.w & KD_IDX_MASK) | (a << 30);
+    if (kx > ky) { kd_elem t = x; x = y; y = t; float f = kx; kx = ky; ky = f; }
+    if (ky > kz) { kd_elem t = y; y = z; z = t; float f = ky; ky = kz; kz = f; }
+    if (kx > ky) { kd_elem t = x; x = y; y = t; }
     e[s] = x;
-    e[s + 1u] = y;
+    e[s + 1u] = kd_with_axis(y, a);
     if (m == 3u) e[s + 2u] = z;
     return 1u;
   }
-  float3 lo = as_float4(e[s]).xyz, hi = lo;
+  float3 lo = as_float3(e[s].s012), hi = lo;
   uint step = m > KD_AXIS_SAMPLE_MIN ? m / KD_AXIS_SAMPLE : 1u;
   for (uint i = s + step; i < s + m; i += step) {
-    float3 v = as_float4(e[i]).xyz;
+    float3 v = as_float3(e[i].s012);
     lo = min(lo, v); /* no NaN in keys: min/max, without fmin's NaN handling */
     hi = max(hi, v);
   }
@@ -268,30 +278,27 @@ static inline uint kd_split(__global uint4 *e, uint s, uint m) {
   uint a = ext.x >= ext.y ? (ext.x >= ext.z ? 0u : 2u) : (ext.y >= ext.z ? 1u : 2u);
   uint L = kd_left_size(m);
   kd_select(e, s, s + m - 1u, s + L, a);
-  e[s + L].w = (e[s + L].w & KD_IDX_MASK) | (a << 30);
+  e[s + L] = kd_with_axis(e[s + L], a);
   return L;
 }
 
-/* keys[i] = (photon i's position, i), copy[i] = photon i (read back by the gather); NaN
- * coordinates become +inf so the select terminates. */
-__kernel void kd_build_init(__global const wl_photon *ph, uint n, __global uint4 *keys,
-                            __global wl_photon *copy) {
+/* e[i] = photon i, NaN coordinates made +inf so that the select terminates. */
+__kernel void kd_build_init(__global const wl_photon *ph, uint n, __global kd_elem *e) {
   uint i = get_global_id(0);
   if (i >= n) return;
   wl_photon q = ph[i];
-  copy[i] = q;
-  float3 p = select(q.pos.xyz, (float3)(INFINITY), isnan(q.pos.xyz));
-  keys[i] = (uint4)(as_uint(p.x), as_uint(p.y), as_uint(p.z), i);
+  q.pos.xyz = select(q.pos.xyz, (float3)(INFINITY), isnan(q.pos.xyz));
+  e[i] = as_uint8((float8)(q.pos, q.power));
 }
 
 /* One work-item per node of level `level` (nodes 2^level - 1 ...): splits its segment.
  * Requires: levels < level done. Afterwards: level `level` done. */
-__kernel void kd_build_level(__global uint4 *keys, uint n, uint level) {
+__kernel void kd_build_level(__global kd_elem *e, uint n, uint level) {
   uint i = ((1u << level) - 1u) + get_global_id(0);
   if (i >= n || get_global_id(0) >= (1u << level)) return;
   uint s, m;
   kd_segment(n, i, &s, &m);
-  if (m >= 2u) kd_split(keys, s, m);
+  if (m >= 2u) kd_split(e, s, m);
 }
 
 /* In-order rank of node i in a tree of n nodes, branch-free: the rank in the perfect tree
@@ -309,22 +316,16 @@ static inline uint kd_inorder(uint n, uint i) {
 
 #define KD_GATHER 8 /* photons per work-item of kd_build_gather (host/kdtree.c: the same) */
 
-/* photons[i] = src[photon of keys[kd_inorder(i)]] with the axis bits, for the count nodes
- * from first, KD_GATHER at a time (their random reads of src issued together). */
-static inline void kd_gather(__global const wl_photon *src, uint n, __global const uint4 *keys,
-                             __global wl_photon *ph, uint first, uint count) {
-  for (uint i0 = first; i0 < first + count; i0 += KD_GATHER) {
-    uint w[KD_GATHER];
-    uint end = min(i0 + KD_GATHER, first + count);
-    for (int t = 0; t < KD_GATHER; ++t) w[t] = keys[kd_inorder(n, min(i0 + (uint)t, end - 1u))].w;
-    for (int t = 0; t < KD_GATHER; ++t) {
-      uint i = i0 + (uint)t;
-      if (i >= end) break;
-      uint axis = 2u * i + 1u < n ? w[t] >> 30 : WL_PH_LEAF;
-      wl_photon p = src[w[t] & KD_IDX_MASK];
-      p.pos.w = as_float((as_uint(p.pos.w) & ~WL_PH_AXIS_MASK) | axis);
-      ph[i] = p;
-    }
+/* photons[i] = e[kd_inorder(i)] with the axis bits (WL_PH_LEAF where node i has no child),
+ * for the count nodes from first. */
+static inline void kd_gather(__global const kd_elem *e, uint n, __global wl_photon *ph,
+                             uint first, uint count) {
+  for (uint i = first; i < first + count; ++i) {
+    kd_elem x = e[kd_inorder(n, i)];
+    if (2u * i + 1u >= n) x = kd_with_axis(x, WL_PH_LEAF);
+    float8 f = as_float8(x);
+    ph[i].pos = f.lo;
+    ph[i].power = f.hi;
   }
 }
 
@@ -332,8 +333,8 @@ static inline void kd_gather(__global const wl_photon *src, uint n, __global con
  * gathers its photons into heap order while its keys are in cache (kd_gather, level by level).
  * Requires: levels < level done. Afterwards: the tree and photons[] are done below those
  * nodes; kd_build_gather does the nodes above. */
-__kernel void kd_build_subtree(__global uint4 *keys, uint n, uint level,
-                               __global const wl_photon *src, __global wl_photon *ph) {
+__kernel void kd_build_subtree(__global kd_elem *e, uint n, uint level,
+                               __global wl_photon *ph) {
   uint i = ((1u << level) - 1u) + get_global_id(0);
   if (i >= n || get_global_id(0) >= (1u << level)) return;
   uint st_s[KD_SUBTREE_STACK], st_m[KD_SUBTREE_STACK];
@@ -342,7 +343,7 @@ __kernel void kd_build_subtree(__global uint4 *keys, uint n, uint level,
   kd_segment(n, i, &s, &m);
   for (;;) {
     while (m >= 2u) {
-      uint L = kd_split(keys, s, m);
+      uint L = kd_split(e, s, m);
       st_s[sp] = s + L + 1u;       /* right segment, possibly empty */
       st_m[sp] = m - L - 1u;
       sp += st_m[sp] >= 2u;
@@ -354,15 +355,15 @@ __kernel void kd_build_subtree(__global uint4 *keys, uint n, uint level,
     m = st_m[sp];
   }
   for (ulong w = 1ul, f = i; f < n; w <<= 1, f = 2ul * f + 1ul) /* f: first node, w: width */
-    kd_gather(src, n, keys, ph, (uint)f, (uint)min(w, (ulong)n - f));
+    kd_gather(e, n, ph, (uint)f, (uint)min(w, (ulong)n - f));
 }
 
 /* kd_gather of nodes [0, count), KD_GATHER per work-item: the nodes above the subtrees. */
-__kernel void kd_build_gather(__global const wl_photon *src, uint n, uint count,
-                              __global const uint4 *keys, __global wl_photon *ph) {
+__kernel void kd_build_gather(__global const kd_elem *e, uint n, uint count,
+                              __global wl_photon *ph) {
   uint i0 = get_global_id(0) * KD_GATHER;
   if (i0 >= count) return;
-  kd_gather(src, n, keys, ph, i0, min((uint)KD_GATHER, count - i0));
+  kd_gather(e, n, ph, i0, min((uint)KD_GATHER, count - i0));
 }
 
 /* ---- queries ---- */
