@@ -106,12 +106,18 @@ static inline float kd_med3(float x, float y, float z) {
 /* Branch-free Lomuto partition of e[lo, hi] on axis a: returns j with keys of e[lo, j) < pv
  * (le = 0) or <= pv (le = 1), and of e[j, hi] >= / > pv. Two loads and two stores of 32 bytes
  * per element and no data-dependent branch: on CPUs the select is bound by branch
- * mispredictions otherwise. */
+ * mispredictions otherwise. The loop also prefetches the element stream KD_PART_AHEAD ahead:
+ * on the top levels' whole-array passes (70 MB for 2.2 M photons) the load of e[i] was a third
+ * of the level kernel's time without it (levels 0-5: 41-47 -> 32-35 ms). */
+#ifndef KD_PART_AHEAD
+#define KD_PART_AHEAD 64u /* elements (2 KiB) */
+#endif
 static inline uint kd_partition(__global kd_elem *e, uint lo, uint hi, uint a, float pv,
                                 int le) {
   uint j = lo;
   __global const uint *w = (__global const uint *)e;
   for (uint i = lo; i <= hi; ++i) {
+    WL_PREFETCH(&e[i + KD_PART_AHEAD]); /* the stream ahead (past hi: a harmless hint) */
     float k = as_float(w[8u * i + a]);
     kd_elem x = e[i];
     e[i] = e[j];
