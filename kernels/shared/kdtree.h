@@ -273,13 +273,30 @@ static inline uint kd_split(__global kd_elem *e, uint s, uint m) {
     if (m == 3u) e[s + 2u] = z;
     return 1u;
   }
-  float3 lo = as_float3(e[s].s012), hi = lo;
-  uint step = m > KD_AXIS_SAMPLE_MIN ? m / KD_AXIS_SAMPLE : 1u;
-  for (uint i = s + step; i < s + m; i += step) {
+  /* no NaN in keys: min/max, without fmin's NaN handling; four independent chains, since
+   * each min/max waits on the one before */
+  float3 lo = as_float3(e[s].s012), hi = lo, lo1 = lo, hi1 = lo, lo2 = lo, hi2 = lo;
+  float3 lo3 = lo, hi3 = lo;
+  uint step = m > KD_AXIS_SAMPLE_MIN ? m / KD_AXIS_SAMPLE : 1u, i = s + step;
+  for (; i + 3u * step < s + m; i += 4u * step) {
+    float3 v0 = as_float3(e[i].s012), v1 = as_float3(e[i + step].s012);
+    float3 v2 = as_float3(e[i + 2u * step].s012), v3 = as_float3(e[i + 3u * step].s012);
+    lo = min(lo, v0);
+    hi = max(hi, v0);
+    lo1 = min(lo1, v1);
+    hi1 = max(hi1, v1);
+    lo2 = min(lo2, v2);
+    hi2 = max(hi2, v2);
+    lo3 = min(lo3, v3);
+    hi3 = max(hi3, v3);
+  }
+  for (; i < s + m; i += step) {
     float3 v = as_float3(e[i].s012);
-    lo = min(lo, v); /* no NaN in keys: min/max, without fmin's NaN handling */
+    lo = min(lo, v);
     hi = max(hi, v);
   }
+  lo = min(min(lo, lo1), min(lo2, lo3));
+  hi = max(max(hi, hi1), max(hi2, hi3));
   float3 ext = hi - lo;
   uint a = ext.x >= ext.y ? (ext.x >= ext.z ? 0u : 2u) : (ext.y >= ext.z ? 1u : 2u);
   uint L = kd_left_size(m);
