@@ -1,7 +1,7 @@
 /* kdtree.c: see kdtree.h. The host's part of the build is a sequence of launches:
  *   kd_build_init (the photons -> copy_buf, the working array); kd_build_level for levels 0 ..
  *   KD_HOST_LEVELS-1 (one node per work-group, so the nodes of a level run on different
- *   cores); kd_build_subtree at level KD_HOST_LEVELS (one subtree per work-item, 64 of them
+ *   cores); kd_build_subtree at level KD_HOST_LEVELS (one subtree per work-item, 128 of them
  *   spread over the cores, each also writing its photons into heap order); kd_build_gather
  *   for the nodes above the subtrees (copy_buf -> photons).
  */
@@ -12,7 +12,7 @@
 #include <string.h>
 #include <sys/mman.h>
 
-#define KD_HOST_LEVELS 6 /* levels built one node per work-group: up to 32 nodes a level */
+#define KD_HOST_LEVELS 7 /* levels built one node per work-group: up to 64 nodes a level */
 #define KD_WG_GATHER 64
 #define KD_GATHER 8 /* photons per work-item of kd_build_gather: KD_GATHER of shared/kdtree.h */
 #define KD_HUGE ((size_t)2 << 20) /* scratch alignment: one huge page */
