@@ -3,8 +3,9 @@
  * The tree is a balanced, left-balanced kd-tree in heap layout: after wl_kdtree_build,
  * photons[i] is node i, its children are 2i+1 and 2i+2, pos.w bits 0-1 hold the split axis
  * (0/1/2) or WL_PH_LEAF (3) for a node without children, the WL_PHF_* flag bits and power are
- * preserved exactly, and the photons are only permuted (NaN coordinates aside, see Rules). The queries (kd_knn, kd_radius_sum)
- * are device functions in kernels/shared/kdtree.h; their contract is written there.
+ * preserved exactly, and the photons are only permuted (NaN coordinates aside, see Rules).
+ * The queries (kd_knn, kd_radius_sum) are device functions in kernels/shared/kdtree.h; their
+ * contract is written there.
  *
  * Rules:
  *  - prog is a built program that #includes shared/kdtree.h (the renderer's path_trace.cl with

@@ -30,7 +30,6 @@
 #include "shared/photon_trace.h"
 #endif
 
-#define PT_MISS 0xffffffffu
 
 /* pm and sppm add their photon maps and visible points to the shading kernels' arguments:
  * gmap/n_gmap the global (pm) or pass (sppm) map, cmap/n_cmap the caustic map, max_r2, cone_k, flat the

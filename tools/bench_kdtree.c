@@ -4,11 +4,11 @@
  * Photons: BENCH_KD_N = 2.2 M distributed like the pool's: 80 % uniform over the 4 x 4 m floor
  * (y = 0), 20 % over the four 2 m walls, arriving into the surfaces, flags one of
  * WL_PHF_DIRECT/CAUSTIC/INDIRECT, in random order (the renderer's maps come in its emission
- * curve's order, spatially more coherent; random order is the build's worst case). Queries: points distributed the
- * same way with the surface normal (normal-side filter on), mask WL_PHF_ANY, flat 0, max_r2 =
- * (10 cm)^2; "coherent": BENCH_KD_Q of them sorted along a Morton curve, as a renderer's tiles
- * keep neighbouring gather points in one work-group; "random order": BENCH_KD_QR unsorted,
- * every query a fresh walk through DRAM.
+ * curve's order, spatially more coherent; random order is the build's worst case). Queries:
+ * points distributed the same way with the surface normal (normal-side filter on), mask
+ * WL_PHF_ANY, flat 0, max_r2 = (10 cm)^2; "coherent": BENCH_KD_Q of them sorted along a
+ * Morton curve, as a renderer's tiles keep neighbouring gather points in one work-group;
+ * "random order": BENCH_KD_QR unsorted, every query a fresh walk through DRAM.
  * Rows (medians of BENCH_KD_RUNS builds / BENCH_KD_QRUNS query launches after one warm-up,
  * clFinish included, the data already on the device):
  *   build            wl_kdtree_build of the 2.2 M photons (the photons re-uploaded untimed

@@ -172,16 +172,17 @@ static inline void kd_sort_small(__global kd_elem *e, uint lo, uint m, uint a) {
  * element before it <= and every one after it >= (quickselect: pivot the median of three, or
  * of three medians of three above 256 elements; branch-free partitions; when nothing is below
  * the pivot a second partition takes the keys equal to it, so duplicates stay O(m);
- * kd_sort_small at KD_SMALL elements or fewer). Segments of KD_FR_MIN or more first take a Floyd-Rivest
- * step: two pivots from a sorted sample of S = 64 or 128 evenly spaced keys, two sample
- * standard deviations (sqrt(S)/2 ranks) either side of rank k, and two partitions leave a
- * middle of a fifth to a quarter of the segment that holds rank k: about 1.5 m element moves
- * instead of quickselect's 2.5 m. A step that does not halve the range (equal keys) turns
- * it off for the segment. Invariant: keys before lo <= keys in [lo, hi] <= keys after hi.
- * Measured no faster here (the partitions already run at about 2 ns an element):
- * out-of-place partitions between two buffers, BlockQuicksort-style partitions that move
- * only the misplaced elements, and a partition loop per axis taking the key from the loaded
- * element. */
+ * kd_sort_small at KD_SMALL elements or fewer). Segments of KD_FR_MIN or more first take a
+ * Floyd-Rivest step: two pivots from a sorted sample of S = 64 to 512 evenly spaced keys (more
+ * for larger segments), two sample standard deviations (sqrt(S)/2 ranks) either side of rank
+ * k, and two partitions leave a middle of about 2/sqrt(S) of the segment (9 to 25 %) that
+ * holds rank k: about 1.5 m element moves instead of quickselect's 2.5 m. A step that does
+ * not halve the range (equal keys) turns it off for the segment. Invariant: keys before lo <=
+ * keys in [lo, hi] <= keys after hi. Measured no faster here: out-of-place partitions between
+ * two buffers, BlockQuicksort-style partitions that move only the misplaced elements, a
+ * partition loop per axis taking the key from the loaded element, and a one-pass three-way
+ * partition for the Floyd-Rivest step (slower: three loads, three stores and four blends an
+ * element). */
 #ifndef KD_FR_MIN
 #define KD_FR_MIN 2048u /* segments this large first narrow [lo, hi] by two sampled pivots */
 #endif

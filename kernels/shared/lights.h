@@ -26,7 +26,11 @@ typedef struct {
   float2 bary;
 } light_sample_t;
 
-static inline uint lights_pick(__global const float *cdf, uint n, float u, float *p_sel) {
+/* The light whose cdf interval holds u, its selection probability, and u rescaled to
+ * [0, 1] within that interval (*u_rest: uniform again for a uniform u, so one sample can also
+ * place the light's own sample). */
+static inline uint lights_pick_reuse(__global const float *cdf, uint n, float u, float *p_sel,
+                                     float *u_rest) {
   uint lo = 0, hi = n - 1u;
   while (lo < hi) { /* first i with cdf[i] > u */
     uint mid = (lo + hi) >> 1;
@@ -34,7 +38,13 @@ static inline uint lights_pick(__global const float *cdf, uint n, float u, float
   }
   float prev = lo ? cdf[lo - 1u] : 0.0f;
   *p_sel = cdf[lo] - prev;
+  *u_rest = fmin(fmax((u - prev) / *p_sel, 0.0f), 1.0f);
   return lo;
+}
+
+static inline uint lights_pick(__global const float *cdf, uint n, float u, float *p_sel) {
+  float rest;
+  return lights_pick_reuse(cdf, n, u, p_sel, &rest);
 }
 
 static inline float lights_select_pdf(__global const float *cdf, uint i) {

@@ -59,11 +59,10 @@ static inline int ph_emit_one(__constant wl_frame_params *fp, __constant wl_phot
   uint4 h1 = rng_pcg4d((uint4)(g, pp->pass, key, 1u));
   /* u: the light (by its cdf), then, rescaled to the light's share, where along the curve the
    * photon's "landing" sample sc lies; sf: the other 2-D sample */
-  float u = rng_stratum(g - pp->first, pp->count, h0.x), psel;
-  uint li = lights_pick(cdf, fp->num_lights, u, &psel);
+  float u = rng_stratum(g - pp->first, pp->count, h0.x), psel, ul;
+  uint li = lights_pick_reuse(cdf, fp->num_lights, u, &psel, &ul);
   if (!(psel > 0.0f)) return 0;
-  float prev = li ? cdf[li - 1u] : 0.0f;
-  float2 sc = rng_curve_point(fmin(fmax((u - prev) / psel, 0.0f), 1.0f), h0.y, h0.z);
+  float2 sc = rng_curve_point(ul, h0.y, h0.z);
   float2 sf = (float2)(rng_float(h0.w), rng_float(h1.x));
   wl_light l = lights[li];
   *medium = l.medium;
@@ -169,7 +168,7 @@ __kernel void ph_emit(__constant wl_frame_params *fp, __constant wl_photon_param
     p.dir = (float4)(d, 0.0f);
     p.beta = (float4)(live ? pw : (float3)(0.0f), 0.0f);
     p.radiance = (float4)(0.0f);
-    p.t = WL_INF; p.u = 0.0f; p.v = 0.0f; p.prim = 0xffffffffu;
+    p.t = WL_INF; p.u = 0.0f; p.v = 0.0f; p.prim = PT_MISS;
     p.pixel = g; p.depth = 0u; p.flags = 0u; p.medium = medium;
     paths[i] = p;
   }
@@ -278,12 +277,12 @@ __kernel void ph_interact(__constant wl_frame_params *fp, __constant wl_photon_p
      * its next bounce would be diffuse (or none), outside the map's class also with media.
      * Most of the photons that miss the specular objects' bounds end so: skip the surface. */
     int dead = 0;
-    if (!in_medium && P.prim != 0xffffffffu && pp->map == WL_PMAP_CAUSTIC &&
+    if (!in_medium && P.prim != PT_MISS && pp->map == WL_PMAP_CAUSTIC &&
         !(P.flags & WL_PPF_SPECULAR)) {
       uint mt = materials[tris[P.prim].mat].type;
       dead = mt == WL_MAT_LAMBERT || mt == WL_MAT_EMITTER;
     }
-    if (!in_medium && !dead && P.prim != 0xffffffffu) {
+    if (!in_medium && !dead && P.prim != PT_MISS) {
       pt_surface_t sf = pt_surface(tris, pos, nrm, &P PT_TEX_ARGS);
       float3 x = sf.x, ng = sf.ng, n = sf.n;
       float3 dir = wl_xyz(P.dir), beta = wl_xyz(P.beta);

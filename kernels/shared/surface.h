@@ -54,11 +54,11 @@ static inline void pt_prefetch_hits(__global const wl_path *paths, __global cons
   }
   if (i + PT_PF_TRI < n) {
     uint prim = paths[q_idx[i + PT_PF_TRI]].prim;
-    if (prim != 0xffffffffu) WL_PREFETCH(&tris[prim]);
+    if (prim != PT_MISS) WL_PREFETCH(&tris[prim]);
   }
   if (i + PT_PF_VERT < n) {
     uint prim = paths[q_idx[i + PT_PF_VERT]].prim;
-    if (prim != 0xffffffffu) {
+    if (prim != PT_MISS) {
       wl_tri t = tris[prim];
       WL_PREFETCH(&pos[t.v0]);
       WL_PREFETCH(&pos[t.v1]);

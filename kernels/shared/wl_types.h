@@ -171,6 +171,7 @@ typedef struct {
   wl_u32 prim;
   wl_u32 pixel, depth, flags, medium;
 } wl_path;
+#define PT_MISS 0xffffffffu /* wl_path.prim of a ray that hit nothing */
 
 /* Shadow ray for next-event estimation: contribution added to path[path].radiance when the
  * segment org + s dir, s in (0, dir.w) is free. 48 bytes. */
