@@ -215,7 +215,9 @@ static char *stats_json(const wl_scene *s, const wl_render_stats *st, const wl_c
     for (int m = 0; m < 2; ++m) {
       cJSON *o = cJSON_AddObjectToObject(pm, names[m]);
       cJSON_AddNumberToObject(o, "emitted", (double)st->photons_emitted[m]);
+      cJSON_AddNumberToObject(o, "traced", (double)st->photons_traced[m]);
       cJSON_AddNumberToObject(o, "stored", (double)st->photons_stored[m]);
+      if (m == 1) cJSON_AddNumberToObject(o, "aim_share", st->caustic_aim_share);
     }
     cJSON_AddNumberToObject(pm, "bytes_per_photon", (double)sizeof(wl_photon));
     cJSON_AddNumberToObject(pm, "trace_seconds", st->photon_s);
@@ -224,8 +226,8 @@ static char *stats_json(const wl_scene *s, const wl_render_stats *st, const wl_c
       cJSON *ps = cJSON_AddObjectToObject(pm, "trace_stage_seconds");
       for (int i = 0; i < 4; ++i) cJSON_AddNumberToObject(ps, names[i], st->photon_stage_s[i]);
     }
-    double emitted = (double)(st->photons_emitted[0] + st->photons_emitted[1]);
-    cJSON_AddNumberToObject(pm, "photons_per_second", st->photon_s > 0 ? emitted / st->photon_s : 0);
+    double traced = (double)(st->photons_traced[0] + st->photons_traced[1]);
+    cJSON_AddNumberToObject(pm, "photons_per_second", st->photon_s > 0 ? traced / st->photon_s : 0);
     cJSON_AddNumberToObject(pm, "kdtree_ms", st->kdtree_ms);
     cJSON_AddNumberToObject(pm, "precompute_ms", st->precompute_ms);
     cJSON_AddNumberToObject(pm, "gather_seconds", st->gather_s);
@@ -272,13 +274,16 @@ static void print_stats(FILE *f, const wl_scene *s, const wl_render_stats *st, c
           st->render_s > 0 ? rays / st->render_s * 1e-6 : 0,
           st->render_s > 0 ? (double)st->paths / st->render_s * 1e-6 : 0);
   if (s->integrator_type != WL_INTEGRATOR_PT) {
-    double emitted = (double)(st->photons_emitted[0] + st->photons_emitted[1]);
-    fprintf(f, "  photons        %s %.3g emitted, %.3g stored; caustic %.3g emitted, %.3g stored"
-               "; %.3f s (%.2f Mphotons/s), kd-trees %.1f ms, %zu B each\n",
+    double traced = (double)(st->photons_traced[0] + st->photons_traced[1]);
+    fprintf(f, "  photons        %s %.3g emitted, %.3g stored; caustic %.3g emitted, %.3g of "
+               "them (%.1f%%) aimed at the specular objects and traced, %.3g stored; %.3f s "
+               "(%.2f Mphotons/s traced), kd-trees %.1f ms, %zu B each\n",
             s->integrator_type == WL_INTEGRATOR_SPPM ? "sppm" : "global",
             (double)st->photons_emitted[0], (double)st->photons_stored[0],
-            (double)st->photons_emitted[1], (double)st->photons_stored[1], st->photon_s,
-            st->photon_s > 0 ? emitted / st->photon_s * 1e-6 : 0, st->kdtree_ms,
+            (double)st->photons_emitted[1], (double)st->photons_traced[1],
+            st->photons_emitted[1] ? 100.0 * st->photons_traced[1] / st->photons_emitted[1] : 0,
+            (double)st->photons_stored[1], st->photon_s,
+            st->photon_s > 0 ? traced / st->photon_s * 1e-6 : 0, st->kdtree_ms,
             sizeof(wl_photon));
     fprintf(f, "  photon stages  fill+emit %.3f s, intersect %.3f s, interact %.3f s, compaction "
                "%.3f s\n", st->photon_stage_s[0], st->photon_stage_s[1], st->photon_stage_s[2],

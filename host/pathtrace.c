@@ -230,8 +230,42 @@ fail:
   return err;
 }
 
+/* The caustic map's photon count n counts the photons aimed at the specular objects: only
+ * those whose first ray meets their box are traced (photon_trace.h ph_aimed). A pilot batch of
+ * WL_PM_PILOT photons, drawn with random numbers of their own (pass WL_PM_PILOT_PASS), measures
+ * the share a that meets it, and the map draws *total = n / a of them, so that about n are
+ * traced; each carries power / *total, which keeps the map unbiased for any a. At most
+ * WL_PM_AIM_MAX n are drawn (a light that barely sees the specular objects then gets fewer
+ * than n), and n when none of the pilot meets the box. */
+#define WL_PM_PILOT 65536u
+#define WL_PM_PILOT_PASS 0xffffffffu
+#define WL_PM_AIM_MAX 64.0
+static cl_int pm_aim_total(wl_cl *cl, pt_buffers *b, pm_state *ps, uint32_t n, size_t local,
+                           uint32_t *total, double *share) {
+  cl_int err = CL_SUCCESS;
+  const wl_u32 zero = 0;
+  wl_u32 live = 0;
+  ps->pp.first = 0;
+  ps->pp.count = ps->pp.total = WL_PM_PILOT;
+  ps->pp.pass = WL_PM_PILOT_PASS;
+  CL_CHECK(clEnqueueWriteBuffer(cl->queue, b->pp, CL_TRUE, 0, sizeof ps->pp, &ps->pp, 0, NULL,
+                                NULL));
+  CL_CHECK(clEnqueueWriteBuffer(cl->queue, b->count[0], CL_TRUE, 0, sizeof zero, &zero, 0, NULL,
+                                NULL));
+  CL_CHECK(wl_cl_run1d(cl, ps->emit, WL_PM_PILOT, local));
+  CL_CHECK(clEnqueueReadBuffer(cl->queue, b->count[0], CL_TRUE, 0, sizeof live, &live, 0, NULL,
+                               NULL));
+  *share = (double)live / WL_PM_PILOT;
+  double t = live ? ceil((double)n / *share) : (double)n;
+  if (t > WL_PM_AIM_MAX * n) t = WL_PM_AIM_MAX * n;
+  if (t > (double)UINT32_MAX) t = (double)UINT32_MAX;
+  *total = (uint32_t)t;
+fail:
+  return err;
+}
+
 /* Traces `total` photons of map type `type` into store m (emptied first) and builds its
- * kd-tree. Uses the camera paths' ray buffers (`tile` entries) in batches; each batch stages
+ * kd-tree: for the caustic map, about `total` aimed at the specular objects (pm_aim_total). Uses the camera paths' ray buffers (`tile` entries) in batches; each batch stages
  * its photons at fixed slots and compacts them into the map in slot order (photon_trace.h),
  * so the map is the same on every run. */
 static cl_int pm_trace_map(wl_cl *cl, pt_buffers *b, pm_state *ps, cl_kernel k_isect,
@@ -247,9 +281,15 @@ static cl_int pm_trace_map(wl_cl *cl, pt_buffers *b, pm_state *ps, cl_kernel k_i
   if (!counts) return WL_ERR_NOMEM;
   ps->count[m] = 0;
   ps->pp.map = type;
+  ps->pp.stride = stride;
+  CL_CHECK(wl_cl_args_at(ps->emit, 0, !b->textures, 9, WL_ARG(b->fp), WL_ARG(b->pp),
+                         WL_ARG(b->lights), WL_ARG(b->cdf), WL_ARG(b->paths), WL_ARG(b->q[0]),
+                         WL_ARG(b->count[0]), WL_ARG(b->tris), WL_ARG(b->materials)));
+  CL_CHECK(pt_tex_args(ps->emit, 9, b));
+  if (type == WL_PMAP_CAUSTIC && total > 0)
+    CL_CHECK(pm_aim_total(cl, b, ps, total, local, &total, &st->caustic_aim_share));
   ps->pp.total = total;
   ps->pp.pass = pass;
-  ps->pp.stride = stride;
   for (uint64_t first = 0; first < total; first += batch) {
     uint32_t n = (uint32_t)((uint64_t)total - first < batch ? (uint64_t)total - first : batch);
     const wl_u32 zero = 0;
@@ -262,16 +302,13 @@ static cl_int pm_trace_map(wl_cl *cl, pt_buffers *b, pm_state *ps, cl_kernel k_i
     double ts = wl_now();
     CL_CHECK(clEnqueueFillBuffer(cl->queue, b->nstored, &zero, sizeof zero, 0,
                                  (size_t)n * sizeof zero, 0, NULL, NULL));
-    CL_CHECK(wl_cl_args_at(ps->emit, 0, !b->textures, 9, WL_ARG(b->fp), WL_ARG(b->pp),
-                           WL_ARG(b->lights), WL_ARG(b->cdf), WL_ARG(b->paths), WL_ARG(b->q[0]),
-                           WL_ARG(b->count[0]), WL_ARG(b->tris), WL_ARG(b->materials)));
-    CL_CHECK(pt_tex_args(ps->emit, 9, b));
     CL_CHECK(wl_cl_run1d(cl, ps->emit, n, local));
     wl_u32 live;
     CL_CHECK(clEnqueueReadBuffer(cl->queue, b->count[0], CL_TRUE, 0, sizeof live, &live, 0, NULL,
                                  NULL));
     st->photon_stage_s[0] += wl_now() - ts;
     st->photons_emitted[m] += n;
+    st->photons_traced[m] += live;
     for (int depth = 0; live > 0; ++depth) {
       int c = depth & 1;
       CL_CHECK(clEnqueueWriteBuffer(cl->queue, b->count[c ^ 1], CL_TRUE, 0, sizeof zero, &zero,
@@ -697,6 +734,13 @@ static cl_int render_impl(wl_cl *cl, const wl_scene *s, const wl_render_opts *o,
     }
     ps.pp.scene_sphere.s[3] = (float)(sqrt(sr) * 1.001 + 1e-6);
     ps.pp.target_sphere.s[3] = any ? (float)(sqrt(tr) * 1.001 + 1e-6) : 0.0f;
+    /* the box, padded by 1e-4 of its diagonal (and 1e-6 of the scene's size: a flat water
+     * sheet has no thickness) for the rounding of the kernel's slab test */
+    for (int a = 0; a < 3; ++a) {
+      double pad = 1e-4 * sqrt(4 * tr) + 1e-6 * ps.pp.scene_sphere.s[3];
+      ps.pp.target_lo.s[a] = any ? (float)(lo[a] - pad) : 0.0f;
+      ps.pp.target_hi.s[a] = any ? (float)(hi[a] + pad) : -1.0f;
+    }
     ps.pp.seed = s->seed;
     ps.pp.max_depth = (wl_u32)s->max_depth;
     st->max_radius = s->pm.max_radius > 0 ? s->pm.max_radius : 0.02 * fp.scene_scale;

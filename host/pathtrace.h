@@ -80,7 +80,11 @@ typedef struct {
   size_t bvh_nodes, bvh_packets;
   size_t buffer_bytes[WL_NUM_BUFFERS];      /* per device buffer, names in wl_buffer_names */
   /* photon mapping (pm, sppm); map 0 = global (pm) or all passes' photons (sppm), 1 = caustic */
-  uint64_t photons_emitted[2], photons_stored[2];
+  /* emitted: drawn from the lights (each carries power / emitted); traced: of them, those
+   * with power that were traced (the caustic map: those aimed at the specular objects' box) */
+  uint64_t photons_emitted[2], photons_traced[2], photons_stored[2];
+  double caustic_aim_share;                 /* pm: the pilot's share of drawn caustic photons
+                                               that meet the box (0: no caustic map) */
   double photon_s;                          /* photon tracing, all maps and passes */
   double photon_stage_s[4];                 /* of it: staging fill + emit, intersect,
                                                interact, compaction */

@@ -57,12 +57,12 @@ OCEAN = os.path.join(ROOT, "scenes", "ocean.json")
 COLUMNS = ["axis", "series", "x", "rep", "status", "seconds", "render_seconds",
            "compile_seconds", "bvh_build_s", "photon_trace_s", "kdtree_s", "precompute_s",
            "triangles",
-           "photons_emitted", "photons_stored", "width", "height", "spp", "integrator",
+           "photons_traced", "photons_stored", "width", "height", "spp", "integrator",
            "load1", "message"]
 
 # What each axis's x is, for labels.
 XLABEL = {"resolution": "pixels (width x height)", "spp": "paths a pixel (spp)",
-          "triangles": "triangles", "photons": "photons emitted (caustic + global map)"}
+          "triangles": "triangles", "photons": "photons traced (global map + caustic photons aimed at the water)"}
 
 
 def series_defs(quick):
@@ -185,7 +185,7 @@ def run(args):
                     if isinstance(ph, dict):
                         maps = [m for m in ph.values() if isinstance(m, dict) and
                                 "emitted" in m]
-                        row.update(photons_emitted=sum(m["emitted"] for m in maps),
+                        row.update(photons_traced=sum(m.get("traced", m["emitted"]) for m in maps),
                                    photons_stored=sum(m.get("stored", 0) for m in maps),
                                    photon_trace_s=ph.get("trace_seconds", ""),
                                    kdtree_s=(ph["kdtree_ms"] / 1000.0 if "kdtree_ms" in ph
@@ -227,7 +227,7 @@ def run(args):
 # ---- fits and plots ----
 
 # The column that is x on the plots: what the renderer reports, not the knob that was set.
-XCOL = {"triangles": "triangles", "photons": "photons_emitted"}
+XCOL = {"triangles": "triangles", "photons": "photons_traced"}
 
 
 def medians(rows, axis, series, col):

@@ -18,7 +18,8 @@
  *  - area light (one-sided triangle, radiance Le, area A): a uniform point; global maps
  *    cosine-weighted directions: Phi = Le pi A / (p_sel N). Caustic map: directions uniform
  *    in the cone that holds the target sphere (solid angle W): Phi = Le cos A W / (p_sel N);
- *    a direction below the light's plane carries nothing.
+ *    a direction below the light's plane carries nothing. A light inside the target sphere
+ *    draws its caustic photons from the cosine lobe, as for the global map.
  *  - sun (direction s, cone of half-angle t, radiance L; delta: irradiance E): parallel
  *    rays from a disk of radius R' = R (1 + tan t) perpendicular to s, centred on the scene's
  *    (global) or the target's (caustic) bounding sphere of radius R, started outside the scene:
@@ -26,6 +27,9 @@
  *    angle), Phi = E pi R'^2 / (p_sel N) for a delta sun.
  *  - point light (intensity I): uniform sphere, Phi = 4 pi I / (p_sel N); caustic: uniform in
  *    the target cone, Phi = I W / (p_sel N).
+ *  For the caustic map N counts the photons drawn; only those whose first ray meets the
+ *  specular objects' box are traced (ph_aimed), and the host picks N so that about the
+ *  caustic photon count of them are.
  * Sample order: photon i of a batch of n draws u stratified in [i/n, (i+1)/n) (rng_stratum); u
  * picks the light and, rescaled to that light's share, a point along a Hilbert curve over the
  * 2-D sample that decides where the photon lands (rng_curve_point): the direction for area and
@@ -148,6 +152,27 @@ static inline int ph_emit_one(__constant wl_frame_params *fp, __constant wl_phot
   }
 }
 
+/* Whether the ray o + t d (t >= 0) meets the box [lo, hi] (slab test). A NaN slab (d = 0
+ * with o on a face) is ignored by fmin/fmax, so the test only errs towards "meets"; the host
+ * pads the box by far more than the rounding of t. */
+static inline int ph_ray_meets_box(float3 o, float3 d, float3 lo, float3 hi) {
+  float3 inv = 1.0f / d, t0 = (lo - o) * inv, t1 = (hi - o) * inv;
+  float3 tn = fmin(t0, t1), tf = fmax(t0, t1);
+  float t_near = fmax(fmax(tn.x, tn.y), tn.z), t_far = fmin(fmin(tf.x, tf.y), tf.z);
+  return t_near <= t_far && t_far >= 0.0f;
+}
+
+/* Caustic map: only photons whose first ray meets the specular objects' box are traced. One
+ * that misses it cannot start with a specular bounce, which everything the caustic map stores
+ * needs (L S+ D surface photons, and with media the L S (S|D|V)* volume photons), so leaving
+ * it out changes nothing but the work: the map of N drawn photons is the same, photon for
+ * photon. The host draws as many as the caustic photon count divided by the share that meets
+ * the box (measured by a pilot batch), so that about that many are aimed at it. */
+static inline int ph_aimed(__constant wl_photon_params *pp, float3 o, float3 d) {
+  return pp->map != WL_PMAP_CAUSTIC ||
+         ph_ray_meets_box(o, d, wl_xyz(pp->target_lo), wl_xyz(pp->target_hi));
+}
+
 __kernel void ph_emit(__constant wl_frame_params *fp, __constant wl_photon_params *pp,
                       __global const wl_light *lights, __global const float *cdf,
                       __global wl_path *paths, __global uint *q_idx, __global uint *q_count,
@@ -162,15 +187,17 @@ __kernel void ph_emit(__constant wl_frame_params *fp, __constant wl_photon_param
     live = fp->num_lights > 0u &&
            ph_emit_one(fp, pp, lights, cdf, g, &o, &d, &pw, &medium, tris,
                        materials PT_TEX_ARGS) &&
-           wl_finite3(pw) && wl_max3(pw) > 0.0f;
-    wl_path p;
-    p.org = (float4)(o, 0.0f);
-    p.dir = (float4)(d, 0.0f);
-    p.beta = (float4)(live ? pw : (float3)(0.0f), 0.0f);
-    p.radiance = (float4)(0.0f);
-    p.t = WL_INF; p.u = 0.0f; p.v = 0.0f; p.prim = PT_MISS;
-    p.pixel = g; p.depth = 0u; p.flags = 0u; p.medium = medium;
-    paths[i] = p;
+           wl_finite3(pw) && wl_max3(pw) > 0.0f && ph_aimed(pp, o, d);
+    if (live) { /* only queued paths are read again */
+      wl_path p;
+      p.org = (float4)(o, 0.0f);
+      p.dir = (float4)(d, 0.0f);
+      p.beta = (float4)(pw, 0.0f);
+      p.radiance = (float4)(0.0f);
+      p.t = WL_INF; p.u = 0.0f; p.v = 0.0f; p.prim = PT_MISS;
+      p.pixel = g; p.depth = 0u; p.flags = 0u; p.medium = medium;
+      paths[i] = p;
+    }
   }
   queue_push2(q_count, q_count, live, 0, scratch, &slot, &unused);
   if (live) q_idx[slot] = i;

@@ -40,6 +40,8 @@
   X(sizeof(wl_photon_params)) \
   X(offsetof(wl_photon_params, scene_sphere)) \
   X(offsetof(wl_photon_params, target_sphere)) \
+  X(offsetof(wl_photon_params, target_lo)) \
+  X(offsetof(wl_photon_params, target_hi)) \
   X(offsetof(wl_photon_params, first)) \
   X(offsetof(wl_photon_params, map)) \
   X(offsetof(wl_photon_params, seed)) \

@@ -211,11 +211,13 @@ typedef struct {
   wl_f4 power;
 } wl_photon;
 
-/* Photon tracing parameters, one __constant block per batch. 64 bytes.
+/* Photon tracing parameters, one __constant block per batch. 96 bytes.
  * scene_sphere: bounding sphere of all geometry (xyz centre, w radius); target_sphere: of the
- * specular objects, at which the caustic map's photons are aimed (w = 0: none).
- * Photons [first, first + count) of a map of `total` emitted photons; each carries
- * power / total. map: WL_PMAP_*. stride: staging slots per photon path (= max_depth):
+ * specular objects, at which the caustic map's photons are aimed (w = 0: none); target_lo,
+ * target_hi: the specular objects' box (padded), which a caustic photon's first ray must meet
+ * to be traced (photon_trace.h ph_aimed).
+ * Photons [first, first + count) of a map of `total` emitted (for the caustic map: drawn)
+ * photons; each carries power / total. map: WL_PMAP_*. stride: staging slots per photon path (= max_depth):
  * the k-th photon that batch path i stores goes to staging slot i * stride + k. */
 #define WL_PH_CHUNK 256u  /* slots (plain arrays) or paths (staging) counted per work-item */
 #define WL_PMAP_GLOBAL 0u  /* stores every diffuse hit, typed DIRECT/CAUSTIC/INDIRECT */
@@ -224,6 +226,7 @@ typedef struct {
 typedef struct {
   wl_f4 scene_sphere;
   wl_f4 target_sphere;
+  wl_f4 target_lo, target_hi;
   wl_u32 first, count, total, map;
   wl_u32 seed, max_depth, stride, pass;
 } wl_photon_params;
