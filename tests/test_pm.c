@@ -186,80 +186,93 @@ static void test_pm_caustic_render_flat_water(void **state) {
   }
 }
 
-/* A 0.2 x 0.2 m area light (radiance 10, facing down) 1 m above the middle of a flat 4 x 4 m
- * water sheet, 1 m over a 16 x 16 m floor: the light lies inside the sheet's bounding sphere,
- * so the caustic photons are drawn from the whole cosine lobe and only those whose ray meets
- * the sheet's box are traced (photon_trace.h ph_aimed). */
-static const char *AREA_FLAT =
-    "{\"camera\": {\"position\": [0, 0.9, 0], \"look_at\": [0, 0, 0.001], \"up\": [0, 0, 1],"
-    "             \"fov_deg\": 60},"
-    " \"film\": {\"width\": 8, \"height\": 8, \"spp\": 1},"
-    " \"integrator\": {\"type\": \"pm\", \"max_depth\": 2, \"global_photons\": 0,"
-    "                  \"caustic_photons\": 400000, \"seed\": 9},"
-    " \"materials\": [{\"name\": \"floor\", \"type\": \"lambert\", \"albedo\": [0.5, 0.5, 0.5]},"
-    "               {\"name\": \"water\", \"type\": \"dielectric\", \"ior_inside\": 1.33,"
-    "                \"ior_outside\": 1.0},"
-    "               {\"name\": \"light\", \"type\": \"emitter\", \"radiance\": 10}],"
-    " \"shapes\": [{\"type\": \"quad\", \"material\": \"floor\","
-    "              \"corners\": [[-8, 0, -8], [-8, 0, 8], [8, 0, 8], [8, 0, -8]]},"
-    "             {\"type\": \"quad\", \"material\": \"water\","
-    "              \"corners\": [[-2, 1, -2], [-2, 1, 2], [2, 1, 2], [2, 1, -2]]},"
-    "             {\"type\": \"quad\", \"material\": \"light\","
-    "              \"corners\": [[-0.1, 2, -0.1], [0.1, 2, -0.1], [0.1, 2, 0.1],"
-    "                            [-0.1, 2, 0.1]]}]}";
+/* A flat 4 x 4 m water sheet 1 m over a 16 x 16 m floor, lit from 1 m above its middle by a
+ * 0.2 x 0.2 m area light (radiance 10, facing down) or a point light (1 W/sr): either lies
+ * inside the sheet's bounding sphere, so its caustic photons come from the cone about the
+ * light's normal (area) or about the box's centre (point) that holds the sheet's box, and only
+ * those whose ray meets the box are traced (photon_trace.h ph_box_cone, ph_aimed). */
+#define AIMED_SCENE(LIGHT_MATERIAL, LIGHT_SHAPE, LIGHTS)                                      \
+  "{\"camera\": {\"position\": [0, 0.9, 0], \"look_at\": [0, 0, 0.001], \"up\": [0, 0, 1],"    \
+  "             \"fov_deg\": 60},"                                                              \
+  " \"film\": {\"width\": 8, \"height\": 8, \"spp\": 1},"                                       \
+  " \"integrator\": {\"type\": \"pm\", \"max_depth\": 2, \"global_photons\": 0,"                 \
+  "                  \"caustic_photons\": 400000, \"seed\": 9},"                                 \
+  " \"materials\": [{\"name\": \"floor\", \"type\": \"lambert\", \"albedo\": [0.5, 0.5, 0.5]},"   \
+  "               {\"name\": \"water\", \"type\": \"dielectric\", \"ior_inside\": 1.33,"        \
+  "                \"ior_outside\": 1.0}" LIGHT_MATERIAL "],"                                   \
+  " \"shapes\": [{\"type\": \"quad\", \"material\": \"floor\","                                  \
+  "              \"corners\": [[-8, 0, -8], [-8, 0, 8], [8, 0, 8], [8, 0, -8]]},"               \
+  "             {\"type\": \"quad\", \"material\": \"water\","                                   \
+  "              \"corners\": [[-2, 1, -2], [-2, 1, 2], [2, 1, 2], [2, 1, -2]]}" LIGHT_SHAPE    \
+  "]" LIGHTS "}"
+static const char *AIMED_AREA = AIMED_SCENE(
+    ", {\"name\": \"light\", \"type\": \"emitter\", \"radiance\": 10}",
+    ", {\"type\": \"quad\", \"material\": \"light\", \"corners\": [[-0.1, 2, -0.1], [0.1, 2, -0.1],"
+    " [0.1, 2, 0.1], [-0.1, 2, 0.1]]}", "");
+static const char *AIMED_POINT = AIMED_SCENE(
+    "", "", ", \"lights\": [{\"type\": \"point\", \"position\": [0, 2, 0], \"intensity\": 1}]");
 
 /* Aimed caustic photons against a quadrature. The flux that reaches the sheet is
- * Phi_s = int_light int_sheet L cos_l cos_s / r^2 dA dA (cos_l = cos_s = h / r), and the flux
- * that the floor's caustic photons carry is Phi_t, the same integral with the Fresnel
- * transmittance T(cos_s) in it (midpoint rule, 4 x 4 points on the light and 400 x 400 on the
- * sheet: the integrand changes on the scale of h = 1 m, so its error is ~(1 cm)^2 / h^2 =
- * 1e-4 relative). Every traced photon is aimed at the sheet: the stored share of the traced
- * photons is Phi_t / Phi_s (binomial noise); the traced count is the caustic photon count
- * to within the pilot's share estimate (65536 samples: < 1% at 5 sigma) and its binomial
- * noise; all photons carry the same power L pi A / emitted, so the stored flux has the
- * binomial noise of the stored count. Without aiming (every photon of the lobe traced) the
- * stored share would be the sheet's view factor times the mean T, about 0.77. */
-static void test_pm_caustic_aimed_area_light(void **state) {
+ * Phi_s = int_light int_sheet L cos_l cos_s / r^2 dA dA (cos_l = cos_s = h / r; for the point
+ * light int_sheet I cos_s / r^2 dA), and the flux that the floor's caustic photons carry is
+ * Phi_t, the same integral with the Fresnel transmittance T(cos_s) in it (midpoint rule, 4 x 4
+ * points on the light and 400 x 400 on the sheet: the integrand changes on the scale of
+ * h = 1 m, so its error is ~(1 cm)^2 / h^2 = 1e-4 relative). Every traced photon is aimed at
+ * the sheet, so the stored share of the traced photons is Phi_t / Phi_s (binomial noise); the
+ * traced count is the caustic photon count to within the pilot's share estimate (65536
+ * samples: < 1% at 5 sigma) and its binomial noise; the photons carry (nearly: the area
+ * light's cone share varies by < 1% over it) the same power, so the stored flux has the
+ * binomial noise of the stored count. Without aiming (every photon of the lobe or sphere
+ * traced) the stored share would be the sheet's view factor times the mean T (0.77 for the
+ * area light); without the cone's share in the photon power the flux would be 12% (area) or
+ * 3 times (point) too high. */
+static void test_pm_caustic_aimed_inside_sphere(void **state) {
   wl_cl *cl = wl_test_cl(state);
-  wl_scene sc;
-  load(AREA_FLAT, NULL, 0, &sc);
-  wl_render_opts o = {1, NULL, 0, 0};
-  wl_render_stats st;
-  wl_photon *g = NULL, *c = NULL;
-  uint32_t ng = 0, nc = 0;
-  assert_int_equal(wl_trace_photon_maps(cl, &sc, &o, &g, &ng, &c, &nc, &st), CL_SUCCESS);
-  const double L = 10, a = 0.2, h = 1, n = (double)sc.pm.caustic_photons;
-  double phi_s = 0, phi_t = 0;
-  const int nl = 4, ns = 400;
-  for (int i = 0; i < nl * nl; ++i) {
-    double lx = a * ((i % nl + 0.5) / nl - 0.5), lz = a * ((i / nl + 0.5) / nl - 0.5);
-    for (int j = 0; j < ns * ns; ++j) {
-      double x = 4.0 * ((j % ns + 0.5) / ns - 0.5) - lx, z = 4.0 * ((j / ns + 0.5) / ns - 0.5) - lz;
-      double r2 = x * x + z * z + h * h, cs = h / sqrt(r2);
-      double e = L * cs * cs / r2 * (a * a / (nl * nl)) * (16.0 / ((double)ns * ns));
-      phi_s += e;
-      phi_t += e * fresnel_t(cs, 1.33);
+  for (int v = 0; v < 2; ++v) {
+    wl_scene sc;
+    load(v ? AIMED_POINT : AIMED_AREA, NULL, 0, &sc);
+    wl_render_opts o = {1, NULL, 0, 0};
+    wl_render_stats st;
+    wl_photon *g = NULL, *c = NULL;
+    uint32_t ng = 0, nc = 0;
+    assert_int_equal(wl_trace_photon_maps(cl, &sc, &o, &g, &ng, &c, &nc, &st), CL_SUCCESS);
+    const double a = 0.2, h = 1, n = (double)sc.pm.caustic_photons;
+    double phi_s = 0, phi_t = 0;
+    const int nl = v ? 1 : 4, ns = 400;
+    for (int i = 0; i < nl * nl; ++i) {
+      double lx = v ? 0 : a * ((i % nl + 0.5) / nl - 0.5);
+      double lz = v ? 0 : a * ((i / nl + 0.5) / nl - 0.5);
+      for (int j = 0; j < ns * ns; ++j) {
+        double x = 4.0 * ((j % ns + 0.5) / ns - 0.5) - lx;
+        double z = 4.0 * ((j / ns + 0.5) / ns - 0.5) - lz;
+        double r2 = x * x + z * z + h * h, cs = h / sqrt(r2);
+        double e = (v ? cs / r2 : 10.0 * cs * cs / r2 * (a * a / (nl * nl))) *
+                   (16.0 / ((double)ns * ns));
+        phi_s += e;
+        phi_t += e * fresnel_t(cs, 1.33);
+      }
     }
+    double sum = 0;
+    for (uint32_t i = 0; i < nc; ++i) {
+      assert_true((photon_flags(&c[i]) & WL_PHF_ANY) == WL_PHF_CAUSTIC);
+      assert_true(fabs(c[i].pos.s[1]) < 1e-3); /* on the floor */
+      sum += (c[i].power.s[0] + c[i].power.s[1] + c[i].power.s[2]) / 3;
+    }
+    const double traced = (double)st.photons_traced[1], emitted = (double)st.photons_emitted[1];
+    const double share = phi_t / phi_s, sd = sqrt(traced * share * (1 - share));
+    print_message("aimed caustic (%s light): %.0f emitted, %.0f traced (share %.4f), %u stored;"
+                  " stored/traced %.4f, expected %.4f +- %.4f; flux %.5f, expected %.5f +- "
+                  "%.5f\n", v ? "point" : "area", emitted, traced, st.caustic_aim_share, nc,
+                  nc / traced, share, 5 * sd / traced, sum, phi_t,
+                  5 * phi_t / sqrt((double)nc));
+    assert_true(emitted == ceil(n / st.caustic_aim_share));
+    assert_true(fabs(traced - n) < 0.01 * n + 5 * sqrt(n));
+    assert_true(fabs(nc - traced * share) < 5 * sd);
+    assert_true(fabs(sum - phi_t) < 5 * phi_t / sqrt((double)nc));
+    free(g);
+    free(c);
+    wl_scene_free(&sc);
   }
-  double sum = 0;
-  for (uint32_t i = 0; i < nc; ++i) {
-    assert_true((photon_flags(&c[i]) & WL_PHF_ANY) == WL_PHF_CAUSTIC);
-    assert_true(fabs(c[i].pos.s[1]) < 1e-3); /* on the floor */
-    sum += (c[i].power.s[0] + c[i].power.s[1] + c[i].power.s[2]) / 3;
-  }
-  const double traced = (double)st.photons_traced[1], emitted = (double)st.photons_emitted[1];
-  const double share = phi_t / phi_s, sd = sqrt(traced * share * (1 - share));
-  print_message("aimed caustic: %.0f emitted, %.0f traced (share %.4f), %u stored; stored/traced "
-                "%.4f, expected %.4f +- %.4f; flux %.5f, expected %.5f +- %.5f\n", emitted,
-                traced, st.caustic_aim_share, nc, nc / traced, share, 5 * sd / traced, sum,
-                phi_t, 5 * phi_t / sqrt((double)nc));
-  assert_true(emitted == ceil(n / st.caustic_aim_share));
-  assert_true(fabs(traced - n) < 0.01 * n + 5 * sqrt(n));
-  assert_true(fabs(nc - traced * share) < 5 * sd);
-  assert_true(fabs(sum - phi_t) < 5 * phi_t / sqrt((double)nc));
-  free(g);
-  free(c);
-  wl_scene_free(&sc);
 }
 
 /* P(N < k) for N ~ Poisson(mu). */
@@ -564,7 +577,7 @@ int main(void) {
       cmocka_unit_test(test_pm_flux_closed_box),
       cmocka_unit_test(test_pm_caustic_flux_flat_water),
       cmocka_unit_test(test_pm_caustic_render_flat_water),
-      cmocka_unit_test(test_pm_caustic_aimed_area_light),
+      cmocka_unit_test(test_pm_caustic_aimed_inside_sphere),
       cmocka_unit_test(test_pm_density_point_light),
       cmocka_unit_test(test_pm_tiles_under_sun),
       cmocka_unit_test(test_pm_extremes_and_determinism),

@@ -19,14 +19,17 @@
  *    cosine-weighted directions: Phi = Le pi A / (p_sel N). Caustic map: directions uniform
  *    in the cone that holds the target sphere (solid angle W): Phi = Le cos A W / (p_sel N);
  *    a direction below the light's plane carries nothing. A light inside the target sphere
- *    draws its caustic photons from the cosine lobe, as for the global map.
+ *    draws its caustic photons from the cosine lobe within the smallest cone about its normal
+ *    that holds the specular objects' box (ph_box_cone; share s of the lobe, sin^2 of the
+ *    cone's half-angle): Phi = Le pi A s / (p_sel N).
  *  - sun (direction s, cone of half-angle t, radiance L; delta: irradiance E): parallel
  *    rays from a disk of radius R' = R (1 + tan t) perpendicular to s, centred on the scene's
  *    (global) or the target's (caustic) bounding sphere of radius R, started outside the scene:
  *    Phi = L cos W pi R'^2 / (p_sel N) with the direction uniform in the cone (W its solid
  *    angle), Phi = E pi R'^2 / (p_sel N) for a delta sun.
  *  - point light (intensity I): uniform sphere, Phi = 4 pi I / (p_sel N); caustic: uniform in
- *    the target cone, Phi = I W / (p_sel N).
+ *    the target cone, Phi = I W / (p_sel N); inside the target sphere, in the cone about the
+ *    box's centre that holds the box (the whole sphere when the box surrounds the light).
  *  For the caustic map N counts the photons drawn; only those whose first ray meets the
  *  specular objects' box are traced (ph_aimed), and the host picks N so that about the
  *  caustic photon count of them are.
@@ -51,6 +54,20 @@
 #include "shared/pm.h"
 #include "shared/queue.h"
 #include "shared/surface.h"
+
+/* The cosine of the widest angle between the unit axis n and the directions from p to the
+ * corners of the box [lo, hi], or -1 when a corner is not in front of p along n: the smallest
+ * cone about n that holds the box, since a convex cone holds a box when it holds its corners. */
+static inline float ph_box_cone(float3 p, float3 n, float3 lo, float3 hi) {
+  float cmin = 1.0f;
+  for (uint c = 0u; c < 8u; ++c) {
+    float3 q = (float3)((c & 1u) ? hi.x : lo.x, (c & 2u) ? hi.y : lo.y, (c & 4u) ? hi.z : lo.z);
+    float3 v = q - p;
+    float len = length(v);
+    cmin = fmin(cmin, len > 0.0f ? dot(v, n) / len : -1.0f);
+  }
+  return cmin > 0.0f ? cmin : -1.0f;
+}
 
 /* Origin, direction and power of photon g; returns 0 when it carries nothing. */
 static inline int ph_emit_one(__constant wl_frame_params *fp, __constant wl_photon_params *pp,
@@ -90,8 +107,13 @@ static inline int ph_emit_one(__constant wl_frame_params *fp, __constant wl_phot
         if (!(c > 0.0f)) return 0;
         w = c * l.n_area.w * 2.0f * WL_PI * (1.0f - cmax);
       } else {
-        d = normalize(math_to_world(sampling_cosine(sc), nl));
-        w = WL_PI * l.n_area.w;
+        /* caustic: the cosine lobe within the cone about nl that holds the specular objects'
+         * box, whose share of the lobe is sin^2 of its half-angle (sampling_cosine's u.x) */
+        float cb = caustic ? ph_box_cone(p, nl, wl_xyz(pp->target_lo), wl_xyz(pp->target_hi))
+                           : -1.0f;
+        float share = cb > 0.0f ? 1.0f - cb * cb : 1.0f;
+        d = normalize(math_to_world(sampling_cosine((float2)(sc.x * share, sc.y)), nl));
+        w = WL_PI * l.n_area.w * share;
       }
       *org = math_offset_ray(p, nl, math_offset_scale(wl_xyz(l.p0), wl_xyz(l.p0) + wl_xyz(l.e1),
                                                       wl_xyz(l.p0) + wl_xyz(l.e2)));
@@ -128,12 +150,18 @@ static inline int ph_emit_one(__constant wl_frame_params *fp, __constant wl_phot
 #if WL_FEAT_POINT_LIGHTS
     case WL_LIGHT_POINT: {
       float3 p = wl_xyz(l.p0), to = wl_xyz(sph) - p;
-      float dist = length(to), w;
+      float dist = length(to), w, cb;
       float3 d;
       if (caustic && dist > sph.w) {
         float cmax = sqrt(fmax(0.0f, 1.0f - wl_sqr(sph.w / dist)));
         d = normalize(math_to_world(sampling_cone(sc, cmax), to / dist));
         w = 2.0f * WL_PI * (1.0f - cmax);
+      } else if (caustic && dist > 0.0f &&
+                 (cb = ph_box_cone(p, to / dist, wl_xyz(pp->target_lo),
+                                   wl_xyz(pp->target_hi))) > 0.0f) {
+        /* inside the target sphere: uniform in the cone about the box's centre that holds it */
+        d = normalize(math_to_world(sampling_cone(sc, cb), to / dist));
+        w = 2.0f * WL_PI * (1.0f - cb);
       } else {
         float z = 1.0f - 2.0f * sc.x, rr = sqrt(fmax(0.0f, 1.0f - z * z));
         float2 az = sampling_circle(sc.y);
