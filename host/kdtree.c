@@ -16,11 +16,6 @@
 #define KD_WG_GATHER 64
 #define KD_GATHER 8 /* photons per work-item of kd_build_gather: KD_GATHER of shared/kdtree.h */
 #define KD_HUGE ((size_t)2 << 20) /* scratch alignment: one huge page */
-#define KD_ROOT_MIN (1u << 16) /* from this many photons the root splits in parallel */
-#define KD_ROOT_S 512u         /* its sample: KD_ROOT_S of shared/kdtree.h */
-#define KD_ROOT_D 23           /* pivot ranks either side: 2 sd, as kd_select's for 512 */
-#define KD_ROOT_CHUNKS 128u    /* work-items of kd_root_count and kd_root_scatter */
-
 
 static size_t kd_round_huge(size_t bytes) { return (bytes + KD_HUGE - 1) / KD_HUGE * KD_HUGE; }
 
@@ -64,18 +59,13 @@ static void kd_free_scratch(wl_cl *cl, wl_kdtree *kd) {
 
 void wl_kdtree_release(wl_cl *cl, wl_kdtree *kd) {
   if (!kd) return;
-  cl_kernel *ks[8] = {&kd->k_init,        &kd->k_level,        &kd->k_subtree,
-                      &kd->k_gather,      &kd->k_root_sample,  &kd->k_root_count,
-                      &kd->k_root_scatter, &kd->k_root_select};
-  for (int i = 0; i < 8; ++i)
+  cl_kernel *ks[4] = {&kd->k_init, &kd->k_level, &kd->k_subtree, &kd->k_gather};
+  for (int i = 0; i < 4; ++i)
     if (*ks[i]) {
       clReleaseKernel(*ks[i]);
       *ks[i] = NULL;
     }
   kd_free_scratch(cl, kd);
-  wl_cl_release(cl, &kd->root_smp, KD_ROOT_S * sizeof(cl_float4));
-  wl_cl_release(cl, &kd->root_cnt, KD_ROOT_CHUNKS * sizeof(cl_uint2));
-  wl_cl_release(cl, &kd->root_off, KD_ROOT_CHUNKS * sizeof(cl_uint4));
 }
 
 cl_int wl_kdtree_init(wl_cl *cl, cl_program prog, wl_kdtree *kd) {
@@ -85,16 +75,6 @@ cl_int wl_kdtree_init(wl_cl *cl, cl_program prog, wl_kdtree *kd) {
   CL_CHECK(wl_cl_kernel(cl, prog, "kd_build_level", &kd->k_level));
   CL_CHECK(wl_cl_kernel(cl, prog, "kd_build_subtree", &kd->k_subtree));
   CL_CHECK(wl_cl_kernel(cl, prog, "kd_build_gather", &kd->k_gather));
-  CL_CHECK(wl_cl_kernel(cl, prog, "kd_root_sample", &kd->k_root_sample));
-  CL_CHECK(wl_cl_kernel(cl, prog, "kd_root_count", &kd->k_root_count));
-  CL_CHECK(wl_cl_kernel(cl, prog, "kd_root_scatter", &kd->k_root_scatter));
-  CL_CHECK(wl_cl_kernel(cl, prog, "kd_root_select", &kd->k_root_select));
-  CL_CHECK(wl_cl_buffer(cl, CL_MEM_READ_WRITE, KD_ROOT_S * sizeof(cl_float4), NULL,
-                        &kd->root_smp));
-  CL_CHECK(wl_cl_buffer(cl, CL_MEM_READ_WRITE, KD_ROOT_CHUNKS * sizeof(cl_uint2), NULL,
-                        &kd->root_cnt));
-  CL_CHECK(wl_cl_buffer(cl, CL_MEM_READ_WRITE, KD_ROOT_CHUNKS * sizeof(cl_uint4), NULL,
-                        &kd->root_off));
   return CL_SUCCESS;
 fail:
   wl_kdtree_release(cl, kd);
@@ -128,86 +108,6 @@ fail:
   return err;
 }
 
-/* kd_left_size of shared/kdtree.h. */
-static uint32_t kd_left_size(uint32_t m) {
-  if (m <= 1) return 0;
-  uint32_t h = 0;
-  while ((m >> (h + 1)) != 0) ++h;
-  uint32_t slots = 1u << (h - 1), last = m - (2 * slots - 1);
-  return slots - 1 + (last < slots ? last : slots);
-}
-
-static int kd_cmp_float(const void *a, const void *b) {
-  float x = *(const float *)a, y = *(const float *)b;
-  return (x > y) - (x < y);
-}
-
-/* The root's split from the photons into copy_buf, on all cores (shared/kdtree.h, "the root's
- * split in parallel"): the sample, the axis of its largest extent, two pivots around the
- * median's rank, the chunk counts, their prefix sums here, the scatter, then the select in
- * the class that holds the rank. */
-static cl_int kd_root_split(wl_cl *cl, wl_kdtree *kd, cl_mem photons, uint32_t n, double *tp) {
-  cl_int err = CL_SUCCESS;
-  cl_float smp[4 * KD_ROOT_S], keys[KD_ROOT_S];
-  cl_uint cnt[2 * KD_ROOT_CHUNKS], off[4 * KD_ROOT_CHUNKS];
-  cl_uint nn = n;
-  CL_CHECK(wl_cl_args(kd->k_root_sample, 3, WL_ARG(photons), WL_ARG(nn), WL_ARG(kd->root_smp)));
-  CL_CHECK(wl_cl_run1d(cl, kd->k_root_sample, KD_ROOT_S, 64));
-  CL_CHECK(clEnqueueReadBuffer(cl->queue, kd->root_smp, CL_TRUE, 0, sizeof smp, smp, 0, NULL,
-                               NULL));
-  float lo[3], hi[3];
-  for (int a = 0; a < 3; ++a) lo[a] = hi[a] = smp[a];
-  for (uint32_t t = 1; t < KD_ROOT_S; ++t)
-    for (int a = 0; a < 3; ++a) {
-      float x = smp[4 * t + a];
-      lo[a] = x < lo[a] ? x : lo[a];
-      hi[a] = x > hi[a] ? x : hi[a];
-    }
-  float ex = hi[0] - lo[0], ey = hi[1] - lo[1], ez = hi[2] - lo[2];
-  cl_uint a = ex >= ey ? (ex >= ez ? 0u : 2u) : (ey >= ez ? 1u : 2u); /* kd_split's rule */
-  for (uint32_t t = 0; t < KD_ROOT_S; ++t) keys[t] = smp[4 * t + a];
-  qsort(keys, KD_ROOT_S, sizeof *keys, kd_cmp_float);
-  const uint32_t k = kd_left_size(n);
-  const int c = (int)((uint64_t)k * KD_ROOT_S / n), c1 = c - KD_ROOT_D, c2 = c + KD_ROOT_D;
-  cl_float p1 = c1 > 0 ? keys[c1] : -INFINITY;
-  cl_float p2 = c2 < (int)KD_ROOT_S - 1 ? keys[c2] : INFINITY;
-  cl_uint chunk = (n + KD_ROOT_CHUNKS - 1) / KD_ROOT_CHUNKS;
-  cl_mem bc = kd->root_cnt, bo = kd->root_off;
-  CL_CHECK(wl_cl_args(kd->k_root_count, 7, WL_ARG(photons), WL_ARG(nn), WL_ARG(a), WL_ARG(p1),
-                      WL_ARG(p2), WL_ARG(chunk), WL_ARG(bc)));
-  CL_CHECK(wl_cl_run1d(cl, kd->k_root_count, KD_ROOT_CHUNKS, 1));
-  CL_CHECK(clEnqueueReadBuffer(cl->queue, bc, CL_TRUE, 0, sizeof cnt, cnt, 0, NULL, NULL));
-  uint32_t nlt = 0, nle = 0;
-  for (uint32_t i = 0; i < KD_ROOT_CHUNKS; ++i) {
-    nlt += cnt[2 * i];
-    nle += cnt[2 * i + 1];
-  }
-  uint32_t o0 = 0, o1 = nlt, o2 = nle;
-  for (uint32_t i = 0; i < KD_ROOT_CHUNKS; ++i) {
-    uint32_t lt = cnt[2 * i], le = cnt[2 * i + 1];
-    uint32_t len = i * chunk >= n ? 0 : (n - i * chunk < chunk ? n - i * chunk : chunk);
-    off[4 * i] = o0;
-    off[4 * i + 1] = o1;
-    off[4 * i + 2] = o2;
-    off[4 * i + 3] = 0;
-    o0 += lt;
-    o1 += le - lt;
-    o2 += len - le;
-  }
-  CL_CHECK(clEnqueueWriteBuffer(cl->queue, bo, CL_TRUE, 0, sizeof off, off, 0, NULL, NULL));
-  CL_CHECK(wl_cl_args(kd->k_root_scatter, 8, WL_ARG(photons), WL_ARG(nn), WL_ARG(a),
-                      WL_ARG(p1), WL_ARG(p2), WL_ARG(chunk), WL_ARG(bo), WL_ARG(kd->copy_buf)));
-  CL_CHECK(wl_cl_run1d(cl, kd->k_root_scatter, KD_ROOT_CHUNKS, 1));
-  CL_CHECK(kd_phase(cl, kd, 0, tp));
-  cl_uint slo = k < nlt ? 0 : (k < nle ? nlt : nle);
-  cl_uint shi = k < nlt ? nlt - 1 : (k < nle ? nle - 1 : n - 1), kk = k;
-  CL_CHECK(wl_cl_args(kd->k_root_select, 5, WL_ARG(kd->copy_buf), WL_ARG(slo), WL_ARG(shi),
-                      WL_ARG(kk), WL_ARG(a)));
-  CL_CHECK(wl_cl_run1d(cl, kd->k_root_select, 1, 1));
-fail:
-  return err;
-}
-
 cl_int wl_kdtree_build(wl_cl *cl, wl_kdtree *kd, cl_mem photons, uint32_t n, double *ms) {
   cl_int err = CL_SUCCESS;
   double t0 = wl_now(), tp = t0;
@@ -216,15 +116,11 @@ cl_int wl_kdtree_build(wl_cl *cl, wl_kdtree *kd, cl_mem photons, uint32_t n, dou
   if (n >= (1u << 30)) return CL_INVALID_VALUE;
   if (n == 0) return CL_SUCCESS;
   CL_CHECK(kd_reserve(cl, kd, n));
-  cl_uint nn = n, level = 0;
-  if (n >= KD_ROOT_MIN) {
-    CL_CHECK(kd_root_split(cl, kd, photons, n, &tp));
-    level = 1;
-  } else {
-    CL_CHECK(wl_cl_args(kd->k_init, 3, WL_ARG(photons), WL_ARG(nn), WL_ARG(kd->copy_buf)));
-    CL_CHECK(wl_cl_run1d(cl, kd->k_init, n, KD_WG_GATHER));
-    CL_CHECK(kd_phase(cl, kd, 0, &tp));
-  }
+  cl_uint nn = n;
+  CL_CHECK(wl_cl_args(kd->k_init, 3, WL_ARG(photons), WL_ARG(nn), WL_ARG(kd->copy_buf)));
+  CL_CHECK(wl_cl_run1d(cl, kd->k_init, n, KD_WG_GATHER));
+  CL_CHECK(kd_phase(cl, kd, 0, &tp));
+  cl_uint level = 0;
   for (; level < KD_HOST_LEVELS && ((1u << level) - 1u) < n; ++level) {
     CL_CHECK(wl_cl_args(kd->k_level, 3, WL_ARG(kd->copy_buf), WL_ARG(nn), WL_ARG(level)));
     CL_CHECK(wl_cl_run1d(cl, kd->k_level, (size_t)1 << level, 1));

@@ -16,9 +16,7 @@
  *  - n < 2^30. The scratch buffer grows to the largest n seen and lives until release; the build
  *    needs wl_kdtree_scratch_bytes(n) besides the photons.
  *  - The host only orchestrates level launches: levels with few nodes run one node per
- *    work-group (kd_build_level), the rest one subtree per work-item (kd_build_subtree); from
- *    KD_ROOT_MIN photons the root is split by chunked kernels on all cores (kd_root_*), the
- *    host choosing its axis and pivots from 512 sampled photons.
+ *    work-group (kd_build_level), the rest one subtree per work-item (kd_build_subtree).
  */
 #ifndef WL_KDTREE_HOST_H
 #define WL_KDTREE_HOST_H
@@ -27,16 +25,13 @@
 
 typedef struct {
   cl_kernel k_init, k_level, k_subtree, k_gather;
-  cl_kernel k_root_sample, k_root_count, k_root_scatter, k_root_select;
   cl_mem copy_buf; /* wl_photon per photon: the working array */
-  cl_mem root_smp, root_cnt, root_off; /* the root's split: sample, chunk counts, offsets */
   void *copy_host; /* its memory (CL_MEM_USE_HOST_PTR, huge pages) */
   uint32_t capacity;  /* photons the scratch buffer holds */
   size_t scratch_bytes;
   double last_ms;
   int profile;          /* set: clFinish after each phase and fill phase_ms (slower) */
-  double phase_ms[4];   /* init (the copy, or the root's sample, count and scatter), levels
-                           (the root's select, kd_build_level), subtrees, gather of the top */
+  double phase_ms[4];   /* init, levels (kd_build_level), subtrees, gather of the top */
 } wl_kdtree;
 
 /* photon_pack_dir of kernels/shared/photon.h on the host: a unit direction d (d != 0) as the

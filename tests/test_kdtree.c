@@ -901,7 +901,8 @@ static void test_kdtree_degenerate_sets_match_brute_force(void **state) {
       {"random n=63", SET_RANDOM, 63},  {"random n=64", SET_RANDOM, 64},
       {"random n=65", SET_RANDOM, 65},  {"random n=1000", SET_RANDOM, 1000},
       {"random n=4097", SET_RANDOM, 4097},
-      /* from KD_ROOT_MIN (65536) photons the root splits by chunked kernels (host/kdtree.c) */
+      /* the degenerate sets again at sizes where the Floyd-Rivest steps and 7 host levels
+       * with 128 subtrees all take part */
       {"duplicates", SET_DUP, 100000},  {"plane y=0", SET_PLANE, 100000},
       {"line diagonal", SET_LINE_DIAG, 100000}, {"one point", SET_POINT, 70000},
   };

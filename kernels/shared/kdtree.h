@@ -23,8 +23,6 @@
  *   partitions nothing over 16-byte keys (one 32-byte load or store either way) and saves
  *   the random read of every photon by index that a key-and-index build needs at the end.
  *   kd_build_init:    e[i] = photons[i]; NaN coordinates become +inf (so the select ends).
- *   kd_root_*:        from KD_ROOT_MIN photons (host/kdtree.c) instead of kd_build_init and
- *                     level 0: the root's split with the copy, on all cores (see there).
  *   kd_build_level:   one work-item per node of level l (kd_split): axis = largest extent of
  *                     the bounds of its segment (of 64 evenly spaced keys above 512), then
  *                     nth_element (kd_select) so the left part has exactly the left-balanced
@@ -37,8 +35,8 @@
  *   kd_build_gather:  photons[i] = e[kd_inorder(i)] with the axis bits (leaf: WL_PH_LEAF)
  *                     for the nodes above the subtrees (all nodes when the tree is too
  *                     shallow for kd_build_subtree), KD_GATHER a work-item.
- *   Cost: O(n log n) work, about 5 ns a photon and level on this project's CPU; level 1
- *   runs on two cores, the root (kd_root_*) on all but its final select.
+ *   Cost: O(n log n) work, about 5 ns a photon and level on this project's CPU; the two
+ *   first levels run on one and two cores.
  *   Limits: n < 2^30.
  *
  * Queries: kd_knn (bounded max-heap of at most KD_MAX_K, explicit stack) and kd_radius_sum.
@@ -308,77 +306,13 @@ static inline uint kd_split(__global kd_elem *e, uint s, uint m) {
   return L;
 }
 
-static inline float3 kd_finite3(float3 p) { return select(p, (float3)(INFINITY), isnan(p)); }
-
-static inline float kd_axis(float3 p, uint a) { return a == 0u ? p.x : (a == 1u ? p.y : p.z); }
-
 /* e[i] = photon i, NaN coordinates made +inf so that the select terminates. */
 __kernel void kd_build_init(__global const wl_photon *ph, uint n, __global kd_elem *e) {
   uint i = get_global_id(0);
   if (i >= n) return;
   wl_photon q = ph[i];
-  q.pos.xyz = kd_finite3(q.pos.xyz);
+  q.pos.xyz = select(q.pos.xyz, (float3)(INFINITY), isnan(q.pos.xyz));
   e[i] = as_uint8((float8)(q.pos, q.power));
-}
-
-/* ---- the root's split in parallel (n >= KD_ROOT_MIN: host/kdtree.c) ----
- * Run by kd_build_level, level 0 is one work-item on one core, and it follows kd_build_init's
- * copy of the whole array. Instead the root's Floyd-Rivest step goes straight from the photons
- * into e[], on all cores: the host takes the axis and two pivots p1 <= p2 around the median's
- * rank from KD_ROOT_S evenly spaced photons (kd_root_sample; the same rule as kd_select's
- * sample, d = 23 ranks either side); kd_root_count counts each chunk's keys < p1 and <= p2,
- * and kd_root_scatter copies every photon into its class, so that e[] is the keys < p1, then
- * p1 <= keys <= p2, then keys > p2, each class in photon order. kd_root_select finishes the
- * median in the class that holds its rank. The copy replaces kd_build_init's; NaN coordinates
- * become +inf here too. */
-#define KD_ROOT_S 512u
-
-/* smp[t] = position of photon t * (n / KD_ROOT_S) + n / (2 KD_ROOT_S), t < KD_ROOT_S. */
-__kernel void kd_root_sample(__global const wl_photon *ph, uint n, __global float4 *smp) {
-  uint t = get_global_id(0), step = n / KD_ROOT_S;
-  if (t >= KD_ROOT_S) return;
-  smp[t] = (float4)(kd_finite3(ph[t * step + (step >> 1)].pos.xyz), 0.0f);
-}
-
-/* cnt[c] = (keys < p1, keys <= p2) on axis a over photons [c chunk, (c + 1) chunk). */
-__kernel void kd_root_count(__global const wl_photon *ph, uint n, uint a, float p1, float p2,
-                            uint chunk, __global uint2 *cnt) {
-  uint c = get_global_id(0), lo = min(n, c * chunk), hi = min(n, lo + chunk), lt = 0u, le = 0u;
-  __global const float *w = (__global const float *)ph;
-  for (uint i = lo; i < hi; ++i) {
-    float k = w[8u * i + a];
-    k = isnan(k) ? INFINITY : k;
-    lt += (uint)(k < p1);
-    le += (uint)(k <= p2);
-  }
-  cnt[c] = (uint2)(lt, le);
-}
-
-/* Copies the photons of chunk c into their classes from the slots off[c] (x: keys < p1, y: the
- * middle, z: keys > p2), in order: a branch-free choice of the destination. */
-__kernel void kd_root_scatter(__global const wl_photon *ph, uint n, uint a, float p1, float p2,
-                              uint chunk, __global const uint4 *off, __global kd_elem *e) {
-  uint c = get_global_id(0), lo = min(n, c * chunk), hi = min(n, lo + chunk);
-  uint4 o = off[c];
-  for (uint i = lo; i < hi; ++i) {
-    WL_PREFETCH(&ph[i + KD_PART_AHEAD]);
-    wl_photon q = ph[i];
-    q.pos.xyz = kd_finite3(q.pos.xyz);
-    float k = kd_axis(q.pos.xyz, a);
-    uint below = (uint)(k < p1), above = (uint)(k > p2);
-    e[below ? o.x : (above ? o.z : o.y)] = as_uint8((float8)(q.pos, q.power));
-    o.x += below;
-    o.y += 1u - below - above;
-    o.z += above;
-  }
-}
-
-/* The root's median: rank k of e[lo, hi] (the class that holds it) on axis a, the axis in
- * its key. One work-item. */
-__kernel void kd_root_select(__global kd_elem *e, uint lo, uint hi, uint k, uint a) {
-  if (get_global_id(0) != 0u) return;
-  if (hi > lo) kd_select(e, lo, hi, k, a);
-  e[k] = kd_with_axis(e[k], a);
 }
 
 /* One work-item per node of level `level` (nodes 2^level - 1 ...): splits its segment.
