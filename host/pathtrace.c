@@ -265,9 +265,10 @@ fail:
 }
 
 /* Traces `total` photons of map type `type` into store m (emptied first) and builds its
- * kd-tree: for the caustic map, about `total` aimed at the specular objects (pm_aim_total). Uses the camera paths' ray buffers (`tile` entries) in batches; each batch stages
- * its photons at fixed slots and compacts them into the map in slot order (photon_trace.h),
- * so the map is the same on every run. */
+ * kd-tree; for the caustic map, about `total` aimed at the specular objects (pm_aim_total).
+ * Uses the camera paths' ray buffers (`tile` entries) in batches; each batch stages its
+ * photons at fixed slots and compacts them into the map in slot order (photon_trace.h), so the
+ * map is the same on every run. */
 static cl_int pm_trace_map(wl_cl *cl, pt_buffers *b, pm_state *ps, cl_kernel k_isect,
                            int m, uint32_t type, uint32_t total, uint32_t pass, size_t tile,
                            size_t local, size_t local_trace, size_t rpi, wl_render_stats *st) {

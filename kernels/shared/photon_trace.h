@@ -111,7 +111,7 @@ static inline int ph_emit_one(__constant wl_frame_params *fp, __constant wl_phot
          * box, whose share of the lobe is sin^2 of its half-angle (sampling_cosine's u.x) */
         float cb = caustic ? ph_box_cone(p, nl, wl_xyz(pp->target_lo), wl_xyz(pp->target_hi))
                            : -1.0f;
-        float share = cb > 0.0f ? 1.0f - cb * cb : 1.0f;
+        float share = cb > 0.0f ? (1.0f - cb) * (1.0f + cb) : 1.0f; /* no cancellation */
         d = normalize(math_to_world(sampling_cosine((float2)(sc.x * share, sc.y)), nl));
         w = WL_PI * l.n_area.w * share;
       }

@@ -217,8 +217,9 @@ typedef struct {
  * target_hi: the specular objects' box (padded), which a caustic photon's first ray must meet
  * to be traced (photon_trace.h ph_aimed).
  * Photons [first, first + count) of a map of `total` emitted (for the caustic map: drawn)
- * photons; each carries power / total. map: WL_PMAP_*. stride: staging slots per photon path (= max_depth):
- * the k-th photon that batch path i stores goes to staging slot i * stride + k. */
+ * photons; each carries power / total. map: WL_PMAP_*. stride: staging slots per photon path
+ * (= max_depth): the k-th photon that batch path i stores goes to staging slot
+ * i * stride + k. */
 #define WL_PH_CHUNK 256u  /* slots (plain arrays) or paths (staging) counted per work-item */
 #define WL_PMAP_GLOBAL 0u  /* stores every diffuse hit, typed DIRECT/CAUSTIC/INDIRECT */
 #define WL_PMAP_CAUSTIC 1u /* aimed at the specular objects, stores only L S+ D */
