@@ -350,10 +350,14 @@ __kernel void ph_interact(__constant wl_frame_params *fp, __constant wl_photon_p
           keep = 1;
         }
       }
+      /* a caustic-map photon at a lambert surface has stored all it can: its next bounce is
+       * diffuse, outside the map's class (with media it may still join the volume class) */
+      int ends = mat.type == WL_MAT_EMITTER ||
+                 (!WL_FEAT_MEDIA && pp->map == WL_PMAP_CAUSTIC && mat.type == WL_MAT_LAMBERT);
       uint key = rng_hash(pp->seed ^ (0x9e3779b9u * (pp->map + 1u)));
-      float4 r = rng_u4(P.pixel, pp->pass, key, 2u + P.depth);
+      float4 r = ends ? (float4)(0.0f) : rng_u4(P.pixel, pp->pass, key, 2u + P.depth);
       bsdf_sample_t bs;
-      if (mat.type != WL_MAT_EMITTER && P.depth + 1u < pp->max_depth &&
+      if (!ends && P.depth + 1u < pp->max_depth &&
           bsdf_sample(&mat, n, -dir, r.xyz, 1, &bs) && dot(bs.wi, ng) * dot(bs.wi, n) > 0.0f) {
         uint flags = P.flags | ((bs.lobe & WL_LOBE_DIFFUSE) ? WL_PPF_DIFFUSE : WL_PPF_SPECULAR);
         if (P.depth == 0u && !(bs.lobe & WL_LOBE_DIFFUSE)) flags |= WL_PPF_SFIRST;
