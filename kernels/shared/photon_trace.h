@@ -352,8 +352,12 @@ __kernel void ph_interact(__constant wl_frame_params *fp, __constant wl_photon_p
       }
       /* a caustic-map photon at a lambert surface has stored all it can: its next bounce is
        * diffuse, outside the map's class (with media it may still join the volume class) */
+#if WL_FEAT_MEDIA
+      int ends = mat.type == WL_MAT_EMITTER;
+#else
       int ends = mat.type == WL_MAT_EMITTER ||
-                 (!WL_FEAT_MEDIA && pp->map == WL_PMAP_CAUSTIC && mat.type == WL_MAT_LAMBERT);
+                 (pp->map == WL_PMAP_CAUSTIC && mat.type == WL_MAT_LAMBERT);
+#endif
       uint key = rng_hash(pp->seed ^ (0x9e3779b9u * (pp->map + 1u)));
       float4 r = ends ? (float4)(0.0f) : rng_u4(P.pixel, pp->pass, key, 2u + P.depth);
       bsdf_sample_t bs;
