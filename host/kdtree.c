@@ -1,9 +1,9 @@
 /* kdtree.c: see kdtree.h. The host's part of the build is a sequence of launches:
  *   kd_build_init (the photons -> copy_buf, the working array); kd_build_level for levels 0 ..
- *   KD_HOST_LEVELS-1 (one node per work-group, so the nodes of a level run on different
- *   cores); kd_build_subtree at level KD_HOST_LEVELS (one subtree per work-item, 128 of them
- *   spread over the cores, each also writing its photons into heap order); kd_build_gather
- *   for the nodes above the subtrees (copy_buf -> photons).
+ *   WL_KDTREE_HOST_LEVELS-1 (one node per work-group, so the nodes of a level run on
+ *   different cores); kd_build_subtree at level WL_KDTREE_HOST_LEVELS (one subtree per
+ *   work-item, 128 of them spread over the cores, each also writing its photons into heap
+ *   order); kd_build_gather for the nodes above the subtrees (copy_buf -> photons).
  */
 #define _DEFAULT_SOURCE /* madvise */
 #include "kdtree.h"
@@ -12,7 +12,6 @@
 #include <string.h>
 #include <sys/mman.h>
 
-#define KD_HOST_LEVELS 7 /* levels built one node per work-group: up to 64 nodes a level */
 #define KD_WG_GATHER 64
 #define KD_GATHER 8 /* photons per work-item of kd_build_gather: KD_GATHER of shared/kdtree.h */
 #define KD_HUGE ((size_t)2 << 20) /* scratch alignment: one huge page */
@@ -121,7 +120,7 @@ cl_int wl_kdtree_build(wl_cl *cl, wl_kdtree *kd, cl_mem photons, uint32_t n, dou
   CL_CHECK(wl_cl_run1d(cl, kd->k_init, n, KD_WG_GATHER));
   CL_CHECK(kd_phase(cl, kd, 0, &tp));
   cl_uint level = 0;
-  for (; level < KD_HOST_LEVELS && ((1u << level) - 1u) < n; ++level) {
+  for (; level < WL_KDTREE_HOST_LEVELS && ((1u << level) - 1u) < n; ++level) {
     CL_CHECK(wl_cl_args(kd->k_level, 3, WL_ARG(kd->copy_buf), WL_ARG(nn), WL_ARG(level)));
     CL_CHECK(wl_cl_run1d(cl, kd->k_level, (size_t)1 << level, 1));
   }

@@ -23,6 +23,10 @@
 #include <stdint.h>
 #include "cl_util.h"
 
+/* Levels 0 .. WL_KDTREE_HOST_LEVELS-1 are built one node per work-group (kd_build_level),
+ * the rest one subtree per work-item (kd_build_subtree). */
+#define WL_KDTREE_HOST_LEVELS 7
+
 typedef struct {
   cl_kernel k_init, k_level, k_subtree, k_gather;
   cl_mem copy_buf; /* wl_photon per photon: the working array */

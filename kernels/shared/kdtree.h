@@ -251,20 +251,28 @@ static inline void kd_select(__global kd_elem *e, uint lo, uint hi, uint k, uint
 #endif
 #define KD_AXIS_SAMPLE 64u
 
+/* The axis of the largest of the extents ext (ties: x before y before z). */
+static inline uint kd_widest_axis(float3 ext) {
+  return ext.x >= ext.y ? (ext.x >= ext.z ? 0u : 2u) : (ext.y >= ext.z ? 1u : 2u);
+}
+
+/* Coordinate a of p. */
+static inline float kd_coord(float3 p, uint a) {
+  return a == 0u ? p.x : (a == 1u ? p.y : p.z);
+}
+
 /* Splits the segment e[s, s+m), m >= 2: axis of the largest extent of the bounds of its keys
  * (of KD_AXIS_SAMPLE evenly spaced keys when m > KD_AXIS_SAMPLE_MIN: that saves a pass over
  * the segment per level, and a sample that misses a few outliers, such as the wall photons in
  * a segment of floor photons, picks the more useful axis), the median at s + L
- * (L = kd_left_size(m)) with the axis in its key. Returns L. */
+ * (L = kd_left_size(m)) with the axis in its pos.w. Returns L. */
 static inline uint kd_split(__global kd_elem *e, uint s, uint m) {
   if (m <= 3u) { /* a quarter of all nodes: the node at s + 1, children at s (and s + 2) */
     kd_elem x = e[s], y = e[s + 1u], z = m == 3u ? e[s + 2u] : y;
     float3 px = as_float3(x.s012), py = as_float3(y.s012), pz = as_float3(z.s012);
     float3 ext = fmax(fmax(px, py), pz) - fmin(fmin(px, py), pz);
-    uint a = ext.x >= ext.y ? (ext.x >= ext.z ? 0u : 2u) : (ext.y >= ext.z ? 1u : 2u);
-    float kx = a == 0u ? px.x : (a == 1u ? px.y : px.z);
-    float ky = a == 0u ? py.x : (a == 1u ? py.y : py.z);
-    float kz = m == 3u ? (a == 0u ? pz.x : (a == 1u ? pz.y : pz.z)) : INFINITY;
+    uint a = kd_widest_axis(ext);
+    float kx = kd_coord(px, a), ky = kd_coord(py, a), kz = m == 3u ? kd_coord(pz, a) : INFINITY;
     /* sort the three on the axis (when m == 2, z is a stand-in that stays last) */
     if (kx > ky) { kd_elem t = x; x = y; y = t; float f = kx; kx = ky; ky = f; }
     if (ky > kz) { kd_elem t = y; y = z; z = t; float f = ky; ky = kz; kz = f; }
@@ -298,8 +306,7 @@ static inline uint kd_split(__global kd_elem *e, uint s, uint m) {
   }
   lo = min(min(lo, lo1), min(lo2, lo3));
   hi = max(max(hi, hi1), max(hi2, hi3));
-  float3 ext = hi - lo;
-  uint a = ext.x >= ext.y ? (ext.x >= ext.z ? 0u : 2u) : (ext.y >= ext.z ? 1u : 2u);
+  uint a = kd_widest_axis(hi - lo);
   uint L = kd_left_size(m);
   kd_select(e, s, s + m - 1u, s + L, a);
   e[s + L] = kd_with_axis(e[s + L], a);
