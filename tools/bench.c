@@ -9,7 +9,7 @@
  * rounds, and ratio rows compare against a baseline measured in the same run.
  *
  *   bvh      BVH build of the pool scene (wl_bvh_build), ms; Embree's build for reference
- *   trace    our kernels on primary and incoherent rays: geom_closest (one ray per
+ *   trace    our kernels on primary, incoherent and photon rays: geom_closest (one ray per
  *            work-item), geom_closest_multi (4 interleaved rays per work-item),
  *            geom_closest_packet_soa (2 packets of 16 rays per work-item, rays in packet
  *            layout) and geom_closest_packet (the same from a wl_ray array); Mrays/s from
@@ -33,7 +33,11 @@
  * in 4x4 pixel tiles (--scanline: row order). Incoherent rays: one cosine-distributed bounce
  * from each primary hit about the geometric normal facing the incoming ray, origin offset as in
  * Waechter & Binder (Ray Tracing Gems, ch. 6); pixels whose primary ray escaped reuse the next
- * hit pixel with fresh random numbers. Both tracers get the same arrays in the same order.
+ * hit pixel with fresh random numbers. Photon rays: the two casts of the pool's caustic
+ * photons, as the renderer's photon intersect stage sees them: half first rays from the lamp
+ * aimed at the water (photon_trace.h's sampling and order), half their refractions into the
+ * water towards the floor (bench_rays_photon). Both tracers get the same arrays in the same
+ * order.
  *
  * Usage: wl_bench --help (parts: --only trace,render,ocean,photons; --json [FILE]; BVH
  * parameters --leaf/--bins/--cost-node/--cost-packet/--build-threads: see wl_bvh_params in
@@ -494,6 +498,151 @@ static void bench_rays_incoherent(const bench_mesh *m, const wl_ray *prim, const
   }
 }
 
+/* Cell of index d along a Hilbert curve over a 2^order x 2^order grid (x, y). */
+static void hilbert_d2xy(unsigned order, uint32_t d, uint32_t *x, uint32_t *y) {
+  uint32_t cx = 0, cy = 0;
+  for (uint32_t s = 1; s < (1u << order); s <<= 1) {
+    uint32_t rx = 1u & (d >> 1), ry = 1u & (d ^ rx);
+    if (!ry) {
+      if (rx) {
+        cx = s - 1 - cx;
+        cy = s - 1 - cy;
+      }
+      uint32_t t = cx;
+      cx = cy;
+      cy = t;
+    }
+    cx += s * rx;
+    cy += s * ry;
+    d >>= 2;
+  }
+  *x = cx;
+  *y = cy;
+}
+
+/* Bounds of the pool's specular (dielectric) triangles: the caustic photons' target. */
+static void bench_specular_box(const bench_mesh *m, float lo[3], float hi[3]) {
+  for (int k = 0; k < 3; ++k) lo[k] = INFINITY, hi[k] = -INFINITY;
+  for (size_t i = 0; i < m->num_tris; ++i) {
+    const wl_tri *t = &m->tris[i];
+    if (m->scene.materials[t->mat].type != WL_MAT_DIELECTRIC) continue;
+    const uint32_t v[3] = {t->v0, t->v1, t->v2};
+    for (int c = 0; c < 3; ++c)
+      for (int k = 0; k < 3; ++k) {
+        lo[k] = fminf(lo[k], m->pos[v[c]].s[k]);
+        hi[k] = fmaxf(hi[k], m->pos[v[c]].s[k]);
+      }
+  }
+}
+
+static int ray_meets_box(const float o[3], const float d[3], const float lo[3],
+                         const float hi[3]) {
+  float tn = 0.0f, tf = INFINITY;
+  for (int k = 0; k < 3; ++k) {
+    float a = (lo[k] - o[k]) / d[k], b = (hi[k] - o[k]) / d[k];
+    tn = fmaxf(tn, fminf(a, b));
+    tf = fminf(tf, fmaxf(a, b));
+  }
+  return tn <= tf;
+}
+
+/* Photon i of M: its first ray from the pool's lamp (o, d); whether it meets the box. */
+static int bench_photon_ray(size_t i, size_t M, uint64_t *seed, const float lo[3],
+                            const float hi[3], float o[3], float d[3]) {
+  const float p0[3] = {0.3f, 4.0f, 0.1f}, e1[3] = {0.6f, 0.0f, 0.0f}, e2[3] = {0.0f, 0.0f, 0.6f};
+  double u = ((double)i + rand01(seed)) / (double)M;
+  uint32_t cx, cy;
+  hilbert_d2xy(12, (uint32_t)(u * 16777216.0), &cx, &cy);
+  float sx = ((float)cx + rand01(seed)) / 4096.0f, sy = ((float)cy + rand01(seed)) / 4096.0f;
+  float a = rand01(seed), b = rand01(seed);
+  for (int k = 0; k < 3; ++k) o[k] = p0[k] + a * e1[k] + b * e2[k] - (k == 1 ? 1e-4f : 0.0f);
+  float cmin = 1.0f; /* the cone about the lamp's normal -y through the box's corners */
+  for (int c = 0; c < 8; ++c) {
+    float q[3] = {(c & 1) ? hi[0] : lo[0], (c & 2) ? hi[1] : lo[1], (c & 4) ? hi[2] : lo[2]};
+    float v[3] = {q[0] - o[0], q[1] - o[1], q[2] - o[2]};
+    cmin = fminf(cmin, -v[1] / sqrtf(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]));
+  }
+  float share = cmin > 0.0f ? 1.0f - cmin * cmin : 1.0f;
+  float r = sqrtf(sx * share), phi = 6.28318531f * sy;
+  d[0] = r * cosf(phi);
+  d[2] = r * sinf(phi);
+  d[1] = -sqrtf(fmaxf(0.0f, 1.0f - r * r));
+  return ray_meets_box(o, d, lo, hi);
+}
+
+/* First rays of n caustic photons as the renderer draws them (photon_trace.h ph_emit) from
+ * the pool's 0.6 m lamp: photon i of M has u stratified in [i/M, (i+1)/M), mapped along an
+ * order-12 Hilbert curve to the direction sample (the cosine lobe within the cone about the
+ * lamp's normal that holds the water's box), the point on the lamp independent. Only rays
+ * that meet the box are kept, in order; M = n / (the share that meets it, from a first
+ * count), so that the n kept ones cover the whole curve as a batch of the renderer does. */
+static void bench_rays_photon_first(const bench_mesh *m, size_t n, wl_ray *out) {
+  float lo[3], hi[3], o[3], d[3];
+  bench_specular_box(m, lo, hi);
+  for (int k = 0; k < 3; ++k) lo[k] -= 1e-3f, hi[k] += 1e-3f;
+  uint64_t seed = 0x70696c6f74ull;
+  size_t M0 = 2 * n, hit = 0;
+  for (size_t i = 0; i < M0; ++i) hit += (size_t)bench_photon_ray(i, M0, &seed, lo, hi, o, d);
+  size_t M = hit ? (size_t)ceil((double)n * (double)M0 / (double)hit * 1.002) : n, kept = 0;
+  seed = 0x70686f746f6eull;
+  for (size_t i = 0; i < M && kept < n; ++i) {
+    if (!bench_photon_ray(i, M, &seed, lo, hi, o, d) && hit) continue;
+    wl_ray *w = &out[kept++];
+    for (int k = 0; k < 3; ++k) w->org.s[k] = o[k], w->dir.s[k] = d[k];
+    w->org.s[3] = 0.0f;
+    w->dir.s[3] = INFINITY;
+  }
+  for (size_t i = kept; i < n; ++i) out[i] = out[i - kept]; /* a short tail: repeat */
+}
+
+/* The photon set: its first half the first rays of photons 0..n/2-1 (above), its second half
+ * their continuations refracted into the water at the first hit (geometric normal, ior 1.33,
+ * origin offset into the water); a photon whose first ray met a wall continues as the last
+ * refracted one before it. The renderer's photon intersect stage sees this mix: two casts a
+ * caustic photon of the pool. first: the first rays of the n / 2 photons (n entries, the
+ * rest unused); hits: their hits. */
+static void bench_rays_photon(const bench_mesh *m, const wl_ray *first, const wl_hit *hits,
+                              size_t n, wl_ray *out) {
+  size_t h = n / 2, last = SIZE_MAX;
+  for (size_t i = 0; i < h; ++i) out[i] = first[i];
+  for (size_t i = 0; i < n - h; ++i) {
+    const wl_hit *hi = &hits[i];
+    wl_ray *w = &out[h + i];
+    int water = hi->prim >= 0 && m->scene.materials[m->tris[hi->prim].mat].type ==
+                                     WL_MAT_DIELECTRIC;
+    if (!water) {
+      *w = last == SIZE_MAX ? first[i] : out[last];
+      continue;
+    }
+    const wl_tri *t = &m->tris[hi->prim];
+    const float *a = m->pos[t->v0].s, *b = m->pos[t->v1].s, *c = m->pos[t->v2].s;
+    float p[3], ea[3], eb[3], nn[3], org[3], d[3];
+    for (int k = 0; k < 3; ++k) {
+      p[k] = (1.0f - hi->u - hi->v) * a[k] + hi->u * b[k] + hi->v * c[k];
+      ea[k] = b[k] - a[k];
+      eb[k] = c[k] - a[k];
+    }
+    v3_cross(ea, eb, nn);
+    v3_norm(nn);
+    const float *di = first[i].dir.s;
+    float cosi = -(nn[0] * di[0] + nn[1] * di[1] + nn[2] * di[2]);
+    if (cosi < 0.0f) {
+      for (int k = 0; k < 3; ++k) nn[k] = -nn[k];
+      cosi = -cosi;
+    }
+    const float eta = 1.0f / 1.33f;
+    float k2 = 1.0f - eta * eta * (1.0f - cosi * cosi);
+    for (int k = 0; k < 3; ++k) d[k] = eta * di[k] + (eta * cosi - sqrtf(fmaxf(k2, 0.0f))) * nn[k];
+    v3_norm(d);
+    float inward[3] = {-nn[0], -nn[1], -nn[2]};
+    offset_ray(p, inward, org);
+    for (int k = 0; k < 3; ++k) w->org.s[k] = org[k], w->dir.s[k] = d[k];
+    w->org.s[3] = 0.0f;
+    w->dir.s[3] = INFINITY;
+    last = h + i;
+  }
+}
+
 /* ---- BVH build ---- */
 
 static int bench_build(const bench_mesh *m, int runs, const wl_bvh_params *params,
@@ -837,11 +986,13 @@ typedef struct {
   const char *json;  /* --json: file, or "-" for stdout (the table then goes to stderr) */
 } bench_opts;
 
+#define BENCH_SETS 3 /* ray sets: primary, incoherent, photon */
+
 typedef struct {
   wl_cl *cl;
   cl_kernel k_single, k_multi, k_packet, k_packet_soa, k_packet8_soa;
-  cl_mem nodes_buf, packets_buf, rays_buf[2], hits_buf; /* wl_ray / wl_hit arrays */
-  cl_mem soa_buf[2], soa_hits_buf;                      /* the same in packets of 16 */
+  cl_mem nodes_buf, packets_buf, rays_buf[BENCH_SETS], hits_buf; /* wl_ray / wl_hit arrays */
+  cl_mem soa_buf[BENCH_SETS], soa_hits_buf;                      /* the same in packets of 16 */
   size_t nodes_bytes, packets_bytes, n, soa_bytes, soa_hits_bytes;
 } bench_dev;
 
@@ -862,7 +1013,7 @@ static void bench_dev_free(bench_dev *d) {
   if (!d->cl) return;
   wl_cl_release(d->cl, &d->nodes_buf, d->nodes_bytes);
   wl_cl_release(d->cl, &d->packets_buf, d->packets_bytes);
-  for (int k = 0; k < 2; ++k) {
+  for (int k = 0; k < BENCH_SETS; ++k) {
     wl_cl_release(d->cl, &d->rays_buf[k], d->n * sizeof(wl_ray));
     wl_cl_release(d->cl, &d->soa_buf[k], d->soa_bytes);
   }
@@ -893,7 +1044,7 @@ static cl_int bench_dev_open(bench_dev *d, const wl_bvh *b, size_t n) {
   d->n = n;
   d->soa_bytes = (n + 15) / 16 * 128 * sizeof(float);
   d->soa_hits_bytes = (n + 15) / 16 * 64 * sizeof(float);
-  for (int k = 0; k < 2; ++k) {
+  for (int k = 0; k < BENCH_SETS; ++k) {
     CL_CHECK(wl_cl_buffer(d->cl, CL_MEM_READ_ONLY, n * sizeof(wl_ray), NULL, &d->rays_buf[k]));
     CL_CHECK(wl_cl_buffer(d->cl, CL_MEM_READ_ONLY, d->soa_bytes, NULL, &d->soa_buf[k]));
   }
@@ -925,22 +1076,23 @@ static void job_ours_soa(bench_job *j, const char *name, bench_dev *d, cl_kernel
   j->soa = 1;
 }
 
-static const char *const set_name[2] = {"primary", "incoherent"};
+static const char *const set_name[BENCH_SETS] = {"primary", "incoherent", "photon"};
 
 /* Our single-ray and packet kernels and Embree 1/4/8/16 on both ray sets, interleaved. Each
  * tracer reads rays laid out for it before timing: ours a wl_ray array (single-ray) or
  * packets of 16 (geom_closest_packet_soa), Embree RTCRayHit / RTCRayHitN arrays. */
-static cl_int bench_trace(const bench_opts *o, bench_dev *d, RTCScene sc, const wl_ray *rays[2],
+static cl_int bench_trace(const bench_opts *o, bench_dev *d, RTCScene sc,
+                          const wl_ray *rays[BENCH_SETS],
                           wl_hit *hits, wl_hit *hits_ref) {
   cl_int err = CL_SUCCESS;
-  enum { NJ = 2 * 4 + 2 * 4 };
+  enum { NJ = BENCH_SETS * 4 + BENCH_SETS * 4 };
   static const int widths[4] = {1, 4, 8, 16};
   bench_job jobs[NJ];
-  embree_rays er[2][4];
+  embree_rays er[BENCH_SETS][4];
   int nj = 0;
   char name[64];
   memset(er, 0, sizeof er);
-  for (int s = 0; s < 2; ++s) {
+  for (int s = 0; s < BENCH_SETS; ++s) {
     snprintf(name, sizeof name, "ours single-ray %s", set_name[s]);
     job_ours(&jobs[nj++], name, d->cl, d->k_single, 1, o->wg, d->nodes_buf, d->packets_buf,
              d->rays_buf[s], d->hits_buf, d->n);
@@ -955,7 +1107,7 @@ static cl_int bench_trace(const bench_opts *o, bench_dev *d, RTCScene sc, const 
              d->nodes_buf, d->packets_buf, d->rays_buf[s], d->hits_buf, d->n);
   }
   if (sc)
-    for (int s = 0; s < 2; ++s)
+    for (int s = 0; s < BENCH_SETS; ++s)
       for (int k = 0; k < 4; ++k) {
         if (embree_rays_make(rays[s], d->n, widths[k], &er[s][k])) {
           err = WL_ERR_NOMEM;
@@ -965,7 +1117,7 @@ static cl_int bench_trace(const bench_opts *o, bench_dev *d, RTCScene sc, const 
         job_embree(&jobs[nj++], name, sc, &er[s][k], s == 0);
       }
   CL_CHECK(bench_run_jobs(jobs, nj, o->runs));
-  for (int s = 0; s < 2; ++s) {
+  for (int s = 0; s < BENCH_SETS; ++s) {
     bench_job *js = &jobs[4 * s], *jp = &jobs[4 * s + 1], *ja = &jobs[4 * s + 2];
     bench_job *jm = &jobs[4 * s + 3];
     size_t hm, td, tb, hm2, tb2, hm3, tb3, nhit = 0;
@@ -988,7 +1140,7 @@ static cl_int bench_trace(const bench_opts *o, bench_dev *d, RTCScene sc, const 
     if (!sc) continue;
     bench_job *best = NULL;
     for (int k = 0; k < 4; ++k) {
-      bench_job *je = &jobs[8 + 4 * s + k];
+      bench_job *je = &jobs[4 * BENCH_SETS + 4 * s + k];
       if (o->sweep) bench_row(je->name, je->mrays, "Mrays/s", NULL);
       if (!best || je->mrays > best->mrays) best = je;
     }
@@ -1008,7 +1160,7 @@ static cl_int bench_trace(const bench_opts *o, bench_dev *d, RTCScene sc, const 
               "best of single-ray and multi4");
   }
 fail:
-  for (int s = 0; s < 2; ++s)
+  for (int s = 0; s < BENCH_SETS; ++s)
     for (int k = 0; k < 4; ++k) embree_rays_free(&er[s][k]);
   return err;
 }
@@ -1227,8 +1379,9 @@ int main(int argc, char **argv) {
   memset(&bvh, 0, sizeof bvh);
   size_t n = (size_t)opt.width * (size_t)opt.height;
   wl_ray *prim = malloc(n * sizeof *prim), *inco = malloc(n * sizeof *inco);
+  wl_ray *phot1 = malloc(n * sizeof *phot1), *phot = malloc(n * sizeof *phot);
   wl_hit *hits = malloc(n * sizeof *hits), *hits_ref = malloc(n * sizeof *hits_ref);
-  if (!prim || !inco || !hits || !hits_ref) goto fail;
+  if (!prim || !inco || !phot1 || !phot || !hits || !hits_ref) goto fail;
   if (!opt.trace) { /* the machine's device without the ray-tracing figures */
     CL_CHECK(wl_cl_create(-1, NULL, &dev.cl));
     machine_device(&g_machine, dev.cl);
@@ -1258,6 +1411,18 @@ int main(int argc, char **argv) {
   }
   bench_rays_incoherent(&mesh, prim, hits, n, inco);
   CL_CHECK(bench_dev_rays(&dev, 1, inco));
+  bench_rays_photon_first(&mesh, n / 2, phot1);
+  for (size_t i = n / 2; i < n; ++i) phot1[i] = phot1[i - n / 2]; /* traced too, unused */
+  CL_CHECK(bench_dev_rays(&dev, 2, phot1));
+  {
+    bench_job j;
+    double s;
+    job_ours(&j, "", dev.cl, dev.k_single, 1, opt.wg, dev.nodes_buf, dev.packets_buf,
+             dev.rays_buf[2], dev.hits_buf, n);
+    CL_CHECK(bench_job_run(&j, hits, &s));
+  }
+  bench_rays_photon(&mesh, phot1, hits, n, phot);
+  CL_CHECK(bench_dev_rays(&dev, 2, phot));
 
   if (opt.embree) {
     double ems;
@@ -1268,11 +1433,11 @@ int main(int argc, char **argv) {
     bench_row("ratio ours/embree build", bench_value("bvh", "bvh build (pool)") / ems, "x",
               "median of ours / Embree's single run (lower is faster)");
   }
-  const wl_ray *sets[2] = {prim, inco};
-  if (getenv("WL_BENCH_DUMP")) { /* raw wl_ray arrays for experiments: rays_p.bin, rays_i.bin */
-    for (int s = 0; s < 2; ++s) {
+  const wl_ray *sets[BENCH_SETS] = {prim, inco, phot};
+  if (getenv("WL_BENCH_DUMP")) { /* raw wl_ray arrays: rays_p.bin, rays_i.bin, rays_f.bin */
+    for (int s = 0; s < BENCH_SETS; ++s) {
       char path[1024];
-      snprintf(path, sizeof path, "%s/rays_%c.bin", getenv("WL_BENCH_DUMP"), s ? 'i' : 'p');
+      snprintf(path, sizeof path, "%s/rays_%c.bin", getenv("WL_BENCH_DUMP"), "pif"[s]);
       FILE *f = fopen(path, "wb");
       if (f) {
         fwrite(sets[s], sizeof(wl_ray), n, f);
@@ -1304,6 +1469,8 @@ fail:
   if (mesh.pos || mesh.tris) bench_mesh_free(&mesh);
   free(prim);
   free(inco);
+  free(phot1);
+  free(phot);
   free(hits);
   free(hits_ref);
   g_machine.seconds = wl_now() - t_start;
