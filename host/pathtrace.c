@@ -287,6 +287,9 @@ static cl_int pm_trace_map(wl_cl *cl, pt_buffers *b, pm_state *ps, cl_kernel k_i
                          WL_ARG(b->lights), WL_ARG(b->cdf), WL_ARG(b->paths), WL_ARG(b->q[0]),
                          WL_ARG(b->count[0]), WL_ARG(b->tris), WL_ARG(b->materials)));
   CL_CHECK(pt_tex_args(ps->emit, 9, b));
+  /* room for about the photons asked for (one per traced photon) from the start: growing a
+   * map of millions from 1024 by doubling cost a dozen fresh buffers and copies */
+  if (total > 0) CL_CHECK(pm_reserve(cl, b, ps, m, total, 0));
   if (type == WL_PMAP_CAUSTIC && total > 0)
     CL_CHECK(pm_aim_total(cl, b, ps, total, local, &total, &st->caustic_aim_share));
   ps->pp.total = total;

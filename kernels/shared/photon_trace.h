@@ -5,10 +5,13 @@
  *   ph_interact  From: ray queue          To: next ray queue and/or the staging store
  *   ph_count, ph_compact  after the batch: staging -> the map, in slot order
  * Determinism: queue order depends on atomics, so a photon is staged at the fixed slot
- * (batch-local path index) * stride + k, where k counts the photons its path has staged so far
- * (nstored[path], zeroed per batch), and ph_count_staged/ph_compact_staged copy the staged
- * photons into the map in (path, k) order (host-side prefix sum over chunk counts): they read
- * only the staged photons, so nothing has to clear the staging slots. The map, its kd-tree
+ * k * n + (batch-local path index), n the batch's photon count and k the number of photons
+ * its path has staged so far (nstored[path], zeroed per batch; k < stride), and
+ * ph_count_staged/ph_compact_staged copy the staged photons into the map in (path, k) order
+ * (host-side prefix sum over chunk counts): they read only the staged photons, so nothing
+ * has to clear the staging slots. The first photons of consecutive paths sit side by side
+ * (most paths store one or two), so the stores and the compaction touch dense cache lines,
+ * not one line a path as with the slots path * stride + k. The map, its kd-tree
  * (whose median splits depend on input order where coordinates tie, as on walls) and the
  * image are then the same on every run.
  * A photon path is a wl_path: beta = power (W, already divided by the map's photon count),
@@ -394,7 +397,7 @@ __kernel void ph_interact(__constant wl_frame_params *fp, __constant wl_photon_p
   if (keep) { /* a path stages at most one photon a bounce, < max_depth = stride in all */
     uint k = nstored[pi];
     if (k < pp->stride) {
-      staging[pi * pp->stride + k] = rec;
+      staging[k * pp->count + pi] = rec;
       nstored[pi] = k + 1u;
     }
   }
@@ -410,14 +413,16 @@ static inline int ph_kept(__global const wl_photon *st, uint k, uint mask) {
 }
 
 /* The same over the staged photons of paths [0, npaths): path p's are the nstored[p] slots
- * from p * stride; work-item c counts the paths of chunk c (WL_PH_CHUNK paths). */
+ * k * npaths + p (k < nstored[p] <= stride); work-item c counts the paths of chunk c
+ * (WL_PH_CHUNK paths). */
 __kernel void ph_count_staged(__global const wl_photon *staging, __global const uint *nstored,
                               uint npaths, uint stride, uint mask, __global uint *counts) {
   uint c = get_global_id(0), p0 = c * WL_PH_CHUNK;
   if (p0 >= npaths) return;
   uint n = 0u, p1 = min(npaths, p0 + WL_PH_CHUNK);
   for (uint p = p0; p < p1; ++p)
-    for (uint k = p * stride, e = k + nstored[p]; k < e; ++k) n += (uint)ph_kept(staging, k, mask);
+    for (uint k = p, e = p + min(nstored[p], stride) * npaths; k < e; k += npaths)
+      n += (uint)ph_kept(staging, k, mask);
   counts[c] = n;
 }
 
@@ -429,7 +434,7 @@ __kernel void ph_compact_staged(__global const wl_photon *staging, __global cons
   if (p0 >= npaths) return;
   uint o = base + offsets[c], p1 = min(npaths, p0 + WL_PH_CHUNK);
   for (uint p = p0; p < p1; ++p)
-    for (uint k = p * stride, e = k + nstored[p]; k < e; ++k)
+    for (uint k = p, e = p + min(nstored[p], stride) * npaths; k < e; k += npaths)
       if (ph_kept(staging, k, mask)) map[o++] = staging[k];
 }
 
