@@ -218,8 +218,8 @@ typedef struct {
  * to be traced (photon_trace.h ph_aimed).
  * Photons [first, first + count) of a map of `total` emitted (for the caustic map: drawn)
  * photons; each carries power / total. map: WL_PMAP_*. stride: staging slots per photon path
- * (= max_depth): the k-th photon that batch path i stores goes to staging slot
- * i * stride + k. */
+ * (= max_depth): the k-th photon (k < stride) that batch path i stores goes to staging slot
+ * k * count + i. */
 #define WL_PH_CHUNK 256u  /* slots (plain arrays) or paths (staging) counted per work-item */
 #define WL_PMAP_GLOBAL 0u  /* stores every diffuse hit, typed DIRECT/CAUSTIC/INDIRECT */
 #define WL_PMAP_CAUSTIC 1u /* aimed at the specular objects, stores only L S+ D */
