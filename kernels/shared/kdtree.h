@@ -106,18 +106,20 @@ static inline float kd_med3(float x, float y, float z) {
 /* Branch-free Lomuto partition of e[lo, hi] on axis a: returns j with keys of e[lo, j) < pv
  * (le = 0) or <= pv (le = 1), and of e[j, hi] >= / > pv. Two loads and two stores of 32 bytes
  * per element and no data-dependent branch: on CPUs the select is bound by branch
- * mispredictions otherwise. The loop also prefetches the element stream KD_PART_AHEAD ahead:
- * on the top levels' whole-array passes (70 MB for 2.2 M photons) the load of e[i] was a third
- * of the level kernel's time without it (levels 0-5: 41-47 -> 32-35 ms). */
+ * mispredictions otherwise. With pf (a constant at each call site) the loop also prefetches
+ * the element stream KD_PART_AHEAD ahead: on the top levels' whole-array passes (70 MB for
+ * 2.2 M photons) the load of e[i] was a third of the level kernel's time without it (levels
+ * 0-5: 41-47 -> 32-35 ms). The subtrees' segments sit in L2, where the prefetch only took an
+ * issue slot an element: without it there, builds of 115 -> 105 ms (docs/performance.md). */
 #ifndef KD_PART_AHEAD
 #define KD_PART_AHEAD 64u /* elements (2 KiB) */
 #endif
 static inline uint kd_partition(__global kd_elem *e, uint lo, uint hi, uint a, float pv,
-                                int le) {
+                                int le, int pf) {
   uint j = lo;
   __global const uint *w = (__global const uint *)e;
   for (uint i = lo; i <= hi; ++i) {
-    WL_PREFETCH(&e[i + KD_PART_AHEAD]); /* the stream ahead (past hi: a harmless hint) */
+    if (pf) WL_PREFETCH(&e[i + KD_PART_AHEAD]); /* the stream ahead (past hi: harmless) */
     float k = as_float(w[8u * i + a]);
     kd_elem x = e[i];
     e[i] = e[j];
@@ -188,7 +190,7 @@ static inline void kd_sort_small(__global kd_elem *e, uint lo, uint m, uint a) {
 #endif
 #define KD_FR_SMAX 512u
 
-static inline void kd_select(__global kd_elem *e, uint lo, uint hi, uint k, uint a) {
+static inline void kd_select(__global kd_elem *e, uint lo, uint hi, uint k, uint a, int pf) {
   int fr = 1;
   for (;;) {
     uint m = hi - lo + 1u;
@@ -206,12 +208,12 @@ static inline void kd_select(__global kd_elem *e, uint lo, uint hi, uint k, uint
       int c = (int)((ulong)(k - lo) * S / m);
       int c1 = c - d, c2 = c + d;
       if (c1 > 0) {
-        uint j = kd_partition(e, lo, hi, a, smp[c1], 0);
+        uint j = kd_partition(e, lo, hi, a, smp[c1], 0, pf);
         if (k < j) hi = j - 1u; /* the pivot came out too high */
         else lo = j;
       }
       if (c2 < (int)S - 1 && k >= lo && k <= hi) {
-        uint j = kd_partition(e, lo, hi, a, smp[c2], 1);
+        uint j = kd_partition(e, lo, hi, a, smp[c2], 1, pf);
         if (k >= j) lo = j; /* too low */
         else hi = j - 1u;
       }
@@ -233,13 +235,13 @@ static inline void kd_select(__global kd_elem *e, uint lo, uint hi, uint k, uint
     } else {
       pv = kd_med3(kd_key(e, lo, a), kd_key(e, mid, a), kd_key(e, hi, a));
     }
-    uint j = kd_partition(e, lo, hi, a, pv, 0);
+    uint j = kd_partition(e, lo, hi, a, pv, 0, pf);
     if (k < j) {
       hi = j - 1u;
     } else if (j > lo) {
       lo = j;
     } else { /* nothing < pv: split off the keys == pv */
-      j = kd_partition(e, lo, hi, a, pv, 1);
+      j = kd_partition(e, lo, hi, a, pv, 1, pf);
       if (k < j) return; /* e[lo, j) all == pv */
       lo = j;
     }
@@ -265,8 +267,9 @@ static inline float kd_coord(float3 p, uint a) {
  * (of KD_AXIS_SAMPLE evenly spaced keys when m > KD_AXIS_SAMPLE_MIN: that saves a pass over
  * the segment per level, and a sample that misses a few outliers, such as the wall photons in
  * a segment of floor photons, picks the more useful axis), the median at s + L
- * (L = kd_left_size(m)) with the axis in its pos.w. Returns L. */
-static inline uint kd_split(__global kd_elem *e, uint s, uint m) {
+ * (L = kd_left_size(m)) with the axis in its pos.w; pf: prefetch in the partitions (segments
+ * larger than the cache). Returns L. */
+static inline uint kd_split(__global kd_elem *e, uint s, uint m, int pf) {
   if (m <= 3u) { /* a quarter of all nodes: the node at s + 1, children at s (and s + 2) */
     kd_elem x = e[s], y = e[s + 1u], z = m == 3u ? e[s + 2u] : y;
     float3 px = as_float3(x.s012), py = as_float3(y.s012), pz = as_float3(z.s012);
@@ -308,7 +311,7 @@ static inline uint kd_split(__global kd_elem *e, uint s, uint m) {
   hi = max(max(hi, hi1), max(hi2, hi3));
   uint a = kd_widest_axis(hi - lo);
   uint L = kd_left_size(m);
-  kd_select(e, s, s + m - 1u, s + L, a);
+  kd_select(e, s, s + m - 1u, s + L, a, pf);
   e[s + L] = kd_with_axis(e[s + L], a);
   return L;
 }
@@ -329,7 +332,7 @@ __kernel void kd_build_level(__global kd_elem *e, uint n, uint level) {
   if (i >= n || get_global_id(0) >= (1u << level)) return;
   uint s, m;
   kd_segment(n, i, &s, &m);
-  if (m >= 2u) kd_split(e, s, m);
+  if (m >= 2u) kd_split(e, s, m, 1);
 }
 
 /* In-order rank of node i in a tree of n nodes, branch-free: the rank in the perfect tree
@@ -374,7 +377,7 @@ __kernel void kd_build_subtree(__global kd_elem *e, uint n, uint level,
   kd_segment(n, i, &s, &m);
   for (;;) {
     while (m >= 2u) {
-      uint L = kd_split(e, s, m);
+      uint L = kd_split(e, s, m, 0); /* the segment is in cache: no prefetch */
       st_s[sp] = s + L + 1u;       /* right segment, possibly empty */
       st_m[sp] = m - L - 1u;
       sp += st_m[sp] >= 2u;
