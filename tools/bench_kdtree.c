@@ -17,6 +17,13 @@
  *                    the k photons), the program built with -DKD_MAX_K=k as the renderer does
  *   radius r=2 cm    queries/s of t_kd_radius (kd_radius_sum), about 110 photons a query
  *
+ * A/B mode: WL_BENCH_KD_AB=DIR1,DIR2[,...] (kernel directories, at most BENCH_KD_AB_MAX)
+ * runs only an A/B of the build instead: one OpenCL context per directory, the builds
+ * alternating between them for WL_BENCH_KD_AB_ROUNDS rounds (default 40) after two warm-up
+ * rounds, one row per directory (the median; the quartiles in the note). The machine's drift
+ * then falls on every variant alike: on the shared 2-core machine two copies of the same
+ * kernels came within 1 %, where separate processes differ by up to 15 %.
+ *
  * int bench_kdtree(void) returns 0 or 1; -DBENCH_KDTREE_MAIN gives a standalone main() that
  * prints the rows (cc ... -DBENCH_KDTREE_MAIN tools/bench_kdtree.c host/kdtree.c
  * host/cl_util.c).
@@ -112,6 +119,75 @@ static double bk_med(double *v, int n) {
   return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
 }
 
+#define BENCH_KD_AB_MAX 8
+
+/* The A/B mode (see the top): alternating builds of ph[0, n) with the kernels of each
+ * directory in the comma list dirs. */
+static int bk_ab(const wl_photon *ph, uint32_t n, const char *dirs) {
+  cl_int err = CL_SUCCESS;
+  wl_cl *cl[BENCH_KD_AB_MAX] = {NULL};
+  wl_kdtree kd[BENCH_KD_AB_MAX];
+  cl_mem buf[BENCH_KD_AB_MAX] = {NULL};
+  char names[BENCH_KD_AB_MAX][256];
+  int nd = 0;
+  const char *r_env = getenv("WL_BENCH_KD_AB_ROUNDS");
+  int rounds = r_env ? atoi(r_env) : 40;
+  if (rounds < 1 || rounds > 10000) {
+    fprintf(stderr, "bench_kdtree: WL_BENCH_KD_AB_ROUNDS: expected 1..10000, got '%s'\n", r_env);
+    return 1;
+  }
+  double *t = malloc((size_t)BENCH_KD_AB_MAX * (size_t)rounds * sizeof *t);
+  if (!t) return 1;
+  memset(kd, 0, sizeof kd);
+  for (const char *p = dirs; *p && nd < BENCH_KD_AB_MAX;) {
+    size_t len = strcspn(p, ",");
+    if (len == 0 || len >= sizeof names[0]) {
+      fprintf(stderr, "bench_kdtree: WL_BENCH_KD_AB: empty or too long directory in '%s'\n",
+              dirs);
+      err = CL_INVALID_VALUE;
+      goto fail;
+    }
+    memcpy(names[nd], p, len);
+    names[nd][len] = '\0';
+    p += len + (p[len] == ',');
+    cl_program prog = NULL;
+    CL_CHECK(wl_cl_create(-1, names[nd], &cl[nd]));
+    CL_CHECK(wl_cl_program(cl[nd], "kdtree_test.cl", "-DKD_MAX_K=50", &prog));
+    CL_CHECK(wl_kdtree_init(cl[nd], prog, &kd[nd]));
+    CL_CHECK(wl_cl_buffer(cl[nd], CL_MEM_READ_WRITE, (size_t)n * sizeof *ph, NULL, &buf[nd]));
+    ++nd;
+  }
+  bench_section("photons");
+  for (int r = -2; r < rounds; ++r)
+    for (int d = 0; d < nd; ++d) {
+      double ms = 0.0;
+      CL_CHECK(clEnqueueWriteBuffer(cl[d]->queue, buf[d], CL_TRUE, 0, (size_t)n * sizeof *ph, ph,
+                                    0, NULL, NULL));
+      CL_CHECK(wl_kdtree_build(cl[d], &kd[d], buf[d], n, &ms));
+      if (r >= 0) t[d * rounds + r] = ms;
+    }
+  for (int d = 0; d < nd; ++d) {
+    double *v = t + d * rounds, q1, q3, med;
+    med = bk_med(v, rounds); /* sorts v */
+    q1 = v[rounds / 4];
+    q3 = v[(3 * rounds) / 4];
+    char name[64];
+    snprintf(name, sizeof name, "kd-tree build A/B %d", d + 1);
+    bench_row(name, med, "ms", "median of %d alternating builds, quartiles %.1f-%.1f; kernels %s",
+              rounds, q1, q3, names[d]);
+  }
+fail:
+  if (err != CL_SUCCESS) fprintf(stderr, "bench_kdtree: A/B: %s\n", wl_cl_err_name(err));
+  for (int d = 0; d < BENCH_KD_AB_MAX; ++d) {
+    if (!cl[d]) continue;
+    wl_cl_release(cl[d], &buf[d], 0);
+    wl_kdtree_release(cl[d], &kd[d]);
+    wl_cl_destroy(cl[d]);
+  }
+  free(t);
+  return err == CL_SUCCESS ? 0 : 1;
+}
+
 /* Median seconds of one launch of k over nq queries (one warm-up). */
 static cl_int bk_time(wl_cl *cl, cl_kernel k, size_t nq, double *s) {
   cl_int err = CL_SUCCESS;
@@ -179,6 +255,14 @@ int bench_kdtree(void) {
     goto fail;
   }
   bk_photons(ph, n);
+  if (getenv("WL_BENCH_KD_AB") && *getenv("WL_BENCH_KD_AB")) {
+    int rc = bk_ab(ph, n, getenv("WL_BENCH_KD_AB"));
+    free(ph);
+    free(q);
+    free(qn);
+    free(mask);
+    return rc;
+  }
   for (uint32_t i = 0; i < nq; ++i) {
     double p[3], nr[3];
     bk_surface_point(p, nr);
