@@ -603,22 +603,22 @@ static void bench_rays_photon_first(const bench_mesh *m, size_t n, wl_ray *out) 
  * rest unused); hits: their hits. */
 static void bench_rays_photon(const bench_mesh *m, const wl_ray *first, const wl_hit *hits,
                               size_t n, wl_ray *out) {
-  size_t h = n / 2, last = SIZE_MAX;
-  for (size_t i = 0; i < h; ++i) out[i] = first[i];
-  for (size_t i = 0; i < n - h; ++i) {
-    const wl_hit *hi = &hits[i];
-    wl_ray *w = &out[h + i];
-    int water = hi->prim >= 0 && m->scene.materials[m->tris[hi->prim].mat].type ==
+  size_t half = n / 2, last = SIZE_MAX;
+  for (size_t i = 0; i < half; ++i) out[i] = first[i];
+  for (size_t i = 0; i < n - half; ++i) {
+    const wl_hit *h = &hits[i];
+    wl_ray *w = &out[half + i];
+    int water = h->prim >= 0 && m->scene.materials[m->tris[h->prim].mat].type ==
                                      WL_MAT_DIELECTRIC;
     if (!water) {
       *w = last == SIZE_MAX ? first[i] : out[last];
       continue;
     }
-    const wl_tri *t = &m->tris[hi->prim];
+    const wl_tri *t = &m->tris[h->prim];
     const float *a = m->pos[t->v0].s, *b = m->pos[t->v1].s, *c = m->pos[t->v2].s;
     float p[3], ea[3], eb[3], nn[3], org[3], d[3];
     for (int k = 0; k < 3; ++k) {
-      p[k] = (1.0f - hi->u - hi->v) * a[k] + hi->u * b[k] + hi->v * c[k];
+      p[k] = (1.0f - h->u - h->v) * a[k] + h->u * b[k] + h->v * c[k];
       ea[k] = b[k] - a[k];
       eb[k] = c[k] - a[k];
     }
@@ -639,7 +639,7 @@ static void bench_rays_photon(const bench_mesh *m, const wl_ray *first, const wl
     for (int k = 0; k < 3; ++k) w->org.s[k] = org[k], w->dir.s[k] = d[k];
     w->org.s[3] = 0.0f;
     w->dir.s[3] = INFINITY;
-    last = h + i;
+    last = half + i;
   }
 }
 
