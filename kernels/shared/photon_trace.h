@@ -36,15 +36,18 @@
  *  For the caustic map N counts the photons drawn; only those whose first ray meets the
  *  specular objects' box are traced (ph_aimed), and the host picks N so that about the
  *  caustic photon count of them are.
- * Sample order: photon i of a batch of n draws u stratified in [i/n, (i+1)/n) (rng_stratum); u
- * picks the light and, rescaled to that light's share, a point along a Hilbert curve over the
- * 2-D sample that decides where the photon lands (rng_curve_point): the direction for area and
- * point lights, the point on the disk for the sun; the other sample (the point on an area
- * light, the sun's cone) is independent. Each photon is still exactly distributed as above
- * (one sample per stratum: unbiased for any n, and less variance than independent samples),
- * but consecutive photons, and so consecutive queue entries, travel nearly the same way, and
- * the BVH walks of a work-group share their nodes in cache: on the pool's maps pt_intersect
- * took 0.33 -> 0.25 s (docs/performance.md, 2026-12-14).
+ * Sample order: photon g of a map of N (all its batches; N = total) draws u stratified in
+ * [g/N, (g+1)/N) (rng_stratum); u picks the light and, rescaled to that light's share, a
+ * point along a Hilbert curve over the 2-D sample that decides where the photon lands
+ * (rng_curve_point): the direction for area and point lights, the point on the disk for the
+ * sun; the other sample (the point on an area light, the sun's cone) is independent. Each
+ * photon is still exactly distributed as above (one sample per stratum: unbiased for any N,
+ * and less variance than independent samples), but consecutive photons, and so consecutive
+ * queue entries, travel nearly the same way, and the BVH walks of a work-group share their
+ * nodes in cache: on the pool's maps pt_intersect took 0.33 -> 0.25 s (docs/performance.md,
+ * 2026-12-14). Strata over the whole map rather than each batch make a batch one stretch of
+ * the curve, N / batch times denser than a batch spread over all of it: another 20 % off the
+ * pool's intersect stage (2026-12-20).
  * Interaction: the camera paths' bsdf_sample with importance = 1 (no radiance scaling), then
  * Russian roulette with survival q = min(1, max(weight)) so that a grey surface keeps the
  * photon's power unchanged (Jensen's albedo roulette). Photons are stored, before the bounce,
@@ -83,7 +86,7 @@ static inline int ph_emit_one(__constant wl_frame_params *fp, __constant wl_phot
   uint4 h1 = rng_pcg4d((uint4)(g, pp->pass, key, 1u));
   /* u: the light (by its cdf), then, rescaled to the light's share, where along the curve the
    * photon's "landing" sample sc lies; sf: the other 2-D sample */
-  float u = rng_stratum(g - pp->first, pp->count, h0.x), psel, ul;
+  float u = rng_stratum(g, pp->total, h0.x), psel, ul;
   uint li = lights_pick_reuse(cdf, fp->num_lights, u, &psel, &ul);
   if (!(psel > 0.0f)) return 0;
   float2 sc = rng_curve_point(ul, h0.y, h0.z);
