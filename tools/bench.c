@@ -1069,6 +1069,15 @@ fail:
   return err;
 }
 
+/* The hits of ray set `set` by the single-ray kernel (to derive the next set from). */
+static cl_int bench_dev_hits(bench_dev *d, int set, size_t wg, wl_hit *hits) {
+  bench_job j;
+  double s;
+  job_ours(&j, "", d->cl, d->k_single, 1, wg, d->nodes_buf, d->packets_buf, d->rays_buf[set],
+           d->hits_buf, d->n);
+  return bench_job_run(&j, hits, &s);
+}
+
 static void job_ours_soa(bench_job *j, const char *name, bench_dev *d, cl_kernel k, size_t wg,
                          cl_mem nodes, cl_mem packets, int set) {
   job_ours(j, name, d->cl, k, BENCH_PACKET_RAYS, wg, nodes, packets, d->soa_buf[set],
@@ -1402,25 +1411,13 @@ int main(int argc, char **argv) {
 
   bench_rays_primary(prim, opt.width, opt.height, !opt.scanline);
   CL_CHECK(bench_dev_rays(&dev, 0, prim));
-  {
-    bench_job j;
-    double s;
-    job_ours(&j, "", dev.cl, dev.k_single, 1, opt.wg, dev.nodes_buf, dev.packets_buf,
-             dev.rays_buf[0], dev.hits_buf, n);
-    CL_CHECK(bench_job_run(&j, hits, &s));
-  }
+  CL_CHECK(bench_dev_hits(&dev, 0, opt.wg, hits));
   bench_rays_incoherent(&mesh, prim, hits, n, inco);
   CL_CHECK(bench_dev_rays(&dev, 1, inco));
   bench_rays_photon_first(&mesh, n / 2, phot1);
   for (size_t i = n / 2; i < n; ++i) phot1[i] = phot1[i - n / 2]; /* traced too, unused */
   CL_CHECK(bench_dev_rays(&dev, 2, phot1));
-  {
-    bench_job j;
-    double s;
-    job_ours(&j, "", dev.cl, dev.k_single, 1, opt.wg, dev.nodes_buf, dev.packets_buf,
-             dev.rays_buf[2], dev.hits_buf, n);
-    CL_CHECK(bench_job_run(&j, hits, &s));
-  }
+  CL_CHECK(bench_dev_hits(&dev, 2, opt.wg, hits));
   bench_rays_photon(&mesh, phot1, hits, n, phot);
   CL_CHECK(bench_dev_rays(&dev, 2, phot));
 
