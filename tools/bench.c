@@ -391,6 +391,14 @@ static void v3_cross(const float a[3], const float b[3], float c[3]) {
   c[2] = a[0] * b[1] - a[1] * b[0];
 }
 
+/* Orthonormal basis t, b about the unit n (Duff et al. 2017). */
+static void v3_onb(const float n[3], float t[3], float b[3]) {
+  float sign = copysignf(1.0f, n[2]);
+  float aa = -1.0f / (sign + n[2]), bb = n[0] * n[1] * aa;
+  t[0] = 1.0f + sign * n[0] * n[0] * aa, t[1] = sign * bb, t[2] = -sign * n[0];
+  b[0] = bb, b[1] = sign + n[1] * n[1] * aa, b[2] = -n[1];
+}
+
 /* tiles: 4x4 pixel tiles, tile rows left to right (edge tiles clipped), else scanlines. */
 static size_t pixel_slot(int x, int y, int w, int h, int tiles) {
   if (!tiles) return (size_t)y * (size_t)w + (size_t)x;
@@ -478,11 +486,8 @@ static void bench_rays_incoherent(const bench_mesh *m, const wl_ray *prim, const
     const float *d = prim[j].dir.s;
     if (nn[0] * d[0] + nn[1] * d[1] + nn[2] * d[2] > 0.0f)
       for (int k = 0; k < 3; ++k) nn[k] = -nn[k];
-    /* orthonormal basis (Duff et al. 2017) */
-    float sign = copysignf(1.0f, nn[2]);
-    float aa = -1.0f / (sign + nn[2]), bb = nn[0] * nn[1] * aa;
-    float tx[3] = {1.0f + sign * nn[0] * nn[0] * aa, sign * bb, -sign * nn[0]};
-    float ty[3] = {bb, sign + nn[1] * nn[1] * aa, -nn[1]};
+    float tx[3], ty[3];
+    v3_onb(nn, tx, ty);
     float r1 = rand01(&seed), r2 = rand01(&seed);
     float phi = 6.28318531f * r1, r = sqrtf(r2), lz = sqrtf(fmaxf(0.0f, 1.0f - r2));
     float lx = r * cosf(phi), ly = r * sinf(phi), dir[3], org[3];
@@ -546,32 +551,45 @@ static int ray_meets_box(const float o[3], const float d[3], const float lo[3],
   return tn <= tf;
 }
 
-/* Photon i of M: its first ray from the pool's lamp (o, d); whether it meets the box. */
-static int bench_photon_ray(size_t i, size_t M, uint64_t *seed, const float lo[3],
-                            const float hi[3], float o[3], float d[3]) {
-  const float p0[3] = {0.3f, 4.0f, 0.1f}, e1[3] = {0.6f, 0.0f, 0.0f}, e2[3] = {0.0f, 0.0f, 0.6f};
+/* Photon i of M: its first ray (o, d) from the scene's area lights (the pool's lamp), one
+ * picked by area and a uniform point on it; whether the ray meets the box. */
+static int bench_photon_ray(const wl_scene *sc, size_t i, size_t M, uint64_t *seed,
+                            const float lo[3], const float hi[3], float o[3], float d[3]) {
   double u = ((double)i + rand01(seed)) / (double)M;
   uint32_t cx, cy;
   hilbert_d2xy(12, (uint32_t)(u * 16777216.0), &cx, &cy);
   float sx = ((float)cx + rand01(seed)) / 4096.0f, sy = ((float)cy + rand01(seed)) / 4096.0f;
-  float a = rand01(seed), b = rand01(seed);
-  for (int k = 0; k < 3; ++k) o[k] = p0[k] + a * e1[k] + b * e2[k] - (k == 1 ? 1e-4f : 0.0f);
-  float cmin = 1.0f; /* the cone about the lamp's normal -y through the box's corners */
+  double area = 0.0, pick;
+  const wl_light *l = NULL;
+  for (size_t k = 0; k < sc->num_lights; ++k)
+    if (sc->lights[k].type == WL_LIGHT_AREA) area += sc->lights[k].n_area.s[3];
+  pick = rand01(seed) * area;
+  for (size_t k = 0; k < sc->num_lights && !l; ++k)
+    if (sc->lights[k].type == WL_LIGHT_AREA &&
+        ((pick -= sc->lights[k].n_area.s[3]) < 0.0 || k + 1 == sc->num_lights))
+      l = &sc->lights[k];
+  if (!l) return 0;
+  float r1 = sqrtf(rand01(seed)), r2 = rand01(seed), n[3], t[3], bt[3];
+  for (int k = 0; k < 3; ++k) {
+    n[k] = l->n_area.s[k];
+    o[k] = l->p0.s[k] + r1 * (1.0f - r2) * l->e1.s[k] + r1 * r2 * l->e2.s[k] + 1e-4f * n[k];
+  }
+  v3_onb(n, t, bt);
+  float cmin = 1.0f; /* the cone about the light's normal through the box's corners */
   for (int c = 0; c < 8; ++c) {
     float q[3] = {(c & 1) ? hi[0] : lo[0], (c & 2) ? hi[1] : lo[1], (c & 4) ? hi[2] : lo[2]};
     float v[3] = {q[0] - o[0], q[1] - o[1], q[2] - o[2]};
-    cmin = fminf(cmin, -v[1] / sqrtf(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]));
+    cmin = fminf(cmin, (v[0] * n[0] + v[1] * n[1] + v[2] * n[2]) /
+                           sqrtf(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]));
   }
   float share = cmin > 0.0f ? 1.0f - cmin * cmin : 1.0f;
-  float r = sqrtf(sx * share), phi = 6.28318531f * sy;
-  d[0] = r * cosf(phi);
-  d[2] = r * sinf(phi);
-  d[1] = -sqrtf(fmaxf(0.0f, 1.0f - r * r));
+  float r = sqrtf(sx * share), phi = 6.28318531f * sy, z = sqrtf(fmaxf(0.0f, 1.0f - r * r));
+  for (int k = 0; k < 3; ++k) d[k] = r * cosf(phi) * t[k] + r * sinf(phi) * bt[k] + z * n[k];
   return ray_meets_box(o, d, lo, hi);
 }
 
 /* First rays of n caustic photons as the renderer draws them (photon_trace.h ph_emit) from
- * the pool's 0.6 m lamp: photon i of M has u stratified in [i/M, (i+1)/M), mapped along an
+ * the pool's 0.6 m lamp (its two emitter triangles): photon i of M has u stratified in [i/M, (i+1)/M), mapped along an
  * order-12 Hilbert curve to the direction sample (the cosine lobe within the cone about the
  * lamp's normal that holds the water's box), the point on the lamp independent. Only rays
  * that meet the box are kept, in order; M = n / (the share that meets it, from a first
@@ -582,11 +600,11 @@ static void bench_rays_photon_first(const bench_mesh *m, size_t n, wl_ray *out) 
   for (int k = 0; k < 3; ++k) lo[k] -= 1e-3f, hi[k] += 1e-3f;
   uint64_t seed = 0x70696c6f74ull;
   size_t M0 = 2 * n, hit = 0;
-  for (size_t i = 0; i < M0; ++i) hit += (size_t)bench_photon_ray(i, M0, &seed, lo, hi, o, d);
+  for (size_t i = 0; i < M0; ++i) hit += (size_t)bench_photon_ray(&m->scene, i, M0, &seed, lo, hi, o, d);
   size_t M = hit ? (size_t)ceil((double)n * (double)M0 / (double)hit * 1.002) : n, kept = 0;
   seed = 0x70686f746f6eull;
   for (size_t i = 0; i < M && kept < n; ++i) {
-    if (!bench_photon_ray(i, M, &seed, lo, hi, o, d) && hit) continue;
+    if (!bench_photon_ray(&m->scene, i, M, &seed, lo, hi, o, d) && hit) continue;
     wl_ray *w = &out[kept++];
     for (int k = 0; k < 3; ++k) w->org.s[k] = o[k], w->dir.s[k] = d[k];
     w->org.s[3] = 0.0f;

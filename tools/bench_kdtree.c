@@ -139,7 +139,13 @@ static int bk_ab(const wl_photon *ph, uint32_t n, const char *dirs) {
   double *t = malloc((size_t)BENCH_KD_AB_MAX * (size_t)rounds * sizeof *t);
   if (!t) return 1;
   memset(kd, 0, sizeof kd);
-  for (const char *p = dirs; *p && nd < BENCH_KD_AB_MAX;) {
+  for (const char *p = dirs; *p;) {
+    if (nd == BENCH_KD_AB_MAX) {
+      fprintf(stderr, "bench_kdtree: WL_BENCH_KD_AB: more than %d directories in '%s'\n",
+              BENCH_KD_AB_MAX, dirs);
+      err = CL_INVALID_VALUE;
+      goto fail;
+    }
     size_t len = strcspn(p, ",");
     if (len == 0 || len >= sizeof names[0]) {
       fprintf(stderr, "bench_kdtree: WL_BENCH_KD_AB: empty or too long directory in '%s'\n",
