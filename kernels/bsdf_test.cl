@@ -84,6 +84,15 @@ __kernel void t_hilbert(uint order, __global uint2 *out) {
   out[d] = rng_hilbert(d, (int)order);
 }
 
+/* out[i] = math_box_cone(p[i], n[i], lo[i], hi[i]), i < m. */
+__kernel void t_box_cone(uint m, __global const float4 *p, __global const float4 *n,
+                         __global const float4 *lo, __global const float4 *hi,
+                         __global float *out) {
+  uint i = get_global_id(0);
+  if (i >= m) return;
+  out[i] = math_box_cone(p[i].xyz, n[i].xyz, lo[i].xyz, hi[i].xyz);
+}
+
 /* Stratified samples: out[i] = rng_stratum(i, n, random bits) and pts[i] its point along the
  * Hilbert curve (rng_curve_point), as ph_emit draws them. */
 __kernel void t_stratum(uint n, uint seed, __global float *out, __global float2 *pts) {

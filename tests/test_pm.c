@@ -190,7 +190,7 @@ static void test_pm_caustic_render_flat_water(void **state) {
  * 0.2 x 0.2 m area light (radiance 10, facing down) or a point light (1 W/sr): either lies
  * inside the sheet's bounding sphere, so its caustic photons come from the cone about the
  * light's normal (area) or about the box's centre (point) that holds the sheet's box, and only
- * those whose ray meets the box are traced (photon_trace.h ph_box_cone, ph_aimed). */
+ * those whose ray meets the box are traced (wl_math.h math_box_cone, photon_trace.h ph_aimed). */
 #define AIMED_SCENE(LIGHT_MATERIAL, LIGHT_SHAPE, LIGHTS)                                      \
   "{\"camera\": {\"position\": [0, 0.9, 0], \"look_at\": [0, 0, 0.001], \"up\": [0, 0, 1],"    \
   "             \"fov_deg\": 60},"                                                              \

@@ -1,5 +1,5 @@
-/* test_sampling.c: BSDF sampling against its own pdf and value (kernels/shared/bsdf.h) and the
- * pixel-sample pattern (kernels/shared/rng.h).
+/* test_sampling.c: BSDF sampling against its own pdf and value (kernels/shared/bsdf.h), the
+ * pixel-sample pattern (kernels/shared/rng.h) and the photon emission's sampling helpers.
  *  - chi-square: histograms of sampled directions over (cos theta, phi) cells against the
  *    pdf that bsdf_eval reports, integrated over each cell on a sub-grid; failed samples are
  *    a cell of their own whose expectation is 1 - (integral of the pdf);
@@ -8,7 +8,9 @@
  *  - energy: the mean weight (importance mode) never exceeds 1 beyond 4 sigma;
  *  - the multi-jittered pattern is stratified in both axes;
  *  - the photon emission order: the Hilbert map visits every cell once along edge-adjacent
- *    cells, and stratified samples mapped along it are uniform and local. */
+ *    cells, and stratified samples mapped along it are uniform and local;
+ *  - the cone about an axis that holds a box (math_box_cone, for aimed caustic photons)
+ *    against the corners' cosines in double. */
 #include "kernel_run.h"
 #include <math.h>
 #include <stdlib.h>
@@ -350,6 +352,93 @@ static void test_sampling_stratum_curve_is_uniform_and_local(void **state) {
   clReleaseKernel(k);
 }
 
+/* math_box_cone against the corners' cosines in double: random boxes seen from points at
+ * least 0.1 from them (2 units across at most, so the float differences lo - p and hi - p are
+ * exact to 2^-24 relative and the cosine to about 16 ulps of 1: tolerance 2^-19), points on a
+ * corner or inside the box (-1), and boxes partly behind the point (-1). Near a zero minimum
+ * either answer is right. */
+static void test_sampling_box_cone_matches_corners(void **state) {
+  wl_cl *cl = wl_test_cl(state);
+  enum { M = 20000 };
+  const double tol = ldexp(1.0, -19);
+  cl_float4 *p = calloc(M, sizeof *p), *nv = calloc(M, sizeof *nv), *lo = calloc(M, sizeof *lo),
+            *hi = calloc(M, sizeof *hi);
+  float *out = malloc(M * sizeof *out);
+  assert_true(p && nv && lo && hi && out);
+  uint64_t s = 0x243f6a8885a308d3ull;
+  for (int i = 0; i < M; ++i) {
+    double dist;
+    do {
+      for (int j = 0; j < 3; ++j) {
+        double a = 2.0 * wl_test_rand(&s) - 1.0, b = 2.0 * wl_test_rand(&s) - 1.0;
+        lo[i].s[j] = (float)fmin(a, b);
+        hi[i].s[j] = (float)fmax(a, b);
+        p[i].s[j] = (float)(6.0 * wl_test_rand(&s) - 3.0);
+      }
+      double d2 = 0.0;
+      for (int j = 0; j < 3; ++j) {
+        double e = fmax(fmax(lo[i].s[j] - p[i].s[j], p[i].s[j] - hi[i].s[j]), 0.0);
+        d2 += e * e;
+      }
+      dist = sqrt(d2);
+    } while (dist < 0.1 && i % 10 != 0);
+    if (i % 10 == 0) /* on a corner, or inside */
+      for (int j = 0; j < 3; ++j)
+        p[i].s[j] = i % 20 == 0 ? lo[i].s[j] : 0.5f * (lo[i].s[j] + hi[i].s[j]);
+    /* the axis: towards the box's centre, tilted at random so that some corners fall behind */
+    double ax[3], len = 0.0;
+    for (int j = 0; j < 3; ++j) {
+      ax[j] = 0.5 * (lo[i].s[j] + hi[i].s[j]) - p[i].s[j] + 3.0 * (wl_test_rand(&s) - 0.5);
+      len += ax[j] * ax[j];
+    }
+    len = sqrt(len);
+    for (int j = 0; j < 3; ++j) nv[i].s[j] = (float)(ax[j] / len);
+  }
+  cl_kernel k = wl_test_kernel(cl, "bsdf_test.cl", "t_box_cone");
+  cl_mem bp = wl_test_buffer(cl, M * sizeof *p, p), bn = wl_test_buffer(cl, M * sizeof *nv, nv);
+  cl_mem bl = wl_test_buffer(cl, M * sizeof *lo, lo), bh = wl_test_buffer(cl, M * sizeof *hi, hi);
+  cl_mem bo = wl_test_buffer(cl, M * sizeof *out, NULL);
+  const cl_uint m = M;
+  assert_int_equal(wl_cl_args(k, 6, WL_ARG(m), WL_ARG(bp), WL_ARG(bn), WL_ARG(bl), WL_ARG(bh),
+                              WL_ARG(bo)),
+                   CL_SUCCESS);
+  wl_test_run(cl, k, M);
+  wl_test_read(cl, bo, M * sizeof *out, out);
+  int wrong = 0, cones = 0, behind = 0;
+  for (int i = 0; i < M; ++i) {
+    double cmin = 1.0;
+    for (int c = 0; c < 8; ++c) {
+      double v[3], d = 0.0, l2 = 0.0;
+      for (int j = 0; j < 3; ++j) {
+        v[j] = (double)((c >> j) & 1 ? hi[i].s[j] : lo[i].s[j]) - p[i].s[j];
+        d += v[j] * nv[i].s[j];
+        l2 += v[j] * v[j];
+      }
+      cmin = fmin(cmin, l2 > 0.0 ? d / sqrt(l2) : -1.0);
+    }
+    double want = cmin > 0.0 ? cmin : -1.0, got = out[i];
+    int ok = fabs(cmin) < tol ? (got == -1.0 || fabs(got - cmin) < tol) : fabs(got - want) < tol;
+    cones += want > 0.0;
+    behind += want < 0.0 && i % 10 != 0;
+    if (!ok && wrong++ < 4) print_message("case %d: %.9g, corners give %.9g\n", i, got, want);
+  }
+  print_message("box cone: %d cases, %d cones, %d with a corner behind, %d wrong\n", M, cones,
+                behind, wrong);
+  assert_int_equal(wrong, 0);
+  assert_true(cones > M / 4 && behind > M / 50); /* both kinds of answer were checked */
+  wl_cl_release(cl, &bp, 0);
+  wl_cl_release(cl, &bn, 0);
+  wl_cl_release(cl, &bl, 0);
+  wl_cl_release(cl, &bh, 0);
+  wl_cl_release(cl, &bo, 0);
+  free(p);
+  free(nv);
+  free(lo);
+  free(hi);
+  free(out);
+  clReleaseKernel(k);
+}
+
 int main(void) {
   const struct CMUnitTest tests[] = {
       cmocka_unit_test(test_sampling_lambert_matches_pdf),
@@ -359,6 +448,7 @@ int main(void) {
       cmocka_unit_test(test_sampling_cmj_is_stratified),
       cmocka_unit_test(test_sampling_hilbert_walks_every_cell),
       cmocka_unit_test(test_sampling_stratum_curve_is_uniform_and_local),
+      cmocka_unit_test(test_sampling_box_cone_matches_corners),
   };
   return cmocka_run_group_tests_name("sampling", tests, wl_test_cl_setup, wl_test_cl_teardown);
 }

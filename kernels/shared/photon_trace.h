@@ -23,7 +23,7 @@
  *    in the cone that holds the target sphere (solid angle W): Phi = Le cos A W / (p_sel N);
  *    a direction below the light's plane carries nothing. A light inside the target sphere
  *    draws its caustic photons from the cosine lobe within the smallest cone about its normal
- *    that holds the specular objects' box (ph_box_cone; share s of the lobe, sin^2 of the
+ *    that holds the specular objects' box (math_box_cone; share s of the lobe, sin^2 of the
  *    cone's half-angle): Phi = Le pi A s / (p_sel N).
  *  - sun (direction s, cone of half-angle t, radiance L; delta: irradiance E): parallel
  *    rays from a disk of radius R' = R (1 + tan t) perpendicular to s, centred on the scene's
@@ -60,20 +60,6 @@
 #include "shared/pm.h"
 #include "shared/queue.h"
 #include "shared/surface.h"
-
-/* The cosine of the widest angle between the unit axis n and the directions from p to the
- * corners of the box [lo, hi], or -1 when a corner is not in front of p along n: the smallest
- * cone about n that holds the box, since a convex cone holds a box when it holds its corners. */
-static inline float ph_box_cone(float3 p, float3 n, float3 lo, float3 hi) {
-  float cmin = 1.0f;
-  for (uint c = 0u; c < 8u; ++c) {
-    float3 q = (float3)((c & 1u) ? hi.x : lo.x, (c & 2u) ? hi.y : lo.y, (c & 4u) ? hi.z : lo.z);
-    float3 v = q - p;
-    float len = length(v);
-    cmin = fmin(cmin, len > 0.0f ? dot(v, n) / len : -1.0f);
-  }
-  return cmin > 0.0f ? cmin : -1.0f;
-}
 
 /* Origin, direction and power of photon g; returns 0 when it carries nothing. */
 static inline int ph_emit_one(__constant wl_frame_params *fp, __constant wl_photon_params *pp,
@@ -115,8 +101,9 @@ static inline int ph_emit_one(__constant wl_frame_params *fp, __constant wl_phot
       } else {
         /* caustic: the cosine lobe within the cone about nl that holds the specular objects'
          * box, whose share of the lobe is sin^2 of its half-angle (sampling_cosine's u.x) */
-        float cb = caustic ? ph_box_cone(p, nl, wl_xyz(pp->target_lo), wl_xyz(pp->target_hi))
-                           : -1.0f;
+        float cb = caustic
+                       ? math_box_cone(p, nl, wl_xyz(pp->target_lo), wl_xyz(pp->target_hi))
+                       : -1.0f;
         float share = cb > 0.0f ? (1.0f - cb) * (1.0f + cb) : 1.0f; /* no cancellation */
         d = normalize(math_to_world(sampling_cosine((float2)(sc.x * share, sc.y)), nl));
         w = WL_PI * l.n_area.w * share;
@@ -163,8 +150,8 @@ static inline int ph_emit_one(__constant wl_frame_params *fp, __constant wl_phot
         d = normalize(math_to_world(sampling_cone(sc, cmax), to / dist));
         w = 2.0f * WL_PI * (1.0f - cmax);
       } else if (caustic && dist > 0.0f &&
-                 (cb = ph_box_cone(p, to / dist, wl_xyz(pp->target_lo),
-                                   wl_xyz(pp->target_hi))) > 0.0f) {
+                 (cb = math_box_cone(p, to / dist, wl_xyz(pp->target_lo),
+                                     wl_xyz(pp->target_hi))) > 0.0f) {
         /* inside the target sphere: uniform in the cone about the box's centre that holds it */
         d = normalize(math_to_world(sampling_cone(sc, cb), to / dist));
         w = 2.0f * WL_PI * (1.0f - cb);
