@@ -355,8 +355,8 @@ static void test_sampling_stratum_curve_is_uniform_and_local(void **state) {
 /* math_box_cone against the corners' cosines in double: random boxes seen from points at
  * least 0.1 from them (2 units across at most, so the float differences lo - p and hi - p are
  * exact to 2^-24 relative and the cosine to about 16 ulps of 1: tolerance 2^-19), points on a
- * corner or inside the box (-1), and boxes partly behind the point (-1). Near a zero minimum
- * either answer is right. */
+ * corner or inside the box (-1), boxes partly behind the point (-1), and two out of the float
+ * range of squared distances. Near a zero minimum, and out of range, -1 is right as well. */
 static void test_sampling_box_cone_matches_corners(void **state) {
   wl_cl *cl = wl_test_cl(state);
   enum { M = 20000 };
@@ -394,6 +394,16 @@ static void test_sampling_box_cone_matches_corners(void **state) {
     len = sqrt(len);
     for (int j = 0; j < 3; ++j) nv[i].s[j] = (float)(ax[j] / len);
   }
+  /* the last two: a box 10^20 and one 10^-21 from p, whose squared distances leave the float
+   * range: -1 (the whole lobe) is right as well as the cone */
+  for (int t = 0; t < 2; ++t) {
+    float sc = t ? 1e20f : 1e-21f;
+    int i = M - 1 - t;
+    p[i] = (cl_float4){{0, 0, 0, 0}};
+    nv[i] = (cl_float4){{0, 0, 1, 0}};
+    lo[i] = (cl_float4){{-sc, -sc, 3 * sc, 0}};
+    hi[i] = (cl_float4){{sc, sc, 4 * sc, 0}};
+  }
   cl_kernel k = wl_test_kernel(cl, "bsdf_test.cl", "t_box_cone");
   cl_mem bp = wl_test_buffer(cl, M * sizeof *p, p), bn = wl_test_buffer(cl, M * sizeof *nv, nv);
   cl_mem bl = wl_test_buffer(cl, M * sizeof *lo, lo), bh = wl_test_buffer(cl, M * sizeof *hi, hi);
@@ -417,7 +427,8 @@ static void test_sampling_box_cone_matches_corners(void **state) {
       cmin = fmin(cmin, l2 > 0.0 ? d / sqrt(l2) : -1.0);
     }
     double want = cmin > 0.0 ? cmin : -1.0, got = out[i];
-    int ok = fabs(cmin) < tol ? (got == -1.0 || fabs(got - cmin) < tol) : fabs(got - want) < tol;
+    int ok = fabs(cmin) < tol || i >= M - 2 ? (got == -1.0 || fabs(got - want) < tol)
+                                             : fabs(got - want) < tol;
     cones += want > 0.0;
     behind += want < 0.0 && i % 10 != 0;
     if (!ok && wrong++ < 4) print_message("case %d: %.9g, corners give %.9g\n", i, got, want);

@@ -48,7 +48,7 @@ static inline float3 math_offset_ray(float3 p, float3 n, float scale) {
 /* The cosine of the widest angle between the unit axis n and the directions from p to the
  * corners of the box [lo, hi], or -1 when a corner is not in front of p along n: the smallest
  * cone about n that holds the box, since a convex cone holds a box when it holds its corners.
- * The eight corners go through float8 lanes (lane c takes hi on axis j where bit j of c is
+ * -1 also where a corner's squared distance leaves the float range. The eight corners go through float8 lanes (lane c takes hi on axis j where bit j of c is
  * set), with rsqrt for length() and the division: photon_trace.h's ph_emit runs as scalar code
  * a work-item at a time, and a loop over the corners there took about a quarter of its samples
  * on the pool's caustic map (docs/performance.md). */
@@ -59,7 +59,10 @@ static inline float math_box_cone(float3 p, float3 n, float3 lo, float3 hi) {
   float8 vz = (float8)(a.z, a.z, a.z, a.z, b.z, b.z, b.z, b.z);
   float8 l2 = vx * vx + vy * vy + vz * vz;
   float8 c = (vx * n.x + vy * n.y + vz * n.z) * rsqrt(l2);
-  c = select((float8)(-1.0f), c, l2 > 0.0f); /* p on a corner: not in front */
+  /* p on a corner, or a corner too far or too near to square (l2 infinite, or below
+   * FLT_MIN where subnormals lose the digits; length() would still scale): -1, the caller's
+   * whole lobe, which always holds the box */
+  c = select((float8)(-1.0f), c, (l2 >= FLT_MIN) & isfinite(l2));
   float4 m4 = fmin(c.lo, c.hi);
   float cmin = fmin(fmin(m4.x, m4.y), fmin(m4.z, m4.w));
   return cmin > 0.0f ? cmin : -1.0f;
