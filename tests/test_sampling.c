@@ -437,16 +437,12 @@ static void test_sampling_box_cone_matches_corners(void **state) {
                 behind, wrong);
   assert_int_equal(wrong, 0);
   assert_true(cones > M / 4 && behind > M / 50); /* both kinds of answer were checked */
-  wl_cl_release(cl, &bp, 0);
-  wl_cl_release(cl, &bn, 0);
-  wl_cl_release(cl, &bl, 0);
-  wl_cl_release(cl, &bh, 0);
-  wl_cl_release(cl, &bo, 0);
-  free(p);
-  free(nv);
-  free(lo);
-  free(hi);
-  free(out);
+  cl_mem *bufs[] = {&bp, &bn, &bl, &bh, &bo};
+  void *host[] = {p, nv, lo, hi, out};
+  for (int i = 0; i < 5; ++i) {
+    wl_cl_release(cl, bufs[i], 0);
+    free(host[i]);
+  }
   clReleaseKernel(k);
 }
 

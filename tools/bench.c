@@ -589,8 +589,8 @@ static int bench_photon_ray(const wl_scene *sc, size_t i, size_t M, uint64_t *se
 }
 
 /* First rays of n caustic photons as the renderer draws them (photon_trace.h ph_emit) from
- * the pool's 0.6 m lamp (its two emitter triangles): photon i of M has u stratified in [i/M, (i+1)/M), mapped along an
- * order-12 Hilbert curve to the direction sample (the cosine lobe within the cone about the
+ * the pool's 0.6 m lamp (its two emitter triangles): photon i of M has u stratified in
+ * [i/M, (i+1)/M), mapped along an order-12 Hilbert curve to the direction sample (the cosine lobe within the cone about the
  * lamp's normal that holds the water's box), the point on the lamp independent. Only rays
  * that meet the box are kept, in order; M = n / (the share that meets it, from a first
  * count), so that the n kept ones cover the whole curve as a batch of the renderer does. */
@@ -600,7 +600,8 @@ static void bench_rays_photon_first(const bench_mesh *m, size_t n, wl_ray *out) 
   for (int k = 0; k < 3; ++k) lo[k] -= 1e-3f, hi[k] += 1e-3f;
   uint64_t seed = 0x70696c6f74ull;
   size_t M0 = 2 * n, hit = 0;
-  for (size_t i = 0; i < M0; ++i) hit += (size_t)bench_photon_ray(&m->scene, i, M0, &seed, lo, hi, o, d);
+  for (size_t i = 0; i < M0; ++i)
+    hit += (size_t)bench_photon_ray(&m->scene, i, M0, &seed, lo, hi, o, d);
   size_t M = hit ? (size_t)ceil((double)n * (double)M0 / (double)hit * 1.002) : n, kept = 0;
   seed = 0x70686f746f6eull;
   for (size_t i = 0; i < M && kept < n; ++i) {

@@ -48,10 +48,11 @@ static inline float3 math_offset_ray(float3 p, float3 n, float scale) {
 /* The cosine of the widest angle between the unit axis n and the directions from p to the
  * corners of the box [lo, hi], or -1 when a corner is not in front of p along n: the smallest
  * cone about n that holds the box, since a convex cone holds a box when it holds its corners.
- * -1 also where a corner's squared distance leaves the float range. The eight corners go through float8 lanes (lane c takes hi on axis j where bit j of c is
- * set), with rsqrt for length() and the division: photon_trace.h's ph_emit runs as scalar code
- * a work-item at a time, and a loop over the corners there took about a quarter of its samples
- * on the pool's caustic map (docs/performance.md). */
+ * -1 also where a corner's squared distance leaves the float range. The eight corners go
+ * through float8 lanes (lane c takes hi on axis j where bit j of c is set), with rsqrt for
+ * length() and the division: photon_trace.h's ph_emit runs as scalar code a work-item at a
+ * time, and a loop over the corners there took about a quarter of its samples on the pool's
+ * caustic map (docs/performance.md). */
 static inline float math_box_cone(float3 p, float3 n, float3 lo, float3 hi) {
   float3 a = lo - p, b = hi - p;
   float8 vx = (float8)(a.x, b.x, a.x, b.x, a.x, b.x, a.x, b.x);
