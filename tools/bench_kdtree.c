@@ -119,6 +119,65 @@ static double bk_med(double *v, int n) {
   return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
 }
 
+/* The issue's yardstick for the build: "a radix sort of 2.2 M key/value pairs takes about
+ * 50 ms on this machine" against an aim of 100 ms, so the aim is a build within twice such a
+ * sort. The sort here: LSD, four passes of 8 bits, 32-bit keys (random) with 32-bit values,
+ * one thread on the host, the input re-copied (untimed) before each run. */
+typedef struct {
+  uint32_t key, val;
+} bk_pair;
+
+typedef struct {
+  bk_pair *in, *a, *b;
+  uint32_t n;
+} bk_radix;
+
+static int bk_radix_init(bk_radix *r, uint32_t n) {
+  r->n = n;
+  r->in = malloc((size_t)n * sizeof *r->in);
+  r->a = malloc((size_t)n * sizeof *r->a);
+  r->b = malloc((size_t)n * sizeof *r->b);
+  if (!r->in || !r->a || !r->b) return 1;
+  for (uint32_t i = 0; i < n; ++i) {
+    r->in[i].key = (uint32_t)(bk_rand() * 4294967296.0);
+    r->in[i].val = i;
+  }
+  return 0;
+}
+
+static void bk_radix_free(bk_radix *r) {
+  free(r->in);
+  free(r->a);
+  free(r->b);
+}
+
+/* One timed sort (ms); 1 in *unsorted where the result is out of order (the bench then
+ * reports no figure). */
+static double bk_radix_run(bk_radix *r, int *unsorted) {
+  memcpy(r->a, r->in, (size_t)r->n * sizeof *r->a);
+  double t0 = wl_now();
+  bk_pair *src = r->a, *dst = r->b;
+  for (int d = 0; d < 4; ++d) {
+    size_t cnt[256] = {0};
+    int sh = 8 * d;
+    for (uint32_t i = 0; i < r->n; ++i) ++cnt[(src[i].key >> sh) & 255u];
+    size_t sum = 0;
+    for (int b = 0; b < 256; ++b) {
+      size_t c = cnt[b];
+      cnt[b] = sum;
+      sum += c;
+    }
+    for (uint32_t i = 0; i < r->n; ++i) dst[cnt[(src[i].key >> sh) & 255u]++] = src[i];
+    bk_pair *t = src;
+    src = dst;
+    dst = t;
+  }
+  double ms = 1e3 * (wl_now() - t0);
+  for (uint32_t i = 1; i < r->n; ++i) /* four passes: the result is back in a */
+    if (src[i - 1].key > src[i].key) *unsorted = 1;
+  return ms;
+}
+
 #define BENCH_KD_AB_MAX 8
 
 /* The A/B mode (see the top): alternating builds of ph[0, n) with the kernels of each
@@ -289,15 +348,24 @@ int bench_kdtree(void) {
   CL_CHECK(wl_cl_program(cl, "kdtree_test.cl", "-DKD_MAX_K=50", &prog));
   CL_CHECK(wl_kdtree_init(cl, prog, &kd));
   CL_CHECK(wl_cl_buffer(cl, CL_MEM_READ_WRITE, (size_t)n * sizeof *ph, NULL, &ph_buf));
-  double tb[BENCH_KD_RUNS], tc[BENCH_KD_RUNS];
-  for (int r = -1; r < BENCH_KD_RUNS; ++r) {
+  double tb[BENCH_KD_RUNS], tc[BENCH_KD_RUNS], ts[BENCH_KD_RUNS], tq[BENCH_KD_RUNS];
+  bk_radix rs;
+  int unsorted = 0;
+  if (bk_radix_init(&rs, n)) {
+    bk_radix_free(&rs);
+    err = WL_ERR_NOMEM;
+    goto fail;
+  }
+  for (int r = -1; r < BENCH_KD_RUNS; ++r) { /* each build next to a sort: the same drift */
     double ms = 0.0;
     CL_CHECK(clEnqueueWriteBuffer(cl->queue, ph_buf, CL_TRUE, 0, (size_t)n * sizeof *ph, ph, 0,
                                   NULL, NULL));
     double c0 = bk_cpu_ms();
     CL_CHECK(wl_kdtree_build(cl, &kd, ph_buf, n, &ms));
-    if (r >= 0) tb[r] = ms, tc[r] = bk_cpu_ms() - c0;
+    double sort_ms = bk_radix_run(&rs, &unsorted);
+    if (r >= 0) tb[r] = ms, tc[r] = bk_cpu_ms() - c0, ts[r] = sort_ms, tq[r] = ms / sort_ms;
   }
+  bk_radix_free(&rs);
   double build_ms = bk_med(tb, BENCH_KD_RUNS), build_cpu = bk_med(tc, BENCH_KD_RUNS);
   double load = -1.0;
   FILE *la = fopen("/proc/loadavg", "r");
@@ -309,6 +377,16 @@ int bench_kdtree(void) {
             "median of %d; aim <= 100 ms; CPU time %.0f ms (all threads); load avg %.1f; "
             "scratch %.0f MiB",
             BENCH_KD_RUNS, build_cpu, load, (double)wl_kdtree_scratch_bytes(n) / 1048576.0);
+  if (unsorted) {
+    bench_row("radix sort, 2.2 M key/value pairs", NAN, "ms", "the sort came out unsorted");
+  } else {
+    bench_row("radix sort, 2.2 M key/value pairs", bk_med(ts, BENCH_KD_RUNS), "ms",
+              "median of %d; host, 1 thread, LSD 4 x 8 bits, 32-bit keys and values; each "
+              "right after a build", BENCH_KD_RUNS);
+    bench_row("ratio kd build / radix sort", bk_med(tq, BENCH_KD_RUNS), "x",
+              "median of the %d builds' ratios to the sort next to them; the issue's aim: "
+              "100 ms where the sort takes 50 ms, <= 2", BENCH_KD_RUNS);
+  }
   { /* the phases, each ended by clFinish (medians over separate profiled builds) */
     double phs[4][BENCH_KD_RUNS];
     kd.profile = 1;
