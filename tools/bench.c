@@ -71,6 +71,9 @@ int bench_render(int runs, int runs_full, int runs_photons);
 /* tools/bench_render.c (section "media"): scenes/underwater.json, beam against march; runs:
  * renders of each (pool_runs_photons); -1 on failure. */
 int bench_media(int runs);
+/* tools/bench_render.c (section "convergence"): the pool's relMSE after 10, 30, 100 s of sppm
+ * and pm against an sppm reference of ref_seconds (0: skipped); -1 on failure. */
+int bench_convergence(int ref_seconds);
 /* tools/bench_ocean.c: FFT ocean ms per frame (N = 256, 512, 1024), FFTW side by side
  * (section "ocean"); 0 or 1. */
 int bench_ocean(void);
@@ -999,7 +1002,8 @@ static void compare_hits(const wl_hit *a, const wl_hit *b, size_t n, size_t *hit
 
 typedef struct {
   int runs, width, height, sweep, embree, scanline, pool_runs, pool_runs_photons;
-  int trace, render, ocean, photons, texture, media; /* the parts that run (--only, --no-*) */
+  int trace, render, ocean, photons, texture, media, convergence; /* parts (--only, --no-*) */
+  int conv_ref; /* --conv-ref: seconds of the convergence part's reference */
   size_t wg, wg_packet;
   wl_bvh_params bvh; /* zero fields: wl_bvh_build defaults */
   const char *json;  /* --json: file, or "-" for stdout (the table then goes to stderr) */
@@ -1265,15 +1269,19 @@ static const char usage[] =
     "                [--wg-packet N] [--sweep] [--no-embree] [--no-render] [--no-ocean]\n"
     "                [--no-photons] [--no-texture] [--scanline] [--leaf N] [--bins N]\n"
     "                [--cost-node X]\n"
-    "                [--cost-packet X] [--build-threads N] [--only PARTS]\n"
+    "                [--cost-packet X] [--build-threads N] [--no-convergence]\n"
+    "                [--conv-ref SECONDS] [--only PARTS]\n"
     "  --runs N       rounds of every timed job and processes of the compile figures (5)\n"
     "  --pool-runs N  whole pool renders with pt (5)\n"
     "  --pool-runs-photons N  the same with pm and with sppm (1: minutes a render; 0: skip)\n"
     "  --json FILE    also write the table as JSON to FILE (--json=FILE; '-' or no FILE:\n"
     "                 stdout, and the table goes to stderr)\n"
+    "  --conv-ref S   seconds of the sppm reference the convergence part measures the\n"
+    "                 10, 30, 100 s renders against (200; the part takes S + 280 s)\n"
     "  --only PARTS   comma list of trace (BVH build and Mrays/s), render (compile and\n"
     "                 pool seconds), ocean, photons (kd-tree), texture, media (the\n"
-    "                 underwater scene, beam and march); default all\n";
+    "                 underwater scene, beam and march), convergence (relMSE against\n"
+    "                 time: sppm and pm); default all\n";
 
 static int parse_args(int argc, char **argv, bench_opts *o) {
   memset(o, 0, sizeof *o);
@@ -1288,6 +1296,8 @@ static int parse_args(int argc, char **argv, bench_opts *o) {
   o->ocean = 1;
   o->photons = 1;
   o->texture = 1;
+  o->convergence = 1;
+  o->conv_ref = 200;
   o->wg = BENCH_DEFAULT_WG;
   o->wg_packet = BENCH_DEFAULT_WG_PACKET;
   for (int i = 1; i < argc; ++i) {
@@ -1321,11 +1331,14 @@ static int parse_args(int argc, char **argv, bench_opts *o) {
     else if (!strcmp(argv[i], "--no-ocean")) o->ocean = 0;
     else if (!strcmp(argv[i], "--no-photons")) o->photons = 0;
     else if (!strcmp(argv[i], "--no-texture")) o->texture = 0;
+    else if (!strcmp(argv[i], "--no-convergence")) o->convergence = 0;
+    else if (!strcmp(argv[i], "--conv-ref") && i + 1 < argc) o->conv_ref = atoi(argv[++i]);
     else if (!strcmp(argv[i], "--scanline")) o->scanline = 1;
     else if (!strcmp(argv[i], "--only") && i + 1 < argc) {
       const char *l = argv[++i];
       char part[32];
       o->trace = o->render = o->ocean = o->photons = o->texture = o->media = 0;
+      o->convergence = 0;
       while (*l) {
         size_t k = strcspn(l, ",");
         snprintf(part, sizeof part, "%.*s", (int)(k < 31 ? k : 31), l);
@@ -1335,6 +1348,7 @@ static int parse_args(int argc, char **argv, bench_opts *o) {
         else if (!strcmp(part, "photons")) o->photons = 1;
         else if (!strcmp(part, "texture")) o->texture = 1;
         else if (!strcmp(part, "media")) o->media = 1;
+        else if (!strcmp(part, "convergence")) o->convergence = 1;
         else {
           fprintf(stderr, "wl_bench: --only: unknown part '%s'\n", part);
           return WL_ERR_ARGS;
@@ -1348,7 +1362,7 @@ static int parse_args(int argc, char **argv, bench_opts *o) {
   }
   if (o->runs < 1 || o->runs > 63 || o->pool_runs < 1 || o->pool_runs > 16 ||
       o->pool_runs_photons < 0 || o->pool_runs_photons > 16 || o->width < 1 ||
-      o->height < 1 || o->wg < 1 || o->wg_packet < 1) {
+      o->height < 1 || o->wg < 1 || o->wg_packet < 1 || o->conv_ref < 0 || o->conv_ref > 86400) {
     fputs(usage, stderr);
     return WL_ERR_ARGS;
   }
@@ -1378,6 +1392,10 @@ static void bench_parts(const bench_opts *o) {
   if (o->media && bench_media(o->pool_runs_photons) != 0) {
     bench_section("media");
     bench_row("underwater figures", NAN, "", "failed (see stderr)");
+  }
+  if (o->convergence && bench_convergence(o->conv_ref) != 0) {
+    bench_section("convergence");
+    bench_row("error against time", NAN, "", "failed (see stderr)");
   }
   if (o->texture && bench_texture && bench_texture() != 0) {
     bench_section("texture");

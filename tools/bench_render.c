@@ -46,7 +46,7 @@ static const struct {
 enum { BR_NINTEG = sizeof bench_integrators / sizeof bench_integrators[0] };
 
 typedef struct {
-  double seconds, compile_s, render_s, rays_per_s;
+  double seconds, compile_s, render_s, rays_per_s, spp_done;
   char integrator[16];
   int has_photons;         /* a stats key containing "photon" */
   double photons_per_s;    /* photons.photons_per_second (pm, sppm), else NAN */
@@ -63,12 +63,15 @@ static double num_or_nan(const cJSON *o, const char *key) {
   return cJSON_IsNumber(v) ? v->valuedouble : NAN;
 }
 
-/* Runs one render; env is prepended to the command (e.g. "POCL_CACHE_DIR=..."). */
-static int run_render(const char *bin, const char *env, const char *args, render_result *r) {
-  char cmd[4096], json[64];
+/* Runs one render into out (NULL: a scratch file); env is prepended to the command (e.g.
+ * "POCL_CACHE_DIR=..."). */
+static int run_render_to(const char *bin, const char *env, const char *args, const char *out,
+                         render_result *r) {
+  char cmd[4096], json[64], scratch[64];
   snprintf(json, sizeof json, "/tmp/wl_bench_%ld.json", (long)getpid());
-  snprintf(cmd, sizeof cmd, "%s %s render %s --quiet --stats-json %s -o /tmp/wl_bench_%ld.exr",
-           env, bin, args, json, (long)getpid());
+  snprintf(scratch, sizeof scratch, "/tmp/wl_bench_%ld.exr", (long)getpid());
+  snprintf(cmd, sizeof cmd, "%s %s render %s --quiet --stats-json %s -o %s", env, bin, args,
+           json, out ? out : scratch);
   remove(json);
   double t0 = wl_now();
   int rc = system(cmd);
@@ -90,6 +93,7 @@ static int run_render(const char *bin, const char *env, const char *args, render
   r->compile_s = cJSON_GetNumberValue(cJSON_GetObjectItem(j, "compile_seconds"));
   r->render_s = cJSON_GetNumberValue(cJSON_GetObjectItem(j, "render_seconds"));
   r->rays_per_s = cJSON_GetNumberValue(cJSON_GetObjectItem(j, "rays_per_second"));
+  r->spp_done = num_or_nan(j, "spp_done");
   const char *integ = cJSON_GetStringValue(cJSON_GetObjectItem(j, "integrator"));
   snprintf(r->integrator, sizeof r->integrator, "%s", integ ? integ : "");
   for (const cJSON *c = j->child; c; c = c->next)
@@ -108,6 +112,10 @@ static int run_render(const char *bin, const char *env, const char *args, render
   cJSON_Delete(j);
   remove(json);
   return 0;
+}
+
+static int run_render(const char *bin, const char *env, const char *args, render_result *r) {
+  return run_render_to(bin, env, args, NULL, r);
 }
 
 static int bench_compile(const char *bin, int runs) {
@@ -259,6 +267,74 @@ int bench_media(int runs) {
   bench_row("underwater volume photons stored", r.volume_stored, "photons", "32 B each");
   bench_row("underwater volume kd-tree build", r.volume_kdtree_ms, "ms", "photons.volume.kdtree_ms");
   return 0;
+}
+
+/* `waterlight compare a b --json`: the relMSE and RMSE of a against the reference b. */
+static int compare_images(const char *bin, const char *a, const char *b, double *relmse,
+                          double *rmse) {
+  char cmd[1024], buf[4096];
+  snprintf(cmd, sizeof cmd, "%s compare %s %s --json", bin, a, b);
+  FILE *p = popen(cmd, "r");
+  if (!p) return -1;
+  size_t n = fread(buf, 1, sizeof buf - 1, p);
+  buf[n] = 0;
+  if (pclose(p) != 0) {
+    fprintf(stderr, "wl_bench: '%s' failed\n", cmd);
+    return -1;
+  }
+  cJSON *j = cJSON_Parse(buf);
+  if (!j) return -1;
+  *relmse = num_or_nan(j, "relmse");
+  *rmse = num_or_nan(j, "rmse");
+  cJSON_Delete(j);
+  return 0;
+}
+
+/* Error against render time on the pool (issue 4: "sppm error after 10, 30, 100 s"), as
+ * docs/photon-mapping.md measured it by hand: 128x128, film.spp out of reach so that --time
+ * (render-loop seconds: kernel build, BVH and pm's photon maps not counted) stops each
+ * render; every image against one sppm reference of ref_seconds with another seed. sppm, and
+ * pm for comparison (its bias is a floor that more time does not lower). The reference's own
+ * error adds to every figure (independent noise: the expected relMSE against it is the
+ * image's plus the reference's), so a figure well above the 100 s one of sppm is the image's.
+ * ref_seconds <= 0: skipped. Returns 0, or -1 when a render or a comparison failed. */
+int bench_convergence(int ref_seconds) {
+  const char *bin = getenv("WL_BIN") && *getenv("WL_BIN") ? getenv("WL_BIN") : "build/waterlight";
+  static const char *const integ[2] = {"sppm", "pm"};
+  static const int budget[3] = {10, 30, 100};
+  const char *base = "scenes/pool.json --set film.width=128 --set film.height=128 "
+                     "--set film.spp=1000000";
+  bench_section("convergence");
+  if (ref_seconds <= 0) {
+    bench_row("pool sppm relMSE after 10 s", NAN, "", "skipped (--conv-ref 0)");
+    return 0;
+  }
+  char ref[64], img[64], args[512], name[96];
+  snprintf(ref, sizeof ref, "/tmp/wl_bench_ref_%ld.exr", (long)getpid());
+  snprintf(img, sizeof img, "/tmp/wl_bench_img_%ld.exr", (long)getpid());
+  render_result r;
+  int rc = -1;
+  snprintf(args, sizeof args, "%s --set integrator.type=sppm --set integrator.seed=7 --time %d",
+           base, ref_seconds);
+  if (run_render_to(bin, "", args, ref, &r)) goto done;
+  bench_row("reference: pool sppm, seed 7", r.spp_done, "passes",
+            "128x128, --time %d s (render loop); the rows below are against it", ref_seconds);
+  for (int k = 0; k < 2; ++k)
+    for (int b = 0; b < 3; ++b) {
+      double relmse, rmse;
+      snprintf(args, sizeof args, "%s --set integrator.type=%s --set integrator.seed=1 --time %d",
+               base, integ[k], budget[b]);
+      if (run_render_to(bin, "", args, img, &r) || compare_images(bin, img, ref, &relmse, &rmse))
+        goto done;
+      snprintf(name, sizeof name, "pool %s relMSE after %d s", integ[k], budget[b]);
+      bench_row(name, relmse, "", "%.0f %s, RMSE %.4g; seed 1, 128x128, --time %d",
+                r.spp_done, !strcmp(integ[k], "sppm") ? "passes" : "spp", rmse, budget[b]);
+    }
+  rc = 0;
+done:
+  remove(ref);
+  remove(img);
+  return rc;
 }
 
 int bench_render(int runs, int runs_full, int runs_photons) {
