@@ -327,8 +327,9 @@ int bench_convergence(int ref_seconds) {
       if (run_render_to(bin, "", args, img, &r) || compare_images(bin, img, ref, &relmse, &rmse))
         goto done;
       snprintf(name, sizeof name, "pool %s relMSE after %d s", integ[k], budget[b]);
-      bench_row(name, relmse, "", "%.0f %s, RMSE %.4g; seed 1, 128x128, --time %d",
-                r.spp_done, !strcmp(integ[k], "sppm") ? "passes" : "spp", rmse, budget[b]);
+      bench_row(name, relmse, "", "%.4g; %.0f %s, RMSE %.4g; seed 1, 128x128, --time %d",
+                relmse, r.spp_done, !strcmp(integ[k], "sppm") ? "passes" : "spp", rmse,
+                budget[b]);
     }
   rc = 0;
 done:
