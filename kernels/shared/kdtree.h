@@ -30,8 +30,8 @@
  *                     afterwards: every node of levels <= l is final.
  *   kd_build_subtree: one work-item per node of level l: the same split applied depth first
  *                     to the whole subtree (explicit stack), for levels whose segments fit
- *                     in cache; then the subtree's photons go to heap order (kd_gather)
- *                     while they are in cache.
+ *                     in cache, each node written to its heap slot as soon as it is final
+ *                     (no pass over the subtree afterwards).
  *   kd_build_gather:  photons[i] = e[kd_inorder(i)] with the axis bits (leaf: WL_PH_LEAF)
  *                     for the nodes above the subtrees (all nodes when the tree is too
  *                     shallow for kd_build_subtree), KD_GATHER a work-item.
@@ -364,33 +364,50 @@ static inline void kd_gather(__global const kd_elem *e, uint n, __global wl_phot
   }
 }
 
-/* One work-item per node of level `level`: builds its whole subtree depth first, then
- * gathers its photons into heap order while its keys are in cache (kd_gather, level by level).
- * Requires: levels < level done. Afterwards: the tree and photons[] are done below those
- * nodes; kd_build_gather does the nodes above. */
+/* Photon record x written as node nd of the heap (its axis bits as they are). */
+static inline void kd_put(__global wl_photon *ph, uint nd, kd_elem x) {
+  float8 f = as_float8(x);
+  ph[nd].pos = f.lo;
+  ph[nd].power = f.hi;
+}
+
+/* One work-item per node of level `level`: builds its whole subtree depth first and writes
+ * each node into photons[] in heap order as soon as it is final (a median once its segment
+ * is split, a leaf as a segment of one): the record is in cache then, and depth first
+ * writes every level's run of the heap from left to right. Requires: levels < level done.
+ * Afterwards: the tree and photons[] are done below those nodes; kd_build_gather does the
+ * nodes above. */
 __kernel void kd_build_subtree(__global kd_elem *e, uint n, uint level,
                                __global wl_photon *ph) {
   uint i = ((1u << level) - 1u) + get_global_id(0);
   if (i >= n || get_global_id(0) >= (1u << level)) return;
-  uint st_s[KD_SUBTREE_STACK], st_m[KD_SUBTREE_STACK];
+  uint st_s[KD_SUBTREE_STACK], st_m[KD_SUBTREE_STACK], st_nd[KD_SUBTREE_STACK];
   int sp = 0;
-  uint s, m;
+  uint s, m, nd = i;
   kd_segment(n, i, &s, &m);
   for (;;) {
     while (m >= 2u) {
       uint L = kd_split(e, s, m, 0); /* the segment is in cache: no prefetch */
-      st_s[sp] = s + L + 1u;       /* right segment, possibly empty */
-      st_m[sp] = m - L - 1u;
-      sp += st_m[sp] >= 2u;
-      m = L;                       /* continue with the left one */
+      kd_put(ph, nd, e[s + L]);      /* with its axis; m >= 2: it has a child */
+      uint rs = s + L + 1u, rm = m - L - 1u, rn = 2u * nd + 2u;
+      if (rm == 1u) {
+        kd_put(ph, rn, kd_with_axis(e[rs], WL_PH_LEAF));
+      } else if (rm >= 2u) {
+        st_s[sp] = rs;
+        st_m[sp] = rm;
+        st_nd[sp] = rn;
+        ++sp;
+      }
+      m = L; /* continue with the left one (L >= 1) */
+      nd = 2u * nd + 1u;
     }
+    if (m == 1u) kd_put(ph, nd, kd_with_axis(e[s], WL_PH_LEAF));
     if (sp == 0) break;
     --sp;
     s = st_s[sp];
     m = st_m[sp];
+    nd = st_nd[sp];
   }
-  for (ulong w = 1ul, f = i; f < n; w <<= 1, f = 2ul * f + 1ul) /* f: first node, w: width */
-    kd_gather(e, n, ph, (uint)f, (uint)min(w, (ulong)n - f));
 }
 
 /* kd_gather of nodes [0, count), KD_GATHER per work-item: the nodes above the subtrees. */
