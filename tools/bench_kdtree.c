@@ -400,7 +400,7 @@ int bench_kdtree(void) {
     double m[4];
     for (int p = 0; p < 4; ++p) m[p] = bk_med(phs[p], BENCH_KD_RUNS);
     bench_row("kd-tree build phases, sum", m[0] + m[1] + m[2] + m[3], "ms",
-              "median of %d each: init %.1f, levels 0-%d %.1f, subtrees+gather %.1f, top "
+              "median of %d each: init %.1f, levels 0-%d %.1f, subtrees %.1f, top "
               "gather %.1f",
               BENCH_KD_RUNS, m[0], WL_KDTREE_HOST_LEVELS - 1, m[1], m[2], m[3]);
   }
