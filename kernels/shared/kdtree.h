@@ -351,6 +351,13 @@ static inline uint kd_inorder(uint n, uint i) {
 
 #define KD_GATHER 8 /* photons per work-item of kd_build_gather (host/kdtree.c: the same) */
 
+/* Photon record x written as node nd of the heap (its axis bits as they are). */
+static inline void kd_put(__global wl_photon *ph, uint nd, kd_elem x) {
+  float8 f = as_float8(x);
+  ph[nd].pos = f.lo;
+  ph[nd].power = f.hi;
+}
+
 /* photons[i] = e[kd_inorder(i)] with the axis bits (WL_PH_LEAF where node i has no child),
  * for the count nodes from first. */
 static inline void kd_gather(__global const kd_elem *e, uint n, __global wl_photon *ph,
@@ -358,17 +365,8 @@ static inline void kd_gather(__global const kd_elem *e, uint n, __global wl_phot
   for (uint i = first; i < first + count; ++i) {
     kd_elem x = e[kd_inorder(n, i)];
     if (2u * i + 1u >= n) x = kd_with_axis(x, WL_PH_LEAF);
-    float8 f = as_float8(x);
-    ph[i].pos = f.lo;
-    ph[i].power = f.hi;
+    kd_put(ph, i, x);
   }
-}
-
-/* Photon record x written as node nd of the heap (its axis bits as they are). */
-static inline void kd_put(__global wl_photon *ph, uint nd, kd_elem x) {
-  float8 f = as_float8(x);
-  ph[nd].pos = f.lo;
-  ph[nd].power = f.hi;
 }
 
 /* One work-item per node of level `level`: builds its whole subtree depth first and writes
