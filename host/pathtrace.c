@@ -858,7 +858,7 @@ static cl_int render_impl(wl_cl *cl, const wl_scene *s, const wl_render_opts *o,
       if (!n) continue;
       CL_CHECK(wl_cl_args(ps.precompute, 8, WL_ARG(b.map[m]), WL_ARG(n), WL_ARG(mask), WL_ARG(k),
                           WL_ARG(max_r2), WL_ARG(cone_k), WL_ARG(flat), WL_ARG(b.irr[m])));
-      CL_CHECK(wl_cl_run1d(cl, ps.precompute, n, local));
+      CL_CHECK(wl_cl_run1d(cl, ps.precompute, (n + WL_PM_PRE_RUN - 1) / WL_PM_PRE_RUN, local));
       CL_CHECK(pm_compact_irr(cl, &b, &ps, m, n, local, &n_est[m], st));
     }
     CL_CHECK(clFinish(cl->queue));

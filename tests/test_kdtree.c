@@ -248,6 +248,44 @@ static void dev_knn(kd_dev *d, cl_mem ph, uint32_t n, const query_set *qs, int k
   for (int i = 0; i < 7; ++i) wl_cl_release(d->cl, bs[i], 0);
 }
 
+/* t_kd_knn_hint over qs in runs of `run` queries with hint scale `scale`; *retried[i] (caller
+ * frees) as kd_knn_hint's. */
+static void dev_knn_hint(kd_dev *d, cl_mem ph, uint32_t n, const query_set *qs, int k,
+                         cl_uint run, float scale, knn_out *o, cl_int **retried) {
+  size_t nq = qs->nq;
+  cl_kernel kh = NULL;
+  assert_int_equal(wl_cl_kernel(d->cl, d->prog, "t_kd_knn_hint", &kh), CL_SUCCESS);
+  cl_mem bq = dev_buffer(d, nq * sizeof *qs->q, qs->q);
+  cl_mem bn = dev_buffer(d, nq * sizeof *qs->qn, qs->qn);
+  cl_mem bm = dev_buffer(d, nq * sizeof *qs->mask, qs->mask);
+  cl_mem bi = dev_buffer(d, nq * KMAX * sizeof(cl_uint), NULL);
+  cl_mem bd = dev_buffer(d, nq * KMAX * sizeof(float), NULL);
+  cl_mem bc = dev_buffer(d, nq * sizeof(cl_int), NULL);
+  cl_mem br = dev_buffer(d, nq * sizeof(float), NULL);
+  cl_mem bt = dev_buffer(d, nq * sizeof(cl_int), NULL);
+  cl_uint nn = n, nqq = qs->nq;
+  cl_int kk = k;
+  assert_int_equal(wl_cl_args(kh, 14, WL_ARG(ph), WL_ARG(nn), WL_ARG(bq), WL_ARG(bn), WL_ARG(bm),
+                              WL_ARG(nqq), WL_ARG(kk), WL_ARG(run), WL_ARG(scale), WL_ARG(bi),
+                              WL_ARG(bd), WL_ARG(bc), WL_ARG(br), WL_ARG(bt)),
+                   CL_SUCCESS);
+  assert_int_equal(wl_cl_run1d(d->cl, kh, (nq + run - 1) / run, WG_QUERY), CL_SUCCESS);
+  o->idx = malloc(nq * KMAX * sizeof *o->idx);
+  o->d2 = malloc(nq * KMAX * sizeof *o->d2);
+  o->m = malloc(nq * sizeof *o->m);
+  o->r2 = malloc(nq * sizeof *o->r2);
+  *retried = malloc(nq * sizeof **retried);
+  assert_true(o->idx && o->d2 && o->m && o->r2 && *retried);
+  dev_read(d, bi, nq * KMAX * sizeof *o->idx, o->idx);
+  dev_read(d, bd, nq * KMAX * sizeof *o->d2, o->d2);
+  dev_read(d, bc, nq * sizeof *o->m, o->m);
+  dev_read(d, br, nq * sizeof *o->r2, o->r2);
+  dev_read(d, bt, nq * sizeof **retried, *retried);
+  cl_mem *bs[8] = {&bq, &bn, &bm, &bi, &bd, &bc, &br, &bt};
+  for (int i = 0; i < 8; ++i) wl_cl_release(d->cl, bs[i], 0);
+  clReleaseKernel(kh);
+}
+
 static void dev_radius(kd_dev *d, cl_mem ph, uint32_t n, const query_set *qs, cl_uint *cnt,
                        cl_float4 *pw) {
   size_t nq = qs->nq;
@@ -766,6 +804,45 @@ static void test_kdtree_knn_matches_brute_force_pool(void **state) {
   qs_free(&qs);
 }
 
+static void test_kdtree_knn_hint_matches_brute_force_pool(void **state) {
+  /* kd_knn_hint as pm_precompute runs it (the last answer's r2 times a scale as the next
+   * query's guess, 16 queries a work-item) == the CPU reference for 2 x 2.10^4 queries on 10^6
+   * pool photons. The queries' radii, masks and places change from one to the next, so
+   * guesses come out both wide enough and too narrow: scale 2 and 0.25 must each take both
+   * paths (a retry, and an answer within the guess), or the test would not test the hint. */
+  static const double radii[4] = {INFINITY, 0.1, 0.03, 0.01};
+  static const float scales[2] = {2.0f, 0.25f};
+  pool_fixture *pf = pool_get(state);
+  pool_fixture f = *pf;
+  query_set qs;
+  make_pool_queries(&qs, POOL_Q / 5, 0x68696e7400000001ull, radii, 4);
+  for (int v = 0; v < 2; ++v) {
+    knn_out o;
+    cl_int *retried = NULL;
+    dev_knn_hint(&pf->d, f.buf, f.s.n, &qs, 50, 16, scales[v], &o, &retried);
+    uint32_t nretry = 0, nwithin = 0;
+    for (uint32_t i = 0; i < qs.nq; ++i) {
+      ref_query r;
+      ref_knn_ans ans;
+      ref_setup(&r, &qs, i);
+      ref_knn(&f.g, &f.s, f.t, (const double(*)[3])f.dirs, &r, qs.q[i].s[3], 50, &ans);
+      check_knn(&f.s, f.t, (const double(*)[3])f.dirs, &qs, i, 50, &o, &ans, "hinted k-NN");
+      /* a query with a guess (not the first of its run, the one before it full) */
+      int guessed = i % 16 != 0 && o.m[i - 1] == 50 &&
+                    scales[v] * o.r2[i - 1] < qs.q[i].s[3];
+      nretry += (uint32_t)retried[i];
+      nwithin += (uint32_t)(guessed && !retried[i]);
+      if (retried[i] && !guessed) fail_msg("query %u: retried without a guess", i);
+    }
+    print_message("hint scale %g: %u of %u queries answered within the guess, %u retried\n",
+                  (double)scales[v], nwithin, qs.nq, nretry);
+    assert_true(nretry > 0 && nwithin > 0);
+    knn_free(&o);
+    free(retried);
+  }
+  qs_free(&qs);
+}
+
 static void test_kdtree_radius_matches_brute_force_pool(void **state) {
   /* 10^5 radius queries (r 1, 2, 4 cm) on 10^6 pool photons: count and power sum == the
    * CPU reference; the first FULL_Q also == a scan of all photons */
@@ -997,6 +1074,7 @@ int main(void) {
       cmocka_unit_test(test_kdtree_degenerate_sets_match_brute_force),
       cmocka_unit_test(test_kdtree_heap_invariants_pool),
       cmocka_unit_test(test_kdtree_knn_matches_brute_force_pool),
+      cmocka_unit_test(test_kdtree_knn_hint_matches_brute_force_pool),
       cmocka_unit_test(test_kdtree_radius_matches_brute_force_pool),
   };
   if (getenv("WL_TEST_FILTER")) cmocka_set_test_filter(getenv("WL_TEST_FILTER"));

@@ -15,6 +15,9 @@
  *                    before each run, so every build starts from the emission order)
  *   k-NN k=50, 100   queries/s of kdtree_test.cl's t_kd_knn_power (kd_knn + the power sum of
  *                    the k photons), the program built with -DKD_MAX_K=k as the renderer does
+ *   ..., hinted      the coherent queries through t_kd_knn_hint_power: kd_knn_hint, runs of
+ *                    WL_PM_PRE_RUN queries a work-item, each guessing 1.5 x the r^2 of the one
+ *                    before it, as pm_precompute does (the same answers)
  *   radius r=2 cm    queries/s of t_kd_radius (kd_radius_sum), about 110 photons a query
  *
  * A/B mode: WL_BENCH_KD_AB=DIR1,DIR2[,...] (kernel directories, at most BENCH_KD_AB_MAX)
@@ -441,6 +444,24 @@ int bench_kdtree(void) {
     }
     clReleaseKernel(k_knn);
     k_knn = NULL;
+    { /* the coherent queries again through kd_knn_hint, as pm_precompute runs it */
+      cl_uint run = WL_PM_PRE_RUN, nqq = BENCH_KD_Q;
+      cl_float scale = 1.5f;
+      double s = 0.0;
+      char name[64];
+      CL_CHECK(wl_cl_kernel(cl, pk, "t_kd_knn_hint_power", &k_knn));
+      CL_CHECK(wl_cl_args(k_knn, 10, WL_ARG(ph_buf), WL_ARG(nn), WL_ARG(q_buf), WL_ARG(qn_buf),
+                          WL_ARG(mask_buf), WL_ARG(nqq), WL_ARG(kk), WL_ARG(run), WL_ARG(scale),
+                          WL_ARG(out_buf)));
+      CL_CHECK(bk_time(cl, k_knn, (nqq + run - 1) / run, &s));
+      snprintf(name, sizeof name, "k-NN queries, k=%d, coherent, hinted", ks[i]);
+      bench_row(name, (double)nqq / s / 1e6, "Mq/s",
+                "median of %d; the coherent queries, %u a work-item, each guessing 1.5 x the "
+                "last one's r^2 (kd_knn_hint, as pm_precompute)",
+                BENCH_KD_QRUNS, run);
+      clReleaseKernel(k_knn);
+      k_knn = NULL;
+    }
   }
   cl_uint nqq = BENCH_KD_Q;
   for (uint32_t i = 0; i < nq; ++i) q[i].s[3] = (float)(BENCH_KD_RADIUS_M * BENCH_KD_RADIUS_M);

@@ -507,6 +507,28 @@ static inline int kd_knn(__global const wl_photon *ph, uint n, float3 x, float3 
   }
 }
 
+/* kd_knn with a guess at the answer's radius: first within hint_r2 (when below max_r2), and
+ * only when that finds fewer than k photons again within max_r2. The answer is kd_knn's:
+ * k photons within hint_r2 are the k nearest within max_r2, since every photon left out lies
+ * beyond hint_r2 >= the k-th distance (ties at it may go either way, as in kd_knn). Where
+ * kd_knn fills its heap within max_r2 and prunes little until it is full, a search within
+ * about the final radius prunes from the first node: with each query's own r^2 times 1.44 as
+ * the guess, 0.12 -> 0.22 M queries/s at k = 50 (tools/bench_kdtree.c's queries, 275 -> 168
+ * nodes visited). A guess that is too small costs its search on top of the full one. Callers
+ * with coherent queries pass a multiple of the last answer's r^2 (pm_precompute).
+ * Returns kd_knn's count; *retried = 1 when the second search ran. */
+static inline int kd_knn_hint(__global const wl_photon *ph, uint n, float3 x, float3 nrm,
+                              float flat, float max_r2, float hint_r2, uint mask, int k,
+                              uint *idx, float *d2, float *r2, int *retried) {
+  /* one call site in a loop: a second inlined kd_knn made the kernels slower */
+  float rr = hint_r2 >= 0.0f && hint_r2 < max_r2 ? hint_r2 : max_r2; /* NaN: no hint */
+  for (*retried = 0;; *retried = 1) {
+    int m = kd_knn(ph, n, x, nrm, flat, rr, mask, k, idx, d2, r2);
+    if (m >= min(k, KD_MAX_K) || rr == max_r2) return m;
+    rr = max_r2;
+  }
+}
+
 /* Sum of power over all photons with d2 (the metric of kd_knn) <= r2 and the same filters;
  * returns their count. */
 static inline uint kd_radius_sum(__global const wl_photon *ph, uint n, float3 x, float3 nrm,

@@ -80,13 +80,20 @@ typedef struct {
 } pm_knobs;
 
 /* Irradiance at x from the photons of one map (mask: WL_PHF_* types) that arrived on the
- * side of nn (the flattened ellipsoid, if any, is flattened along nn). */
-static inline float3 pm_irradiance(__global const wl_photon *ph, uint n, float3 x, float3 nn,
-                                   uint mask, const pm_knobs *kn) {
+ * side of nn (the flattened ellipsoid, if any, is flattened along nn), from the k nearest
+ * found by kd_knn_hint with hint_r2 (NaN: none). *r2_used: the estimate's r^2 (max_r2 when
+ * fewer than k were found); *retried as kd_knn_hint's. */
+static inline float3 pm_irradiance_hint(__global const wl_photon *ph, uint n, float3 x,
+                                        float3 nn, uint mask, const pm_knobs *kn,
+                                        float hint_r2, float *r2_used, int *retried) {
+  *r2_used = kn->max_r2;
+  *retried = 0;
   if (n == 0u) return (float3)(0.0f);
   uint idx[KD_MAX_K];
   float d2[KD_MAX_K], r2;
-  int cnt = kd_knn(ph, n, x, nn, kn->flat, kn->max_r2, mask, kn->k, idx, d2, &r2);
+  int cnt = kd_knn_hint(ph, n, x, nn, kn->flat, kn->max_r2, hint_r2, mask, kn->k, idx, d2, &r2,
+                        retried);
+  *r2_used = r2;
   if (cnt == 0 || !(r2 > 0.0f)) return (float3)(0.0f);
   float r = sqrt(r2);
   float3 sum = (float3)(0.0f);
@@ -96,6 +103,14 @@ static inline float3 pm_irradiance(__global const wl_photon *ph, uint n, float3 
   }
   float c = kn->cone_k > 0.0f ? 1.0f - 2.0f / (3.0f * kn->cone_k) : 1.0f;
   return sum / (WL_PI * r2 * c);
+}
+
+/* The same without a hint. */
+static inline float3 pm_irradiance(__global const wl_photon *ph, uint n, float3 x, float3 nn,
+                                   uint mask, const pm_knobs *kn) {
+  float r2;
+  int retried;
+  return pm_irradiance_hint(ph, n, x, nn, mask, kn, NAN, &r2, &retried);
 }
 
 /* The irradiance stored at the nearest photon (within max_radius, same side) of the
@@ -127,18 +142,33 @@ static inline float3 pm_estimate(__global const wl_photon *ph, uint n, float3 x,
 
 /* irr[i] = ph[i]; the photons marked WL_PHF_IRR_PICK at tracing (1 in 4) get the irradiance
  * estimate of the photons of `mask` at their position, on their side, in power, and the
- * WL_PHF_IRR flag. The tree order is kept, so irr is a valid kd-tree. */
+ * WL_PHF_IRR flag. The tree order is kept, so irr is a valid kd-tree. Work-item w does the
+ * WL_PM_PRE_RUN photons from w * WL_PM_PRE_RUN in heap order, where neighbours in a level
+ * are neighbours in space: each search takes PM_PRE_HINT times the last one's r^2 as
+ * kd_knn_hint's guess (none after an estimate of fewer than k photons). On the pool's maps
+ * the guess is 1.15 to 2.05 times the answer's r^2 for 90 % of the searches that have one,
+ * 2 % of the searches run again, and the precompute took 3.47 s against 3.75 s with one
+ * search a work-item (medians of 6 alternating renders, docs/performance.md). The estimates are pm_irradiance's, up to the order of the sum
+ * (pool pm image RMSE 8e-9 against the one-search kernel). */
+#define PM_PRE_HINT 1.5f
 __kernel void pm_precompute(__global const wl_photon *ph, uint n, uint mask, int k,
                             float max_r2, float cone_k, float flat, __global wl_photon *irr) {
-  uint i = get_global_id(0);
-  if (i >= n) return;
-  wl_photon p = ph[i];
-  if (as_uint(p.pos.w) & WL_PHF_IRR_PICK) {
-    pm_knobs kn = {k, max_r2, cone_k, flat};
-    float3 E = pm_irradiance(ph, n, p.pos.xyz, photon_normal(&p), mask, &kn);
-    p.power = (float4)(wl_finite3(E) ? E : (float3)(0.0f), p.power.w);
-    p.pos.w = as_float(as_uint(p.pos.w) | WL_PHF_IRR);
+  uint i0 = get_global_id(0) * WL_PM_PRE_RUN;
+  if (i0 >= n) return;
+  pm_knobs kn = {k, max_r2, cone_k, flat};
+  float hint = NAN;
+  for (uint i = i0; i < min(n, i0 + WL_PM_PRE_RUN); ++i) {
+    wl_photon p = ph[i];
+    if (as_uint(p.pos.w) & WL_PHF_IRR_PICK) {
+      float r2;
+      int retried;
+      float3 E = pm_irradiance_hint(ph, n, p.pos.xyz, photon_normal(&p), mask, &kn, hint, &r2,
+                                    &retried);
+      hint = r2 < max_r2 ? PM_PRE_HINT * r2 : NAN;
+      p.power = (float4)(wl_finite3(E) ? E : (float3)(0.0f), p.power.w);
+      p.pos.w = as_float(as_uint(p.pos.w) | WL_PHF_IRR);
+    }
+    irr[i] = p;
   }
-  irr[i] = p;
 }
 #endif
