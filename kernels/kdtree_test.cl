@@ -23,32 +23,39 @@ __kernel void t_kd_knn(__global const wl_photon *ph, uint n, __global const floa
   out_r2[i] = r2;
 }
 
-/* kd_knn_hint over runs of `run` queries a work-item, as pm_precompute does: each query's
- * hint is scale times the r2 of the one before it in the run (NaN, no hint, for the first
- * and after an answer of fewer than k). Outputs as t_kd_knn's, plus out_retried[i]. */
+/* Query i through kd_knn_hint with the guess *hint, then *hint = scale * r2 for the next one
+ * (NaN, no guess, after an answer of fewer than k). */
+static inline int t_hint_step(__global const wl_photon *ph, uint n, __global const float4 *q,
+                              __global const float4 *qn, __global const uint *qmask, uint i,
+                              int k, float scale, float *hint, uint *idx, float *d2, float *r2,
+                              int *retried) {
+  float4 a = q[i], b = qn[i];
+  int m = kd_knn_hint(ph, n, a.xyz, b.xyz, b.w, a.w, *hint, qmask[i], k, idx, d2, r2, retried);
+  *hint = m == min(k, KD_MAX_K) ? scale * *r2 : NAN;
+  return m;
+}
+
+/* kd_knn_hint over runs of `run` queries a work-item, as pm_precompute does (t_hint_step,
+ * the first of a run without a guess). Outputs as t_kd_knn's, plus out_retried[i]. */
 __kernel void t_kd_knn_hint(__global const wl_photon *ph, uint n, __global const float4 *q,
                             __global const float4 *qn, __global const uint *qmask, uint nq,
                             int k, uint run, float scale, __global uint *out_idx,
                             __global float *out_d2, __global int *out_m, __global float *out_r2,
                             __global int *out_retried) {
-  uint i0 = get_global_id(0) * run;
-  float hint = NAN;
+  uint idx[KD_MAX_K];
+  float d2[KD_MAX_K], hint = NAN;
+  uint i0 = (uint)get_global_id(0) * run;
   for (uint i = i0; i < min(nq, i0 + run); ++i) {
-    uint idx[KD_MAX_K];
-    float d2[KD_MAX_K];
     float r2;
     int retried;
-    float4 a = q[i], b = qn[i];
-    int m = kd_knn_hint(ph, n, a.xyz, b.xyz, b.w, a.w, hint, qmask[i], k, idx, d2, &r2,
-                        &retried);
+    int m = t_hint_step(ph, n, q, qn, qmask, i, k, scale, &hint, idx, d2, &r2, &retried);
+    out_r2[i] = r2;
+    out_retried[i] = retried;
     for (int j = 0; j < m; ++j) {
       out_idx[(size_t)i * KD_MAX_K + (size_t)j] = idx[j];
       out_d2[(size_t)i * KD_MAX_K + (size_t)j] = d2[j];
     }
     out_m[i] = m;
-    out_r2[i] = r2;
-    out_retried[i] = retried;
-    hint = m == min(k, KD_MAX_K) ? scale * r2 : NAN;
   }
 }
 
@@ -84,19 +91,14 @@ __kernel void t_kd_radius(__global const wl_photon *ph, uint n, __global const f
 __kernel void t_kd_knn_hint_power(__global const wl_photon *ph, uint n, __global const float4 *q,
                                   __global const float4 *qn, __global const uint *qmask,
                                   uint nq, int k, uint run, float scale, __global float4 *out) {
-  uint i0 = get_global_id(0) * run;
-  float hint = NAN;
+  uint idx[KD_MAX_K];
+  float d2[KD_MAX_K], hint = NAN, r2;
+  int retried;
+  uint i0 = (uint)get_global_id(0) * run;
   for (uint i = i0; i < min(nq, i0 + run); ++i) {
-    uint idx[KD_MAX_K];
-    float d2[KD_MAX_K];
-    float r2;
-    int retried;
-    float4 a = q[i], b = qn[i];
-    int m = kd_knn_hint(ph, n, a.xyz, b.xyz, b.w, a.w, hint, qmask[i], k, idx, d2, &r2,
-                        &retried);
+    int m = t_hint_step(ph, n, q, qn, qmask, i, k, scale, &hint, idx, d2, &r2, &retried);
     float3 s = (float3)(0.0f);
     for (int j = 0; j < m; ++j) s += ph[idx[j]].power.xyz;
     out[i] = (float4)(s, r2);
-    hint = m == min(k, KD_MAX_K) ? scale * r2 : NAN;
   }
 }

@@ -219,42 +219,13 @@ static void knn_free(knn_out *o) {
   free(o->m);
 }
 
-static void dev_knn(kd_dev *d, cl_mem ph, uint32_t n, const query_set *qs, int k, knn_out *o) {
+/* t_kd_knn (run 0) or t_kd_knn_hint (runs of `run`, guess factor `scale`) over qs; with a
+ * run, *retried[i] (caller frees) as kd_knn_hint's. */
+static void dev_knn_run(kd_dev *d, cl_mem ph, uint32_t n, const query_set *qs, int k,
+                        cl_uint run, float scale, knn_out *o, cl_int **retried) {
   size_t nq = qs->nq;
-  cl_mem bq = dev_buffer(d, nq * sizeof *qs->q, qs->q);
-  cl_mem bn = dev_buffer(d, nq * sizeof *qs->qn, qs->qn);
-  cl_mem bm = dev_buffer(d, nq * sizeof *qs->mask, qs->mask);
-  cl_mem bi = dev_buffer(d, nq * KMAX * sizeof(cl_uint), NULL);
-  cl_mem bd = dev_buffer(d, nq * KMAX * sizeof(float), NULL);
-  cl_mem bc = dev_buffer(d, nq * sizeof(cl_int), NULL);
-  cl_mem br = dev_buffer(d, nq * sizeof(float), NULL);
-  cl_uint nn = n, nqq = qs->nq;
-  cl_int kk = k;
-  assert_int_equal(wl_cl_args(d->k_knn, 11, WL_ARG(ph), WL_ARG(nn), WL_ARG(bq), WL_ARG(bn),
-                              WL_ARG(bm), WL_ARG(nqq), WL_ARG(kk), WL_ARG(bi), WL_ARG(bd),
-                              WL_ARG(bc), WL_ARG(br)),
-                   CL_SUCCESS);
-  assert_int_equal(wl_cl_run1d(d->cl, d->k_knn, nq, WG_QUERY), CL_SUCCESS);
-  o->idx = malloc(nq * KMAX * sizeof *o->idx);
-  o->d2 = malloc(nq * KMAX * sizeof *o->d2);
-  o->m = malloc(nq * sizeof *o->m);
-  o->r2 = malloc(nq * sizeof *o->r2);
-  assert_true(o->idx && o->d2 && o->m && o->r2);
-  dev_read(d, bi, nq * KMAX * sizeof *o->idx, o->idx);
-  dev_read(d, bd, nq * KMAX * sizeof *o->d2, o->d2);
-  dev_read(d, bc, nq * sizeof *o->m, o->m);
-  dev_read(d, br, nq * sizeof *o->r2, o->r2);
-  cl_mem *bs[7] = {&bq, &bn, &bm, &bi, &bd, &bc, &br};
-  for (int i = 0; i < 7; ++i) wl_cl_release(d->cl, bs[i], 0);
-}
-
-/* t_kd_knn_hint over qs in runs of `run` queries with hint scale `scale`; *retried[i] (caller
- * frees) as kd_knn_hint's. */
-static void dev_knn_hint(kd_dev *d, cl_mem ph, uint32_t n, const query_set *qs, int k,
-                         cl_uint run, float scale, knn_out *o, cl_int **retried) {
-  size_t nq = qs->nq;
-  cl_kernel kh = NULL;
-  assert_int_equal(wl_cl_kernel(d->cl, d->prog, "t_kd_knn_hint", &kh), CL_SUCCESS);
+  cl_kernel kh = d->k_knn;
+  if (run) assert_int_equal(wl_cl_kernel(d->cl, d->prog, "t_kd_knn_hint", &kh), CL_SUCCESS);
   cl_mem bq = dev_buffer(d, nq * sizeof *qs->q, qs->q);
   cl_mem bn = dev_buffer(d, nq * sizeof *qs->qn, qs->qn);
   cl_mem bm = dev_buffer(d, nq * sizeof *qs->mask, qs->mask);
@@ -265,25 +236,39 @@ static void dev_knn_hint(kd_dev *d, cl_mem ph, uint32_t n, const query_set *qs, 
   cl_mem bt = dev_buffer(d, nq * sizeof(cl_int), NULL);
   cl_uint nn = n, nqq = qs->nq;
   cl_int kk = k;
-  assert_int_equal(wl_cl_args(kh, 14, WL_ARG(ph), WL_ARG(nn), WL_ARG(bq), WL_ARG(bn), WL_ARG(bm),
-                              WL_ARG(nqq), WL_ARG(kk), WL_ARG(run), WL_ARG(scale), WL_ARG(bi),
-                              WL_ARG(bd), WL_ARG(bc), WL_ARG(br), WL_ARG(bt)),
+  if (run)
+    assert_int_equal(wl_cl_args(kh, 14, WL_ARG(ph), WL_ARG(nn), WL_ARG(bq), WL_ARG(bn),
+                                WL_ARG(bm), WL_ARG(nqq), WL_ARG(kk), WL_ARG(run), WL_ARG(scale),
+                                WL_ARG(bi), WL_ARG(bd), WL_ARG(bc), WL_ARG(br), WL_ARG(bt)),
+                     CL_SUCCESS);
+  else
+    assert_int_equal(wl_cl_args(kh, 11, WL_ARG(ph), WL_ARG(nn), WL_ARG(bq), WL_ARG(bn),
+                                WL_ARG(bm), WL_ARG(nqq), WL_ARG(kk), WL_ARG(bi), WL_ARG(bd),
+                                WL_ARG(bc), WL_ARG(br)),
+                     CL_SUCCESS);
+  assert_int_equal(wl_cl_run1d(d->cl, kh, run ? (nq + run - 1) / run : nq, WG_QUERY),
                    CL_SUCCESS);
-  assert_int_equal(wl_cl_run1d(d->cl, kh, (nq + run - 1) / run, WG_QUERY), CL_SUCCESS);
   o->idx = malloc(nq * KMAX * sizeof *o->idx);
   o->d2 = malloc(nq * KMAX * sizeof *o->d2);
   o->m = malloc(nq * sizeof *o->m);
   o->r2 = malloc(nq * sizeof *o->r2);
-  *retried = malloc(nq * sizeof **retried);
-  assert_true(o->idx && o->d2 && o->m && o->r2 && *retried);
+  assert_true(o->idx && o->d2 && o->m && o->r2);
   dev_read(d, bi, nq * KMAX * sizeof *o->idx, o->idx);
   dev_read(d, bd, nq * KMAX * sizeof *o->d2, o->d2);
   dev_read(d, bc, nq * sizeof *o->m, o->m);
   dev_read(d, br, nq * sizeof *o->r2, o->r2);
-  dev_read(d, bt, nq * sizeof **retried, *retried);
+  if (run) {
+    *retried = malloc(nq * sizeof **retried);
+    assert_non_null(*retried);
+    dev_read(d, bt, nq * sizeof **retried, *retried);
+    clReleaseKernel(kh);
+  }
   cl_mem *bs[8] = {&bq, &bn, &bm, &bi, &bd, &bc, &br, &bt};
   for (int i = 0; i < 8; ++i) wl_cl_release(d->cl, bs[i], 0);
-  clReleaseKernel(kh);
+}
+
+static void dev_knn(kd_dev *d, cl_mem ph, uint32_t n, const query_set *qs, int k, knn_out *o) {
+  dev_knn_run(d, ph, n, qs, k, 0, 0.0f, o, NULL);
 }
 
 static void dev_radius(kd_dev *d, cl_mem ph, uint32_t n, const query_set *qs, cl_uint *cnt,
@@ -819,7 +804,7 @@ static void test_kdtree_knn_hint_matches_brute_force_pool(void **state) {
   for (int v = 0; v < 2; ++v) {
     knn_out o;
     cl_int *retried = NULL;
-    dev_knn_hint(&pf->d, f.buf, f.s.n, &qs, 50, 16, scales[v], &o, &retried);
+    dev_knn_run(&pf->d, f.buf, f.s.n, &qs, 50, 16, scales[v], &o, &retried);
     uint32_t nretry = 0, nwithin = 0;
     for (uint32_t i = 0; i < qs.nq; ++i) {
       ref_query r;
