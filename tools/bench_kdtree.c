@@ -16,8 +16,8 @@
  *   k-NN k=50, 100   queries/s of kdtree_test.cl's t_kd_knn_power (kd_knn + the power sum of
  *                    the k photons), the program built with -DKD_MAX_K=k as the renderer does
  *   ..., hinted      the coherent queries through t_kd_knn_hint_power: kd_knn_hint, runs of
- *                    WL_PM_PRE_RUN queries a work-item, each guessing 1.5 x the r^2 of the one
- *                    before it, as pm_precompute does (the same answers)
+ *                    WL_PM_PRE_RUN queries a work-item, each guessing WL_PM_PRE_HINT x the r^2
+ *                    of the one before it, as pm_precompute does (the same answers)
  *   radius r=2 cm    queries/s of t_kd_radius (kd_radius_sum), about 110 photons a query
  *
  * A/B mode: WL_BENCH_KD_AB=DIR1,DIR2[,...] (kernel directories, at most BENCH_KD_AB_MAX)
@@ -446,7 +446,7 @@ int bench_kdtree(void) {
     k_knn = NULL;
     { /* the coherent queries again through kd_knn_hint, as pm_precompute runs it */
       cl_uint run = WL_PM_PRE_RUN, nqq = BENCH_KD_Q;
-      cl_float scale = 1.5f;
+      cl_float scale = WL_PM_PRE_HINT;
       double s = 0.0;
       char name[64];
       CL_CHECK(wl_cl_kernel(cl, pk, "t_kd_knn_hint_power", &k_knn));
@@ -456,9 +456,9 @@ int bench_kdtree(void) {
       CL_CHECK(bk_time(cl, k_knn, (nqq + run - 1) / run, &s));
       snprintf(name, sizeof name, "k-NN queries, k=%d, coherent, hinted", ks[i]);
       bench_row(name, (double)nqq / s / 1e6, "Mq/s",
-                "median of %d; the coherent queries, %u a work-item, each guessing 1.5 x the "
+                "median of %d; the coherent queries, %u a work-item, each guessing %g x the "
                 "last one's r^2 (kd_knn_hint, as pm_precompute)",
-                BENCH_KD_QRUNS, run);
+                BENCH_KD_QRUNS, run, (double)scale);
       clReleaseKernel(k_knn);
       k_knn = NULL;
     }

@@ -144,13 +144,13 @@ static inline float3 pm_estimate(__global const wl_photon *ph, uint n, float3 x,
  * estimate of the photons of `mask` at their position, on their side, in power, and the
  * WL_PHF_IRR flag. The tree order is kept, so irr is a valid kd-tree. Work-item w does the
  * WL_PM_PRE_RUN photons from w * WL_PM_PRE_RUN in heap order, where neighbours in a level
- * are neighbours in space: each search takes PM_PRE_HINT times the last one's r^2 as
+ * are neighbours in space: each search takes WL_PM_PRE_HINT times the last one's r^2 as
  * kd_knn_hint's guess (none after an estimate of fewer than k photons). On the pool's maps
  * the guess is 1.15 to 2.05 times the answer's r^2 for 90 % of the searches that have one,
  * 2 % of the searches run again, and the precompute took 3.47 s against 3.75 s with one
- * search a work-item (medians of 6 alternating renders, docs/performance.md). The estimates are pm_irradiance's, up to the order of the sum
- * (pool pm image RMSE 8e-9 against the one-search kernel). */
-#define PM_PRE_HINT 1.5f
+ * search a work-item (medians of 6 alternating renders, docs/performance.md). The estimates
+ * are pm_irradiance's, up to the order of the sum (pool pm image RMSE 8e-9 against the
+ * one-search kernel). */
 __kernel void pm_precompute(__global const wl_photon *ph, uint n, uint mask, int k,
                             float max_r2, float cone_k, float flat, __global wl_photon *irr) {
   uint i0 = get_global_id(0) * WL_PM_PRE_RUN;
@@ -164,7 +164,7 @@ __kernel void pm_precompute(__global const wl_photon *ph, uint n, uint mask, int
       int retried;
       float3 E = pm_irradiance_hint(ph, n, p.pos.xyz, photon_normal(&p), mask, &kn, hint, &r2,
                                     &retried);
-      hint = r2 < max_r2 ? PM_PRE_HINT * r2 : NAN;
+      hint = r2 < max_r2 ? WL_PM_PRE_HINT * r2 : NAN;
       p.power = (float4)(wl_finite3(E) ? E : (float3)(0.0f), p.power.w);
       p.pos.w = as_float(as_uint(p.pos.w) | WL_PHF_IRR);
     }

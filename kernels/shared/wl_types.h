@@ -222,6 +222,7 @@ typedef struct {
  * k * count + i. */
 #define WL_PH_CHUNK 256u  /* slots (plain arrays) or paths (staging) counted per work-item */
 #define WL_PM_PRE_RUN 16u /* photons per work-item of pm_precompute (shared/pm.h) */
+#define WL_PM_PRE_HINT 1.5f /* its k-NN guess: this times the last search's r^2 */
 #define WL_PMAP_GLOBAL 0u  /* stores every diffuse hit, typed DIRECT/CAUSTIC/INDIRECT */
 #define WL_PMAP_CAUSTIC 1u /* aimed at the specular objects, stores only L S+ D */
 #define WL_PMAP_SPPM 2u    /* stores every diffuse hit but the direct ones (NEE has those) */
