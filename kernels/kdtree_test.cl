@@ -23,15 +23,15 @@ __kernel void t_kd_knn(__global const wl_photon *ph, uint n, __global const floa
   out_r2[i] = r2;
 }
 
-/* Query i through kd_knn_hint with the guess *hint, then *hint = scale * r2 for the next one
- * (NaN, no guess, after an answer of fewer than k). */
+/* Query i through kd_knn_hint with the guess *hint, then *hint = kd_hint_next for the next
+ * one, as pm_precompute does. */
 static inline int t_hint_step(__global const wl_photon *ph, uint n, __global const float4 *q,
                               __global const float4 *qn, __global const uint *qmask, uint i,
                               int k, float scale, float *hint, uint *idx, float *d2, float *r2,
                               int *retried) {
   float4 a = q[i], b = qn[i];
   int m = kd_knn_hint(ph, n, a.xyz, b.xyz, b.w, a.w, *hint, qmask[i], k, idx, d2, r2, retried);
-  *hint = m == min(k, KD_MAX_K) ? scale * *r2 : NAN;
+  *hint = kd_hint_next(*r2, a.w, scale);
   return m;
 }
 

@@ -530,6 +530,12 @@ static inline int kd_knn_hint(__global const wl_photon *ph, uint n, float3 x, fl
   }
 }
 
+/* The guess for the next of a run of coherent queries: scale times the r2 the last one
+ * returned, none (NaN) when that search found fewer than k (r2 = max_r2 then). */
+static inline float kd_hint_next(float r2, float max_r2, float scale) {
+  return r2 < max_r2 ? scale * r2 : NAN;
+}
+
 /* Sum of power over all photons with d2 (the metric of kd_knn) <= r2 and the same filters;
  * returns their count. */
 static inline uint kd_radius_sum(__global const wl_photon *ph, uint n, float3 x, float3 nrm,

@@ -164,7 +164,7 @@ __kernel void pm_precompute(__global const wl_photon *ph, uint n, uint mask, int
       int retried;
       float3 E = pm_irradiance_hint(ph, n, p.pos.xyz, photon_normal(&p), mask, &kn, hint, &r2,
                                     &retried);
-      hint = r2 < max_r2 ? WL_PM_PRE_HINT * r2 : NAN;
+      hint = kd_hint_next(r2, max_r2, WL_PM_PRE_HINT);
       p.power = (float4)(wl_finite3(E) ? E : (float3)(0.0f), p.power.w);
       p.pos.w = as_float(as_uint(p.pos.w) | WL_PHF_IRR);
     }
