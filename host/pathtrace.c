@@ -358,6 +358,14 @@ fail:
   return err;
 }
 
+/* pm_precompute's sub_level for a tree of n >= 1 photons: the level whose subtrees have
+ * WL_PM_PRE_SUB levels (0 for a tree of fewer). */
+static cl_uint pm_pre_sub_level(cl_uint n) {
+  cl_uint h = 0; /* the last level */
+  while ((n >> h) > 1u) ++h;
+  return h + 1u >= WL_PM_PRE_SUB ? h + 1u - WL_PM_PRE_SUB : 0u;
+}
+
 /* Keeps only the photons of irr[m] (n of them) that hold a precomputed irradiance, in order,
  * and builds their own kd-tree: lookups then search a map a quarter the size with no photon
  * to skip. *n_irr gets their count. */
@@ -856,9 +864,12 @@ static cl_int render_impl(wl_cl *cl, const wl_scene *s, const wl_render_opts *o,
       cl_int k = s->pm.k;
       PT_BUF(27 + m, irr[m], RW, (n ? n : 1) * sizeof(wl_photon), NULL);
       if (!n) continue;
-      CL_CHECK(wl_cl_args(ps.precompute, 8, WL_ARG(b.map[m]), WL_ARG(n), WL_ARG(mask), WL_ARG(k),
-                          WL_ARG(max_r2), WL_ARG(cone_k), WL_ARG(flat), WL_ARG(b.irr[m])));
-      CL_CHECK(wl_cl_run1d(cl, ps.precompute, (n + WL_PM_PRE_RUN - 1) / WL_PM_PRE_RUN, local));
+      cl_uint sub = pm_pre_sub_level(n);
+      size_t items = ((size_t)1 << sub) + (((size_t)1 << sub) - 1 + WL_PM_PRE_RUN - 1) / WL_PM_PRE_RUN;
+      CL_CHECK(wl_cl_args(ps.precompute, 9, WL_ARG(b.map[m]), WL_ARG(n), WL_ARG(mask), WL_ARG(k),
+                          WL_ARG(max_r2), WL_ARG(cone_k), WL_ARG(flat), WL_ARG(sub),
+                          WL_ARG(b.irr[m])));
+      CL_CHECK(wl_cl_run1d(cl, ps.precompute, items, local));
       CL_CHECK(pm_compact_irr(cl, &b, &ps, m, n, local, &n_est[m], st));
     }
     CL_CHECK(clFinish(cl->queue));

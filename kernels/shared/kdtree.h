@@ -428,6 +428,37 @@ static inline int kd_accept(__global const wl_photon *ph, uint i, uint bits, uin
   return !use_nrm || dot(photon_unpack_dir(as_uint(ph[i].power.w)), nrm) < 0.0f;
 }
 
+/* Puts photon `node` at distance dd into the bounded max-heap idx/d2 of *m <= k entries
+ * (d2[0] the farthest): a new entry while *m < k, else in place of the farthest (the caller
+ * has checked dd < d2[0]). */
+static inline void kd_heap_push(uint *idx, float *d2, int *m, int k, float dd, uint node) {
+  if (*m < k) { /* sift up */
+    int c = (*m)++;
+    while (c > 0) {
+      int pa = (c - 1) >> 1;
+      if (d2[pa] >= dd) break;
+      d2[c] = d2[pa];
+      idx[c] = idx[pa];
+      c = pa;
+    }
+    d2[c] = dd;
+    idx[c] = node;
+  } else { /* replace the farthest, sift down */
+    int c = 0;
+    for (;;) {
+      int l = 2 * c + 1;
+      if (l >= k) break;
+      int b = (l + 1 < k && d2[l + 1] > d2[l]) ? l + 1 : l;
+      if (d2[b] <= dd) break;
+      d2[c] = d2[b];
+      idx[c] = idx[b];
+      c = b;
+    }
+    d2[c] = dd;
+    idx[c] = node;
+  }
+}
+
 /* k nearest photons to x among those with (flags & mask) != 0 and, when nrm is nonzero,
  * arriving on nrm's side (dot(photon_dir, nrm) < 0), with d2 = |p-x|^2 + flat (dot(p-x,nrm))^2
  * <= max_r2. Writes up to k (clamped to KD_MAX_K) indices into idx[] and their d2 into d2[]
@@ -458,31 +489,7 @@ static inline int kd_knn(__global const wl_photon *ph, uint n, float3 x, float3 
       float t = dot(d, nrm);
       float dd = dot(d, d) + flat * t * t;
       if ((m < k ? dd <= rr : dd < rr) && kd_accept(ph, node, bits, mask, use_nrm, nrm)) {
-        if (m < k) { /* sift up */
-          int c = m++;
-          while (c > 0) {
-            int pa = (c - 1) >> 1;
-            if (d2[pa] >= dd) break;
-            d2[c] = d2[pa];
-            idx[c] = idx[pa];
-            c = pa;
-          }
-          d2[c] = dd;
-          idx[c] = node;
-        } else { /* replace the farthest, sift down */
-          int c = 0;
-          for (;;) {
-            int l = 2 * c + 1;
-            if (l >= k) break;
-            int b = (l + 1 < k && d2[l + 1] > d2[l]) ? l + 1 : l;
-            if (d2[b] <= dd) break;
-            d2[c] = d2[b];
-            idx[c] = idx[b];
-            c = b;
-          }
-          d2[c] = dd;
-          idx[c] = node;
-        }
+        kd_heap_push(idx, d2, &m, k, dd, node);
         if (m == k) rr = d2[0];
       }
       uint a = bits & WL_PH_AXIS_MASK;
@@ -534,6 +541,278 @@ static inline int kd_knn_hint(__global const wl_photon *ph, uint n, float3 x, fl
  * returned, none (NaN) when that search found fewer than k (r2 = max_r2 then). */
 static inline float kd_hint_next(float r2, float max_r2, float scale) {
   return r2 < max_r2 ? scale * r2 : NAN;
+}
+
+/* ---- batched k-NN: queries close together answered from one list of candidates ---- */
+
+/* Queries close to one another (pm_precompute's: the photons of one small subtree) share most
+ * of their neighbours, yet each kd_knn walks the tree on its own, about 160 cycles a node
+ * visited (docs/performance.md). A batch walks it once: kd_batch_collect gathers the photons
+ * within a radius R of the queries' bounding box, and each query then takes its k nearest
+ * from that list (kd_among_select). The answer is exact when the list holds k photons within
+ * min(R^2, max_r2) of the query, or when R^2 >= max_r2: every photon within R of a query in
+ * the box is in the list. A query for which neither holds, or a batch whose list would
+ * exceed KD_BATCH_CAND, searches the tree (kd_batch_knn, kd_batch_power). */
+#ifndef KD_BATCH_CAND
+#define KD_BATCH_CAND 512 /* a multiple of 8 */
+#endif
+
+typedef struct { /* structure of arrays: 8 candidates a float8 */
+  float x[KD_BATCH_CAND], y[KD_BATCH_CAND], z[KD_BATCH_CAND];    /* positions */
+  float ux[KD_BATCH_CAND], uy[KD_BATCH_CAND], uz[KD_BATCH_CAND]; /* arrival directions */
+  float px[KD_BATCH_CAND], py[KD_BATCH_CAND], pz[KD_BATCH_CAND]; /* power */
+  uint bits[KD_BATCH_CAND], node[KD_BATCH_CAND]; /* flag bits (0: padding), tree index */
+  int nc;   /* candidates, padded to a multiple of 8 with bits 0; -1: none (search the tree) */
+  float rr; /* they hold every photon within sqrt(rr) of every point of the box */
+} kd_batch;
+
+/* b's list: the photons passing `mask` within R2 (squared) of the box [lo, hi], in tree order;
+ * nc = -1 when R2 is not >= 0 (NaN: no guess), n == 0, or more than KD_BATCH_CAND. */
+static inline void kd_batch_collect(kd_batch *b, __global const wl_photon *ph, uint n, float3 lo,
+                                    float3 hi, float R2, uint mask) {
+  b->nc = -1;
+  b->rr = R2;
+  if (!(R2 >= 0.0f) || n == 0u) return;
+  R2 *= 1.0f + 1e-5f; /* a margin over the rounding of the box and point distances */
+  mask &= ~WL_PH_AXIS_MASK;
+  int nc = 0;
+  uint st_node[KD_STACK];
+  int sp = 0;
+  uint node = 0u;
+  for (;;) {
+    while (node < n) {
+      if (4u * node + 3u < n) { /* as in kd_knn */
+        WL_PREFETCH(&ph[4u * node + 3u]);
+        WL_PREFETCH(&ph[4u * node + 6u]);
+      }
+      float4 p = ph[node].pos;
+      uint bits = as_uint(p.w);
+      float3 lo_d = lo - p.xyz, hi_d = p.xyz - hi;        /* > 0: outside on that side */
+      float3 q = fmax(fmax(lo_d, hi_d), (float3)(0.0f)); /* p's offset from the box */
+      if (dot(q, q) <= R2 && (bits & mask) != 0u) {
+        if (nc == KD_BATCH_CAND) return; /* too many: nc stays -1 */
+        float4 pw = ph[node].power;
+        float3 u = photon_unpack_dir(as_uint(pw.w));
+        b->x[nc] = p.x;
+        b->y[nc] = p.y;
+        b->z[nc] = p.z;
+        b->ux[nc] = u.x;
+        b->uy[nc] = u.y;
+        b->uz[nc] = u.z;
+        b->px[nc] = pw.x;
+        b->py[nc] = pw.y;
+        b->pz[nc] = pw.z;
+        b->bits[nc] = bits;
+        b->node[nc] = node;
+        ++nc;
+      }
+      uint a = bits & WL_PH_AXIS_MASK;
+      if (a == WL_PH_LEAF) break;
+      /* the left subtree lies at or below the plane, the right at or above it */
+      float dl = a == 0u ? lo_d.x : (a == 1u ? lo_d.y : lo_d.z); /* box low - plane */
+      float dr = a == 0u ? hi_d.x : (a == 1u ? hi_d.y : hi_d.z); /* plane - box high */
+      int go_l = dl <= 0.0f || dl * dl <= R2, go_r = dr <= 0.0f || dr * dr <= R2;
+      uint l = 2u * node + 1u;
+      st_node[sp] = l + 1u; /* branch-free push of the right child when both are wanted */
+      sp += (int)(go_l && go_r && l + 1u < n);
+      if (go_l) node = l;
+      else if (go_r) node = l + 1u;
+      else break;
+    }
+    if (sp == 0) break;
+    node = st_node[--sp];
+  }
+  for (; (nc & 7) != 0; ++nc) { /* padding that no mask accepts */
+    b->x[nc] = b->y[nc] = b->z[nc] = b->ux[nc] = b->uy[nc] = b->uz[nc] = 0.0f;
+    b->px[nc] = b->py[nc] = b->pz[nc] = 0.0f;
+    b->bits[nc] = 0u;
+    b->node[nc] = 0u;
+  }
+  b->nc = nc;
+}
+
+/* How many of the nc (a multiple of 8) squared distances dd[] are <= t. */
+static inline int kd_count_le(const float *dd, int nc, float t) {
+  int8 c = (int8)(0);
+  for (int j = 0; j < nc; j += 8) c -= vload8(0, dd + j) <= t; /* true is -1 */
+  int4 c4 = c.lo + c.hi;
+  int2 c2 = c4.lo + c4.hi;
+  return c2.x + c2.y;
+}
+
+/* The largest of the dd[] (nc, a multiple of 8) that are <= t (0 when none). */
+static inline float kd_max_le(const float *dd, int nc, float t) {
+  float8 m = (float8)(0.0f);
+  for (int j = 0; j < nc; j += 8) {
+    float8 e = vload8(0, dd + j);
+    m = select(m, fmax(m, e), e <= t);
+  }
+  float4 m4 = fmax(m.lo, m.hi);
+  float2 m2 = fmax(m4.lo, m4.hi);
+  return fmax(m2.x, m2.y);
+}
+
+/* kd_knn over b's candidates instead of the tree, within rr (the same filters and metric):
+ * dd[j] = candidate j's d2, +inf when it is filtered out or beyond rr. The k nearest are the
+ * candidates with dd < *T and the first *ties (in candidate order) with dd == *T; returns
+ * their count m (<= k); *r2 = the largest of their d2 when m == k, else rr. The distances of
+ * 8 candidates are one float8 computation. When more than k are within rr, *T is found by
+ * counts alone (cnt(t): how many dd <= t): a bracket cnt(lo) < k < cnt(hi) shrinks, by
+ * steps that interpolate between its counts (the count grows about linearly with d2 on a
+ * surface) alternating with steps that halve it, until some t has cnt(t) = k (then *T is the
+ * largest dd <= t) or no float lies between lo and hi (then the dd in (lo, hi] all equal hi,
+ * and ties are taken from them). */
+static inline int kd_among_select(const kd_batch *b, float3 x, float3 nrm, float flat, float rr,
+                                  uint mask, int k, float *dd, float *T, int *ties, float *r2) {
+  *r2 = rr;
+  *T = -1.0f;
+  *ties = 0;
+  if (k > KD_MAX_K) k = KD_MAX_K;
+  if (k <= 0) return 0;
+  mask &= ~WL_PH_AXIS_MASK;
+  int8 any_side = (int8)(-(int)!kd_has_nrm(nrm)); /* all set: no side filter */
+  int nc = b->nc;
+  for (int j = 0; j < nc; j += 8) {
+    float8 dx = vload8(0, b->x + j) - x.x, dy = vload8(0, b->y + j) - x.y;
+    float8 dz = vload8(0, b->z + j) - x.z;
+    float8 t = dx * nrm.x + dy * nrm.y + dz * nrm.z;
+    float8 e = dx * dx + dy * dy + dz * dz + flat * t * t;
+    float8 cs = vload8(0, b->ux + j) * nrm.x + vload8(0, b->uy + j) * nrm.y +
+                vload8(0, b->uz + j) * nrm.z;
+    int8 ok = ((vload8(0, b->bits + j) & mask) != 0u) & (e <= rr) & ((cs < 0.0f) | any_side);
+    vstore8(select((float8)(INFINITY), e, ok), 0, dd + j);
+  }
+  int cnt = kd_count_le(dd, nc, rr);
+  if (cnt <= k) { /* all of them */
+    *T = INFINITY;
+    if (cnt == k) *r2 = kd_max_le(dd, nc, rr);
+    return cnt;
+  }
+  float lo = -1.0f, hi = rr; /* cnt(lo) = clo < k < chi = cnt(hi) */
+  int clo = 0, chi = cnt;
+  for (int step = 0;; ++step) {
+    float base = fmax(lo, 0.0f);
+    float t = step & 1 ? 0.5f * (base + hi)
+                       : base + (hi - base) * (((float)(k - clo) + 0.5f) / (float)(chi - clo));
+    if (!(t > lo && t < hi)) /* halve the floats between them (>= 0: bits order as values) */
+      t = as_float(as_uint(base) + ((as_uint(hi) - as_uint(base)) >> 1));
+    if (!(t > lo && t < hi)) { /* no float between: the chi - clo in (lo, hi] equal hi */
+      *T = hi;
+      *ties = k - clo;
+      *r2 = hi;
+      return k;
+    }
+    int c = kd_count_le(dd, nc, t);
+    if (c == k) {
+      *r2 = kd_max_le(dd, nc, t); /* every dd <= t: those up to the largest of them */
+      *T = nextafter(*r2, INFINITY);
+      return k;
+    }
+    if (c < k) {
+      lo = t;
+      clo = c;
+    } else {
+      hi = t;
+      chi = c;
+    }
+  }
+}
+
+/* kd_knn's answer from b's candidates: kd_among_select's set in idx[]/d2[] (candidate order,
+ * not a heap); returns its count, with *r2 as kd_among_select's. */
+static inline int kd_knn_among(const kd_batch *b, float3 x, float3 nrm, float flat, float rr,
+                               uint mask, int k, uint *idx, float *d2, float *r2) {
+  float dd[KD_BATCH_CAND], T;
+  int ties;
+  int m = kd_among_select(b, x, nrm, flat, rr, mask, k, dd, &T, &ties, r2);
+  int c = 0;
+  for (int j = 0; j < b->nc && c < m; ++j) {
+    float e = dd[j];
+    if (e < T || (e == T && ties > 0)) {
+      ties -= e == T;
+      idx[c] = b->node[j];
+      d2[c] = e;
+      ++c;
+    }
+  }
+  return c;
+}
+
+/* kd_knn's answer for a query x in b's box: from the candidates when they are sure to hold it
+ * (see above), else by searching the tree (kd_knn_hint, guessing twice the list's rr).
+ * *searched = 1 when it searched the tree. */
+static inline int kd_batch_knn(const kd_batch *b, __global const wl_photon *ph, uint n,
+                               float3 x, float3 nrm, float flat, float max_r2, uint mask,
+                               int k, uint *idx, float *d2, float *r2, int *searched) {
+  *searched = 0;
+  if (b->nc >= 0) {
+    float rr = fmin(b->rr, max_r2);
+    int m = kd_knn_among(b, x, nrm, flat, rr, mask, k, idx, d2, r2);
+    if (m >= min(k, KD_MAX_K)) return m;
+    if (rr == max_r2) { /* every photon within max_r2: fewer than k there */
+      *r2 = max_r2;
+      return m;
+    }
+  }
+  *searched = 1;
+  int retried;
+  return kd_knn_hint(ph, n, x, nrm, flat, max_r2, b->nc >= 0 ? 2.0f * b->rr : NAN, mask, k,
+                     idx, d2, r2, &retried);
+}
+
+/* A density estimate's weight of a photon at squared distance d2 when the k-th is at r: the
+ * cone filter's 1 - d / (cone_k r) (at least 0), or 1 for cone_k <= 0 (box). */
+static inline float kd_power_weight(float d2, float r, float cone_k) {
+  return cone_k > 0.0f ? fmax(0.0f, 1.0f - sqrt(d2) / (cone_k * r)) : 1.0f;
+}
+
+/* Sum of kd_power_weight times power over kd_knn's answer for x (kd_batch_knn's, from the
+ * candidates when they hold it: the weights and sums of 8 candidates at once there);
+ * *m = its count, *r2 as kd_knn's. */
+static inline float3 kd_batch_power(const kd_batch *b, __global const wl_photon *ph, uint n,
+                                    float3 x, float3 nrm, float flat, float max_r2, uint mask,
+                                    int k, float cone_k, int *m, float *r2, int *searched) {
+  *searched = 0;
+  if (b->nc >= 0) {
+    float rr = fmin(b->rr, max_r2), T, dd[KD_BATCH_CAND];
+    int ties;
+    int c = kd_among_select(b, x, nrm, flat, rr, mask, k, dd, &T, &ties, r2);
+    if (c >= min(k, KD_MAX_K) || rr == max_r2) {
+      if (c < min(k, KD_MAX_K)) *r2 = max_r2;
+      float r = sqrt(*r2);
+      float8 sx = (float8)(0.0f), sy = sx, sz = sx;
+      for (int j = 0; j < b->nc; j += 8) {
+        float8 e = vload8(0, dd + j);
+        float8 w = cone_k > 0.0f ? fmax((float8)(0.0f), 1.0f - sqrt(e) / (cone_k * r))
+                                 : (float8)(1.0f);
+        w = select((float8)(0.0f), w, e < T);
+        sx += w * vload8(0, b->px + j);
+        sy += w * vload8(0, b->py + j);
+        sz += w * vload8(0, b->pz + j);
+      }
+      float3 s = (float3)(dot(sx.lo, (float4)(1.0f)) + dot(sx.hi, (float4)(1.0f)),
+                          dot(sy.lo, (float4)(1.0f)) + dot(sy.hi, (float4)(1.0f)),
+                          dot(sz.lo, (float4)(1.0f)) + dot(sz.hi, (float4)(1.0f)));
+      for (int j = 0; ties > 0 && j < b->nc; ++j) /* the ties at T, in candidate order */
+        if (dd[j] == T) {
+          s += kd_power_weight(T, r, cone_k) * (float3)(b->px[j], b->py[j], b->pz[j]);
+          --ties;
+        }
+      *m = c;
+      return s;
+    }
+  }
+  *searched = 1;
+  uint idx[KD_MAX_K];
+  float d2[KD_MAX_K];
+  int retried;
+  int c = kd_knn_hint(ph, n, x, nrm, flat, max_r2, b->nc >= 0 ? 2.0f * b->rr : NAN, mask, k,
+                      idx, d2, r2, &retried);
+  float r = sqrt(*r2);
+  float3 s = (float3)(0.0f);
+  for (int i = 0; i < c; ++i) s += kd_power_weight(d2[i], r, cone_k) * ph[idx[i]].power.xyz;
+  *m = c;
+  return s;
 }
 
 /* Sum of power over all photons with d2 (the metric of kd_knn) <= r2 and the same filters;

@@ -223,6 +223,8 @@ typedef struct {
 #define WL_PH_CHUNK 256u  /* slots (plain arrays) or paths (staging) counted per work-item */
 #define WL_PM_PRE_RUN 16u /* photons per work-item of pm_precompute (shared/pm.h) */
 #define WL_PM_PRE_HINT 1.5f /* its k-NN guess: this times the last search's r^2 */
+#define WL_PM_PRE_SUB 6u /* levels of the subtrees whose picks it answers as one batch */
+#define WL_PM_PRE_GEO 1.5f /* a batch's radius: this times the r^2 the subtree's density gives */
 #define WL_PMAP_GLOBAL 0u  /* stores every diffuse hit, typed DIRECT/CAUSTIC/INDIRECT */
 #define WL_PMAP_CAUSTIC 1u /* aimed at the specular objects, stores only L S+ D */
 #define WL_PMAP_SPPM 2u    /* stores every diffuse hit but the direct ones (NEE has those) */
