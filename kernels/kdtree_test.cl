@@ -102,3 +102,46 @@ __kernel void t_kd_knn_hint_power(__global const wl_photon *ph, uint n, __global
     out[i] = (float4)(s, r2);
   }
 }
+
+/* The batched k-NN (kd_batch_collect, kd_batch_knn, kd_batch_power) over runs of `run` queries
+ * a work-item: one list for the run, within sqrt(R2) of the box of its queries (for the union
+ * of their masks). Outputs as t_kd_knn's from kd_batch_knn, plus out_how[i] (0: answered from
+ * the list, 1: searched the tree, 2: the run's list overflowed) and out_pw[i] = (kd_batch_power's
+ * sum with cone_k, as_float(its count)), out_pr2[i] its r2. */
+__kernel void t_kd_knn_batch(__global const wl_photon *ph, uint n, __global const float4 *q,
+                             __global const float4 *qn, __global const uint *qmask, uint nq,
+                             int k, uint run, float R2, float cone_k, __global uint *out_idx,
+                             __global float *out_d2, __global int *out_m, __global float *out_r2,
+                             __global int *out_how, __global float4 *out_pw,
+                             __global float *out_pr2) {
+  uint i0 = (uint)get_global_id(0) * run, i1 = min(nq, i0 + run);
+  if (i0 >= nq) return;
+  float3 lo = (float3)(INFINITY), hi = (float3)(-INFINITY);
+  uint mask = 0u;
+  for (uint i = i0; i < i1; ++i) {
+    lo = fmin(lo, q[i].xyz);
+    hi = fmax(hi, q[i].xyz);
+    mask |= qmask[i];
+  }
+  kd_batch b;
+  kd_batch_collect(&b, ph, n, lo, hi, R2, mask);
+  uint idx[KD_MAX_K];
+  float d2[KD_MAX_K], r2;
+  for (uint i = i0; i < i1; ++i) {
+    float4 a = q[i], c = qn[i];
+    int searched, pm;
+    int m = kd_batch_knn(&b, ph, n, a.xyz, c.xyz, c.w, a.w, qmask[i], k, idx, d2, &r2,
+                         &searched);
+    for (int j = 0; j < m; ++j) {
+      out_idx[(size_t)i * KD_MAX_K + (size_t)j] = idx[j];
+      out_d2[(size_t)i * KD_MAX_K + (size_t)j] = d2[j];
+    }
+    out_m[i] = m;
+    out_r2[i] = r2;
+    out_how[i] = b.nc < 0 ? 2 : searched;
+    float3 s = kd_batch_power(&b, ph, n, a.xyz, c.xyz, c.w, a.w, qmask[i], k, cone_k, &pm, &r2,
+                              &searched);
+    out_pw[i] = (float4)(s, as_float(pm));
+    out_pr2[i] = r2;
+  }
+}

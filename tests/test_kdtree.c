@@ -828,6 +828,121 @@ static void test_kdtree_knn_hint_matches_brute_force_pool(void **state) {
   qs_free(&qs);
 }
 
+/* The outputs of t_kd_knn_batch (kd_batch_knn as knn_out, and kd_batch_power's). */
+typedef struct {
+  knn_out o;
+  cl_int *how;     /* 0: from the list, 1: searched the tree, 2: the run's list overflowed */
+  cl_float4 *pw;   /* kd_batch_power: the weighted power sum, w: its count's bits */
+  float *pr2;      /* its r2 */
+} batch_out;
+
+static void batch_free(batch_out *b) {
+  knn_free(&b->o);
+  free(b->how);
+  free(b->pw);
+  free(b->pr2);
+}
+
+/* t_kd_knn_batch over qs: runs of `run` queries, each with one list within sqrt(R2) of its
+ * box; cone_k for kd_batch_power. */
+static void dev_knn_batch(kd_dev *d, cl_mem ph, uint32_t n, const query_set *qs, int k,
+                          cl_uint run, float R2, float cone_k, batch_out *out) {
+  size_t nq = qs->nq;
+  cl_kernel kh = NULL;
+  assert_int_equal(wl_cl_kernel(d->cl, d->prog, "t_kd_knn_batch", &kh), CL_SUCCESS);
+  cl_mem bq = dev_buffer(d, nq * sizeof *qs->q, qs->q);
+  cl_mem bn = dev_buffer(d, nq * sizeof *qs->qn, qs->qn);
+  cl_mem bm = dev_buffer(d, nq * sizeof *qs->mask, qs->mask);
+  cl_mem bi = dev_buffer(d, nq * KMAX * sizeof(cl_uint), NULL);
+  cl_mem bd = dev_buffer(d, nq * KMAX * sizeof(float), NULL);
+  cl_mem bc = dev_buffer(d, nq * sizeof(cl_int), NULL);
+  cl_mem br = dev_buffer(d, nq * sizeof(float), NULL);
+  cl_mem bh = dev_buffer(d, nq * sizeof(cl_int), NULL);
+  cl_mem bp = dev_buffer(d, nq * sizeof(cl_float4), NULL);
+  cl_mem bpr = dev_buffer(d, nq * sizeof(float), NULL);
+  cl_uint nn = n, nqq = qs->nq;
+  cl_int kk = k;
+  assert_int_equal(wl_cl_args(kh, 17, WL_ARG(ph), WL_ARG(nn), WL_ARG(bq), WL_ARG(bn), WL_ARG(bm),
+                              WL_ARG(nqq), WL_ARG(kk), WL_ARG(run), WL_ARG(R2), WL_ARG(cone_k),
+                              WL_ARG(bi), WL_ARG(bd), WL_ARG(bc), WL_ARG(br), WL_ARG(bh),
+                              WL_ARG(bp), WL_ARG(bpr)),
+                   CL_SUCCESS);
+  /* one work-item a work-group: the list is 22 KiB of private memory */
+  assert_int_equal(wl_cl_run1d(d->cl, kh, (nq + run - 1) / run, 1), CL_SUCCESS);
+  knn_out *o = &out->o;
+  o->idx = malloc(nq * KMAX * sizeof *o->idx);
+  o->d2 = malloc(nq * KMAX * sizeof *o->d2);
+  o->m = malloc(nq * sizeof *o->m);
+  o->r2 = malloc(nq * sizeof *o->r2);
+  out->how = malloc(nq * sizeof *out->how);
+  out->pw = malloc(nq * sizeof *out->pw);
+  out->pr2 = malloc(nq * sizeof *out->pr2);
+  assert_true(o->idx && o->d2 && o->m && o->r2 && out->how && out->pw && out->pr2);
+  dev_read(d, bi, nq * KMAX * sizeof *o->idx, o->idx);
+  dev_read(d, bd, nq * KMAX * sizeof *o->d2, o->d2);
+  dev_read(d, bc, nq * sizeof *o->m, o->m);
+  dev_read(d, br, nq * sizeof *o->r2, o->r2);
+  dev_read(d, bh, nq * sizeof *out->how, out->how);
+  dev_read(d, bp, nq * sizeof *out->pw, out->pw);
+  dev_read(d, bpr, nq * sizeof *out->pr2, out->pr2);
+  clReleaseKernel(kh);
+  cl_mem *bs[10] = {&bq, &bn, &bm, &bi, &bd, &bc, &br, &bh, &bp, &bpr};
+  for (int i = 0; i < 10; ++i) wl_cl_release(d->cl, bs[i], 0);
+}
+
+static void test_kdtree_knn_batch_matches_brute_force_pool(void **state) {
+  /* The batched k-NN of pm_precompute (one list of candidates for a few queries close
+   * together, each query's k nearest from it or else from the tree) == the CPU reference for
+   * 2 x 2.10^4 queries on 10^6 pool photons, in runs of 4 Morton-ordered queries. The lists
+   * reach 3 cm and 1.2 cm beyond their runs' boxes: runs whose list overflows, queries whose
+   * k nearest are not all in the list, and queries answered from it must each occur, or the
+   * test would not test all three paths. kd_batch_power's count and r2 equal kd_batch_knn's,
+   * and its sum equals the cone-weighted power over kd_batch_knn's photons, computed here. */
+  static const double radii[4] = {INFINITY, 0.1, 0.03, 0.01};
+  static const float reach[2] = {0.03f, 0.012f};
+  const float cone_k = 1.1f;
+  pool_fixture *pf = pool_get(state);
+  pool_fixture f = *pf;
+  query_set qs;
+  make_pool_queries(&qs, POOL_Q / 5, 0x6261746368000001ull, radii, 4);
+  uint32_t how_n[3] = {0, 0, 0};
+  for (int v = 0; v < 2; ++v) {
+    batch_out b;
+    dev_knn_batch(&pf->d, f.buf, f.s.n, &qs, 50, 4, reach[v] * reach[v], cone_k, &b);
+    for (uint32_t i = 0; i < qs.nq; ++i) {
+      ref_query r;
+      ref_knn_ans ans;
+      ref_setup(&r, &qs, i);
+      ref_knn(&f.g, &f.s, f.t, (const double(*)[3])f.dirs, &r, qs.q[i].s[3], 50, &ans);
+      check_knn(&f.s, f.t, (const double(*)[3])f.dirs, &qs, i, 50, &b.o, &ans, "batched k-NN");
+      assert_true(b.how[i] >= 0 && b.how[i] <= 2);
+      ++how_n[b.how[i]];
+      int m = b.o.m[i], pm = (int)wl_test_f2u(b.pw[i].s[3]);
+      if (pm != m || b.pr2[i] != b.o.r2[i])
+        fail_msg("query %u: kd_batch_power count %d r2 %g, kd_batch_knn %d, %g", i, pm,
+                 (double)b.pr2[i], m, (double)b.o.r2[i]);
+      double rr = sqrt((double)b.o.r2[i]), want[3] = {0, 0, 0}, mag = 0;
+      for (int j = 0; j < m; ++j) {
+        const wl_photon *p = &f.t[b.o.idx[(size_t)i * KMAX + (size_t)j]];
+        double d = sqrt((double)b.o.d2[(size_t)i * KMAX + (size_t)j]);
+        double w = 1.0 - d / (cone_k * rr);
+        w = w > 0.0 ? w : 0.0;
+        for (int c = 0; c < 3; ++c) want[c] += w * p->power.s[c], mag += fabs(p->power.s[c]);
+      }
+      for (int c = 0; c < 3; ++c) /* float sums of <= 64 terms, weights from float d2 */
+        if (fabs(b.pw[i].s[c] - want[c]) > POWER_REL_TOL * mag + 1e-12)
+          fail_msg("query %u: kd_batch_power[%d] %.9g, want %.9g", i, c, (double)b.pw[i].s[c],
+                   want[c]);
+    }
+    batch_free(&b);
+  }
+  print_message("batched k-NN: %u answered from the list, %u searched the tree, %u in "
+                "overflowed runs\n",
+                how_n[0], how_n[1], how_n[2]);
+  assert_true(how_n[0] > 0 && how_n[1] > 0 && how_n[2] > 0);
+  qs_free(&qs);
+}
+
 static void test_kdtree_radius_matches_brute_force_pool(void **state) {
   /* 10^5 radius queries (r 1, 2, 4 cm) on 10^6 pool photons: count and power sum == the
    * CPU reference; the first FULL_Q also == a scan of all photons */
@@ -1060,6 +1175,7 @@ int main(void) {
       cmocka_unit_test(test_kdtree_heap_invariants_pool),
       cmocka_unit_test(test_kdtree_knn_matches_brute_force_pool),
       cmocka_unit_test(test_kdtree_knn_hint_matches_brute_force_pool),
+      cmocka_unit_test(test_kdtree_knn_batch_matches_brute_force_pool),
       cmocka_unit_test(test_kdtree_radius_matches_brute_force_pool),
   };
   if (getenv("WL_TEST_FILTER")) cmocka_set_test_filter(getenv("WL_TEST_FILTER"));

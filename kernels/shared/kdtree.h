@@ -718,8 +718,9 @@ static inline int kd_among_select(const kd_batch *b, float3 x, float3 nrm, float
   }
 }
 
-/* kd_knn's answer from b's candidates: kd_among_select's set in idx[]/d2[] (candidate order,
- * not a heap); returns its count, with *r2 as kd_among_select's. */
+/* kd_knn's answer from b's candidates: kd_among_select's set in idx[]/d2[], the farthest
+ * first (the rest in candidate order, not a heap); returns its count, with *r2 as
+ * kd_among_select's. */
 static inline int kd_knn_among(const kd_batch *b, float3 x, float3 nrm, float flat, float rr,
                                uint mask, int k, uint *idx, float *d2, float *r2) {
   float dd[KD_BATCH_CAND], T;
@@ -734,6 +735,16 @@ static inline int kd_knn_among(const kd_batch *b, float3 x, float3 nrm, float fl
       d2[c] = e;
       ++c;
     }
+  }
+  int far = 0;
+  for (int j = 1; j < c; ++j) far = d2[j] > d2[far] ? j : far;
+  if (far) {
+    uint ti = idx[0];
+    float td = d2[0];
+    idx[0] = idx[far];
+    d2[0] = d2[far];
+    idx[far] = ti;
+    d2[far] = td;
   }
   return c;
 }
