@@ -40,7 +40,9 @@
  *   Limits: n < 2^30.
  *
  * Queries: kd_knn (bounded max-heap of at most KD_MAX_K, explicit stack), kd_knn_hint (the same
- * answer, searched first within a guessed radius) and kd_radius_sum.
+ * answer, searched first within a guessed radius), the batched k-NN of nearby queries
+ * (kd_batch_collect once, then kd_batch_knn or kd_batch_power each: the same answers) and
+ * kd_radius_sum.
  * Both use the metric d2 = |p-x|^2 + flat (dot(p-x, nrm))^2 with flat >= 0; since d2 >=
  * |p-x|^2 >= (split-plane distance)^2, pruning subtrees by the Euclidean plane distance is
  * exact for the flattened metric too. Filters: (flags & mask) != 0 (mask's axis bits are

@@ -176,7 +176,10 @@ static inline float pm_pre_guess(float3 lo, float3 hi, uint c, int k) {
  * picks it so that the subtrees have WL_PM_PRE_SUB levels, at most 63 photons, of which about
  * 16 are picked) and answer its queries as one batch (kd_batch_collect, kd_batch_knn): the
  * candidates within R of the queries' box, R^2 = pm_pre_guess from the subtree's own photons
- * (clamped to max_r2). The work-items after those take the 2^sub_level - 1 nodes above the
+ * (clamped to max_r2), or WL_PM_PRE_SHRINK times that when the list would overflow. On the
+ * pool about 1.3 % of the picks then search the tree, and the precompute took 0.95-1.2 s
+ * against 2.9-3.2 s for one kd_knn_hint search a pick (docs/performance.md). The work-items
+ * after those take the 2^sub_level - 1 nodes above the
  * subtrees, WL_PM_PRE_RUN in heap order each, where neighbours in a level are neighbours in
  * space: each search guesses WL_PM_PRE_HINT times the last one's r^2 (kd_knn_hint; none
  * after an estimate of fewer than k photons). */
@@ -233,7 +236,10 @@ __kernel void pm_precompute(__global const wl_photon *ph, uint n, uint mask, int
   if (nq == 0u) return;
   float g = pm_pre_guess(slo, shi, c, k);
   kd_batch b;
-  kd_batch_collect(&b, ph, n, qlo, qhi, g > max_r2 ? max_r2 : g, mask); /* NaN stays NaN */
+  g = g > max_r2 ? max_r2 : g; /* NaN stays NaN */
+  kd_batch_collect(&b, ph, n, qlo, qhi, g, mask);
+  /* too many within that reach (3 % of the pool's caustic batches): a list within 0.4 g */
+  if (b.nc < 0 && g >= 0.0f) kd_batch_collect(&b, ph, n, qlo, qhi, WL_PM_PRE_SHRINK * g, mask);
   for (uint t = 0u; t < nq; ++t) {
     wl_photon p = ph[qi[t]];
     int cnt, searched;

@@ -225,6 +225,7 @@ typedef struct {
 #define WL_PM_PRE_HINT 1.5f /* its k-NN guess: this times the last search's r^2 */
 #define WL_PM_PRE_SUB 6u /* levels of the subtrees whose picks it answers as one batch */
 #define WL_PM_PRE_GEO 1.5f /* a batch's radius: this times the r^2 the subtree's density gives */
+#define WL_PM_PRE_SHRINK 0.4f /* when that list overflows, a second within this times its r^2 */
 #define WL_PMAP_GLOBAL 0u  /* stores every diffuse hit, typed DIRECT/CAUSTIC/INDIRECT */
 #define WL_PMAP_CAUSTIC 1u /* aimed at the specular objects, stores only L S+ D */
 #define WL_PMAP_SPPM 2u    /* stores every diffuse hit but the direct ones (NEE has those) */
