@@ -890,6 +890,29 @@ static void dev_knn_batch(kd_dev *d, cl_mem ph, uint32_t n, const query_set *qs,
   for (int i = 0; i < 10; ++i) wl_cl_release(d->cl, bs[i], 0);
 }
 
+/* Query i of a t_kd_knn_batch run: kd_batch_power's count and r2 == kd_batch_knn's, its sum
+ * == the cone-weighted power over kd_batch_knn's photons (t: the tree). */
+static void check_batch_power(const wl_photon *t, const batch_out *b, uint32_t i, float cone_k,
+                              const char *what) {
+  if (b->how[i] < 0 || b->how[i] > 2) fail_msg("%s: query %u: how %d", what, i, b->how[i]);
+  int m = b->o.m[i], pm = (int)wl_test_f2u(b->pw[i].s[3]);
+  if (pm != m || b->pr2[i] != b->o.r2[i])
+    fail_msg("%s: query %u: kd_batch_power count %d r2 %g, kd_batch_knn %d, %g", what, i, pm,
+             (double)b->pr2[i], m, (double)b->o.r2[i]);
+  double rr = sqrt((double)b->o.r2[i]), want[3] = {0, 0, 0}, mag = 0;
+  for (int j = 0; j < m; ++j) {
+    const wl_photon *p = &t[b->o.idx[(size_t)i * KMAX + (size_t)j]];
+    double d = sqrt((double)b->o.d2[(size_t)i * KMAX + (size_t)j]);
+    double w = rr > 0.0 ? 1.0 - d / (cone_k * rr) : 0.0; /* r = 0: the kernel's NaN -> 0 */
+    w = w > 0.0 ? w : 0.0;
+    for (int c = 0; c < 3; ++c) want[c] += w * p->power.s[c], mag += fabs(p->power.s[c]);
+  }
+  for (int c = 0; c < 3; ++c) /* float sums of <= 64 terms, weights from float d2 */
+    if (fabs(b->pw[i].s[c] - want[c]) > POWER_REL_TOL * mag + 1e-12)
+      fail_msg("%s: query %u: kd_batch_power[%d] %.9g, want %.9g", what, i, c,
+               (double)b->pw[i].s[c], want[c]);
+}
+
 static void test_kdtree_knn_batch_matches_brute_force_pool(void **state) {
   /* The batched k-NN of pm_precompute (one list of candidates for a few queries close
    * together, each query's k nearest from it or else from the tree) == the CPU reference for
@@ -915,24 +938,8 @@ static void test_kdtree_knn_batch_matches_brute_force_pool(void **state) {
       ref_setup(&r, &qs, i);
       ref_knn(&f.g, &f.s, f.t, (const double(*)[3])f.dirs, &r, qs.q[i].s[3], 50, &ans);
       check_knn(&f.s, f.t, (const double(*)[3])f.dirs, &qs, i, 50, &b.o, &ans, "batched k-NN");
-      assert_true(b.how[i] >= 0 && b.how[i] <= 2);
+      check_batch_power(f.t, &b, i, cone_k, "pool");
       ++how_n[b.how[i]];
-      int m = b.o.m[i], pm = (int)wl_test_f2u(b.pw[i].s[3]);
-      if (pm != m || b.pr2[i] != b.o.r2[i])
-        fail_msg("query %u: kd_batch_power count %d r2 %g, kd_batch_knn %d, %g", i, pm,
-                 (double)b.pr2[i], m, (double)b.o.r2[i]);
-      double rr = sqrt((double)b.o.r2[i]), want[3] = {0, 0, 0}, mag = 0;
-      for (int j = 0; j < m; ++j) {
-        const wl_photon *p = &f.t[b.o.idx[(size_t)i * KMAX + (size_t)j]];
-        double d = sqrt((double)b.o.d2[(size_t)i * KMAX + (size_t)j]);
-        double w = 1.0 - d / (cone_k * rr);
-        w = w > 0.0 ? w : 0.0;
-        for (int c = 0; c < 3; ++c) want[c] += w * p->power.s[c], mag += fabs(p->power.s[c]);
-      }
-      for (int c = 0; c < 3; ++c) /* float sums of <= 64 terms, weights from float d2 */
-        if (fabs(b.pw[i].s[c] - want[c]) > POWER_REL_TOL * mag + 1e-12)
-          fail_msg("query %u: kd_batch_power[%d] %.9g, want %.9g", i, c, (double)b.pw[i].s[c],
-                   want[c]);
     }
     batch_free(&b);
   }
@@ -1051,6 +1058,26 @@ static void run_case(kd_dev *d, const set_case *c, uint64_t seed, uint32_t nq) {
     }
     knn_free(&o);
   }
+  /* the batched k-NN, runs of 4: lists of the whole set (overflowing above 512 photons) and
+   * within 5 cm */
+  const float reach2[2] = {INFINITY, 0.0025f};
+  for (int v = 0; v < 2; ++v)
+    for (int kk = 1; kk < 4; kk += 2) { /* k 7 and the clamped 1000 */
+      batch_out bo;
+      dev_knn_batch(d, b, s.n, &qs, ks[kk], 4, reach2[v], 1.1f, &bo);
+      snprintf(what, sizeof what, "%s n=%u k=%d batched, reach^2 %g", c->name, c->n, ks[kk],
+               (double)reach2[v]);
+      for (uint32_t i = 0; i < nq; ++i) {
+        ref_query r;
+        ref_knn_ans ans;
+        ref_setup(&r, &qs, i);
+        int k = ks[kk] > KMAX ? KMAX : ks[kk];
+        ref_knn(NULL, &s, t, (const double(*)[3])dirs, &r, qs.q[i].s[3], k, &ans);
+        check_knn(&s, t, (const double(*)[3])dirs, &qs, i, ks[kk], &bo.o, &ans, what);
+        check_batch_power(t, &bo, i, 1.1f, what);
+      }
+      batch_free(&bo);
+    }
   cl_uint *cnt = malloc(nq * sizeof *cnt);
   cl_float4 *pw = malloc(nq * sizeof *pw);
   assert_true(cnt && pw);
@@ -1069,7 +1096,8 @@ static void run_case(kd_dev *d, const set_case *c, uint64_t seed, uint32_t nq) {
 
 static void test_kdtree_degenerate_sets_match_brute_force(void **state) {
   /* duplicates, one plane, one line (axis and diagonal), one point, tiny n with k > n:
-   * invariants hold and k-NN (k 1, 7, 50, clamped 1000) and radius == a scan of all photons */
+   * invariants hold and k-NN (k 1, 7, 50, clamped 1000; batched: 7 and 1000) and radius == a
+   * scan of all photons */
   static const set_case cases[] = {
       {"duplicates", SET_DUP, 10000},   {"plane y=0", SET_PLANE, 10000},
       {"line x", SET_LINE_X, 10000},    {"line diagonal", SET_LINE_DIAG, 10000},
@@ -1082,6 +1110,8 @@ static void test_kdtree_degenerate_sets_match_brute_force(void **state) {
        * with 128 subtrees all take part */
       {"duplicates", SET_DUP, 100000},  {"plane y=0", SET_PLANE, 100000},
       {"line diagonal", SET_LINE_DIAG, 100000}, {"one point", SET_POINT, 70000},
+      /* small enough for one batched list of all of them: ties at the k-th distance */
+      {"duplicates", SET_DUP, 400},     {"one point", SET_POINT, 300},
   };
   kd_dev d;
   dev_open(state, &d);

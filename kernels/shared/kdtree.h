@@ -655,19 +655,23 @@ static inline float kd_max_le(const float *dd, int nc, float t) {
 }
 
 /* kd_knn over b's candidates instead of the tree, within rr (the same filters and metric):
- * dd[j] = candidate j's d2, +inf when it is filtered out or beyond rr. The k nearest are the
- * candidates with dd < *T and the first *ties (in candidate order) with dd == *T; returns
- * their count m (<= k); *r2 = the largest of their d2 when m == k, else rr. The distances of
- * 8 candidates are one float8 computation. When more than k are within rr, *T is found by
- * counts alone (cnt(t): how many dd <= t): a bracket cnt(lo) < k < cnt(hi) shrinks, by
- * steps that interpolate between its counts (the count grows about linearly with d2 on a
- * surface) alternating with steps that halve it, until some t has cnt(t) = k (then *T is the
- * largest dd <= t) or no float lies between lo and hi (then the dd in (lo, hi] all equal hi,
- * and ties are taken from them). */
+ * dd[j] = candidate j's d2, NaN when it is filtered out or beyond rr. The k nearest are the
+ * candidates with dd <= *lim and the first *ties (in candidate order) with dd == *tie (a
+ * value above *lim); returns their count m (<= k); *r2 = the largest of their d2 when m == k,
+ * else rr. The distances of 8 candidates are one float8 computation. When more than k are
+ * within rr, the k-th is found by counts alone (cnt(t): how many dd <= t): a bracket
+ * cnt(lo) < k < cnt(hi) shrinks, by steps that interpolate between its counts (the count
+ * grows about linearly with d2 on a surface) alternating with steps that halve it (after
+ * KD_AMONG_STEPS of those, steps that halve the floats between lo and hi: at most 32 more),
+ * until some t has cnt(t) = k (then *lim = t) or no float lies between lo and hi (then
+ * *lim = lo, and the ties are taken from the dd in (lo, hi], which all equal hi). */
+#define KD_AMONG_STEPS 24
 static inline int kd_among_select(const kd_batch *b, float3 x, float3 nrm, float flat, float rr,
-                                  uint mask, int k, float *dd, float *T, int *ties, float *r2) {
+                                  uint mask, int k, float *dd, float *lim, float *tie, int *ties,
+                                  float *r2) {
   *r2 = rr;
-  *T = -1.0f;
+  *lim = -1.0f;
+  *tie = -1.0f;
   *ties = 0;
   if (k > KD_MAX_K) k = KD_MAX_K;
   if (k <= 0) return 0;
@@ -682,32 +686,34 @@ static inline int kd_among_select(const kd_batch *b, float3 x, float3 nrm, float
     float8 cs = vload8(0, b->ux + j) * nrm.x + vload8(0, b->uy + j) * nrm.y +
                 vload8(0, b->uz + j) * nrm.z;
     int8 ok = ((vload8(0, b->bits + j) & mask) != 0u) & (e <= rr) & ((cs < 0.0f) | any_side);
-    vstore8(select((float8)(INFINITY), e, ok), 0, dd + j);
+    vstore8(select((float8)(NAN), e, ok), 0, dd + j); /* NaN: never <= or == anything */
   }
   int cnt = kd_count_le(dd, nc, rr);
   if (cnt <= k) { /* all of them */
-    *T = INFINITY;
+    *lim = rr;
     if (cnt == k) *r2 = kd_max_le(dd, nc, rr);
     return cnt;
   }
   float lo = -1.0f, hi = rr; /* cnt(lo) = clo < k < chi = cnt(hi) */
   int clo = 0, chi = cnt;
   for (int step = 0;; ++step) {
-    float base = fmax(lo, 0.0f);
-    float t = step & 1 ? 0.5f * (base + hi)
-                       : base + (hi - base) * (((float)(k - clo) + 0.5f) / (float)(chi - clo));
+    float base = fmax(lo, 0.0f), t = -1.0f;
+    if (step < 2 * KD_AMONG_STEPS)
+      t = step & 1 ? 0.5f * (base + hi)
+                   : base + (hi - base) * (((float)(k - clo) + 0.5f) / (float)(chi - clo));
     if (!(t > lo && t < hi)) /* halve the floats between them (>= 0: bits order as values) */
       t = as_float(as_uint(base) + ((as_uint(hi) - as_uint(base)) >> 1));
     if (!(t > lo && t < hi)) { /* no float between: the chi - clo in (lo, hi] equal hi */
-      *T = hi;
+      *lim = lo;
+      *tie = hi;
       *ties = k - clo;
       *r2 = hi;
       return k;
     }
     int c = kd_count_le(dd, nc, t);
     if (c == k) {
-      *r2 = kd_max_le(dd, nc, t); /* every dd <= t: those up to the largest of them */
-      *T = nextafter(*r2, INFINITY);
+      *lim = t;
+      *r2 = kd_max_le(dd, nc, t);
       return k;
     }
     if (c < k) {
@@ -725,14 +731,14 @@ static inline int kd_among_select(const kd_batch *b, float3 x, float3 nrm, float
  * kd_among_select's. */
 static inline int kd_knn_among(const kd_batch *b, float3 x, float3 nrm, float flat, float rr,
                                uint mask, int k, uint *idx, float *d2, float *r2) {
-  float dd[KD_BATCH_CAND], T;
+  float dd[KD_BATCH_CAND], lim, tie;
   int ties;
-  int m = kd_among_select(b, x, nrm, flat, rr, mask, k, dd, &T, &ties, r2);
+  int m = kd_among_select(b, x, nrm, flat, rr, mask, k, dd, &lim, &tie, &ties, r2);
   int c = 0;
   for (int j = 0; j < b->nc && c < m; ++j) {
     float e = dd[j];
-    if (e < T || (e == T && ties > 0)) {
-      ties -= e == T;
+    if (e <= lim || (e == tie && ties > 0)) {
+      ties -= e > lim;
       idx[c] = b->node[j];
       d2[c] = e;
       ++c;
@@ -787,9 +793,9 @@ static inline float3 kd_batch_power(const kd_batch *b, __global const wl_photon 
                                     int k, float cone_k, int *m, float *r2, int *searched) {
   *searched = 0;
   if (b->nc >= 0) {
-    float rr = fmin(b->rr, max_r2), T, dd[KD_BATCH_CAND];
+    float rr = fmin(b->rr, max_r2), lim, tie, dd[KD_BATCH_CAND];
     int ties;
-    int c = kd_among_select(b, x, nrm, flat, rr, mask, k, dd, &T, &ties, r2);
+    int c = kd_among_select(b, x, nrm, flat, rr, mask, k, dd, &lim, &tie, &ties, r2);
     if (c >= min(k, KD_MAX_K) || rr == max_r2) {
       if (c < min(k, KD_MAX_K)) *r2 = max_r2;
       float r = sqrt(*r2);
@@ -798,7 +804,7 @@ static inline float3 kd_batch_power(const kd_batch *b, __global const wl_photon 
         float8 e = vload8(0, dd + j);
         float8 w = cone_k > 0.0f ? fmax((float8)(0.0f), 1.0f - sqrt(e) / (cone_k * r))
                                  : (float8)(1.0f);
-        w = select((float8)(0.0f), w, e < T);
+        w = select((float8)(0.0f), w, e <= lim);
         sx += w * vload8(0, b->px + j);
         sy += w * vload8(0, b->py + j);
         sz += w * vload8(0, b->pz + j);
@@ -806,9 +812,9 @@ static inline float3 kd_batch_power(const kd_batch *b, __global const wl_photon 
       float3 s = (float3)(dot(sx.lo, (float4)(1.0f)) + dot(sx.hi, (float4)(1.0f)),
                           dot(sy.lo, (float4)(1.0f)) + dot(sy.hi, (float4)(1.0f)),
                           dot(sz.lo, (float4)(1.0f)) + dot(sz.hi, (float4)(1.0f)));
-      for (int j = 0; ties > 0 && j < b->nc; ++j) /* the ties at T, in candidate order */
-        if (dd[j] == T) {
-          s += kd_power_weight(T, r, cone_k) * (float3)(b->px[j], b->py[j], b->pz[j]);
+      for (int j = 0; ties > 0 && j < b->nc; ++j) /* the ties, in candidate order */
+        if (dd[j] == tie) {
+          s += kd_power_weight(tie, r, cone_k) * (float3)(b->px[j], b->py[j], b->pz[j]);
           --ties;
         }
       *m = c;
