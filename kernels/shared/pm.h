@@ -174,15 +174,15 @@ static inline float pm_pre_guess(float3 lo, float3 hi, uint c, int k) {
  *
  * Work-items [0, 2^sub_level) each take the subtree of one node of level sub_level (the host
  * picks it so that the subtrees have WL_PM_PRE_SUB levels, at most 63 photons, of which about
- * 16 are picked) and answer its queries as one batch (kd_batch_collect, kd_batch_knn): the
+ * 16 are picked) and answer its queries as one batch (kd_batch_collect, kd_batch_power): the
  * candidates within R of the queries' box, R^2 = pm_pre_guess from the subtree's own photons
  * (clamped to max_r2), or WL_PM_PRE_SHRINK times that when the list would overflow. On the
- * pool about 1.3 % of the picks then search the tree, and the precompute took 0.95-1.2 s
- * against 2.9-3.2 s for one kd_knn_hint search a pick (docs/performance.md). The work-items
- * after those take the 2^sub_level - 1 nodes above the
- * subtrees, WL_PM_PRE_RUN in heap order each, where neighbours in a level are neighbours in
- * space: each search guesses WL_PM_PRE_HINT times the last one's r^2 (kd_knn_hint; none
- * after an estimate of fewer than k photons). */
+ * pool's caustic map 3.6 % of the picks then search the tree (2.2 % in batches whose second
+ * list overflows too), and the precompute took 0.67-0.88 s against 2.73-2.80 s for one
+ * kd_knn_hint search a pick (docs/performance.md). The work-items after those take the
+ * 2^sub_level - 1 nodes above the subtrees, WL_PM_PRE_RUN in heap order each, where
+ * neighbours in a level are neighbours in space: each search guesses WL_PM_PRE_HINT times
+ * the last one's r^2 (kd_knn_hint; none after an estimate of fewer than k photons). */
 __kernel void pm_precompute(__global const wl_photon *ph, uint n, uint mask, int k,
                             float max_r2, float cone_k, float flat, uint sub_level,
                             __global wl_photon *irr) {
