@@ -358,12 +358,13 @@ fail:
   return err;
 }
 
-/* pm_precompute's sub_level for a tree of n >= 1 photons: the level whose subtrees have
- * WL_PM_PRE_SUB levels (0 for a tree of fewer). */
-static cl_uint pm_pre_sub_level(cl_uint n) {
+size_t wl_pm_precompute_items(uint32_t n, cl_uint *sub_level) {
   cl_uint h = 0; /* the last level */
   while ((n >> h) > 1u) ++h;
-  return h + 1u >= WL_PM_PRE_SUB ? h + 1u - WL_PM_PRE_SUB : 0u;
+  cl_uint sub = h + 1u >= WL_PM_PRE_SUB ? h + 1u - WL_PM_PRE_SUB : 0u;
+  size_t nsub = (size_t)1 << sub, ntop = nsub - 1;
+  *sub_level = sub;
+  return nsub + (ntop + WL_PM_PRE_RUN - 1) / WL_PM_PRE_RUN;
 }
 
 /* Keeps only the photons of irr[m] (n of them) that hold a precomputed irradiance, in order,
@@ -864,8 +865,8 @@ static cl_int render_impl(wl_cl *cl, const wl_scene *s, const wl_render_opts *o,
       cl_int k = s->pm.k;
       PT_BUF(27 + m, irr[m], RW, (n ? n : 1) * sizeof(wl_photon), NULL);
       if (!n) continue;
-      cl_uint sub = pm_pre_sub_level(n);
-      size_t items = ((size_t)1 << sub) + (((size_t)1 << sub) - 1 + WL_PM_PRE_RUN - 1) / WL_PM_PRE_RUN;
+      cl_uint sub;
+      size_t items = wl_pm_precompute_items(n, &sub);
       CL_CHECK(wl_cl_args(ps.precompute, 9, WL_ARG(b.map[m]), WL_ARG(n), WL_ARG(mask), WL_ARG(k),
                           WL_ARG(max_r2), WL_ARG(cone_k), WL_ARG(flat), WL_ARG(sub),
                           WL_ARG(b.irr[m])));

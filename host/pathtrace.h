@@ -113,6 +113,10 @@ cl_int wl_render_limited(wl_cl *cl, const wl_scene *s, const wl_render_opts *o,
 cl_int wl_trace_photon_maps(wl_cl *cl, const wl_scene *s, const wl_render_opts *o,
                             wl_photon **global, uint32_t *n_global, wl_photon **caustic,
                             uint32_t *n_caustic, wl_render_stats *st);
+/* pm_precompute's launch for a map of n >= 1 photons: the work-items, and in *sub_level its
+ * argument of that name, the level whose subtrees have WL_PM_PRE_SUB levels (0 for a tree of
+ * fewer): one work-item a subtree, then one a WL_PM_PRE_RUN nodes above them. */
+size_t wl_pm_precompute_items(uint32_t n, cl_uint *sub_level);
 /* The same with the volume photon map too: maps[0..2] = global, caustic, volume. */
 cl_int wl_trace_photon_maps3(wl_cl *cl, const wl_scene *s, const wl_render_opts *o,
                              wl_photon *maps[3], uint32_t counts[3], wl_render_stats *st);

@@ -26,6 +26,7 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "kdtree.h"
 #include "pathtrace.h"
 #include "scene.h"
 
@@ -375,6 +376,107 @@ static void test_pm_density_point_light(void **state) {
   wl_scene_free(&sc);
 }
 
+/* pm_precompute (the picks of each small subtree answered as one batch, the nodes above the
+ * subtrees by hinted searches) against one pm_irradiance search a pick (t_pm_pick_irradiance)
+ * on the closed box's global map: trees of the first n photons for n = 1, 2, 31, 32, 63, 64,
+ * 65 (around the 6-level subtrees: one subtree, then two), 1000 and 2.10^5. Every photon that
+ * is not picked must come out bit for bit; every pick must keep its position, direction and
+ * flags, gain WL_PHF_IRR, and carry the per-pick irradiance within 1e-4 (float sums of 50
+ * weighted terms in another order). The batches' distances are summed lane by lane, so a
+ * near-tie at the k-th distance may swap one photon, a change of at most the cone weight of
+ * the k-th, 1 - 1/1.1, over the sum of about k weights: 1 in 1000 picks may differ by up to
+ * 2 %. */
+static void test_pm_precompute_matches_per_photon(void **state) {
+  wl_cl *cl = wl_test_cl(state);
+  wl_scene sc;
+  wl_photon *g = NULL, *c = NULL;
+  uint32_t ng = 0, nc = 0;
+  trace_maps(cl, BOX_POINT, &sc, &g, &ng, &c, &nc);
+  static const uint32_t sizes[] = {1, 2, 31, 32, 63, 64, 65, 1000, 200000};
+  assert_true(ng >= 200000);
+  cl_program prog = NULL;
+  assert_int_equal(wl_cl_program(cl, "pm_test.cl", "", &prog), CL_SUCCESS);
+  wl_kdtree kd;
+  assert_int_equal(wl_kdtree_init(cl, prog, &kd), CL_SUCCESS);
+  cl_kernel kpre = NULL, kref = NULL;
+  assert_int_equal(wl_cl_kernel(cl, prog, "pm_precompute", &kpre), CL_SUCCESS);
+  assert_int_equal(wl_cl_kernel(cl, prog, "t_pm_pick_irradiance", &kref), CL_SUCCESS);
+  const cl_uint mask = WL_PHF_ANY;
+  const cl_int k = 50;
+  const cl_float max_r2 = 0.01f, cone_k = 1.1f, flat = 0.0f;
+  size_t picks_all = 0, off_all = 0;
+  for (size_t si = 0; si < sizeof sizes / sizeof sizes[0]; ++si) {
+    cl_uint n = sizes[si];
+    cl_mem bp = wl_test_buffer(cl, n * sizeof(wl_photon), g);
+    cl_mem birr = wl_test_buffer(cl, n * sizeof(wl_photon), NULL);
+    cl_mem bref = wl_test_buffer(cl, n * sizeof(cl_float4), NULL);
+    double ms;
+    assert_int_equal(wl_kdtree_build(cl, &kd, bp, n, &ms), CL_SUCCESS);
+    cl_uint sub;
+    size_t items = wl_pm_precompute_items(n, &sub);
+    assert_int_equal(wl_cl_args(kpre, 9, WL_ARG(bp), WL_ARG(n), WL_ARG(mask), WL_ARG(k),
+                                WL_ARG(max_r2), WL_ARG(cone_k), WL_ARG(flat), WL_ARG(sub),
+                                WL_ARG(birr)),
+                     CL_SUCCESS);
+    assert_int_equal(wl_cl_run1d(cl, kpre, items, 1), CL_SUCCESS);
+    assert_int_equal(wl_cl_args(kref, 7, WL_ARG(bp), WL_ARG(n), WL_ARG(mask), WL_ARG(k),
+                                WL_ARG(max_r2), WL_ARG(cone_k), WL_ARG(bref)),
+                     CL_SUCCESS);
+    wl_test_run(cl, kref, n);
+    wl_photon *t = malloc(n * sizeof *t), *irr = malloc(n * sizeof *irr);
+    cl_float4 *ref = malloc(n * sizeof *ref);
+    assert_true(t && irr && ref);
+    wl_test_read(cl, bp, n * sizeof *t, t);
+    wl_test_read(cl, birr, n * sizeof *irr, irr);
+    wl_test_read(cl, bref, n * sizeof *ref, ref);
+    size_t picks = 0, off = 0;
+    for (cl_uint i = 0; i < n; ++i) {
+      uint32_t bt, bi;
+      memcpy(&bt, &t[i].pos.s[3], sizeof bt);
+      memcpy(&bi, &irr[i].pos.s[3], sizeof bi);
+      if (!(bt & WL_PHF_IRR_PICK)) {
+        if (memcmp(&t[i], &irr[i], sizeof t[i]))
+          fail_msg("n %u: photon %u (not picked) changed", n, i);
+        continue;
+      }
+      ++picks;
+      if (bi != (bt | WL_PHF_IRR) || memcmp(&t[i].pos, &irr[i].pos, 3 * sizeof(float)) ||
+          memcmp(&t[i].power.s[3], &irr[i].power.s[3], sizeof(float)))
+        fail_msg("n %u: pick %u: position, direction or flags %#x -> %#x", n, i, bt, bi);
+      double mag = 0, diff = 0;
+      for (int ch = 0; ch < 3; ++ch) {
+        mag = fmax(mag, fabs(ref[i].s[ch]));
+        diff = fmax(diff, fabs((double)irr[i].power.s[ch] - ref[i].s[ch]));
+      }
+      if (diff > 1e-4 * mag + 1e-30) {
+        ++off;
+        if (diff > 2e-2 * mag)
+          fail_msg("n %u: pick %u: irradiance %g %g %g, per pick %g %g %g", n, i,
+                   (double)irr[i].power.s[0], (double)irr[i].power.s[1],
+                   (double)irr[i].power.s[2], (double)ref[i].s[0], (double)ref[i].s[1],
+                   (double)ref[i].s[2]);
+      }
+    }
+    picks_all += picks;
+    off_all += off;
+    if (n >= 1000) assert_true(picks > n / 8); /* about 1 in 4 */
+    free(t);
+    free(irr);
+    free(ref);
+    cl_mem *bs[3] = {&bp, &birr, &bref};
+    for (int b = 0; b < 3; ++b) wl_cl_release(cl, bs[b], 0);
+  }
+  print_message("precompute: %zu picks over the trees, %zu beyond 1e-4 of the per-pick "
+                "estimate\n", picks_all, off_all);
+  assert_true(off_all * 1000 <= picks_all);
+  clReleaseKernel(kpre);
+  clReleaseKernel(kref);
+  wl_kdtree_release(cl, &kd); /* prog stays: wl_cl memoizes it */
+  free(g);
+  free(c);
+  wl_scene_free(&sc);
+}
+
 /* Issue 8's check: the tiled floor (2 m checker tiles, no grout) under flat water and the
  * sun; a camera looking straight down at the middle of a tile of each colour sees
  * albedo/pi * E cos(theta) T(theta) of that tile's albedo, per channel. */
@@ -579,6 +681,7 @@ int main(void) {
       cmocka_unit_test(test_pm_caustic_render_flat_water),
       cmocka_unit_test(test_pm_caustic_aimed_inside_sphere),
       cmocka_unit_test(test_pm_density_point_light),
+      cmocka_unit_test(test_pm_precompute_matches_per_photon),
       cmocka_unit_test(test_pm_tiles_under_sun),
       cmocka_unit_test(test_pm_extremes_and_determinism),
       cmocka_unit_test(test_pm_sppm_match_pt),

@@ -654,7 +654,10 @@ static inline float kd_max_le(const float *dd, int nc, float t) {
   return fmax(m2.x, m2.y);
 }
 
-/* kd_knn over b's candidates instead of the tree, within rr (the same filters and metric):
+/* kd_knn over b's candidates instead of the tree, within rr (the same filters and metric, its
+ * sums of products written out lane by lane rather than by dot(): a distance or side test
+ * may differ from kd_knn's in the last bit, so near-ties at the k-th distance may go the
+ * other way):
  * dd[j] = candidate j's d2, NaN when it is filtered out or beyond rr. The k nearest are the
  * candidates with dd <= *lim and the first *ties (in candidate order) with dd == *tie (a
  * value above *lim); returns their count m (<= k); *r2 = the largest of their d2 when m == k,
@@ -764,8 +767,10 @@ static inline int kd_batch_knn(const kd_batch *b, __global const wl_photon *ph, 
                                float3 x, float3 nrm, float flat, float max_r2, uint mask,
                                int k, uint *idx, float *d2, float *r2, int *searched) {
   *searched = 0;
+  *r2 = max_r2;
+  if (min(k, KD_MAX_K) <= 0) return 0;
   if (b->nc >= 0) {
-    float rr = fmin(b->rr, max_r2);
+    float rr = b->rr < max_r2 ? b->rr : max_r2; /* NaN max_r2: rr NaN, nothing accepted */
     int m = kd_knn_among(b, x, nrm, flat, rr, mask, k, idx, d2, r2);
     if (m >= min(k, KD_MAX_K)) return m;
     if (rr == max_r2) { /* every photon within max_r2: fewer than k there */
@@ -792,8 +797,11 @@ static inline float3 kd_batch_power(const kd_batch *b, __global const wl_photon 
                                     float3 x, float3 nrm, float flat, float max_r2, uint mask,
                                     int k, float cone_k, int *m, float *r2, int *searched) {
   *searched = 0;
+  *m = 0;
+  *r2 = max_r2;
+  if (min(k, KD_MAX_K) <= 0) return (float3)(0.0f);
   if (b->nc >= 0) {
-    float rr = fmin(b->rr, max_r2), lim, tie, dd[KD_BATCH_CAND];
+    float rr = b->rr < max_r2 ? b->rr : max_r2, lim, tie, dd[KD_BATCH_CAND];
     int ties;
     int c = kd_among_select(b, x, nrm, flat, rr, mask, k, dd, &lim, &tie, &ties, r2);
     if (c >= min(k, KD_MAX_K) || rr == max_r2) {
@@ -804,10 +812,10 @@ static inline float3 kd_batch_power(const kd_batch *b, __global const wl_photon 
         float8 e = vload8(0, dd + j);
         float8 w = cone_k > 0.0f ? fmax((float8)(0.0f), 1.0f - sqrt(e) / (cone_k * r))
                                  : (float8)(1.0f);
-        w = select((float8)(0.0f), w, e <= lim);
-        sx += w * vload8(0, b->px + j);
-        sy += w * vload8(0, b->py + j);
-        sz += w * vload8(0, b->pz + j);
+        int8 in = e <= lim; /* the others add nothing, even an infinite power */
+        sx += select((float8)(0.0f), w * vload8(0, b->px + j), in);
+        sy += select((float8)(0.0f), w * vload8(0, b->py + j), in);
+        sz += select((float8)(0.0f), w * vload8(0, b->pz + j), in);
       }
       float3 s = (float3)(dot(sx.lo, (float4)(1.0f)) + dot(sx.hi, (float4)(1.0f)),
                           dot(sy.lo, (float4)(1.0f)) + dot(sy.hi, (float4)(1.0f)),
