@@ -903,7 +903,8 @@ static void check_batch_power(const wl_photon *t, const batch_out *b, uint32_t i
   for (int j = 0; j < m; ++j) {
     const wl_photon *p = &t[b->o.idx[(size_t)i * KMAX + (size_t)j]];
     double d = sqrt((double)b->o.d2[(size_t)i * KMAX + (size_t)j]);
-    double w = rr > 0.0 ? 1.0 - d / (cone_k * rr) : 0.0; /* r = 0: the kernel's NaN -> 0 */
+    double w = cone_k <= 0.0f ? 1.0 /* box */
+               : rr > 0.0 ? 1.0 - d / (cone_k * rr) : 0.0; /* r = 0: the kernel's NaN -> 0 */
     w = w > 0.0 ? w : 0.0;
     for (int c = 0; c < 3; ++c) want[c] += w * p->power.s[c], mag += fabs(p->power.s[c]);
   }
@@ -920,10 +921,10 @@ static void test_kdtree_knn_batch_matches_brute_force_pool(void **state) {
    * reach 3 cm and 1.2 cm beyond their runs' boxes: runs whose list overflows, queries whose
    * k nearest are not all in the list, and queries answered from it must each occur, or the
    * test would not test all three paths. kd_batch_power's count and r2 equal kd_batch_knn's,
-   * and its sum equals the cone-weighted power over kd_batch_knn's photons, computed here. */
+   * and its sum equals the weighted power over kd_batch_knn's photons, computed here (the
+   * cone filter with the first reach, the box with the second). */
   static const double radii[4] = {INFINITY, 0.1, 0.03, 0.01};
-  static const float reach[2] = {0.03f, 0.012f};
-  const float cone_k = 1.1f;
+  static const float reach[2] = {0.03f, 0.012f}, cones[2] = {1.1f, 0.0f}; /* cone, box */
   pool_fixture *pf = pool_get(state);
   pool_fixture f = *pf;
   query_set qs;
@@ -931,14 +932,14 @@ static void test_kdtree_knn_batch_matches_brute_force_pool(void **state) {
   uint32_t how_n[3] = {0, 0, 0};
   for (int v = 0; v < 2; ++v) {
     batch_out b;
-    dev_knn_batch(&pf->d, f.buf, f.s.n, &qs, 50, 4, reach[v] * reach[v], cone_k, &b);
+    dev_knn_batch(&pf->d, f.buf, f.s.n, &qs, 50, 4, reach[v] * reach[v], cones[v], &b);
     for (uint32_t i = 0; i < qs.nq; ++i) {
       ref_query r;
       ref_knn_ans ans;
       ref_setup(&r, &qs, i);
       ref_knn(&f.g, &f.s, f.t, (const double(*)[3])f.dirs, &r, qs.q[i].s[3], 50, &ans);
       check_knn(&f.s, f.t, (const double(*)[3])f.dirs, &qs, i, 50, &b.o, &ans, "batched k-NN");
-      check_batch_power(f.t, &b, i, cone_k, "pool");
+      check_batch_power(f.t, &b, i, cones[v], "pool");
       ++how_n[b.how[i]];
     }
     batch_free(&b);
