@@ -219,6 +219,20 @@ static void knn_free(knn_out *o) {
   free(o->m);
 }
 
+/* o (caller frees: knn_free) = the nq answers in the buffers of a t_kd_knn-style kernel. */
+static void knn_read(kd_dev *d, size_t nq, cl_mem bi, cl_mem bd, cl_mem bc, cl_mem br,
+                     knn_out *o) {
+  o->idx = malloc(nq * KMAX * sizeof *o->idx);
+  o->d2 = malloc(nq * KMAX * sizeof *o->d2);
+  o->m = malloc(nq * sizeof *o->m);
+  o->r2 = malloc(nq * sizeof *o->r2);
+  assert_true(o->idx && o->d2 && o->m && o->r2);
+  dev_read(d, bi, nq * KMAX * sizeof *o->idx, o->idx);
+  dev_read(d, bd, nq * KMAX * sizeof *o->d2, o->d2);
+  dev_read(d, bc, nq * sizeof *o->m, o->m);
+  dev_read(d, br, nq * sizeof *o->r2, o->r2);
+}
+
 /* t_kd_knn (run 0) or t_kd_knn_hint (runs of `run`, guess factor `scale`) over qs; with a
  * run, *retried[i] (caller frees) as kd_knn_hint's. */
 static void dev_knn_run(kd_dev *d, cl_mem ph, uint32_t n, const query_set *qs, int k,
@@ -248,15 +262,7 @@ static void dev_knn_run(kd_dev *d, cl_mem ph, uint32_t n, const query_set *qs, i
                      CL_SUCCESS);
   assert_int_equal(wl_cl_run1d(d->cl, kh, run ? (nq + run - 1) / run : nq, WG_QUERY),
                    CL_SUCCESS);
-  o->idx = malloc(nq * KMAX * sizeof *o->idx);
-  o->d2 = malloc(nq * KMAX * sizeof *o->d2);
-  o->m = malloc(nq * sizeof *o->m);
-  o->r2 = malloc(nq * sizeof *o->r2);
-  assert_true(o->idx && o->d2 && o->m && o->r2);
-  dev_read(d, bi, nq * KMAX * sizeof *o->idx, o->idx);
-  dev_read(d, bd, nq * KMAX * sizeof *o->d2, o->d2);
-  dev_read(d, bc, nq * sizeof *o->m, o->m);
-  dev_read(d, br, nq * sizeof *o->r2, o->r2);
+  knn_read(d, nq, bi, bd, bc, br, o);
   if (run) {
     *retried = malloc(nq * sizeof **retried);
     assert_non_null(*retried);
@@ -869,19 +875,11 @@ static void dev_knn_batch(kd_dev *d, cl_mem ph, uint32_t n, const query_set *qs,
                    CL_SUCCESS);
   /* one work-item a work-group: the list is 22 KiB of private memory */
   assert_int_equal(wl_cl_run1d(d->cl, kh, (nq + run - 1) / run, 1), CL_SUCCESS);
-  knn_out *o = &out->o;
-  o->idx = malloc(nq * KMAX * sizeof *o->idx);
-  o->d2 = malloc(nq * KMAX * sizeof *o->d2);
-  o->m = malloc(nq * sizeof *o->m);
-  o->r2 = malloc(nq * sizeof *o->r2);
+  knn_read(d, nq, bi, bd, bc, br, &out->o);
   out->how = malloc(nq * sizeof *out->how);
   out->pw = malloc(nq * sizeof *out->pw);
   out->pr2 = malloc(nq * sizeof *out->pr2);
-  assert_true(o->idx && o->d2 && o->m && o->r2 && out->how && out->pw && out->pr2);
-  dev_read(d, bi, nq * KMAX * sizeof *o->idx, o->idx);
-  dev_read(d, bd, nq * KMAX * sizeof *o->d2, o->d2);
-  dev_read(d, bc, nq * sizeof *o->m, o->m);
-  dev_read(d, br, nq * sizeof *o->r2, o->r2);
+  assert_true(out->how && out->pw && out->pr2);
   dev_read(d, bh, nq * sizeof *out->how, out->how);
   dev_read(d, bp, nq * sizeof *out->pw, out->pw);
   dev_read(d, bpr, nq * sizeof *out->pr2, out->pr2);

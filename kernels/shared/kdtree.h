@@ -430,6 +430,15 @@ static inline int kd_accept(__global const wl_photon *ph, uint i, uint bits, uin
   return !use_nrm || dot(photon_unpack_dir(as_uint(ph[i].power.w)), nrm) < 0.0f;
 }
 
+/* A query's prefetch of node's grandchildren (4 nodes in a row of the heap, 128 bytes, whose
+ * addresses do not depend on the node's data) while the node itself loads. */
+static inline void kd_prefetch_grandchildren(__global const wl_photon *ph, uint n, uint node) {
+  if (4u * node + 3u < n) {
+    WL_PREFETCH(&ph[4u * node + 3u]);
+    WL_PREFETCH(&ph[4u * node + 6u]);
+  }
+}
+
 /* Puts photon `node` at distance dd into the bounded max-heap idx/d2 of *m <= k entries
  * (d2[0] the farthest): a new entry while *m < k, else in place of the farthest (the caller
  * has checked dd < d2[0]). */
@@ -481,10 +490,7 @@ static inline int kd_knn(__global const wl_photon *ph, uint n, float3 x, float3 
   uint node = 0u;
   for (;;) {
     while (node < n) {
-      if (4u * node + 3u < n) { /* the grandchildren, 4 nodes in a row, while this one loads */
-        WL_PREFETCH(&ph[4u * node + 3u]);
-        WL_PREFETCH(&ph[4u * node + 6u]);
-      }
+      kd_prefetch_grandchildren(ph, n, node);
       float4 p = ph[node].pos;
       uint bits = as_uint(p.w);
       float3 d = p.xyz - x;
@@ -583,10 +589,7 @@ static inline void kd_batch_collect(kd_batch *b, __global const wl_photon *ph, u
   uint node = 0u;
   for (;;) {
     while (node < n) {
-      if (4u * node + 3u < n) { /* as in kd_knn */
-        WL_PREFETCH(&ph[4u * node + 3u]);
-        WL_PREFETCH(&ph[4u * node + 6u]);
-      }
+      kd_prefetch_grandchildren(ph, n, node);
       float4 p = ph[node].pos;
       uint bits = as_uint(p.w);
       float3 lo_d = lo - p.xyz, hi_d = p.xyz - hi;        /* > 0: outside on that side */
@@ -856,10 +859,7 @@ static inline uint kd_radius_sum(__global const wl_photon *ph, uint n, float3 x,
   if (n > 0u) {
     for (;;) {
       while (node < n) {
-        if (4u * node + 3u < n) { /* as in kd_knn */
-          WL_PREFETCH(&ph[4u * node + 3u]);
-          WL_PREFETCH(&ph[4u * node + 6u]);
-        }
+        kd_prefetch_grandchildren(ph, n, node);
         float4 p = ph[node].pos;
         uint bits = as_uint(p.w);
         float3 d = p.xyz - x;
