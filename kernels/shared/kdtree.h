@@ -766,6 +766,28 @@ static inline int kd_knn_among(const kd_batch *b, float3 x, float3 nrm, float fl
 /* kd_knn's answer for a query x in b's box: from the candidates when they are sure to hold it
  * (see above), else by searching the tree (kd_knn_hint, guessing twice the list's rr).
  * *searched = 1 when it searched the tree. */
+/* The reach within which b's list is complete for a query of max_r2 (NaN max_r2: NaN, and
+ * nothing is accepted). */
+static inline float kd_batch_rr(const kd_batch *b, float max_r2) {
+  return b->rr < max_r2 ? b->rr : max_r2;
+}
+
+/* Whether c photons found in the list within rr are kd_knn's answer: k of them, or all there
+ * are within max_r2. */
+static inline int kd_batch_holds(int c, int k, float rr, float max_r2) {
+  return c >= min(k, KD_MAX_K) || rr == max_r2;
+}
+
+/* kd_knn's answer by searching the tree, for a query the list does not hold: kd_knn_hint,
+ * guessing twice the list's reach. */
+static inline int kd_batch_search(const kd_batch *b, __global const wl_photon *ph, uint n,
+                                  float3 x, float3 nrm, float flat, float max_r2, uint mask,
+                                  int k, uint *idx, float *d2, float *r2) {
+  int retried;
+  return kd_knn_hint(ph, n, x, nrm, flat, max_r2, b->nc >= 0 ? 2.0f * b->rr : NAN, mask, k,
+                     idx, d2, r2, &retried);
+}
+
 static inline int kd_batch_knn(const kd_batch *b, __global const wl_photon *ph, uint n,
                                float3 x, float3 nrm, float flat, float max_r2, uint mask,
                                int k, uint *idx, float *d2, float *r2, int *searched) {
@@ -773,24 +795,30 @@ static inline int kd_batch_knn(const kd_batch *b, __global const wl_photon *ph, 
   *r2 = max_r2;
   if (min(k, KD_MAX_K) <= 0) return 0;
   if (b->nc >= 0) {
-    float rr = b->rr < max_r2 ? b->rr : max_r2; /* NaN max_r2: rr NaN, nothing accepted */
+    float rr = kd_batch_rr(b, max_r2);
     int m = kd_knn_among(b, x, nrm, flat, rr, mask, k, idx, d2, r2);
-    if (m >= min(k, KD_MAX_K)) return m;
-    if (rr == max_r2) { /* every photon within max_r2: fewer than k there */
-      *r2 = max_r2;
+    if (kd_batch_holds(m, k, rr, max_r2)) {
+      if (m < min(k, KD_MAX_K)) *r2 = max_r2; /* fewer than k within max_r2 */
       return m;
     }
   }
   *searched = 1;
-  int retried;
-  return kd_knn_hint(ph, n, x, nrm, flat, max_r2, b->nc >= 0 ? 2.0f * b->rr : NAN, mask, k,
-                     idx, d2, r2, &retried);
+  return kd_batch_search(b, ph, n, x, nrm, flat, max_r2, mask, k, idx, d2, r2);
 }
 
 /* A density estimate's weight of a photon at squared distance d2 when the k-th is at r: the
  * cone filter's 1 - d / (cone_k r) (at least 0), or 1 for cone_k <= 0 (box). */
 static inline float kd_power_weight(float d2, float r, float cone_k) {
   return cone_k > 0.0f ? fmax(0.0f, 1.0f - sqrt(d2) / (cone_k * r)) : 1.0f;
+}
+
+/* Sum of kd_power_weight times power over the cnt photons idx[] at squared distances d2[],
+ * the k-th at r. */
+static inline float3 kd_weighted_power(__global const wl_photon *ph, int cnt, const uint *idx,
+                                       const float *d2, float r, float cone_k) {
+  float3 s = (float3)(0.0f);
+  for (int i = 0; i < cnt; ++i) s += kd_power_weight(d2[i], r, cone_k) * ph[idx[i]].power.xyz;
+  return s;
 }
 
 /* Sum of kd_power_weight times power over kd_knn's answer for x (kd_batch_knn's, from the
@@ -804,10 +832,10 @@ static inline float3 kd_batch_power(const kd_batch *b, __global const wl_photon 
   *r2 = max_r2;
   if (min(k, KD_MAX_K) <= 0) return (float3)(0.0f);
   if (b->nc >= 0) {
-    float rr = b->rr < max_r2 ? b->rr : max_r2, lim, tie, dd[KD_BATCH_CAND];
+    float rr = kd_batch_rr(b, max_r2), lim, tie, dd[KD_BATCH_CAND];
     int ties;
     int c = kd_among_select(b, x, nrm, flat, rr, mask, k, dd, &lim, &tie, &ties, r2);
-    if (c >= min(k, KD_MAX_K) || rr == max_r2) {
+    if (kd_batch_holds(c, k, rr, max_r2)) {
       if (c < min(k, KD_MAX_K)) *r2 = max_r2;
       float r = sqrt(*r2);
       float8 sx = (float8)(0.0f), sy = sx, sz = sx;
@@ -835,14 +863,8 @@ static inline float3 kd_batch_power(const kd_batch *b, __global const wl_photon 
   *searched = 1;
   uint idx[KD_MAX_K];
   float d2[KD_MAX_K];
-  int retried;
-  int c = kd_knn_hint(ph, n, x, nrm, flat, max_r2, b->nc >= 0 ? 2.0f * b->rr : NAN, mask, k,
-                      idx, d2, r2, &retried);
-  float r = sqrt(*r2);
-  float3 s = (float3)(0.0f);
-  for (int i = 0; i < c; ++i) s += kd_power_weight(d2[i], r, cone_k) * ph[idx[i]].power.xyz;
-  *m = c;
-  return s;
+  *m = kd_batch_search(b, ph, n, x, nrm, flat, max_r2, mask, k, idx, d2, r2);
+  return kd_weighted_power(ph, *m, idx, d2, sqrt(*r2), cone_k);
 }
 
 /* Sum of power over all photons with d2 (the metric of kd_knn) <= r2 and the same filters;

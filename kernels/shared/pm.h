@@ -88,10 +88,8 @@ static inline float pm_cone_norm(const pm_knobs *kn) {
 static inline float3 pm_irradiance_of(__global const wl_photon *ph, int cnt, const uint *idx,
                                       const float *d2, float r2, const pm_knobs *kn) {
   if (cnt == 0 || !(r2 > 0.0f)) return (float3)(0.0f);
-  float r = sqrt(r2);
-  float3 sum = (float3)(0.0f);
-  for (int i = 0; i < cnt; ++i) sum += kd_power_weight(d2[i], r, kn->cone_k) * wl_xyz(ph[idx[i]].power);
-  return sum / (WL_PI * r2 * pm_cone_norm(kn));
+  return kd_weighted_power(ph, cnt, idx, d2, sqrt(r2), kn->cone_k) /
+         (WL_PI * r2 * pm_cone_norm(kn));
 }
 
 /* Irradiance at x from the photons of one map (mask: WL_PHF_* types) that arrived on the
