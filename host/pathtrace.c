@@ -67,6 +67,16 @@ typedef struct {
   int media;          /* volume photons are compacted into map[2] too */
 } pm_state;
 
+/* wl_trace_photon_maps's output: the maps read back instead of rendering; with ray_share
+ * (wl_trace_photon_rays) also the rays pm_trace_map casts. */
+typedef struct {
+  wl_photon *map[3];
+  uint32_t count[3];
+  uint32_t ray_share; /* 0: no rays; else the first 1 / ray_share of every cast queue */
+  wl_ray *rays;
+  size_t nrays, cap_rays;
+} pm_dump;
+
 /* Buffer slot (pt_buffers.bytes) of photon store m. */
 static int pm_slot(int m) { return m < 2 ? 21 + m : 35; }
 
@@ -264,6 +274,47 @@ fail:
   return err;
 }
 
+/* Appends the first 1 / d->ray_share of the live rays queued in q (origin, direction,
+ * tmax = INF), in queue order, to d->rays: a contiguous run of each queue keeps the order
+ * (and so the coherence) that pt_intersect sees. */
+static cl_int pm_sample_rays(wl_cl *cl, pt_buffers *b, cl_mem q, uint32_t live,
+                             uint32_t npaths, pm_dump *d) {
+  cl_int err = CL_SUCCESS;
+  size_t take = live / d->ray_share;
+  cl_uint *idx = NULL;
+  wl_path *p = NULL;
+  if (take == 0) return CL_SUCCESS;
+  if (d->nrays + take > d->cap_rays) {
+    size_t cap = 2 * (d->nrays + take);
+    wl_ray *r = realloc(d->rays, cap * sizeof *r);
+    if (!r) return WL_ERR_NOMEM;
+    d->rays = r;
+    d->cap_rays = cap;
+  }
+  idx = malloc(take * sizeof *idx);
+  p = malloc(npaths * sizeof *p); /* the batch's paths: queue entries are < npaths */
+  if (!idx || !p) {
+    err = WL_ERR_NOMEM;
+    goto fail;
+  }
+  CL_CHECK(clEnqueueReadBuffer(cl->queue, q, CL_TRUE, 0, take * sizeof *idx, idx, 0, NULL,
+                               NULL));
+  CL_CHECK(clEnqueueReadBuffer(cl->queue, b->paths, CL_TRUE, 0, npaths * sizeof *p, p, 0, NULL,
+                               NULL));
+  for (size_t i = 0; i < take; ++i) {
+    const wl_path *pa = &p[idx[i] < npaths ? idx[i] : 0];
+    wl_ray *r = &d->rays[d->nrays++];
+    r->org = pa->org;
+    r->dir = pa->dir;
+    r->org.s[3] = 0.0f;
+    r->dir.s[3] = INFINITY;
+  }
+fail:
+  free(idx);
+  free(p);
+  return err;
+}
+
 /* Traces `total` photons of map type `type` into store m (emptied first) and builds its
  * kd-tree; for the caustic map, about `total` aimed at the specular objects (pm_aim_total).
  * Uses the camera paths' ray buffers (`tile` entries) in batches; each batch stages its
@@ -271,7 +322,8 @@ fail:
  * map is the same on every run. */
 static cl_int pm_trace_map(wl_cl *cl, pt_buffers *b, pm_state *ps, cl_kernel k_isect,
                            int m, uint32_t type, uint32_t total, uint32_t pass, size_t tile,
-                           size_t local, size_t local_trace, size_t rpi, wl_render_stats *st) {
+                           size_t local, size_t local_trace, size_t rpi, wl_render_stats *st,
+                           pm_dump *dump) {
   cl_int err = CL_SUCCESS;
   double t0 = wl_now();
   uint32_t stored = 0;
@@ -319,6 +371,7 @@ static cl_int pm_trace_map(wl_cl *cl, pt_buffers *b, pm_state *ps, cl_kernel k_i
                                     0, NULL, NULL));
       CL_CHECK(wl_cl_args(k_isect, 5, WL_ARG(b->nodes), WL_ARG(b->packets), WL_ARG(b->paths),
                           WL_ARG(b->q[c]), WL_ARG(b->count[c])));
+      if (dump && dump->ray_share) CL_CHECK(pm_sample_rays(cl, b, b->q[c], live, n, dump));
       ts = wl_now();
       CL_CHECK(wl_cl_run1d(cl, k_isect, (live + rpi - 1) / rpi, local_trace));
       CL_CHECK(clFinish(cl->queue));
@@ -481,11 +534,6 @@ static void pt_estimate_memory(const wl_scene *s, const wl_features *f, const wl
   m->total = m->geometry + m->film + m->queues + m->photons;
 }
 
-/* wl_trace_photon_maps's output: the maps read back instead of rendering. */
-typedef struct {
-  wl_photon *map[3];
-  uint32_t count[3];
-} pm_dump;
 
 static cl_int render_impl(wl_cl *cl, const wl_scene *s, const wl_render_opts *o,
                           const wl_render_limits *lim, float **rgb, wl_render_stats *st,
@@ -513,6 +561,25 @@ cl_int wl_trace_photon_maps3(wl_cl *cl, const wl_scene *s, const wl_render_opts 
     memset(&d, 0, sizeof d);
   }
   for (int m = 0; m < 3; ++m) maps[m] = d.map[m], counts[m] = d.count[m];
+  return err;
+}
+
+cl_int wl_trace_photon_rays(wl_cl *cl, const wl_scene *s, const wl_render_opts *o,
+                            uint32_t share, wl_ray **rays, size_t *n, wl_render_stats *st) {
+  pm_dump d;
+  memset(&d, 0, sizeof d);
+  d.ray_share = share ? share : 1;
+  float *rgb = NULL;
+  cl_int err = render_impl(cl, s, o, NULL, &rgb, st, &d);
+  free(rgb);
+  for (int m = 0; m < 3; ++m) free(d.map[m]);
+  if (err != CL_SUCCESS) {
+    free(d.rays);
+    d.rays = NULL;
+    d.nrays = 0;
+  }
+  *rays = d.rays;
+  *n = d.nrays;
   return err;
 }
 
@@ -810,12 +877,12 @@ static cl_int render_impl(wl_cl *cl, const wl_scene *s, const wl_render_opts *o,
     ps.count[2] = 0;
     if (s->pm.global_photons > 0 && s->num_lights > 0)
       CL_CHECK(pm_trace_map(cl, &b, &ps, k_isect, 0, WL_PMAP_GLOBAL, s->pm.global_photons, 0,
-                            batch, local, local_trace, rpi, st));
+                            batch, local, local_trace, rpi, st, dump));
     else
       CL_CHECK(pm_reserve(cl, &b, &ps, 0, 1, 0));
     if (feat.caustic_map && s->num_lights > 0)
       CL_CHECK(pm_trace_map(cl, &b, &ps, k_isect, 1, WL_PMAP_CAUSTIC, s->pm.caustic_photons, 0,
-                            batch, local, local_trace, rpi, st));
+                            batch, local, local_trace, rpi, st, dump));
     else
       CL_CHECK(pm_reserve(cl, &b, &ps, 1, 1, 0));
     if (ps.count[2] > 0) {
@@ -924,7 +991,7 @@ static cl_int render_impl(wl_cl *cl, const wl_scene *s, const wl_render_opts *o,
     if (sppm) {
       if (s->num_lights > 0)
         CL_CHECK(pm_trace_map(cl, &b, &ps, k_isect, 0, WL_PMAP_SPPM, s->pm.photons_per_pass,
-                              (uint32_t)pass, batch, local, local_trace, rpi, st));
+                              (uint32_t)pass, batch, local, local_trace, rpi, st, NULL));
       else
         CL_CHECK(pm_reserve(cl, &b, &ps, 0, 1, 0));
       CL_CHECK(pm_reserve(cl, &b, &ps, 1, 1, 0));

@@ -117,6 +117,11 @@ cl_int wl_trace_photon_maps(wl_cl *cl, const wl_scene *s, const wl_render_opts *
  * argument of that name, the level whose subtrees have WL_PM_PRE_SUB levels (0 for a tree of
  * fewer): one work-item a subtree, then one a WL_PM_PRE_RUN nodes above them. */
 size_t wl_pm_precompute_items(uint32_t n, cl_uint *sub_level);
+/* The rays the photon trace of a pm render of s casts (pt_intersect's queues, every map,
+ * batch and bounce), for the bench: the first 1 / share of each queue, in queue order, as
+ * wl_ray (origin, direction, tmax = INF); *rays (malloc'd, the caller frees) and *n. */
+cl_int wl_trace_photon_rays(wl_cl *cl, const wl_scene *s, const wl_render_opts *o,
+                            uint32_t share, wl_ray **rays, size_t *n, wl_render_stats *st);
 /* The same with the volume photon map too: maps[0..2] = global, caustic, volume. */
 cl_int wl_trace_photon_maps3(wl_cl *cl, const wl_scene *s, const wl_render_opts *o,
                              wl_photon *maps[3], uint32_t counts[3], wl_render_stats *st);

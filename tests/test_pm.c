@@ -111,6 +111,50 @@ static void test_pm_flux_closed_box(void **state) {
   wl_scene_free(&sc);
 }
 
+/* wl_trace_photon_rays (the bench's photon ray set) on BOX_POINT with N = 20000 photons:
+ * with share 1 it returns every cast, with share 4 the first quarter of each queue. All N
+ * first rays start at the light (the point light's origin is exact) with unit directions, and
+ * every later one on a wall (max |coordinate| within 1e-3 of 1). A photon is cast once per
+ * generation it reaches, d < max_depth = 5 generations surviving with probability 0.6^d: the
+ * count's expectation N sum 0.6^d, within 5 sigma < 5 sqrt(N) depth (as the flux test). Share
+ * 4 takes floor(live / 4) of each of the 5 queues (one batch): count1 / 4 - 5 .. count1 / 4. */
+static void test_pm_photon_rays(void **state) {
+  wl_cl *cl = wl_test_cl(state);
+  const char *sets[1] = {"integrator.global_photons=20000"};
+  wl_scene sc;
+  load(BOX_POINT, sets, 1, &sc);
+  wl_render_opts o = {1, NULL, 0, 0};
+  wl_render_stats st;
+  wl_ray *r = NULL, *r4 = NULL;
+  size_t n = 0, n4 = 0, at_light = 0, on_wall = 0;
+  assert_int_equal(wl_trace_photon_rays(cl, &sc, &o, 1, &r, &n, &st), CL_SUCCESS);
+  assert_int_equal(wl_trace_photon_rays(cl, &sc, &o, 4, &r4, &n4, &st), CL_SUCCESS);
+  const double N = 20000, light[3] = {0.1, 0.2, -0.3};
+  for (size_t i = 0; i < n; ++i) {
+    const float *p = r[i].org.s, *d = r[i].dir.s;
+    double len = sqrt((double)d[0] * d[0] + (double)d[1] * d[1] + (double)d[2] * d[2]);
+    assert_true(fabs(len - 1.0) < 1e-5);
+    assert_true(isinf(r[i].dir.s[3]));
+    if (p[0] == (float)light[0] && p[1] == (float)light[1] && p[2] == (float)light[2]) {
+      ++at_light;
+      continue;
+    }
+    double m = fmax(fabs(p[0]), fmax(fabs(p[1]), fabs(p[2])));
+    on_wall += fabs(m - 1.0) < 1e-3;
+  }
+  double expect = 0;
+  for (int d = 0; d < 5; ++d) expect += N * pow(0.6, d);
+  print_message("photon rays: %zu cast (expected %.0f), %zu at the light, share 4: %zu\n", n,
+                expect, at_light, n4);
+  assert_int_equal(at_light, (size_t)N);
+  assert_int_equal(on_wall, n - at_light);
+  assert_true(fabs((double)n - expect) < 5 * sqrt(N) * 5);
+  assert_true(n4 <= n / 4 && n4 + 5 >= n / 4);
+  free(r);
+  free(r4);
+  wl_scene_free(&sc);
+}
+
 /* A flat water sheet at y = 1 over a floor at y = 0 (albedo 0.5), delta sun at 60 degrees
  * elevation; max_depth 2 stops photons and camera paths before any interreflection. The camera
  * 0.9 m above the floor with a 60 degree field sees a 1.04 x 1.04 m patch of it.
@@ -677,6 +721,7 @@ static void test_pm_volume_photons_flux(void **state) {
 int main(void) {
   const struct CMUnitTest tests[] = {
       cmocka_unit_test(test_pm_flux_closed_box),
+      cmocka_unit_test(test_pm_photon_rays),
       cmocka_unit_test(test_pm_caustic_flux_flat_water),
       cmocka_unit_test(test_pm_caustic_render_flat_water),
       cmocka_unit_test(test_pm_caustic_aimed_inside_sphere),

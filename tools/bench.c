@@ -33,11 +33,10 @@
  * in 4x4 pixel tiles (--scanline: row order). Incoherent rays: one cosine-distributed bounce
  * from each primary hit about the geometric normal facing the incoming ray, origin offset as in
  * Waechter & Binder (Ray Tracing Gems, ch. 6); pixels whose primary ray escaped reuse the next
- * hit pixel with fresh random numbers. Photon rays: the two casts of the pool's caustic
- * photons, as the renderer's photon intersect stage sees them: half first rays from the lamp
- * aimed at the water (photon_trace.h's sampling and order), half their refractions into the
- * water towards the floor (bench_rays_photon). Both tracers get the same arrays in the same
- * order.
+ * hit pixel with fresh random numbers. Photon rays: those the renderer's photon trace casts
+ * in a pool pm render (bench_rays_photon: a contiguous sixteenth of every intersect queue, so
+ * in its order; about half the lamp's first rays at the water, half their continuations).
+ * Both tracers get the same arrays in the same order.
  *
  * Usage: wl_bench --help (parts: --only trace,render,ocean,photons; --json [FILE]; BVH
  * parameters --leaf/--bins/--cost-node/--cost-packet/--build-threads: see wl_bvh_params in
@@ -62,6 +61,7 @@
 #include "bench.h"
 #include "bvh.h"
 #include "cl_util.h"
+#include "pathtrace.h"
 #include "scene.h"
 
 /* tools/bench_render.c: whole renders through the CLI (sections "compile" and "render"):
@@ -506,163 +506,32 @@ static void bench_rays_incoherent(const bench_mesh *m, const wl_ray *prim, const
   }
 }
 
-/* Cell of index d along a Hilbert curve over a 2^order x 2^order grid (x, y). */
-static void hilbert_d2xy(unsigned order, uint32_t d, uint32_t *x, uint32_t *y) {
-  uint32_t cx = 0, cy = 0;
-  for (uint32_t s = 1; s < (1u << order); s <<= 1) {
-    uint32_t rx = 1u & (d >> 1), ry = 1u & (d ^ rx);
-    if (!ry) {
-      if (rx) {
-        cx = s - 1 - cx;
-        cy = s - 1 - cy;
-      }
-      uint32_t t = cx;
-      cx = cy;
-      cy = t;
-    }
-    cx += s * rx;
-    cy += s * ry;
-    d >>= 2;
+/* The photon set: the rays the renderer's photon trace casts in a pool pm render (every map,
+ * batch and bounce: wl_trace_photon_rays), the first 1/16 of each pt_intersect queue in queue
+ * order, spread over n entries (every (k/n)-th of the k sampled when k > n, repeated from the
+ * start when k < n). 0, or -1 when the trace fails. */
+static int bench_rays_photon(wl_cl *cl, size_t n, wl_ray *out) {
+  char err[1024] = "";
+  const char *sets[1] = {"integrator.type=pm"};
+  wl_scene sc;
+  if (wl_scene_load("scenes/pool.json", sets, 1, &sc, err, sizeof err) != 0) {
+    fprintf(stderr, "wl_bench: %s\n", err);
+    return -1;
   }
-  *x = cx;
-  *y = cy;
-}
-
-/* Bounds of the pool's specular (dielectric) triangles: the caustic photons' target. */
-static void bench_specular_box(const bench_mesh *m, float lo[3], float hi[3]) {
-  for (int k = 0; k < 3; ++k) lo[k] = INFINITY, hi[k] = -INFINITY;
-  for (size_t i = 0; i < m->num_tris; ++i) {
-    const wl_tri *t = &m->tris[i];
-    if (m->scene.materials[t->mat].type != WL_MAT_DIELECTRIC) continue;
-    const uint32_t v[3] = {t->v0, t->v1, t->v2};
-    for (int c = 0; c < 3; ++c)
-      for (int k = 0; k < 3; ++k) {
-        lo[k] = fminf(lo[k], m->pos[v[c]].s[k]);
-        hi[k] = fmaxf(hi[k], m->pos[v[c]].s[k]);
-      }
+  wl_render_opts o = {1, NULL, 0, 0};
+  wl_render_stats st;
+  wl_ray *rays = NULL;
+  size_t k = 0;
+  cl_int e = wl_trace_photon_rays(cl, &sc, &o, 16, &rays, &k, &st);
+  wl_scene_free(&sc);
+  if (e != CL_SUCCESS || k == 0) {
+    fprintf(stderr, "wl_bench: the pool's photon trace failed (%s)\n", wl_cl_err_name(e));
+    free(rays);
+    return -1;
   }
-}
-
-static int ray_meets_box(const float o[3], const float d[3], const float lo[3],
-                         const float hi[3]) {
-  float tn = 0.0f, tf = INFINITY;
-  for (int k = 0; k < 3; ++k) {
-    float a = (lo[k] - o[k]) / d[k], b = (hi[k] - o[k]) / d[k];
-    tn = fmaxf(tn, fminf(a, b));
-    tf = fminf(tf, fmaxf(a, b));
-  }
-  return tn <= tf;
-}
-
-/* Photon i of M: its first ray (o, d) from the scene's area lights (the pool's lamp), one
- * picked by area and a uniform point on it; whether the ray meets the box. */
-static int bench_photon_ray(const wl_scene *sc, size_t i, size_t M, uint64_t *seed,
-                            const float lo[3], const float hi[3], float o[3], float d[3]) {
-  double u = ((double)i + rand01(seed)) / (double)M;
-  uint32_t cx, cy;
-  hilbert_d2xy(12, (uint32_t)(u * 16777216.0), &cx, &cy);
-  float sx = ((float)cx + rand01(seed)) / 4096.0f, sy = ((float)cy + rand01(seed)) / 4096.0f;
-  double area = 0.0, pick;
-  const wl_light *l = NULL;
-  for (size_t k = 0; k < sc->num_lights; ++k)
-    if (sc->lights[k].type == WL_LIGHT_AREA) area += sc->lights[k].n_area.s[3];
-  pick = rand01(seed) * area;
-  for (size_t k = 0; k < sc->num_lights && !l; ++k)
-    if (sc->lights[k].type == WL_LIGHT_AREA &&
-        ((pick -= sc->lights[k].n_area.s[3]) < 0.0 || k + 1 == sc->num_lights))
-      l = &sc->lights[k];
-  if (!l) return 0;
-  float r1 = sqrtf(rand01(seed)), r2 = rand01(seed), n[3], t[3], bt[3];
-  for (int k = 0; k < 3; ++k) {
-    n[k] = l->n_area.s[k];
-    o[k] = l->p0.s[k] + r1 * (1.0f - r2) * l->e1.s[k] + r1 * r2 * l->e2.s[k] + 1e-4f * n[k];
-  }
-  v3_onb(n, t, bt);
-  float cmin = 1.0f; /* the cone about the light's normal through the box's corners */
-  for (int c = 0; c < 8; ++c) {
-    float q[3] = {(c & 1) ? hi[0] : lo[0], (c & 2) ? hi[1] : lo[1], (c & 4) ? hi[2] : lo[2]};
-    float v[3] = {q[0] - o[0], q[1] - o[1], q[2] - o[2]};
-    cmin = fminf(cmin, (v[0] * n[0] + v[1] * n[1] + v[2] * n[2]) /
-                           sqrtf(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]));
-  }
-  float share = cmin > 0.0f ? 1.0f - cmin * cmin : 1.0f;
-  float r = sqrtf(sx * share), phi = 6.28318531f * sy, z = sqrtf(fmaxf(0.0f, 1.0f - r * r));
-  for (int k = 0; k < 3; ++k) d[k] = r * cosf(phi) * t[k] + r * sinf(phi) * bt[k] + z * n[k];
-  return ray_meets_box(o, d, lo, hi);
-}
-
-/* First rays of n caustic photons as the renderer draws them (photon_trace.h ph_emit) from
- * the pool's 0.6 m lamp (its two emitter triangles): photon i of M has u stratified in
- * [i/M, (i+1)/M), mapped along an order-12 Hilbert curve to the direction sample (the cosine lobe within the cone about the
- * lamp's normal that holds the water's box), the point on the lamp independent. Only rays
- * that meet the box are kept, in order; M = n / (the share that meets it, from a first
- * count), so that the n kept ones cover the whole curve as a batch of the renderer does. */
-static void bench_rays_photon_first(const bench_mesh *m, size_t n, wl_ray *out) {
-  float lo[3], hi[3], o[3], d[3];
-  bench_specular_box(m, lo, hi);
-  for (int k = 0; k < 3; ++k) lo[k] -= 1e-3f, hi[k] += 1e-3f;
-  uint64_t seed = 0x70696c6f74ull;
-  size_t M0 = 2 * n, hit = 0;
-  for (size_t i = 0; i < M0; ++i)
-    hit += (size_t)bench_photon_ray(&m->scene, i, M0, &seed, lo, hi, o, d);
-  size_t M = hit ? (size_t)ceil((double)n * (double)M0 / (double)hit * 1.002) : n, kept = 0;
-  seed = 0x70686f746f6eull;
-  for (size_t i = 0; i < M && kept < n; ++i) {
-    if (!bench_photon_ray(&m->scene, i, M, &seed, lo, hi, o, d) && hit) continue;
-    wl_ray *w = &out[kept++];
-    for (int k = 0; k < 3; ++k) w->org.s[k] = o[k], w->dir.s[k] = d[k];
-    w->org.s[3] = 0.0f;
-    w->dir.s[3] = INFINITY;
-  }
-  for (size_t i = kept; i < n; ++i) out[i] = out[i - kept]; /* a short tail: repeat */
-}
-
-/* The photon set: its first half the first rays of photons 0..n/2-1 (above), its second half
- * their continuations refracted into the water at the first hit (geometric normal, ior 1.33,
- * origin offset into the water); a photon whose first ray met a wall continues as the last
- * refracted one before it. The renderer's photon intersect stage sees this mix: two casts a
- * caustic photon of the pool. first: the first rays of the n / 2 photons (n entries, the
- * rest unused); hits: their hits. */
-static void bench_rays_photon(const bench_mesh *m, const wl_ray *first, const wl_hit *hits,
-                              size_t n, wl_ray *out) {
-  size_t half = n / 2, last = SIZE_MAX;
-  for (size_t i = 0; i < half; ++i) out[i] = first[i];
-  for (size_t i = 0; i < n - half; ++i) {
-    const wl_hit *h = &hits[i];
-    wl_ray *w = &out[half + i];
-    int water = h->prim >= 0 && m->scene.materials[m->tris[h->prim].mat].type ==
-                                     WL_MAT_DIELECTRIC;
-    if (!water) {
-      *w = last == SIZE_MAX ? first[i] : out[last];
-      continue;
-    }
-    const wl_tri *t = &m->tris[h->prim];
-    const float *a = m->pos[t->v0].s, *b = m->pos[t->v1].s, *c = m->pos[t->v2].s;
-    float p[3], ea[3], eb[3], nn[3], org[3], d[3];
-    for (int k = 0; k < 3; ++k) {
-      p[k] = (1.0f - h->u - h->v) * a[k] + h->u * b[k] + h->v * c[k];
-      ea[k] = b[k] - a[k];
-      eb[k] = c[k] - a[k];
-    }
-    v3_cross(ea, eb, nn);
-    v3_norm(nn);
-    const float *di = first[i].dir.s;
-    float cosi = -(nn[0] * di[0] + nn[1] * di[1] + nn[2] * di[2]);
-    if (cosi < 0.0f) {
-      for (int k = 0; k < 3; ++k) nn[k] = -nn[k];
-      cosi = -cosi;
-    }
-    const float eta = 1.0f / 1.33f;
-    float k2 = 1.0f - eta * eta * (1.0f - cosi * cosi);
-    for (int k = 0; k < 3; ++k) d[k] = eta * di[k] + (eta * cosi - sqrtf(fmaxf(k2, 0.0f))) * nn[k];
-    v3_norm(d);
-    float inward[3] = {-nn[0], -nn[1], -nn[2]};
-    offset_ray(p, inward, org);
-    for (int k = 0; k < 3; ++k) w->org.s[k] = org[k], w->dir.s[k] = d[k];
-    w->org.s[3] = 0.0f;
-    w->dir.s[3] = INFINITY;
-    last = half + i;
-  }
+  for (size_t i = 0; i < n; ++i) out[i] = rays[k > n ? (size_t)((double)i * k / n) : i % k];
+  free(rays);
+  return 0;
 }
 
 /* ---- BVH build ---- */
@@ -1425,9 +1294,9 @@ int main(int argc, char **argv) {
   memset(&bvh, 0, sizeof bvh);
   size_t n = (size_t)opt.width * (size_t)opt.height;
   wl_ray *prim = malloc(n * sizeof *prim), *inco = malloc(n * sizeof *inco);
-  wl_ray *phot1 = malloc(n * sizeof *phot1), *phot = malloc(n * sizeof *phot);
+  wl_ray *phot = malloc(n * sizeof *phot);
   wl_hit *hits = malloc(n * sizeof *hits), *hits_ref = malloc(n * sizeof *hits_ref);
-  if (!prim || !inco || !phot1 || !phot || !hits || !hits_ref) goto fail;
+  if (!prim || !inco || !phot || !hits || !hits_ref) goto fail;
   if (!opt.trace) { /* the machine's device without the ray-tracing figures */
     CL_CHECK(wl_cl_create(-1, NULL, &dev.cl));
     machine_device(&g_machine, dev.cl);
@@ -1451,11 +1320,7 @@ int main(int argc, char **argv) {
   CL_CHECK(bench_dev_hits(&dev, 0, opt.wg, hits));
   bench_rays_incoherent(&mesh, prim, hits, n, inco);
   CL_CHECK(bench_dev_rays(&dev, 1, inco));
-  bench_rays_photon_first(&mesh, n / 2, phot1);
-  for (size_t i = n / 2; i < n; ++i) phot1[i] = phot1[i - n / 2]; /* traced too, unused */
-  CL_CHECK(bench_dev_rays(&dev, 2, phot1));
-  CL_CHECK(bench_dev_hits(&dev, 2, opt.wg, hits));
-  bench_rays_photon(&mesh, phot1, hits, n, phot);
+  if (bench_rays_photon(dev.cl, n, phot)) goto fail;
   CL_CHECK(bench_dev_rays(&dev, 2, phot));
 
   if (opt.embree) {
@@ -1503,7 +1368,6 @@ fail:
   if (mesh.pos || mesh.tris) bench_mesh_free(&mesh);
   free(prim);
   free(inco);
-  free(phot1);
   free(phot);
   free(hits);
   free(hits_ref);
