@@ -534,7 +534,6 @@ static void pt_estimate_memory(const wl_scene *s, const wl_features *f, const wl
   m->total = m->geometry + m->film + m->queues + m->photons;
 }
 
-
 static cl_int render_impl(wl_cl *cl, const wl_scene *s, const wl_render_opts *o,
                           const wl_render_limits *lim, float **rgb, wl_render_stats *st,
                           pm_dump *dump);
