@@ -72,7 +72,7 @@ typedef struct {
 typedef struct {
   wl_photon *map[3];
   uint32_t count[3];
-  uint32_t ray_share; /* 0: no rays; else the first 1 / ray_share of every cast queue */
+  uint32_t ray_share; /* 0: no rays; else 1 block in ray_share of every cast queue */
   wl_ray *rays;
   size_t nrays, cap_rays;
 } pm_dump;
@@ -274,15 +274,22 @@ fail:
   return err;
 }
 
-/* Appends the first 1 / d->ray_share of the live rays queued in q (origin, direction,
- * tmax = INF), in queue order, to d->rays: a contiguous run of each queue keeps the order
- * (and so the coherence) that pt_intersect sees. */
+/* Appends the rays queued in q (live entries; origin, direction, tmax = INF) that lie in
+ * every ray_share-th block of WL_PM_RAY_BLOCK entries (blocks 0, share, 2 share, ...) to
+ * d->rays, in queue order: each block is as coherent as the queue that pt_intersect sees,
+ * and the blocks spread over all of it (and so over the batch's whole stretch of the
+ * emission curve). Queue entries index the batch's npaths paths; another is an internal
+ * error. */
+#define WL_PM_RAY_BLOCK 1024u
 static cl_int pm_sample_rays(wl_cl *cl, pt_buffers *b, cl_mem q, uint32_t live,
                              uint32_t npaths, pm_dump *d) {
   cl_int err = CL_SUCCESS;
-  size_t take = live / d->ray_share;
   cl_uint *idx = NULL;
   wl_path *p = NULL;
+  const size_t stride = (size_t)WL_PM_RAY_BLOCK * d->ray_share;
+  size_t take = 0;
+  for (size_t j = 0; j < live; j += stride)
+    take += live - j < WL_PM_RAY_BLOCK ? live - j : WL_PM_RAY_BLOCK;
   if (take == 0) return CL_SUCCESS;
   if (d->nrays + take > d->cap_rays) {
     size_t cap = 2 * (d->nrays + take);
@@ -291,21 +298,27 @@ static cl_int pm_sample_rays(wl_cl *cl, pt_buffers *b, cl_mem q, uint32_t live,
     d->rays = r;
     d->cap_rays = cap;
   }
-  idx = malloc(take * sizeof *idx);
-  p = malloc(npaths * sizeof *p); /* the batch's paths: queue entries are < npaths */
+  idx = malloc(live * sizeof *idx);
+  p = malloc(npaths * sizeof *p); /* the batch's paths */
   if (!idx || !p) {
     err = WL_ERR_NOMEM;
     goto fail;
   }
-  CL_CHECK(clEnqueueReadBuffer(cl->queue, q, CL_TRUE, 0, take * sizeof *idx, idx, 0, NULL,
+  CL_CHECK(clEnqueueReadBuffer(cl->queue, q, CL_TRUE, 0, live * sizeof *idx, idx, 0, NULL,
                                NULL));
   CL_CHECK(clEnqueueReadBuffer(cl->queue, b->paths, CL_TRUE, 0, npaths * sizeof *p, p, 0, NULL,
                                NULL));
-  for (size_t i = 0; i < take; ++i) {
-    const wl_path *pa = &p[idx[i] < npaths ? idx[i] : 0];
+  for (size_t j = 0; j < live; ++j) {
+    if ((j / WL_PM_RAY_BLOCK) % d->ray_share) continue;
+    if (idx[j] >= npaths) {
+      fprintf(stderr, "waterlight: %s:%d: photon queue entry %u of %u paths\n", __FILE__,
+              __LINE__, idx[j], npaths);
+      err = WL_ERR_INTERNAL;
+      goto fail;
+    }
     wl_ray *r = &d->rays[d->nrays++];
-    r->org = pa->org;
-    r->dir = pa->dir;
+    r->org = p[idx[j]].org;
+    r->dir = p[idx[j]].dir;
     r->org.s[3] = 0.0f;
     r->dir.s[3] = INFINITY;
   }

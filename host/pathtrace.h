@@ -118,8 +118,11 @@ cl_int wl_trace_photon_maps(wl_cl *cl, const wl_scene *s, const wl_render_opts *
  * fewer): one work-item a subtree, then one a WL_PM_PRE_RUN nodes above them. */
 size_t wl_pm_precompute_items(uint32_t n, cl_uint *sub_level);
 /* The rays the photon trace of a pm render of s casts (pt_intersect's queues, every map,
- * batch and bounce), for the bench: the first 1 / share of each queue, in queue order, as
- * wl_ray (origin, direction, tmax = INF); *rays (malloc'd, the caller frees) and *n. */
+ * batch and bounce), for the bench: of each queue, the blocks 0, share, 2 share, ... of 1024
+ * entries (share 0 counts as 1: every ray), in queue order, as wl_ray (origin, direction,
+ * tmax = INF); *rays (malloc'd, the caller frees) and *n. The maps are traced as a render
+ * would and then dropped. Which rays fill a block depends on the queues' order, which
+ * depends on atomics: the set differs from run to run, the multiset of share 1 does not. */
 cl_int wl_trace_photon_rays(wl_cl *cl, const wl_scene *s, const wl_render_opts *o,
                             uint32_t share, wl_ray **rays, size_t *n, wl_render_stats *st);
 /* The same with the volume photon map too: maps[0..2] = global, caustic, volume. */

@@ -111,50 +111,6 @@ static void test_pm_flux_closed_box(void **state) {
   wl_scene_free(&sc);
 }
 
-/* wl_trace_photon_rays (the bench's photon ray set) on BOX_POINT with N = 20000 photons:
- * with share 1 it returns every cast, with share 4 the first quarter of each queue. All N
- * first rays start at the light (the point light's origin is exact) with unit directions, and
- * every later one on a wall (max |coordinate| within 1e-3 of 1). A photon is cast once per
- * generation it reaches, d < max_depth = 5 generations surviving with probability 0.6^d: the
- * count's expectation N sum 0.6^d, within 5 sigma < 5 sqrt(N) depth (as the flux test). Share
- * 4 takes floor(live / 4) of each of the 5 queues (one batch): count1 / 4 - 5 .. count1 / 4. */
-static void test_pm_photon_rays(void **state) {
-  wl_cl *cl = wl_test_cl(state);
-  const char *sets[1] = {"integrator.global_photons=20000"};
-  wl_scene sc;
-  load(BOX_POINT, sets, 1, &sc);
-  wl_render_opts o = {1, NULL, 0, 0};
-  wl_render_stats st;
-  wl_ray *r = NULL, *r4 = NULL;
-  size_t n = 0, n4 = 0, at_light = 0, on_wall = 0;
-  assert_int_equal(wl_trace_photon_rays(cl, &sc, &o, 1, &r, &n, &st), CL_SUCCESS);
-  assert_int_equal(wl_trace_photon_rays(cl, &sc, &o, 4, &r4, &n4, &st), CL_SUCCESS);
-  const double N = 20000, light[3] = {0.1, 0.2, -0.3};
-  for (size_t i = 0; i < n; ++i) {
-    const float *p = r[i].org.s, *d = r[i].dir.s;
-    double len = sqrt((double)d[0] * d[0] + (double)d[1] * d[1] + (double)d[2] * d[2]);
-    assert_true(fabs(len - 1.0) < 1e-5);
-    assert_true(isinf(r[i].dir.s[3]));
-    if (p[0] == (float)light[0] && p[1] == (float)light[1] && p[2] == (float)light[2]) {
-      ++at_light;
-      continue;
-    }
-    double m = fmax(fabs(p[0]), fmax(fabs(p[1]), fabs(p[2])));
-    on_wall += fabs(m - 1.0) < 1e-3;
-  }
-  double expect = 0;
-  for (int d = 0; d < 5; ++d) expect += N * pow(0.6, d);
-  print_message("photon rays: %zu cast (expected %.0f), %zu at the light, share 4: %zu\n", n,
-                expect, at_light, n4);
-  assert_int_equal(at_light, (size_t)N);
-  assert_int_equal(on_wall, n - at_light);
-  assert_true(fabs((double)n - expect) < 5 * sqrt(N) * 5);
-  assert_true(n4 <= n / 4 && n4 + 5 >= n / 4);
-  free(r);
-  free(r4);
-  wl_scene_free(&sc);
-}
-
 /* A flat water sheet at y = 1 over a floor at y = 0 (albedo 0.5), delta sun at 60 degrees
  * elevation; max_depth 2 stops photons and camera paths before any interreflection. The camera
  * 0.9 m above the floor with a 60 degree field sees a 1.04 x 1.04 m patch of it.
@@ -180,6 +136,98 @@ static const char *SUN_FLAT =
     "              \"corners\": [[-4, 1, -4], [-4, 1, 4], [4, 1, 4], [4, 1, -4]]}],"
     " \"lights\": [{\"type\": \"sun\", \"elevation_deg\": 60, \"irradiance\": 1,"
     "              \"angular_radius_deg\": 0}]}";
+
+static int ray_cmp(const void *a, const void *b) { return memcmp(a, b, sizeof(wl_ray)); }
+
+/* Rays wl_trace_photon_rays takes from a queue of len entries: blocks 0, share, 2 share, ...
+ * of 1024. */
+static size_t rays_taken(size_t len, size_t share) {
+  size_t t = 0;
+  for (size_t j = 0; j < len; j += 1024 * share) t += len - j < 1024 ? len - j : 1024;
+  return t;
+}
+
+/* wl_trace_photon_rays (the bench's photon ray set).
+ * BOX_POINT with N = 20000 photons, share 1: every cast. All N first rays start at the point
+ * light (its origin is exact), every later one on a wall (max |coordinate| within 1e-3 of
+ * 1), with unit directions. A photon is cast once per generation it reaches, K = min(G, 5)
+ * casts with P(K > d) = 0.6^d: the count has mean N E[K] and variance N Var[K] (independent
+ * photons), checked within 5 sigma (990 casts, less than the 2592 of the last generation).
+ * Share 4: exactly rays_taken(N, 4) of the first rays, each of the rays one of share 1's
+ * (the same photons take the same paths; only the queues' order differs), and per queue
+ * fewer than 1024 rays off a quarter.
+ * SUN_FLAT with 1e5 global and 3e5 caustic photons: the first rays of both maps (direction
+ * exactly -s, the delta sun's) are every photon traced, over more than one caustic batch. */
+static void test_pm_photon_rays(void **state) {
+  wl_cl *cl = wl_test_cl(state);
+  const char *sets[1] = {"integrator.global_photons=20000"};
+  wl_scene sc;
+  load(BOX_POINT, sets, 1, &sc);
+  wl_render_opts o = {1, NULL, 0, 0};
+  wl_render_stats st;
+  wl_ray *r = NULL, *r4 = NULL;
+  size_t n = 0, n4 = 0, at_light = 0, on_wall = 0, at_light4 = 0;
+  assert_int_equal(wl_trace_photon_rays(cl, &sc, &o, 1, &r, &n, &st), CL_SUCCESS);
+  assert_int_equal(wl_trace_photon_rays(cl, &sc, &o, 4, &r4, &n4, &st), CL_SUCCESS);
+  const size_t N = 20000;
+  const float light[3] = {0.1f, 0.2f, -0.3f};
+  for (size_t i = 0; i < n; ++i) {
+    const float *p = r[i].org.s, *d = r[i].dir.s;
+    double len = sqrt((double)d[0] * d[0] + (double)d[1] * d[1] + (double)d[2] * d[2]);
+    assert_true(fabs(len - 1.0) < 1e-5);
+    assert_true(isinf(r[i].dir.s[3]));
+    if (p[0] == light[0] && p[1] == light[1] && p[2] == light[2]) {
+      ++at_light;
+      continue;
+    }
+    double m = fmax(fabs(p[0]), fmax(fabs(p[1]), fabs(p[2])));
+    on_wall += fabs(m - 1.0) < 1e-3;
+  }
+  double ek = 0, ek2 = 0; /* E[K], E[K^2] */
+  for (int k = 1; k <= 5; ++k) {
+    double pk = k < 5 ? pow(0.6, k - 1) * 0.4 : pow(0.6, 4);
+    ek += k * pk;
+    ek2 += k * k * pk;
+  }
+  double expect = N * ek, tol = 5 * sqrt(N * (ek2 - ek * ek));
+  print_message("photon rays: %zu cast (expected %.0f +- %.0f), %zu at the light; share 4: "
+                "%zu\n", n, expect, tol, at_light, n4);
+  assert_int_equal(at_light, N);
+  assert_int_equal(on_wall, n - at_light);
+  assert_true(fabs((double)n - expect) < tol);
+  qsort(r, n, sizeof *r, ray_cmp);
+  for (size_t i = 0; i < n4; ++i) {
+    const float *p = r4[i].org.s;
+    at_light4 += p[0] == light[0] && p[1] == light[1] && p[2] == light[2];
+    assert_non_null(bsearch(&r4[i], r, n, sizeof *r, ray_cmp));
+  }
+  assert_int_equal(at_light4, rays_taken(N, 4));
+  assert_true(fabs((double)n4 - n / 4.0) < 5 * 1024);
+  free(r);
+  free(r4);
+  wl_scene_free(&sc);
+
+  const char *sun_sets[2] = {"integrator.global_photons=100000",
+                             "integrator.caustic_photons=300000"};
+  load(SUN_FLAT, sun_sets, 2, &sc);
+  float s[3] = {0, 0, 0};
+  for (size_t i = 0; i < sc.num_lights; ++i)
+    if (sc.lights[i].type == WL_LIGHT_SUN)
+      for (int k = 0; k < 3; ++k) s[k] = sc.lights[i].p0.s[k];
+  assert_int_equal(wl_trace_photon_rays(cl, &sc, &o, 1, &r, &n, &st), CL_SUCCESS);
+  size_t first = 0;
+  for (size_t i = 0; i < n; ++i)
+    first += r[i].dir.s[0] == -s[0] && r[i].dir.s[1] == -s[1] && r[i].dir.s[2] == -s[2];
+  print_message("photon rays under the sun: %zu cast, %zu first rays; traced %llu + %llu, "
+                "caustic drawn %llu\n", n, first, (unsigned long long)st.photons_traced[0],
+                (unsigned long long)st.photons_traced[1],
+                (unsigned long long)st.photons_emitted[1]);
+  assert_true(st.photons_emitted[1] > (1u << 18)); /* more than one batch (WL_PM_BATCH) */
+  assert_int_equal(first, st.photons_traced[0] + st.photons_traced[1]);
+  assert_true(n > first);
+  free(r);
+  wl_scene_free(&sc);
+}
 
 static void test_pm_caustic_flux_flat_water(void **state) {
   wl_cl *cl = wl_test_cl(state);

@@ -34,7 +34,7 @@
  * from each primary hit about the geometric normal facing the incoming ray, origin offset as in
  * Waechter & Binder (Ray Tracing Gems, ch. 6); pixels whose primary ray escaped reuse the next
  * hit pixel with fresh random numbers. Photon rays: those the renderer's photon trace casts
- * in a pool pm render (bench_rays_photon: a contiguous sixteenth of every intersect queue, so
+ * in a pool pm render (bench_rays_photon: one block of 1024 in 16 of every intersect queue,
  * in its order; about half the lamp's first rays at the water, half their continuations).
  * Both tracers get the same arrays in the same order.
  *
@@ -507,9 +507,11 @@ static void bench_rays_incoherent(const bench_mesh *m, const wl_ray *prim, const
 }
 
 /* The photon set: the rays the renderer's photon trace casts in a pool pm render (every map,
- * batch and bounce: wl_trace_photon_rays), the first 1/16 of each pt_intersect queue in queue
- * order, spread over n entries (every (k/n)-th of the k sampled when k > n, repeated from the
- * start when k < n). 0, or -1 when the trace fails. */
+ * batch and bounce: wl_trace_photon_rays), one block of 1024 in 16 of each pt_intersect
+ * queue, in queue order, spread over the n entries: every (k/n)-th of the k taken when k > n
+ * (most neighbours stay neighbours), repeated from the start when k < n. Which rays fill a
+ * block depends on the queues' order, so the set differs slightly from run to run. 0, or -1
+ * when the trace fails. */
 static int bench_rays_photon(wl_cl *cl, size_t n, wl_ray *out) {
   char err[1024] = "";
   const char *sets[1] = {"integrator.type=pm"};
@@ -525,7 +527,8 @@ static int bench_rays_photon(wl_cl *cl, size_t n, wl_ray *out) {
   cl_int e = wl_trace_photon_rays(cl, &sc, &o, 16, &rays, &k, &st);
   wl_scene_free(&sc);
   if (e != CL_SUCCESS || k == 0) {
-    fprintf(stderr, "wl_bench: the pool's photon trace failed (%s)\n", wl_cl_err_name(e));
+    fprintf(stderr, "wl_bench: the pool's photon trace %s\n",
+            e != CL_SUCCESS ? wl_cl_err_name(e) : "cast no ray");
     free(rays);
     return -1;
   }
