@@ -311,9 +311,10 @@ static cl_int pm_sample_rays(wl_cl *cl, pt_buffers *b, cl_mem q, uint32_t live,
   for (size_t j = 0; j < live; ++j) {
     if ((j / WL_PM_RAY_BLOCK) % d->ray_share) continue;
     if (idx[j] >= npaths) {
-      fprintf(stderr, "waterlight: %s:%d: photon queue entry %u of %u paths\n", __FILE__,
-              __LINE__, idx[j], npaths);
+      char what[96];
+      snprintf(what, sizeof what, "photon queue entry %u of %u paths", idx[j], npaths);
       err = WL_ERR_INTERNAL;
+      wl_cl_report(__FILE__, __LINE__, what, err);
       goto fail;
     }
     wl_ray *r = &d->rays[d->nrays++];
@@ -561,13 +562,21 @@ cl_int wl_render_limited(wl_cl *cl, const wl_scene *s, const wl_render_opts *o,
   return render_impl(cl, s, o, lim, rgb, st, NULL);
 }
 
+/* render_impl up to the photon maps, read back into *d (zeroed first, ray_share set). */
+static cl_int pm_trace_dump(wl_cl *cl, const wl_scene *s, const wl_render_opts *o,
+                            uint32_t ray_share, wl_render_stats *st, pm_dump *d) {
+  memset(d, 0, sizeof *d);
+  d->ray_share = ray_share;
+  float *rgb = NULL;
+  cl_int err = render_impl(cl, s, o, NULL, &rgb, st, d);
+  free(rgb);
+  return err;
+}
+
 cl_int wl_trace_photon_maps3(wl_cl *cl, const wl_scene *s, const wl_render_opts *o,
                              wl_photon *maps[3], uint32_t counts[3], wl_render_stats *st) {
   pm_dump d;
-  memset(&d, 0, sizeof d);
-  float *rgb = NULL;
-  cl_int err = render_impl(cl, s, o, NULL, &rgb, st, &d);
-  free(rgb);
+  cl_int err = pm_trace_dump(cl, s, o, 0, st, &d);
   if (err != CL_SUCCESS) {
     for (int m = 0; m < 3; ++m) free(d.map[m]);
     memset(&d, 0, sizeof d);
@@ -579,11 +588,7 @@ cl_int wl_trace_photon_maps3(wl_cl *cl, const wl_scene *s, const wl_render_opts 
 cl_int wl_trace_photon_rays(wl_cl *cl, const wl_scene *s, const wl_render_opts *o,
                             uint32_t share, wl_ray **rays, size_t *n, wl_render_stats *st) {
   pm_dump d;
-  memset(&d, 0, sizeof d);
-  d.ray_share = share ? share : 1;
-  float *rgb = NULL;
-  cl_int err = render_impl(cl, s, o, NULL, &rgb, st, &d);
-  free(rgb);
+  cl_int err = pm_trace_dump(cl, s, o, share ? share : 1, st, &d);
   for (int m = 0; m < 3; ++m) free(d.map[m]);
   if (err != CL_SUCCESS) {
     free(d.rays);

@@ -763,9 +763,6 @@ static inline int kd_knn_among(const kd_batch *b, float3 x, float3 nrm, float fl
   return c;
 }
 
-/* kd_knn's answer for a query x in b's box: from the candidates when they are sure to hold it
- * (see above), else by searching the tree (kd_knn_hint, guessing twice the list's rr).
- * *searched = 1 when it searched the tree. */
 /* The reach within which b's list is complete for a query of max_r2 (NaN max_r2: NaN, and
  * nothing is accepted). */
 static inline float kd_batch_rr(const kd_batch *b, float max_r2) {
@@ -788,6 +785,9 @@ static inline int kd_batch_search(const kd_batch *b, __global const wl_photon *p
                      idx, d2, r2, &retried);
 }
 
+/* kd_knn's answer for a query x in b's box: from the candidates when they are sure to hold it
+ * (see above), else by searching the tree (kd_knn_hint, guessing twice the list's rr).
+ * *searched = 1 when it searched the tree. */
 static inline int kd_batch_knn(const kd_batch *b, __global const wl_photon *ph, uint n,
                                float3 x, float3 nrm, float flat, float max_r2, uint mask,
                                int k, uint *idx, float *d2, float *r2, int *searched) {
