@@ -1,6 +1,7 @@
 /* cl_util.c: see cl_util.h. */
 #define _DEFAULT_SOURCE /* realpath */
 #include "cl_util.h"
+#include "wl_log.h"
 
 #include <CL/cl_ext.h>
 #include <clFFT.h>
@@ -53,7 +54,7 @@ const char *wl_cl_err_name(cl_int e) {
 }
 
 void wl_cl_report(const char *file, int line, const char *expr, cl_int e) {
-  fprintf(stderr, "waterlight: %s:%d: %s: %s (%d)\n", file, line, expr, wl_cl_err_name(e),
+  wl_logf("%s:%d: %s: %s (%d)", file, line, expr, wl_cl_err_name(e),
           (int)e);
 }
 
@@ -100,7 +101,7 @@ cl_int wl_cl_list_devices(FILE *f) {
   int n = 0;
   err = list_all(refs, 64, &n);
   if (err == WL_ERR_NO_DEVICE) {
-    fprintf(stderr, "waterlight: no OpenCL device found (install pocl-opencl-icd)\n");
+    wl_logf("no OpenCL device found (install pocl-opencl-icd)");
     return err;
   }
   if (err) return err;
@@ -129,12 +130,12 @@ static cl_int resolve_kernel_dir(const char *want, char *out, size_t n) {
   if (!dir || !*dir) dir = WL_KERNEL_DIR;
   char buf[PATH_MAX];
   if (!realpath(dir, buf)) {
-    fprintf(stderr, "waterlight: kernel directory '%s' not found (set WL_KERNEL_DIR)\n", dir);
+    wl_logf("kernel directory '%s' not found (set WL_KERNEL_DIR)", dir);
     return WL_ERR_KERNEL_DIR;
   }
   if (strchr(buf, ' ')) {
-    fprintf(stderr, "waterlight: kernel directory '%s' contains a space; PoCL's -I cannot "
-                    "take it (move the checkout or set WL_KERNEL_DIR)\n", buf);
+    wl_logf("kernel directory '%s' contains a space; PoCL's -I cannot "
+                    "take it (move the checkout or set WL_KERNEL_DIR)", buf);
     return WL_ERR_KERNEL_DIR;
   }
   int k = snprintf(out, n, "%s", buf);
@@ -151,8 +152,8 @@ cl_int wl_cl_create(int index, const char *kernel_dir, wl_cl **out) {
   if ((err = resolve_kernel_dir(kernel_dir, cl->kernel_dir, sizeof cl->kernel_dir))) goto fail;
   err = list_all(refs, 64, &n);
   if (err == WL_ERR_NO_DEVICE) {
-    fprintf(stderr, "waterlight: no OpenCL device found (install pocl-opencl-icd, then check "
-                    "'waterlight devices')\n");
+    wl_logf("no OpenCL device found (install pocl-opencl-icd, then check "
+                    "'waterlight devices')");
     goto fail;
   }
   if (err) goto fail;
@@ -160,7 +161,7 @@ cl_int wl_cl_create(int index, const char *kernel_dir, wl_cl **out) {
     char *end = NULL;
     long v = strtol(getenv("WATERLIGHT_DEVICE"), &end, 10);
     if (*end || v < 0) {
-      fprintf(stderr, "waterlight: WATERLIGHT_DEVICE='%s': expected a device number\n",
+      wl_logf("WATERLIGHT_DEVICE='%s': expected a device number",
               getenv("WATERLIGHT_DEVICE"));
       err = WL_ERR_ARGS;
       goto fail;
@@ -169,8 +170,8 @@ cl_int wl_cl_create(int index, const char *kernel_dir, wl_cl **out) {
   }
   if (index >= 0) {
     if (index >= n) {
-      fprintf(stderr, "waterlight: device %d does not exist (%d found; see 'waterlight "
-                      "devices')\n", index, n);
+      wl_logf("device %d does not exist (%d found; see 'waterlight "
+                      "devices')", index, n);
       err = WL_ERR_ARGS;
       goto fail;
     }
@@ -236,13 +237,13 @@ static char *read_text(const char *path, size_t *len) {
 
 static void print_build_log(cl_program p, cl_device_id dev, const char *file, const char *opts) {
   size_t n = 0;
-  fprintf(stderr, "waterlight: kernel build failed: %s\n  options: %s\n", file, opts);
+  wl_logf("kernel build failed: %s\n  options: %s", file, opts);
   if (clGetProgramBuildInfo(p, dev, CL_PROGRAM_BUILD_LOG, 0, NULL, &n) != CL_SUCCESS || !n) return;
   char *log = malloc(n + 1);
   if (!log) return;
   if (clGetProgramBuildInfo(p, dev, CL_PROGRAM_BUILD_LOG, n, log, NULL) == CL_SUCCESS) {
     log[n] = 0;
-    fprintf(stderr, "--- build log ---\n%s\n--- end of build log ---\n", log);
+    wl_logf("--- build log ---\n%s\n--- end of build log ---", log);
   }
   free(log);
 }
@@ -274,7 +275,7 @@ cl_int wl_cl_program(wl_cl *cl, const char *file, const char *options, cl_progra
     return WL_ERR_OPTIONS_TOO_LONG;
   src = read_text(path, NULL);
   if (!src) {
-    fprintf(stderr, "waterlight: %s: cannot read kernel source\n", path);
+    wl_logf("%s: cannot read kernel source", path);
     return WL_ERR_IO;
   }
   size_t on = strlen(options) + strlen(cl->kernel_dir) + 64;
@@ -316,7 +317,7 @@ cl_int wl_cl_kernel(wl_cl *cl, cl_program p, const char *name, cl_kernel *out) {
   cl_int err = CL_SUCCESS;
   (void)cl;
   *out = clCreateKernel(p, name, &err);
-  if (err != CL_SUCCESS) fprintf(stderr, "waterlight: kernel '%s' not found\n", name);
+  if (err != CL_SUCCESS) wl_logf("kernel '%s' not found", name);
   CL_CHECK(err);
   return CL_SUCCESS;
 fail:
@@ -336,8 +337,8 @@ cl_int wl_cl_buffer(wl_cl *cl, cl_mem_flags flags, size_t bytes, const void *hos
   else host = NULL;
   size_t budget = wl_cl_budget(cl);
   if (n > budget || cl->device_bytes > budget - n) {
-    fprintf(stderr, "waterlight: device memory: %.1f MiB more would exceed the budget of %.1f "
-                    "MiB (%.1f MiB in use; --max-memory)\n", (double)n / 1048576.0,
+    wl_logf("device memory: %.1f MiB more would exceed the budget of %.1f "
+                    "MiB (%.1f MiB in use; --max-memory)", (double)n / 1048576.0,
             (double)budget / 1048576.0, (double)cl->device_bytes / 1048576.0);
     *out = NULL;
     return WL_ERR_DEVICE_MEMORY;
@@ -348,7 +349,7 @@ cl_int wl_cl_buffer(wl_cl *cl, cl_mem_flags flags, size_t bytes, const void *hos
   if (cl->device_bytes > cl->device_bytes_peak) cl->device_bytes_peak = cl->device_bytes;
   return CL_SUCCESS;
 fail:
-  fprintf(stderr, "waterlight: could not allocate %zu bytes of device memory\n", n);
+  wl_logf("could not allocate %zu bytes of device memory", n);
   *out = NULL;
   return err;
 }
@@ -369,7 +370,7 @@ static cl_int cl_args_va(cl_kernel k, int first, int n, int exact, va_list ap) {
   CL_CHECK(clGetKernelInfo(k, CL_KERNEL_NUM_ARGS, sizeof want, &want, NULL));
   if (exact ? (cl_uint)(first + n) != want : (cl_uint)(first + n) > want) {
     clGetKernelInfo(k, CL_KERNEL_FUNCTION_NAME, sizeof name, name, NULL);
-    fprintf(stderr, "waterlight: kernel %s takes %u arguments, %d given\n", name, want,
+    wl_logf("kernel %s takes %u arguments, %d given", name, want,
             first + n);
     return CL_INVALID_KERNEL_ARGS;
   }
@@ -379,7 +380,7 @@ static cl_int cl_args_va(cl_kernel k, int first, int n, int exact, va_list ap) {
     cl_int e = clSetKernelArg(k, (cl_uint)(first + i), sz, ptr);
     if (e != CL_SUCCESS) {
       clGetKernelInfo(k, CL_KERNEL_FUNCTION_NAME, sizeof name, name, NULL);
-      fprintf(stderr, "waterlight: clSetKernelArg(%s, %d): %s\n", name, first + i,
+      wl_logf("clSetKernelArg(%s, %d): %s", name, first + i,
               wl_cl_err_name(e));
       return e;
     }

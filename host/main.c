@@ -26,6 +26,7 @@
 #include "ocean.h"
 #include "pathtrace.h"
 #include "progress.h"
+#include "wl_log.h"
 #include "scene.h"
 
 #define WL_MAX_SETS 256
@@ -739,6 +740,7 @@ done:
 }
 
 int main(int argc, char **argv) {
+  wl_log_set_sink(wl_log_stderr, NULL);
   if (argc < 2 || !strcmp(argv[1], "help") || !strcmp(argv[1], "--help") ||
       !strcmp(argv[1], "-h")) {
     fputs(usage_main, argc < 2 ? stderr : stdout);

@@ -3,8 +3,11 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "wl_log.h"
+
 int wl_test_cl_setup(void **state) {
   wl_cl *cl = NULL;
+  wl_log_set_sink(wl_log_stderr, NULL); /* the library's messages, in the test's output */
   if (wl_cl_create(-1, NULL, &cl) != CL_SUCCESS) cl = NULL;
   *state = cl;
   return 0;

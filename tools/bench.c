@@ -59,6 +59,7 @@
 #include <cJSON.h>
 
 #include "bench.h"
+#include "wl_log.h"
 #include "bvh.h"
 #include "cl_util.h"
 #include "pathtrace.h"
@@ -1277,6 +1278,7 @@ static void bench_parts(const bench_opts *o) {
 
 int main(int argc, char **argv) {
   bench_opts opt;
+  wl_log_set_sink(wl_log_stderr, NULL);
   if (parse_args(argc, argv, &opt)) return 2;
   char args[1024] = "";
   for (int i = 1; i < argc; ++i) {
