@@ -566,7 +566,7 @@ static int cmd_render(int argc, char **argv) {
   sa.sa_handler = on_signal;
   sigaction(SIGINT, &sa, NULL);
   sigaction(SIGTERM, &sa, NULL);
-  wl_render_opts ro = {quiet, &g_interrupt, 0, 0};
+  wl_render_opts ro = {.quiet = quiet, .interrupt = &g_interrupt};
   if (getenv("WL_WORK_GROUP")) { /* for tuning: work-group size of every stage */
     int wg = 0;
     if (parse_int(getenv("WL_WORK_GROUP"), &wg) || wg < 1 || wg > 4096) {

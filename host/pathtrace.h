@@ -1,4 +1,5 @@
-/* pathtrace.h: the wavefront path tracer host loop (kernels/path_trace.cl).
+/* pathtrace.h: the renderer's API: wl_render and the photon-map dumps (host/render.c and
+ * the stage files it names, docs/architecture.md; kernels/path_trace.cl).
  *
  * wl_render uploads a scene (BVH built here on the host, host/bvh.c), builds the program
  * with the scene's feature flags, and runs spp passes; each pass traces one sample of every
@@ -35,6 +36,7 @@
 #include <stdint.h>
 #include "cl_util.h"
 #include "features.h"
+#include "render_buffers.h"
 #include "scene.h"
 
 #define WL_STATS_DEPTHS 33
@@ -44,6 +46,10 @@ typedef struct {
   volatile sig_atomic_t *interrupt;         /* nonzero: stop after the current pass */
   size_t tile_pixels;                       /* 0: default (1 << 20) */
   size_t local_size;                        /* work-group size, 0: default (64) */
+  int rays_per_item;                        /* rays a pt_intersect/pt_shadow work-item
+                                               traces, 1..8; 0: the default (4) */
+  int single_camera_rays;                   /* 1: camera rays one by one (pt_intersect)
+                                               instead of packets of 16 (for tests) */
 } wl_render_opts;
 
 /* Stopping rules besides film.spp (a separate struct so that existing wl_render_opts
@@ -60,7 +66,6 @@ typedef struct {
 #define WL_STOP_INTERRUPT 3   /* the interrupt flag */
 extern const char *const wl_stop_names[4];
 
-#define WL_NUM_BUFFERS 38
 
 typedef struct {
   double bvh_ms, upload_s, compile_s, render_s;

@@ -216,14 +216,13 @@ static void test_render_deterministic(void **state) {
   assert_int_equal(wl_scene_load("scenes/tiny_pool.json", sets, 1, &a, err, sizeof err), 0);
   assert_int_equal(wl_scene_load("scenes/tiny_pool.json", sets, 1, &b, err, sizeof err), 0);
   assert_int_equal(wl_scene_load("scenes/tiny_pool.json", sets2, 2, &c, err, sizeof err), 0);
-  wl_render_opts o = {1, NULL, 0, 0};
-  wl_render_opts o_tiles = {1, NULL, 1000, 32}; /* other tiling and work-group size */
+  wl_render_opts o = {.quiet = 1};
+  wl_render_opts o_tiles = {.quiet = 1, .tile_pixels = 1000, .local_size = 32}; /* other tiling and work-group size */
   float *ia = NULL, *ib = NULL, *ic = NULL;
   wl_render_stats st;
   assert_int_equal(wl_render(cl, &a, &o, &ia, &st), CL_SUCCESS);
-  setenv("WL_NO_CAMERA_PACKETS", "1", 1); /* camera rays one by one instead of in packets */
+  o_tiles.single_camera_rays = 1; /* camera rays one by one instead of in packets */
   assert_int_equal(wl_render(cl, &b, &o_tiles, &ib, &st), CL_SUCCESS);
-  unsetenv("WL_NO_CAMERA_PACKETS");
   assert_int_equal(wl_render(cl, &c, &o, &ic, &st), CL_SUCCESS);
   size_t n = (size_t)a.width * a.height * 3;
   assert_memory_equal(ia, ib, n * sizeof(float));

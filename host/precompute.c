@@ -1,0 +1,176 @@
+/* precompute.c: photon_estimates (render.h), what pm's shading needs once the maps exist:
+ * the estimate's parameters, the irradiance precomputed at 1 photon in 4 in maps of their own
+ * (integrator.precompute; kernels: pm_precompute, ph_count/ph_compact), and the volume
+ * estimate's radius. */
+#include <math.h>
+#include <stdlib.h>
+
+#include "compact.h"
+#include "maths.h"
+#include "render.h"
+
+size_t wl_pm_precompute_items(uint32_t n, cl_uint *sub_level) {
+  cl_uint h = 0; /* the last level */
+  while ((n >> h) > 1u) ++h;
+  cl_uint sub = h + 1u >= WL_PM_PRE_SUB ? h + 1u - WL_PM_PRE_SUB : 0u;
+  size_t nsub = (size_t)1 << sub, ntop = nsub - 1;
+  *sub_level = sub;
+  return nsub + (ntop + WL_PM_PRE_RUN - 1) / WL_PM_PRE_RUN;
+}
+
+/* Keeps only the photons of irradiance map m (n of them) that hold a precomputed irradiance,
+ * in order, and builds their own kd-tree: lookups then search a map a quarter the size with
+ * no photon to skip. r->est.n_est[m] gets their count. */
+static cl_int compact_irradiance(wl_renderer *r, int m, cl_uint n) {
+  cl_int err = CL_SUCCESS;
+  wl_cl *cl = r->cl;
+  const int id = m ? WL_BUF_caustic_irradiance : WL_BUF_global_irradiance;
+  const cl_uint nchunks = (n + WL_PH_CHUNK - 1) / WL_PH_CHUNK, keep = WL_PHF_IRR, zero = 0;
+  cl_mem cnt = NULL, out = NULL;
+  cl_uint *scratch = malloc((nchunks ? nchunks : 1) * sizeof *scratch);
+  uint64_t total = 0;
+  r->est.n_est[m] = 0;
+  if (!scratch) return WL_ERR_NOMEM;
+  CL_CHECK(wl_cl_buffer(cl, CL_MEM_READ_WRITE, nchunks * sizeof *scratch, NULL, &cnt));
+  CL_CHECK(wl_cl_args(r->k.ph_count, 4, WL_ARG(r->b.all[id]), WL_ARG(n), WL_ARG(keep),
+                      WL_ARG(cnt)));
+  CL_CHECK(wl_compact_offsets(cl, r->k.ph_count, nchunks, r->local, cnt, scratch, &total));
+  const size_t bytes = (total ? total : 1) * sizeof(wl_photon);
+  CL_CHECK(wl_cl_buffer(cl, CL_MEM_READ_WRITE, bytes, NULL, &out));
+  CL_CHECK(wl_cl_args(r->k.ph_compact, 6, WL_ARG(r->b.all[id]), WL_ARG(n), WL_ARG(keep),
+                      WL_ARG(cnt), WL_ARG(out), WL_ARG(zero)));
+  CL_CHECK(wl_cl_run1d(cl, r->k.ph_compact, nchunks, r->local));
+  CL_CHECK(clFinish(cl->queue));
+  wl_cl_release(cl, &r->b.all[id], r->b.bytes[id]);
+  r->b.all[id] = out;
+  r->b.bytes[id] = bytes;
+  out = NULL;
+  if (total > 0) {
+    double ms = 0;
+    CL_CHECK(wl_kdtree_build(cl, &r->kd, r->b.all[id], (uint32_t)total, &ms));
+    r->st->kdtree_ms += ms;
+  }
+  r->est.n_est[m] = (cl_uint)total;
+fail:
+  if (out) wl_cl_release(cl, &out, 0);
+  if (cnt) wl_cl_release(cl, &cnt, nchunks * sizeof *scratch);
+  free(scratch);
+  return err;
+}
+
+/* Irradiance at 1 photon in 4 of both maps, each into its irradiance map. */
+static cl_int precompute_irradiance(wl_renderer *r) {
+  cl_int err = CL_SUCCESS;
+  const double t0 = wl_now();
+  for (int m = 0; m < 2; ++m) {
+    const int id = m ? WL_BUF_caustic_irradiance : WL_BUF_global_irradiance;
+    const cl_uint n = r->count[m];
+    const cl_uint mask = m == 1 ? WL_PHF_CAUSTIC
+                                : r->est.final_gather ? WL_PHF_ANY : WL_PHF_INDIRECT;
+    const cl_int k = r->s->pm.k;
+    r->b.bytes[id] = (n ? n : 1) * sizeof(wl_photon);
+    CL_CHECK(wl_cl_buffer(r->cl, CL_MEM_READ_WRITE, r->b.bytes[id], NULL, &r->b.all[id]));
+    if (!n) continue;
+    cl_uint sub;
+    const size_t items = wl_pm_precompute_items(n, &sub);
+    CL_CHECK(wl_cl_args(r->k.pm_precompute, 9, WL_ARG(r->b.all[photon_store_id(m)]), WL_ARG(n),
+                        WL_ARG(mask), WL_ARG(k), WL_ARG(r->est.max_r2), WL_ARG(r->est.cone_k),
+                        WL_ARG(r->est.flat), WL_ARG(sub), WL_ARG(r->b.all[id])));
+    CL_CHECK(wl_cl_run1d(r->cl, r->k.pm_precompute, items, r->local));
+    CL_CHECK(compact_irradiance(r, m, n));
+  }
+  CL_CHECK(clFinish(r->cl->queue));
+  r->st->precompute_ms = (wl_now() - t0) * 1e3;
+  r->est.est_map[0] = r->b.global_irradiance;
+  r->est.est_map[1] = r->b.caustic_irradiance;
+fail:
+  return err;
+}
+
+static int cmp_float(const void *a, const void *b) {
+  float x = *(const float *)a, y = *(const float *)b;
+  return (x > y) - (x < y);
+}
+
+/* The box where the volume photons are, for the automatic volume radius: per axis from the
+ * 1st to the 99th percentile of (a sample of up to 2^16 of) their coordinates, clipped to the
+ * scene's bounds (photons that wander off into an unbounded medium do not count), and how
+ * many photons lie in it. */
+static void volume_box(const wl_photon *vp, uint32_t n, const float smin[3],
+                       const float smax[3], double lo[3], double hi[3], uint32_t *inside) {
+  enum { SAMPLE = 1 << 16 };
+  static float xs[SAMPLE];
+  uint32_t step = n > SAMPLE ? n / SAMPLE : 1, m = 0;
+  for (int a = 0; a < 3; ++a) {
+    m = 0;
+    for (uint32_t i = 0; i < n && m < SAMPLE; i += step) xs[m++] = vp[i].pos.s[a];
+    qsort(xs, m, sizeof xs[0], cmp_float);
+    lo[a] = xs[(size_t)(0.01 * (m - 1))];
+    hi[a] = xs[(size_t)(0.99 * (m - 1))];
+    if (lo[a] < smin[a]) lo[a] = smin[a];
+    if (hi[a] > smax[a]) hi[a] = smax[a];
+  }
+  *inside = 0;
+  for (uint32_t i = 0; i < n; ++i) {
+    int in = 1;
+    for (int a = 0; a < 3; ++a) in &= vp[i].pos.s[a] >= lo[a] && vp[i].pos.s[a] <= hi[a];
+    *inside += (uint32_t)in;
+  }
+}
+
+/* The volume estimate's radius: given, or the radius of a sphere that would hold k photons
+ * if the volume photons filled their box evenly, at most a tenth of the scene. */
+static cl_int volume_radius(wl_renderer *r) {
+  cl_int err = CL_SUCCESS;
+  const wl_scene *s = r->s;
+  const uint32_t n = r->count[2];
+  r->est.vol_r = (cl_float)s->pm.volume_radius;
+  r->est.vol_steps = (cl_uint)s->pm.volume_steps;
+  if (!r->caps.volume_photons) return CL_SUCCESS;
+  if (!(r->est.vol_r > 0)) {
+    r->est.vol_r = (cl_float)r->st->max_radius;
+    if (n > 0) {
+      wl_photon *vp = malloc(n * sizeof *vp);
+      if (!vp) return WL_ERR_NOMEM;
+      err = clEnqueueReadBuffer(r->cl->queue, r->b.volume_map, CL_TRUE, 0, n * sizeof *vp, vp,
+                                0, NULL, NULL);
+      if (err != CL_SUCCESS) {
+        free(vp);
+        CL_CHECK(err);
+      }
+      double lo[3], hi[3];
+      uint32_t inside;
+      volume_box(vp, n, s->bounds_min, s->bounds_max, lo, hi, &inside);
+      free(vp);
+      const double scale = r->fp.scene_scale, floor_m = 1e-3 * scale;
+      double vol = 1;
+      for (int a = 0; a < 3; ++a) vol *= (hi[a] - lo[a]) > floor_m ? hi[a] - lo[a] : floor_m;
+      double rad = cbrt(3.0 * s->pm.k * vol / (4.0 * WL_PI * (inside ? inside : 1)));
+      if (rad > 0.1 * scale) rad = 0.1 * scale;
+      if (rad > 0) r->est.vol_r = (cl_float)rad;
+    }
+  }
+  r->st->volume_radius = r->est.vol_r;
+fail:
+  return err;
+}
+
+cl_int photon_estimates(wl_renderer *r) {
+  cl_int err = CL_SUCCESS;
+  const wl_scene *s = r->s;
+  wl_pm_estimate *e = &r->est;
+  e->max_r2 = (cl_float)(r->st->max_radius * r->st->max_radius);
+  e->cone_k = (cl_float)s->pm.cone_k;
+  /* ellipsoid e in [0,1): the normal axis shrinks to (1 - e) of the radius */
+  e->flat = (cl_float)(s->pm.ellipsoid > 0
+                           ? 1.0 / ((1 - s->pm.ellipsoid) * (1 - s->pm.ellipsoid)) - 1
+                           : 0.0);
+  e->final_gather = (cl_uint)s->pm.final_gather;
+  e->alpha = (cl_float)s->pm.alpha;
+  e->n_est[0] = r->count[0], e->n_est[1] = r->count[1];
+  e->est_map[0] = r->b.global_map, e->est_map[1] = r->b.caustic_map;
+  if (r->caps.precompute) CL_CHECK(precompute_irradiance(r));
+  CL_CHECK(volume_radius(r));
+fail:
+  return err;
+}

@@ -1,0 +1,193 @@
+/* render.h: the render's state and its stages, for the files that implement them (not a
+ * public header: pathtrace.h is the API).
+ *
+ * A render is a list of stages over one wl_renderer (render.c: wl_render):
+ *   render_open       scene -> frame parameters, BVH, program, kernels, memory plan, buffers
+ *                     (render_setup.c)
+ *   photon_maps       pm: the global, caustic and volume maps, once (photon_pass.c)
+ *   photon_estimates  pm: the precomputed irradiance and the volume radius (precompute.c)
+ *   per pass:  sppm_pass_photons (sppm.c), then per tile camera_tile (camera_pass.c):
+ *              generate -> (intersect -> shade -> shadow)* -> [sppm_gather] -> accumulate
+ *   render_resolve    film -> rgb, the error estimate, sppm's photon radiance (render.c)
+ * The integrator is mapped to capabilities once (wl_caps, in render_open); no stage asks
+ * which integrator it is.
+ *
+ * Rules: a stage returns cl_int and says why it failed through wl_log (host/wl_log.h) where
+ * it knows the reason; render_close releases whatever render_open made, also after a
+ * failure half way, and is safe on a zeroed renderer. */
+#ifndef WL_RENDER_H
+#define WL_RENDER_H
+#include <stdint.h>
+
+#include "bvh.h"
+#include "kdtree.h"
+#include "pathtrace.h"
+#include "render_buffers.h"
+#include "texture.h"
+
+#define WL_PM_BATCH ((size_t)1 << 18) /* ray buffer entries when photons are traced, at least */
+
+/* What the integrator needs, decided once from the scene. */
+typedef struct {
+  int photons;          /* pm or sppm: the photon kernels and buffers exist */
+  int maps_once;        /* pm: global and caustic maps traced once, before the passes */
+  int maps_every_pass;  /* sppm: a fresh photon map at the start of every pass */
+  int gathers;          /* sppm: camera paths end at visible points, gathered after each tile */
+  int volume_photons;   /* pm with media: photon paths also fill the volume map */
+  int precompute;       /* pm: irradiance precomputed at 1 photon in 4 (integrator.precompute) */
+  int half_estimate;    /* the two film halves estimate the error (not sppm) */
+} wl_caps;
+
+/* The sizes the buffers' estimates are expressions of (render_buffers.h). */
+typedef struct {
+  double bvh_nodes, bvh_packets, tris, verts, materials, lights, textures, media;
+  double npix, tile, batch;
+  double map_photons[2];  /* photons expected in the global and caustic stores */
+  double staging_slots, staging_paths, staging_chunks;
+  int photons, gathers, precompute, textured;
+} wl_buffer_sizes;
+
+typedef struct {
+  union {
+    struct {
+#define WL_BUF_FIELD(name, kind, estimate) cl_mem name;
+      WL_BUFFER_LIST(WL_BUF_FIELD)
+#undef WL_BUF_FIELD
+    };
+    cl_mem all[WL_NUM_BUFFERS];
+  };
+  size_t bytes[WL_NUM_BUFFERS]; /* what each holds on the device, for the stats */
+} wl_buffers;
+
+/* The kernels: X(field, kernel name, needed). */
+#define WL_KERNEL_LIST(X)                                                                   \
+  X(generate, "pt_generate", 1)                                                             \
+  X(intersect, "pt_intersect", 1)                                                           \
+  X(intersect_camera, "pt_intersect_camera", 1)                                             \
+  X(shade, "pt_shade", 1)                                                                   \
+  X(shadow, r->feat.thesis_shadows ? "pt_shadow_thesis" : "pt_shadow", 1)                   \
+  X(accumulate, "pt_accumulate", 1)                                                         \
+  X(ph_emit, "ph_emit", r->caps.photons)                                                    \
+  X(ph_interact, "ph_interact", r->caps.photons)                                            \
+  X(ph_count, "ph_count", r->caps.photons)                                                  \
+  X(ph_compact, "ph_compact", r->caps.photons)                                              \
+  X(ph_count_staged, "ph_count_staged", r->caps.photons)                                    \
+  X(ph_compact_staged, "ph_compact_staged", r->caps.photons)                                \
+  X(sppm_gather, "sppm_gather", r->caps.gathers)                                            \
+  X(pm_precompute, "pm_precompute", r->caps.precompute)
+
+typedef struct {
+#define WL_KERNEL_FIELD(field, name, needed) cl_kernel field;
+  WL_KERNEL_LIST(WL_KERNEL_FIELD)
+#undef WL_KERNEL_FIELD
+} wl_kernels;
+
+/* The photon-map estimate's parameters for pt_shade and sppm_gather. */
+typedef struct {
+  cl_mem est_map[2];    /* the maps shading reads: the irradiance maps with precompute */
+  cl_uint n_est[2];     /* their photons */
+  cl_float max_r2;      /* squared k-NN search radius cap */
+  cl_float cone_k;      /* cone filter constant */
+  cl_float flat;        /* ellipsoid: 1 / (1 - e)^2 - 1 along the normal */
+  cl_uint final_gather;
+  cl_float vol_r;       /* the volume estimate's radius (m) */
+  cl_uint vol_steps;
+  cl_float alpha;       /* sppm's radius reduction */
+} wl_pm_estimate;
+
+/* wl_trace_photon_rays's sample of the photon casts (photon_pass.c). */
+typedef struct {
+  uint32_t share;       /* 1 block in share of every cast queue */
+  wl_ray *rays;
+  size_t n, cap;
+} wl_ray_sample;
+
+typedef struct wl_renderer {
+  wl_cl *cl;
+  const wl_scene *s;
+  const wl_render_opts *o;
+  const wl_render_limits *lim;
+  wl_render_stats *st;
+  wl_features feat;
+  wl_caps caps;
+  wl_frame_params fp;
+  wl_bvh bvh;
+  cl_program prog;
+  wl_kernels k;
+  wl_buffers b;
+  wl_texture_set texset;
+  size_t npix, tile, batch;      /* pixels; camera paths a tile; ray buffer entries */
+  size_t local, local_trace;     /* work-group sizes: shading, tracing */
+  size_t rpi, shadow_rpi;        /* rays a tracing work-item */
+  float *cdf;                    /* light selection cdf (host copy) */
+  wl_u32 *prim_light;            /* triangle -> area light, ~0 for none */
+  cl_float4 *film, *film_odd;    /* host copies for the error estimate */
+  /* photons (caps.photons) */
+  wl_kdtree kd;
+  wl_photon_params pp;
+  uint32_t count[3];             /* photons in global_map, caustic_map, volume_map */
+  uint32_t cap[3];               /* their capacity */
+  wl_pm_estimate est;
+  wl_ray_sample *rays;           /* wl_trace_photon_rays: sample the casts; else NULL */
+} wl_renderer;
+
+/* The ping-pong ray queues: queue c (0 = a, 1 = b) and its counter. */
+static inline cl_mem render_queue(const wl_renderer *r, int c) {
+  return c ? r->b.queue_b : r->b.queue_a;
+}
+static inline cl_mem render_count(const wl_renderer *r, int c) {
+  return c ? r->b.count_b : r->b.count_a;
+}
+
+/* render_setup.c */
+cl_int render_open(wl_renderer *r, wl_cl *cl, const wl_scene *s, const wl_render_opts *o,
+                   const wl_render_limits *lim, wl_render_stats *st);
+void render_close(wl_renderer *r);
+/* Buffer id's estimate (bytes) for the sizes z. */
+double wl_buffer_estimate(const wl_buffer_sizes *z, int id);
+/* Makes buffer id at its estimated size (at least 16 bytes) from host (may be NULL). */
+cl_int render_buffer(wl_renderer *r, int id, cl_mem_flags flags, const void *host);
+/* Photon paths per batch for ray buffers of `batch` entries and paths of up to `stride`
+ * stored photons: the staging buffer holds batch * stride photons. */
+size_t photon_batch(size_t batch, uint32_t stride);
+/* Runs k over n items and adds its time (clFinish included) to *acc. */
+cl_int render_stage(wl_renderer *r, cl_kernel k, size_t n, size_t local, double *acc);
+/* Copies the buffer sizes and the device peak into the stats. */
+void render_note_buffers(wl_renderer *r);
+
+/* photon_pass.c */
+/* pm: traces the global and caustic maps (and the volume map from both), builds their trees. */
+cl_int photon_maps(wl_renderer *r);
+/* Traces `total` photons of map type `type` into store m (emptied first), builds its tree. */
+cl_int photon_trace_map(wl_renderer *r, int m, uint32_t type, uint32_t total, uint32_t pass);
+/* Grows photon store m to hold need photons, keeping the first keep. */
+cl_int photon_reserve(wl_renderer *r, int m, uint64_t need, uint32_t keep);
+/* The buffer id of photon store m (0 global, 1 caustic, 2 volume). */
+int photon_store_id(int m);
+
+/* precompute.c */
+/* pm: the estimate's parameters, the precomputed irradiance maps and the volume radius. */
+cl_int photon_estimates(wl_renderer *r);
+
+/* sppm.c */
+/* sppm: the visible-point statistics' initial values (N = 0, R = R0). */
+cl_int sppm_init(wl_renderer *r);
+/* sppm: this pass's photon map. */
+cl_int sppm_pass_photons(wl_renderer *r, int pass);
+/* sppm: the tile's visible points take this pass's photons. */
+cl_int sppm_gather_tile(wl_renderer *r, wl_u32 n);
+/* sppm: adds tau / (pi R^2 passes) to rgb and records the mean radius. */
+cl_int sppm_resolve(wl_renderer *r, float *rgb);
+
+/* camera_pass.c: the kernels' argument binding, one function a kernel */
+/* pt_intersect on queue c. */
+cl_int bind_intersect(wl_renderer *r, int c);
+/* The media argument (when media) and then the texture arguments from index first, the last
+ * arguments of the kernels that shade surfaces (surface.h: PT_MED_PARAMS, PT_TEX_PARAMS). */
+cl_int bind_media_textures(wl_renderer *r, cl_kernel k, int first, int media);
+/* Binds the arguments that stay for the whole render and allocates the host films. */
+cl_int camera_open(wl_renderer *r);
+/* The camera paths of pixels [first, first + n) for pass `pass`, into the film. */
+cl_int camera_tile(wl_renderer *r, int pass, size_t first, wl_u32 n);
+
+#endif
