@@ -262,18 +262,18 @@ fail:
 static cl_int upload_scene(wl_renderer *r) {
   cl_int err = CL_SUCCESS;
   const wl_scene *s = r->s;
-  const cl_mem_flags RO = CL_MEM_READ_ONLY;
-  CL_CHECK(render_buffer(r, WL_BUF_frame_params, RO, &r->fp));
-  CL_CHECK(render_buffer(r, WL_BUF_bvh_nodes, RO, r->bvh.nodes));
-  CL_CHECK(render_buffer(r, WL_BUF_bvh_packets, RO, r->bvh.packets));
-  CL_CHECK(render_buffer(r, WL_BUF_triangles, RO, s->tris));
-  CL_CHECK(render_buffer(r, WL_BUF_positions, RO, s->pos));
-  CL_CHECK(render_buffer(r, WL_BUF_normals, RO, s->nrm));
-  CL_CHECK(render_buffer(r, WL_BUF_materials, RO, s->materials));
-  CL_CHECK(render_buffer(r, WL_BUF_lights, RO, s->lights));
-  CL_CHECK(render_buffer(r, WL_BUF_light_cdf, RO, r->cdf));
-  CL_CHECK(render_buffer(r, WL_BUF_prim_light, RO, r->prim_light));
-  if (r->feat.media) CL_CHECK(render_buffer(r, WL_BUF_media, RO, s->media));
+  const struct {
+    int id;
+    const void *host;
+  } up[] = {{WL_BUF_frame_params, &r->fp},   {WL_BUF_bvh_nodes, r->bvh.nodes},
+            {WL_BUF_bvh_packets, r->bvh.packets}, {WL_BUF_triangles, s->tris},
+            {WL_BUF_positions, s->pos},      {WL_BUF_normals, s->nrm},
+            {WL_BUF_materials, s->materials}, {WL_BUF_lights, s->lights},
+            {WL_BUF_light_cdf, r->cdf},      {WL_BUF_prim_light, r->prim_light},
+            {WL_BUF_media, r->feat.media ? s->media : NULL}};
+  for (size_t i = 0; i < sizeof up / sizeof up[0]; ++i)
+    if (up[i].id != WL_BUF_media || r->feat.media)
+      CL_CHECK(render_buffer(r, up[i].id, CL_MEM_READ_ONLY, up[i].host));
 fail:
   return err;
 }
