@@ -1,6 +1,7 @@
 # waterlight: make deps | all | run | test | bench | sanitize | clean
-# Every host/*.c except main.c goes into the library that the renderer, the tests and the
-# bench link; each tests/test_*.c is one cmocka binary.
+# Every host/*.c goes into the library that the renderer, the tests and the bench link;
+# host/cli/*.c (main and the subcommands) only into the waterlight binary. Each
+# tests/test_*.c is one cmocka binary.
 
 CC      ?= cc
 CXX     ?= g++
@@ -26,13 +27,14 @@ CFLAGS   += -std=c11 $(WARN) $(OPT) $(SAN) $(PKG_CFLAGS)
 CXXFLAGS += -std=c++17 $(WARN) $(OPT) $(SAN) $(PKG_CFLAGS)
 LDLIBS   += $(PKG_LIBS) -lstdc++ -lm -lpthread $(SAN)
 
-LIB_C   := $(filter-out host/main.c,$(wildcard host/*.c))
+LIB_C   := $(wildcard host/*.c)
+CLI_OBJ := $(patsubst %.c,$(BUILD)/%.o,$(wildcard host/cli/*.c))
 LIB_CXX := $(wildcard host/*.cpp)
 LIB_OBJ := $(LIB_C:%.c=$(BUILD)/%.o) $(LIB_CXX:%.cpp=$(BUILD)/%.o)
 TEST_SRC := $(wildcard tests/test_*.c)
 TEST_AUX := $(filter-out $(TEST_SRC),$(wildcard tests/*.c))
 TEST_BIN := $(TEST_SRC:tests/%.c=$(BUILD)/tests/%)
-HDRS := $(wildcard host/*.h kernels/shared/*.h tests/*.h)
+HDRS := $(wildcard host/*.h host/cli/*.h kernels/shared/*.h tests/*.h)
 
 export POCL_CACHE_DIR ?= $(abspath $(BUILD)/pocl-cache)
 export WL_KERNEL_DIR ?= $(KDIR)
@@ -55,12 +57,15 @@ $(BUILD)/%.o: %.cpp $(HDRS)
 	@mkdir -p $(dir $@)
 	$(CXX) $(CPPFLAGS) $(CXXFLAGS) -c $< -o $@
 
-$(BUILD)/waterlight: $(BUILD)/host/main.o $(LIB_OBJ)
+$(BUILD)/waterlight: $(CLI_OBJ) $(LIB_OBJ)
 	$(CC) $(CFLAGS) -o $@ $^ $(LDLIBS)
 
 $(BUILD)/tests/%: tests/%.c $(TEST_AUX) $(LIB_OBJ) $(HDRS)
 	@mkdir -p $(dir $@)
 	$(CC) $(CPPFLAGS) $(CFLAGS) -Itests -o $@ $< $(TEST_AUX) $(LIB_OBJ) $(LDLIBS)
+
+# these two run the binary (WL_BIN) as well
+$(BUILD)/tests/test_cli $(BUILD)/tests/test_ocean: | $(BUILD)/waterlight
 
 run: deps all
 	@mkdir -p out
@@ -115,12 +120,14 @@ valgrind: deps all
 
 # Fuzzing (libFuzzer, clang): the scene parser and the Assimp mesh path, FUZZ_SECONDS each.
 # fuzz-ci: a short scene-parser pass plus every saved regression input of the mesh fuzzer
-# (the mesh_*_assimp_hang.bin inputs loop Assimp 5.2's PLY parser forever: scene.c's PLY
+# (the mesh_*_assimp_hang.bin inputs loop Assimp 5.2's PLY parser forever: mesh_import.c's PLY
 # header pre-check refuses them first, and -timeout=10 turns a regression into a failure).
 FUZZ_SECONDS ?= 60
 FUZZ_CFLAGS := -g -O1 -fsanitize=fuzzer,address,undefined -iquote host -iquote kernels \
                -DCL_TARGET_OPENCL_VERSION=120
-FUZZ_SRC := host/scene.c host/ocean.c host/cl_util.c host/media.c
+FUZZ_SRC := host/scene.c host/scene_read.c host/scene_set.c host/scene_materials.c \
+            host/scene_geom.c host/shapes.c host/mesh_import.c host/scene_ocean.c host/lights.c \
+            host/ocean.c host/cl_util.c host/media.c host/wl_log.c
 $(BUILD)/fuzz/fuzz_%: tests/fuzz/fuzz_%.c $(FUZZ_SRC) $(HDRS)
 	@mkdir -p $(dir $@)
 	clang $(FUZZ_CFLAGS) $(PKG_CFLAGS) -o $@ $< $(FUZZ_SRC) $(PKG_LIBS) -lm

@@ -9,9 +9,8 @@
  * Transposed layout: h0, omega and the spectra live on the device with the x mode index
  * slowest (index i*N + j for mode column i, row j); the plan's transposed result of that
  * transposed input is then the fields in the normal layout (j*N + i), since the 2-D DFT
- * commutes with transposition. The interleaved medians on this machine (N = 512: 30.3 ms
- * against 39.0 ms in place, N = 1024: 208 against 231 ms, N = 256 equal; docs/performance.md)
- * are why. The test helpers (wl_ocean_read_spectrum, wl_ocean_transform) transpose on the host
+ * commutes with transposition. It is chosen because it is faster than the normal layout from
+ * N = 512 up and never slower (docs/performance.md has the measurements). The test helpers (wl_ocean_read_spectrum, wl_ocean_transform) transpose on the host
  * so that they keep the normal layout.
  * Per frame: ocean_spectrum -> clfftEnqueueTransform (backward, spec_buf -> fft_buf) ->
  * ocean_assemble, then the requested reads. Every clFFT status is checked (codes >= 4096 are
@@ -28,9 +27,9 @@
 #include <string.h>
 
 #include "cl_util.h"
-#include "scene.h"
+#include "maths.h"
+#include "wl_log.h"
 
-#define OC_PI 3.14159265358979323846
 #define OC_WG 64 /* work-group size of both kernels */
 
 struct wl_ocean {
@@ -158,7 +157,7 @@ static double oc_jonswap(const wl_ocean_desc *d, double kx, double kz, double dk
   if (ct > 1) ct = 1;
   if (ct < -1) ct = -1;
   double half = sqrt(0.5 * (1 + ct)); /* cos(theta/2) >= 0 */
-  double norm = exp(lgamma(s + 1) - lgamma(s + 0.5)) / (2 * sqrt(OC_PI));
+  double norm = exp(lgamma(s + 1) - lgamma(s + 0.5)) / (2 * sqrt(WL_PI));
   double dir = half > 0 ? norm * pow(half, 2 * s) : 0;
   double s_k = s_w * dir * oc_dwdk(k, d->depth_m, w) / k;
   double p = s_k * dk * dk / 2;
@@ -169,7 +168,7 @@ static double oc_jonswap(const wl_ocean_desc *d, double kx, double kz, double dk
 static double oc_mode_variance(const wl_ocean_desc *d, int n, int m) {
   int half = d->resolution / 2;
   if ((n == 0 && m == 0) || n <= -half || m <= -half || n >= half || m >= half) return 0;
-  double dk = 2 * OC_PI / d->size_m, kx = dk * n, kz = dk * m, k = hypot(kx, kz);
+  double dk = 2 * WL_PI / d->size_m, kx = dk * n, kz = dk * m, k = hypot(kx, kz);
   switch (d->spectrum) {
   case WL_OCEAN_SINGLE:
     return n == d->mode_n && m == d->mode_m ? d->amplitude * d->amplitude / 4 : 0;
@@ -213,8 +212,8 @@ static void oc_gauss(uint32_t seed, int n, int m, double *xr, double *xi) {
   double u1 = ((double)(z >> 32) + 0.5) / 4294967296.0; /* (0,1) */
   double u2 = (double)(z & 0xffffffffu) / 4294967296.0;
   double r = sqrt(-2 * log(u1));
-  *xr = r * cos(2 * OC_PI * u2);
-  *xi = r * sin(2 * OC_PI * u2);
+  *xr = r * cos(2 * WL_PI * u2);
+  *xi = r * sin(2 * WL_PI * u2);
 }
 
 /* h0(K) for the resolved desc, rescale included. */
@@ -254,7 +253,7 @@ static cl_int oc_bake_h0(wl_ocean *o) {
     o->scale = o->d.rms_height_m * o->d.rms_height_m / (2 * sum);
   o->variance = o->d.spectrum == WL_OCEAN_SINGLE ? o->d.amplitude * o->d.amplitude / 2
                                                   : 2 * sum * o->scale;
-  double dk = 2 * OC_PI / o->d.size_m;
+  double dk = 2 * WL_PI / o->d.size_m;
   for (int j = 0; j < n; ++j)
     for (int i = 0; i < n; ++i) {
       int mi = i < half ? i : i - n, mj = j < half ? j : j - n;
@@ -322,7 +321,7 @@ cl_int wl_ocean_create(wl_cl *cl, const wl_ocean_desc *desc, wl_ocean **out) {
   *out = NULL;
   if (!cl || !desc) return WL_ERR_ARGS;
   if ((err = wl_ocean_validate(desc, msg, sizeof msg))) {
-    fprintf(stderr, "ocean: %s\n", msg);
+    wl_logf("ocean: %s", msg);
     return err;
   }
   wl_ocean *o = calloc(1, sizeof *o);
@@ -372,14 +371,14 @@ cl_int wl_ocean_update(wl_ocean *o, const wl_ocean_desc *desc) {
   char msg[256];
   cl_int err = wl_ocean_validate(desc, msg, sizeof msg);
   if (err) {
-    fprintf(stderr, "ocean: %s\n", msg);
+    wl_logf("ocean: %s", msg);
     return err;
   }
   wl_ocean_desc d;
   oc_defaults(desc, &d);
   if (d.resolution != o->n) {
-    fprintf(stderr, "ocean: update: resolution %d differs from the baked plan's %d\n",
-            d.resolution, o->n);
+    wl_logf("ocean: update: resolution %d differs from the baked plan's %d", d.resolution,
+            o->n);
     return WL_ERR_ARGS;
   }
   o->d = d;
@@ -418,7 +417,7 @@ static cl_int oc_spectrum(wl_ocean *o, double time_s, int slots) {
   cl_int err = CL_SUCCESS;
   cl_uint n = (cl_uint)o->n, packed = (cl_uint)o->packed, ns = (cl_uint)slots;
   cl_uint tr = (cl_uint)o->transposed;
-  cl_float dk = (cl_float)(2 * OC_PI / o->d.size_m), t = (cl_float)time_s;
+  cl_float dk = (cl_float)(2 * WL_PI / o->d.size_m), t = (cl_float)time_s;
   CL_CHECK(wl_cl_args(o->k_spec, 9, WL_ARG(o->h0_buf), WL_ARG(o->omega_buf),
                       WL_ARG(o->spec_buf), WL_ARG(n), WL_ARG(dk), WL_ARG(t), WL_ARG(packed),
                       WL_ARG(ns), WL_ARG(tr)));
@@ -544,70 +543,5 @@ cl_int wl_ocean_evaluate(wl_ocean *o, double time_s, wl_ocean_fields *out) {
 fail:
   free(disp);
   free(slope);
-  return err;
-}
-
-/* ---------------------------------------------------------------- scene vertices */
-
-static int64_t oc_mod(int64_t a, int64_t n) {
-  int64_t r = a % n;
-  return r < 0 ? r + n : r;
-}
-
-cl_int wl_ocean_apply(wl_ocean *o, wl_scene *s, size_t index, double time_s) {
-  cl_int err = CL_SUCCESS;
-  if (!o || !s || index >= s->num_oceans) return WL_ERR_ARGS;
-  const wl_scene_ocean *so = &s->oceans[index];
-  if (so->desc.resolution != o->n || so->first_vert + so->nx * so->nz > s->num_verts)
-    return WL_ERR_ARGS;
-  size_t nn = (size_t)o->n * (size_t)o->n;
-  cl_float4 *disp = malloc(nn * sizeof *disp);
-  cl_float4 *nrm = malloc(nn * sizeof *nrm);
-  if (!disp || !nrm) {
-    err = WL_ERR_NOMEM;
-    goto fail;
-  }
-  CL_CHECK(wl_ocean_evaluate(o, time_s, NULL));
-  cl_command_queue q = o->cl->queue;
-  CL_CHECK(clEnqueueReadBuffer(q, o->disp_buf, CL_TRUE, 0, nn * sizeof *disp, disp, 0, NULL,
-                               NULL));
-  CL_CHECK(clEnqueueReadBuffer(q, o->nrm_buf, CL_TRUE, 0, nn * sizeof *nrm, nrm, 0, NULL, NULL));
-  int64_t n = o->n;
-  for (size_t r = 0; r < so->nz; ++r) {
-    int64_t lj = so->first_j + (int64_t)r;
-    size_t jj = (size_t)oc_mod(lj + n / 2, n);
-    for (size_t c = 0; c < so->nx; ++c) {
-      int64_t li = so->first_i + (int64_t)c;
-      size_t ii = (size_t)oc_mod(li + n / 2, n), g = jj * (size_t)n + ii;
-      wl_f4 *p = &s->pos[so->first_vert + r * so->nx + c];
-      wl_f4 *nv = &s->nrm[so->first_vert + r * so->nx + c];
-      p->s[0] = (float)(wl_scene_ocean_coord(so, 0, c) + disp[g].s[0]);
-      p->s[1] = (float)(so->y_m + disp[g].s[1]);
-      p->s[2] = (float)(wl_scene_ocean_coord(so, 1, r) + disp[g].s[2]);
-      p->s[3] = 0;
-      *nv = nrm[g];
-      nv->s[3] = 0;
-    }
-  }
-  for (int a = 0; a < 3; ++a) s->bounds_min[a] = INFINITY, s->bounds_max[a] = -INFINITY;
-  for (size_t v = 0; v < s->num_verts; ++v)
-    for (int a = 0; a < 3; ++a) {
-      if (s->pos[v].s[a] < s->bounds_min[a]) s->bounds_min[a] = s->pos[v].s[a];
-      if (s->pos[v].s[a] > s->bounds_max[a]) s->bounds_max[a] = s->pos[v].s[a];
-    }
-fail:
-  free(disp);
-  free(nrm);
-  return err;
-}
-
-cl_int wl_ocean_apply_all(wl_cl *cl, wl_scene *s, double time_offset_s) {
-  cl_int err = CL_SUCCESS;
-  for (size_t i = 0; s && i < s->num_oceans && err == CL_SUCCESS; ++i) {
-    wl_ocean *o = NULL;
-    err = wl_ocean_create(cl, &s->oceans[i].desc, &o);
-    if (err == CL_SUCCESS) err = wl_ocean_apply(o, s, i, s->oceans[i].time_s + time_offset_s);
-    wl_ocean_destroy(o);
-  }
   return err;
 }

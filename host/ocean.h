@@ -35,6 +35,9 @@
  *    are computed and transformed (a second, batch-2 plan baked on first use): the raw
  *    outputs 2 and 3 are then stale and the Jacobian is 1.
  *
+ * This module knows nothing of scenes: the "ocean" shape and the moving of its lattice to an
+ * evaluated sea are the scene's (host/scene_ocean.c, wl_scene_apply_ocean).
+ *
  * Rules: create/evaluate/destroy on one thread. clfftSetup/clfftTeardown are called once
  * per process through a reference count over live oceans. All functions return cl_int
  * (CL codes, clFFT codes >= 4096, WL_ERR_*). wl_ocean_desc is zero-means-default.
@@ -73,7 +76,6 @@ typedef struct {
 } wl_ocean_desc;
 
 struct wl_cl;
-struct wl_scene;
 typedef struct wl_ocean wl_ocean;
 
 /* Host outputs of one evaluation; NULL members are not read back. Each array has N*N
@@ -103,7 +105,7 @@ cl_int wl_ocean_create(struct wl_cl *cl, const wl_ocean_desc *desc, wl_ocean **o
 /* New parameters with the same resolution (the baked plan stays): recomputes h0. */
 cl_int wl_ocean_update(wl_ocean *o, const wl_ocean_desc *desc);
 /* Spectrum -> FFT -> assembly for time t; reads back what `out` asks for (out may be NULL:
- * the results stay on the device for wl_ocean_apply). */
+ * the results stay on the device, and only the stages run). */
 cl_int wl_ocean_evaluate(wl_ocean *o, double time_s, wl_ocean_fields *out);
 /* Tests: packed == 0 puts h~ alone into transform 0 (its output's imaginary part is then
  * the realness check). Default is 1. */
@@ -114,17 +116,5 @@ cl_int wl_ocean_read_spectrum(wl_ocean *o, double time_s, cl_float2 *out);
 cl_int wl_ocean_transform(wl_ocean *o, int forward, cl_float2 *data);
 int wl_ocean_resolution(const wl_ocean *o);
 void wl_ocean_destroy(wl_ocean *o); /* NULL-safe; the last one calls clfftTeardown */
-
-/* Writes the vertices and normals of scene ocean `index` (see scene.h wl_scene_ocean) from
- * an evaluation at time_s of o, which must have been created from s->oceans[index].desc,
- * and recomputes the scene bounds. Call before the BVH build. */
-cl_int wl_ocean_apply(wl_ocean *o, struct wl_scene *s, size_t index, double time_s);
-
-/* One-shot form for a single frame: for every ocean of s, create, apply at
- * oceans[i].time_s + time_offset_s, destroy (plan bakes are cached by PoCL across runs). */
-cl_int wl_ocean_apply_all(struct wl_cl *cl, struct wl_scene *s, double time_offset_s);
-
-/* `waterlight ocean SCENE --frame F --export FILE`: exit code 0, 2 (bad input), 1. */
-int wl_cmd_ocean(int argc, char **argv);
 
 #endif

@@ -68,7 +68,7 @@ typedef struct {
  * x = origin_x + (first_i + c) L/N, z = origin_z + (first_j + r) L/N, c < nx, r < nz
  * (wl_scene_ocean_coord: a lattice point within 1e-9 L/N of an extent edge is put exactly
  * on it), vertices row-major (rows along z) from first_vert, 2 (nx-1)(nz-1) triangles from
- * first_tri; wl_ocean_apply() (ocean.c) fills in the sea. Lattice index i samples patch
+ * first_tri; wl_scene_apply_ocean() (scene_ocean.c) fills in the sea. Lattice index i samples patch
  * grid column (i + N/2) mod N, so the origin translates the whole sea. */
 typedef struct {
   wl_ocean_desc desc;
@@ -157,5 +157,15 @@ int wl_scene_load_string(const char *json, const char *name, const char *base_di
                          size_t errn);
 /* NULL-safe, idempotent; leaves *s zeroed. */
 void wl_scene_free(wl_scene *s);
+
+/* The one place that follows moved vertices: whoever changes s->pos after loading calls this
+ * before the BVH build; it recomputes the bounds. */
+void wl_scene_geometry_changed(wl_scene *s);
+
+/* Moves the vertices and normals of s->oceans[index] (see wl_scene_ocean) to an evaluation
+ * of o at time_s, then calls wl_scene_geometry_changed. o must have been created (or
+ * updated) from s->oceans[index].desc; WL_ERR_ARGS when its resolution differs or the index
+ * is out of range. */
+cl_int wl_scene_apply_ocean(wl_scene *s, size_t index, wl_ocean *o, double time_s);
 
 #endif

@@ -29,6 +29,7 @@
 #include <stdlib.h>
 #include <string.h>
 #include <sys/stat.h>
+#include <sys/wait.h>
 
 #include <assimp/cimport.h>
 #include <assimp/scene.h>
@@ -677,7 +678,7 @@ static void test_ocean_apply_tiles_scene(void **state) {
   const wl_scene_ocean *so = &s.oceans[0];
   assert_int_equal(so->nx, 65);
   assert_int_equal(wl_ocean_update(f->o32, &so->desc), CL_SUCCESS);
-  assert_int_equal(wl_ocean_apply(f->o32, &s, 0, 1.0), CL_SUCCESS);
+  assert_int_equal(wl_scene_apply_ocean(&s, 0, f->o32, 1.0), CL_SUCCESS);
   double hmax = 0;
   for (size_t r = 0; r < so->nz; ++r)
     for (size_t c = 0; c + 32 < so->nx; ++c) {
@@ -695,6 +696,17 @@ static void test_ocean_apply_tiles_scene(void **state) {
   wl_scene_free(&s);
 }
 
+/* Runs `waterlight ocean ARGS` ($WL_BIN, default build/waterlight; the command is the
+ * binary's, not the library's) with its output discarded; returns the exit code. */
+static int run_ocean(const char *args) {
+  const char *bin = getenv("WL_BIN");
+  char cmd[1024];
+  snprintf(cmd, sizeof cmd, "%s ocean %s > /dev/null 2>&1", bin && *bin ? bin : "build/waterlight",
+           args);
+  int st = system(cmd);
+  return WIFEXITED(st) ? WEXITSTATUS(st) : -1;
+}
+
 static void test_ocean_cli_exports(void **state) {
   /* `ocean --export` writes a PLY and an OBJ that Assimp reads back with the lattice's
    * vertex and face counts and the applied heights, and a 4-channel N x N EXR whose height
@@ -709,15 +721,15 @@ static void test_ocean_cli_exports(void **state) {
                     "\"rms_height\":0.3,\"time\":0.5}"),
         sf);
   fclose(sf);
-  char *argv[] = {"build/tests/ocean_cli.json", "--frame", "12", "--fps", "24",
-                  "--export", "build/tests/ocean_cli.ply", "--export",
-                  "build/tests/ocean_cli.obj", "--export", "build/tests/ocean_cli.exr"};
-  assert_int_equal(wl_cmd_ocean(11, argv), 0);
+  assert_int_equal(run_ocean("build/tests/ocean_cli.json --frame 12 --fps 24 --export "
+                             "build/tests/ocean_cli.ply --export build/tests/ocean_cli.obj "
+                             "--export build/tests/ocean_cli.exr"),
+                   0);
   wl_scene s;
   char err[512] = "";
   assert_int_equal(wl_scene_load("build/tests/ocean_cli.json", NULL, 0, &s, err, sizeof err), 0);
   assert_int_equal(wl_ocean_update(f->o32, &s.oceans[0].desc), CL_SUCCESS);
-  assert_int_equal(wl_ocean_apply(f->o32, &s, 0, 0.5 + 12.0 / 24), CL_SUCCESS);
+  assert_int_equal(wl_scene_apply_ocean(&s, 0, f->o32, 0.5 + 12.0 / 24), CL_SUCCESS);
   const char *meshes[] = {"build/tests/ocean_cli.ply", "build/tests/ocean_cli.obj"};
   for (int k = 0; k < 2; ++k) {
     const struct aiScene *sc = aiImportFile(meshes[k], 0);
@@ -745,13 +757,11 @@ static void test_ocean_cli_exports(void **state) {
   for (int i = 0; i < 32 * 32; ++i) assert_float_equal(px[4 * i], hh[i], 0);
   free(px);
   wl_scene_free(&s);
-  char *bad1[] = {"build/tests/ocean_cli.json", "--frame", "x", "--export", "a.ply"};
-  char *bad2[] = {"build/tests/ocean_cli.json", "--frame", "1", "--export", "a.tga"};
-  char *bad3[] = {"build/tests/ocean_cli.json", "--frame", "1", "--export", "a.ply", "--set",
-                  "shapes[0].resolution=100"};
-  assert_int_equal(wl_cmd_ocean(5, bad1), 2);
-  assert_int_equal(wl_cmd_ocean(5, bad2), 2);
-  assert_int_equal(wl_cmd_ocean(7, bad3), 2);
+  assert_int_equal(run_ocean("build/tests/ocean_cli.json --frame x --export a.ply"), 2);
+  assert_int_equal(run_ocean("build/tests/ocean_cli.json --frame 1 --export a.tga"), 2);
+  assert_int_equal(run_ocean("build/tests/ocean_cli.json --frame 1 --export a.ply --set "
+                             "shapes[0].resolution=100"),
+                   2);
 }
 
 static void test_ocean_scene_pool_json_corners(void **state) {
@@ -780,7 +790,7 @@ static void test_ocean_scene_pool_json_corners(void **state) {
   assert_non_null(x0);
   for (size_t i = 0; i < 65536; ++i) x0[2 * i] = v[i].s[0], x0[2 * i + 1] = v[i].s[2];
   assert_int_equal(wl_ocean_update(f->o256, &so->desc), CL_SUCCESS);
-  assert_int_equal(wl_ocean_apply(f->o256, &s, 0, 1.25), CL_SUCCESS);
+  assert_int_equal(wl_scene_apply_ocean(&s, 0, f->o256, 1.25), CL_SUCCESS);
   v = &s.pos[so->first_vert];
   double sum2 = 0;
   for (size_t i = 0; i < 65536; ++i) {
@@ -840,8 +850,8 @@ static void test_ocean_origin_translates_sea(void **state) {
   assert_true(b.pos[ob->first_vert + 33 * 33 - 1].s[2] == (float)(5 + oz));
   const double t = 0.8;
   assert_int_equal(wl_ocean_update(f->o32, &oa->desc), CL_SUCCESS);
-  assert_int_equal(wl_ocean_apply(f->o32, &a, 0, t), CL_SUCCESS);
-  assert_int_equal(wl_ocean_apply(f->o32, &b, 0, t), CL_SUCCESS);
+  assert_int_equal(wl_scene_apply_ocean(&a, 0, f->o32, t), CL_SUCCESS);
+  assert_int_equal(wl_scene_apply_ocean(&b, 0, f->o32, t), CL_SUCCESS);
   double hmax = 0;
   for (size_t i = 0; i < 33 * 33; ++i) {
     const wl_f4 *pa = &a.pos[oa->first_vert + i], *pb = &b.pos[ob->first_vert + i];
@@ -895,7 +905,7 @@ static void test_ocean_origin_tiles_and_clips(void **state) {
   assert_true(x_last <= 14.2 && x_last > 14.2 - dx);
   assert_true(so->nx > 64);
   assert_int_equal(wl_ocean_update(f->o32, &so->desc), CL_SUCCESS);
-  assert_int_equal(wl_ocean_apply(f->o32, &s, 0, 2.0), CL_SUCCESS);
+  assert_int_equal(wl_scene_apply_ocean(&s, 0, f->o32, 2.0), CL_SUCCESS);
   for (size_t r = 0; r < so->nz; ++r)
     for (size_t c = 0; c + 32 < so->nx; ++c) {
       const wl_f4 *pa = &s.pos[so->first_vert + r * so->nx + c], *pb = pa + 32;

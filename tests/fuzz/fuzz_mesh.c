@@ -1,4 +1,4 @@
-/* fuzz_mesh.c: libFuzzer harness for the mesh path (Assimp through host/scene.c): the input
+/* fuzz_mesh.c: libFuzzer harness for the mesh path (Assimp through host/mesh_import.c): the input
  * is written as a mesh file (the first byte picks .ply, .obj or .gltf) and loaded by a scene
  * that references it. Invalid meshes must be refused with a message, NaN vertices and bad
  * indices dropped or refused, never a crash. */

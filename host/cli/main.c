@@ -21,6 +21,7 @@
 #include <unistd.h>
 
 #include "cl_util.h"
+#include "cli.h"
 #include "compare.h"
 #include "image.h"
 #include "ocean.h"
@@ -404,16 +405,24 @@ static int frame_complete(const char *const *outs, int nout) {
   return 1;
 }
 
-static int cmd_render(int argc, char **argv) {
-  const char *scene_path = NULL, *stats_path = NULL;
+/* What `waterlight render` was asked to do (zero = default, but fps 24 and device -1). */
+typedef struct {
+  const char *scene_path, *stats_path;
   const char *outputs[WL_MAX_OUTPUTS];
-  const char *sets[WL_MAX_SETS];
-  int nout = 0, nsets = 0, quiet = 0, device = -1;
-  double exposure = 0;
-  wl_render_limits lim = {0, 0};
-  const wl_quality_preset *quality = NULL;
-  int frame_first = 0, frame_last = 0, frames = 0, resume = 0;
-  double fps = 24.0, max_memory = 0;
+  const char *sets[WL_MAX_SETS]; /* the --quality preset's first, then every --set */
+  int nout, nsets, quiet, device;
+  double exposure;
+  wl_render_limits lim;
+  const wl_quality_preset *quality;
+  int frame_first, frame_last, frames, resume;
+  double fps, max_memory;
+} render_args;
+
+/* Reads the render command line into *ra; -1 to go on, else the exit code to return now
+ * (0 after --help, 2 for bad arguments, with the message printed). */
+static int parse_render_args(int argc, char **argv, render_args *ra) {
+  memset(ra, 0, sizeof *ra);
+  ra->device = -1, ra->fps = 24.0;
   for (int i = 0; i < argc; ++i) {
     const char *a = argv[i];
     int has_next = i + 1 < argc;
@@ -421,110 +430,182 @@ static int cmd_render(int argc, char **argv) {
       fputs(usage_render, stdout);
       return 0;
     } else if ((!strcmp(a, "-o") || !strcmp(a, "--output")) && has_next) {
-      if (nout == WL_MAX_OUTPUTS) {
+      if (ra->nout == WL_MAX_OUTPUTS) {
         fprintf(stderr, "waterlight: render: at most %d outputs\n", WL_MAX_OUTPUTS);
         return 2;
       }
-      outputs[nout++] = argv[++i];
+      ra->outputs[ra->nout++] = argv[++i];
     } else if (!strcmp(a, "--set") && has_next) {
-      if (nsets == WL_MAX_SETS) {
+      if (ra->nsets == WL_MAX_SETS) {
         fprintf(stderr, "waterlight: render: at most %d --set options\n", WL_MAX_SETS);
         return 2;
       }
-      sets[nsets++] = argv[++i];
+      ra->sets[ra->nsets++] = argv[++i];
     } else if (!strcmp(a, "--stats-json") && has_next) {
-      stats_path = argv[++i];
+      ra->stats_path = argv[++i];
     } else if (!strcmp(a, "--exposure") && has_next) {
-      if (parse_double(argv[++i], &exposure) || fabs(exposure) > 64) {
+      if (parse_double(argv[++i], &ra->exposure) || fabs(ra->exposure) > 64) {
         fprintf(stderr, "waterlight: render: --exposure '%s': expected a number of stops in "
                         "[-64,64]\n", argv[i]);
         return 2;
       }
     } else if (!strcmp(a, "--quality") && has_next) {
       const char *q = argv[++i];
-      quality = NULL;
+      ra->quality = NULL;
       for (size_t k = 0; k < sizeof wl_quality_presets / sizeof wl_quality_presets[0]; ++k)
-        if (!strcmp(q, wl_quality_presets[k].name)) quality = &wl_quality_presets[k];
-      if (!quality) {
+        if (!strcmp(q, wl_quality_presets[k].name)) ra->quality = &wl_quality_presets[k];
+      if (!ra->quality) {
         fprintf(stderr, "waterlight: render: --quality '%s': expected draft, preview or "
                         "final\n", q);
         return 2;
       }
     } else if (!strcmp(a, "--max-memory") && has_next) {
-      if (parse_size(argv[++i], &max_memory)) {
+      if (parse_size(argv[++i], &ra->max_memory)) {
         fprintf(stderr, "waterlight: render: --max-memory '%s': expected a size such as 512M "
                         "or 2G\n", argv[i]);
         return 2;
       }
     } else if (!strcmp(a, "--time") && has_next) {
-      if (parse_double(argv[++i], &lim.time_budget_s) || !(lim.time_budget_s > 0)) {
+      if (parse_double(argv[++i], &ra->lim.time_budget_s) || !(ra->lim.time_budget_s > 0)) {
         fprintf(stderr, "waterlight: render: --time '%s': expected seconds > 0\n", argv[i]);
         return 2;
       }
     } else if (!strcmp(a, "--target-error") && has_next) {
-      if (parse_double(argv[++i], &lim.target_relmse) || !(lim.target_relmse > 0)) {
+      if (parse_double(argv[++i], &ra->lim.target_relmse) || !(ra->lim.target_relmse > 0)) {
         fprintf(stderr, "waterlight: render: --target-error '%s': expected a relMSE > 0\n",
                 argv[i]);
         return 2;
       }
     } else if (!strcmp(a, "--device") && has_next) {
-      if (parse_int(argv[++i], &device) || device < 0) {
+      if (parse_int(argv[++i], &ra->device) || ra->device < 0) {
         fprintf(stderr, "waterlight: render: --device '%s': expected a device number\n",
                 argv[i]);
         return 2;
       }
     } else if (!strcmp(a, "--frames") && has_next) {
       char tail = 0;
-      if (sscanf(argv[++i], "%d:%d%c", &frame_first, &frame_last, &tail) != 2 ||
-          frame_first < 0 || frame_last < frame_first || frame_last > 9999999) {
+      if (sscanf(argv[++i], "%d:%d%c", &ra->frame_first, &ra->frame_last, &tail) != 2 ||
+          ra->frame_first < 0 || ra->frame_last < ra->frame_first ||
+          ra->frame_last > 9999999) {
         fprintf(stderr, "waterlight: render: --frames '%s': expected A:B with 0 <= A <= B\n",
                 argv[i]);
         return 2;
       }
-      frames = 1;
+      ra->frames = 1;
     } else if (!strcmp(a, "--fps") && has_next) {
-      if (parse_double(argv[++i], &fps) || !(fps > 0) || fps > 1e6) {
+      if (parse_double(argv[++i], &ra->fps) || !(ra->fps > 0) || ra->fps > 1e6) {
         fprintf(stderr, "waterlight: render: --fps '%s': expected a number > 0\n", argv[i]);
         return 2;
       }
     } else if (!strcmp(a, "--resume")) {
-      resume = 1;
+      ra->resume = 1;
     } else if (!strcmp(a, "--quiet") || !strcmp(a, "-q")) {
-      quiet = 1;
+      ra->quiet = 1;
     } else if (a[0] == '-' && a[1]) {
       fprintf(stderr, "waterlight: render: unknown option or missing value: '%s' (see "
                       "'waterlight render --help')\n", a);
       return 2;
-    } else if (!scene_path) {
-      scene_path = a;
+    } else if (!ra->scene_path) {
+      ra->scene_path = a;
     } else {
       fprintf(stderr, "waterlight: render: unexpected argument '%s'\n", a);
       return 2;
     }
   }
-  if (!scene_path) {
+  if (!ra->scene_path) {
     fprintf(stderr, "waterlight: render: no scene file given (see 'waterlight render --help')\n");
     return 2;
   }
-  if (quality) { /* the preset's overrides go first, so every --set wins over them */
-    const int np = (int)(sizeof quality->sets / sizeof quality->sets[0]);
-    if (nsets + np > WL_MAX_SETS) {
+  if (ra->quality) { /* the preset's overrides go first, so every --set wins over them */
+    const int np = (int)(sizeof ra->quality->sets / sizeof ra->quality->sets[0]);
+    if (ra->nsets + np > WL_MAX_SETS) {
       fprintf(stderr, "waterlight: render: at most %d --set options\n", WL_MAX_SETS - np);
       return 2;
     }
-    memmove(sets + np, sets, (size_t)nsets * sizeof sets[0]);
-    for (int k = 0; k < np; ++k) sets[k] = quality->sets[k];
-    nsets += np;
+    memmove(ra->sets + np, ra->sets, (size_t)ra->nsets * sizeof ra->sets[0]);
+    for (int k = 0; k < np; ++k) ra->sets[k] = ra->quality->sets[k];
+    ra->nsets += np;
   }
+  return -1;
+}
+
+/* Renders frames ra->frame_first..frame_last (one when not --frames): the FFT oceans are
+ * created once (so clFFT's plans are baked once) and moved to each frame's time before it
+ * is rendered. Returns the exit code. */
+static int render_frames(wl_cl *cl, wl_scene *scene, const render_args *ra,
+                         const wl_render_opts *ro, double t0) {
+  wl_ocean **oceans = NULL;
+  cl_int err;
+  int rc = 0;
+  if (scene->num_oceans) {
+    if (!(oceans = calloc(scene->num_oceans, sizeof *oceans))) {
+      rc = 1;
+      goto done;
+    }
+    for (size_t i = 0; i < scene->num_oceans; ++i)
+      if ((err = wl_ocean_create(cl, &scene->oceans[i].desc, &oceans[i])) != CL_SUCCESS) {
+        fprintf(stderr, "waterlight: ocean setup failed: %s\n", wl_cl_err_name(err));
+        rc = exit_code_for(err);
+        goto done;
+      }
+  }
+  for (int frame = ra->frame_first; frame <= ra->frame_last && rc == 0; ++frame) {
+    char frame_out[WL_MAX_OUTPUTS][WL_PATH_MAX], frame_stats[WL_PATH_MAX];
+    const char *outs[WL_MAX_OUTPUTS];
+    for (int i = 0; i < ra->nout; ++i) {
+      outs[i] = ra->outputs[i];
+      if (ra->frames && frame_name(ra->outputs[i], frame, frame_out[i], sizeof frame_out[i])) {
+        fprintf(stderr, "waterlight: %s: path too long for frame names\n", ra->outputs[i]);
+        rc = 2;
+        goto done;
+      }
+      if (ra->frames) outs[i] = frame_out[i];
+    }
+    const char *stats_out = ra->stats_path;
+    if (ra->frames && ra->stats_path) {
+      if (frame_name(ra->stats_path, frame, frame_stats, sizeof frame_stats)) {
+        rc = 2;
+        goto done;
+      }
+      stats_out = frame_stats;
+    }
+    if (ra->resume && frame_complete(outs, ra->nout)) {
+      if (!ra->quiet) fprintf(stderr, "waterlight: frame %d complete, skipped\n", frame);
+      continue;
+    }
+    double t_frame = wl_now();
+    for (size_t i = 0; i < scene->num_oceans; ++i) {
+      double t = scene->oceans[i].time_s + (ra->frames ? frame / ra->fps : 0.0);
+      if ((err = wl_scene_apply_ocean(scene, i, oceans[i], t)) != CL_SUCCESS) {
+        fprintf(stderr, "waterlight: ocean evaluation failed: %s\n", wl_cl_err_name(err));
+        rc = exit_code_for(err);
+        goto done;
+      }
+    }
+    rc = render_frame(cl, scene, ro, &ra->lim, outs, ra->nout, stats_out, (float)ra->exposure,
+                      ra->quiet, ra->frames ? t_frame : t0);
+  }
+done:
+  for (size_t i = 0; oceans && i < scene->num_oceans; ++i) wl_ocean_destroy(oceans[i]);
+  free(oceans);
+  return rc;
+}
+
+/* waterlight render: arguments -> scene -> device -> frames; returns the exit code. */
+static int cmd_render(int argc, char **argv) {
+  render_args ra;
+  int rc = parse_render_args(argc, argv, &ra);
+  if (rc >= 0) return rc;
+  rc = 0;
   double t0 = wl_now();
   wl_scene scene;
   char err_msg[1024];
-  cl_int err = wl_scene_load(scene_path, sets, nsets, &scene, err_msg, sizeof err_msg);
+  cl_int err = wl_scene_load(ra.scene_path, ra.sets, ra.nsets, &scene, err_msg, sizeof err_msg);
   if (err) {
     fprintf(stderr, "waterlight: %s\n", err_msg);
     return exit_code_for(err);
   }
-  if (lim.target_relmse > 0 && scene.integrator_type == WL_INTEGRATOR_SPPM) {
+  if (ra.lim.target_relmse > 0 && scene.integrator_type == WL_INTEGRATOR_SPPM) {
     fprintf(stderr, "waterlight: render: --target-error: integrator \"sppm\" has no error "
                     "estimate (its photon part is not in the half films); use --time or "
                     "film.spp\n");
@@ -532,41 +613,40 @@ static int cmd_render(int argc, char **argv) {
     return 2;
   }
   char default_out[WL_PATH_MAX];
-  if (nout == 0) {
+  if (ra.nout == 0) {
     if (scene.output[0]) {
-      outputs[nout++] = scene.output;
+      ra.outputs[ra.nout++] = scene.output;
     } else {
-      const char *base = strrchr(scene_path, '/');
-      base = base ? base + 1 : scene_path;
+      const char *base = strrchr(ra.scene_path, '/');
+      base = base ? base + 1 : ra.scene_path;
       const char *dot = strrchr(base, '.');
       int len = dot ? (int)(dot - base) : (int)strlen(base);
       snprintf(default_out, sizeof default_out, "out/%.*s.exr", len, base);
-      outputs[nout++] = default_out;
+      ra.outputs[ra.nout++] = default_out;
     }
   }
-  for (int i = 0; i < nout; ++i) { /* refuse a bad extension before rendering */
-    const char *dot = strrchr(outputs[i], '.');
+  for (int i = 0; i < ra.nout; ++i) { /* refuse a bad extension before rendering */
+    const char *dot = strrchr(ra.outputs[i], '.');
     if (!dot || (strcasecmp(dot, ".exr") && strcasecmp(dot, ".png") && strcasecmp(dot, ".ppm"))) {
       fprintf(stderr, "waterlight: %s: unsupported output format (use .exr, .png or .ppm)\n",
-              outputs[i]);
+              ra.outputs[i]);
       wl_scene_free(&scene);
       return 2;
     }
   }
   wl_cl *cl = NULL;
-  wl_ocean **oceans = NULL;
-  int rc = 0;
-  if ((err = wl_cl_create(device, NULL, &cl)) != CL_SUCCESS) {
+  if ((err = wl_cl_create(ra.device, NULL, &cl)) != CL_SUCCESS) {
     rc = err == WL_ERR_ARGS ? 2 : 1;
     goto done;
   }
-  if (max_memory > 0) cl->max_bytes = max_memory >= (double)SIZE_MAX ? SIZE_MAX : (size_t)max_memory;
+  if (ra.max_memory > 0)
+    cl->max_bytes = ra.max_memory >= (double)SIZE_MAX ? SIZE_MAX : (size_t)ra.max_memory;
   struct sigaction sa;
   memset(&sa, 0, sizeof sa);
   sa.sa_handler = on_signal;
   sigaction(SIGINT, &sa, NULL);
   sigaction(SIGTERM, &sa, NULL);
-  wl_render_opts ro = {quiet, &g_interrupt, 0, 0};
+  wl_render_opts ro = {ra.quiet, &g_interrupt, 0, 0};
   if (getenv("WL_WORK_GROUP")) { /* for tuning: work-group size of every stage */
     int wg = 0;
     if (parse_int(getenv("WL_WORK_GROUP"), &wg) || wg < 1 || wg > 4096) {
@@ -585,64 +665,13 @@ static int cmd_render(int argc, char **argv) {
     }
     ro.tile_pixels = (size_t)tp;
   }
-  if (resume && !frames) {
+  if (ra.resume && !ra.frames) {
     fprintf(stderr, "waterlight: render: --resume needs --frames\n");
     rc = 2;
     goto done;
   }
-  /* FFT oceans: the loader made their grids flat; they are evaluated on the device for
-   * every frame (created once, so clFFT's plans are baked once) */
-  if (scene.num_oceans) {
-    if (!(oceans = calloc(scene.num_oceans, sizeof *oceans))) {
-      rc = 1;
-      goto done;
-    }
-    for (size_t i = 0; i < scene.num_oceans; ++i)
-      if ((err = wl_ocean_create(cl, &scene.oceans[i].desc, &oceans[i])) != CL_SUCCESS) {
-        fprintf(stderr, "waterlight: ocean setup failed: %s\n", wl_cl_err_name(err));
-        rc = exit_code_for(err);
-        goto done;
-      }
-  }
-  for (int frame = frame_first; frame <= frame_last && rc == 0; ++frame) {
-    char frame_out[WL_MAX_OUTPUTS][WL_PATH_MAX], frame_stats[WL_PATH_MAX];
-    const char *outs[WL_MAX_OUTPUTS];
-    for (int i = 0; i < nout; ++i) {
-      outs[i] = outputs[i];
-      if (frames && frame_name(outputs[i], frame, frame_out[i], sizeof frame_out[i])) {
-        fprintf(stderr, "waterlight: %s: path too long for frame names\n", outputs[i]);
-        rc = 2;
-        goto done;
-      }
-      if (frames) outs[i] = frame_out[i];
-    }
-    const char *stats_out = stats_path;
-    if (frames && stats_path) {
-      if (frame_name(stats_path, frame, frame_stats, sizeof frame_stats)) {
-        rc = 2;
-        goto done;
-      }
-      stats_out = frame_stats;
-    }
-    if (resume && frame_complete(outs, nout)) {
-      if (!quiet) fprintf(stderr, "waterlight: frame %d complete, skipped\n", frame);
-      continue;
-    }
-    double t_frame = wl_now();
-    for (size_t i = 0; i < scene.num_oceans; ++i) {
-      double t = scene.oceans[i].time_s + (frames ? frame / fps : 0.0);
-      if ((err = wl_ocean_apply(oceans[i], &scene, i, t)) != CL_SUCCESS) {
-        fprintf(stderr, "waterlight: ocean evaluation failed: %s\n", wl_cl_err_name(err));
-        rc = exit_code_for(err);
-        goto done;
-      }
-    }
-    rc = render_frame(cl, &scene, &ro, &lim, outs, nout, stats_out, (float)exposure, quiet,
-                      frames ? t_frame : t0);
-  }
+  rc = render_frames(cl, &scene, &ra, &ro, t0);
 done:
-  for (size_t i = 0; oceans && i < scene.num_oceans; ++i) wl_ocean_destroy(oceans[i]);
-  free(oceans);
   wl_cl_destroy(cl);
   wl_scene_free(&scene);
   return rc;

@@ -21,6 +21,7 @@
 #include <strings.h>
 
 #include "cl_util.h"
+#include "cli.h"
 #include "image.h"
 #include "ocean.h"
 #include "scene.h"
@@ -241,7 +242,7 @@ int wl_cmd_ocean(int argc, char **argv) {
     wl_ocean *oc = NULL;
     double t = s.oceans[o].time_s + (double)frame / fps;
     if (wl_ocean_create(cl, &s.oceans[o].desc, &oc) != CL_SUCCESS) goto done;
-    cl_int e = wl_ocean_apply(oc, &s, o, t);
+    cl_int e = wl_scene_apply_ocean(&s, o, oc, t);
     if (e == CL_SUCCESS && o == 0) {
       first = oc;
     } else {

@@ -1,0 +1,120 @@
+/* lights.c: the scene's lights. One WL_LIGHT_AREA per emissive triangle (shapes whose
+ * material is an emitter), then the "lights" array's suns and point lights, each with its
+ * power (W) for the light-selection distribution.
+ *
+ * Rules: area lights come after sc_finish_geometry (the triangles are final); the array's
+ * lights after the bounds, since a sun's power is its irradiance times pi R^2 with R half
+ * the bounds' diagonal.
+ */
+#include "scene_internal.h"
+
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+/* An emitter with some radiance: its triangles become area lights. */
+static int sc_emissive(const wl_material *m) {
+  return m->type == WL_MAT_EMITTER &&
+         (m->emission.s[0] > 0 || m->emission.s[1] > 0 || m->emission.s[2] > 0);
+}
+
+int sc_area_lights(sc_ctx *c) {
+  size_t n_area = 0;
+  for (size_t t = 0; t < c->nt; ++t) {
+    n_area += sc_emissive(&c->mats[c->tris[t].mat]);
+  }
+  if (n_area > WL_SCENE_MAX_TRIS) return sc_nomem(c); /* cannot happen: tris are capped */
+  c->cap_l = n_area + WL_SCENE_MAX_LIGHTS;
+  c->lights = calloc(c->cap_l, sizeof *c->lights);
+  if (!c->lights) return sc_nomem(c);
+  for (size_t t = 0; t < c->nt; ++t) {
+    const wl_tri *tr = &c->tris[t];
+    const wl_material *m = &c->mats[tr->mat];
+    if (!sc_emissive(m)) continue;
+    double p0[3], e1[3], e2[3], n[3];
+    sc_tri_edges(c, tr, p0, e1, e2, n);
+    double area = 0.5 * wl_v3_len(n);
+    wl_v3_normalize(n);
+    double rad[3] = {m->emission.s[0], m->emission.s[1], m->emission.s[2]};
+    wl_light *l = &c->lights[c->nl++];
+    l->p0 = sc_f4(p0, 0), l->e1 = sc_f4(e1, 0), l->e2 = sc_f4(e2, 0), l->n_area = sc_f4(n, area);
+    l->radiance = sc_f4(rad, 0);
+    l->type = WL_LIGHT_AREA, l->prim = (wl_u32)t;
+    l->medium = m->medium_out == WL_MEDIUM_KEEP ? 0u : m->medium_out;
+    l->power = (float)(wl_v3_mean(rad) * WL_PI * area);
+  }
+  return 0;
+}
+
+int sc_lights(sc_ctx *c, const cJSON *root, const wl_scene *s) {
+  static const char *const types[] = {"sun", "point", NULL};
+  static const char *const k_sun[] = {"type",         "name",        "direction",
+                                      "elevation_deg", "azimuth_deg", "irradiance",
+                                      "angular_radius_deg", NULL};
+  static const char *const k_point[] = {"type", "name", "position", "intensity", "medium", NULL};
+  static const double zero = 0, sun_radius_def = 0.27;
+  sc_path r = sc_root(), p = sc_key(&r, "lights");
+  const cJSON *arr = sc_get(root, "lights");
+  if (!arr) return 0;
+  if (!cJSON_IsArray(arr) || cJSON_GetArraySize(arr) > WL_SCENE_MAX_LIGHTS)
+    return sc_fail(c, arr, &p, "expected an array of at most %d light objects",
+                   WL_SCENE_MAX_LIGHTS);
+  double diag[3];
+  for (int a = 0; a < 3; ++a) diag[a] = (double)s->bounds_max[a] - s->bounds_min[a];
+  double big_r = 0.5 * wl_v3_len(diag);
+  size_t i = 0;
+  for (const cJSON *it = arr->child; it; it = it->next, ++i) {
+    sc_path q = sc_idx(&p, i);
+    const char *name;
+    int type;
+    if (!cJSON_IsObject(it)) return sc_fail(c, it, &q, "expected an object");
+    TRY(sc_field_enum(c, it, &q, "type", types, -1, &type));
+    TRY(sc_keys(c, it, &q, type ? k_point : k_sun));
+    TRY(sc_field_str(c, it, &q, "name", 1, WL_SCENE_NAME_MAX - 1, "", &name));
+    wl_light *l = &c->lights[c->nl++];
+    memset(l, 0, sizeof *l);
+    if (type == 0) {
+      double d[3], e[3], el, az, rdeg;
+      const cJSON *dir = sc_get(it, "direction");
+      int has_angles = sc_get(it, "elevation_deg") || sc_get(it, "azimuth_deg");
+      if (dir && has_angles)
+        return sc_fail(c, it, &q, "give either direction or elevation_deg/azimuth_deg, not both");
+      if (dir) {
+        sc_path dq = sc_key(&q, "direction");
+        TRY(sc_numbers(c, dir, &dq, 3, R_COORD, 0, d));
+        if (!wl_v3_normalize(d)) return sc_fail(c, dir, &dq, "expected a nonzero vector");
+      } else if (has_angles) {
+        TRY(sc_field_num(c, it, &q, "elevation_deg", R_ELEVATION, NULL, &el));
+        TRY(sc_field_num(c, it, &q, "azimuth_deg", R_ANGLE, &zero, &az));
+        el *= WL_PI / 180, az *= WL_PI / 180;
+        d[0] = cos(el) * cos(az), d[1] = sin(el), d[2] = cos(el) * sin(az);
+      } else {
+        return sc_missing(c, it, &q, "direction",
+                          "3 numbers towards the sun, or elevation_deg/azimuth_deg");
+      }
+      TRY(sc_field_vec(c, it, &q, "irradiance", 3, R_RADIANCE, 1, NULL, e));
+      TRY(sc_field_num(c, it, &q, "angular_radius_deg", R_SUN_RADIUS, &sun_radius_def, &rdeg));
+      double rr = rdeg * WL_PI / 180, half = sin(0.5 * rr);
+      double omega = 4 * WL_PI * half * half; /* = 2 pi (1 - cos r), without cancellation */
+      double rad[3] = {e[0], e[1], e[2]};
+      if (rr > 0)
+        for (int a = 0; a < 3; ++a) rad[a] = e[a] / omega;
+      l->type = WL_LIGHT_SUN;
+      l->p0 = sc_f4(d, cos(rr));
+      l->n_area.s[3] = (float)omega;
+      l->radiance = sc_f4(rad, 0);
+      l->power = (float)(wl_v3_mean(e) * WL_PI * big_r * big_r);
+    } else {
+      double pos[3], in[3];
+      TRY(sc_field_vec(c, it, &q, "position", 3, R_COORD, 0, NULL, pos));
+      TRY(sc_field_vec(c, it, &q, "intensity", 3, R_RADIANCE, 1, NULL, in));
+      TRY(sc_field_medium(c, it, &q, "medium", 0, &l->medium));
+      l->type = WL_LIGHT_POINT;
+      l->p0 = sc_f4(pos, 0);
+      l->radiance = sc_f4(in, 0);
+      l->power = (float)(4 * WL_PI * wl_v3_mean(in));
+    }
+  }
+  return 0;
+}
+
