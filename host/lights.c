@@ -4,13 +4,30 @@
  *
  * Rules: area lights come after sc_finish_geometry (the triangles are final); the array's
  * lights after the bounds, since a sun's power is its irradiance times pi R^2 with R half
- * the bounds' diagonal.
+ * the bounds' diagonal. That makes a sun's power depend on where the vertices are: each
+ * sun's mean irradiance is kept (wl_scene.sun_irradiance) so that sc_sun_powers can
+ * recompute it when they move (wl_scene_geometry_changed).
  */
 #include "scene_internal.h"
 
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
+
+/* A sun's power (W): its mean irradiance times pi R^2, R half the diagonal of the bounds
+ * (the disc through the scene's bounding sphere that its photons are aimed at). */
+static float sc_sun_power(double mean_irradiance, const float lo[3], const float hi[3]) {
+  double diag[3];
+  for (int a = 0; a < 3; ++a) diag[a] = (double)hi[a] - lo[a];
+  double big_r = 0.5 * wl_v3_len(diag);
+  return (float)(mean_irradiance * WL_PI * big_r * big_r);
+}
+
+void sc_sun_powers(wl_light *lights, const double *sun_irradiance, size_t n, const float lo[3],
+                   const float hi[3]) {
+  for (size_t i = 0; sun_irradiance && i < n; ++i)
+    if (lights[i].type == WL_LIGHT_SUN) lights[i].power = sc_sun_power(sun_irradiance[i], lo, hi);
+}
 
 /* An emitter with some radiance: its triangles become area lights. */
 static int sc_emissive(const wl_material *m) {
@@ -26,7 +43,8 @@ int sc_area_lights(sc_ctx *c) {
   if (n_area > WL_SCENE_MAX_TRIS) return sc_nomem(c); /* cannot happen: tris are capped */
   c->cap_l = n_area + WL_SCENE_MAX_LIGHTS;
   c->lights = calloc(c->cap_l, sizeof *c->lights);
-  if (!c->lights) return sc_nomem(c);
+  c->sun_irr = calloc(c->cap_l, sizeof *c->sun_irr);
+  if (!c->lights || !c->sun_irr) return sc_nomem(c);
   for (size_t t = 0; t < c->nt; ++t) {
     const wl_tri *tr = &c->tris[t];
     const wl_material *m = &c->mats[tr->mat];
@@ -59,9 +77,6 @@ int sc_lights(sc_ctx *c, const cJSON *root, const wl_scene *s) {
   if (!cJSON_IsArray(arr) || cJSON_GetArraySize(arr) > WL_SCENE_MAX_LIGHTS)
     return sc_fail(c, arr, &p, "expected an array of at most %d light objects",
                    WL_SCENE_MAX_LIGHTS);
-  double diag[3];
-  for (int a = 0; a < 3; ++a) diag[a] = (double)s->bounds_max[a] - s->bounds_min[a];
-  double big_r = 0.5 * wl_v3_len(diag);
   size_t i = 0;
   for (const cJSON *it = arr->child; it; it = it->next, ++i) {
     sc_path q = sc_idx(&p, i);
@@ -103,7 +118,8 @@ int sc_lights(sc_ctx *c, const cJSON *root, const wl_scene *s) {
       l->p0 = sc_f4(d, cos(rr));
       l->n_area.s[3] = (float)omega;
       l->radiance = sc_f4(rad, 0);
-      l->power = (float)(wl_v3_mean(e) * WL_PI * big_r * big_r);
+      c->sun_irr[c->nl - 1] = wl_v3_mean(e);
+      l->power = sc_sun_power(c->sun_irr[c->nl - 1], s->bounds_min, s->bounds_max);
     } else {
       double pos[3], in[3];
       TRY(sc_field_vec(c, it, &q, "position", 3, R_COORD, 0, NULL, pos));

@@ -164,6 +164,7 @@ static void sc_ctx_free(sc_ctx *c) {
   c->uv = NULL, c->texs = NULL, c->images = NULL;
   free(c->tris);
   free(c->lights);
+  free(c->sun_irr);
   free(c->mats);
   free(c->mat_names);
   free(c->set_node);
@@ -171,7 +172,7 @@ static void sc_ctx_free(sc_ctx *c) {
   free(c->media);
   free(c->med_names);
   c->oceans = NULL, c->media = NULL, c->med_names = NULL;
-  c->pos = c->nrm = NULL, c->tris = NULL, c->lights = NULL, c->mats = NULL;
+  c->pos = c->nrm = NULL, c->tris = NULL, c->lights = NULL, c->sun_irr = NULL, c->mats = NULL;
   c->mat_names = NULL, c->set_node = NULL;
 }
 
@@ -322,7 +323,7 @@ static int sc_load(const char *text, const char *name, const char *base_dir, con
   s.textures = c.texs, s.num_textures = c.ntex, s.images = c.images, s.num_images = c.nimg;
   s.tris = c.tris, s.num_tris = c.nt;
   s.materials = c.mats, s.material_names = c.mat_names, s.num_materials = c.nm;
-  s.lights = c.lights, s.num_lights = c.nl;
+  s.lights = c.lights, s.num_lights = c.nl, s.sun_irradiance = c.sun_irr;
   s.oceans = c.oceans, s.num_oceans = c.no;
   s.media = c.media, s.medium_names = c.med_names, s.num_media = c.nmed;
   s.num_normals_repaired = c.nrm_repaired;
@@ -446,6 +447,7 @@ void wl_scene_free(wl_scene *s) {
   free(s->materials);
   free(s->material_names);
   free(s->lights);
+  free(s->sun_irradiance);
   free(s->oceans);
   free(s->media);
   free(s->medium_names);

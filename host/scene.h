@@ -133,6 +133,8 @@ typedef struct wl_scene {
    * emitter), then the "lights" array's sun and point lights. power filled in (W). */
   wl_light *lights;
   size_t num_lights;
+  double *sun_irradiance; /* num_lights entries: a sun's mean irradiance (W/m^2), else 0; its
+                             power is that times pi R^2, R half the bounds' diagonal */
 
   /* participating media: media[0] is the vacuum, then the "media" object's entries in file
    * order; wl_material.medium_in/out, wl_light.medium and camera_medium index them */
@@ -159,7 +161,7 @@ int wl_scene_load_string(const char *json, const char *name, const char *base_di
 void wl_scene_free(wl_scene *s);
 
 /* The one place that follows moved vertices: whoever changes s->pos after loading calls this
- * before the BVH build; it recomputes the bounds. */
+ * before the BVH build; it recomputes the bounds and what depends on them (the suns' power). */
 void wl_scene_geometry_changed(wl_scene *s);
 
 /* Moves the vertices and normals of s->oceans[index] (see wl_scene_ocean) to an evaluation

@@ -167,5 +167,5 @@ void sc_bounds(const wl_f4 *pos, size_t n, float lo[3], float hi[3]) {
 void wl_scene_geometry_changed(wl_scene *s) {
   if (!s) return;
   sc_bounds(s->pos, s->num_verts, s->bounds_min, s->bounds_max);
-  /* the suns' power keeps the bounds of the loaded (flat) geometry: unchanged behaviour */
+  sc_sun_powers(s->lights, s->sun_irradiance, s->num_lights, s->bounds_min, s->bounds_max);
 }

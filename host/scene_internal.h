@@ -68,6 +68,7 @@ typedef struct {
   wl_tri *tris;
   size_t nt, cap_t;
   wl_light *lights;
+  double *sun_irr; /* cap_l entries: a sun's mean irradiance, 0 for other lights */
   size_t nl, cap_l;
   wl_material *mats;
   char (*mat_names)[WL_SCENE_NAME_MAX];
@@ -211,5 +212,9 @@ int sc_ocean(sc_ctx *c, const cJSON *sh, const sc_path *p, wl_u32 mat);
 int sc_area_lights(sc_ctx *c);
 /* The "lights" array (suns and point lights), after sc_area_lights and the bounds. */
 int sc_lights(sc_ctx *c, const cJSON *root, const wl_scene *s);
+/* Sets the power of every sun among lights[0..n) from sun_irradiance (NULL: no change) and
+ * the bounds [lo, hi]. */
+void sc_sun_powers(wl_light *lights, const double *sun_irradiance, size_t n, const float lo[3],
+                   const float hi[3]);
 
 #endif

@@ -696,6 +696,38 @@ static void test_ocean_apply_tiles_scene(void **state) {
   wl_scene_free(&s);
 }
 
+static void test_ocean_apply_updates_sun_power(void **state) {
+  /* moving the lattice to the sea moves the bounds, and a sun's power follows them:
+   * mean(E) pi R^2 with R half the new bounds' diagonal (the point light's stays) */
+  fixture *f = fx(state);
+  wl_scene s;
+  char err[512] = "";
+  int rc = wl_scene_load_string(
+      "{\"camera\":{\"position\":[0,2,-5],\"look_at\":[0,0,0],\"fov_deg\":50},"
+      "\"film\":{\"width\":32,\"height\":32,\"spp\":1},"
+      "\"materials\":[{\"name\":\"water\",\"type\":\"dielectric\"}],"
+      "\"shapes\":[{\"type\":\"ocean\",\"material\":\"water\",\"resolution\":32,"
+      "\"size\":50,\"extent\":[-25,-25,25,25],\"choppiness\":1,\"rms_height\":0.5}],"
+      "\"lights\":[{\"type\":\"sun\",\"elevation_deg\":30,\"irradiance\":[600,900,1200]},"
+      "{\"type\":\"point\",\"position\":[0,5,0],\"intensity\":10}]}",
+      "sun.json", ".", NULL, 0, &s, err, sizeof err);
+  if (rc) fail_msg("%s", err);
+  assert_int_equal(s.num_lights, 2);
+  assert_float_equal(s.bounds_max[1] - s.bounds_min[1], 0, 0); /* flat placeholder */
+  float flat_power = s.lights[0].power, point_power = s.lights[1].power;
+  assert_int_equal(wl_ocean_update(f->o32, &s.oceans[0].desc), CL_SUCCESS);
+  assert_int_equal(wl_scene_apply_ocean(&s, 0, f->o32, 1.0), CL_SUCCESS);
+  assert_true(s.bounds_max[1] - s.bounds_min[1] > 0.1);
+  double d2 = 0;
+  for (int a = 0; a < 3; ++a)
+    d2 += ((double)s.bounds_max[a] - s.bounds_min[a]) * ((double)s.bounds_max[a] - s.bounds_min[a]);
+  double want = 900 * PI * 0.25 * d2;
+  assert_float_equal(s.lights[0].power, want, 1e-6 * want);
+  assert_true(s.lights[0].power != flat_power);
+  assert_true(s.lights[1].power == point_power);
+  wl_scene_free(&s);
+}
+
 /* Runs `waterlight ocean ARGS` ($WL_BIN, default build/waterlight; the command is the
  * binary's, not the library's) with its output discarded; returns the exit code. */
 static int run_ocean(const char *args) {
@@ -1008,6 +1040,7 @@ int main(void) {
       cmocka_unit_test(test_ocean_scene_pool_lattice),
       cmocka_unit_test(test_ocean_scene_bad_parameters),
       cmocka_unit_test(test_ocean_apply_tiles_scene),
+      cmocka_unit_test(test_ocean_apply_updates_sun_power),
       cmocka_unit_test(test_ocean_cli_exports),
       cmocka_unit_test(test_ocean_scene_pool_json_corners),
       cmocka_unit_test(test_ocean_origin_translates_sea),
