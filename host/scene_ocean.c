@@ -24,6 +24,8 @@ double wl_scene_ocean_coord(const wl_scene_ocean *so, int axis, size_t idx) {
   return v;
 }
 
+/* The "ocean" shape: validates the parameters (wl_ocean_validate included), records a
+ * wl_scene_ocean and appends its flat lattice (y = y_m, normals +y, uv = world x, z). */
 int sc_ocean(sc_ctx *c, const cJSON *sh, const sc_path *p, wl_u32 mat) {
   static const sc_range r_size = {0, 1e6, 1, 0}, r_wind = {0, 100, 1, 0};
   static const sc_range r_pos = {0, 1e6, 0, 0}, r_chop = {0, 100, 0, 0};
