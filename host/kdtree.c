@@ -80,6 +80,16 @@ fail:
   return err;
 }
 
+cl_int wl_kdtree_init_own(wl_cl *cl, wl_kdtree *kd) {
+  cl_program prog = NULL; /* cl keeps it (memoized) and releases it */
+  cl_int err = wl_cl_program(cl, "kdtree_build.cl", "", &prog);
+  if (err != CL_SUCCESS) {
+    memset(kd, 0, sizeof *kd);
+    return err;
+  }
+  return wl_kdtree_init(cl, prog, kd);
+}
+
 /* Grows the scratch buffers to hold n photons. */
 static cl_int kd_reserve(wl_cl *cl, wl_kdtree *kd, uint32_t n) {
   cl_int err = CL_SUCCESS;

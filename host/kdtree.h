@@ -5,11 +5,12 @@
  * (0/1/2) or WL_PH_LEAF (3) for a node without children, the WL_PHF_* flag bits and power are
  * preserved exactly, and the photons are only permuted (NaN coordinates aside, see Rules).
  * The queries (kd_knn, kd_radius_sum) are device functions in kernels/shared/kdtree.h; their
- * contract is written there.
+ * contract is written there. The build kernels are kernels/kdtree_build.cl.
  *
  * Rules:
- *  - prog is a built program that #includes shared/kdtree.h (the renderer's path_trace.cl with
- *    photon features on, or kernels/kdtree_test.cl); the kd_build_* kernels come from it.
+ *  - prog is a built program that #includes kernels/kdtree_build.cl (the renderer's
+ *    path_trace.cl with photon features on, or a test program in kernels/tests/); the
+ *    kd_build_* kernels come from it. wl_kdtree_init_own builds kdtree_build.cl by itself.
  *  - The build runs on cl->queue and ends with clFinish; photons must not be in use by other
  *    queues meanwhile. Positions must be finite: a NaN coordinate becomes +inf (the photon
  *    is kept) and can hide its subtree from the queries.
@@ -45,6 +46,9 @@ uint32_t wl_photon_pack_dir(const double d[3]);
 
 /* Creates the build kernels from prog (kd is zeroed first). On failure kd is left released. */
 cl_int wl_kdtree_init(wl_cl *cl, cl_program prog, wl_kdtree *kd);
+/* The same from kernels/kdtree_build.cl built as a program of its own (no options; memoized
+ * by cl like every program), so a kd-tree needs no renderer program. */
+cl_int wl_kdtree_init_own(wl_cl *cl, wl_kdtree *kd);
 /* Rearranges photons[0..n) (a device buffer of wl_photon) into heap order in place, writing
  * the axis bits. n = 0 and 1 work. ms: build time (ms, clFinish included), may be NULL. */
 cl_int wl_kdtree_build(wl_cl *cl, wl_kdtree *kd, cl_mem photons, uint32_t n, double *ms);

@@ -36,7 +36,7 @@ void wl_test_run(wl_cl *cl, cl_kernel k, size_t n) {
 
 void wl_test_bsdf_sample(wl_cl *cl, const wl_material *m, const float wo[3], int importance,
                          cl_uint n, cl_uint seed, wl_test_samples *s) {
-  cl_kernel k = wl_test_kernel(cl, "bsdf_test.cl", "t_bsdf_sample");
+  cl_kernel k = wl_test_kernel(cl, "tests/bsdf_test.cl", "t_bsdf_sample");
   cl_mem bm = wl_test_buffer(cl, sizeof *m, m);
   cl_mem b1 = wl_test_buffer(cl, n * sizeof(cl_float4), NULL);
   cl_mem b2 = wl_test_buffer(cl, n * sizeof(cl_float4), NULL);

@@ -165,7 +165,7 @@ typedef struct {
 static cl_kernel geom_kernel(wl_cl *cl, const char *name) {
   cl_program p = NULL;
   cl_kernel k = NULL;
-  assert_int_equal(wl_cl_program(cl, "geom_test.cl", "", &p), CL_SUCCESS);
+  assert_int_equal(wl_cl_program(cl, "tests/geom_test.cl", "", &p), CL_SUCCESS);
   assert_int_equal(wl_cl_kernel(cl, p, name, &k), CL_SUCCESS);
   return k;
 }

@@ -209,7 +209,7 @@ static void test_cl_features_from_scene(void **state) {
 static void test_cl_args_count_checked(void **state) {
   /* a kernel given the wrong number of arguments is refused with CL_INVALID_KERNEL_ARGS */
   wl_cl *cl = wl_test_cl(state);
-  cl_kernel k = wl_test_kernel(cl, "bsdf_test.cl", "t_cmj");
+  cl_kernel k = wl_test_kernel(cl, "tests/bsdf_test.cl", "t_cmj");
   cl_uint n = 1;
   int saved;
   capture_stderr_begin("build/test-tmp/args.txt", &saved);

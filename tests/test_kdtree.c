@@ -1,5 +1,5 @@
 /* test_kdtree.c: the photon kd-tree: device build (host/kdtree.c, kernels/shared/kdtree.h)
- * and its queries (kd_knn, kd_radius_sum through kernels/kdtree_test.cl).
+ * and its queries (kd_knn, kd_radius_sum through kernels/tests/kdtree_test.cl).
  *
  *  - heap invariants on the tree read back, for every node (not a sample): left subtree <=
  *    the node on its axis, right subtree >=; leaves (2i+1 >= n) marked WL_PH_LEAF, the others
@@ -147,7 +147,7 @@ typedef struct {
 static void dev_open(void **state, kd_dev *d) {
   memset(d, 0, sizeof *d);
   d->cl = wl_test_cl(state);
-  assert_int_equal(wl_cl_program(d->cl, "kdtree_test.cl", "", &d->prog), CL_SUCCESS);
+  assert_int_equal(wl_cl_program(d->cl, "tests/kdtree_test.cl", "", &d->prog), CL_SUCCESS);
   assert_int_equal(wl_kdtree_init(d->cl, d->prog, &d->kd), CL_SUCCESS);
   assert_int_equal(wl_cl_kernel(d->cl, d->prog, "t_kd_knn", &d->k_knn), CL_SUCCESS);
   assert_int_equal(wl_cl_kernel(d->cl, d->prog, "t_kd_radius", &d->k_radius), CL_SUCCESS);

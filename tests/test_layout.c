@@ -9,7 +9,7 @@ static void test_layout_device_matches_host(void **state) {
   wl_u32 host[WL_LAYOUT_COUNT];
   size_t n = wl_layout_host(host, WL_LAYOUT_COUNT);
   assert_true(n > 50);
-  wl_test_layout_probe(cl, "layout_probe.cl", "layout_probe", host, n);
+  wl_test_layout_probe(cl, "tests/layout_probe.cl", "layout_probe", host, n);
 }
 
 int main(void) {

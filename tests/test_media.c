@@ -69,7 +69,7 @@ static void test_media_layout_device_matches_host(void **state) {
   WL_MEDIA_LAYOUT_LIST(MEDIA_HOST_STORE, offsetof)
   assert_int_equal(n, WL_MEDIA_LAYOUT_COUNT);
   assert_int_equal(host[0], 48);
-  wl_test_layout_probe(cl, "media_test.cl", "t_media_layout", host, n);
+  wl_test_layout_probe(cl, "tests/media_test.cl", "t_media_layout", host, n);
 }
 
 /* ---- presets and validation (host only) ---- */
@@ -192,7 +192,7 @@ static void test_media_transmittance_beer_lambert(void **state) {
   wl_cl *cl = wl_test_cl(state);
   const float sig[7] = {0, 1e-6f, 1e-3f, 1, 1e2f, 1e4f, 1e5f};
   const float ds[10] = {0, 1e-6f, 1e-3f, 0.5f, 1, 10, 1e3f, 1e5f, 1e6f, INFINITY};
-  cl_kernel k = wl_test_kernel(cl, "media_test.cl", "t_media_tr");
+  cl_kernel k = wl_test_kernel(cl, "tests/media_test.cl", "t_media_tr");
   cl_mem bd = wl_test_buffer(cl, sizeof ds, ds), bo = wl_test_buffer(cl, sizeof(cl_float4) * 10, NULL);
   cl_uint n = 10;
   double worst = 0;
@@ -257,7 +257,7 @@ static void hg_check(wl_cl *cl, float g) {
   assert_non_null(wi);
   assert_non_null(aux);
   assert_non_null(aux2);
-  cl_kernel k = wl_test_kernel(cl, "media_test.cl", "t_media_hg_sample");
+  cl_kernel k = wl_test_kernel(cl, "tests/media_test.cl", "t_media_hg_sample");
   cl_mem b1 = wl_test_buffer(cl, HG_N * sizeof *wi, NULL), b2 = wl_test_buffer(cl, HG_N * sizeof *wi, NULL),
          b3 = wl_test_buffer(cl, HG_N * sizeof *wi, NULL);
   cl_uint n = HG_N, seed = 77u + (cl_uint)(int)(g * 1000);
@@ -378,7 +378,7 @@ static void test_media_hg_pdf_integrates_to_one(void **state) {
   cl_float4 *wi = malloc(NQ * sizeof *wi);
   double *th = malloc(NQ * sizeof *th), *wt = malloc(NQ * sizeof *wt);
   float *val = malloc(NQ * sizeof *val);
-  cl_kernel k = wl_test_kernel(cl, "media_test.cl", "t_media_hg_eval");
+  cl_kernel k = wl_test_kernel(cl, "tests/media_test.cl", "t_media_hg_eval");
   cl_mem bw = wl_test_buffer(cl, NQ * sizeof *wi, NULL), bv = wl_test_buffer(cl, NQ * sizeof *val, NULL);
   cl_float4 dir = f4(0, 0, 1, 0);
   for (int gi = 0; gi < 9; ++gi) {
@@ -428,7 +428,7 @@ static void test_media_hg_delta_at_unit_g(void **state) {
   enum { N = 256 };
   cl_float4 wi[N], aux[N], aux2[N];
   cl_float4 dir = f4(0.6, 0.0, -0.8, 0);
-  cl_kernel k = wl_test_kernel(cl, "media_test.cl", "t_media_hg_sample");
+  cl_kernel k = wl_test_kernel(cl, "tests/media_test.cl", "t_media_hg_sample");
   cl_mem b1 = wl_test_buffer(cl, sizeof wi, NULL), b2 = wl_test_buffer(cl, sizeof wi, NULL),
          b3 = wl_test_buffer(cl, sizeof wi, NULL);
   for (int sgn = -1; sgn <= 1; sgn += 2) {
@@ -462,7 +462,7 @@ typedef struct {
 
 static void ff_run(wl_cl *cl, const wl_medium *m, cl_float4 chan_w, float t_max, cl_uint n,
                    cl_uint seed, ff_out *o) {
-  cl_kernel k = wl_test_kernel(cl, "media_test.cl", "t_media_distance");
+  cl_kernel k = wl_test_kernel(cl, "tests/media_test.cl", "t_media_distance");
   cl_mem bm = wl_test_buffer(cl, sizeof *m, m);
   cl_mem b1 = wl_test_buffer(cl, n * sizeof(cl_float4), NULL), b2 = wl_test_buffer(cl, n * sizeof(cl_float4), NULL),
          b3 = wl_test_buffer(cl, n * sizeof(cl_float4), NULL);
@@ -660,7 +660,7 @@ static void test_media_single_scattering_slab(void **state) {
   cl_float4 *hist = malloc(SLAB_N * sizeof *hist), *pt = malloc(3 * SLAB_N * sizeof *pt);
   assert_non_null(hist);
   assert_non_null(pt);
-  cl_kernel k = wl_test_kernel(cl, "media_test.cl", "t_media_slab");
+  cl_kernel k = wl_test_kernel(cl, "tests/media_test.cl", "t_media_slab");
   cl_mem bh = wl_test_buffer(cl, SLAB_N * sizeof *hist, NULL), bp = wl_test_buffer(cl, 3 * SLAB_N * sizeof *pt, NULL);
   const double mus[3] = {0.2, 0.6, 0.95};
   cl_float4 mu4 = f4(mus[0], mus[1], mus[2], 0);
@@ -750,7 +750,7 @@ static void test_media_single_scattering_slab(void **state) {
 #define FURN_N (1u << 17)
 static void furnace_run(wl_cl *cl, const wl_medium *m, float radius, cl_uint mode, cl_uint seed,
                         double mean[3], double se[3], double *steps) {
-  cl_kernel k = wl_test_kernel(cl, "media_test.cl", "t_media_furnace");
+  cl_kernel k = wl_test_kernel(cl, "tests/media_test.cl", "t_media_furnace");
   cl_float4 *out = malloc(FURN_N * sizeof *out);
   assert_non_null(out);
   cl_mem bm = wl_test_buffer(cl, sizeof *m, m), bo = wl_test_buffer(cl, FURN_N * sizeof *out, NULL);
@@ -845,7 +845,7 @@ static double seg_f(const wl_medium *m, const seg_geom *s, int c, double t) {
 
 static void seg_run(wl_cl *cl, const wl_medium *m, const seg_geom *s, cl_uint mode, cl_uint strata,
                     cl_float4 *out, cl_float4 *est) {
-  cl_kernel k = wl_test_kernel(cl, "media_test.cl", "t_media_segment");
+  cl_kernel k = wl_test_kernel(cl, "tests/media_test.cl", "t_media_segment");
   cl_mem bm = wl_test_buffer(cl, sizeof *m, m);
   cl_mem b1 = wl_test_buffer(cl, SEG_N * sizeof *out, NULL), b2 = wl_test_buffer(cl, SEG_N * sizeof *out, NULL);
   cl_float4 o = f4(s->o[0], s->o[1], s->o[2], 0), d = f4(s->d[0], s->d[1], s->d[2], 0),

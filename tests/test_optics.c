@@ -21,7 +21,7 @@ static double fresnel_ref(double ci, double ei, double et, double *ct) {
 }
 
 static void run_fresnel(wl_cl *cl, const cl_float4 *in, cl_float4 *out, cl_uint n) {
-  cl_kernel k = wl_test_kernel(cl, "bsdf_test.cl", "t_fresnel");
+  cl_kernel k = wl_test_kernel(cl, "tests/bsdf_test.cl", "t_fresnel");
   cl_mem bi = wl_test_buffer(cl, n * sizeof *in, in), bo = wl_test_buffer(cl, n * sizeof *out, NULL);
   assert_int_equal(wl_cl_args(k, 3, WL_ARG(bi), WL_ARG(bo), WL_ARG(n)), CL_SUCCESS);
   wl_test_run(cl, k, n);
@@ -114,7 +114,7 @@ static void test_optics_refraction_obeys_snell(void **state) {
     double r = sqrt(1 - z * z);
     w[i] = (cl_float4){{(float)(r * cos(phi)), (float)(r * sin(phi)), (float)z, etas[i % 4]}};
   }
-  cl_kernel k = wl_test_kernel(cl, "bsdf_test.cl", "t_refract");
+  cl_kernel k = wl_test_kernel(cl, "tests/bsdf_test.cl", "t_refract");
   cl_uint n = N;
   cl_mem bi = wl_test_buffer(cl, sizeof w, w), bo = wl_test_buffer(cl, sizeof out, NULL);
   assert_int_equal(wl_cl_args(k, 3, WL_ARG(bi), WL_ARG(bo), WL_ARG(n)), CL_SUCCESS);

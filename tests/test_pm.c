@@ -283,7 +283,7 @@ static void test_pm_caustic_render_flat_water(void **state) {
  * 0.2 x 0.2 m area light (radiance 10, facing down) or a point light (1 W/sr): either lies
  * inside the sheet's bounding sphere, so its caustic photons come from the cone about the
  * light's normal (area) or about the box's centre (point) that holds the sheet's box, and only
- * those whose ray meets the box are traced (wl_math.h math_box_cone, photon_trace.h ph_aimed). */
+ * those whose ray meets the box are traced (wl_math.h math_box_cone, photon_trace.cl ph_aimed). */
 #define AIMED_SCENE(LIGHT_MATERIAL, LIGHT_SHAPE, LIGHTS)                                      \
   "{\"camera\": {\"position\": [0, 0.9, 0], \"look_at\": [0, 0, 0.001], \"up\": [0, 0, 1],"    \
   "             \"fov_deg\": 60},"                                                              \
@@ -426,7 +426,7 @@ static void test_pm_density_point_light(void **state) {
     q[i].s[2] = (float)(-3.0 + 6.0 * (i / 20) / 19.0);
     nrm[i].s[1] = 1;
   }
-  cl_kernel kern = wl_test_kernel(cl, "pm_test.cl", "t_pm_irradiance");
+  cl_kernel kern = wl_test_kernel(cl, "tests/pm_test.cl", "t_pm_irradiance");
   cl_mem bp = wl_test_buffer(cl, ng * sizeof(wl_photon), g);
   cl_mem bq = wl_test_buffer(cl, nq * sizeof *q, q), bn = wl_test_buffer(cl, nq * sizeof *nrm, nrm);
   cl_mem bo = wl_test_buffer(cl, nq * sizeof *out, NULL);
@@ -487,7 +487,7 @@ static void test_pm_precompute_matches_per_photon(void **state) {
   static const uint32_t sizes[] = {1, 2, 31, 32, 63, 64, 65, 1000, 200000};
   assert_true(ng >= 200000);
   cl_program prog = NULL;
-  assert_int_equal(wl_cl_program(cl, "pm_test.cl", "", &prog), CL_SUCCESS);
+  assert_int_equal(wl_cl_program(cl, "tests/pm_test.cl", "", &prog), CL_SUCCESS);
   wl_kdtree kd;
   assert_int_equal(wl_kdtree_init(cl, prog, &kd), CL_SUCCESS);
   cl_kernel kpre = NULL, kref = NULL;

@@ -76,7 +76,7 @@ static void pdf_cells(wl_cl *cl, const wl_material *m, const float wo[3], double
       double r = sqrt(fmax(0.0, 1 - z * z));
       dirs[c * NP * SUBP + p] = (cl_float4){{(float)(r * cos(phi)), (float)(r * sin(phi)), (float)z, 0}};
     }
-  cl_kernel k = wl_test_kernel(cl, "bsdf_test.cl", "t_bsdf_eval");
+  cl_kernel k = wl_test_kernel(cl, "tests/bsdf_test.cl", "t_bsdf_eval");
   cl_mem bm = wl_test_buffer(cl, sizeof *m, m);
   cl_mem bd = wl_test_buffer(cl, n * sizeof *dirs, dirs), bo = wl_test_buffer(cl, n * sizeof *out, NULL);
   cl_float4 nrm = {{0, 0, 1, 0}}, w = {{wo[0], wo[1], wo[2], 0}};
@@ -237,7 +237,7 @@ static void test_sampling_cmj_is_stratified(void **state) {
   /* sample s of n: one point per row of n rows, and the m columns share points evenly */
   wl_cl *cl = wl_test_cl(state);
   const cl_uint ns[] = {1, 2, 7, 16, 100, 1000};
-  cl_kernel k = wl_test_kernel(cl, "bsdf_test.cl", "t_cmj");
+  cl_kernel k = wl_test_kernel(cl, "tests/bsdf_test.cl", "t_cmj");
   for (size_t t = 0; t < sizeof ns / sizeof ns[0]; ++t) {
     cl_uint n = ns[t], pattern = 0xabcdu + (cl_uint)t;
     cl_float2 *pts = malloc(n * sizeof *pts);
@@ -271,7 +271,7 @@ static void test_sampling_hilbert_walks_every_cell(void **state) {
    * (so a uniform d gives a uniform cell), consecutive d edge-adjacent */
   wl_cl *cl = wl_test_cl(state);
   const cl_uint orders[] = {1, 2, 5, 12};
-  cl_kernel k = wl_test_kernel(cl, "bsdf_test.cl", "t_hilbert");
+  cl_kernel k = wl_test_kernel(cl, "tests/bsdf_test.cl", "t_hilbert");
   for (size_t t = 0; t < sizeof orders / sizeof orders[0]; ++t) {
     cl_uint order = orders[t], side = 1u << order, n = side * side;
     cl_uint2 *c = malloc((size_t)n * sizeof *c);
@@ -315,7 +315,7 @@ static void test_sampling_stratum_curve_is_uniform_and_local(void **state) {
   wl_cl *cl = wl_test_cl(state);
   const cl_uint n = 100003, seed = 0x5eedu;
   enum { G = 32 };
-  cl_kernel k = wl_test_kernel(cl, "bsdf_test.cl", "t_stratum");
+  cl_kernel k = wl_test_kernel(cl, "tests/bsdf_test.cl", "t_stratum");
   float *u = malloc(n * sizeof *u);
   cl_float2 *p = malloc(n * sizeof *p);
   assert_non_null(u);
@@ -404,7 +404,7 @@ static void test_sampling_box_cone_matches_corners(void **state) {
     lo[i] = (cl_float4){{-sc, -sc, 3 * sc, 0}};
     hi[i] = (cl_float4){{sc, sc, 4 * sc, 0}};
   }
-  cl_kernel k = wl_test_kernel(cl, "bsdf_test.cl", "t_box_cone");
+  cl_kernel k = wl_test_kernel(cl, "tests/bsdf_test.cl", "t_box_cone");
   cl_mem bp = wl_test_buffer(cl, M * sizeof *p, p), bn = wl_test_buffer(cl, M * sizeof *nv, nv);
   cl_mem bl = wl_test_buffer(cl, M * sizeof *lo, lo), bh = wl_test_buffer(cl, M * sizeof *hi, hi);
   cl_mem bo = wl_test_buffer(cl, M * sizeof *out, NULL);

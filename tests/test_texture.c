@@ -1,5 +1,5 @@
 /* test_texture.c: the texture module (host/texture.c, kernels/shared/texture.h through
- * kernels/texture_test.cl) against independent computations: image lookups against the
+ * kernels/tests/texture_test.cl) against independent computations: image lookups against the
  * pixels read back from the files with wl_image_read (nearest exact, bilinear and trilinear
  * against double-precision references), UV orientation, wrap modes from a hand-made table,
  * mip levels against a double box filter, the tiles pattern against its closed form and its
@@ -89,7 +89,7 @@ static void load_set(wl_cl *cl, wl_texture_set *ts, const char *path, wl_u32 wra
 /* Runs t_tex_image (mode: 0 lookup, 1 nearest, 2 bilinear, 3 trilinear, 4 texel) on n queries. */
 static void run_image(wl_cl *cl, const wl_texture_set *ts, wl_u32 index, wl_u32 mode,
                       const cl_float4 *q, cl_uint n, cl_float4 *out) {
-  cl_kernel k = wl_test_kernel(cl, "texture_test.cl", "t_tex_image");
+  cl_kernel k = wl_test_kernel(cl, "tests/texture_test.cl", "t_tex_image");
   cl_mem qb = wl_test_buffer(cl, n * sizeof *q, q), ob = wl_test_buffer(cl, n * sizeof *out, NULL);
   assert_int_equal(wl_cl_args(k, 7, WL_ARG(ts->texels_buf), WL_ARG(ts->images_buf), WL_ARG(index),
                               WL_ARG(mode), WL_ARG(qb), WL_ARG(n), WL_ARG(ob)),
@@ -104,7 +104,7 @@ static void run_image(wl_cl *cl, const wl_texture_set *ts, wl_u32 index, wl_u32 
 /* Runs t_tex_eval of t on n queries (u, v, width, -); ts may be NULL (no images). */
 static void run_eval(wl_cl *cl, const wl_texture *t, const wl_texture_set *ts,
                      const cl_float4 *q, cl_uint n, cl_float4 *out) {
-  cl_kernel k = wl_test_kernel(cl, "texture_test.cl", "t_tex_eval");
+  cl_kernel k = wl_test_kernel(cl, "tests/texture_test.cl", "t_tex_eval");
   cl_mem tb = wl_test_buffer(cl, sizeof *t, t);
   cl_mem qb = wl_test_buffer(cl, n * sizeof *q, q), ob = wl_test_buffer(cl, n * sizeof *out, NULL);
   cl_mem dummy = NULL;
@@ -184,7 +184,7 @@ static void test_texture_layout_device_matches_host(void **state) {
   assert_int_equal(n, WL_TEXTURE_LAYOUT_COUNT);
   assert_int_equal(host[0], 96);
   assert_int_equal(host[12], 32);
-  wl_test_layout_probe(cl, "texture_test.cl", "t_tex_layout", host, n);
+  wl_test_layout_probe(cl, "tests/texture_test.cl", "t_tex_layout", host, n);
 }
 
 /* ---- sRGB ---- */

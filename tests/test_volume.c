@@ -1,5 +1,5 @@
 /* test_volume.c: the volume radiance estimates (kernels/shared/volume.h through
- * kernels/volume_test.cl) on photon kd-trees built on the device (host/kdtree.c), against
+ * kernels/tests/volume_test.cl) on photon kd-trees built on the device (host/kdtree.c), against
  * references computed in double on the host, independently of volume.h:
  *
  *  - beam (box and biweight kernel) vs an exhaustive scan, 10^4 segments on 2*10^5 photons:
@@ -243,7 +243,7 @@ static vdev *dev_get(void **state) {
     memset(&g_dev, 0, sizeof g_dev);
     g_dev.cl = cl;
     double t = wl_now();
-    assert_int_equal(wl_cl_program(cl, "volume_test.cl", "", &g_dev.prog), CL_SUCCESS);
+    assert_int_equal(wl_cl_program(cl, "tests/volume_test.cl", "", &g_dev.prog), CL_SUCCESS);
     assert_int_equal(wl_kdtree_init(cl, g_dev.prog, &g_dev.kd), CL_SUCCESS);
     assert_int_equal(wl_cl_kernel(cl, g_dev.prog, "t_vol_beam", &g_dev.k_beam), CL_SUCCESS);
     assert_int_equal(wl_cl_kernel(cl, g_dev.prog, "t_vol_point", &g_dev.k_point), CL_SUCCESS);

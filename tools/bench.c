@@ -929,12 +929,12 @@ static cl_int bench_dev_open(bench_dev *d, const wl_bvh *b, size_t n) {
   cl_program p, p8;
   memset(d, 0, sizeof *d);
   CL_CHECK(wl_cl_create(-1, NULL, &d->cl));
-  CL_CHECK(wl_cl_program(d->cl, "geom_test.cl", "", &p));
+  CL_CHECK(wl_cl_program(d->cl, "tests/geom_test.cl", "", &p));
   CL_CHECK(wl_cl_kernel(d->cl, p, "geom_closest", &d->k_single));
   CL_CHECK(wl_cl_kernel(d->cl, p, "geom_closest_multi", &d->k_multi));
   CL_CHECK(wl_cl_kernel(d->cl, p, "geom_closest_packet", &d->k_packet));
   CL_CHECK(wl_cl_kernel(d->cl, p, "geom_closest_packet_soa", &d->k_packet_soa));
-  CL_CHECK(wl_cl_program(d->cl, "geom_test.cl", "-DBVH_PACKET_WIDTH=8", &p8));
+  CL_CHECK(wl_cl_program(d->cl, "tests/geom_test.cl", "-DBVH_PACKET_WIDTH=8", &p8));
   CL_CHECK(wl_cl_kernel(d->cl, p8, "geom_closest_packet_soa", &d->k_packet8_soa));
   CL_CHECK(bench_dev_upload_bvh(d, b));
   d->n = n;

@@ -220,7 +220,7 @@ static int bk_ab(const wl_photon *ph, uint32_t n, const char *dirs) {
     p += len + (p[len] == ',');
     cl_program prog = NULL;
     CL_CHECK(wl_cl_create(-1, names[nd], &cl[nd]));
-    CL_CHECK(wl_cl_program(cl[nd], "kdtree_test.cl", "-DKD_MAX_K=50", &prog));
+    CL_CHECK(wl_cl_program(cl[nd], "tests/kdtree_test.cl", "-DKD_MAX_K=50", &prog));
     CL_CHECK(wl_kdtree_init(cl[nd], prog, &kd[nd]));
     CL_CHECK(wl_cl_buffer(cl[nd], CL_MEM_READ_WRITE, (size_t)n * sizeof *ph, NULL, &buf[nd]));
     ++nd;
@@ -348,7 +348,7 @@ int bench_kdtree(void) {
 
   /* build */
   cl_program prog = NULL;
-  CL_CHECK(wl_cl_program(cl, "kdtree_test.cl", "-DKD_MAX_K=50", &prog));
+  CL_CHECK(wl_cl_program(cl, "tests/kdtree_test.cl", "-DKD_MAX_K=50", &prog));
   CL_CHECK(wl_kdtree_init(cl, prog, &kd));
   CL_CHECK(wl_cl_buffer(cl, CL_MEM_READ_WRITE, (size_t)n * sizeof *ph, NULL, &ph_buf));
   double tb[BENCH_KD_RUNS], tc[BENCH_KD_RUNS], ts[BENCH_KD_RUNS], tq[BENCH_KD_RUNS];
@@ -426,7 +426,7 @@ int bench_kdtree(void) {
     cl_program pk = NULL;
     cl_int kk = ks[i];
     snprintf(opts, sizeof opts, "-DKD_MAX_K=%d", ks[i]);
-    CL_CHECK(wl_cl_program(cl, "kdtree_test.cl", opts, &pk));
+    CL_CHECK(wl_cl_program(cl, "tests/kdtree_test.cl", opts, &pk));
     CL_CHECK(wl_cl_kernel(cl, pk, "t_kd_knn_power", &k_knn));
     for (int order = 0; order < 2; ++order) {
       cl_uint nqq = order ? BENCH_KD_QR : BENCH_KD_Q;

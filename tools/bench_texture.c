@@ -1,5 +1,5 @@
 /* bench_texture.c: cost of a texture lookup in a kernel (kernels/shared/texture.h through
- * kernels/texture_test.cl's t_tex_bench), section "texture" of wl_bench.
+ * kernels/tests/texture_test.cl's t_tex_bench), section "texture" of wl_bench.
  *
  * Each launch: BENCH_TX_ITEMS work-items (work-group 64), each summing BENCH_TX_REPS
  * tex_eval calls at points that step by (0.0137, 0.0071) in UV; item i starts at
@@ -116,7 +116,7 @@ int bench_texture(void) {
   double add_s = wl_now() - t0;
   double chain = (double)(ts.num_texels - before) / (2048.0 * 2048.0);
   CL_CHECK(wl_texture_set_upload(cl, &ts));
-  CL_CHECK(wl_cl_program(cl, "texture_test.cl", "", &prog));
+  CL_CHECK(wl_cl_program(cl, "tests/texture_test.cl", "", &prog));
   CL_CHECK(wl_cl_kernel(cl, prog, "t_tex_bench", &k));
   CL_CHECK(wl_cl_buffer(cl, CL_MEM_READ_ONLY, sizeof(wl_texture), NULL, &tex_buf));
   CL_CHECK(wl_cl_buffer(cl, CL_MEM_WRITE_ONLY, BENCH_TX_ITEMS * sizeof(cl_float4), NULL, &out_buf));

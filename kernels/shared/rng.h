@@ -6,7 +6,7 @@
  *  - rng_cmj: Kensler's correlated multi-jittered sample s of N (2013): stratified in 2-D
  *    for any N, used for the pixel positions so the passes of a pixel cover its area.
  *  - rng_stratum, rng_hilbert, rng_curve_point: 1-D stratified samples mapped along a
- *    Hilbert curve, for the photon emission order (photon_trace.h). */
+ *    Hilbert curve, for the photon emission order (photon_trace.cl). */
 #ifndef WL_RNG_H
 #define WL_RNG_H
 

@@ -2,7 +2,7 @@
  * pt_surface rebuilds position, geometric and shading normals, texture coordinates and the
  * ray-offset scale from the hit record (prim, u, v); pt_material_at copies the material and
  * replaces its albedo by its texture's value at the hit (only compiled with
- * WL_FEAT_TEXTURES). Shared by kernels/path_trace.cl and kernels/shared/photon_trace.h. */
+ * WL_FEAT_TEXTURES). Shared by the camera paths (shade.cl, pm_shade.cl) and the photons (photon_trace.cl). */
 #ifndef WL_SURFACE_H
 #define WL_SURFACE_H
 #include "shared/wl_config.h"
@@ -145,7 +145,7 @@ static inline int pt_sample_light(__global const wl_light *lights, __global cons
  * footprint is an ellipse stretched by 1 / cos theta along the view: a square of the long
  * side would blur across the view too, so the short side is taken, which antialiases less
  * than it could at grazing angles but never blurs beyond the pixel. The cone follows the camera ray through delta
- * bounces only (path_trace.cl pt_continue_from). */
+ * bounces only (shared/path.h pt_continue_from). */
 static inline float pt_cone_width(const wl_path *P) {
   float w = P->org.w + P->t * P->dir.w;
   return isfinite(w) && w > 0.0f ? w : 0.0f;

@@ -1,6 +1,6 @@
 /* volume.h: radiance estimates over a volume photon map (OpenCL C 1.2, device only; included
- * by path_trace.cl under #if WL_FEAT_MEDIA, tested by tests/test_volume.c through
- * kernels/volume_test.cl).
+ * by path_trace.cl under #if WL_HAS_PM_MEDIA, tested by tests/test_volume.c through
+ * kernels/tests/volume_test.cl).
  *
  * Photons (wl_types.h, WL_PHF_VOLUME): stored at real collisions in a homogeneous medium;
  * power.xyz = flux dPhi (W) already times the albedo, power.w = the packed direction the photon

@@ -4,6 +4,7 @@
  * with #if WL_FEAT_X. */
 #ifndef WL_CONFIG_H
 #define WL_CONFIG_H
+#include "shared/wl_types.h" /* WL_INTEGRATOR_* */
 
 #ifndef WL_FEAT_LAMBERT
 #define WL_FEAT_LAMBERT 0
@@ -32,10 +33,11 @@
 #ifndef WL_FEAT_BACKGROUND
 #define WL_FEAT_BACKGROUND 0
 #endif
-/* integrator (host/features.c): 0 pt, 1 pm, 2 sppm; photons on for pm and sppm; the
- * caustic map only for pm scenes with specular objects and caustic photons. */
+/* integrator (host/features.c): one of WL_INTEGRATOR_PT/PM/SPPM (shared/wl_types.h);
+ * photons on for pm and sppm; the caustic map only for pm scenes with specular objects and
+ * caustic photons. Kernels test the capabilities below, not the integrator's number. */
 #ifndef WL_INTEGRATOR
-#define WL_INTEGRATOR 0
+#define WL_INTEGRATOR WL_INTEGRATOR_PT
 #endif
 #ifndef WL_FEAT_PHOTONS
 #define WL_FEAT_PHOTONS 0
@@ -73,6 +75,20 @@
 #endif
 
 #define WL_FEAT_ANY_LIGHT (WL_FEAT_AREA_LIGHTS || WL_FEAT_SUN || WL_FEAT_POINT_LIGHTS)
+
+/* ---- what the integrator does, decided once here (SmallVCM style) ----
+ * WL_HAS_MAP_ESTIMATES   pm: a camera path's first diffuse vertex reads radiance estimates
+ *                        from the photon maps (caustic, global; pm_shade.cl)
+ * WL_HAS_VISIBLE_POINTS  sppm: it records a visible point instead, which sppm_gather updates
+ *                        from each pass's photon map (sppm.cl)
+ * WL_HAS_PT_MEDIA        pt in media: free-flight sampling, scattering vertices (shade.cl)
+ * WL_HAS_PM_MEDIA        photon mapping in media: volume photons and their estimate, single
+ *                        scattering by next-event estimation (pm_shade.cl, photon_trace.cl)
+ * pm and sppm are both WL_FEAT_PHOTONS (photon tracing, kd-tree and estimate code). */
+#define WL_HAS_MAP_ESTIMATES (WL_INTEGRATOR == WL_INTEGRATOR_PM)
+#define WL_HAS_VISIBLE_POINTS (WL_INTEGRATOR == WL_INTEGRATOR_SPPM)
+#define WL_HAS_PT_MEDIA (WL_FEAT_MEDIA && !WL_FEAT_PHOTONS)
+#define WL_HAS_PM_MEDIA (WL_FEAT_MEDIA && WL_FEAT_PHOTONS)
 
 /* Phong exponents at or above this are treated as a perfect (delta) lobe. */
 #define WL_PHONG_DELTA 1.0e5f

@@ -1,6 +1,6 @@
 /* wl_layout.h: one list of every size and offset of the shared structs (wl_types.h), in a
  * fixed order. The host fills it with C's sizeof/offsetof (host/layout.c), the device with the
- * OpenCL compiler's (kernels/layout_probe.cl); tests/test_layout.c compares the two lists.
+ * OpenCL compiler's (kernels/tests/layout_probe.cl); tests/test_layout.c compares the two lists.
  * The list is written once here, so the two sides cannot drift apart. */
 #ifndef WL_LAYOUT_H
 #define WL_LAYOUT_H

@@ -50,7 +50,7 @@ static inline float3 math_offset_ray(float3 p, float3 n, float scale) {
  * cone about n that holds the box, since a convex cone holds a box when it holds its corners.
  * -1 also where a corner's squared distance leaves the float range. The eight corners go
  * through float8 lanes (lane c takes hi on axis j where bit j of c is set), with rsqrt for
- * length() and the division: photon_trace.h's ph_emit runs as scalar code a work-item at a
+ * length() and the division: photon_trace.cl's ph_emit runs as scalar code a work-item at a
  * time, and a loop over the corners there took about a quarter of its samples on the pool's
  * caustic map (docs/performance.md). */
 static inline float math_box_cone(float3 p, float3 n, float3 lo, float3 hi) {

@@ -5,7 +5,7 @@
  * Same rules as wl_types.h (house style 2.1): only 4-byte scalars and wl_f4 members,
  * vectors first, padded to a multiple of 16 bytes with named padN fields, no enums
  * (WL_MEDF_* constants). host/media.c asserts the sizes and offsets at compile time and
- * tests/test_media.c compares them with the device compiler's (kernels/media_test.cl).
+ * tests/test_media.c compares them with the device compiler's (kernels/tests/media_test.cl).
  */
 #ifndef WL_MEDIA_TYPES_H
 #define WL_MEDIA_TYPES_H

@@ -6,7 +6,7 @@
  * Same rules as wl_types.h (house style 2.1): only 4-byte scalars and wl_f4 members,
  * vectors first, padded to a multiple of 16 bytes with named padN fields, no enums
  * (WL_TEX_* constants). host/texture.c asserts the sizes and offsets at compile time and
- * tests/test_texture.c compares them with the device compiler's (kernels/texture_test.cl).
+ * tests/test_texture.c compares them with the device compiler's (kernels/tests/texture_test.cl).
  *
  * UV convention (every lookup): u runs to the right, v runs up; (0,0) is the bottom-left
  * corner of the image, (1,1) its top-right corner (OpenGL / OBJ / Assimp without FlipUVs).

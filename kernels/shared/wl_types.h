@@ -4,7 +4,7 @@
  * every struct padded to a multiple of 16 bytes with named padN fields, no float3, no bool,
  * no pointers, no enums (WL_* constants instead). The host checks sizes and offsets with
  * _Static_assert (host/layout.c) and tests/test_layout.c compares them with what the device
- * compiler reports through kernels/layout_probe.cl. The host reads vector lanes as .s[0..3].
+ * compiler reports through kernels/tests/layout_probe.cl. The host reads vector lanes as .s[0..3].
  */
 #ifndef WL_TYPES_H
 #define WL_TYPES_H
@@ -27,6 +27,12 @@ typedef cl_int4 wl_i4;
 typedef cl_uint wl_u32;
 typedef cl_int wl_i32;
 #endif
+
+/* ---- integrators (integrator.type; the kernels are built with -DWL_INTEGRATOR=one of
+ * these, and shared/wl_config.h maps it to capabilities) ---- */
+#define WL_INTEGRATOR_PT 0   /* path tracing */
+#define WL_INTEGRATOR_PM 1   /* photon mapping: global, caustic and volume maps, once */
+#define WL_INTEGRATOR_SPPM 2 /* stochastic progressive photon mapping: a map every pass */
 
 /* ---- materials (wl_material.type) ---- */
 #define WL_MAT_LAMBERT 0u
@@ -148,7 +154,7 @@ typedef struct {
   wl_u32 camera_medium; /* the medium the camera is in (media index, 0 = vacuum) */
 } wl_frame_params;
 
-/* ---- path state (AoS, accessed only through kernels/path_trace.cl) ---- 96 bytes
+/* ---- path state (AoS, accessed only by the renderer program, kernels/path_trace.cl) ---- 96 bytes
  * org.w: camera paths: the ray cone's width at org (m); dir.w: its spread angle (rad), for
  *        texture footprints (surface.h pt_cone_footprint); photon paths: 0
  * beta: path throughput (rgb), w = pdf of the last BSDF sample (solid angle), 0 = delta
@@ -215,7 +221,7 @@ typedef struct {
  * scene_sphere: bounding sphere of all geometry (xyz centre, w radius); target_sphere: of the
  * specular objects, at which the caustic map's photons are aimed (w = 0: none); target_lo,
  * target_hi: the specular objects' box (padded), which a caustic photon's first ray must meet
- * to be traced (photon_trace.h ph_aimed).
+ * to be traced (photon_trace.cl ph_aimed).
  * Photons [first, first + count) of a map of `total` emitted (for the caustic map: drawn)
  * photons; each carries power / total. map: WL_PMAP_*. stride: staging slots per photon path
  * (= max_depth): the k-th photon (k < stride) that batch path i stores goes to staging slot

@@ -1,7 +1,8 @@
 /* kdtree_test.cl: the photon kd-tree (shared/kdtree.h) for tests/test_kdtree.c and
- * tools/bench_kdtree.c: its build kernels plus one query per work-item over arrays.
+ * tools/bench_kdtree.c: its build kernels (kdtree_build.cl) plus one query per work-item over arrays.
  * Query arrays: q[i] = (x, w: max_r2 or r2), qn[i] = (nrm, w: flat), qmask[i] = flag mask. */
 #include "shared/kdtree.h"
+#include "kdtree_build.cl"
 
 /* kd_knn for query i: out_idx/out_d2[i * KD_MAX_K ...] (m entries), out_m[i], out_r2[i]. */
 __kernel void t_kd_knn(__global const wl_photon *ph, uint n, __global const float4 *q,

@@ -1,7 +1,10 @@
-/* pm_test.cl: the photon-map estimates of kernels/shared/pm.h, for tests/test_pm.c. */
+/* pm_test.cl: the photon-map estimates of kernels/shared/pm.h, for tests/test_pm.c, with the
+ * kd-tree build (kdtree_build.cl, for host/kdtree.c) and pm_precompute (precompute.cl). */
 #include "shared/wl_config.h"
 #include "shared/wl_types.h"
 #include "shared/pm.h"
+#include "kdtree_build.cl"
+#include "precompute.cl"
 
 /* out[i] = irradiance at q[i].xyz (normal nrm[i].xyz) from the photons of mask in ph, with
  * k nearest (<= KD_MAX_K), max radius^2 max_r2, cone constant cone_k. */

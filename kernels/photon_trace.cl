@@ -1,9 +1,10 @@
-/* photon_trace.h: the wavefront photon tracer (included by path_trace.cl when photons are
- * on). Stages, like the camera paths', each a kernel over a queue:
+/* photon_trace.cl: the wavefront photon tracer (part of path_trace.cl when photons are on).
+ * Stages, like the camera paths', each a kernel over a queue:
  *   ph_emit      From: host (batch)       To: the ray queue (photons with nonzero power)
  *   pt_intersect From: ray queue          To: same queue (the camera paths' kernel, reused)
  *   ph_interact  From: ray queue          To: next ray queue and/or the staging store
- *   ph_count, ph_compact  after the batch: staging -> the map, in slot order
+ *   ph_count_staged, ph_compact_staged  after the batch: staging -> the map, in slot order
+ *                (photon_compact.cl)
  * Determinism: queue order depends on atomics, so a photon is staged at the fixed slot
  * k * n + (batch-local path index), n the batch's photon count and k the number of photons
  * its path has staged so far (nstored[path], zeroed per batch; k < stride), and
@@ -44,22 +45,13 @@
  * photon is still exactly distributed as above (one sample per stratum: unbiased for any N,
  * and less variance than independent samples), but consecutive photons, and so consecutive
  * queue entries, travel nearly the same way, and the BVH walks of a work-group share their
- * nodes in cache: on the pool's maps pt_intersect took 0.33 -> 0.25 s (docs/performance.md,
- * 2026-12-14). Strata over the whole map rather than each batch make a batch one stretch of
- * the curve, N / batch times denser than a batch spread over all of it: another 20 % off the
- * pool's intersect stage (2026-12-20).
+ * nodes in cache (docs/performance.md has the measurements). Strata over the whole map rather
+ * than each batch make a batch one stretch of the curve, N / batch times denser than a batch
+ * spread over all of it.
  * Interaction: the camera paths' bsdf_sample with importance = 1 (no radiance scaling), then
  * Russian roulette with survival q = min(1, max(weight)) so that a grey surface keeps the
  * photon's power unchanged (Jensen's albedo roulette). Photons are stored, before the bounce,
  * at every vertex whose material has a diffuse part, by the map's rule (WL_PMAP_*). */
-#ifndef WL_PHOTON_TRACE_H
-#define WL_PHOTON_TRACE_H
-#include "shared/wl_types.h"
-#include "shared/lights.h"
-#include "shared/photon.h"
-#include "shared/pm.h"
-#include "shared/queue.h"
-#include "shared/surface.h"
 
 /* Origin, direction and power of photon g; returns 0 when it carries nothing. */
 static inline int ph_emit_one(__constant wl_frame_params *fp, __constant wl_photon_params *pp,
@@ -194,6 +186,9 @@ static inline int ph_aimed(__constant wl_photon_params *pp, float3 o, float3 d) 
          ph_ray_meets_box(o, d, wl_xyz(pp->target_lo), wl_xyz(pp->target_hi));
 }
 
+/* From: host (a batch: photons [first, first + count) of the map)
+ * To:   the ray queue (the photons with nonzero power, aimed at the target for the caustic
+ *       map); the others are dropped */
 __kernel void ph_emit(__constant wl_frame_params *fp, __constant wl_photon_params *pp,
                       __global const wl_light *lights, __global const float *cdf,
                       __global wl_path *paths, __global uint *q_idx, __global uint *q_count,
@@ -224,7 +219,7 @@ __kernel void ph_emit(__constant wl_frame_params *fp, __constant wl_photon_param
   if (live) q_idx[slot] = i;
 }
 
-#if WL_FEAT_MEDIA
+#if WL_HAS_PM_MEDIA
 /* Whether a path with flags is in the class L S (S|D|V)*: its first event was a specular
  * bounce. With media and a caustic map, the caustic map's photons (aimed at the specular
  * objects, 10x as many) carry every volume photon of this class: they go on through volume
@@ -234,7 +229,7 @@ __kernel void ph_emit(__constant wl_frame_params *fp, __constant wl_photon_param
 static inline int ph_svol_class(uint flags) { return (flags & WL_PPF_SFIRST) != 0u; }
 
 /* Whether map stores a volume photon for a path with flags (WL_PHF_VOLUME, or 0). Every
- * light path but L V (single scattering of direct light: pm_medium_direct in path_trace.cl)
+ * light path but L V (single scattering of direct light: pm_medium_direct in pm_shade.cl)
  * goes into the one volume map exactly once: the class L S (S|D|V)* from the caustic map
  * when there is one, then not from the global map; every other path from the global map.
  * sppm has no volume map. */
@@ -295,6 +290,9 @@ static inline uint ph_store_type(uint map, uint flags) {
   return type;
 }
 
+/* From: the ray queue (hit records filled by pt_intersect)
+ * To:   the next ray queue (the photon goes on), and/or the staging store (at most one photon
+ *       a bounce, at slot k * count + path); or terminated */
 __kernel void ph_interact(__constant wl_frame_params *fp, __constant wl_photon_params *pp,
                           __global const wl_tri *tris, __global const float4 *pos,
                           __global const float4 *nrm, __global const wl_material *materials,
@@ -311,7 +309,7 @@ __kernel void ph_interact(__constant wl_frame_params *fp, __constant wl_photon_p
     pt_prefetch_hits(paths, q_idx, i, *q_count, tris, pos, nrm);
     wl_path P = paths[pi];
     int in_medium = 0;
-#if WL_FEAT_MEDIA
+#if WL_HAS_PM_MEDIA
     if (P.medium != 0u) {
       uint mkey = rng_hash(pp->seed ^ (0x85ebca6bu * (pp->map + 1u)));
       float4 rm = rng_u4(P.pixel, pp->pass, mkey, 2u * P.depth);
@@ -345,7 +343,7 @@ __kernel void ph_interact(__constant wl_frame_params *fp, __constant wl_photon_p
       }
       /* a caustic-map photon at a lambert surface has stored all it can: its next bounce is
        * diffuse, outside the map's class (with media it may still join the volume class) */
-#if WL_FEAT_MEDIA
+#if WL_HAS_PM_MEDIA
       int ends = mat.type == WL_MAT_EMITTER;
 #else
       int ends = mat.type == WL_MAT_EMITTER ||
@@ -360,7 +358,7 @@ __kernel void ph_interact(__constant wl_frame_params *fp, __constant wl_photon_p
         if (P.depth == 0u && !(bs.lobe & WL_LOBE_DIFFUSE)) flags |= WL_PPF_SFIRST;
         float q = fmin(wl_max3(bs.weight), 1.0f);
         int useful = !(pp->map == WL_PMAP_CAUSTIC && (flags & WL_PPF_DIFFUSE));
-#if WL_FEAT_MEDIA
+#if WL_HAS_PM_MEDIA
         useful |= ph_svol_class(flags); /* it may still scatter in a medium */
 #endif
         if (useful && r.w < q) {
@@ -372,7 +370,7 @@ __kernel void ph_interact(__constant wl_frame_params *fp, __constant wl_photon_p
             P.beta = (float4)(beta, 0.0f);
             P.depth += 1u;
             P.flags = flags;
-#if WL_FEAT_MEDIA
+#if WL_HAS_PM_MEDIA
             P.medium = pt_medium_after(&mat, n, -dir, bs.wi, P.medium);
 #endif
             paths[pi] = P;
@@ -394,56 +392,3 @@ __kernel void ph_interact(__constant wl_frame_params *fp, __constant wl_photon_p
   (void)fp;
 }
 
-/* Order-keeping compaction of the photons whose flags meet `mask`: ph_count/ph_compact over
- * a plain array (the precomputed irradiance map keeps its WL_PHF_IRR photons), work-item c
- * counting chunk c of WL_PH_CHUNK slots; ph_count_staged/ph_compact_staged over the staged
- * photons of a batch (the surface photons WL_PHF_ANY, the volume photons WL_PHF_VOLUME). */
-static inline int ph_kept(__global const wl_photon *st, uint k, uint mask) {
-  return (as_uint(st[k].pos.w) & mask) != 0u;
-}
-
-/* The same over the staged photons of paths [0, npaths): path p's are the nstored[p] slots
- * k * npaths + p (k < nstored[p] <= stride); work-item c counts the paths of chunk c
- * (WL_PH_CHUNK paths). */
-__kernel void ph_count_staged(__global const wl_photon *staging, __global const uint *nstored,
-                              uint npaths, uint stride, uint mask, __global uint *counts) {
-  uint c = get_global_id(0), p0 = c * WL_PH_CHUNK;
-  if (p0 >= npaths) return;
-  uint n = 0u, p1 = min(npaths, p0 + WL_PH_CHUNK);
-  for (uint p = p0; p < p1; ++p)
-    for (uint k = p, e = p + min(nstored[p], stride) * npaths; k < e; k += npaths)
-      n += (uint)ph_kept(staging, k, mask);
-  counts[c] = n;
-}
-
-__kernel void ph_compact_staged(__global const wl_photon *staging, __global const uint *nstored,
-                                uint npaths, uint stride, uint mask,
-                                __global const uint *offsets, __global wl_photon *map,
-                                uint base) {
-  uint c = get_global_id(0), p0 = c * WL_PH_CHUNK;
-  if (p0 >= npaths) return;
-  uint o = base + offsets[c], p1 = min(npaths, p0 + WL_PH_CHUNK);
-  for (uint p = p0; p < p1; ++p)
-    for (uint k = p, e = p + min(nstored[p], stride) * npaths; k < e; k += npaths)
-      if (ph_kept(staging, k, mask)) map[o++] = staging[k];
-}
-
-__kernel void ph_count(__global const wl_photon *staging, uint nslots, uint mask,
-                       __global uint *counts) {
-  uint c = get_global_id(0), k0 = c * WL_PH_CHUNK;
-  if (k0 >= nslots) return;
-  uint n = 0u, k1 = min(nslots, k0 + WL_PH_CHUNK);
-  for (uint k = k0; k < k1; ++k) n += (uint)ph_kept(staging, k, mask);
-  counts[c] = n;
-}
-
-/* map[base + offsets[c] + j] = the j-th kept slot of chunk c. */
-__kernel void ph_compact(__global const wl_photon *staging, uint nslots, uint mask,
-                         __global const uint *offsets, __global wl_photon *map, uint base) {
-  uint c = get_global_id(0), k0 = c * WL_PH_CHUNK;
-  if (k0 >= nslots) return;
-  uint o = base + offsets[c], k1 = min(nslots, k0 + WL_PH_CHUNK);
-  for (uint k = k0; k < k1; ++k)
-    if (ph_kept(staging, k, mask)) map[o++] = staging[k];
-}
-#endif

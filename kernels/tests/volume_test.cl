@@ -1,5 +1,5 @@
 /* volume_test.cl: the volume radiance estimates (shared/volume.h) for tests/test_volume.c, one
- * query per work-item, plus the kd-tree build kernels (shared/kdtree.h, for host/kdtree.c).
+ * query per work-item, plus the kd-tree build kernels (kdtree_build.cl, for host/kdtree.c).
  *
  * A query is 5 float4 at q[5 i ...]:
  *   q0 = (o or x, t0)      q1 = (d, t1)      q2 = (sigma_t, r)
@@ -11,6 +11,7 @@
  *   api = 1: out0 = (estimate through the public vol_beam / vol_beam_k / vol_point, 0),
  *            out1 = 0. */
 #include "shared/volume.h"
+#include "kdtree_build.cl"
 
 __kernel void t_vol_beam(__global const wl_photon *ph, uint n, __global const float4 *q, uint nq,
                          uint api, __global float4 *out) {

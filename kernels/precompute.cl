@@ -1,0 +1,114 @@
+/* precompute.cl: pm's irradiance precompute (Christensen 1999): after a map's kd-tree is
+ * built, 1 photon in 4 (those ph_interact marked WL_PHF_IRR_PICK) gets the irradiance
+ * estimate at its position, so that a camera path's estimate is one nearest-neighbour lookup
+ * (pm_lookup, shared/pm.h) instead of a k-NN search. Part of path_trace.cl (photons on) and
+ * of kernels/tests/pm_test.cl. */
+#include "shared/wl_config.h"
+#include "shared/wl_types.h"
+#include "shared/photon.h"
+#include "shared/kdtree.h"
+#include "shared/pm.h"
+
+/* Photon p (node i of the map) with the irradiance E (NaN or inf: 0) in its power and the
+ * WL_PHF_IRR flag, as pm_precompute writes it. */
+static inline void pm_put_irr(__global wl_photon *irr, uint i, wl_photon p, float3 E) {
+  p.power = (float4)(wl_finite3(E) ? E : (float3)(0.0f), p.power.w);
+  p.pos.w = as_float(as_uint(p.pos.w) | WL_PHF_IRR);
+  irr[i] = p;
+}
+
+/* The guess at the k-th neighbour's r^2 for queries among c photons of `mask` within the
+ * bounds [lo, hi]: WL_PM_PRE_GEO times the r^2 of a disc that would hold k of them if they
+ * spread evenly over the box's two largest extents (photons lie on surfaces); NaN when there
+ * is nothing to go by. */
+static inline float pm_pre_guess(float3 lo, float3 hi, uint c, int k) {
+  float3 e = hi - lo;
+  float e1 = fmax(e.x, fmax(e.y, e.z)), e3 = fmin(e.x, fmin(e.y, e.z));
+  float area = e1 * (e.x + e.y + e.z - e1 - e3); /* the largest times the middle one */
+  return c > 0u && area > 0.0f ? WL_PM_PRE_GEO * (float)k * area / (WL_PI * (float)c) : NAN;
+}
+
+/* irr[i] = ph[i]; the photons marked WL_PHF_IRR_PICK at tracing (1 in 4) get the irradiance
+ * estimate of the photons of `mask` at their position, on their side, in power, and the
+ * WL_PHF_IRR flag. The tree order is kept, so irr is a valid kd-tree. The estimates are
+ * pm_irradiance's, up to which of the photons tied at the k-th distance count and the order
+ * of the sum.
+ *
+ * Work-items [0, 2^sub_level) each take the subtree of one node of level sub_level (the host
+ * picks it so that the subtrees have WL_PM_PRE_SUB levels, at most 63 photons, of which about
+ * 16 are picked) and answer its queries as one batch (kd_batch_collect, kd_batch_power): the
+ * candidates within R of the queries' box, R^2 = pm_pre_guess from the subtree's own photons
+ * (clamped to max_r2), or WL_PM_PRE_SHRINK times that when the list would overflow; a pick
+ * the list does not hold searches the tree (docs/performance.md: how often, and what the
+ * batches save over one kd_knn_hint search a pick). The work-items after those take the
+ * 2^sub_level - 1 nodes above the subtrees, WL_PM_PRE_RUN in heap order each, where
+ * neighbours in a level are neighbours in space: each search guesses WL_PM_PRE_HINT times
+ * the last one's r^2 (kd_knn_hint; none after an estimate of fewer than k photons).
+ * From: a built kd-tree ph (the global or caustic map)   To: irr, the same tree with the
+ * picks' irradiance */
+__kernel void pm_precompute(__global const wl_photon *ph, uint n, uint mask, int k,
+                            float max_r2, float cone_k, float flat, uint sub_level,
+                            __global wl_photon *irr) {
+  uint w = (uint)get_global_id(0), nsub = 1u << sub_level, ntop = nsub - 1u;
+  pm_knobs kn = {k, max_r2, cone_k, flat};
+  float r2;
+  if (w >= nsub) { /* the nodes above the subtrees */
+    uint i0 = (w - nsub) * WL_PM_PRE_RUN;
+    if (i0 >= ntop) return;
+    float hint = NAN;
+    for (uint i = i0; i < min(ntop, i0 + WL_PM_PRE_RUN); ++i) {
+      wl_photon p = ph[i];
+      if (as_uint(p.pos.w) & WL_PHF_IRR_PICK) {
+        int retried;
+        float3 E = pm_irradiance_hint(ph, n, p.pos.xyz, photon_normal(&p), mask, &kn, hint,
+                                      &r2, &retried);
+        hint = kd_hint_next(r2, max_r2, WL_PM_PRE_HINT);
+        pm_put_irr(irr, i, p, E);
+      } else {
+        irr[i] = p;
+      }
+    }
+    return;
+  }
+  uint v = ntop + w;
+  if (v >= n) return;
+  /* the subtree level by level: its picks, the bounds of the picks and of its mask photons */
+  uint qi[1u << WL_PM_PRE_SUB];
+  uint nq = 0u, c = 0u;
+  float3 qlo = (float3)(INFINITY), qhi = (float3)(-INFINITY), slo = qlo, shi = qhi;
+  for (uint j = 0u; j < WL_PM_PRE_SUB; ++j) {
+    uint first = ((v + 1u) << j) - 1u;
+    if (first >= n) break;
+    for (uint i = first; i < min(n, first + (1u << j)); ++i) {
+      wl_photon p = ph[i];
+      uint bits = as_uint(p.pos.w);
+      if (bits & mask & ~WL_PH_AXIS_MASK) {
+        slo = fmin(slo, p.pos.xyz);
+        shi = fmax(shi, p.pos.xyz);
+        ++c;
+      }
+      if (bits & WL_PHF_IRR_PICK) {
+        qi[nq++] = i;
+        qlo = fmin(qlo, p.pos.xyz);
+        qhi = fmax(qhi, p.pos.xyz);
+      } else {
+        irr[i] = p;
+      }
+    }
+  }
+  if (nq == 0u) return;
+  float g = pm_pre_guess(slo, shi, c, k);
+  kd_batch b;
+  g = g > max_r2 ? max_r2 : g; /* NaN stays NaN */
+  kd_batch_collect(&b, ph, n, qlo, qhi, g, mask);
+  /* too many within that reach (3 % of the pool's caustic batches): a list within 0.4 g */
+  if (b.nc < 0 && g >= 0.0f) kd_batch_collect(&b, ph, n, qlo, qhi, WL_PM_PRE_SHRINK * g, mask);
+  for (uint t = 0u; t < nq; ++t) {
+    wl_photon p = ph[qi[t]];
+    int cnt, searched;
+    float3 s = kd_batch_power(&b, ph, n, p.pos.xyz, photon_normal(&p), flat, max_r2, mask, k,
+                              cone_k, &cnt, &r2, &searched);
+    float3 E = cnt > 0 && r2 > 0.0f ? s / (WL_PI * r2 * pm_cone_norm(&kn)) : (float3)(0.0f);
+    pm_put_irr(irr, qi[t], p, E);
+  }
+}
