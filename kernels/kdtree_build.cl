@@ -84,9 +84,9 @@ static inline float kd_med3(float x, float y, float z) {
  * per element and no data-dependent branch: on CPUs the select is bound by branch
  * mispredictions otherwise. With pf (a constant at each call site) the loop also prefetches
  * the element stream KD_PART_AHEAD ahead: on the top levels' whole-array passes (70 MB for
- * 2.2 M photons) the load of e[i] was a third of the level kernel's time without it (levels
- * 0-5: 41-47 -> 32-35 ms). The subtrees' segments sit in L2, where the prefetch only took an
- * issue slot an element: without it there, builds of 115 -> 105 ms (docs/performance.md). */
+ * 2.2 M photons) the load of e[i] is a third of the level kernel's time without it. The
+ * subtrees' segments sit in L2, where the prefetch only takes an issue slot an element, so
+ * they pass pf = 0 (docs/performance.md has the measurements). */
 #ifndef KD_PART_AHEAD
 #define KD_PART_AHEAD 64u /* elements (2 KiB) */
 #endif

@@ -38,7 +38,7 @@
  * same for independent single rays. Measured on the pool scene (tools/bench.c, 2 cores):
  * per work-item, 2 packets of 16 are ~3.7x faster than one ray on camera rays and ~2x on
  * one-bounce diffuse rays; 4 interleaved single rays ~1.5x / ~1.3x. Callers that can, should
- * keep rays in packets of 16 from 4x4 pixel tiles (geom_test.cl's packet layout).
+ * keep rays in packets of 16 from 4x4 pixel tiles (tests/geom_test.cl's packet layout).
  *
  * Rules: include after shared/wl_types.h (included here); build without
  * -cl-fast-relaxed-math (the watertight property needs IEEE float); host/bvh.c mirrors these
