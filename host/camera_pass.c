@@ -60,8 +60,9 @@ cl_int camera_open(wl_renderer *r) {
   return bind_fixed(r);
 }
 
-/* pt_shade on queue c: the 15 path arguments, then with photons the estimate's 9, with
- * volume photons the volume estimate's 6, then media and textures (surface.h). */
+/* pt_shade on queue c: the 15 path arguments, then with photons the maps, the estimates'
+ * scalars and the visible points, with volume photons the volume map and the BVH, then media
+ * and textures (surface.h). */
 static cl_int bind_shade(wl_renderer *r, int c) {
   cl_int err = CL_SUCCESS;
   wl_buffers *b = &r->b;
@@ -79,17 +80,14 @@ static cl_int bind_shade(wl_renderer *r, int c) {
                          WL_ARG(q2), WL_ARG(n2), WL_ARG(b->shadow_rays),
                          WL_ARG(b->shadow_count)));
   if (photons) {
-    CL_CHECK(wl_cl_args_at(k, next, tail, 9, WL_ARG(e->est_map[0]), WL_ARG(e->n_est[0]),
-                           WL_ARG(e->est_map[1]), WL_ARG(e->n_est[1]), WL_ARG(e->max_r2),
-                           WL_ARG(e->cone_k), WL_ARG(e->flat), WL_ARG(e->final_gather),
-                           WL_ARG(b->visible_points)));
-    next += 9;
+    CL_CHECK(wl_cl_args_at(k, next, tail, 4, WL_ARG(e->est_map[0]), WL_ARG(e->est_map[1]),
+                           WL_ARG(b->estimate_params), WL_ARG(b->visible_points)));
+    next += 4;
   }
   if (vol) {
-    CL_CHECK(wl_cl_args_at(k, next, 0, 6, WL_ARG(b->volume_map), WL_ARG(r->count[2]),
-                           WL_ARG(e->vol_r), WL_ARG(e->vol_steps), WL_ARG(b->bvh_nodes),
+    CL_CHECK(wl_cl_args_at(k, next, 0, 3, WL_ARG(b->volume_map), WL_ARG(b->bvh_nodes),
                            WL_ARG(b->bvh_packets)));
-    next += 6;
+    next += 3;
   }
   CL_CHECK(bind_media_textures(r, k, next, media));
 fail:

@@ -8,6 +8,7 @@ _Static_assert(sizeof(wl_material) == 112, "wl_material layout changed: update w
 _Static_assert(sizeof(wl_light) == 96, "wl_light layout changed: update wl_types.h docs and the probe");
 _Static_assert(sizeof(wl_photon) == 32, "wl_photon layout changed: update wl_types.h docs and the probe");
 _Static_assert(sizeof(wl_photon_params) == 96, "wl_photon_params layout changed: update wl_types.h docs and the probe");
+_Static_assert(sizeof(wl_estimate_params) == 48, "wl_estimate_params layout changed: update wl_types.h docs and the probe");
 _Static_assert(sizeof(wl_vpoint) == 48, "wl_vpoint layout changed: update wl_types.h docs and the probe");
 _Static_assert(sizeof(wl_tri) == 16, "wl_tri layout changed: update wl_types.h docs and the probe");
 _Static_assert(sizeof(wl_bvh4_node) == 112, "wl_bvh4_node layout changed: update wl_types.h docs and the probe");

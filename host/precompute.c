@@ -20,7 +20,7 @@ size_t wl_pm_precompute_items(uint32_t n, cl_uint *sub_level) {
 
 /* Keeps only the photons of irradiance map m (n of them) that hold a precomputed irradiance,
  * in order, and builds their own kd-tree: lookups then search a map a quarter the size with
- * no photon to skip. r->est.n_est[m] gets their count. */
+ * no photon to skip. The estimate's count (n_gmap or n_cmap) becomes theirs. */
 static cl_int compact_irradiance(wl_renderer *r, int m, cl_uint n) {
   cl_int err = CL_SUCCESS;
   wl_cl *cl = r->cl;
@@ -29,7 +29,6 @@ static cl_int compact_irradiance(wl_renderer *r, int m, cl_uint n) {
   cl_mem cnt = NULL, out = NULL;
   cl_uint *scratch = malloc((nchunks ? nchunks : 1) * sizeof *scratch);
   uint64_t total = 0;
-  r->est.n_est[m] = 0;
   if (!scratch) return WL_ERR_NOMEM;
   CL_CHECK(wl_cl_buffer(cl, CL_MEM_READ_WRITE, nchunks * sizeof *scratch, NULL, &cnt));
   CL_CHECK(wl_cl_args(r->k.ph_count, 4, WL_ARG(r->b.all[id]), WL_ARG(n), WL_ARG(keep),
@@ -50,7 +49,8 @@ static cl_int compact_irradiance(wl_renderer *r, int m, cl_uint n) {
     CL_CHECK(wl_kdtree_build(cl, &r->kd, r->b.all[id], (uint32_t)total, &ms));
     r->st->kdtree_ms += ms;
   }
-  r->est.n_est[m] = (cl_uint)total;
+  if (m) r->est.ep.n_cmap = (wl_u32)total;
+  else r->est.ep.n_gmap = (wl_u32)total;
 fail:
   if (out) wl_cl_release(cl, &out, 0);
   if (cnt) wl_cl_release(cl, &cnt, nchunks * sizeof *scratch);
@@ -66,16 +66,17 @@ static cl_int precompute_irradiance(wl_renderer *r) {
     const int id = m ? WL_BUF_caustic_irradiance : WL_BUF_global_irradiance;
     const cl_uint n = r->count[m];
     const cl_uint mask = m == 1 ? WL_PHF_CAUSTIC
-                                : r->est.final_gather ? WL_PHF_ANY : WL_PHF_INDIRECT;
+                                : r->est.ep.final_gather ? WL_PHF_ANY : WL_PHF_INDIRECT;
     const cl_int k = r->s->pm.k;
     r->b.bytes[id] = (n ? n : 1) * sizeof(wl_photon);
     CL_CHECK(wl_cl_buffer(r->cl, CL_MEM_READ_WRITE, r->b.bytes[id], NULL, &r->b.all[id]));
     if (!n) continue;
     cl_uint sub;
     const size_t items = wl_pm_precompute_items(n, &sub);
+    const wl_estimate_params *e = &r->est.ep;
     CL_CHECK(wl_cl_args(r->k.pm_precompute, 9, WL_ARG(r->b.all[photon_store_id(m)]), WL_ARG(n),
-                        WL_ARG(mask), WL_ARG(k), WL_ARG(r->est.max_r2), WL_ARG(r->est.cone_k),
-                        WL_ARG(r->est.flat), WL_ARG(sub), WL_ARG(r->b.all[id])));
+                        WL_ARG(mask), WL_ARG(k), WL_ARG(e->max_r2), WL_ARG(e->cone_k),
+                        WL_ARG(e->flat), WL_ARG(sub), WL_ARG(r->b.all[id])));
     CL_CHECK(wl_cl_run1d(r->cl, r->k.pm_precompute, items, r->local));
     CL_CHECK(compact_irradiance(r, m, n));
   }
@@ -124,11 +125,11 @@ static cl_int volume_radius(wl_renderer *r) {
   cl_int err = CL_SUCCESS;
   const wl_scene *s = r->s;
   const uint32_t n = r->count[2];
-  r->est.vol_r = (cl_float)s->pm.volume_radius;
-  r->est.vol_steps = (cl_uint)s->pm.volume_steps;
+  r->est.ep.vol_r = (cl_float)s->pm.volume_radius;
+  r->est.ep.vol_steps = (cl_uint)s->pm.volume_steps;
   if (!r->caps.volume_photons) return CL_SUCCESS;
-  if (!(r->est.vol_r > 0)) {
-    r->est.vol_r = (cl_float)r->st->max_radius;
+  if (!(r->est.ep.vol_r > 0)) {
+    r->est.ep.vol_r = (cl_float)r->st->max_radius;
     if (n > 0) {
       wl_photon *vp = malloc(n * sizeof *vp);
       if (!vp) return WL_ERR_NOMEM;
@@ -147,10 +148,10 @@ static cl_int volume_radius(wl_renderer *r) {
       for (int a = 0; a < 3; ++a) vol *= (hi[a] - lo[a]) > floor_m ? hi[a] - lo[a] : floor_m;
       double rad = cbrt(3.0 * s->pm.k * vol / (4.0 * WL_PI * (inside ? inside : 1)));
       if (rad > 0.1 * scale) rad = 0.1 * scale;
-      if (rad > 0) r->est.vol_r = (cl_float)rad;
+      if (rad > 0) r->est.ep.vol_r = (cl_float)rad;
     }
   }
-  r->st->volume_radius = r->est.vol_r;
+  r->st->volume_radius = r->est.ep.vol_r;
 fail:
   return err;
 }
@@ -158,7 +159,7 @@ fail:
 cl_int photon_estimates(wl_renderer *r) {
   cl_int err = CL_SUCCESS;
   const wl_scene *s = r->s;
-  wl_pm_estimate *e = &r->est;
+  wl_estimate_params *e = &r->est.ep;
   e->max_r2 = (cl_float)(r->st->max_radius * r->st->max_radius);
   e->cone_k = (cl_float)s->pm.cone_k;
   /* ellipsoid e in [0,1): the normal axis shrinks to (1 - e) of the radius */
@@ -167,10 +168,11 @@ cl_int photon_estimates(wl_renderer *r) {
                            : 0.0);
   e->final_gather = (cl_uint)s->pm.final_gather;
   e->alpha = (cl_float)s->pm.alpha;
-  e->n_est[0] = r->count[0], e->n_est[1] = r->count[1];
-  e->est_map[0] = r->b.global_map, e->est_map[1] = r->b.caustic_map;
+  e->n_gmap = r->count[0], e->n_cmap = r->count[1], e->n_vmap = r->count[2];
+  r->est.est_map[0] = r->b.global_map, r->est.est_map[1] = r->b.caustic_map;
   if (r->caps.precompute) CL_CHECK(precompute_irradiance(r));
   CL_CHECK(volume_radius(r));
+  CL_CHECK(render_buffer(r, WL_BUF_estimate_params, CL_MEM_READ_ONLY, e));
 fail:
   return err;
 }

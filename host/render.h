@@ -82,17 +82,11 @@ typedef struct {
 #undef WL_KERNEL_FIELD
 } wl_kernels;
 
-/* The photon-map estimate's parameters for pt_shade and sppm_gather. */
+/* The photon-map estimates' inputs for pt_shade and sppm_gather: the maps shading reads
+ * and the scalars (estimate_params' contents, wl_types.h). */
 typedef struct {
-  cl_mem est_map[2];    /* the maps shading reads: the irradiance maps with precompute */
-  cl_uint n_est[2];     /* their photons */
-  cl_float max_r2;      /* squared k-NN search radius cap */
-  cl_float cone_k;      /* cone filter constant */
-  cl_float flat;        /* ellipsoid: 1 / (1 - e)^2 - 1 along the normal */
-  cl_uint final_gather;
-  cl_float vol_r;       /* the volume estimate's radius (m) */
-  cl_uint vol_steps;
-  cl_float alpha;       /* sppm's radius reduction */
+  cl_mem est_map[2];     /* global and caustic: the irradiance maps with precompute */
+  wl_estimate_params ep;
 } wl_pm_estimate;
 
 /* wl_trace_photon_rays's sample of the photon casts (photon_pass.c). */

@@ -57,7 +57,8 @@
   X(photon_chunks, PHOTONS, z->staging_chunks * sizeof(cl_uint))               \
   X(volume_map, PHOTONS, 0 /* grown from both maps' paths: no estimate */)                 \
   X(media, GEOMETRY, z->media * (double)sizeof(wl_medium))                                  \
-  X(photon_path_counts, PHOTONS, z->staging_paths * sizeof(cl_uint))
+  X(photon_path_counts, PHOTONS, z->staging_paths * sizeof(cl_uint))                        \
+  X(estimate_params, PHOTONS, z->photons ? sizeof(wl_estimate_params) : 0)
 
 enum {
 #define WL_BUF_ENUM(name, kind, estimate) WL_BUF_##name,

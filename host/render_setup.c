@@ -253,7 +253,7 @@ static cl_int build_kernels(wl_renderer *r) {
   if (needed) CL_CHECK(wl_cl_kernel(r->cl, r->prog, name, &r->k.field));
   WL_KERNEL_LIST(WL_KERNEL_MAKE)
 #undef WL_KERNEL_MAKE
-  if (r->caps.photons) CL_CHECK(wl_kdtree_init(r->cl, r->prog, &r->kd));
+  if (r->caps.photons) CL_CHECK(wl_kdtree_init_own(r->cl, &r->kd));
 fail:
   return err;
 }

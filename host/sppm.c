@@ -41,7 +41,7 @@ cl_int sppm_gather_tile(wl_renderer *r, wl_u32 n) {
   wl_buffers *b = &r->b;
   CL_CHECK(wl_cl_args(r->k.sppm_gather, 9, WL_ARG(b->frame_params), WL_ARG(b->materials),
                       WL_ARG(b->paths), WL_ARG(b->visible_points), WL_ARG(b->global_map),
-                      WL_ARG(r->count[0]), WL_ARG(r->est.alpha), WL_ARG(b->sppm_stats),
+                      WL_ARG(r->count[0]), WL_ARG(b->estimate_params), WL_ARG(b->sppm_stats),
                       WL_ARG(b->sppm_radius)));
   CL_CHECK(render_stage(r, r->k.sppm_gather, n, r->local, &r->st->gather_s));
 fail:

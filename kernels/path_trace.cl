@@ -1,5 +1,6 @@
-/* path_trace.cl: the renderer's program (host/pathtrace.c builds it with the scene's -D
- * options from host/features.c and takes every kernel below from it by name). This file is
+/* path_trace.cl: the renderer's program (host/render_setup.c builds it with the scene's -D
+ * options from host/features.c and takes every kernel below from it by name; the kd-tree
+ * build, kdtree_build.cl, is a program of its own: host/kdtree.c). This file is
  * its table of contents: types, then device functions, then the stages' kernels, each stage
  * in its own file, in the order a frame runs them (LuxCore's types -> funcs -> kernels).
  *
@@ -12,7 +13,8 @@
  * Photon pass (pm: once per frame; sppm: every pass)       WL_FEAT_PHOTONS
  *   photon_trace.cl    ph_emit, ph_interact (pt_intersect traces the photons' rays)
  *   photon_compact.cl  ph_count, ph_compact, ph_count_staged, ph_compact_staged
- *   kdtree_build.cl    kd_build_init, kd_build_level, kd_build_subtree, kd_build_gather
+ *   (kdtree_build.cl   kd_build_init, kd_build_level, kd_build_subtree, kd_build_gather:
+ *                      its own program, built without the scene's options)
  *   precompute.cl      pm_precompute
  * Camera pass (one sample for every pixel of a tile)
  *   camera.cl          pt_generate          From: host (tile)     To: ray queue
@@ -51,7 +53,6 @@
 #if WL_FEAT_PHOTONS
 #include "photon_trace.cl"
 #include "photon_compact.cl"
-#include "kdtree_build.cl"
 #include "precompute.cl"
 #endif
 

@@ -5,25 +5,25 @@
  * of direct light in media (pm_scene_exit, pm_medium_direct), and pm_shade_path. Part of
  * path_trace.cl, after shared/path.h. */
 
-/* pm and sppm add their photon maps and visible points to the shading kernels' arguments:
- * gmap/n_gmap the global (pm) or pass (sppm) map, cmap/n_cmap the caustic map, max_r2, cone_k, flat the
- * estimate knobs (pm.h), final_gather = integrator.final_gather, vps the visible points (sppm). */
+/* pm and sppm add their photon maps, the estimates' scalars and the visible points to the
+ * shading kernels' arguments: gmap the global (pm) map, cmap the caustic map, ep the counts
+ * and knobs (wl_estimate_params: the estimate's pm.h knobs, final_gather), vps the visible
+ * points (sppm). */
 #if WL_HAS_PM_MEDIA
-/* pm with media adds the volume photon map (vmap, n_vmap), the volume estimate's radius
- * (the beam's, or ray marching's search cap) and march steps, and the BVH for the
- * single-scattering shadow rays traced in place (pm_medium_direct). */
+/* pm with media adds the volume photon map (vmap; its count and the estimate's radius and
+ * march steps are in ep) and the BVH for the single-scattering shadow rays traced in place
+ * (pm_medium_direct). */
 #define PT_PM_PARAMS                                                                         \
-  , __global const wl_photon *gmap, uint n_gmap, __global const wl_photon *cmap, uint n_cmap,         \
-      float max_r2, float cone_k, float flat, uint final_gather, __global wl_vpoint *vps,    \
-      __global const wl_photon *vmap, uint n_vmap, float vol_r, uint vol_steps,             \
-      __global const wl_bvh4_node *nodes, __global const wl_tri4 *packets
-#define PT_PM_ARGS , gmap, n_gmap, cmap, n_cmap, max_r2, cone_k, flat, final_gather, vps, \
-      vmap, n_vmap, vol_r, vol_steps, nodes, packets
+  , __global const wl_photon *gmap, __global const wl_photon *cmap,                          \
+      __constant wl_estimate_params *ep, __global wl_vpoint *vps,                            \
+      __global const wl_photon *vmap, __global const wl_bvh4_node *nodes,                    \
+      __global const wl_tri4 *packets
+#define PT_PM_ARGS , gmap, cmap, ep, vps, vmap, nodes, packets
 #elif WL_FEAT_PHOTONS
 #define PT_PM_PARAMS                                                                         \
-  , __global const wl_photon *gmap, uint n_gmap, __global const wl_photon *cmap, uint n_cmap,         \
-      float max_r2, float cone_k, float flat, uint final_gather, __global wl_vpoint *vps
-#define PT_PM_ARGS , gmap, n_gmap, cmap, n_cmap, max_r2, cone_k, flat, final_gather, vps
+  , __global const wl_photon *gmap, __global const wl_photon *cmap,                          \
+      __constant wl_estimate_params *ep, __global wl_vpoint *vps
+#define PT_PM_ARGS , gmap, cmap, ep, vps
 #else
 #define PT_PM_PARAMS
 #define PT_PM_ARGS
@@ -98,6 +98,12 @@ static int pm_shade_path(__constant wl_frame_params *fp, __global const wl_tri *
                          __global const float *light_cdf, __global wl_path *paths, uint pi,
                          wl_shadow *sh, int *want_shadow PT_PM_PARAMS PT_MED_PARAMS
                          PT_TEX_PARAMS) {
+  const uint n_gmap = ep->n_gmap, n_cmap = ep->n_cmap, final_gather = ep->final_gather;
+  const float max_r2 = ep->max_r2, cone_k = ep->cone_k, flat = ep->flat;
+#if WL_HAS_PM_MEDIA
+  const uint n_vmap = ep->n_vmap, vol_steps = ep->vol_steps;
+  const float vol_r = ep->vol_r;
+#endif
   wl_path P = paths[pi];
   float3 beta = wl_xyz(P.beta), L = wl_xyz(P.radiance), dir = wl_xyz(P.dir);
   uint depth = P.depth, flags = P.flags;

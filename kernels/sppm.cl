@@ -4,14 +4,16 @@
  * statistics and shrinks its radius. Part of path_trace.cl (sppm only). */
 
 /* SPPM update of one pixel from this pass's photons (Hachisuka & Jensen 2009, eqs. 6-9):
- * M photons within R, N' = N + alpha M, R' = R sqrt(N' / (N + M)),
+ * M photons within R (nmap: the pass's map size), N' = N + alpha M, R' = R sqrt(N' / (N + M)),
  * tau' = (tau + weight f Phi_M) (R' / R)^2. stats[pixel] = (tau rgb, N), radius[pixel] = R.
- * The pixel's photon radiance after P passes is tau / (pi R^2 P) (host/pathtrace.c).
+ * The pixel's photon radiance after P passes is tau / (pi R^2 P) (host/sppm.c).
  * From: the visible points of the tile (pt_shade, pm_shade_path)   To: stats, radius */
 __kernel void sppm_gather(__constant wl_frame_params *fp, __global const wl_material *materials,
                           __global const wl_path *paths, __global const wl_vpoint *vps,
-                          __global const wl_photon *map, uint nmap, float alpha,
-                          __global float4 *stats, __global float *radius) {
+                          __global const wl_photon *map, uint nmap,
+                          __constant wl_estimate_params *ep, __global float4 *stats,
+                          __global float *radius) {
+  const float alpha = ep->alpha;
   uint i = get_global_id(0);
   if (i >= fp->num_pixels) return;
   wl_vpoint vp = vps[i];

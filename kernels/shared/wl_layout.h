@@ -37,6 +37,13 @@
   X(sizeof(wl_photon)) \
   X(offsetof(wl_photon, pos)) \
   X(offsetof(wl_photon, power)) \
+  X(sizeof(wl_estimate_params)) \
+  X(offsetof(wl_estimate_params, n_gmap)) \
+  X(offsetof(wl_estimate_params, final_gather)) \
+  X(offsetof(wl_estimate_params, max_r2)) \
+  X(offsetof(wl_estimate_params, vol_r)) \
+  X(offsetof(wl_estimate_params, vol_steps)) \
+  X(offsetof(wl_estimate_params, alpha)) \
   X(sizeof(wl_photon_params)) \
   X(offsetof(wl_photon_params, scene_sphere)) \
   X(offsetof(wl_photon_params, target_sphere)) \

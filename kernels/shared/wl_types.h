@@ -243,6 +243,21 @@ typedef struct {
   wl_u32 seed, max_depth, stride, pass;
 } wl_photon_params;
 
+/* The photon estimates' scalars for a whole render, one __constant block read by pt_shade
+ * (pm_shade.cl) and sppm_gather. 48 bytes. n_gmap, n_cmap: photons in the maps the estimates
+ * read (the precomputed irradiance maps with integrator.precompute); max_r2: the squared k-NN
+ * search radius cap; cone_k: the cone filter's constant; flat: the ellipsoid's 1/(1-e)^2 - 1
+ * along the normal; final_gather: integrator.final_gather; n_vmap, vol_r, vol_steps: the
+ * volume map's photons, the volume estimate's radius (m) and march steps (pm with media);
+ * alpha: sppm's radius reduction. */
+typedef struct {
+  wl_u32 n_gmap, n_cmap, n_vmap, final_gather;
+  float max_r2, cone_k, flat, vol_r;
+  wl_u32 vol_steps;
+  float alpha;
+  wl_u32 pad0, pad1;
+} wl_estimate_params;
+
 /* SPPM visible point of a camera path in this pass (Hachisuka & Jensen 2009). 48 bytes.
  * x: position, w = as_float(material index); nn: shading normal on the camera's side;
  * weight: path throughput times 1/p(diffuse part), w = 1 when the point exists this pass. */
