@@ -41,8 +41,14 @@
 
 #define WL_STATS_DEPTHS 33
 
+/* Progress of the passes: called with done = 0 as they start, then after every tile, with
+ * done of total pixel samples finished and the paths traced so far. The library draws
+ * nothing itself: the application shows it (host/cli/progress.c). */
+typedef void (*wl_render_progress)(void *user, double done, double total, double paths);
+
 typedef struct {
-  int quiet;                                /* no progress bar */
+  wl_render_progress progress;              /* NULL: none */
+  void *progress_user;
   volatile sig_atomic_t *interrupt;         /* nonzero: stop after the current pass */
   size_t tile_pixels;                       /* 0: default (1 << 20) */
   size_t local_size;                        /* work-group size, 0: default (64) */

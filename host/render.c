@@ -6,7 +6,6 @@
 #include <stdlib.h>
 
 #include "compare.h"
-#include "progress.h"
 #include "render.h"
 
 const char *const wl_stage_names[5] = {"generate", "intersect", "shade", "shadow",
@@ -69,8 +68,8 @@ static cl_int render_passes(wl_renderer *r) {
   cl_int err = CL_SUCCESS;
   wl_render_stats *st = r->st;
   const size_t npix = r->npix;
-  wl_progress bar;
-  wl_progress_begin(&bar, "render", (double)r->s->spp * (double)npix, r->o->quiet);
+  const double total = (double)r->s->spp * (double)npix;
+  if (r->o->progress) r->o->progress(r->o->progress_user, 0, total, 0);
   const double t_render = wl_now();
   st->stop = WL_STOP_SPP;
   for (int pass = 0; pass < r->s->spp && !stop_before(r, pass, t_render); ++pass) {
@@ -78,8 +77,9 @@ static cl_int render_passes(wl_renderer *r) {
     for (size_t first = 0; first < npix; first += r->tile) {
       const wl_u32 n = (wl_u32)(npix - first < r->tile ? npix - first : r->tile);
       CL_CHECK(camera_tile(r, pass, first, n));
-      wl_progress_update(&bar, (double)pass * (double)npix + (double)(first + n),
-                         (double)st->paths);
+      if (r->o->progress)
+        r->o->progress(r->o->progress_user, (double)pass * (double)npix + (double)(first + n),
+                       total, (double)st->paths);
     }
     st->spp_done = pass + 1;
     int reached;
@@ -87,7 +87,6 @@ static cl_int render_passes(wl_renderer *r) {
     if (reached) break;
   }
 fail:
-  wl_progress_end(&bar);
   st->render_s = wl_now() - t_render;
   return err;
 }

@@ -61,7 +61,7 @@ float *wl_test_render_json(wl_cl *cl, const char *json, const char *const *sets,
   int rc = wl_scene_load_string(json, "test.json", ".", sets, nsets, sc, err, sizeof err);
   if (rc) print_error("scene: %s\n", err);
   assert_int_equal(rc, 0);
-  wl_render_opts o = {.quiet = 1};
+  wl_render_opts o = {0};
   float *rgb = NULL;
   assert_int_equal(wl_render(cl, sc, &o, &rgb, st), CL_SUCCESS);
   assert_non_null(rgb);

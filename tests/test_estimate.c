@@ -30,7 +30,7 @@ static float *render(wl_cl *cl, const char *const *sets, int nsets, const wl_ren
   int rc = wl_scene_load(SCENE, sets, nsets, sc, err, sizeof err);
   if (rc) print_error("scene: %s\n", err);
   assert_int_equal(rc, 0);
-  wl_render_opts o = {.quiet = 1};
+  wl_render_opts o = {0};
   float *rgb = NULL;
   assert_int_equal(wl_render_limited(cl, sc, &o, lim, &rgb, st), CL_SUCCESS);
   assert_non_null(rgb);

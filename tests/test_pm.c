@@ -50,7 +50,7 @@ static void load(const char *json, const char *const *sets, int nsets, wl_scene 
 static void trace_maps(wl_cl *cl, const char *json, wl_scene *sc, wl_photon **g, uint32_t *ng,
                        wl_photon **c, uint32_t *nc) {
   load(json, NULL, 0, sc);
-  wl_render_opts o = {.quiet = 1};
+  wl_render_opts o = {0};
   wl_render_stats st;
   assert_int_equal(wl_trace_photon_maps(cl, sc, &o, g, ng, c, nc, &st), CL_SUCCESS);
 }
@@ -163,7 +163,7 @@ static void test_pm_photon_rays(void **state) {
   const char *sets[1] = {"integrator.global_photons=20000"};
   wl_scene sc;
   load(BOX_POINT, sets, 1, &sc);
-  wl_render_opts o = {.quiet = 1};
+  wl_render_opts o = {0};
   wl_render_stats st;
   wl_ray *r = NULL, *r4 = NULL;
   size_t n = 0, n4 = 0, at_light = 0, on_wall = 0, at_light4 = 0;
@@ -324,7 +324,7 @@ static void test_pm_caustic_aimed_inside_sphere(void **state) {
   for (int v = 0; v < 2; ++v) {
     wl_scene sc;
     load(v ? AIMED_POINT : AIMED_AREA, NULL, 0, &sc);
-    wl_render_opts o = {.quiet = 1};
+    wl_render_opts o = {0};
     wl_render_stats st;
     wl_photon *g = NULL, *c = NULL;
     uint32_t ng = 0, nc = 0;
@@ -725,7 +725,7 @@ static void test_pm_volume_photons_flux(void **state) {
       const char *sets[3] = {d_set, "media.fog.sigma_a=0.5", "media.fog.sigma_s=2"};
       wl_scene sc;
       load(FOG_POINT, sets, grey ? 3 : 1, &sc);
-      wl_render_opts o = {.quiet = 1};
+      wl_render_opts o = {0};
       wl_render_stats st;
       wl_photon *maps[3];
       uint32_t counts[3];

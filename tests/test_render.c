@@ -216,8 +216,8 @@ static void test_render_deterministic(void **state) {
   assert_int_equal(wl_scene_load("scenes/tiny_pool.json", sets, 1, &a, err, sizeof err), 0);
   assert_int_equal(wl_scene_load("scenes/tiny_pool.json", sets, 1, &b, err, sizeof err), 0);
   assert_int_equal(wl_scene_load("scenes/tiny_pool.json", sets2, 2, &c, err, sizeof err), 0);
-  wl_render_opts o = {.quiet = 1};
-  wl_render_opts o_tiles = {.quiet = 1, .tile_pixels = 1000, .local_size = 32}; /* other tiling and work-group size */
+  wl_render_opts o = {0};
+  wl_render_opts o_tiles = {.tile_pixels = 1000, .local_size = 32}; /* other tiling and work-group size */
   float *ia = NULL, *ib = NULL, *ic = NULL;
   wl_render_stats st;
   assert_int_equal(wl_render(cl, &a, &o, &ia, &st), CL_SUCCESS);

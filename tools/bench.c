@@ -521,7 +521,7 @@ static int bench_rays_photon(wl_cl *cl, size_t n, wl_ray *out) {
     fprintf(stderr, "wl_bench: %s\n", err);
     return -1;
   }
-  wl_render_opts o = {.quiet = 1};
+  wl_render_opts o = {0};
   wl_render_stats st;
   wl_ray *rays = NULL;
   size_t k = 0;

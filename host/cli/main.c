@@ -321,6 +321,13 @@ static void print_stats(FILE *f, const wl_scene *s, const wl_render_stats *st, c
             (unsigned long long)st->nonfinite_samples);
 }
 
+/* The render's progress callback (wl_render_progress): the bar starts with the passes. */
+static void show_progress(void *user, double done, double total, double paths) {
+  wl_progress *bar = user;
+  if (done == 0) wl_progress_begin(bar, "render", total, !bar->enabled);
+  else wl_progress_update(bar, done, paths);
+}
+
 /* Renders the scene as it is now and writes its outputs and stats; returns the exit code. */
 static int render_frame(wl_cl *cl, const wl_scene *scene, const wl_render_opts *ro,
                         const wl_render_limits *lim, const char *const *outs, int nout,
@@ -329,7 +336,12 @@ static int render_frame(wl_cl *cl, const wl_scene *scene, const wl_render_opts *
   wl_render_stats st;
   char err_msg[1024];
   int rc = 0;
-  cl_int err = wl_render_limited(cl, scene, ro, lim, &rgb, &st);
+  wl_progress bar = {.enabled = !quiet}; /* enabled: whether begin may draw */
+  wl_render_opts o = *ro;
+  o.progress = show_progress;
+  o.progress_user = &bar;
+  cl_int err = wl_render_limited(cl, scene, &o, lim, &rgb, &st);
+  wl_progress_end(&bar);
   if (err) {
     fprintf(stderr, "waterlight: render failed: %s\n", wl_cl_err_name(err));
     rc = exit_code_for(err);
@@ -646,7 +658,7 @@ static int cmd_render(int argc, char **argv) {
   sa.sa_handler = on_signal;
   sigaction(SIGINT, &sa, NULL);
   sigaction(SIGTERM, &sa, NULL);
-  wl_render_opts ro = {.quiet = ra.quiet, .interrupt = &g_interrupt};
+  wl_render_opts ro = {.interrupt = &g_interrupt};
   if (getenv("WL_WORK_GROUP")) { /* for tuning: work-group size of every stage */
     int wg = 0;
     if (parse_int(getenv("WL_WORK_GROUP"), &wg) || wg < 1 || wg > 4096) {
