@@ -34,10 +34,8 @@
 #define WL_SCENE_MAX_K 256                 /* nearest photons per estimate */
 #define WL_SCENE_MAX_MEDIA 64              /* entries of the "media" object */
 
-/* integrator.type */
-#define WL_INTEGRATOR_PT 0
-#define WL_INTEGRATOR_PM 1
-#define WL_INTEGRATOR_SPPM 2
+/* integrator.type: WL_INTEGRATOR_PT, _PM, _SPPM (kernels/shared/wl_types.h, shared with the
+ * kernels) */
 
 /* Photon-mapping knobs ("integrator" object; docs/scenes.md, docs/photon-mapping.md). */
 typedef struct {

@@ -74,6 +74,10 @@ static const char *usage_render =
     "  --fps F               frames per second for --frames (default 24)\n"
     "  --resume              with --frames: skip frames whose outputs exist and are complete\n"
     "  --quiet               no progress bar and no stats block\n"
+    "  --work-group N        tuning: work-group size of every stage, 1..4096 (default 64,\n"
+    "                        16 for the tracing kernels)\n"
+    "  --tile-pixels N       tuning: camera paths in flight a tile, >= 64 (default the\n"
+    "                        image, at most 2^20; smaller when --max-memory needs it)\n"
     "  -h, --help            this text\n";
 
 static const char *usage_compare =
@@ -428,6 +432,7 @@ typedef struct {
   const wl_quality_preset *quality;
   int frame_first, frame_last, frames, resume;
   double fps, max_memory;
+  int work_group, tile_pixels; /* 0: the renderer's defaults */
 } render_args;
 
 /* Reads the render command line into *ra; -1 to go on, else the exit code to return now
@@ -469,6 +474,16 @@ static int parse_render_args(int argc, char **argv, render_args *ra) {
       if (!ra->quality) {
         fprintf(stderr, "waterlight: render: --quality '%s': expected draft, preview or "
                         "final\n", q);
+        return 2;
+      }
+    } else if (!strcmp(a, "--work-group") && has_next) {
+      if (parse_int(argv[++i], &ra->work_group) || ra->work_group < 1 || ra->work_group > 4096) {
+        fprintf(stderr, "waterlight: render: --work-group '%s': expected 1..4096\n", argv[i]);
+        return 2;
+      }
+    } else if (!strcmp(a, "--tile-pixels") && has_next) {
+      if (parse_int(argv[++i], &ra->tile_pixels) || ra->tile_pixels < 64) {
+        fprintf(stderr, "waterlight: render: --tile-pixels '%s': expected >= 64\n", argv[i]);
         return 2;
       }
     } else if (!strcmp(a, "--max-memory") && has_next) {
@@ -659,24 +674,8 @@ static int cmd_render(int argc, char **argv) {
   sigaction(SIGINT, &sa, NULL);
   sigaction(SIGTERM, &sa, NULL);
   wl_render_opts ro = {.interrupt = &g_interrupt};
-  if (getenv("WL_WORK_GROUP")) { /* for tuning: work-group size of every stage */
-    int wg = 0;
-    if (parse_int(getenv("WL_WORK_GROUP"), &wg) || wg < 1 || wg > 4096) {
-      fprintf(stderr, "waterlight: WL_WORK_GROUP='%s': expected 1..4096\n", getenv("WL_WORK_GROUP"));
-      rc = 2;
-      goto done;
-    }
-    ro.local_size = (size_t)wg;
-  }
-  if (getenv("WL_TILE_PIXELS")) { /* for tuning: paths in flight per pass */
-    int tp = 0;
-    if (parse_int(getenv("WL_TILE_PIXELS"), &tp) || tp < 64) {
-      fprintf(stderr, "waterlight: WL_TILE_PIXELS='%s': expected >= 64\n", getenv("WL_TILE_PIXELS"));
-      rc = 2;
-      goto done;
-    }
-    ro.tile_pixels = (size_t)tp;
-  }
+  ro.local_size = (size_t)ra.work_group;
+  ro.tile_pixels = (size_t)ra.tile_pixels;
   if (ra.resume && !ra.frames) {
     fprintf(stderr, "waterlight: render: --resume needs --frames\n");
     rc = 2;
