@@ -34,13 +34,16 @@ LIB_OBJ := $(LIB_C:%.c=$(BUILD)/%.o) $(LIB_CXX:%.cpp=$(BUILD)/%.o)
 TEST_SRC := $(wildcard tests/test_*.c)
 TEST_AUX := $(filter-out $(TEST_SRC),$(wildcard tests/*.c))
 TEST_BIN := $(TEST_SRC:tests/%.c=$(BUILD)/tests/%)
+# long statistical runs and campaigns (minutes each): make check-long, run by .ci/run too
+LONG_SRC := $(wildcard tests/long/test_*.c)
+LONG_BIN := $(LONG_SRC:tests/%.c=$(BUILD)/tests/%)
 HDRS := $(wildcard host/*.h host/cli/*.h kernels/shared/*.h tests/*.h)
 
 export POCL_CACHE_DIR ?= $(abspath $(BUILD)/pocl-cache)
 export WL_KERNEL_DIR ?= $(KDIR)
 export WL_BIN := $(abspath $(BUILD)/waterlight)
 
-.PHONY: all deps deps-bench deps-fuzz run test unit bench sanitize valgrind fuzz fuzz-ci clean
+.PHONY: all deps deps-bench deps-fuzz run test unit check-long bench sanitize valgrind fuzz fuzz-ci clean
 all: $(BUILD)/waterlight
 
 deps:
@@ -77,6 +80,10 @@ test: deps $(TEST_BIN) $(BUILD)/waterlight
 
 unit: $(TEST_BIN) $(BUILD)/waterlight
 	@bash tools/run-tests.sh $(TEST_BIN)
+
+# The long tests (tests/long/): the statistical checks too slow for make test.
+check-long: deps $(LONG_BIN) $(BUILD)/waterlight
+	@bash tools/run-tests.sh $(LONG_BIN)
 
 # make bench prints one table; BENCH_ARGS passes options to wl_bench, e.g.
 #   make bench BENCH_ARGS=--json=out/bench.json     (the same rows as JSON too)

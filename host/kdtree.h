@@ -8,9 +8,9 @@
  * contract is written there. The build kernels are kernels/kdtree_build.cl.
  *
  * Rules:
- *  - prog is a built program that #includes kernels/kdtree_build.cl (the renderer's
- *    path_trace.cl with photon features on, or a test program in kernels/tests/); the
- *    kd_build_* kernels come from it. wl_kdtree_init_own builds kdtree_build.cl by itself.
+ *  - prog is a built program that #includes kernels/kdtree_build.cl (a test program in
+ *    kernels/tests/); the kd_build_* kernels come from it. wl_kdtree_init_own builds
+ *    kdtree_build.cl by itself (the renderer's way).
  *  - The build runs on cl->queue and ends with clFinish; photons must not be in use by other
  *    queues meanwhile. Positions must be finite: a NaN coordinate becomes +inf (the photon
  *    is kept) and can hide its subtree from the queries.

@@ -1,6 +1,6 @@
 /* photon_pass.c: the photon stage (pm, sppm): photons emitted in batches, traced through
  * the ray queues bounce by bounce, staged at fixed slots and compacted into the maps in slot
- * order (kernels/shared/photon_trace.h), so a map is the same on every run; then its kd-tree
+ * order (kernels/photon_trace.cl), so a map is the same on every run; then its kd-tree
  * (host/kdtree.c). The caustic map's photons are aimed at the specular objects' box.
  *
  * Also the photon-map dumps of pathtrace.h (wl_trace_photon_maps*, wl_trace_photon_rays):
@@ -82,7 +82,7 @@ fail:
 }
 
 /* The caustic map's photon count n counts the photons aimed at the specular objects: only
- * those whose first ray meets their box are traced (photon_trace.h ph_aimed). A pilot batch of
+ * those whose first ray meets their box are traced (kernels/photon_trace.cl ph_aimed). A pilot batch of
  * WL_PM_PILOT photons, drawn with random numbers of their own (pass WL_PM_PILOT_PASS), measures
  * the share a that meets it, and the map draws *total = n / a of them, so that about n are
  * traced; each carries power / *total, which keeps the map unbiased for any a. At most

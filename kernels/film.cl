@@ -1,7 +1,7 @@
 /* film.cl: the film stage. Every path's radiance, final once its last stage has run, goes
  * into the film of its pixel; NaN/Inf samples are counted and dropped. film holds every pass,
  * film_odd the odd passes only: the host's half-buffer error estimate compares the even half
- * (film - film_odd) with the odd half (host/pathtrace.c). The film is a sum per pixel, so the
+ * (film - film_odd) with the odd half (host/render.c). The film is a sum per pixel, so the
  * order of work in any queue never changes the image. Part of path_trace.cl. */
 
 /* film[pixel] += (radiance, 1); stats[0] counts dropped non-finite samples.

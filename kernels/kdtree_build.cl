@@ -1,7 +1,7 @@
 /* kdtree_build.cl: the photon kd-tree build, one kernel a phase (host/kdtree.c orchestrates
  * the launches; work-item = node). The tree it makes, and what the queries may rely on, is
- * the layout of shared/kdtree.h. Self-contained: built into path_trace.cl (photons on), into
- * the test programs, or as a program of its own (wl_kdtree_init_own).
+ * the layout of shared/kdtree.h. Self-contained: the renderer builds it as a program of its own
+ * (wl_kdtree_init_own); the test programs in kernels/tests/ #include it.
  *
  * The working array e[] (the scratch buffer copy) holds the photons themselves, 32 bytes
  *   each as a uint8 (kd_elem: pos.xyz float bits, pos.w, power). The subtree of node i owns

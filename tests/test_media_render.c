@@ -575,7 +575,7 @@ static void test_media_render_pm_filled_furnace(void **state) {
 
 /* ------------------------------------------------------------------ 6. point light in a medium */
 
-/* The camera model of host/pathtrace.c camera_params, in double: the direction of screen point
+/* The camera model of host/render_setup.c camera_params, in double: the direction of screen point
  * (sx, sy) in [-1, 1]^2 (sx right, sy up) is normalize(w + sx u + sy v), u = r tan(fov/2) aspect,
  * v = v tan(fov/2), r = w x up, v = r x w. */
 typedef struct {

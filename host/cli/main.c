@@ -1,9 +1,8 @@
-/* main.c: the waterlight command line.
- *   waterlight render SCENE [-o OUT]... [--set path=value]... [--quiet] [--stats-json FILE]
- *                     [--exposure STOPS] [--device N] [--time S] [--target-error X]
- *                     [--max-memory SIZE]
- *                     [--quality draft|preview|final]
+/* main.c: the waterlight command line (the subcommands' options are their --help texts).
+ *   waterlight render SCENE [-o OUT]... [--set path=value]... [--quality NAME] [--frames A:B]
+ *                     [--time S] [--target-error X] [--max-memory SIZE] [--stats-json FILE] ...
  *   waterlight compare A.exr B.exr [--json] [--threshold X]
+ *   waterlight ocean SCENE --export FILE [--frame F]   (host/cli/ocean_cli.c)
  *   waterlight devices
  *   waterlight help | --help, and --help on every subcommand
  * Exit codes: 0 done, 2 bad input (scene, flags, files), 1 runtime failure (OpenCL, I/O),

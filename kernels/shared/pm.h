@@ -120,7 +120,7 @@ static inline float3 pm_irradiance(__global const wl_photon *ph, uint n, float3 
 
 /* The irradiance stored at the nearest photon (within max_radius, same side) of the
  * precomputed map: the 1 photon in 4 to which pm_precompute gave an irradiance estimate
- * (Christensen 1999), compacted into a kd-tree of their own (host/pathtrace.c). One
+ * (Christensen 1999), compacted into a kd-tree of their own (host/precompute.c). One
  * nearest-neighbour search instead of a k-NN estimate. */
 static inline float3 pm_lookup(__global const wl_photon *irr, uint n, float3 x, float3 nn,
                                const pm_knobs *kn) {
