@@ -340,6 +340,41 @@ static void test_cli_max_memory(void **state) {
   assert_int_equal(run("@ render scenes/tiny_pool.json --max-memory -5M", out, sizeof out), 2);
 }
 
+static void test_cli_tuning_options(void **state) {
+  /* --work-group and --tile-pixels change how the work is cut, never the samples: the image
+   * is the default one bit for bit, and the stats report the tile asked for; out-of-range
+   * or malformed values are exit 2 naming the option, before anything is written */
+  wl_test_cl(state);
+  char out[16384];
+  const char *base = "@ render scenes/tiny_pool.json --set film.spp=2";
+  char cmd[1024];
+  snprintf(cmd, sizeof cmd, "%s -o " TMP "/tu_a.exr", base);
+  assert_int_equal(run(cmd, out, sizeof out), 0);
+  snprintf(cmd, sizeof cmd, "%s --work-group 8 --tile-pixels 100 -o " TMP "/tu_b.exr"
+           " --stats-json " TMP "/tu_b.json", base);
+  int rc = run(cmd, out, sizeof out);
+  if (rc) print_error("%s\n", out);
+  assert_int_equal(rc, 0);
+  char js[16384];
+  slurp(TMP "/tu_b.json", js, sizeof js);
+  const char *t = strstr(js, "\"tile_pixels\":");
+  assert_non_null(t);
+  assert_int_equal(atoi(t + 14), 100);
+  assert_int_equal(run("@ compare " TMP "/tu_a.exr " TMP "/tu_b.exr --json", out, sizeof out), 0);
+  assert_non_null(strstr(out, "\"max_abs\":0,"));
+  static const char *bad[] = {"--work-group 0", "--work-group 4097", "--work-group 8x",
+                              "--tile-pixels 63", "--tile-pixels -1"};
+  for (size_t i = 0; i < sizeof bad / sizeof *bad; ++i) {
+    remove(TMP "/tu_c.exr");
+    snprintf(cmd, sizeof cmd, "%s %s -o " TMP "/tu_c.exr", base, bad[i]);
+    assert_int_equal(run(cmd, out, sizeof out), 2);
+    char opt[32];
+    snprintf(opt, sizeof opt, "%.*s", (int)strcspn(bad[i], " "), bad[i]);
+    assert_non_null(strstr(out, opt));
+    assert_false(exists(TMP "/tu_c.exr"));
+  }
+}
+
 /* rmse of A against B through `waterlight compare --json` */
 static double cli_rmse(const char *a, const char *b) {
   char cmd[1024], out[4096];
@@ -415,6 +450,7 @@ int main(void) {
       cmocka_unit_test(test_cli_compare_metrics_and_refusals),
       cmocka_unit_test(test_cli_render_stopping_rules),
       cmocka_unit_test(test_cli_max_memory),
+      cmocka_unit_test(test_cli_tuning_options),
       cmocka_unit_test(test_cli_frames_no_flicker),
       cmocka_unit_test(test_cli_signals_keep_the_work),
   };
