@@ -1,8 +1,9 @@
 /* fuzz_mesh.c: libFuzzer harness for the mesh path (Assimp through host/mesh_import.c): the input
  * is written as a mesh file (the first byte picks .ply, .obj or .gltf) and loaded by a scene
- * that references it. Invalid meshes must be refused with a message, NaN vertices and bad
- * indices dropped or refused, never a crash. */
+ * that references it. Invalid meshes must be refused with a message; non-finite positions,
+ * normals and UVs and bad indices dropped or refused; never a crash. */
 #define _POSIX_C_SOURCE 200809L
+#include <math.h>
 #include <stddef.h>
 #include <stdint.h>
 #include <stdio.h>
@@ -40,9 +41,11 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size) {
   wl_scene sc;
   char err[1024];
   if (wl_scene_load_string(json, "fuzz.json", "/", NULL, 0, &sc, err, sizeof err) == 0) {
-    for (size_t i = 0; i < sc.num_verts; ++i)
+    for (size_t i = 0; i < sc.num_verts; ++i) { /* no NaN or Inf survives into the scene */
       for (int c = 0; c < 3; ++c)
-        if (!(sc.pos[i].s[c] == sc.pos[i].s[c])) abort(); /* no NaN vertex survives */
+        if (!isfinite(sc.pos[i].s[c]) || !isfinite(sc.nrm[i].s[c])) abort();
+      if (sc.uv && (!isfinite(sc.uv[i].s[0]) || !isfinite(sc.uv[i].s[1]))) abort();
+    }
     for (size_t i = 0; i < sc.num_tris; ++i)
       if (sc.tris[i].v0 >= sc.num_verts || sc.tris[i].v1 >= sc.num_verts ||
           sc.tris[i].v2 >= sc.num_verts)
