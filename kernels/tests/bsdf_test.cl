@@ -1,5 +1,6 @@
 /* bsdf_test.cl: thin entry points over the device optics and sampling code, for the unit
- * tests (tests/test_optics.c, tests/test_sampling.c). Built with every material flag on.
+ * tests (tests/test_optics.c, tests/test_sampling.c, tests/test_bsdf_ref.c). Built with every
+ * material flag on.
  * Each kernel runs one case per work-item and writes plain float4 results. */
 #include "shared/wl_config.h"
 #include "shared/wl_types.h"
@@ -61,6 +62,32 @@ __kernel void t_bsdf_eval(__global const wl_material *mat, float4 nrm, float4 wo
   float pdf;
   float3 f = bsdf_eval(&m, wl_xyz(nrm), wl_xyz(wo), wl_xyz(wi[i]), (int)importance, &pdf);
   out[i] = (float4)(f, pdf);
+}
+
+/* bsdf_eval per item for pairs: q[i] = (wo, importance in w), wi[i] = (wi, -), normal +z;
+ * out = (f|cos|, pdf). */
+__kernel void t_bsdf_eval_pairs(__global const wl_material *mat, uint n,
+                                __global const float4 *q, __global const float4 *wi,
+                                __global float4 *out) {
+  uint i = get_global_id(0);
+  if (i >= n) return;
+  wl_material m = *mat;
+  float pdf;
+  float3 nrm = (float3)(0.0f, 0.0f, 1.0f);
+  float3 f = bsdf_eval(&m, nrm, wl_xyz(q[i]), wl_xyz(wi[i]), (int)q[i].w, &pdf);
+  out[i] = (float4)(f, pdf);
+}
+
+/* The microfacet terms alone, normal +z: in[i] = (m, alpha), v[i] = (v, distribution);
+ * out = (D(m), G1(v, m), 0, 0). */
+__kernel void t_mf_terms(uint n, __global const float4 *in, __global const float4 *v,
+                         __global float4 *out) {
+  uint i = get_global_id(0);
+  if (i >= n) return;
+  float3 nn = (float3)(0.0f, 0.0f, 1.0f), m = wl_xyz(in[i]);
+  uint dist = (uint)v[i].w;
+  out[i] = (float4)(mf_d(dist, in[i].w, m, nn), mf_g1(dist, in[i].w, wl_xyz(v[i]), m, nn),
+                    0.0f, 0.0f);
 }
 
 /* Pixel sample positions: out[s] = rng_cmj(s, n, pattern). */
