@@ -24,6 +24,7 @@
  * reference at inputs perturbed by 8 ulps per component (cond_delta) and allowed twice. */
 #include "kernel_run.h"
 #include <math.h>
+#include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 #include "bsdf_ref.h"
@@ -341,11 +342,198 @@ static void test_bsdf_ref_reciprocity(void **state) {
   assert_int_equal(bad, 0);
 }
 
+/* ---- sampling against the independent pdf ---- */
+
+#define NC 24 /* cos theta cells over [-1, 1] */
+#define NP 24 /* phi cells */
+#define NSAMP 200000
+
+/* Integral of the reference pdf over cell (c, p): sub x sub panels of 4 x 4 Gauss points. */
+static double cell_pdf(const wl_material *m, rv3 wo, int c, int p, int sub) {
+  double z0 = -1.0 + 2.0 * c / NC, p0 = 2 * PI * p / NP, hz = 2.0 / NC / sub, hp = 2 * PI / NP / sub;
+  double s = 0;
+  for (int a = 0; a < sub; ++a)
+    for (int b = 0; b < sub; ++b)
+      for (int i = 0; i < 4; ++i)
+        for (int j = 0; j < 4; ++j) {
+          double z = z0 + hz * (a + ref_gl_x[i]), ph = p0 + hp * (b + ref_gl_x[j]);
+          double r = sqrt(fmax(0.0, 1 - z * z)), pdf;
+          ref_value(m, wo, rv(r * cos(ph), r * sin(ph), z), 1, &pdf);
+          s += ref_gl_w[i] * ref_gl_w[j] * hz * hp * pdf;
+        }
+  return s;
+}
+
+static int cell_of(const cl_float4 *d) {
+  double z = d->s[2], phi = atan2(d->s[1], d->s[0]);
+  if (phi < 0) phi += 2 * PI;
+  int c = (int)((z + 1.0) * 0.5 * NC), p = (int)(phi / (2 * PI) * NP);
+  c = c < 0 ? 0 : c >= NC ? NC - 1 : c;
+  p = p < 0 ? 0 : p >= NP ? NP - 1 : p;
+  return c * NP + p;
+}
+
+/* Chi-square of bsdf_sample's directions from wo (theta_o deg) against the reference pdf;
+ * failed samples are a cell of their own whose expectation is 1 - (integral of the pdf).
+ * The cell integrals are refined (4 x 4 against 8 x 8 panels); the change d_i of the expected
+ * counts E_i bounds the quadrature error, and since sqrt(chi2) is the norm of
+ * (O - E)/sqrt(E), it moves sqrt(chi2) by at most sqrt(Q), Q = sum d_i^2 / E_i (to first
+ * order): Q < 1 is required, so the error cannot carry a result across the critical value
+ * by more than one unit of sqrt(chi2). */
+static int chi2_case(wl_cl *cl, const char *name, const wl_material *m, double th) {
+  rv3 wo = fl(dir_deg(th, 0));
+  float wof[3] = {(float)wo.x, (float)wo.y, (float)wo.z};
+  wl_test_samples s = {malloc(NSAMP * sizeof(cl_float4)), malloc(NSAMP * sizeof(cl_float4)),
+                       malloc(NSAMP * sizeof(cl_float4))};
+  assert_true(s.wi && s.wt && s.ev);
+  wl_test_bsdf_sample(cl, m, wof, 1, NSAMP, 4321, &s);
+  static double obs[NC * NP + 1], expct[NC * NP + 1];
+  memset(obs, 0, sizeof obs);
+  for (int i = 0; i < NSAMP; ++i) obs[s.wi[i].s[3] < 0 ? NC * NP : cell_of(&s.wi[i])] += 1;
+  double total = 0, q = 0;
+  for (int c = 0; c < NC; ++c)
+    for (int p = 0; p < NP; ++p) {
+      double e2 = cell_pdf(m, wo, c, p, 4), e4 = cell_pdf(m, wo, c, p, 8);
+      double d = (e4 - e2) * NSAMP;
+      q += d * d / fmax(e4 * NSAMP, 1.0);
+      expct[c * NP + p] = e4 * NSAMP;
+      total += e4;
+    }
+  expct[NC * NP] = fmax(0.0, 1.0 - total) * NSAMP;
+  int dof;
+  double chi = wl_test_chi2(obs, expct, NC * NP + 1, &dof), crit = wl_test_chi2_crit(dof, Z_CRIT);
+  print_message("  %-33s chi2 %6.1f (dof %3d, crit %6.1f)  pdf integral %.4f  Q %.3f\n", name,
+                chi, dof, crit, total, q);
+  free(s.wi);
+  free(s.wt);
+  free(s.ev);
+  return chi < crit && q < 1.0 && total <= 1.0 + 1e-6;
+}
+
+static void test_bsdf_ref_sampling_matches_formula(void **state) {
+  /* bsdf_sample's directions are distributed as the sampler's pdf written from Walter 2007
+   * (D(m)(m.n) times the reflect/refract choice and its Jacobian), the seed's mixture and
+   * cos/pi, not as the pdf the kernel reports: chi-square at 1e-4 per case */
+  wl_cl *cl = wl_test_cl(state);
+  const unsigned both = WL_MATF_REFLECT | WL_MATF_TRANSMIT;
+  struct {
+    const char *name;
+    wl_material m;
+    double th;
+  } cases[] = {
+      {"ggx 0.3 air->water 20deg", mat_ct(WL_MF_GGX, 0.3f, 1.33f, 1.0f, both), 20},
+      {"ggx 0.7 air->water 75deg", mat_ct(WL_MF_GGX, 0.7f, 1.33f, 1.0f, both), 75},
+      {"beckmann 0.4 air->water 45deg", mat_ct(WL_MF_BECKMANN, 0.4f, 1.33f, 1.0f, both), 45},
+      {"ggx 0.15 glass reflect 60deg", mat_ct(WL_MF_GGX, 0.15f, 1.5f, 1.0f, WL_MATF_REFLECT), 60},
+      {"beckmann 0.5 glass transmit 10deg", mat_ct(WL_MF_BECKMANN, 0.5f, 1.5f, 1.0f, WL_MATF_TRANSMIT), 10},
+      {"ggx 0.4 water->air 40deg", mat_ct(WL_MF_GGX, 0.4f, 1.0f, 1.33f, both), 40},
+      {"beckmann 1.0 water->air 0deg", mat_ct(WL_MF_BECKMANN, 1.0f, 1.0f, 1.33f, both), 0},
+      {"seed n=10 35deg", mat_seed(10, 0.3f, 0.2f, 0.35f, 0.1f), 35},
+      {"seed n=1 80deg", mat_seed(1, 0.3f, 0.2f, 0.35f, 0.1f), 80},
+      {"lambert 50deg", mat_lambert(), 50},
+  };
+  int bad = 0;
+  for (size_t i = 0; i < sizeof cases / sizeof cases[0]; ++i)
+    bad += !chi2_case(cl, cases[i].name, &cases[i].m, cases[i].th);
+  assert_int_equal(bad, 0);
+}
+
+/* ---- energy: directional albedo, quadrature against Monte Carlo ---- */
+
+#define NALB 100000
+
+/* Reference albedo at wo (wo.z > 0) with its refinement error (quadrature at n and 2n). */
+static double ref_albedo(const wl_material *m, rv3 wo, int imp, double *qerr) {
+  double a, b;
+  if (m->type == WL_MAT_COOK_TORRANCE) {
+    ref_ct_mat r = ref_of(m);
+    a = ref_ct_albedo_n(&r, wo, imp, 24), b = ref_ct_albedo_n(&r, wo, imp, 48);
+  } else if (m->type == WL_MAT_SEED) {
+    ref_seed_mat r = seed_of(m);
+    a = ref_seed_albedo_n(&r, wo, imp, 64), b = ref_seed_albedo_n(&r, wo, imp, 128);
+  } else {
+    a = b = 1.0;
+  }
+  *qerr = fabs(b - a);
+  return b;
+}
+
+/* Mean sample weight of n samples from wo and its standard error (failed samples weigh 0). */
+static double mc_albedo(wl_cl *cl, const wl_material *m, rv3 wo, int imp, cl_uint seed, double *se) {
+  float wof[3] = {(float)wo.x, (float)wo.y, (float)wo.z};
+  wl_test_samples s = {malloc(NALB * sizeof(cl_float4)), malloc(NALB * sizeof(cl_float4)),
+                       malloc(NALB * sizeof(cl_float4))};
+  assert_true(s.wi && s.wt && s.ev);
+  wl_test_bsdf_sample(cl, m, wof, imp, NALB, seed, &s);
+  double sum = 0, sum2 = 0;
+  for (int i = 0; i < NALB; ++i) {
+    double w = s.wi[i].s[3] < 0 ? 0.0 : s.wt[i].s[0];
+    sum += w, sum2 += w * w;
+  }
+  free(s.wi);
+  free(s.wt);
+  free(s.ev);
+  double mean = sum / NALB;
+  *se = sqrt(fmax(sum2 / NALB - mean * mean, 0.0) / NALB);
+  return mean;
+}
+
+/* |MC - quadrature| <= K_SE se + refinement error + 1e-4 rho (the float values' error bound
+ * of test_bsdf_ref_values_match_formulas); returns 1 when it holds. */
+static int albedo_case(wl_cl *cl, const char *name, const wl_material *m, double th, int imp) {
+  rv3 wo = fl(dir_deg(th, 0));
+  double qerr, se, rho = ref_albedo(m, wo, imp, &qerr);
+  double mc = mc_albedo(cl, m, wo, imp, 99 + (cl_uint)th, &se);
+  double tol = K_SE * se + qerr + 1e-4 * rho;
+  int ok = fabs(mc - rho) <= tol;
+  print_message("  %-34s %2.0fdeg %s quadrature %.5f (+-%.1e)  MC %.5f +- %.5f%s\n", name, th,
+                imp ? "imp" : "rad", rho, qerr, mc, se, ok ? "" : "  FAIL");
+  return ok;
+}
+
+static void test_bsdf_ref_albedo_matches_quadrature(void **state) {
+  /* directional albedo integral of f|cos| over wi: deterministic quadrature of the reference
+   * (tests/bsdf_ref.h, refinement error) against the kernel's sampling weights (4 se) for
+   * Lambert, the rough dielectric (GGX, Beckmann, alpha 0.05..1, reflection only and
+   * reflection + transmission, air->water and water->air incl. total internal reflection,
+   * 0..85 deg, importance and radiance) and the seed material */
+  wl_cl *cl = wl_test_cl(state);
+  const unsigned both = WL_MATF_REFLECT | WL_MATF_TRANSMIT;
+  static const float alphas[4] = {0.05f, 0.3f, 0.7f, 1.0f};
+  static const double ths[3] = {0, 45, 85};
+  int bad = 0;
+  wl_material l = mat_lambert();
+  bad += !albedo_case(cl, "lambert", &l, 30, 1);
+  for (unsigned d = 0; d < 2; ++d)
+    for (int a = 0; a < 4; ++a) {
+      char name[64];
+      wl_material m[3] = {mat_ct(d, alphas[a], 1.33f, 1.0f, both),
+                          mat_ct(d, alphas[a], 1.0f, 1.33f, both),
+                          mat_ct(d, alphas[a], 1.5f, 1.0f, WL_MATF_REFLECT)};
+      static const char *kind[3] = {"air->water", "water->air", "glass reflect"};
+      for (int k = 0; k < 3; ++k) {
+        snprintf(name, sizeof name, "%s %.2f %s", d ? "beckmann" : "ggx", alphas[a], kind[k]);
+        bad += !albedo_case(cl, name, &m[k], ths[(a + k) % 3], 1);
+        if (k == 0) bad += !albedo_case(cl, name, &m[k], ths[(a + 1) % 3], 0);
+      }
+    }
+  static const float ns[3] = {1, 10, 100};
+  for (int i = 0; i < 3; ++i) {
+    wl_material s = mat_seed(ns[i], 0.3f, 0.2f, 0.35f, 0.1f);
+    bad += !albedo_case(cl, "seed", &s, 30.0 * i, 0);
+    s.ior_in = 1.0f, s.ior_out = 1.33f; /* from the water side, TIR beyond 48.75 deg */
+    bad += !albedo_case(cl, "seed water->air", &s, 60.0, 1);
+  }
+  assert_int_equal(bad, 0);
+}
+
 int main(void) {
   const struct CMUnitTest tests[] = {
       cmocka_unit_test(test_bsdf_ref_microfacet_terms_match_walter),
       cmocka_unit_test(test_bsdf_ref_values_match_formulas),
       cmocka_unit_test(test_bsdf_ref_reciprocity),
+      cmocka_unit_test(test_bsdf_ref_sampling_matches_formula),
+      cmocka_unit_test(test_bsdf_ref_albedo_matches_quadrature),
   };
   return cmocka_run_group_tests_name("bsdf_ref", tests, wl_test_cl_setup, wl_test_cl_teardown);
 }
