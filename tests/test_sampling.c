@@ -5,13 +5,15 @@
  *    a cell of their own whose expectation is 1 - (integral of the pdf);
  *  - consistency: for every sample, bsdf_eval at wi gives the sample's pdf, and
  *    weight = f|cos| / pdf;
- *  - energy: the mean weight (importance mode) never exceeds 1 beyond 4 sigma;
+ *  - energy: the mean weight (importance mode) never exceeds 1 beyond 4 sigma, and at
+ *    extreme roughness equals the albedo by quadrature (tests/bsdf_ref.h);
  *  - the multi-jittered pattern is stratified in both axes;
  *  - the photon emission order: the Hilbert map visits every cell once along edge-adjacent
  *    cells, and stratified samples mapped along it are uniform and local;
  *  - the cone about an axis that holds a box (math_box_cone, for aimed caustic photons)
  *    against the corners' cosines in double. */
 #include "kernel_run.h"
+#include "bsdf_ref.h"
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
@@ -201,12 +203,16 @@ static void test_sampling_seed_material_matches_pdf(void **state) {
 }
 
 static void test_sampling_extreme_roughness_finite(void **state) {
-  /* roughness 1e-4 and 1, grazing wo (cos 1e-7): every weight and pdf finite, no gain */
+  /* roughness 1e-4 and 1, grazing wo (cos 1e-7): every weight and pdf finite, and the mean
+   * weight equals the directional albedo by quadrature (tests/bsdf_ref.h, refinement error)
+   * within 4 standard errors plus 1e-4 relative (the float values' error bound of
+   * tests/test_bsdf_ref.c) */
   wl_cl *cl = wl_test_cl(state);
   const float alphas[2] = {1e-4f, 1.0f};
   const double cosines[3] = {1e-7, 0.5, 1.0};
   wl_test_samples s = {malloc(20000 * sizeof(cl_float4)), malloc(20000 * sizeof(cl_float4)),
                malloc(20000 * sizeof(cl_float4))};
+  int bad = 0;
   for (int d = 0; d < 2; ++d)
     for (int a = 0; a < 2; ++a)
       for (int c = 0; c < 3; ++c) {
@@ -215,7 +221,7 @@ static void test_sampling_extreme_roughness_finite(void **state) {
         double z = cosines[c];
         float wo[3] = {(float)sqrt(1 - z * z), 0.0f, (float)z};
         wl_test_bsdf_sample(cl, &m, wo, 1, 20000, 1234, &s);
-        double mean = 0;
+        double mean = 0, mean2 = 0;
         for (int i = 0; i < 20000; ++i) {
           for (int k = 0; k < 4; ++k) {
             assert_true(isfinite(s.wi[i].s[k]));
@@ -223,14 +229,25 @@ static void test_sampling_extreme_roughness_finite(void **state) {
             assert_true(isfinite(s.ev[i].s[k]));
           }
           assert_true(s.wt[i].s[0] >= 0.0f);
-          mean += s.wt[i].s[0];
+          double w = s.wi[i].s[3] < 0 ? 0.0 : s.wt[i].s[0];
+          mean += w, mean2 += w * w;
         }
         mean /= 20000;
-        assert_true(mean <= 1.05); /* single-scattering microfacets lose energy, never gain */
+        double se = sqrt(fmax(mean2 / 20000 - mean * mean, 0.0) / 20000);
+        ref_ct_mat r = {d, alphas[a], 1.33, 1.0, 1, 1};
+        rv3 wo_d = rv(wo[0], wo[1], wo[2]);
+        double q1 = ref_ct_albedo_n(&r, wo_d, 1, 24), q2 = ref_ct_albedo_n(&r, wo_d, 1, 48);
+        double tol = 4 * se + fabs(q2 - q1) + 1e-4 * q2;
+        int ok = fabs(mean - q2) <= tol;
+        bad += !ok;
+        print_message("  %s alpha %g cos %g: mean weight %.6f +- %.6f, albedo by quadrature "
+                      "%.6f%s\n", d ? "beckmann" : "ggx", alphas[a], z, mean, se, q2,
+                      ok ? "" : "  FAIL");
       }
   free(s.wi);
   free(s.wt);
   free(s.ev);
+  assert_int_equal(bad, 0);
 }
 
 static void test_sampling_cmj_is_stratified(void **state) {
