@@ -291,6 +291,106 @@ static void test_bsdf_ref_values_match_formulas(void **state) {
   assert_int_equal(st.bad, 0);
 }
 
+/* ---- the microfacet identities, from the kernel's own D and G1 ---- */
+
+/* Largest relative deviation of Walter's eq. 27 from the exact Beckmann-Smith G1 (eq. 26)
+ * over tan theta_v in (0, 1e3], on a fine grid in log tan. */
+static double beckmann_approx_bound(double alpha) {
+  double worst = 0;
+  for (int i = 0; i <= 4000; ++i) {
+    double t = pow(10.0, -3.0 + 6.0 * i / 4000.0), cv = 1.0 / sqrt(1.0 + t * t);
+    double ex = ref_g1_beckmann_exact(alpha, cv);
+    double ap = ref_g1(1, alpha, rv(sqrt(1.0 - cv * cv), 0, cv), 1.0);
+    worst = fmax(worst, fabs(ap - ex) / ex);
+  }
+  return worst;
+}
+
+static void test_bsdf_ref_microfacet_identities(void **state) {
+  /* the kernel's D and G1 (t_mf_terms) satisfy, by quadrature over m in double,
+   *   int D(m) (m.n) d omega_m = 1                      (projected area, Walter eq. 4)
+   *   int G1(v,m) max(0, v.m) D(m) d omega_m = v.n      (Smith: the visible projected area,
+   *                                                      Heitz 2014 eq. 20)
+   * independently of how either was transcribed. Quadrature: over (v, u2) through the map of
+   * tests/bsdf_ref.h (ref_ct_m) with its solid-angle Jacobian from the map's derivative (not
+   * from any D), n = 16 and 32 panels: the refinement difference is the error bound. Allowed: that, plus
+   * 1e-4 (float D and G1, test_bsdf_ref_microfacet_terms_match_walter), plus for Beckmann the
+   * deviation of Walter's rational G1 from the exact Smith G1 times v.n (computed here) */
+  wl_cl *cl = wl_test_cl(state);
+  static const double alphas[4] = {0.02, 0.2, 0.6, 1.0}, thv[4] = {0, 45, 75, 88};
+  enum { NQ = 32, PTS = NQ * 2 * NQ * 16 + (NQ / 2) * NQ * 16 };
+  cl_float4 *in = malloc(4 * PTS * sizeof *in), *v = malloc(4 * PTS * sizeof *v);
+  cl_float4 *out = malloc(4 * PTS * sizeof *out);
+  double *wgt = malloc(4 * PTS * sizeof *wgt);
+  assert_true(in && v && out && wgt);
+  cl_kernel k = wl_test_kernel(cl, "tests/bsdf_test.cl", "t_mf_terms");
+  int bad = 0;
+  for (int d = 0; d < 2; ++d)
+    for (int a = 0; a < 4; ++a) {
+      double al = (float)alphas[a];
+      cl_uint n = 0;
+      for (int t = 0; t < 4; ++t)
+        for (int lev = 0; lev < 2; ++lev) {
+          int nq = lev ? NQ : NQ / 2;
+          rv3 vv = fl(dir_deg(thv[t], 0));
+          for (int i = 0; i < nq; ++i)
+            for (int j = 0; j < 2 * nq; ++j)
+              for (int p = 0; p < 4; ++p)
+                for (int q = 0; q < 4; ++q) {
+                  double jac;
+                  rv3 m = ref_ct_m(d, al, (i + ref_gl_x[p]) / nq, (j + ref_gl_x[q]) / (2.0 * nq), &jac);
+                  in[n] = f4(m, (float)al), v[n] = f4(vv, (float)d);
+                  /* d omega_m per dv du2 of the map, from its own derivative: with
+                   * T = tan^2 theta_m, sin theta d theta = dT / (2 (1 + T)^1.5), d phi =
+                   * 2 pi du2, du1 = jac dv; GGX dT/du1 = alpha^2/(1-u1)^2, Beckmann
+                   * alpha^2/(1-u1) */
+                  double vv1 = (i + ref_gl_x[p]) / nq, w1 = (1 - vv1) * (1 - vv1);
+                  double tt = (m.x * m.x + m.y * m.y) / (m.z * m.z);
+                  double dT = d == 1 ? al * al / w1 : al * al / (w1 * w1);
+                  wgt[n++] = ref_gl_w[p] * ref_gl_w[q] / (2.0 * nq * nq) * jac * 2 * PI * dT /
+                             (2 * pow(1 + tt, 1.5));
+                }
+        }
+      cl_mem bi = wl_test_buffer(cl, n * sizeof *in, in), bv = wl_test_buffer(cl, n * sizeof *v, v);
+      cl_mem bo = wl_test_buffer(cl, n * sizeof *out, NULL);
+      assert_int_equal(wl_cl_args(k, 4, WL_ARG(n), WL_ARG(bi), WL_ARG(bv), WL_ARG(bo)), CL_SUCCESS);
+      wl_test_run(cl, k, n);
+      wl_test_read(cl, bo, n * sizeof *out, out);
+      wl_cl_release(cl, &bi, 0);
+      wl_cl_release(cl, &bv, 0);
+      wl_cl_release(cl, &bo, 0);
+      double approx = d == 1 ? beckmann_approx_bound(al) : 0.0;
+      cl_uint at = 0;
+      for (int t = 0; t < 4; ++t) {
+        double area[2] = {0, 0}, vis[2] = {0, 0};
+        for (int lev = 0; lev < 2; ++lev) {
+          int nq = lev ? NQ : NQ / 2;
+          for (int i = 0; i < nq * 2 * nq * 16; ++i, ++at) {
+            double mz = in[at].s[2], vm = (double)v[at].s[0] * in[at].s[0] + (double)v[at].s[2] * mz;
+            double len = sqrt((double)in[at].s[0] * in[at].s[0] + (double)in[at].s[1] * in[at].s[1] + mz * mz);
+            double dm = out[at].s[0] * wgt[at];
+            area[lev] += dm * mz / len;
+            vis[lev] += dm * out[at].s[1] * fmax(0.0, vm / len);
+          }
+        }
+        double vz = v[at - 1].s[2];
+        double ta = fabs(area[1] - area[0]) + 1e-4, tv = fabs(vis[1] - vis[0]) + 1e-4 * vz + approx * vz;
+        int ok = fabs(area[1] - 1.0) <= ta && fabs(vis[1] - vz) <= tv;
+        if (!ok || getenv("WL_TEST_VERBOSE"))
+          print_message("  %s alpha %.2f theta_v %2.0f: int D cos %.6f (+-%.1e), int G1 D (v.m)+ "
+                        "%.6f, v.n %.6f (+-%.1e)%s\n", d ? "beckmann" : "ggx", al, thv[t],
+                        area[1], ta, vis[1], vz, tv, ok ? "" : "  FAIL");
+        bad += !ok;
+      }
+    }
+  clReleaseKernel(k);
+  free(in);
+  free(v);
+  free(out);
+  free(wgt);
+  assert_int_equal(bad, 0);
+}
+
 /* ---- reciprocity ---- */
 
 static void test_bsdf_ref_reciprocity(void **state) {
@@ -531,6 +631,7 @@ int main(void) {
   const struct CMUnitTest tests[] = {
       cmocka_unit_test(test_bsdf_ref_microfacet_terms_match_walter),
       cmocka_unit_test(test_bsdf_ref_values_match_formulas),
+      cmocka_unit_test(test_bsdf_ref_microfacet_identities),
       cmocka_unit_test(test_bsdf_ref_reciprocity),
       cmocka_unit_test(test_bsdf_ref_sampling_matches_formula),
       cmocka_unit_test(test_bsdf_ref_albedo_matches_quadrature),
