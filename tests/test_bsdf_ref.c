@@ -5,9 +5,13 @@
  *    table of directions: normal, 30, 60 and 85 degrees, above and below the surface,
  *    reflection and transmission sides, mirror and refraction directions, roughness 1e-3 to
  *    1, radiance and importance modes; Lambert and the seed material;
+ *  - the kernel's D and G1 against the identities they must satisfy whatever their
+ *    transcription: int D (m.n) = 1 and the Smith visible area int G1 (v.m)+ D = v.n;
  *  - reciprocity from the renderer's own values: f(wo, wi) = f(wi, wo) for reflection,
  *    f(wo, wi) / eta_o^2 = f(wi, wo) / eta_i^2 for transmission (Walter eq. 21, Veach 1997
- *    eq. 5.14), and the adjoint f*(wi, wo) = f(wo, wi);
+ *    eq. 5.14), and the adjoint f*(wi, wo) = f(wo, wi) (the seed material is left out: its
+ *    Phong lobes are normalized as f|cos wi| = k (n+1)/2pi cos^n, so f itself is not
+ *    symmetric, by its definition);
  *  - sampling: histograms of bsdf_sample's directions against the pdf of the sampling
  *    procedure written in the test (not the kernel's pdf), chi-square at 1e-4 per case;
  *  - energy: the directional albedo by quadrature in double against the kernel's Monte Carlo
@@ -176,7 +180,7 @@ static int pair_table(const wl_material *m, rv3 *wo, rv3 *wi) {
 }
 
 typedef struct {
-  int checked, bad;
+  int checked, bad, loose; /* loose: conditioning allowed more than 1e-3 */
   double worst_rel; /* largest |got - ref| / ref over non-zero references */
 } cmp_stats;
 
@@ -198,6 +202,7 @@ static void check_values(wl_cl *cl, const wl_material *m, const char *name, cmp_
         double err = fabs(got[k] - want[k]);
         int ok = err <= tol * want[k] + 1e-30;
         if (want[k] > 1e-30 && tol < 1e-3) st->worst_rel = fmax(st->worst_rel, err / want[k]);
+        st->loose += want[k] > 1e-30 && tol >= 1e-3;
         st->checked++;
         if (!ok && st->bad++ < 6)
           print_error("%s %s wo (%.4f %.4f %.4f) wi (%.4f %.4f %.4f): %s %.9g, reference %.9g "
@@ -270,7 +275,7 @@ static void test_bsdf_ref_values_match_formulas(void **state) {
   wl_cl *cl = wl_test_cl(state);
   static const float alphas[5] = {1e-3f, 0.05f, 0.2f, 0.5f, 1.0f};
   const unsigned both = WL_MATF_REFLECT | WL_MATF_TRANSMIT;
-  cmp_stats st = {0, 0, 0};
+  cmp_stats st = {0, 0, 0, 0};
   for (unsigned d = 0; d < 2; ++d)
     for (int a = 0; a < 5; ++a) {
       wl_material m = mat_ct(d, alphas[a], 1.33f, 1.0f, both);
@@ -287,7 +292,8 @@ static void test_bsdf_ref_values_match_formulas(void **state) {
     wl_material s = mat_seed(ns[i], 0.3f, 0.2f, 0.35f, 0.1f);
     check_values(cl, &s, "seed", &st);
   }
-  print_message("  %d values and pdfs: worst relative error %.2e\n", st.checked, st.worst_rel);
+  print_message("  %d values and pdfs: worst relative error %.2e where the allowance is below "
+                "1e-3 (%d ill-conditioned ones allowed more)\n", st.checked, st.worst_rel, st.loose);
   assert_int_equal(st.bad, 0);
 }
 
