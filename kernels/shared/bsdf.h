@@ -90,7 +90,7 @@ static inline float3 mf_sample(uint dist, float alpha, float2 u) {
   float tan2 = dist == WL_MF_BECKMANN ? -alpha * alpha * log(1.0f - u.x)
                                       : alpha * alpha * u.x / fmax(1.0f - u.x, 1e-12f);
   float c = 1.0f / sqrt(1.0f + tan2);
-  float s = sqrt(fmax(0.0f, 1.0f - c * c));
+  float s = sqrt(tan2) * c; /* not sqrt(1 - c^2): c rounds to 1 for tan2 < 6e-8 */
   float2 cs = sampling_circle(u.y);
   return (float3)(s * cs.x, s * cs.y, c);
 }
@@ -101,24 +101,53 @@ static inline float ct_reflect_prob(const wl_material *m, float F) {
   return r && t ? F : (r ? 1.0f : 0.0f);
 }
 
+/* f |wi.nn| and the sampling pdf of reflection wo -> wi about the microfacet normal m (m is
+ * the unit half vector of wo and wi, on nn's side). ct_sample passes the m it drew: rebuilding
+ * it as normalize(wo + wi) cancels badly at grazing wo on a near-smooth surface. (A refracted
+ * sample is evaluated through ct_eval: its rebuilt m is the one the rounded wi belongs to.) */
+static inline float3 ct_eval_reflect(const wl_material *mat, const bsdf_side *s, float alpha,
+                                     float3 wo, float3 wi, float3 m, float *pdf) {
+  float com = dot(wo, m), ct;
+  float F = water_fresnel(com, s->eta_o, s->eta_t, &ct);
+  float D = mf_d(mat->distribution, alpha, m, s->nn);
+  float G = mf_g1(mat->distribution, alpha, wo, m, s->nn) * mf_g1(mat->distribution, alpha, wi, m, s->nn);
+  float pr = ct_reflect_prob(mat, F);
+  *pdf = pr * D * dot(m, s->nn) / (4.0f * com);
+  return wl_xyz(mat->spec) * (F * D * G / (4.0f * s->cos_o));
+}
+
+/* The same for transmission wo -> wi through m (on nn's side, wo.m > 0 > wi.m). */
+static inline float3 ct_eval_transmit(const wl_material *mat, const bsdf_side *s, float alpha,
+                                      float3 wo, float3 wi, float3 m, int importance,
+                                      float *pdf) {
+  float com = dot(wo, m), cim = dot(wi, m);
+  *pdf = 0.0f;
+  if (com <= 0.0f || cim >= 0.0f) return (float3)(0.0f);
+  float ct;
+  float F = water_fresnel(com, s->eta_o, s->eta_t, &ct);
+  if (F >= 1.0f) return (float3)(0.0f);
+  float D = mf_d(mat->distribution, alpha, m, s->nn);
+  float G = mf_g1(mat->distribution, alpha, wo, m, s->nn) * mf_g1(mat->distribution, alpha, wi, m, s->nn);
+  float denom = s->eta_o * com + s->eta_t * cim;
+  float d2 = denom * denom;
+  float pr = ct_reflect_prob(mat, F);
+  *pdf = (1.0f - pr) * D * dot(m, s->nn) * s->eta_t * s->eta_t * fabs(cim) / d2;
+  float eta_x = importance ? s->eta_t : s->eta_o;
+  /* f |ci| = (1-F) D G |wi.m||wo.m| eta_x^2 / (|wo.n| denom^2) */
+  return wl_xyz(mat->spec) *
+         ((1.0f - F) * D * G * fabs(cim) * com * eta_x * eta_x / (s->cos_o * d2));
+}
+
 static inline float3 ct_eval(const wl_material *mat, float3 n, float3 wo, float3 wi,
                              int importance, float *pdf) {
   bsdf_side s = bsdf_side_of(mat, n, wo);
   float alpha = fmax(mat->roughness, WL_MIN_ALPHA);
   float ci = dot(wi, s.nn);
-  float3 tint = wl_xyz(mat->spec);
   *pdf = 0.0f;
   if (s.cos_o <= 0.0f || ci == 0.0f) return (float3)(0.0f);
   if (ci > 0.0f) {
     if (!(mat->flags & WL_MATF_REFLECT)) return (float3)(0.0f);
-    float3 m = normalize(wo + wi);
-    float com = dot(wo, m), ct;
-    float F = water_fresnel(com, s.eta_o, s.eta_t, &ct);
-    float D = mf_d(mat->distribution, alpha, m, s.nn);
-    float G = mf_g1(mat->distribution, alpha, wo, m, s.nn) * mf_g1(mat->distribution, alpha, wi, m, s.nn);
-    float pr = ct_reflect_prob(mat, F);
-    *pdf = pr * D * dot(m, s.nn) / (4.0f * com);
-    return tint * (F * D * G / (4.0f * s.cos_o));
+    return ct_eval_reflect(mat, &s, alpha, wo, wi, normalize(wo + wi), pdf);
   }
   if (!(mat->flags & WL_MATF_TRANSMIT) || fabs(s.eta_o - s.eta_t) < 1e-6f) return (float3)(0.0f);
   float3 m = -(s.eta_o * wo + s.eta_t * wi);
@@ -126,20 +155,7 @@ static inline float3 ct_eval(const wl_material *mat, float3 n, float3 wo, float3
   if (!(ml > 0.0f)) return (float3)(0.0f);
   m /= ml;
   if (dot(m, s.nn) < 0.0f) m = -m;
-  float com = dot(wo, m), cim = dot(wi, m);
-  if (com <= 0.0f || cim >= 0.0f) return (float3)(0.0f);
-  float ct;
-  float F = water_fresnel(com, s.eta_o, s.eta_t, &ct);
-  if (F >= 1.0f) return (float3)(0.0f);
-  float D = mf_d(mat->distribution, alpha, m, s.nn);
-  float G = mf_g1(mat->distribution, alpha, wo, m, s.nn) * mf_g1(mat->distribution, alpha, wi, m, s.nn);
-  float denom = s.eta_o * com + s.eta_t * cim;
-  float d2 = denom * denom;
-  float pr = ct_reflect_prob(mat, F);
-  *pdf = (1.0f - pr) * D * dot(m, s.nn) * s.eta_t * s.eta_t * fabs(cim) / d2;
-  float eta_x = importance ? s.eta_t : s.eta_o;
-  /* f |ci| = (1-F) D G |wi.m||wo.m| eta_x^2 / (|wo.n| denom^2) */
-  return tint * ((1.0f - F) * D * G * fabs(cim) * com * eta_x * eta_x / (s.cos_o * d2));
+  return ct_eval_transmit(mat, &s, alpha, wo, wi, m, importance, pdf);
 }
 
 static inline int ct_sample(const wl_material *mat, float3 n, float3 wo, float3 u,
@@ -174,7 +190,8 @@ static inline int ct_sample(const wl_material *mat, float3 n, float3 wo, float3 
     lobe = WL_LOBE_TRANSMIT;
   }
   float pdf;
-  float3 f = ct_eval(mat, n, wo, wi, importance, &pdf);
+  float3 f = lobe ? ct_eval(mat, n, wo, wi, importance, &pdf)
+                  : ct_eval_reflect(mat, &s, alpha, wo, wi, m, &pdf);
   if (!(pdf > 0.0f) || !wl_finite3(f)) return 0;
   out->wi = wi;
   out->weight = f / pdf;
