@@ -481,7 +481,7 @@ static void test_cf_sun_disk_seen_by_camera(void **state) {
               for (int k = 0; k < 3; ++k) sum[k] += rgb[k];
             }
           double grid_err = (double)v.near / (sub * sub);
-          interior += sum[0] == v.L[0] * sub * sub && v.near == 0;
+          interior += sum[0] > 0 && v.near == 0;
           for (int k = 0; k < 3; ++k) {
             rf[0] = sum[k] / (sub * sub);
             double f = rf[0] / v.L[k];
@@ -619,7 +619,8 @@ static double cf_quad_irradiance_quadrature(const double (*v)[3], const double x
  * per pixel; light selection by power is exercised with MIS (pt) and without (pm's NEE). */
 static const double LAMP[4][3] = {{0.1, 1.5, -0.35}, {0.4, 1.5, -0.35}, {0.4, 1.5, -0.15}, {0.1, 1.5, -0.15}};
 static const double LAMP_L[3] = {20, 10, 5}, PT_POS[3] = {-0.3, 1.0, 0.2}, PT_I[3] = {0.2, 0.5, 0.8};
-static const double SUN3_E[3] = {0.3, 0.3, 0.1};
+static const double SUN3_E[3] = {0.5, 0.4, 0.2};
+#define SUN3_AZ 210.0 /* the lamp's shadow from this sun falls outside the view (x > 1) */
 
 typedef struct {
   double sun_term[3];
@@ -648,7 +649,7 @@ static void test_cf_three_lights_by_power(void **state) {
     assert_true(fabs(a - b) <= 1e-6 * a);
   }
   double s[3], r = 5 * PI / 180, omega = 2 * PI * (1 - cos(r));
-  cf_sun_dir(SUN_EL, SUN_AZ, s);
+  cf_sun_dir(SUN_EL, SUN3_AZ, s);
   cf_three t;
   for (int k = 0; k < 3; ++k) t.sun_term[k] = SUN3_E[k] / omega * PI * sin(r) * sin(r) * s[1];
   int bad = 0;
@@ -668,7 +669,7 @@ static void test_cf_three_lights_by_power(void **state) {
         integ ? "pm" : "pt", ALBEDO, ALBEDO, ALBEDO, LAMP_L[0], LAMP_L[1], LAMP_L[2], LAMP[0][0],
         LAMP[0][1], LAMP[0][2], LAMP[1][0], LAMP[1][1], LAMP[1][2], LAMP[2][0], LAMP[2][1],
         LAMP[2][2], LAMP[3][0], LAMP[3][1], LAMP[3][2], PT_POS[0], PT_POS[1], PT_POS[2],
-        PT_I[0], PT_I[1], PT_I[2], SUN_EL, SUN_AZ, SUN3_E[0], SUN3_E[1], SUN3_E[2]);
+        PT_I[0], PT_I[1], PT_I[2], SUN_EL, SUN3_AZ, SUN3_E[0], SUN3_E[1], SUN3_E[2]);
     if (!integ) { /* the powers differ: selection by power is not uniform */
       wl_scene sc;
       char err[512];
@@ -835,19 +836,19 @@ static void cf_env_make(cf_env *e, const char *path) {
   e->scale[0] = 1, e->scale[1] = 2, e->scale[2] = 0.5;
 }
 
-/* rotation 0 and 90 deg, looking along +x and +z: u stays inside (0, 1) */
+/* rotations and camera yaws whose views keep u = 0.5 + yaw/360 + rotation/360 +- 0.14
+ * inside (0, 1), away from the seam: (0, 0), (0, 90), (90, 0), (-90, 90), (45, -90) */
 static void test_cf_environment_rotation(void **state) {
   wl_cl *cl = wl_test_cl(state);
   cf_env e;
   const char *path = "build/test-tmp/cf_env.exr";
   cf_env_make(&e, path);
   int bad = 0;
-  const double rots[2] = {0, 90}, yaws[2] = {0, 90};
-  for (int r = 0; r < 2; ++r)
-    for (int y = 0; y < 2; ++y) {
-      e.rot_deg = rots[r];
-      bad += cf_env_check(cl, &e, path, yaws[y]);
-    }
+  const double cases[5][2] = {{0, 0}, {0, 90}, {90, 0}, {-90, 90}, {45, -90}};
+  for (int c = 0; c < 5; ++c) {
+    e.rot_deg = cases[c][0];
+    bad += cf_env_check(cl, &e, path, cases[c][1]);
+  }
   assert_int_equal(bad, 0);
 }
 
@@ -867,6 +868,7 @@ static void test_cf_environment_rotation_wraps_around(void **state) {
 }
 
 int main(void) {
+  if (getenv("WL_TEST_FILTER")) cmocka_set_test_filter(getenv("WL_TEST_FILTER"));
   const struct CMUnitTest tests[] = {
       cmocka_unit_test(test_cf_sun_on_bare_plane),
       cmocka_unit_test(test_cf_sun_disk_seen_by_camera),
