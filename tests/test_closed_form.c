@@ -130,13 +130,14 @@ static cf_stats cf_render(wl_cl *cl, const char *json, int k, int seed0, double 
 enum { CF_PER_PIXEL, CF_POOLED, CF_GIVEN };
 
 /* Compares s with ref (w*h*3) as the file comment says. mode CF_GIVEN: se_given holds each
- * value's standard error (normal quantile). indep: the pixels are independent (pt: each
+ * value's standard error (normal quantile). bound (may be NULL): a deterministic error bound
+ * of each reference value, added to its tolerance. indep: the pixels are independent (pt: each
  * pixel's own random numbers; not pm, whose photon maps all pixels share), so the image
  * mean's standard error is sqrt(sum se^2) / npix from the per-pixel ones (normal quantile)
  * rather than the seed-to-seed spread of the image means. Prints the worst pixel; returns
  * the number of failing values plus failing channel means. */
 static int cf_compare(const char *what, const cf_stats *s, const double *ref, int mode,
-                      const double *se_given, int indep) {
+                      const double *se_given, const double *bound, int indep) {
   size_t npix = (size_t)s->w * s->h, n = 3 * npix;
   double pooled[3] = {0, 0, 0};
   for (size_t j = 0; j < n; ++j) pooled[j % 3] += s->var[j] / npix;
@@ -149,10 +150,10 @@ static int cf_compare(const char *what, const cf_stats *s, const double *ref, in
     double se = mode == CF_GIVEN    ? se_given[j]
                 : mode == CF_POOLED ? sqrt(pooled[j % 3] / s->k)
                                     : sqrt(s->var[j] / s->k);
-    double floor_ = CF_REL_FLOOR * fabs(ref[j]) + CF_ABS_FLOOR;
+    double floor_ = CF_REL_FLOOR * fabs(ref[j]) + CF_ABS_FLOOR + (bound ? bound[j] : 0);
     double d = fabs(s->mean[j] - ref[j]), r = d / (q * se + floor_);
     if (r > worst) worst = r, worst_j = j;
-    if (r > 1) {
+    if (!(r <= 1)) { /* a NaN tolerance fails too */
       if (bad < 5)
         print_message("  %s: pixel (%zu, %zu) channel %zu: %.6g, reference %.6g, se %.3g\n",
                       what, (j / 3) % s->w, (j / 3) / s->w, j % 3, s->mean[j], ref[j], se);
@@ -181,7 +182,7 @@ static int cf_compare(const char *what, const cf_stats *s, const double *ref, in
     double tol = qm * se + CF_REL_FLOOR * fabs(mr) + CF_ABS_FLOOR;
     print_message("  %s: channel %d mean %.6f, reference %.6f (%+.3f%%), se %.2g, tol %.2g\n",
                   what, c, m, mr, mr != 0 ? 100 * (m - mr) / mr : 0.0, se, tol);
-    bad += fabs(m - mr) > tol;
+    bad += !(fabs(m - mr) <= tol);
   }
   return bad;
 }
@@ -406,7 +407,7 @@ static void test_cf_sun_on_bare_plane(void **state) {
       char what[64];
       snprintf(what, sizeof what, "sun r=%g deg, %s, bare plane (%.1f s)", radii[ri],
                integ ? "pm" : "pt", secs);
-      bad += cf_compare(what, &st, ref, CF_POOLED, NULL, !integ);
+      bad += cf_compare(what, &st, ref, CF_POOLED, NULL, NULL, !integ);
       free(ref);
       cf_stats_free(&st);
       free(json);
@@ -455,48 +456,44 @@ static void test_cf_sun_disk_seen_by_camera(void **state) {
           SUN_E[1], SUN_E[2], radii[ri]);
       cf_stats st = cf_render(cl, json, 1, 7, NULL);
       size_t n = 3 * (size_t)W * W;
-      double *ref = malloc(n * sizeof *ref), *var = malloc(n * sizeof *var);
+      double *ref = malloc(n * sizeof *ref), *bound = malloc(n * sizeof *bound);
       double *se = malloc(n * sizeof *se);
-      assert_true(ref && var && se);
+      assert_true(ref && bound && se);
       double pos[3] = {0, 0, 0}, up[3] = {0, 1, 0};
       cf_cam cam = cf_camera(pos, s, up, fovs[ri], W, W);
       cf_disk_view v = {{s[0], s[1], s[2]}, cos(r), {0}, 0, 0};
       for (int k = 0; k < 3; ++k) v.L[k] = SUN_E[k] / omega;
-      v.edge = 0.5 * 2 * tan(0.5 * fovs[ri] * PI / 180) / W / sub; /* at the centre: largest */
+      /* half a grid cell's diagonal, as an angle: largest at the image centre */
+      v.edge = sqrt(0.5) * 2 * tan(0.5 * fovs[ri] * PI / 180) / W / sub;
       int interior = 0;
       for (int py = 0; py < W; ++py)
         for (int px = 0; px < W; ++px) {
           size_t p = (size_t)py * W + px;
-          cf_cam one = cam; /* one pixel at a time, to count its grid points near the rim */
-          one.width = W, one.height = W;
-          v.near = 0;
-          double rf[3 * 1], vf[3 * 1];
-          /* the pixel's own sub x sub grid */
           double sum[3] = {0, 0, 0};
+          v.near = 0;
           for (int j = 0; j < sub; ++j)
             for (int i = 0; i < sub; ++i) {
               double d[3], rgb[3];
-              cf_ray(&one, px + (i + 0.5) / sub, py + (j + 0.5) / sub, d);
+              cf_ray(&cam, px + (i + 0.5) / sub, py + (j + 0.5) / sub, d);
               cf_disk_field(&v, pos, d, rgb);
               for (int k = 0; k < 3; ++k) sum[k] += rgb[k];
             }
+          /* a cell the rim does not cross is wholly in or out: only cells whose centre lies
+           * within half a diagonal of the rim can be wrong, each by at most its area */
           double grid_err = (double)v.near / (sub * sub);
           interior += sum[0] > 0 && v.near == 0;
           for (int k = 0; k < 3; ++k) {
-            rf[0] = sum[k] / (sub * sub);
-            double f = rf[0] / v.L[k];
-            vf[0] = v.L[k] * v.L[k] * f * (1 - f);
-            ref[3 * p + k] = rf[0];
-            /* the grid's error is not noise: fold it into the standard error as a bound
-             * divided by the quantile (cf_compare multiplies by q >= 4) */
-            se[3 * p + k] = sqrt(vf[0] / spp) + grid_err * v.L[k] / 4;
+            double m = sum[k] / (sub * sub), f = fmin(fmax(m / v.L[k], 0), 1);
+            ref[3 * p + k] = m;
+            se[3 * p + k] = sqrt(v.L[k] * v.L[k] * f * (1 - f) / spp);
+            bound[3 * p + k] = grid_err * v.L[k];
           }
         }
       assert_true(interior >= W); /* the disk covers whole pixels */
       char what[64];
       snprintf(what, sizeof what, "sun disk r=%g deg seen by %s", radii[ri], integ ? "pm" : "pt");
-      bad += cf_compare(what, &st, ref, CF_GIVEN, se, 1);
-      free(ref), free(var), free(se), free(json);
+      bad += cf_compare(what, &st, ref, CF_GIVEN, se, bound, 1);
+      free(ref), free(bound), free(se), free(json);
       cf_stats_free(&st);
     }
   assert_int_equal(bad, 0);
@@ -570,7 +567,7 @@ static void test_cf_sun_under_flat_water(void **state) {
     char what[80];
     snprintf(what, sizeof what, "sun r=%g deg under water, %s (%.1f s)", cases[c].r,
              cases[c].integ, secs);
-    bad += cf_compare(what, &st, ref, CF_POOLED, NULL, cases[c].photons == 0);
+    bad += cf_compare(what, &st, ref, CF_POOLED, NULL, NULL, cases[c].photons == 0);
     free(ref);
     cf_stats_free(&st);
     free(json);
@@ -690,7 +687,7 @@ static void test_cf_three_lights_by_power(void **state) {
     cf_reference(&cam, cf_three_field, &t, CF_SUB, ref, NULL);
     char what[64];
     snprintf(what, sizeof what, "area + point + sun, %s (%.1f s)", integ ? "pm" : "pt", secs);
-    bad += cf_compare(what, &st, ref, CF_PER_PIXEL, NULL, !integ);
+    bad += cf_compare(what, &st, ref, CF_PER_PIXEL, NULL, NULL, !integ);
     free(ref);
     cf_stats_free(&st);
     free(json);
@@ -744,7 +741,7 @@ static void test_cf_thesis_shadows_point_through_water(void **state) {
   assert_true(dark > n / 20 && dark < n / 2); /* the critical angle crosses the image */
   char what[64];
   snprintf(what, sizeof what, "thesis shadows, point light through water (%.1f s)", secs);
-  int bad = cf_compare(what, &st, ref, CF_PER_PIXEL, NULL, 1);
+  int bad = cf_compare(what, &st, ref, CF_PER_PIXEL, NULL, NULL, 1);
   free(ref);
   cf_stats_free(&st);
   free((void *)json);
@@ -810,7 +807,7 @@ static int cf_env_check(wl_cl *cl, const cf_env *e, const char *file, double yaw
   for (size_t j = 0; j < n; ++j) var[j] = sqrt(var[j] / spp); /* now the standard error */
   char what[80];
   snprintf(what, sizeof what, "environment rotated %g deg, camera yaw %g deg", e->rot_deg, yaw_deg);
-  int bad = cf_compare(what, &st, ref, CF_GIVEN, var, 1);
+  int bad = cf_compare(what, &st, ref, CF_GIVEN, var, NULL, 1);
   free(ref), free(var), free(json);
   cf_stats_free(&st);
   return bad;

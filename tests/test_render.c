@@ -3,8 +3,10 @@
  *    3 sigma (NEE, MIS, Russian roulette all unbiased); a dielectric sphere never gains;
  *  - radiance across water: looking up from under a flat water surface at a unit sky gives
  *    R + (1 - R) n^2 (the (n_t/n_i)^2 radiance law), R from the double Fresnel formula;
- *  - direct light: a Lambert floor under a square emitter matches albedo/pi times the
- *    irradiance integrated numerically over the light (double, 400x400 midpoint rule);
+ *  - direct light: a Lambert floor under an off-centre rectangular emitter matches, pixel by
+ *    pixel, albedo/pi times the irradiance from Lambert's polygon formula (cross-checked by a
+ *    400x400 midpoint rule over the light), within Student t quantiles of the spread
+ *    between 16 seeds (Bonferroni over the pixels);
  *  - determinism: the same scene and seed give a bit-identical image, another seed does not.
  * Spheres are written as flat-shaded inline triangles (a subdivided octahedron) so that the
  * shading and geometric normals agree and the furnace's answer is exactly 1. */
@@ -108,52 +110,128 @@ static void test_render_radiance_scales_into_water(void **state) {
   wl_scene_free(&sc);
 }
 
+/* Upper-tail quantile of Student's t with nu degrees of freedom: the normal quantile (by
+ * bisection on erfc) and its Cornish-Fisher expansion to nu^-3 (Abramowitz & Stegun 26.7.5). */
+static double t_quantile(double p, double nu) {
+  double lo = 0, hi = 40;
+  for (int i = 0; i < 200; ++i) {
+    double mid = 0.5 * (lo + hi);
+    if (0.5 * erfc(mid / sqrt(2.0)) > p) lo = mid; else hi = mid;
+  }
+  double z = 0.5 * (lo + hi), z3 = z * z * z, z5 = z3 * z * z, z7 = z5 * z * z;
+  return z + (z3 + z) / (4 * nu) + (5 * z5 + 16 * z3 + 3 * z) / (96 * nu * nu) +
+         (3 * z7 + 19 * z5 + 17 * z3 - 15 * z) / (384 * nu * nu * nu);
+}
+
+/* Irradiance at x on the floor (normal +y) from the polygon v[0..nv) of unit radiance:
+ * E = 1/2 sum_i Theta_i (n . Gamma_i), Lambert's exact formula (Theta_i the angle edge i
+ * subtends at x, Gamma_i the unit normal of the plane through x and the edge). */
+static double polygon_irradiance(const double (*v)[3], int nv, const double x[3]) {
+  double sum = 0;
+  for (int i = 0; i < nv; ++i) {
+    double a[3], b[3], la = 0, lb = 0;
+    for (int k = 0; k < 3; ++k) a[k] = v[i][k] - x[k], b[k] = v[(i + 1) % nv][k] - x[k];
+    for (int k = 0; k < 3; ++k) la += a[k] * a[k], lb += b[k] * b[k];
+    for (int k = 0; k < 3; ++k) a[k] /= sqrt(la), b[k] /= sqrt(lb);
+    double g[3] = {a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]};
+    double sn = sqrt(g[0] * g[0] + g[1] * g[1] + g[2] * g[2]);
+    if (sn > 0) sum += atan2(sn, a[0] * b[0] + a[1] * b[1] + a[2] * b[2]) * g[1] / sn;
+  }
+  return 0.5 * fabs(sum);
+}
+
+#define DL_W 16
+#define DL_SEEDS 16
+#define DL_SUB 6
 static void test_render_direct_light_matches_integral(void **state) {
-  /* Lambert floor (albedo 0.5) under a 0.5 m square emitter (L = 10) 2 m above: the image
-   * equals albedo/pi * E(p), E integrated over the light in double precision */
+  /* Lambert floor (albedo 0.5) under an off-centre 0.5 x 0.4 m emitter (L = 10) 2 m above,
+   * camera 1 m above the floor looking down (image right = +x, image up = -z). Per pixel, the
+   * image equals albedo/pi L E(p) averaged over the pixel (a 6 x 6 midpoint grid of it), E by
+   * Lambert's polygon formula, which the 400 x 400 midpoint quadrature over the lamp
+   * confirms at the pixel centres (to 1e-6). The lamp is off the axis in x and z and not
+   * square, so the image mirrored left-right or top-bottom, or transposed, differs from the
+   * reference by many tolerances (checked). 16 seeds of 16 spp: per pixel, the mean's
+   * standard error from the spread between seeds (15 dof), and every pixel within the
+   * two-sided Student t quantile at a family-wise 1e-3 over the 256 pixels (Bonferroni),
+   * plus 1e-4 relative for float arithmetic. */
   wl_cl *cl = wl_test_cl(state);
   const char *json =
       "{\"camera\":{\"position\":[0,1,0],\"look_at\":[0,0,0],\"up\":[0,0,-1],\"fov_deg\":60},"
-      "\"film\":{\"width\":16,\"height\":16,\"spp\":256},"
+      "\"film\":{\"width\":16,\"height\":16,\"spp\":16},"
       "\"integrator\":{\"type\":\"pt\",\"max_depth\":3,\"seed\":9},"
       "\"materials\":[{\"name\":\"floor\",\"type\":\"lambert\",\"albedo\":[0.5,0.5,0.5]},"
       "{\"name\":\"lamp\",\"type\":\"emitter\",\"radiance\":10}],"
       "\"shapes\":[{\"type\":\"quad\",\"material\":\"floor\",\"corners\":[[-20,0,-20],[-20,0,20],[20,0,20],[20,0,-20]]},"
-      "{\"type\":\"quad\",\"material\":\"lamp\",\"corners\":[[0.05,2,-0.25],[0.55,2,-0.25],[0.55,2,0.25],[0.05,2,0.25]]}]}";
-  wl_scene sc;
-  wl_render_stats st;
-  float *rgb = wl_test_render_json(cl, json, NULL, 0, &sc, &st);
-  assert_int_equal(sc.num_lights, 2);
-  /* the light faces down: its area-light normal must be -y */
-  assert_true(sc.lights[0].n_area.s[1] < -0.99f);
-  /* reference at the pixel centres: camera looks down -y, image up = -z, right = +x */
-  double th = tan(30.0 * PI / 180.0), sum_ref = 0, sum_img = 0, s2 = 0;
-  for (int py = 0; py < 16; ++py)
-    for (int px = 0; px < 16; ++px) {
-      double sx = (2.0 * (px + 0.5) / 16 - 1) * th, sy = (1 - 2.0 * (py + 0.5) / 16) * th;
-      double x = sx, z = -sy; /* hit point on the floor (camera 1 m above) */
-      double E = 0;
+      "{\"type\":\"quad\",\"material\":\"lamp\",\"corners\":[[0.05,2,-0.45],[0.55,2,-0.45],[0.55,2,-0.05],[0.05,2,-0.05]]}]}";
+  static const double lamp[4][3] = {{0.05, 2, -0.45}, {0.55, 2, -0.45}, {0.55, 2, -0.05}, {0.05, 2, -0.05}};
+  enum { N = DL_W * DL_W };
+  static double sum[N], sum2[N], ref[N];
+  memset(sum, 0, sizeof sum), memset(sum2, 0, sizeof sum2);
+  for (int k = 0; k < DL_SEEDS; ++k) {
+    char set[48];
+    snprintf(set, sizeof set, "integrator.seed=%d", 9 + k);
+    const char *sets[1] = {set};
+    wl_scene sc;
+    wl_render_stats st;
+    float *rgb = wl_test_render_json(cl, json, sets, 1, &sc, &st);
+    if (!k) {
+      assert_int_equal(sc.num_lights, 2);
+      assert_true(sc.lights[0].n_area.s[1] < -0.99f); /* the light faces down */
+    }
+    for (int p = 0; p < N; ++p) sum[p] += rgb[3 * p], sum2[p] += (double)rgb[3 * p] * rgb[3 * p];
+    free(rgb);
+    wl_scene_free(&sc);
+  }
+  /* camera: right = +x, up = -z, tan(30 deg) half extents, 1 m above the floor */
+  double th = tan(30.0 * PI / 180.0);
+  for (int py = 0; py < DL_W; ++py)
+    for (int px = 0; px < DL_W; ++px) {
+      double acc = 0;
+      for (int j = 0; j < DL_SUB; ++j)
+        for (int i = 0; i < DL_SUB; ++i) {
+          double sx = (2.0 * (px + (i + 0.5) / DL_SUB) / DL_W - 1) * th;
+          double sy = (1 - 2.0 * (py + (j + 0.5) / DL_SUB) / DL_W) * th;
+          double x[3] = {sx, 0, -sy};
+          acc += 0.5 / PI * 10.0 * polygon_irradiance(lamp, 4, x);
+        }
+      ref[py * DL_W + px] = acc / (DL_SUB * DL_SUB);
+      /* the quadrature over the lamp at the pixel centre agrees with the formula */
+      double sx = (2.0 * (px + 0.5) / DL_W - 1) * th, sy = (1 - 2.0 * (py + 0.5) / DL_W) * th;
+      double x[3] = {sx, 0, -sy}, E = 0;
       const int NL = 400;
       for (int i = 0; i < NL; ++i)
         for (int j = 0; j < NL; ++j) {
-          double lx = 0.05 + 0.5 * (i + 0.5) / NL, lz = -0.25 + 0.5 * (j + 0.5) / NL;
-          double dx = lx - x, dy = 2.0, dz = lz - z, r2 = dx * dx + dy * dy + dz * dz;
-          E += 10.0 * (dy * dy / r2) / r2 * (0.25 / (NL * NL)); /* cos at floor * cos at light */
+          double lx = 0.05 + 0.5 * (i + 0.5) / NL, lz = -0.45 + 0.4 * (j + 0.5) / NL;
+          double dx = lx - x[0], dy = 2.0, dz = lz - x[2], r2 = dx * dx + dy * dy + dz * dz;
+          E += (dy * dy / r2) / r2 * (0.2 / (NL * NL)); /* cos at floor * cos at light */
         }
-      double ref = 0.5 / PI * E, v = rgb[3 * (py * 16 + px)];
-      sum_ref += ref;
-      sum_img += v;
-      s2 += v * v;
+      assert_true(fabs(E - polygon_irradiance(lamp, 4, x)) <= 1e-6 * E);
     }
-  double m = sum_img / 256, mr = sum_ref / 256;
-  double se = sqrt(fmax(s2 / 256 - m * m, 0) / 256);
-  print_message("  direct light: image %.5f, reference %.5f\n", m, mr);
-  /* the variation of E across the image is not noise: bound the error by relative 1% on top
-   * of the statistical part (footprint of a pixel vs its centre: second order, < 0.1%) */
-  assert_true(fabs(m - mr) <= 0.01 * mr);
-  (void)se;
-  free(rgb);
-  wl_scene_free(&sc);
+  double q = t_quantile(1e-3 / (2.0 * N), DL_SEEDS - 1), worst = 0;
+  double tol[N], mirror_lr = 0, mirror_tb = 0, transposed = 0;
+  int bad = 0;
+  for (int p = 0; p < N; ++p) {
+    double m = sum[p] / DL_SEEDS;
+    double var = fmax(sum2[p] - DL_SEEDS * m * m, 0) / (DL_SEEDS - 1);
+    tol[p] = q * sqrt(var / DL_SEEDS) + 1e-4 * ref[p];
+    double r = fabs(m - ref[p]) / tol[p];
+    if (!(r <= 1) && bad++ < 5) /* a NaN fails too */
+      print_message("  direct light: pixel (%d, %d): %.6f, reference %.6f, tolerance %.2g\n",
+                    p % DL_W, p / DL_W, m, ref[p], tol[p]);
+    worst = fmax(worst, r);
+  }
+  for (int py = 0; py < DL_W; ++py)
+    for (int px = 0; px < DL_W; ++px) {
+      int p = py * DL_W + px;
+      mirror_lr = fmax(mirror_lr, fabs(ref[py * DL_W + DL_W - 1 - px] - ref[p]) / tol[p]);
+      mirror_tb = fmax(mirror_tb, fabs(ref[(DL_W - 1 - py) * DL_W + px] - ref[p]) / tol[p]);
+      transposed = fmax(transposed, fabs(ref[px * DL_W + py] - ref[p]) / tol[p]);
+    }
+  print_message("  direct light: %d of %d pixels outside q = %.2f se + 1e-4 ref, worst %.2f of "
+                "its tolerance; mirrored images differ by %.0f, %.0f, transposed by %.0f "
+                "tolerances\n", bad, N, q, worst, mirror_lr, mirror_tb, transposed);
+  assert_true(mirror_lr > 10 && mirror_tb > 10 && transposed > 10);
+  assert_int_equal(bad, 0);
 }
 
 static void test_render_scale_invariant(void **state) {
