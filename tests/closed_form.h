@@ -349,15 +349,17 @@ static inline void cf_const_field(const void *ctx, const double org[3], const do
  * dw_w over the narrowed, refracted cone (cf_water_side). pt reaches the sun only by BSDF
  * sampling through the surface (shadow rays stop at the water), so it runs at 20 deg only
  * (at 5 deg one path in 300 finds the disk; tests/long has it); pm carries it in the caustic
- * map: max_radius caps the search at 2.5 cm where about 190 photons lie (k = 256 is never
- * reached), which makes the estimate sum/(pi r^2) unbiased for this uniform floor.
+ * map: max_radius caps the search where about 190 photons lie (2.5 cm for 400000 photons;
+ * k = 256 is then practically never reached), which makes the estimate sum/(pi r^2)
+ * unbiased for this uniform floor (a k-nearest estimate would be k/(k-1) too high).
  * max_depth 2: floor, surface; nothing comes back from the water's underside. */
-static inline char *cf_water_json(const char *integ, double radius_deg, int spp, int photons) {
+static inline char *cf_water_json(const char *integ, double radius_deg, int spp, int photons,
+                                  double max_radius) {
   return cf_json(
       "{\"camera\":{\"position\":[0,-0.1,0],\"look_at\":[0,-0.5,0],\"up\":[0,0,-1],\"fov_deg\":60},"
       "\"film\":{\"width\":24,\"height\":24,\"spp\":%d},"
       "\"integrator\":{\"type\":\"%s\",\"max_depth\":2,\"global_photons\":0,"
-      "\"caustic_photons\":%d,\"k\":256,\"max_radius\":0.025,\"final_gather\":false,"
+      "\"caustic_photons\":%d,\"k\":256,\"max_radius\":%g,\"final_gather\":false,"
       "\"precompute\":false},"
       "\"materials\":[{\"name\":\"floor\",\"type\":\"lambert\",\"albedo\":[%g,%g,%g]},"
       "{\"name\":\"water\",\"type\":\"dielectric\",\"ior_inside\":1.33,\"ior_outside\":1.0}],"
@@ -365,7 +367,7 @@ static inline char *cf_water_json(const char *integ, double radius_deg, int spp,
       "{\"type\":\"quad\",\"material\":\"water\",\"corners\":[[-1,0,-1],[-1,0,1],[1,0,1],[1,0,-1]]}],"
       "\"lights\":[{\"type\":\"sun\",\"elevation_deg\":%g,\"azimuth_deg\":%g,"
       "\"irradiance\":[%g,%g,%g],\"angular_radius_deg\":%g}]}",
-      spp, integ, photons, ALBEDO, ALBEDO, ALBEDO, SUN_EL, SUN_AZ, SUN_E[0], SUN_E[1], SUN_E[2],
+      spp, integ, photons, max_radius, ALBEDO, ALBEDO, ALBEDO, SUN_EL, SUN_AZ, SUN_E[0], SUN_E[1], SUN_E[2],
       radius_deg);
 }
 

@@ -186,7 +186,7 @@ static void test_cf_sun_under_flat_water(void **state) {
   for (int c = 0; c < 4; ++c) {
     double f[3], secs;
     cf_water_floor(cases[c].r, 1.33, f);
-    char *json = cf_water_json(cases[c].integ, cases[c].r, cases[c].spp, cases[c].photons);
+    char *json = cf_water_json(cases[c].integ, cases[c].r, cases[c].spp, cases[c].photons, 0.025);
     cf_stats st = cf_render(cl, json, cases[c].k, 200, &secs);
     double *ref = malloc(sizeof(double) * 3 * st.w * st.h);
     assert_non_null(ref);
