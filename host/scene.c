@@ -257,8 +257,8 @@ static int sc_build(sc_ctx *c, cJSON *root, wl_scene *s) {
     cJSON *t = cJSON_CreateObject();
     if (!t) return sc_nomem(c);
     const cJSON *file = sc_get(bgj, "file");
-    /* u (longitude) wraps around, v must not: clamp, so the poles never blend with each
-       other (the seam at u = 0 then holds the edge texels) */
+    /* u (longitude) wraps around, v must not (the poles never blend with each other): the
+       image's wrap becomes WL_TEX_WRAP_LONGITUDE once parsed */
     if (!cJSON_AddStringToObject(t, "texture", "image") ||
         !cJSON_AddStringToObject(t, "wrap", "clamp") ||
         (file && !cJSON_AddItemToObject(t, "file", cJSON_Duplicate(file, 1)))) {
@@ -270,6 +270,7 @@ static int sc_build(sc_ctx *c, cJSON *root, wl_scene *s) {
     cJSON_Delete(t);
     if (rc) return rc;
     c->texs[s->env_tex].uv_xform.s[2] = (float)(rot / 360.0); /* longitude offset */
+    c->images[c->texs[s->env_tex].image].wrap = WL_TEX_WRAP_LONGITUDE;
     s->env_map = 1;
     for (int a = 0; a < 3; ++a) s->background[a] = (float)scale[a];
   } else {

@@ -109,7 +109,7 @@ static cl_int tex_add(wl_texture_set *ts, const char *path, int w, int h, const 
                       int srgb, wl_u32 wrap, wl_u32 filter, wl_u32 *index, char *err,
                       size_t errn) {
   char msg[256];
-  if (wrap >= WL_TEX_WRAP_COUNT) {
+  if (wrap >= WL_TEX_WRAP_COUNT && wrap != WL_TEX_WRAP_LONGITUDE) {
     snprintf(msg, sizeof msg, "unknown wrap mode %u", (unsigned)wrap);
     return tex_fail(err, errn, WL_ERR_SCENE, path, msg);
   }
@@ -201,7 +201,7 @@ cl_int wl_texture_set_add_file(wl_texture_set *ts, const wl_texture_image_desc *
     snprintf(msg, sizeof msg, "unknown colour space %d", d->colorspace);
     return tex_fail(err, errn, WL_ERR_SCENE, d->path, msg);
   }
-  if (d->wrap >= WL_TEX_WRAP_COUNT || d->filter >= WL_TEX_FILTER_COUNT) /* before reading */
+  if ((d->wrap >= WL_TEX_WRAP_COUNT && d->wrap != WL_TEX_WRAP_LONGITUDE) || d->filter >= WL_TEX_FILTER_COUNT) /* before reading */
     return tex_add(ts, d->path, 1, 1, NULL, 0, d->wrap, d->filter, index, err, errn);
   size_t max = d->max_texels ? d->max_texels : WL_TEX_MAX_TEXELS;
   int w = 0, h = 0, is_srgb = 0;

@@ -44,6 +44,15 @@ static inline int tex_wrap(int x, int n, uint wrap) {
   return m < 0 ? m + n : m;
 }
 
+/* The mode of each axis: LONGITUDE repeats in x and clamps in y, the others are the same on
+ * both. */
+static inline uint tex_wrap_x(uint wrap) {
+  return wrap == WL_TEX_WRAP_LONGITUDE ? WL_TEX_WRAP_REPEAT : wrap;
+}
+static inline uint tex_wrap_y(uint wrap) {
+  return wrap == WL_TEX_WRAP_LONGITUDE ? WL_TEX_WRAP_CLAMP : wrap;
+}
+
 /* Base texel index of mip level `level` (clamped to [0, levels-1]) of im, and its size. */
 static inline uint tex_level(wl_tex_image im, int level, int *w, int *h) {
   uint base = im.offset;
@@ -63,7 +72,7 @@ static inline uint tex_level(wl_tex_image im, int level, int *w, int *h) {
 /* Texel (x, y) (y from the bottom row) of the w x h level at `base`, wrapped. */
 static inline float4 tex_texel(__global const float4 *texels, uint base, int w, int h,
                                uint wrap, int x, int y) {
-  return texels[base + (uint)(tex_wrap(y, h, wrap) * w + tex_wrap(x, w, wrap))];
+  return texels[base + (uint)(tex_wrap(y, h, tex_wrap_y(wrap)) * w + tex_wrap(x, w, tex_wrap_x(wrap)))];
 }
 
 /* Nearest: texel (floor(u w), floor(v h)) of `level`, wrapped. A coordinate exactly on a
@@ -88,9 +97,10 @@ static inline float4 tex_image_bilinear(__global const float4 *texels, wl_tex_im
   float s0 = floor(s), t0 = floor(t);
   float fs = s - s0, ft = t - t0;
   int x0 = tex_floor_i(s0), y0 = tex_floor_i(t0);
-  uint xa = (uint)tex_wrap(x0, w, im.wrap), xb = (uint)tex_wrap(x0 + 1, w, im.wrap);
-  uint ra = base + (uint)(tex_wrap(y0, h, im.wrap) * w);
-  uint rb = base + (uint)(tex_wrap(y0 + 1, h, im.wrap) * w);
+  uint wx = tex_wrap_x(im.wrap), wy = tex_wrap_y(im.wrap);
+  uint xa = (uint)tex_wrap(x0, w, wx), xb = (uint)tex_wrap(x0 + 1, w, wx);
+  uint ra = base + (uint)(tex_wrap(y0, h, wy) * w);
+  uint rb = base + (uint)(tex_wrap(y0 + 1, h, wy) * w);
   float4 a = texels[ra + xa], b = texels[ra + xb], c = texels[rb + xa], d = texels[rb + xb];
   return mix(mix(a, b, fs), mix(c, d, fs), ft);
 }

@@ -32,7 +32,8 @@
 #define WL_TEX_WRAP_REPEAT 0u /* x mod w */
 #define WL_TEX_WRAP_CLAMP 1u  /* clamp to [0, w-1] (edge texel repeated) */
 #define WL_TEX_WRAP_MIRROR 2u /* period 2w, reflected: ... 1 0 | 0 1 .. w-1 | w-1 .. 0 | 0 .. */
-#define WL_TEX_WRAP_COUNT 3u
+#define WL_TEX_WRAP_COUNT 3u     /* the modes a scene's "wrap" names */
+#define WL_TEX_WRAP_LONGITUDE 3u /* the environment's lat-long image: REPEAT in x (u), CLAMP in y (v) */
 
 /* ---- wl_tex_image.filter ---- */
 #define WL_TEX_FILTER_NEAREST 0u   /* the texel containing (u w, v h) */
@@ -75,7 +76,7 @@ typedef struct {
  * levels:  number of mip levels, >= 1; level l+1 directly follows level l in the buffer and
  *          is max(1, w_l / 2) x max(1, h_l / 2) (integer division), each texel the
  *          area-weighted box average of the level-l texels it covers (host/texture.c)
- * wrap:    WL_TEX_WRAP_*, both axes and every level
+ * wrap:    WL_TEX_WRAP_*, both axes (LONGITUDE: one mode each) and every level
  * filter:  WL_TEX_FILTER_* (TRILINEAR with levels == 1 is bilinear) */
 typedef struct {
   wl_u32 offset, width, height, levels;
