@@ -43,6 +43,11 @@ double wl_compare_half_estimate(const float *ha, const float *hb, size_t n) {
   return s / (double)n / 4.0;
 }
 
+double wl_compare_half_term(double a, double b, double k) {
+  const double d = a - b, t2 = a * b > 0 ? a * b : 0; /* unbiased for truth^2: A, B independent */
+  return d * d / (t2 + WL_RELMSE_EPS) / k;
+}
+
 double wl_compare_half_estimate_films(const float *film, const float *odd, size_t npix) {
   double s = 0;
   size_t used = 0;
@@ -51,11 +56,7 @@ double wl_compare_half_estimate_films(const float *film, const float *odd, size_
     double n = f[3], nb = o[3], na = n - nb;
     if (!(na > 0 && nb > 0)) continue;
     double k = n * (1.0 / na + 1.0 / nb);
-    for (int c = 0; c < 3; ++c) {
-      double a = (f[c] - o[c]) / na, b = o[c] / nb, d = a - b;
-      double t2 = a * b > 0 ? a * b : 0; /* unbiased for truth^2: A, B independent */
-      s += d * d / (t2 + WL_RELMSE_EPS) / k;
-    }
+    for (int c = 0; c < 3; ++c) s += wl_compare_half_term((f[c] - o[c]) / na, o[c] / nb, k);
     used += 3;
   }
   return used ? s / (double)used : -1.0;

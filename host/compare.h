@@ -51,4 +51,8 @@ double wl_compare_half_estimate(const float *ha, const float *hb, size_t n);
  * Returns the mean over the pixels and channels used, or -1 when no pixel has two non-empty
  * halves. */
 double wl_compare_half_estimate_films(const float *film, const float *odd, size_t npix);
+
+/* One value's term of the films estimate: (a-b)^2 / (max(a*b, 0) + 0.01) / k, for half means
+ * a, b and k = n (1/nA + 1/nB). */
+double wl_compare_half_term(double a, double b, double k);
 #endif

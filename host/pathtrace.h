@@ -12,10 +12,13 @@
  * passes, nA even and nB odd ones, and v the per-value variance of the full image F:
  * var(A) = v n/nA, var(B) = v n/nB, so E[(A-B)^2] = v n (1/nA + 1/nB) (= 4v when nA = nB)
  * and relMSE(F) ~ mean((A-B)^2 / (max(A*B, 0) + 0.01)) / (n (1/nA + 1/nB)); A*B stands for
- * truth^2 (host/compare.h says why not F^2). It measures noise only: the bias of a biased
- * integrator is invisible to it. It needs at least 2 passes; stats.estimated_relmse is -1
- * otherwise, and for sppm (its photon part is not in the half buffers; --target-error is
- * then refused by the CLI).
+ * truth^2 (host/compare.h says why not F^2). This is the variance part,
+ * stats.estimated_relmse_variance: noise only, a bias is invisible to it. It needs at least 2 passes
+ * (-1 otherwise). sppm adds to each half its own passes' photon part (host/estimate.h).
+ * The bias part, stats.estimated_relmse_bias: pt 0 (unbiased); sppm extrapolated from the
+ * shrinking radii of successive passes (host/estimate.h; -1 before 4 passes); pm -1, not
+ * estimated (the photon maps' blur is not measured yet). stats.estimated_relmse is their sum,
+ * -1 when either is unknown; target_relmse compares that sum, so pm never stops by it.
  *
  * Photon mapping (docs/photon-mapping.md): pm traces the global and caustic maps once before
  * the passes and builds their kd-trees on the device (host/kdtree.c); sppm traces
@@ -62,7 +65,8 @@ typedef struct {
  * initializers stay complete); zero = off. */
 typedef struct {
   double time_budget_s;                     /* > 0: stop after the pass that reaches it */
-  double target_relmse;                     /* > 0: stop once the estimated relMSE <= it */
+  double target_relmse;                     /* > 0: stop once the estimated relMSE <= it
+                                               (variance + bias; never where bias is -1) */
 } wl_render_limits;
 
 /* Why the pass loop ended; names in wl_stop_names. */
@@ -81,7 +85,11 @@ typedef struct {
   uint64_t nonfinite_samples;
   int spp_done;
   int stop;                                 /* WL_STOP_* */
-  double estimated_relmse;                  /* half-buffer estimate at the end; -1: < 2 passes */
+  /* the error estimate at the end (-1: not known): relMSE = variance part + bias part */
+  double estimated_relmse;                  /* the sum; -1 when either part is -1 */
+  double estimated_relmse_variance;         /* even/odd half images; -1: < 2 passes */
+  double estimated_relmse_bias;             /* pt 0; sppm radius extrapolation (-1: < 4
+                                               passes); pm -1, not estimated */
   int estimate_checks;                      /* how often the estimate was computed in the loop */
   char options[768];                        /* the -D flags the program was built with */
   size_t device_bytes_peak;

@@ -5,26 +5,23 @@
  * a valid n-pass render. */
 #include <stdlib.h>
 
-#include "compare.h"
+#include "estimate.h"
 #include "render.h"
+#include "wl_log.h"
 
 const char *const wl_stage_names[5] = {"generate", "intersect", "shade", "shadow",
                                        "accumulate"};
 
 const char *const wl_stop_names[4] = {"spp", "time", "target_error", "interrupted"};
 
-/* Reads both films into the host copies and returns the half-buffer estimate of the full
- * film's relMSE (compare.h), -1 when a half is still empty. */
-static cl_int film_estimate(wl_renderer *r, double *est) {
-  cl_int err = CL_SUCCESS;
-  const size_t bytes = r->npix * sizeof *r->film;
-  CL_CHECK(clEnqueueReadBuffer(r->cl->queue, r->b.film, CL_TRUE, 0, bytes, r->film, 0, NULL,
-                               NULL));
-  CL_CHECK(clEnqueueReadBuffer(r->cl->queue, r->b.film_odd, CL_TRUE, 0, bytes, r->film_odd, 0,
-                               NULL, NULL));
-  *est = wl_compare_half_estimate_films((const float *)r->film, (const float *)r->film_odd,
-                                        r->npix);
-fail:
+/* The estimate now into the stats: variance, bias and their sum (-1 where a part is not
+ * known: then so is the sum). */
+static cl_int note_estimate(wl_renderer *r, wl_estimate *e) {
+  wl_render_stats *st = r->st;
+  cl_int err = estimate_now(r, e, &st->estimated_relmse_variance, &st->estimated_relmse_bias);
+  st->estimated_relmse = st->estimated_relmse_variance >= 0 && st->estimated_relmse_bias >= 0
+                             ? st->estimated_relmse_variance + st->estimated_relmse_bias
+                             : -1;
   return err;
 }
 
@@ -43,19 +40,18 @@ static int stop_before(wl_renderer *r, int pass, double t_render) {
 }
 
 /* --target-error: after every even pass from the 2nd on (both halves then hold as many
- * passes), whether the estimate has reached the target (sets st->stop). */
-static cl_int target_reached(wl_renderer *r, int *reached) {
+ * passes), whether the estimate, variance plus bias, has reached the target (sets st->stop).
+ * Where the bias part is not known (pm; sppm before 4 passes) it never has. */
+static cl_int target_reached(wl_renderer *r, wl_estimate *e, int *reached) {
   cl_int err = CL_SUCCESS;
   wl_render_stats *st = r->st;
   const double target = r->lim->target_relmse;
-  double est;
   *reached = 0;
-  if (!r->caps.half_estimate || !(target > 0) || st->spp_done < 2 || st->spp_done % 2 ||
-      st->spp_done >= r->s->spp)
+  if (!(target > 0) || st->spp_done < 2 || st->spp_done % 2 || st->spp_done >= r->s->spp)
     return CL_SUCCESS;
-  CL_CHECK(film_estimate(r, &est));
+  CL_CHECK(note_estimate(r, e));
   ++st->estimate_checks;
-  if (est >= 0 && est <= target) {
+  if (st->estimated_relmse >= 0 && st->estimated_relmse <= target) {
     st->stop = WL_STOP_TARGET;
     *reached = 1;
   }
@@ -64,7 +60,7 @@ fail:
 }
 
 /* The passes: each traces one sample of every pixel, tile by tile. */
-static cl_int render_passes(wl_renderer *r) {
+static cl_int render_passes(wl_renderer *r, wl_estimate *e) {
   cl_int err = CL_SUCCESS;
   wl_render_stats *st = r->st;
   const size_t npix = r->npix;
@@ -72,6 +68,9 @@ static cl_int render_passes(wl_renderer *r) {
   if (r->o->progress) r->o->progress(r->o->progress_user, 0, total, 0);
   const double t_render = wl_now();
   st->stop = WL_STOP_SPP;
+  if (r->lim->target_relmse > 0 && r->caps.photons && !r->caps.gathers)
+    wl_logf("target error: the bias of pm is not estimated, so the target cannot be reached; "
+            "film.spp and the time budget still stop the render");
   for (int pass = 0; pass < r->s->spp && !stop_before(r, pass, t_render); ++pass) {
     if (r->caps.maps_every_pass) CL_CHECK(sppm_pass_photons(r, pass));
     for (size_t first = 0; first < npix; first += r->tile) {
@@ -82,8 +81,9 @@ static cl_int render_passes(wl_renderer *r) {
                        total, (double)st->paths);
     }
     st->spp_done = pass + 1;
+    CL_CHECK(estimate_pass(r, e));
     int reached;
-    CL_CHECK(target_reached(r, &reached));
+    CL_CHECK(target_reached(r, e, &reached));
     if (reached) break;
   }
 fail:
@@ -91,8 +91,9 @@ fail:
   return err;
 }
 
-/* film -> rgb (weighted mean per pixel), the final error estimate, sppm's photon radiance. */
-static cl_int render_resolve(wl_renderer *r, float **rgb) {
+/* film -> rgb (weighted mean per pixel), the final error estimate (estimate.h), sppm's
+ * photon radiance. */
+static cl_int render_resolve(wl_renderer *r, wl_estimate *e, float **rgb) {
   cl_int err = CL_SUCCESS;
   wl_render_stats *st = r->st;
   wl_u32 counters[4];
@@ -101,12 +102,11 @@ static cl_int render_resolve(wl_renderer *r, float **rgb) {
                                counters, 0, NULL, NULL));
   st->nonfinite_samples = counters[0];
   if (!(out = malloc(r->npix * 3 * sizeof *out))) return WL_ERR_NOMEM;
-  CL_CHECK(film_estimate(r, &st->estimated_relmse));
+  CL_CHECK(note_estimate(r, e));
   for (size_t i = 0; i < r->npix; ++i) {
     const float w = r->film[i].s[3];
     for (int c = 0; c < 3; ++c) out[3 * i + c] = w > 0 ? r->film[i].s[c] / w : 0.0f;
   }
-  if (!r->caps.half_estimate) st->estimated_relmse = -1; /* the photon part is not in it */
   if (r->caps.gathers) CL_CHECK(sppm_resolve(r, out));
   render_note_buffers(r);
   *rgb = out;
@@ -119,12 +119,16 @@ fail:
 cl_int wl_render_limited(wl_cl *cl, const wl_scene *s, const wl_render_opts *o,
                          const wl_render_limits *lim, float **rgb, wl_render_stats *st) {
   wl_renderer r;
+  wl_estimate *e = NULL;
   *rgb = NULL;
   cl_int err = render_open(&r, cl, s, o, lim, st);
+  st->estimated_relmse_variance = st->estimated_relmse_bias = -1;
+  if (err == CL_SUCCESS) err = estimate_open(&r, &e);
   if (err == CL_SUCCESS && r.caps.maps_once) err = photon_maps(&r);
   if (err == CL_SUCCESS && r.caps.photons) err = photon_estimates(&r);
-  if (err == CL_SUCCESS) err = render_passes(&r);
-  if (err == CL_SUCCESS) err = render_resolve(&r, rgb);
+  if (err == CL_SUCCESS) err = render_passes(&r, e);
+  if (err == CL_SUCCESS) err = render_resolve(&r, e, rgb);
+  estimate_close(e);
   render_close(&r);
   return err;
 }

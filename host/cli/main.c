@@ -61,9 +61,11 @@ static const char *usage_render =
     "                        over it, tiles shrink, then the render is refused\n"
     "  --time SECONDS        stop after the pass in flight once the render loop has run\n"
     "                        SECONDS (kernel compile and BVH build not counted)\n"
-    "  --target-error X      stop once the estimated relMSE is <= X (checked every 2 passes)\n"
-    "                        film.spp stays the cap on passes for both; such a stop is not\n"
-    "                        an interruption: exit 0, waterlight:spp holds the passes done\n"
+    "  --target-error X      stop once the estimated relMSE (variance + bias) is <= X\n"
+    "                        (checked every 2 passes; refused for pm, whose bias is not\n"
+    "                        estimated); film.spp stays the cap on passes for both; such a\n"
+    "                        stop is not an interruption: exit 0, waterlight:spp holds the\n"
+    "                        passes done\n"
     "  --quality NAME        preset from the pool sweep (docs/tradeoff.md), applied before\n"
     "                        --set: draft (4 spp, max_depth 3), preview (64 spp, max_depth 3),\n"
     "                        final (1024 spp, max_depth 8)\n"
@@ -165,6 +167,15 @@ static int write_text_atomic(const char *path, const char *text) {
   return 0;
 }
 
+/* How the error estimate's bias part is found (pathtrace.h). */
+static const char *bias_method(const wl_scene *s) {
+  switch (s->integrator_type) {
+  case WL_INTEGRATOR_SPPM: return "radius_extrapolation";
+  case WL_INTEGRATOR_PM: return "not_estimated";
+  default: return "unbiased";
+  }
+}
+
 static char *stats_json(const wl_scene *s, const wl_render_stats *st, const wl_cl *cl,
                         double total_s, int partial) {
   cJSON *j = cJSON_CreateObject();
@@ -177,10 +188,20 @@ static char *stats_json(const wl_scene *s, const wl_render_stats *st, const wl_c
   cJSON_AddNumberToObject(j, "spp_done", st->spp_done);
   cJSON_AddBoolToObject(j, "partial", partial);
   cJSON_AddStringToObject(j, "stop", wl_stop_names[st->stop]);
+  /* the total and its parts; null = not known yet, an absent bias = not estimated (pm) */
   if (st->estimated_relmse >= 0)
     cJSON_AddNumberToObject(j, "estimated_relmse", st->estimated_relmse);
   else
     cJSON_AddNullToObject(j, "estimated_relmse");
+  if (st->estimated_relmse_variance >= 0)
+    cJSON_AddNumberToObject(j, "estimated_relmse_variance", st->estimated_relmse_variance);
+  else
+    cJSON_AddNullToObject(j, "estimated_relmse_variance");
+  if (st->estimated_relmse_bias >= 0)
+    cJSON_AddNumberToObject(j, "estimated_relmse_bias", st->estimated_relmse_bias);
+  else if (s->integrator_type == WL_INTEGRATOR_SPPM)
+    cJSON_AddNullToObject(j, "estimated_relmse_bias");
+  cJSON_AddStringToObject(j, "estimated_relmse_bias_method", bias_method(s));
   cJSON_AddNumberToObject(j, "seed", s->seed);
   cJSON_AddNumberToObject(j, "triangles", (double)s->num_tris);
   cJSON_AddNumberToObject(j, "degenerate_triangles_dropped", (double)s->num_degenerate);
@@ -262,13 +283,13 @@ static void print_stats(FILE *f, const wl_scene *s, const wl_render_stats *st, c
   fprintf(f, "waterlight: %s, %dx%d, %d/%d spp, %zu triangles, %zu lights\n", s->path, s->width,
           s->height, st->spp_done, s->spp, s->num_tris, s->num_lights);
   fprintf(f, "  device         %s (%u compute units)\n", cl->device_name, cl->compute_units);
-  if (st->estimated_relmse >= 0)
-    fprintf(f, "  error          estimated relMSE %.4g (even/odd half films), stopped by %s\n",
-            st->estimated_relmse, wl_stop_names[st->stop]);
-  else
-    fprintf(f, "  error          no estimate (%s), stopped by %s\n",
-            s->integrator_type == WL_INTEGRATOR_SPPM ? "sppm" : "fewer than 2 passes",
-            wl_stop_names[st->stop]);
+  char var[32] = "n/a", bias[32] = "n/a", total[32] = "n/a";
+  if (st->estimated_relmse_variance >= 0)
+    snprintf(var, sizeof var, "%.4g", st->estimated_relmse_variance);
+  if (st->estimated_relmse_bias >= 0) snprintf(bias, sizeof bias, "%.4g", st->estimated_relmse_bias);
+  if (st->estimated_relmse >= 0) snprintf(total, sizeof total, "%.4g", st->estimated_relmse);
+  fprintf(f, "  error          estimated relMSE %s = variance %s (even/odd halves) + bias %s (%s), "
+             "stopped by %s\n", total, var, bias, bias_method(s), wl_stop_names[st->stop]);
   fprintf(f, "  feature flags  %s\n", st->options);
   fprintf(f, "  total          %.3f s (kernel compile %.3f s, BVH %.1f ms, upload %.3f s, "
              "render %.3f s)\n", total_s, st->compile_s, st->bvh_ms, st->upload_s, st->render_s);
@@ -631,9 +652,9 @@ static int cmd_render(int argc, char **argv) {
     fprintf(stderr, "waterlight: %s\n", err_msg);
     return exit_code_for(err);
   }
-  if (ra.lim.target_relmse > 0 && scene.integrator_type == WL_INTEGRATOR_SPPM) {
-    fprintf(stderr, "waterlight: render: --target-error: integrator \"sppm\" has no error "
-                    "estimate (its photon part is not in the half films); use --time or "
+  if (ra.lim.target_relmse > 0 && scene.integrator_type == WL_INTEGRATOR_PM) {
+    fprintf(stderr, "waterlight: render: --target-error: the bias of integrator \"pm\" is not "
+                    "estimated (its noise alone would stop it too early); use --time or "
                     "film.spp\n");
     wl_scene_free(&scene);
     return 2;

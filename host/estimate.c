@@ -1,0 +1,179 @@
+/* estimate.c: the error estimate's variance and bias parts (estimate.h has the maths). */
+#include <stdlib.h>
+#include <string.h>
+
+#include "compare.h"
+#include "estimate.h"
+#include "maths.h"
+#include "wl_log.h"
+
+/* Per pixel, cumulative over passes [0, passes): the photon part's sums of c_i over the even
+ * passes (3), the odd passes (3), and the sum of R_i^2. */
+#define EST_K 7
+typedef struct {
+  double *v; /* npix * EST_K */
+  int passes;
+} est_cum;
+
+struct wl_estimate {
+  size_t npix;
+  int sppm;                    /* the photon part is tracked (caps.gathers) */
+  est_cum total, pow2, pow2_prev; /* now; at the last power of two; at the one before */
+  double *s_prev;              /* npix * 3: tau / (pi R^2) after the last pass */
+  double *r_prev;              /* npix: the radius the next pass gathers with */
+  cl_float4 *stats;            /* read-back scratch */
+  float *radius;
+};
+
+void estimate_close(wl_estimate *e) {
+  if (!e) return;
+  free(e->total.v);
+  free(e->pow2.v);
+  free(e->pow2_prev.v);
+  free(e->s_prev);
+  free(e->r_prev);
+  free(e->stats);
+  free(e->radius);
+  free(e);
+}
+
+cl_int estimate_open(wl_renderer *r, wl_estimate **out) {
+  wl_estimate *e = calloc(1, sizeof *e);
+  *out = NULL;
+  if (!e) return WL_ERR_NOMEM;
+  e->npix = r->npix;
+  e->sppm = r->caps.gathers;
+  if (e->sppm) {
+    const size_t n = r->npix;
+    e->total.v = calloc(n * EST_K, sizeof(double));
+    e->pow2.v = calloc(n * EST_K, sizeof(double));
+    e->pow2_prev.v = calloc(n * EST_K, sizeof(double));
+    e->s_prev = calloc(n * 3, sizeof(double));
+    e->r_prev = malloc(n * sizeof(double));
+    e->stats = malloc(n * sizeof *e->stats);
+    e->radius = malloc(n * sizeof *e->radius);
+    if (!e->total.v || !e->pow2.v || !e->pow2_prev.v || !e->s_prev || !e->r_prev ||
+        !e->stats || !e->radius) {
+      estimate_close(e);
+      wl_logf("error estimate: out of host memory for %zu pixels", n);
+      return WL_ERR_NOMEM;
+    }
+    for (size_t i = 0; i < n; ++i) e->r_prev[i] = (float)r->st->sppm_radius0; /* as on the device */
+  }
+  *out = e;
+  return CL_SUCCESS;
+}
+
+cl_int estimate_pass(wl_renderer *r, wl_estimate *e) {
+  cl_int err = CL_SUCCESS;
+  if (!e->sppm) return CL_SUCCESS;
+  const size_t n = e->npix;
+  CL_CHECK(clEnqueueReadBuffer(r->cl->queue, r->b.sppm_stats, CL_TRUE, 0, n * sizeof *e->stats,
+                               e->stats, 0, NULL, NULL));
+  CL_CHECK(clEnqueueReadBuffer(r->cl->queue, r->b.sppm_radius, CL_TRUE, 0,
+                               n * sizeof *e->radius, e->radius, 0, NULL, NULL));
+  const int odd = e->total.passes & 1;
+  for (size_t i = 0; i < n; ++i) {
+    const double R = e->radius[i], used = e->r_prev[i];
+    double *t = e->total.v + EST_K * i;
+    for (int c = 0; c < 3; ++c) {
+      const double s = R > 0 ? e->stats[i].s[c] / (WL_PI * R * R) : 0;
+      t[3 * odd + c] += s - e->s_prev[3 * i + c]; /* c_i: this pass's own estimate */
+      e->s_prev[3 * i + c] = s;
+    }
+    t[6] += used * used;
+    e->r_prev[i] = R;
+  }
+  const int done = ++e->total.passes;
+  if ((done & (done - 1)) == 0) { /* a power of two: shift the snapshots */
+    double *v = e->pow2_prev.v;
+    e->pow2_prev = e->pow2;
+    e->pow2.v = v;
+    memcpy(e->pow2.v, e->total.v, n * EST_K * sizeof(double));
+    e->pow2.passes = done;
+  }
+fail:
+  return err;
+}
+
+/* Passes [from, to): how many have an even and an odd index. */
+static void parity_counts(int from, int to, double *ne, double *no) {
+  const int evens_below = (to + 1) / 2 - (from + 1) / 2;
+  *ne = evens_below;
+  *no = (to - from) - evens_below;
+}
+
+/* A segment's mean and the estimated variance of that mean from its even/odd passes. */
+static void segment_mean_var(double se, double so, double ne, double no, double *mean,
+                             double *var) {
+  const double m = ne + no, d = se / ne - so / no;
+  *mean = (se + so) / m;
+  *var = d * d / (m * (1 / ne + 1 / no));
+}
+
+/* sppm: variance from the half images (film halves plus the photon part of the same passes),
+ * bias from the segments (estimate.h). */
+static void estimate_sppm(const wl_estimate *e, const float *film, const float *odd,
+                          double *var, double *bias) {
+  const int N = e->total.passes;
+  double ne, no;
+  parity_counts(0, N, &ne, &no);
+  /* the first segment: [0, m) with m the last power of two leaving >= 2 passes after it */
+  const est_cum *first = N - e->pow2.passes >= 2 ? &e->pow2 : &e->pow2_prev;
+  const int m = first->passes, has_bias = N >= 4 && m >= 2 && N - m >= 2;
+  double fe = 0, fo = 0, ge = 0, go = 0;
+  if (has_bias) {
+    parity_counts(0, m, &fe, &fo);
+    parity_counts(m, N, &ge, &go);
+  }
+  double sv = 0, sb = 0;
+  size_t used = 0;
+  for (size_t p = 0; p < e->npix; ++p) {
+    const float *f = film + 4 * p, *o = odd + 4 * p;
+    const double nb = o[3], na = f[3] - nb;
+    if (!(na > 0 && nb > 0) || !(no > 0)) continue;
+    const double *t = e->total.v + EST_K * p, *a = first->v + EST_K * p;
+    const double rho_a = has_bias ? a[6] / m : 0, rho_b = has_bias ? (t[6] - a[6]) / (N - m) : 0;
+    const double g = rho_a > rho_b * (1 + 1e-6) ? (t[6] / N) / (rho_a - rho_b) : 0;
+    for (int c = 0; c < 3; ++c) {
+      const double ha = (f[c] - o[c]) / na + t[c] / ne, hb = o[c] / nb + t[3 + c] / no;
+      sv += wl_compare_half_term(ha, hb, N * (1 / ne + 1 / no));
+      used++;
+      if (!(g > 0)) continue;
+      double ma, va, mb, vb;
+      segment_mean_var(a[c], a[3 + c], fe, fo, &ma, &va);
+      segment_mean_var(t[c] - a[c], t[3 + c] - a[3 + c], ge, go, &mb, &vb);
+      const double d = ma - mb, t2 = ha * hb > 0 ? ha * hb : 0;
+      sb += g * g * (d * d - va - vb) / (t2 + WL_RELMSE_EPS);
+    }
+  }
+  *var = used ? sv / (double)used : -1;
+  *bias = has_bias && used ? (sb > 0 ? sb / (double)used : 0) : -1;
+}
+
+/* pm: the hook for the bias of the photon maps' density estimates (fixed maps, k-NN blur).
+ * Not estimated yet: -1, never 0, so that --target-error cannot take pm's noise for its
+ * error. The pm kernels' term (their per-pixel bias^2) plugs in here. */
+static double estimate_pm_bias(const wl_renderer *r) {
+  (void)r;
+  return -1;
+}
+
+cl_int estimate_now(wl_renderer *r, wl_estimate *e, double *var, double *bias) {
+  cl_int err = CL_SUCCESS;
+  const size_t bytes = r->npix * sizeof *r->film;
+  *var = *bias = -1;
+  CL_CHECK(clEnqueueReadBuffer(r->cl->queue, r->b.film, CL_TRUE, 0, bytes, r->film, 0, NULL,
+                               NULL));
+  CL_CHECK(clEnqueueReadBuffer(r->cl->queue, r->b.film_odd, CL_TRUE, 0, bytes, r->film_odd, 0,
+                               NULL, NULL));
+  if (e->sppm) {
+    estimate_sppm(e, (const float *)r->film, (const float *)r->film_odd, var, bias);
+  } else {
+    *var = wl_compare_half_estimate_films((const float *)r->film, (const float *)r->film_odd,
+                                          r->npix);
+    *bias = r->caps.photons ? estimate_pm_bias(r) : 0; /* pt is unbiased */
+  }
+fail:
+  return err;
+}

@@ -1,0 +1,51 @@
+/* estimate.h: the renderer's own error estimate, a variance part and a bias part, for
+ * render.c (stats.estimated_relmse*, --target-error). Not a public header.
+ *
+ * relMSE(F) ~ mean over pixels and channels of (bias^2 + var) / (truth^2 + 0.01), so the
+ * estimate is the sum of two means with the same denominators (max(A*B, 0) + 0.01 of the
+ * image's even and odd halves A, B, host/compare.h):
+ *   variance  the even/odd half images (pathtrace.h, compare.h). pt and pm: the films;
+ *             sppm: the films plus each half's own photon part (below).
+ *   bias      pt: 0, it is unbiased. pm: not estimated (-1), until the pm kernels provide
+ *             their term (estimate_pm_bias is the hook). sppm: extrapolated from the radius
+ *             schedule (below); -1 before 4 passes.
+ *
+ * sppm. With tau and R as sppm_gather keeps them, S = tau / (pi R^2) after pass i minus its
+ * value before is c_i = Phi_i / (pi R_i^2), pass i's own density estimate with the radius R_i
+ * it was gathered with (tau's rescaling telescopes), and the photon part after N passes is
+ * the mean of the c_i. The host reads (tau, R) after every pass and keeps, per pixel, the sums
+ * of c_i over the even and the odd passes and of R_i^2, cumulative over [0, N) and as they
+ * were at the last two powers of two. Split the passes into a first segment [0, m) and a
+ * second [m, N) (m the last power of two with N - m >= 2, else the one before; both segments
+ * then hold >= 2 passes), with means A and B. The leading term of a disc density estimate's
+ * bias is c R^2 (c = Laplacian / 8 of the irradiance term, smooth where the light is), so
+ * b_A = c rho_A, b_B = c rho_B, b_N = c rho_N with rho the mean R_i^2 over the segment or all
+ * passes, and
+ *   b_N = (b_A - b_B) rho_N / (rho_A - rho_B),
+ *   E[(A - B)^2] = (b_A - b_B)^2 + var(A) + var(B),
+ * var(A), var(B) from each segment's own even/odd passes (the half-film formula). So
+ *   bias^2 ~ (rho_N / (rho_A - rho_B))^2 ((A - B)^2 - var(A) - var(B)),
+ * per pixel and channel, summed over the image and clamped at 0 (the per-pixel term is an
+ * unbiased but noisy difference). For the schedule R_i^2 ~ i^(alpha-1) and m = N/2 the factor
+ * is (q + 1) / (2 (q - 1)), q = rho_A / rho_B = 2^(-alpha) / (1 - 2^(-alpha)): 1.93 for
+ * alpha = 2/3; the host uses each pixel's measured radii instead. A pixel whose radius did not
+ * shrink (no photons yet, or alpha = 1) adds no bias term. The R^2 law fails where the disc
+ * straddles an edge of the light (shadow or geometry edges, where the bias grows as R): there
+ * the part is an approximation. */
+#ifndef WL_ESTIMATE_H
+#define WL_ESTIMATE_H
+#include "render.h"
+
+typedef struct wl_estimate wl_estimate;
+
+/* After render_open: the estimate's state for r (sppm's per-pixel sums; nothing for pt, pm).
+ * *e is NULL-safe for estimate_close. */
+cl_int estimate_open(wl_renderer *r, wl_estimate **e);
+/* After every whole pass (sppm: reads tau and R back and updates the sums). */
+cl_int estimate_pass(wl_renderer *r, wl_estimate *e);
+/* The estimate now: reads the films into r->film, r->film_odd; *var -1 before 2 passes,
+ * *bias -1 where not estimated (pm; sppm before 4 passes), 0 for pt. */
+cl_int estimate_now(wl_renderer *r, wl_estimate *e, double *var, double *bias);
+void estimate_close(wl_estimate *e);
+
+#endif
