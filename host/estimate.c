@@ -103,14 +103,6 @@ static void parity_counts(int from, int to, double *ne, double *no) {
   *no = (to - from) - evens_below;
 }
 
-/* A segment's mean and the estimated variance of that mean from its even/odd passes. */
-static void segment_mean_var(double se, double so, double ne, double no, double *mean,
-                             double *var) {
-  const double m = ne + no, d = se / ne - so / no;
-  *mean = (se + so) / m;
-  *var = d * d / (m * (1 / ne + 1 / no));
-}
-
 /* sppm: variance from the half images (film halves plus the photon part of the same passes),
  * bias from the segments (estimate.h). */
 static void estimate_sppm(const wl_estimate *e, const float *film, const float *odd,
@@ -121,11 +113,9 @@ static void estimate_sppm(const wl_estimate *e, const float *film, const float *
   /* the first segment: [0, m) with m the last power of two leaving >= 2 passes after it */
   const est_cum *first = N - e->pow2.passes >= 2 ? &e->pow2 : &e->pow2_prev;
   const int m = first->passes, has_bias = N >= 4 && m >= 2 && N - m >= 2;
-  double fe = 0, fo = 0, ge = 0, go = 0;
-  if (has_bias) {
-    parity_counts(0, m, &fe, &fo);
-    parity_counts(m, N, &ge, &go);
-  }
+  /* var(A) + var(B) = kappa (var(even half) + var(odd half)): exact for m = N/2, for any
+   * per-pass variances; else for equal ones */
+  const double kappa = has_bias ? (1.0 / m + 1.0 / (N - m)) / (1 / ne + 1 / no) : 0;
   double sv = 0, sb = 0;
   size_t used = 0;
   for (size_t p = 0; p < e->npix; ++p) {
@@ -140,11 +130,9 @@ static void estimate_sppm(const wl_estimate *e, const float *film, const float *
       sv += wl_compare_half_term(ha, hb, N * (1 / ne + 1 / no));
       used++;
       if (!(g > 0)) continue;
-      double ma, va, mb, vb;
-      segment_mean_var(a[c], a[3 + c], fe, fo, &ma, &va);
-      segment_mean_var(t[c] - a[c], t[3 + c] - a[3 + c], ge, go, &mb, &vb);
-      const double d = ma - mb, t2 = ha * hb > 0 ? ha * hb : 0;
-      sb += g * g * (d * d - va - vb) / (t2 + WL_RELMSE_EPS);
+      const double d = (a[c] + a[3 + c]) / m - (t[c] - a[c] + t[3 + c] - a[3 + c]) / (N - m);
+      const double dh = t[c] / ne - t[3 + c] / no, t2 = ha * hb > 0 ? ha * hb : 0;
+      sb += g * g * (d * d - kappa * dh * dh) / (t2 + WL_RELMSE_EPS);
     }
   }
   *var = used ? sv / (double)used : -1;

@@ -15,23 +15,27 @@
  * it was gathered with (tau's rescaling telescopes), and the photon part after N passes is
  * the mean of the c_i. The host reads (tau, R) after every pass and keeps, per pixel, the sums
  * of c_i over the even and the odd passes and of R_i^2, cumulative over [0, N) and as they
- * were at the last two powers of two. Split the passes into a first segment [0, m) and a
- * second [m, N) (m the last power of two with N - m >= 2, else the one before; both segments
- * then hold >= 2 passes), with means A and B. The leading term of a disc density estimate's
- * bias is c R^2 (c = Laplacian / 8 of the irradiance term, smooth where the light is), so
- * b_A = c rho_A, b_B = c rho_B, b_N = c rho_N with rho the mean R_i^2 over the segment or all
- * passes, and
+ * were at the last two powers of two. Variance: each film half plus the mean c_i of the same
+ * passes. Bias: split the passes into a first segment [0, m) and a second [m, N) (m the last
+ * power of two with N - m >= 2, else the one before), with means A and B. The leading term of
+ * a disc density estimate's bias is c R^2 (c = Laplacian / 8 of the irradiance term, where it
+ * is smooth), so b_A = c rho_A, b_B = c rho_B, b_N = c rho_N with rho the mean R_i^2 over the
+ * segment or all passes, and
  *   b_N = (b_A - b_B) rho_N / (rho_A - rho_B),
  *   E[(A - B)^2] = (b_A - b_B)^2 + var(A) + var(B),
- * var(A), var(B) from each segment's own even/odd passes (the half-film formula). So
- *   bias^2 ~ (rho_N / (rho_A - rho_B))^2 ((A - B)^2 - var(A) - var(B)),
+ *   var(A) + var(B) = kappa E[(Ebar - Obar)^2], kappa = (1/m + 1/(N-m)) / (1/nE + 1/nO),
+ * Ebar, Obar the mean c_i over the even and odd passes (nE, nO of them): for m = N/2 both
+ * sides are 4/N^2 times the sum of the passes' variances, whatever they are; otherwise kappa
+ * assumes equal ones. The even/odd difference holds almost no bias drift (the halves
+ * interleave), a within-segment one would (the radius falls fastest in the first passes). So
+ *   bias^2 ~ (rho_N / (rho_A - rho_B))^2 ((A - B)^2 - kappa (Ebar - Obar)^2)
  * per pixel and channel, summed over the image and clamped at 0 (the per-pixel term is an
- * unbiased but noisy difference). For the schedule R_i^2 ~ i^(alpha-1) and m = N/2 the factor
- * is (q + 1) / (2 (q - 1)), q = rho_A / rho_B = 2^(-alpha) / (1 - 2^(-alpha)): 1.93 for
- * alpha = 2/3; the host uses each pixel's measured radii instead. A pixel whose radius did not
- * shrink (no photons yet, or alpha = 1) adds no bias term. The R^2 law fails where the disc
- * straddles an edge of the light (shadow or geometry edges, where the bias grows as R): there
- * the part is an approximation. */
+ * unbiased but noisy difference); it needs N >= 4. For the schedule R_i^2 ~ i^(alpha-1) and
+ * m = N/2 the factor is (q + 1) / (2 (q - 1)), q = rho_A / rho_B = 2^(-alpha) /
+ * (1 - 2^(-alpha)): 1.93 for alpha = 2/3; the host uses each pixel's measured radii instead.
+ * A pixel whose radius did not shrink (no photons yet, or alpha = 1) adds no bias term. The
+ * R^2 law fails where the disc straddles an edge of the light (shadow or geometry edges,
+ * where the bias grows as R): there the part is an approximation. */
 #ifndef WL_ESTIMATE_H
 #define WL_ESTIMATE_H
 #include "render.h"

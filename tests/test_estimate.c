@@ -4,7 +4,13 @@
  *    a factor of 2: median ratio over 5 seeds in [0.5, 2], and every ratio in [0.25, 4], at
  *    32 spp (at 8 spp this scene's caustic fireflies make it over-estimate ~2x, compare.h);
  *  - --target-error stops early at an even pass count once the estimate is below the target;
- *  - --time stops after at least one pass and well before film.spp.
+ *  - --time stops after at least one pass and well before film.spp;
+ *  - the parts: pt's bias part is 0 and the total its variance part; pm's bias part is not
+ *    estimated (-1), so is the total, and no target stops it; sppm's parts exist from 4
+ *    passes on (-1 before), sum to the total, and --target-error compares the sum: on a box
+ *    with a large bias (initial radius 0.6 m in a 2 m box), a target halfway between the
+ *    16-pass variance part and total, which the variance alone reaches in fewer passes,
+ *    must not stop the render with a total above the target.
  * Scene: scenes/tiny_pool.json (64x64, caustics through the water: heavy-tailed noise, the
  * hard case for the estimate). The reference takes about 7 s of the ~10 s this file runs. */
 #define _POSIX_C_SOURCE 200809L
@@ -23,11 +29,11 @@
 #define NSEEDS 5
 #define FACTOR 2.0 /* the tolerance on the median ratio */
 
-/* Renders SCENE with the --set overrides; fails the test on error. */
-static float *render(wl_cl *cl, const char *const *sets, int nsets, const wl_render_limits *lim,
-                     wl_scene *sc, wl_render_stats *st) {
+/* Renders the scene file path with the --set overrides; fails the test on error. */
+static float *render_file(wl_cl *cl, const char *path, const char *const *sets, int nsets,
+                          const wl_render_limits *lim, wl_scene *sc, wl_render_stats *st) {
   char err[1024];
-  int rc = wl_scene_load(SCENE, sets, nsets, sc, err, sizeof err);
+  int rc = wl_scene_load(path, sets, nsets, sc, err, sizeof err);
   if (rc) print_error("scene: %s\n", err);
   assert_int_equal(rc, 0);
   wl_render_opts o = {0};
@@ -35,6 +41,12 @@ static float *render(wl_cl *cl, const char *const *sets, int nsets, const wl_ren
   assert_int_equal(wl_render_limited(cl, sc, &o, lim, &rgb, st), CL_SUCCESS);
   assert_non_null(rgb);
   return rgb;
+}
+
+/* Renders SCENE with the --set overrides. */
+static float *render(wl_cl *cl, const char *const *sets, int nsets, const wl_render_limits *lim,
+                     wl_scene *sc, wl_render_stats *st) {
+  return render_file(cl, SCENE, sets, nsets, lim, sc, st);
 }
 
 static int cmp_double(const void *a, const void *b) {
@@ -122,11 +134,82 @@ static void test_estimate_time_budget_stops(void **state) {
   wl_scene_free(&sc);
 }
 
+
+static void test_estimate_parts_pt(void **state) {
+  /* pt, 4 passes: bias part exactly 0 (unbiased), total = variance part > 0 */
+  wl_cl *cl = wl_test_cl(state);
+  wl_scene sc;
+  wl_render_stats st;
+  const char *sets[] = {"film.spp=4"};
+  free(render(cl, sets, 1, NULL, &sc, &st));
+  assert_true(st.estimated_relmse_bias == 0);
+  assert_true(st.estimated_relmse_variance > 0);
+  assert_true(st.estimated_relmse == st.estimated_relmse_variance);
+  wl_scene_free(&sc);
+}
+
+static void test_estimate_pm_bias_not_estimated(void **state) {
+  /* pm, 4 passes with a target of 1e6: bias part and total -1 (not estimated), the variance
+   * part known, and the target never reached */
+  wl_cl *cl = wl_test_cl(state);
+  wl_scene sc;
+  wl_render_stats st;
+  const char *sets[] = {"film.spp=4", "integrator.type=\"pm\"", "integrator.global_photons=20000",
+                        "integrator.caustic_photons=20000", "film.width=16", "film.height=16"};
+  wl_render_limits lim = {0, 1e6};
+  free(render(cl, sets, 6, &lim, &sc, &st));
+  assert_true(st.estimated_relmse_bias == -1);
+  assert_true(st.estimated_relmse == -1);
+  assert_true(st.estimated_relmse_variance > 0);
+  assert_int_equal(st.stop, WL_STOP_SPP);
+  assert_int_equal(st.spp_done, 4);
+  wl_scene_free(&sc);
+}
+
+#define BOX "tests/scenes/est_box.json"
+
+static void test_estimate_sppm_parts_and_target(void **state) {
+  /* sppm on the box with a 0.6 m initial radius: 3 passes: no bias part, no total; 16: both
+   * parts, summing to the total, a bias part > 0; then a target between the variance part and
+   * the total, which the variance alone reaches before 16 passes: any stop by it has a total
+   * <= the target */
+  wl_cl *cl = wl_test_cl(state);
+  wl_scene sc;
+  wl_render_stats st;
+  const char *sets3[] = {"integrator.type=\"sppm\"", "integrator.initial_radius=0.6",
+                         "integrator.photons_per_pass=20000", "film.width=16", "film.height=16",
+                         "film.spp=3"};
+  free(render_file(cl, BOX, sets3, 6, NULL, &sc, &st));
+  wl_scene_free(&sc);
+  assert_true(st.estimated_relmse_variance > 0);
+  assert_true(st.estimated_relmse_bias == -1 && st.estimated_relmse == -1);
+  const char *sets16[] = {"integrator.type=\"sppm\"", "integrator.initial_radius=0.6",
+                          "integrator.photons_per_pass=20000", "film.width=16",
+                          "film.height=16", "film.spp=16"};
+  free(render_file(cl, BOX, sets16, 6, NULL, &sc, &st));
+  wl_scene_free(&sc);
+  print_message("sppm box, 16 passes: variance %.4g + bias %.4g = %.4g\n",
+                st.estimated_relmse_variance, st.estimated_relmse_bias, st.estimated_relmse);
+  assert_true(st.estimated_relmse_bias > 0);
+  assert_true(fabs(st.estimated_relmse - st.estimated_relmse_variance -
+                   st.estimated_relmse_bias) <= 1e-12 * st.estimated_relmse);
+  wl_render_limits lim = {0, st.estimated_relmse_variance + st.estimated_relmse_bias / 2};
+  free(render_file(cl, BOX, sets16, 6, &lim, &sc, &st));
+  wl_scene_free(&sc);
+  print_message("target %.4g: stopped by %s after %d passes, total %.4g (variance %.4g)\n",
+                lim.target_relmse, wl_stop_names[st.stop], st.spp_done, st.estimated_relmse,
+                st.estimated_relmse_variance);
+  if (st.stop == WL_STOP_TARGET) assert_true(st.estimated_relmse <= lim.target_relmse);
+}
+
 int main(void) {
   const struct CMUnitTest tests[] = {
       cmocka_unit_test(test_estimate_needs_two_passes),
       cmocka_unit_test(test_estimate_target_error_stops_early),
       cmocka_unit_test(test_estimate_time_budget_stops),
+      cmocka_unit_test(test_estimate_parts_pt),
+      cmocka_unit_test(test_estimate_pm_bias_not_estimated),
+      cmocka_unit_test(test_estimate_sppm_parts_and_target),
       cmocka_unit_test(test_estimate_tracks_true_relmse),
   };
   return cmocka_run_group_tests_name("estimate", tests, wl_test_cl_setup, wl_test_cl_teardown);
