@@ -212,5 +212,6 @@ int main(void) {
       cmocka_unit_test(test_estimate_sppm_parts_and_target),
       cmocka_unit_test(test_estimate_tracks_true_relmse),
   };
+  if (getenv("WL_TEST_FILTER")) cmocka_set_test_filter(getenv("WL_TEST_FILTER")); /* one test */
   return cmocka_run_group_tests_name("estimate", tests, wl_test_cl_setup, wl_test_cl_teardown);
 }

@@ -4,8 +4,9 @@
  *  - error falls with the passes: in a closed diffuse box with a large initial radius (the
  *    bias of the density estimate dominates), the relMSE against a long pt render falls from
  *    2 to 8 to 32 passes by more than 3 standard errors of the difference, the standard
- *    errors from the spread between 3 seeds. A radius that does not shrink leaves the bias,
- *    and the error, where it was.
+ *    errors from the spread between 3 seeds, and at 32 passes it is below the error of alpha
+ *    = 1 (a radius that never shrinks: the bias stays) by as much. The variance alone falls
+ *    with the passes too; the comparison with alpha = 1 is what needs the radius to shrink.
  *  - flat-water caustic, closed form: a delta sun 60 degrees high through a flat water sheet
  *    onto a Lambert floor (albedo 0.5) seen from under the water with max_depth 2: the floor's
  *    radiance is rho / pi E cos(theta) T(theta), theta = 30 degrees, T the Fresnel
@@ -64,35 +65,46 @@ static const char *BOX =
 #define FALL_SEEDS 3
 #define FALL_K 3.0 /* standard errors the drop must exceed */
 
+/* Mean and standard error over FALL_SEEDS seeds of the box's relMSE against ref after
+ * `passes` sppm passes with radius reduction alpha. */
+static void box_error(wl_cl *cl, const float *ref, int passes, const char *alpha, double *m,
+                      double *se) {
+  double e[FALL_SEEDS];
+  wl_scene sc;
+  wl_render_stats st;
+  for (int s = 0; s < FALL_SEEDS; ++s) {
+    char spp[64], seed[64];
+    snprintf(spp, sizeof spp, "film.spp=%d", passes);
+    snprintf(seed, sizeof seed, "integrator.seed=%d", 1 + s);
+    const char *sets[] = {"integrator.type=\"sppm\"", spp, seed, alpha};
+    float *img = wl_test_render_json(cl, BOX, sets, 4, &sc, &st);
+    wl_compare_metrics cm;
+    assert_int_equal(wl_compare_images(img, ref, sc.width, sc.height, 3, WL_COMPARE_THRESHOLD,
+                                       &cm), 0);
+    e[s] = cm.relmse;
+    free(img);
+    wl_scene_free(&sc);
+  }
+  mean_se(e, FALL_SEEDS, m, se);
+  print_message("sppm box, %2d passes, %s: relMSE %.4g +- %.2g (mean radius %.3g m)\n", passes,
+                alpha, *m, *se, st.sppm_radius_mean);
+}
+
 static void test_sppm_error_falls_with_passes(void **state) {
   wl_cl *cl = wl_test_cl(state);
   wl_scene sc;
   wl_render_stats st;
   float *ref = wl_test_render_json(cl, BOX, NULL, 0, &sc, &st);
-  const int w = sc.width, h = sc.height;
   wl_scene_free(&sc);
   static const int passes[3] = {2, 8, 32};
-  double m[3], se[3];
-  for (int k = 0; k < 3; ++k) {
-    double e[FALL_SEEDS];
-    for (int s = 0; s < FALL_SEEDS; ++s) {
-      char spp[64], seed[64];
-      snprintf(spp, sizeof spp, "film.spp=%d", passes[k]);
-      snprintf(seed, sizeof seed, "integrator.seed=%d", 1 + s);
-      const char *sets[] = {"integrator.type=\"sppm\"", spp, seed};
-      float *img = wl_test_render_json(cl, BOX, sets, 3, &sc, &st);
-      wl_compare_metrics cm;
-      assert_int_equal(wl_compare_images(img, ref, w, h, 3, WL_COMPARE_THRESHOLD, &cm), 0);
-      e[s] = cm.relmse;
-      free(img);
-      wl_scene_free(&sc);
-    }
-    mean_se(e, FALL_SEEDS, &m[k], &se[k]);
-    print_message("sppm box, %2d passes: relMSE %.4g +- %.2g (mean radius %.3g m)\n",
-                  passes[k], m[k], se[k], st.sppm_radius_mean);
-  }
+  double m[3], se[3], m_fixed, se_fixed;
+  for (int k = 0; k < 3; ++k) box_error(cl, ref, passes[k], "integrator.alpha=0.6666667", &m[k],
+                                        &se[k]);
+  box_error(cl, ref, 32, "integrator.alpha=1", &m_fixed, &se_fixed);
   for (int k = 0; k < 2; ++k)
     assert_true(m[k] - m[k + 1] > FALL_K * sqrt(se[k] * se[k] + se[k + 1] * se[k + 1]));
+  /* the shrinking radius takes the error below the fixed radius's bias floor */
+  assert_true(m_fixed - m[2] > FALL_K * sqrt(se_fixed * se_fixed + se[2] * se[2]));
   free(ref);
 }
 
@@ -168,5 +180,6 @@ int main(void) {
       cmocka_unit_test(test_sppm_flat_water_closed_form),
       cmocka_unit_test(test_sppm_error_falls_with_passes),
   };
+  if (getenv("WL_TEST_FILTER")) cmocka_set_test_filter(getenv("WL_TEST_FILTER")); /* one test */
   return cmocka_run_group_tests_name("sppm", tests, wl_test_cl_setup, wl_test_cl_teardown);
 }
