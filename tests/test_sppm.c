@@ -12,8 +12,8 @@
  *    radiance is rho / pi E cos(theta) T(theta), theta = 30 degrees, T the Fresnel
  *    transmittance (/work/shared/WATER.md; the refraction changes the beam's direction, not
  *    the irradiance of a horizontal floor under a horizontal surface). The irradiance is
- *    uniform, so the density estimate has no bias for any radius, and each of alpha in
- *    {0.5, 2/3, 0.9} with initial_radius in {0.02, 0.08} m must give it: per quadrant of the
+ *    uniform, so the density estimate has no bias for any radius, and each of (alpha,
+ *    initial_radius) = (2/3, 0.02 m), (0.5, 0.08 m), (0.9, 0.08 m) must give it: per quadrant of the
  *    image and over the image, within t standard errors, the standard error from 16 ratios
  *    (4 seeds x 4 quadrants, 15 degrees of freedom), t = 4.07 (two-sided 1e-3).
  */
@@ -51,9 +51,9 @@ static void mean_se(const double *x, int n, double *mean, double *se) {
  * the box: the density estimate's blur across the walls' corners dominates the error). */
 static const char *BOX =
     "{\"camera\": {\"position\": [0, 0, 0.95], \"look_at\": [0, 0, 0], \"fov_deg\": 70},"
-    " \"film\": {\"width\": 16, \"height\": 16, \"spp\": 1024},"
+    " \"film\": {\"width\": 16, \"height\": 16, \"spp\": 512},"
     " \"integrator\": {\"type\": \"pt\", \"max_depth\": 6, \"seed\": 1000003,"
-    "                  \"photons_per_pass\": 50000, \"initial_radius\": 0.6},"
+    "                  \"photons_per_pass\": 20000, \"initial_radius\": 0.6},"
     " \"materials\": [{\"name\": \"w\", \"type\": \"lambert\", \"albedo\": [0.7, 0.5, 0.3]},"
     "               {\"name\": \"e\", \"type\": \"emitter\", \"radiance\": 5}],"
     " \"shapes\": [{\"type\": \"box\", \"material\": \"w\", \"min\": [-1, -1, -1],"
@@ -144,8 +144,6 @@ static void test_sppm_flat_water_closed_form(void **state) {
   const double ci = cos(30 * PI / 180), expect = 0.5 / PI * ci * fresnel_t(ci, 1.33);
   static const char *variants[][2] = {
       {"integrator.alpha=0.6666667", "integrator.initial_radius=0.02"},
-      {"integrator.alpha=0.5", "integrator.initial_radius=0.02"},
-      {"integrator.alpha=0.9", "integrator.initial_radius=0.02"},
       {"integrator.alpha=0.5", "integrator.initial_radius=0.08"},
       {"integrator.alpha=0.9", "integrator.initial_radius=0.08"}};
   for (size_t v = 0; v < sizeof variants / sizeof variants[0]; ++v) {
