@@ -32,6 +32,7 @@
 
 #include "pathtrace.h"
 #include "scene.h"
+#include "stats_t.h"
 
 #define PI 3.14159265358979323846
 #define ALPHA 1e-3 /* family-wise false-alarm probability of each test */
@@ -43,60 +44,6 @@
 #define CONS_SETS_SPPM "film.spp=8"
 #define CONS_W 32
 #endif
-
-/* ---------------------------------------------------------------- statistics */
-
-/* Regularised incomplete beta I_x(a, b) by its continued fraction (Lentz). */
-static double betacf(double a, double b, double x) {
-  double c = 1, d = 1 - (a + b) * x / (a + 1), h;
-  d = fabs(d) < 1e-300 ? 1e-300 : d;
-  d = 1 / d, h = d;
-  for (int m = 1; m < 400; ++m) {
-    double m2 = 2.0 * m, aa = m * (b - m) * x / ((a - 1 + m2) * (a + m2));
-    d = 1 + aa * d, c = 1 + aa / c;
-    d = fabs(d) < 1e-300 ? 1e-300 : d, c = fabs(c) < 1e-300 ? 1e-300 : c;
-    d = 1 / d, h *= d * c;
-    aa = -(a + m) * (a + b + m) * x / ((a + m2) * (a + 1 + m2));
-    d = 1 + aa * d, c = 1 + aa / c;
-    d = fabs(d) < 1e-300 ? 1e-300 : d, c = fabs(c) < 1e-300 ? 1e-300 : c;
-    d = 1 / d;
-    double del = d * c;
-    h *= del;
-    if (fabs(del - 1) < 1e-14) break;
-  }
-  return h;
-}
-
-static double ibeta(double a, double b, double x) {
-  if (x <= 0) return 0;
-  if (x >= 1) return 1;
-  double lb = lgamma(a + b) - lgamma(a) - lgamma(b) + a * log(x) + b * log(1 - x);
-  if (x < (a + 1) / (a + b + 2)) return exp(lb) * betacf(a, b, x) / a;
-  return 1 - exp(lb) * betacf(b, a, 1 - x) / b;
-}
-
-/* P(|T| > t) for Student's t with nu (real) degrees of freedom. */
-static double t_two_sided(double t, double nu) { return ibeta(nu / 2, 0.5, nu / (nu + t * t)); }
-
-/* The t with P(|T| > t) = p (bisection; nu = INFINITY: the normal quantile). */
-static double t_quantile(double p, double nu) {
-  double lo = 0, hi = 1e4;
-  for (int i = 0; i < 200; ++i) {
-    double m = 0.5 * (lo + hi);
-    double q = isinf(nu) ? erfc(m / sqrt(2.0)) : t_two_sided(m, nu);
-    if (q > p) lo = m;
-    else hi = m;
-  }
-  return 0.5 * (lo + hi);
-}
-
-static void mean_var(const double *x, int n, double *m, double *v) {
-  double s = 0, s2 = 0;
-  for (int i = 0; i < n; ++i) s += x[i];
-  *m = s / n;
-  for (int i = 0; i < n; ++i) s2 += (x[i] - *m) * (x[i] - *m);
-  *v = s2 / (n - 1);
-}
 
 /* ---------------------------------------------------------------- camera model */
 
@@ -131,7 +78,7 @@ static void cam_ray(const cam_d *c, int w, int h, double px, double py, double d
 }
 
 /* Where the ray through (px, py) meets the plane y = y0: (x, z). */
-static void floor_point(const cam_d *c, int w, int h, double px, double py, double y0,
+static inline void floor_point(const cam_d *c, int w, int h, double px, double py, double y0,
                         double q[2]) {
   double d[3];
   cam_ray(c, w, h, px, py, d);
@@ -367,12 +314,11 @@ static void test_consistency_regions_pm_sppm_vs_pt(void **state) {
       for (int c = 0; c < 3; ++c) {
         double xa[CONS_SEEDS], xb[CONS_SEEDS], ma, va, mb, vb;
         for (int s = 0; s < CONS_SEEDS; ++s) xa[s] = m[it][s][r][c], xb[s] = m[0][s][r][c];
-        mean_var(xa, CONS_SEEDS, &ma, &va);
-        mean_var(xb, CONS_SEEDS, &mb, &vb);
+        st_mean_var(xa, CONS_SEEDS, &ma, &va);
+        st_mean_var(xb, CONS_SEEDS, &mb, &vb);
         double ea = va / CONS_SEEDS, eb = vb / CONS_SEEDS, sd = sqrt(ea + eb);
-        double nu = (ea + eb) * (ea + eb) /
-                    (ea * ea / (CONS_SEEDS - 1) + eb * eb / (CONS_SEEDS - 1) + 1e-300);
-        double t = t_quantile(p_each, nu), tol = t * sd + bias * mb;
+        double nu = st_welch_nu(ea, eb, CONS_SEEDS, CONS_SEEDS);
+        double t = st_t_quantile(p_each, nu), tol = t * sd + bias * mb;
         double z = (ma - mb) / sd;
         if (fabs(z) > fabs(worst)) worst = z;
         print_message("%-4s %-7s ch %d: %.5f vs pt %.5f (diff %+.2f %%, sd %.5f, nu %.1f, "
@@ -387,6 +333,7 @@ static void test_consistency_regions_pm_sppm_vs_pt(void **state) {
   free(reg);
 }
 
+#ifndef CONS_LONG /* the long file runs the region test (and its own) only */
 /* ---------------------------------------------------------------- Poisson variance */
 
 /* Variance of the mean over n pixels of an estimate S(q) = sum over the photons p within
@@ -396,22 +343,34 @@ static void test_consistency_regions_pm_sppm_vs_pt(void **state) {
  *   Var = (phi / area)^2 rho integral E[c(y)^2] dy / n^2  +  sum_i Var(Sbar(q_i)) / n^2,
  * with c(y) = #{i : |q_i - y| < a} (independent Bernoulli p_i(y): E c^2 = sum p(1 - p) +
  * (sum p)^2) and Sbar the mean field (mean_field, may be NULL for a constant field). The
- * integral runs over a grid of step `step` covering every footprint widened by a. */
+ * integral runs over a grid of step `step` covering every footprint widened by a, where
+ * x < xmax (the photons' half-plane; INFINITY: all). Photons traced from a stratified sequence
+ * (photon_trace.cl) are spread more evenly than Poisson's: this is then an upper bound. */
 #define NS 4
 static double poisson_var(const double (*fp)[NS * NS][2], int n, double a, double rho,
                           double phi, double area, double (*mean_field)(double x, void *u),
-                          void *u, double step) {
+                          void *u, double step, double xmax) {
   double lo[2] = {INFINITY, INFINITY}, hi[2] = {-INFINITY, -INFINITY};
   for (int i = 0; i < n; ++i)
     for (int j = 0; j < NS * NS; ++j)
       for (int d = 0; d < 2; ++d)
         lo[d] = fmin(lo[d], fp[i][j][d] - a), hi[d] = fmax(hi[d], fp[i][j][d] + a);
   int nx = (int)ceil((hi[0] - lo[0]) / step), nz = (int)ceil((hi[1] - lo[1]) / step);
+  double (*bb)[4] = malloc(sizeof *bb * n); /* each footprint's box widened by a */
+  for (int i = 0; i < n; ++i) {
+    bb[i][0] = bb[i][2] = INFINITY, bb[i][1] = bb[i][3] = -INFINITY;
+    for (int j = 0; j < NS * NS; ++j) {
+      bb[i][0] = fmin(bb[i][0], fp[i][j][0] - a), bb[i][1] = fmax(bb[i][1], fp[i][j][0] + a);
+      bb[i][2] = fmin(bb[i][2], fp[i][j][1] - a), bb[i][3] = fmax(bb[i][3], fp[i][j][1] + a);
+    }
+  }
   double integral = 0;
   for (int iz = 0; iz < nz; ++iz)
     for (int ix = 0; ix < nx; ++ix) {
       double y[2] = {lo[0] + (ix + 0.5) * step, lo[1] + (iz + 0.5) * step}, sp = 0, spq = 0;
+      if (y[0] >= xmax) continue; /* no photons there */
       for (int i = 0; i < n; ++i) {
+        if (y[0] < bb[i][0] || y[0] > bb[i][1] || y[1] < bb[i][2] || y[1] > bb[i][3]) continue;
         int in = 0;
         for (int j = 0; j < NS * NS; ++j) {
           double dx = fp[i][j][0] - y[0], dz = fp[i][j][1] - y[1];
@@ -422,6 +381,7 @@ static double poisson_var(const double (*fp)[NS * NS][2], int n, double a, doubl
       }
       integral += (spq + sp * sp) * step * step;
     }
+  free(bb);
   double v = (phi / area) * (phi / area) * rho * integral / ((double)n * n);
   if (mean_field)
     for (int i = 0; i < n; ++i) {
@@ -460,14 +420,14 @@ static double cap_mean(double x, void *u) {
 
 static void test_consistency_max_radius_cuts_estimates(void **state) {
   /* cons_cap.json: sun overhead (E = 1), flat water (1.33) over x < 0 at y = 1, a black roof
-   * over x > 0, floor of albedo 0.5 at y = 0 seen from y = 0.9 straight down, 96 x 8 px over
-   * x in about +-0.15 m. Caustic photons only (max_depth 2, no final gather, no precompute):
+   * over x > 0, floor of albedo 0.5 at y = 0 seen from y = 0.9 straight down, 40 x 200 px over
+   * x in +-0.1 m and z in +-0.5 m. Caustic photons only (max_depth 2, no final gather, no precompute):
    * the floor's photons carry E T0 per m^2 over x < 0 (T0 the Fresnel transmittance at normal
-   * incidence, the refracted light stays vertical) at about 4000 per m^2, so a disk of R =
-   * 0.05 m holds about 31 photons, never k = 128: every estimate is sum / (pi R^2) within R
+   * incidence, the refracted light stays vertical) at about 16000 per m^2, so a disk of R =
+   * 0.05 m holds about 125 photons, never k = 256: every estimate is sum / (pi R^2) within R
    * (a Poisson sum: no k-NN bias), L(x) = rho/pi E T0 A(x)/(pi R^2). Checked: (a) every pixel
    * whose footprint lies beyond x = R (plus 1e-4 m) is exactly 0; (b) the mean of each column
-   * band of 2 px (over the 8 rows) against the closed form averaged over the footprints,
+   * of 200 px against the closed form averaged over the footprints,
    * within z * sd, sd from poisson_var, z the normal quantile at ALPHA / bands (two-sided). */
   wl_cl *cl = wl_test_cl(state);
   const double R = 0.05;
@@ -480,13 +440,14 @@ static void test_consistency_max_radius_cuts_estimates(void **state) {
   int w = sc.width, h = sc.height;
   cam_d cam = cam_of(&sc);
   assert_true(fabs(st.max_radius - R) < 1e-12);
-  assert_true(sc.pm.k == 128 && sc.spp == 1);
+  assert_true(sc.pm.k == 256 && sc.spp == 1);
   cap_field f = {R, 0.5 / PI * 1.0 * fresnel_t0(1.33)};
   /* photons: all on the floor under the water, x in [-4, 0], z in [-4, 4] */
   double rho = (double)st.photons_stored[1] / 32.0, phi = 1.0 * fresnel_t0(1.33) / rho;
+  /* P(more than k = 256 within R) for Poisson(rho pi R^2 ~ 125): below 1e-20 */
   print_message("max_radius %.3f m: %llu floor photons, %.0f per m^2, %.1f within R\n",
                 st.max_radius, (unsigned long long)st.photons_stored[1], rho, rho * PI * R * R);
-  assert_true(rho * PI * R * R < 60); /* far below k: the cap always binds */
+  assert_true(rho * PI * R * R < 140); /* far below k: the cap always binds */
   /* footprints (x, z) of every pixel */
   double (*fp)[NS * NS][2] = malloc(sizeof *fp * w * h);
   for (int py = 0; py < h; ++py)
@@ -511,16 +472,16 @@ static void test_consistency_max_radius_cuts_estimates(void **state) {
     }
   }
   print_message("%d pixels beyond R, all exactly 0\n", zeros);
-  assert_true(zeros >= 8 * h);
-  /* (b) bands of 2 columns: the columns' x runs along -u (cam right is -x) */
-  int nb = w / 2;
-  double z = t_quantile(ALPHA / nb, INFINITY), worst = 0;
-  double (*bfp)[NS * NS][2] = malloc(sizeof *bfp * 2 * h);
+  assert_true(zeros >= 4 * h);
+  /* (b) bands of 1 column (the camera looks straight down: the floor maps affinely) */
+  int nb = w;
+  double z = st_t_quantile(ALPHA / nb, INFINITY), worst = 0;
+  double (*bfp)[NS * NS][2] = malloc(sizeof *bfp * h);
   for (int b = 0; b < nb; ++b) {
     int n = 0;
     double mean[3] = {0, 0, 0}, expect = 0;
     for (int py = 0; py < h; ++py)
-      for (int px = 2 * b; px < 2 * b + 2; ++px) {
+      for (int px = b; px < b + 1; ++px) {
         int p = py * w + px;
         memcpy(bfp[n++], fp[p], sizeof fp[p]);
         for (int c = 0; c < 3; ++c) mean[c] += rgb[3 * p + c];
@@ -528,13 +489,13 @@ static void test_consistency_max_radius_cuts_estimates(void **state) {
       }
     expect /= n;
     double sd = sqrt(poisson_var((const double(*)[NS * NS][2])bfp, n, R, rho, phi, PI * R * R,
-                                 cap_mean, &f, 0.002) *
+                                 cap_mean, &f, R / 25, 0.0) *
                      (0.5 / PI) * (0.5 / PI));
     double x0 = 0.5 * (bfp[0][0][0] + bfp[n - 1][NS * NS - 1][0]);
     for (int c = 0; c < 3; ++c) {
       mean[c] /= n;
       if (sd > 0 && fabs(mean[c] - expect) / sd > fabs(worst)) worst = (mean[c] - expect) / sd;
-      if (c == 0 && (b % 4 == 0 || fabs(mean[c] - expect) > z * sd + 1e-7))
+      if (c == 0 && (b % 3 == 0 || fabs(mean[c] - expect) > z * sd + 1e-7))
         print_message("band at x = %+.4f: %.5f, closed form %.5f +- %.5f (z %.2f)\n", x0,
                       mean[c], expect, sd, z);
       assert_true(fabs(mean[c] - expect) <= z * sd + 1e-7 * f.L0);
@@ -564,7 +525,7 @@ static void test_consistency_ellipsoid_keeps_shelf_out(void **state) {
   const double R = 1.0, hs = 0.6, T0 = fresnel_t0(1.33);
   const double es[2] = {0.25, 0.5};
   enum { SEEDS = 4 };
-  double z = t_quantile(ALPHA / 2, INFINITY);
+  double z = st_t_quantile(ALPHA / 2, INFINITY);
   for (int ie = 0; ie < 2; ++ie) {
     double e = es[ie], a2 = fmax(0, R * R - hs * hs / ((1 - e) * (1 - e)));
     double expect = 0.5 / PI * T0 * a2 / (R * R), sum = 0, var = 0;
@@ -601,7 +562,7 @@ static void test_consistency_ellipsoid_keeps_shelf_out(void **state) {
       sum += m / n;
       if (a2 > 0)
         var += poisson_var((const double(*)[NS * NS][2])fp, n, sqrt(a2), rho, phi, PI * R * R,
-                           NULL, NULL, 0.02) *
+                           NULL, NULL, 0.02, INFINITY) *
                (0.5 / PI) * (0.5 / PI);
       if (s == 0)
         print_message("e = %.2f: %llu shelf photons (%.0f per m^2, %.0f in the disk a)\n", e,
@@ -620,7 +581,6 @@ static void test_consistency_ellipsoid_keeps_shelf_out(void **state) {
   }
 }
 
-#ifndef CONS_LONG
 int main(void) {
   const struct CMUnitTest tests[] = {
       cmocka_unit_test(test_consistency_regions_pm_sppm_vs_pt),
