@@ -20,7 +20,9 @@
  *    exactly 0 when (1-e) R < h.
  * The photon estimates' noise in the last two is Poisson's, computed here for the pixels'
  * sample positions (see poisson_var); both use spp 1, so each pixel is one uniform sample
- * of its footprint. CONS_LONG (tests/long/test_consistency_long.c) runs the region test
+ * of its footprint. The photons are emitted from a stratified sequence, more even than
+ * Poisson's, so that variance is an upper bound (measured: worst |z| 0.5 over 40 bands).
+ * CONS_LONG (tests/long/test_consistency_long.c) runs the region test
  * with more seeds and pixels. */
 #include "cl_fixture.h"
 #include "kernel_run.h"
@@ -251,7 +253,8 @@ static double band_error(const cam_d *c, int w, int h, const int *reg, int r, do
 static void test_consistency_regions_pm_sppm_vs_pt(void **state) {
   /* The bias bounds, relative to pt's region mean (applied to the whole radiance, though
    * only its photon part is biased: conservative):
-   *  - pm (final gather, precompute off: CONS_PM_SETS): the gather ray's hit y reads the
+   *  - pm (final gather; precompute off, integrator.precompute=false in every
+   *    render here): the gather ray's hit y reads the
    *    global map's k-nearest estimate k dPhi/(pi r_k^2), or sum/(pi R^2) when fewer than k
    *    lie within max_radius R. Under a locally uniform Poisson process of density rho,
    *    E[1/(pi r_k^2)] = rho/(k-1): bias 1/(k-1) (the capped sum is unbiased). Where the
@@ -520,7 +523,7 @@ static void test_consistency_ellipsoid_keeps_shelf_out(void **state) {
    * plane): a disk of radius a = sqrt(R^2 - h^2/(1-e)^2), so the floor reads
    * rho/pi E T0 a^2/R^2 (a Poisson sum over pi R^2, about 100 per m^2 * pi a^2 photons, far
    * below k). e = 0.25: a = 0.6, 0.36 of the shelf's estimate; e = 0.5: (1-e) R = 0.5 < h,
-   * exactly 0. The image mean over CONS_SHELF_SEEDS seeds within z sd (poisson_var). */
+   * exactly 0. The image mean over 4 seeds within z sd (poisson_var, an upper bound). */
   wl_cl *cl = wl_test_cl(state);
   const double R = 1.0, hs = 0.6, T0 = fresnel_t0(1.33);
   const double es[2] = {0.25, 0.5};

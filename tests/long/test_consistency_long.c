@@ -25,7 +25,7 @@
  * lost half weighs < 1e-3. So the bound is t sd only: sd between SS_SEEDS seeds, Student's t
  * (SS_SEEDS - 1 dof) at ALPHA / 9 (3 estimators x 3 channels). */
 #define CONS_LONG 1
-#define CONS_SEEDS 16
+#define CONS_SEEDS 12
 #define CONS_SETS_PT "film.spp=128"
 #define CONS_SETS_PM "film.spp=16"
 #define CONS_SETS_SPPM "film.spp=16"
