@@ -13,7 +13,12 @@ DEB_PKGS := pkg-config g++ pocl-opencl-icd ocl-icd-opencl-dev opencl-headers lib
             python3-numpy python3-matplotlib python3-distributed
 # (the python3-* packages are for tools/sweep.py, run by Debian's /usr/bin/python3 and
 #  tests/test_sweep.c)
-BENCH_DEB_PKGS := libembree-dev libfftw3-dev
+BENCH_DEB_PKGS := libembree-dev libfftw3-dev libllvm19 python3-venv
+MITSUBA_VERSION := 3.9.1
+MITSUBA_VENV := $(BUILD)/mitsuba-venv
+MITSUBA_STAMP := $(MITSUBA_VENV)/.mitsuba-$(MITSUBA_VERSION)
+MITSUBA ?= 1
+export DRJIT_LIBLLVM_PATH ?= /usr/lib/$(shell gcc -print-multiarch 2>/dev/null)/libLLVM.so.19.1
 FUZZ_DEB_PKGS := clang libclang-rt-14-dev
 VALGRIND_DEB_PKGS := valgrind
 
@@ -49,8 +54,18 @@ all: $(BUILD)/waterlight
 deps:
 	@bash tools/deps.sh $(DEB_PKGS)
 
-deps-bench:
+deps-bench: $(if $(filter 0,$(MITSUBA)),,$(MITSUBA_STAMP))
 	@bash tools/deps.sh $(DEB_PKGS) $(BENCH_DEB_PKGS)
+
+# The Mitsuba 3 peer of make bench (tools/bench_mitsuba.py): from PyPI into a venv of Debian's
+# python3; Dr.Jit's LLVM backend needs LLVM >= 15 and Debian's libLLVM-15 cannot select the
+# llvm.minimum that Dr.Jit 1.5 emits ("Cannot select: fminimum"), hence bookworm's libllvm19.
+$(MITSUBA_STAMP):
+	@bash tools/deps.sh $(DEB_PKGS) $(BENCH_DEB_PKGS)
+	rm -rf $(MITSUBA_VENV)
+	/usr/bin/python3 -m venv $(MITSUBA_VENV)
+	$(MITSUBA_VENV)/bin/pip install -q mitsuba==$(MITSUBA_VERSION) numpy
+	@touch $@
 
 $(BUILD)/%.o: %.c $(HDRS)
 	@mkdir -p $(dir $@)
@@ -85,11 +100,17 @@ unit: $(TEST_BIN) $(BUILD)/waterlight
 check-long: deps $(LONG_BIN) $(BUILD)/waterlight
 	@bash tools/run-tests.sh $(LONG_BIN)
 
-# make bench prints one table; BENCH_ARGS passes options to wl_bench, e.g.
+# make bench prints one table, then the Mitsuba comparison's (tools/bench_mitsuba.py: the
+# pool in both renderers, pt against Mitsuba's path, interleaved; minutes, and the first run
+# renders its reference, cached under build/bench-mitsuba/). BENCH_ARGS passes options to
+# wl_bench, MITSUBA_ARGS to bench_mitsuba.py, e.g.
 #   make bench BENCH_ARGS=--json=out/bench.json     (the same rows as JSON too)
 #   make bench BENCH_ARGS="--only trace,ocean --runs 9"   (wl_bench --help lists them)
+#   make bench MITSUBA_ARGS=--quick     (125x125, 4 spp, 2 pairs)
+#   make bench MITSUBA=0                (no Mitsuba: neither installed nor run)
 BENCH_SRC := $(wildcard tools/bench*.c)
 BENCH_ARGS ?=
+MITSUBA_ARGS ?=
 $(BUILD)/wl_bench: $(BENCH_SRC) tools/bench.h $(LIB_OBJ) $(HDRS)
 	$(CC) $(CPPFLAGS) -DWL_BENCH_FFTW $(CFLAGS) -o $@ $(BENCH_SRC) $(LIB_OBJ) $(LDLIBS) \
 	  -lembree3 -lfftw3f -lfftw3f_threads
@@ -97,6 +118,9 @@ $(BUILD)/wl_bench: $(BENCH_SRC) tools/bench.h $(LIB_OBJ) $(HDRS)
 bench: deps-bench all $(BUILD)/wl_bench
 	@mkdir -p out
 	$(BUILD)/wl_bench $(BENCH_ARGS)
+ifneq ($(MITSUBA),0)
+	$(MITSUBA_VENV)/bin/python tools/bench_mitsuba.py $(MITSUBA_ARGS)
+endif
 
 # Host code with AddressSanitizer + UBSan, running the unit tests.
 # LeakSanitizer: leaks inside PoCL's LLVM JIT and clFFT's plan cache are theirs, not ours
