@@ -146,7 +146,8 @@ def build_scenes(args, out):
                 fail("material %s: textured albedo has no Mitsuba export here" % name)
             # waterlight's lambert reflects on both sides (bsdf.h flips n to wo's side)
             x += ['<bsdf type="twosided" id="%s"><bsdf type="diffuse">'
-                  '<rgb name="reflectance" value="%s"/></bsdf></bsdf>' % (name, xml_rgb(m["albedo"]))]
+                  '<rgb name="reflectance" value="%s"/></bsdf></bsdf>'
+                  % (name, xml_rgb(m["albedo"]))]
         elif m["type"] == "dielectric":
             if rgb3(m.get("tint", 1)) != [1.0] * 3:
                 fail("material %s: tinted dielectric has no Mitsuba export here" % name)
@@ -267,7 +268,8 @@ def reference(args, out, mit, wl_scene, mi_xml):
 
 def region_check(wl_imgs, mi_imgs, ref, grid):
     """z per region of the difference of the two renderers' mean images, the variance of a
-    region's mean from the seed-to-seed variance per pixel (pixels are independent). The
+    region's mean from the seed-to-seed variance per pixel (pixels are independent); the
+    whole image is the last row. The
     reference's region mean is listed too, with each renderer's z against it (its own noise
     left out: at --ref-spp it is small next to the runs')."""
     def stats(imgs):
@@ -282,20 +284,26 @@ def region_check(wl_imgs, mi_imgs, ref, grid):
     H, W = mw.shape
     mr = ref.mean(axis=2)
     rows = []
-    for gy in range(grid):
-        for gx in range(grid):
-            sl = (slice(gy * H // grid, (gy + 1) * H // grid), slice(gx * W // grid, (gx + 1) * W // grid))
-            npx = mw[sl].size
-            a, b = mw[sl].mean(), mm[sl].mean()
-            var = vw[sl].sum() / npx ** 2 / nw + vm[sl].sum() / npx ** 2 / nm
-            z = (a - b) / math.sqrt(var) if var > 0 else (0.0 if a == b else math.inf)
-            c = mr[sl].mean()
-            zw = (a - c) / math.sqrt(vw[sl].sum() / npx ** 2 / nw)
-            zm = (b - c) / math.sqrt(vm[sl].sum() / npx ** 2 / nm)
-            rows.append({"region": [gx, gy], "waterlight": a, "mitsuba": b, "reference": c,
-                         "z_waterlight_ref": zw, "z_mitsuba_ref": zm,
-                         "rel_diff": (a - b) / b if b else math.nan,
-                         "sigma_rel": math.sqrt(var) / b if b else math.nan, "z": z})
+    cells = [(gx, gy) for gy in range(grid) for gx in range(grid)] + [None]
+    for cell in cells:
+        if cell is None:  # the whole image last: a difference spread thin over every region
+            sl = (slice(0, H), slice(0, W))
+        else:
+            gx, gy = cell
+            sl = (slice(gy * H // grid, (gy + 1) * H // grid),
+                  slice(gx * W // grid, (gx + 1) * W // grid))
+        npx = mw[sl].size
+        a, b = mw[sl].mean(), mm[sl].mean()
+        var = vw[sl].sum() / npx ** 2 / nw + vm[sl].sum() / npx ** 2 / nm
+        z = (a - b) / math.sqrt(var) if var > 0 else (0.0 if a == b else math.inf)
+        c = mr[sl].mean()
+        zw = (a - c) / math.sqrt(vw[sl].sum() / npx ** 2 / nw)
+        zm = (b - c) / math.sqrt(vm[sl].sum() / npx ** 2 / nm)
+        rows.append({"region": list(cell) if cell else "image", "waterlight": a, "mitsuba": b,
+                     "reference": c,
+                     "z_waterlight_ref": zw, "z_mitsuba_ref": zm,
+                     "rel_diff": (a - b) / b if b else math.nan,
+                     "sigma_rel": math.sqrt(var) / b if b else math.nan, "z": z})
     return rows
 
 
@@ -367,6 +375,7 @@ def main():
                 t_wl.append(t); im_wl.append(img); r_wl.append(relmse(img, ref))
             else:
                 t, img = mit.render(1000 + i, args.spp)
+                write_exr(os.path.join(out, "mi_run%d.exr" % i), img)
                 t_mi.append(t); im_mi.append(img); r_mi.append(relmse(img, ref))
             print("bench_mitsuba: pair %d %s %.2f s relMSE %.3f" %
                   (i, who, (t_wl if who == "wl" else t_mi)[-1],
@@ -390,12 +399,17 @@ def main():
         setting += "; waterlight --set " + " --set ".join(args.wl_set)
     rows = [
         ("setup", math.nan, "", setting),
-        ("waterlight pt render", med(t_wl), "s", spread(t_wl) + "; --stats-json render_seconds (program build, "
+        ("waterlight pt render", med(t_wl), "s",
+         spread(t_wl) + "; --stats-json render_seconds (program build, "
          "from PoCL's warm cache, at most %.2f s, left out)" % max(c_wl)),
         ("mitsuba path render", med(t_mi), "s", spread(t_mi) + "; mi.render after a warm-up"),
         ("waterlight paths/s", med(pw) * 1e-6, "M/s", spread([p * 1e-6 for p in pw])),
         ("mitsuba paths/s", med(pm) * 1e-6, "M/s", spread([p * 1e-6 for p in pm])),
-        ("paths/s waterlight/mitsuba", med(pw) / med(pm), "x", "ratio of the medians, pairs interleaved"),
+        ("paths/s waterlight/mitsuba", med(pw) / med(pm), "x",
+         "ratio of the medians, pairs interleaved"),
+        ("paths/s waterlight/mitsuba per pair", med([a / b for a, b in zip(pw, pm)]), "x",
+         "median of each pair's ratio (steadier while the machine's speed drifts), " +
+         spread([a / b for a, b in zip(pw, pm)])),
         ("waterlight relMSE", med(r_wl), "", spread(r_wl) + "; vs the reference"),
         ("mitsuba relMSE", med(r_mi), "", spread(r_mi)),
         ("waterlight relMSE at mitsuba's time", med(r_wl) * med(t_wl) / med(t_mi), "",
@@ -403,12 +417,17 @@ def main():
         ("efficiency waterlight", med(ew), "1/s", "1/(seconds x relMSE), " + spread(ew)),
         ("efficiency mitsuba", med(em), "1/s", spread(em)),
         ("efficiency waterlight/mitsuba", med(ew) / med(em), "x", "ratio of the medians"),
-        ("region means", zmax, "max |z|", "%s: %dx%d regions, max |rel diff| %.2f %%, tolerance "
-         "|z| <= %g from both renderers' seed-to-seed variance" %
-         ("agree" if ok else "DIFFER", args.grid, args.grid, 100 * dmax, args.z_max)),
+        ("efficiency waterlight/mitsuba per pair", med([a / b for a, b in zip(ew, em)]), "x",
+         "median of each pair's ratio, " + spread([a / b for a, b in zip(ew, em)])),
+        ("region means", zmax, "max |z|",
+         "%s: %dx%d regions and the whole image (z %+.2f, rel diff "
+         "%+.2f %%), max |rel diff| %.2f %%, tolerance |z| <= %g from both renderers' seed-to-seed "
+         "variance" % ("agree" if ok else "DIFFER", args.grid, args.grid, regions[-1]["z"],
+                       100 * regions[-1]["rel_diff"], 100 * dmax, args.z_max)),
         ("reference", float(args.ref_spp), "spp", "Mitsuba, %s%s; its own noise adds about "
          "%.3f to every relMSE (mitsuba's x spp/ref_spp)" % (
-            "cached " if cached else "rendered in %.0f s, " % ref_s, os.path.relpath(ref_path, ROOT),
+            "cached " if cached else "rendered in %.0f s, " % ref_s,
+            os.path.relpath(ref_path, ROOT),
             med(r_mi) * args.spp / args.ref_spp)),
     ]
     print("\nbench_mitsuba %s  (%s)" % (" ".join(sys.argv[1:]), date))
@@ -424,8 +443,9 @@ def main():
     print("\nregion means (mean of RGB; region (x,y), y down): waterlight, mitsuba, their rel diff,"
           " its 1-sigma, z; the reference, z of each against it")
     for r in regions:
-        print("  (%d,%d) %9.4f %9.4f  %+6.2f %%  %5.2f %%  %+5.2f   %9.4f  %+5.2f %+5.2f" %
-              (r["region"][0], r["region"][1], r["waterlight"], r["mitsuba"],
+        print("  %-5s %9.4f %9.4f  %+6.2f %%  %5.2f %%  %+5.2f   %9.4f  %+5.2f %+5.2f" %
+              ("(%d,%d)" % tuple(r["region"]) if r["region"] != "image" else "all",
+               r["waterlight"], r["mitsuba"],
                100 * r["rel_diff"], 100 * r["sigma_rel"], r["z"], r["reference"],
                r["z_waterlight_ref"], r["z_mitsuba_ref"]))
     if args.json:
