@@ -1,11 +1,10 @@
 /* precompute.c: photon_estimates (render.h), what pm's shading needs once the maps exist:
- * the estimate's parameters, the irradiance precomputed at 1 photon in 4 in maps of their own
- * (integrator.precompute; kernels: pm_precompute, ph_count/ph_compact), and the volume
- * estimate's radius. */
+ * the estimate's parameters, with integrator.precompute every photon's own k-NN radius for
+ * the sample-point estimate (kernel pm_precompute; pm_splat in kernels/shared/pm.h), and the
+ * volume estimate's radius. */
 #include <math.h>
 #include <stdlib.h>
 
-#include "compact.h"
 #include "maths.h"
 #include "render.h"
 
@@ -18,47 +17,48 @@ size_t wl_pm_precompute_items(uint32_t n, cl_uint *sub_level) {
   return nsub + (ntop + WL_PM_PRE_RUN - 1) / WL_PM_PRE_RUN;
 }
 
-/* Keeps only the photons of irradiance map m (n of them) that hold a precomputed irradiance,
- * in order, and builds their own kd-tree: lookups then search a map a quarter the size with
- * no photon to skip. The estimate's count (n_gmap or n_cmap) becomes theirs. */
-static cl_int compact_irradiance(wl_renderer *r, int m, cl_uint n) {
+/* rad[i].y = the largest rad[j].x over node i's subtree (heap order: children after i). */
+static void subtree_max(cl_float2 *rad, uint32_t n) {
+  for (uint32_t i = n; i-- > 0;) {
+    float v = rad[i].s[0];
+    const uint64_t l = 2 * (uint64_t)i + 1;
+    if (l < n && rad[l].s[1] > v) v = rad[l].s[1];
+    if (l + 1 < n && rad[l + 1].s[1] > v) v = rad[l + 1].s[1];
+    rad[i].s[1] = v;
+  }
+}
+
+/* Map m's estimate buffer est (n photons + n float2, pm_splat): pm_precompute finds every
+ * photon's squared k-NN radius among the photons of `mask` (rad.x; 0 for the others; the
+ * picks' k-NN estimates it also writes into est are overwritten), the host adds each
+ * subtree's largest (rad.y), and the photons, then the radii, are copied into est. */
+static cl_int precompute_map(wl_renderer *r, int m, cl_uint n, cl_uint mask, cl_mem est) {
   cl_int err = CL_SUCCESS;
   wl_cl *cl = r->cl;
-  const int id = m ? WL_BUF_caustic_irradiance : WL_BUF_global_irradiance;
-  const cl_uint nchunks = (n + WL_PH_CHUNK - 1) / WL_PH_CHUNK, keep = WL_PHF_IRR, zero = 0;
-  cl_mem cnt = NULL, out = NULL;
-  cl_uint *scratch = malloc((nchunks ? nchunks : 1) * sizeof *scratch);
-  uint64_t total = 0;
-  if (!scratch) return WL_ERR_NOMEM;
-  CL_CHECK(wl_cl_buffer(cl, CL_MEM_READ_WRITE, nchunks * sizeof *scratch, NULL, &cnt));
-  CL_CHECK(wl_cl_args(r->k.ph_count, 4, WL_ARG(r->b.all[id]), WL_ARG(n), WL_ARG(keep),
-                      WL_ARG(cnt)));
-  CL_CHECK(wl_compact_offsets(cl, r->k.ph_count, nchunks, r->local, cnt, scratch, &total));
-  const size_t bytes = (total ? total : 1) * sizeof(wl_photon);
-  CL_CHECK(wl_cl_buffer(cl, CL_MEM_READ_WRITE, bytes, NULL, &out));
-  CL_CHECK(wl_cl_args(r->k.ph_compact, 6, WL_ARG(r->b.all[id]), WL_ARG(n), WL_ARG(keep),
-                      WL_ARG(cnt), WL_ARG(out), WL_ARG(zero)));
-  CL_CHECK(wl_cl_run1d(cl, r->k.ph_compact, nchunks, r->local));
-  CL_CHECK(clFinish(cl->queue));
-  wl_cl_release(cl, &r->b.all[id], r->b.bytes[id]);
-  r->b.all[id] = out;
-  r->b.bytes[id] = bytes;
-  out = NULL;
-  if (total > 0) {
-    double ms = 0;
-    CL_CHECK(wl_kdtree_build(cl, &r->kd, r->b.all[id], (uint32_t)total, &ms));
-    r->st->kdtree_ms += ms;
-  }
-  if (m) r->est.ep.n_cmap = (wl_u32)total;
-  else r->est.ep.n_gmap = (wl_u32)total;
+  const wl_estimate_params *e = &r->est.ep;
+  const cl_int k = r->s->pm.k;
+  const size_t bytes = (size_t)n * sizeof(cl_float2), ph_bytes = (size_t)n * sizeof(wl_photon);
+  cl_mem rad = NULL, src = r->b.all[photon_store_id(m)];
+  cl_float2 *host = malloc(bytes);
+  if (!host) return WL_ERR_NOMEM;
+  CL_CHECK(wl_cl_buffer(cl, CL_MEM_READ_WRITE, bytes, NULL, &rad));
+  cl_uint sub;
+  const size_t items = wl_pm_precompute_items(n, &sub);
+  CL_CHECK(wl_cl_args(r->k.pm_precompute, 10, WL_ARG(src), WL_ARG(n), WL_ARG(mask), WL_ARG(k),
+                      WL_ARG(e->max_r2), WL_ARG(e->cone_k), WL_ARG(e->flat), WL_ARG(sub),
+                      WL_ARG(rad), WL_ARG(est)));
+  CL_CHECK(wl_cl_run1d(cl, r->k.pm_precompute, items, r->local));
+  CL_CHECK(clEnqueueReadBuffer(cl->queue, rad, CL_TRUE, 0, bytes, host, 0, NULL, NULL));
+  subtree_max(host, n);
+  CL_CHECK(clEnqueueCopyBuffer(cl->queue, src, est, 0, 0, ph_bytes, 0, NULL, NULL));
+  CL_CHECK(clEnqueueWriteBuffer(cl->queue, est, CL_TRUE, ph_bytes, bytes, host, 0, NULL, NULL));
 fail:
-  if (out) wl_cl_release(cl, &out, 0);
-  if (cnt) wl_cl_release(cl, &cnt, nchunks * sizeof *scratch);
-  free(scratch);
+  if (rad) wl_cl_release(cl, &rad, bytes);
+  free(host);
   return err;
 }
 
-/* Irradiance at 1 photon in 4 of both maps, each into its irradiance map. */
+/* Both maps' estimate buffers (precompute_map), the maps the shading reads. */
 static cl_int precompute_irradiance(wl_renderer *r) {
   cl_int err = CL_SUCCESS;
   const double t0 = wl_now();
@@ -67,18 +67,10 @@ static cl_int precompute_irradiance(wl_renderer *r) {
     const cl_uint n = r->count[m];
     const cl_uint mask = m == 1 ? WL_PHF_CAUSTIC
                                 : r->est.ep.final_gather ? WL_PHF_ANY : WL_PHF_INDIRECT;
-    const cl_int k = r->s->pm.k;
-    r->b.bytes[id] = (n ? n : 1) * sizeof(wl_photon);
+    r->b.bytes[id] = (n ? n : 1) * (sizeof(wl_photon) + sizeof(cl_float2));
     CL_CHECK(wl_cl_buffer(r->cl, CL_MEM_READ_WRITE, r->b.bytes[id], NULL, &r->b.all[id]));
     if (!n) continue;
-    cl_uint sub;
-    const size_t items = wl_pm_precompute_items(n, &sub);
-    const wl_estimate_params *e = &r->est.ep;
-    CL_CHECK(wl_cl_args(r->k.pm_precompute, 9, WL_ARG(r->b.all[photon_store_id(m)]), WL_ARG(n),
-                        WL_ARG(mask), WL_ARG(k), WL_ARG(e->max_r2), WL_ARG(e->cone_k),
-                        WL_ARG(e->flat), WL_ARG(sub), WL_ARG(r->b.all[id])));
-    CL_CHECK(wl_cl_run1d(r->cl, r->k.pm_precompute, items, r->local));
-    CL_CHECK(compact_irradiance(r, m, n));
+    CL_CHECK(precompute_map(r, m, n, mask, r->b.all[id]));
   }
   CL_CHECK(clFinish(r->cl->queue));
   r->st->precompute_ms = (wl_now() - t0) * 1e3;

@@ -48,7 +48,7 @@ static inline float pm_pre_guess(float3 lo, float3 hi, uint c, int k) {
  * picks' irradiance */
 __kernel void pm_precompute(__global const wl_photon *ph, uint n, uint mask, int k,
                             float max_r2, float cone_k, float flat, uint sub_level,
-                            __global wl_photon *irr) {
+                            __global float2 *rad, __global wl_photon *irr) {
   uint w = (uint)get_global_id(0), nsub = 1u << sub_level, ntop = nsub - 1u;
   pm_knobs kn = {k, max_r2, cone_k, flat};
   float r2;
@@ -58,12 +58,17 @@ __kernel void pm_precompute(__global const wl_photon *ph, uint n, uint mask, int
     float hint = NAN;
     for (uint i = i0; i < min(ntop, i0 + WL_PM_PRE_RUN); ++i) {
       wl_photon p = ph[i];
-      if (as_uint(p.pos.w) & WL_PHF_IRR_PICK) {
+      uint bits = as_uint(p.pos.w);
+      int in_mask = (bits & mask & ~WL_PH_AXIS_MASK) != 0u;
+      rad[i] = (float2)(0.0f);
+      if ((bits & WL_PHF_IRR_PICK) || in_mask) {
         int retried;
         float3 E = pm_irradiance_hint(ph, n, p.pos.xyz, photon_normal(&p), mask, &kn, hint,
                                       &r2, &retried);
         hint = kd_hint_next(r2, max_r2, WL_PM_PRE_HINT);
-        pm_put_irr(irr, i, p, E);
+        if (in_mask) rad[i].x = r2;
+        if (bits & WL_PHF_IRR_PICK) pm_put_irr(irr, i, p, E);
+        else irr[i] = p;
       } else {
         irr[i] = p;
       }
@@ -82,17 +87,18 @@ __kernel void pm_precompute(__global const wl_photon *ph, uint n, uint mask, int
     for (uint i = first; i < min(n, first + (1u << j)); ++i) {
       wl_photon p = ph[i];
       uint bits = as_uint(p.pos.w);
-      if (bits & mask & ~WL_PH_AXIS_MASK) {
+      int in_mask = (bits & mask & ~WL_PH_AXIS_MASK) != 0u;
+      rad[i] = (float2)(0.0f);
+      if (in_mask) {
         slo = fmin(slo, p.pos.xyz);
         shi = fmax(shi, p.pos.xyz);
         ++c;
       }
-      if (bits & WL_PHF_IRR_PICK) {
+      if (!(bits & WL_PHF_IRR_PICK)) irr[i] = p;
+      if ((bits & WL_PHF_IRR_PICK) || in_mask) {
         qi[nq++] = i;
         qlo = fmin(qlo, p.pos.xyz);
         qhi = fmax(qhi, p.pos.xyz);
-      } else {
-        irr[i] = p;
       }
     }
   }
@@ -105,10 +111,12 @@ __kernel void pm_precompute(__global const wl_photon *ph, uint n, uint mask, int
   if (b.nc < 0 && g >= 0.0f) kd_batch_collect(&b, ph, n, qlo, qhi, WL_PM_PRE_SHRINK * g, mask);
   for (uint t = 0u; t < nq; ++t) {
     wl_photon p = ph[qi[t]];
-    int cnt, searched;
-    float3 s = kd_batch_power(&b, ph, n, p.pos.xyz, photon_normal(&p), flat, max_r2, mask, k,
-                              cone_k, &cnt, &r2, &searched);
-    float3 E = cnt > 0 && r2 > 0.0f ? s / (WL_PI * r2 * pm_cone_norm(&kn)) : (float3)(0.0f);
-    pm_put_irr(irr, qi[t], p, E);
+    uint bits = as_uint(p.pos.w), idx[KD_MAX_K];
+    float d2[KD_MAX_K];
+    int searched;
+    int cnt = kd_batch_knn(&b, ph, n, p.pos.xyz, photon_normal(&p), flat, max_r2, mask, k, idx,
+                           d2, &r2, &searched);
+    if (bits & mask & ~WL_PH_AXIS_MASK) rad[qi[t]].x = r2;
+    if (bits & WL_PHF_IRR_PICK) pm_put_irr(irr, qi[t], p, pm_irradiance_of(ph, cnt, idx, d2, r2, &kn));
   }
 }

@@ -17,8 +17,8 @@
  *
  * Queries: kd_knn (bounded max-heap of at most KD_MAX_K, explicit stack), kd_knn_hint (the same
  * answer, searched first within a guessed radius), the batched k-NN of nearby queries
- * (kd_batch_collect once, then kd_batch_knn or kd_batch_power each: the same answers) and
- * kd_radius_sum.
+ * (kd_batch_collect once, then kd_batch_knn or kd_batch_power each: the same answers),
+ * kd_splat_sum (discs of the photons' own radii) and kd_radius_sum.
  * Both use the metric d2 = |p-x|^2 + flat (dot(p-x, nrm))^2 with flat >= 0; since d2 >=
  * |p-x|^2 >= (split-plane distance)^2, pruning subtrees by the Euclidean plane distance is
  * exact for the flattened metric too. Filters: (flags & mask) != 0 (mask's axis bits are
@@ -482,6 +482,52 @@ static inline float3 kd_batch_power(const kd_batch *b, __global const wl_photon 
   float d2[KD_MAX_K];
   *m = kd_batch_search(b, ph, n, x, nrm, flat, max_r2, mask, k, idx, d2, r2);
   return kd_weighted_power(ph, *m, idx, d2, sqrt(*r2), cone_k);
+}
+
+/* The sample-point estimate at x (Terrell & Scott 1992): the sum over the photons p (the
+ * filters of kd_knn; node `self` left out) with d2(x, p) < rad[p].x of power_p w_p /
+ * (pi rad[p].x c), each photon a disc of its own radius (rad[p].x = its squared k-NN
+ * distance, 0 for a photon that does not count) with the cone weight w_p = 1 - d/(cone_k r_p)
+ * and its normalisation c (box: 1, 1), so that each photon's disc integrates to its power
+ * and the estimate's integral over the surface is the photons' flux. rad[p].y is the largest
+ * rad.x in p's subtree: a subtree is searched only where its split plane lies within that
+ * reach. */
+static inline float3 kd_splat_sum(__global const wl_photon *ph, __global const float2 *rad,
+                                  uint n, float3 x, float3 nrm, float flat, uint mask,
+                                  float cone_k, uint self) {
+  float3 sum = (float3)(0.0f);
+  mask &= ~WL_PH_AXIS_MASK;
+  int use_nrm = kd_has_nrm(nrm);
+  float c = cone_k > 0.0f ? 1.0f - 2.0f / (3.0f * cone_k) : 1.0f;
+  uint st_node[KD_STACK];
+  int sp = 0;
+  uint node = 0u;
+  if (n == 0u) return sum;
+  for (;;) {
+    while (node < n) {
+      float4 p = ph[node].pos;
+      uint bits = as_uint(p.w);
+      float2 rr = rad[node];
+      if (!(rr.y > 0.0f)) break; /* nothing in this subtree reaches anywhere */
+      float3 d = p.xyz - x;
+      float t = dot(d, nrm);
+      float dd = dot(d, d) + flat * t * t;
+      if (dd < rr.x && node != self && kd_accept(ph, node, bits, mask, use_nrm, nrm))
+        sum += kd_power_weight(dd, sqrt(rr.x), cone_k) * ph[node].power.xyz /
+               (3.14159265f * rr.x * c);
+      uint a = bits & WL_PH_AXIS_MASK;
+      if (a == WL_PH_LEAF) break;
+      float delta = a == 0u ? d.x : (a == 1u ? d.y : d.z);
+      uint nearc = 2u * node + (delta > 0.0f ? 1u : 2u);
+      uint farc = 4u * node + 3u - nearc;
+      st_node[sp] = farc;
+      sp += (int)(farc < n && delta * delta <= rad[farc].y);
+      node = nearc;
+    }
+    if (sp == 0) break;
+    node = st_node[--sp];
+  }
+  return sum;
 }
 
 /* Sum of power over all photons with d2 (the metric of kd_knn) <= r2 and the same filters;

@@ -7,8 +7,8 @@
  * going through S. Which estimator counts which light path is in docs/photon-mapping.md.
  *
  * Radiance estimate (Jensen 2001, eq. 7.6): L(x, wo) ~ sum_p f(wo, wp) dPhi_p w_p / (pi r^2 c)
- * over the k nearest photons within max_radius, r = distance of the k-th (max_radius when
- * fewer were found), w_p = 1 - d_p / (k_c r) with c = 1 - 2 / (3 k_c) for the cone filter,
+ * over the k - 1 nearest photons within max_radius, r = distance of the k-th (max_radius,
+ * and all photons found, when fewer than k were found), w_p = 1 - d_p / (k_c r) with c = 1 - 2 / (3 k_c) for the cone filter,
  * w = c = 1 for the box filter. Photons from the other side of the surface are rejected by
  * the kd-tree query (kdtree.h) when the material has no diffuse transmission. */
 #ifndef WL_PM_H
@@ -84,12 +84,20 @@ static inline float pm_cone_norm(const pm_knobs *kn) {
   return kn->cone_k > 0.0f ? 1.0f - 2.0f / (3.0f * kn->cone_k) : 1.0f;
 }
 
-/* The estimate from the cnt photons idx[] at squared distances d2[] found within r2. */
+/* The estimate from the cnt photons idx[] at squared distances d2[] found within r2, idx[0]
+ * the farthest. When k were found, the k-th lies on the disc's boundary (r is its distance),
+ * not inside it: the sum leaves it out, so that for a uniform density the k - 1 inside make
+ * (k - 1) / (pi r^2), whose mean is the density, where k / (pi r^2) is high by k / (k - 1).
+ * The cone filter's c is the mean weight of a photon uniform in the disc, so the same holds
+ * for it. With fewer than k (r = max_radius, a fixed disc) every photon counts. */
 static inline float3 pm_irradiance_of(__global const wl_photon *ph, int cnt, const uint *idx,
                                       const float *d2, float r2, const pm_knobs *kn) {
   if (cnt == 0 || !(r2 > 0.0f)) return (float3)(0.0f);
-  return kd_weighted_power(ph, cnt, idx, d2, sqrt(r2), kn->cone_k) /
-         (WL_PI * r2 * pm_cone_norm(kn));
+  float r = sqrt(r2);
+  float3 s = kd_weighted_power(ph, cnt, idx, d2, r, kn->cone_k);
+  if (cnt >= min(kn->k, KD_MAX_K))
+    s -= kd_power_weight(d2[0], r, kn->cone_k) * ph[idx[0]].power.xyz;
+  return s / (WL_PI * r2 * pm_cone_norm(kn));
 }
 
 /* Irradiance at x from the photons of one map (mask: WL_PHF_* types) that arrived on the
@@ -118,29 +126,29 @@ static inline float3 pm_irradiance(__global const wl_photon *ph, uint n, float3 
   return pm_irradiance_hint(ph, n, x, nn, mask, kn, NAN, &r2, &retried);
 }
 
-/* The irradiance stored at the nearest photon (within max_radius, same side) of the
- * precomputed map: the 1 photon in 4 to which pm_precompute gave an irradiance estimate
- * (Christensen 1999), compacted into a kd-tree of their own (host/precompute.c). One
- * nearest-neighbour search instead of a k-NN estimate. */
-static inline float3 pm_lookup(__global const wl_photon *irr, uint n, float3 x, float3 nn,
-                               const pm_knobs *kn) {
+/* The sample-point irradiance at x from a map that pm_precompute prepared (host/precompute.c):
+ * the n photons of the map in tree order, followed in the same buffer by n float2, each
+ * photon's squared k-NN radius and the largest in its subtree (kd_splat_sum). Every photon
+ * is a disc of its own radius that integrates to its power, so the estimate conserves the
+ * map's flux, where the k-NN estimate at x (a "balloon" estimate) counts a concentrated
+ * caustic again over a halo around it. */
+static inline float3 pm_splat(__global const wl_photon *ph, uint n, float3 x, float3 nn,
+                              uint mask, const pm_knobs *kn) {
   if (n == 0u) return (float3)(0.0f);
-  uint idx[KD_MAX_K];
-  float d2[KD_MAX_K], r2;
-  int cnt = kd_knn(irr, n, x, nn, kn->flat, kn->max_r2, WL_PHF_IRR, 1, idx, d2, &r2);
-  return cnt ? wl_xyz(irr[idx[0]].power) : (float3)(0.0f);
+  __global const float2 *rad = (__global const float2 *)(ph + n);
+  return kd_splat_sum(ph, rad, n, x, nn, kn->flat, mask, kn->cone_k, n);
 }
 
 /* Reflected radiance at x from one map: f times the irradiance of each side the diffuse
  * part sees (the front nn, and the back for diffuse transmission). precomputed: the map
- * holds pm_precompute's irradiance. */
+ * holds pm_precompute's radii (pm_splat). */
 static inline float3 pm_estimate(__global const wl_photon *ph, uint n, float3 x, float3 nn,
                                  const wl_material *m, uint mask, int precomputed,
                                  const pm_knobs *kn) {
   float3 L = pm_diffuse_f(m, nn, nn) *
-             (precomputed ? pm_lookup(ph, n, x, nn, kn) : pm_irradiance(ph, n, x, nn, mask, kn));
+             (precomputed ? pm_splat(ph, n, x, nn, mask, kn) : pm_irradiance(ph, n, x, nn, mask, kn));
   if (pm_two_sided(m))
-    L += pm_diffuse_f(m, nn, -nn) * (precomputed ? pm_lookup(ph, n, x, -nn, kn)
+    L += pm_diffuse_f(m, nn, -nn) * (precomputed ? pm_splat(ph, n, x, -nn, mask, kn)
                                                  : pm_irradiance(ph, n, x, -nn, mask, kn));
   return L;
 }
