@@ -96,12 +96,13 @@ static void test_pm_flux_closed_box(void **state) {
   /* every emitted photon hits a wall once: exactly N direct photons carrying phi */
   assert_int_equal(n_direct, sc.pm.global_photons);
   assert_true(fabs(sum_direct - phi) < 1e-4 * phi);
-  /* bounce generations survive with probability rho each: sum_d rho^d over d < depth.
-   * Stored count is a sum of N dependent Bernoulli chains; its variance is below
-   * N * E[K^2] with K <= depth, so 5 sigma < 5 sqrt(N depth^2) photons. */
-  double expect = 0;
-  for (int d = 0; d < depth; ++d) expect += pow(rho, d);
-  double tol = 5.0 * sqrt(n_emit) * depth / n_emit;
+  /* bounce generations survive with probability rho each: a photon stores K photons,
+   * P(K > j) = rho^j for j < depth, so E[K] = sum_{j<D} rho^j and E[K^2] = sum_{j<D}
+   * (2j + 1) rho^j (K^2 = sum_{j<K} (2j + 1)). The stored flux over phi is the mean of N
+   * independent K: 5 sigma = 5 sqrt(Var[K] / N). */
+  double expect = 0, ek2 = 0;
+  for (int d = 0; d < depth; ++d) expect += pow(rho, d), ek2 += (2 * d + 1) * pow(rho, d);
+  double tol = 5.0 * sqrt((ek2 - expect * expect) / n_emit);
   print_message("closed box: stored flux %.5f / emitted %.5f, expected ratio %.5f +- %.5f\n",
                 sum_all, phi, expect, tol);
   assert_true(fabs(sum_all / phi - expect) < tol);
@@ -117,9 +118,9 @@ static void test_pm_flux_closed_box(void **state) {
  * Tolerance of a rendered mean there: the caustic map puts about 5.1e5 photons on the 64 m^2
  * floor (8e3 per m^2), so the k = 100 estimates have radii near sqrt(100 / (pi 8e3)) = 6.3 cm
  * and the patch holds about 1.08 / (pi 0.063^2) = 87 independent disks, each with relative
- * noise 1/sqrt(k) = 0.1: the mean's sigma is 0.1 / sqrt(87) = 1.1%. Five sigma plus the
- * k/(k-1) bias of the estimator: 6.4%. */
-#define PM_RENDER_TOL (5 * 0.1 / sqrt(87.0) + 1.0 / 99.0)
+ * noise 1/sqrt(k) = 0.1: the mean's sigma is 0.1 / sqrt(87) = 1.1%. Five sigma: 5.4% (the
+ * estimates leave the k-th photon out, so they carry no k/(k-1) bias). */
+#define PM_RENDER_TOL (5 * 0.1 / sqrt(87.0))
 static const char *SUN_FLAT =
     "{\"camera\": {\"position\": [0, 0.9, 0], \"look_at\": [0, 0, 0.001], \"up\": [0, 0, 1],"
     "             \"fov_deg\": 60},"
@@ -378,15 +379,17 @@ static double poisson_cdf_below(int k, double mu) {
   return sum;
 }
 
-/* The k-NN density estimate k / (pi r_k^2) of a Poisson process of rate lambda exceeds
- * (1 + d) lambda exactly when the disk of mean count k / (1 + d) holds >= k points, and falls
- * below (1 - d) lambda when the disk of mean k / (1 - d) holds < k. Returns the d at which
+/* The k-NN density estimate (k - 1) / (pi r_k^2) of a Poisson process of rate lambda (the k-th
+ * photon, on the disc's boundary, left out: pm_irradiance_of) exceeds (1 + d) lambda exactly
+ * when the disk of mean count (k - 1) / (1 + d) holds >= k points, and falls below
+ * (1 - d) lambda when the disk of mean (k - 1) / (1 - d) holds < k. Returns the d at which
  * either tail has probability p (bisection). */
 static double knn_bound(int k, double p, int upper) {
   double lo = 0, hi = upper ? 10 : 1;
   for (int it = 0; it < 60; ++it) {
     double d = 0.5 * (lo + hi);
-    double q = upper ? 1 - poisson_cdf_below(k, k / (1 + d)) : poisson_cdf_below(k, k / (1 - d));
+    double q = upper ? 1 - poisson_cdf_below(k, (k - 1) / (1 + d))
+                     : poisson_cdf_below(k, (k - 1) / (1 - d));
     if (q > p) lo = d; else hi = d;
   }
   return hi;
@@ -407,8 +410,8 @@ static const char *PLANE_POINT =
  * I cos(theta) / d^2. Each point's estimate must lie inside the Poisson bounds that give a
  * 1e-4 chance over all points (knn_bound); the mean relative error over nq points has noise
  * 1/sqrt(k nq) (the disks do not overlap: points are 0.3 m apart, radii < 10 cm), plus the
- * k/(k-1) bias of counting the k-th photon inside the disk and the O((r/h)^2) curvature of the
- * irradiance over the disk (< 1e-3 here). The cone filter (k_c = 1.5) weights photons by
+ * O((r/h)^2) curvature of the irradiance over the disk (< 1e-3 here); (k - 1) / (pi r_k^2)
+ * has no k/(k-1) bias. The cone filter (k_c = 1.5) weights photons by
  * 1 - d/(k_c r) and normalises by 1 - 2/(3 k_c): unbiased for a uniform density, with a
  * noise no larger than the box's times 1/sqrt(mean of w^2)/(mean of w) < 1.3. */
 static void test_pm_density_point_light(void **state) {
@@ -457,8 +460,8 @@ static void test_pm_density_point_light(void **state) {
     if (filt) up *= 1.3, down *= 1.3;
     print_message("point light density (%s): mean relative error %+.4f (bound %.4f), worst "
                   "%.3f (bounds +%.3f / -%.3f)\n", filt ? "cone 1.5" : "box", mean,
-                  5 * sig / sqrt((double)nq) + 1.0 / (k - 1), worst, up, down);
-    assert_true(fabs(mean) < 5 * sig / sqrt((double)nq) + 1.0 / (k - 1));
+                  5 * sig / sqrt((double)nq) + 1e-3, worst, up, down);
+    assert_true(fabs(mean) < 5 * sig / sqrt((double)nq) + 1e-3);
     assert_true(worst_up < up && worst_down < down);
   }
   cl_mem *bs[4] = {&bp, &bq, &bn, &bo};
@@ -501,14 +504,15 @@ static void test_pm_precompute_matches_per_photon(void **state) {
     cl_uint n = sizes[si];
     cl_mem bp = wl_test_buffer(cl, n * sizeof(wl_photon), g);
     cl_mem birr = wl_test_buffer(cl, n * sizeof(wl_photon), NULL);
+    cl_mem brad = wl_test_buffer(cl, n * sizeof(cl_float2), NULL);
     cl_mem bref = wl_test_buffer(cl, n * sizeof(cl_float4), NULL);
     double ms;
     assert_int_equal(wl_kdtree_build(cl, &kd, bp, n, &ms), CL_SUCCESS);
     cl_uint sub;
     size_t items = wl_pm_precompute_items(n, &sub);
-    assert_int_equal(wl_cl_args(kpre, 9, WL_ARG(bp), WL_ARG(n), WL_ARG(mask), WL_ARG(k),
+    assert_int_equal(wl_cl_args(kpre, 10, WL_ARG(bp), WL_ARG(n), WL_ARG(mask), WL_ARG(k),
                                 WL_ARG(max_r2), WL_ARG(cone_k), WL_ARG(flat), WL_ARG(sub),
-                                WL_ARG(birr)),
+                                WL_ARG(brad), WL_ARG(birr)),
                      CL_SUCCESS);
     assert_int_equal(wl_cl_run1d(cl, kpre, items, 1), CL_SUCCESS);
     assert_int_equal(wl_cl_args(kref, 7, WL_ARG(bp), WL_ARG(n), WL_ARG(mask), WL_ARG(k),
@@ -521,8 +525,14 @@ static void test_pm_precompute_matches_per_photon(void **state) {
     wl_test_read(cl, bp, n * sizeof *t, t);
     wl_test_read(cl, birr, n * sizeof *irr, irr);
     wl_test_read(cl, bref, n * sizeof *ref, ref);
+    cl_float2 *rad = malloc(n * sizeof *rad);
+    assert_non_null(rad);
+    wl_test_read(cl, brad, n * sizeof *rad, rad);
     size_t picks = 0, off = 0;
     for (cl_uint i = 0; i < n; ++i) {
+      /* every photon (all pass WL_PHF_ANY) gets its squared k-NN radius, capped at max_r2 */
+      if (!(rad[i].s[0] > 0 && rad[i].s[0] <= max_r2))
+        fail_msg("n %u: photon %u: squared radius %g", n, i, (double)rad[i].s[0]);
       uint32_t bt, bi;
       memcpy(&bt, &t[i].pos.s[3], sizeof bt);
       memcpy(&bi, &irr[i].pos.s[3], sizeof bi);
@@ -555,8 +565,9 @@ static void test_pm_precompute_matches_per_photon(void **state) {
     free(t);
     free(irr);
     free(ref);
-    cl_mem *bs[3] = {&bp, &birr, &bref};
-    for (int b = 0; b < 3; ++b) wl_cl_release(cl, bs[b], 0);
+    free(rad);
+    cl_mem *bs[4] = {&bp, &birr, &bref, &brad};
+    for (int b = 0; b < 4; ++b) wl_cl_release(cl, bs[b], 0);
   }
   print_message("precompute: %zu picks over the trees, %zu beyond 1e-4 of the per-pick "
                 "estimate\n", picks_all, off_all);
