@@ -21,6 +21,15 @@ int wl_medium_active(const wl_scene *s, wl_u32 m) {
   return 0;
 }
 
+/* pm without a caustic map in a scene whose materials may have a specular part: the global
+ * map's L S+ D photons (WL_PHF_CAUSTIC) then carry the caustics at the first diffuse vertex
+ * (kernels/pm_shade.cl). Where no material has one, the global map holds no such photon and
+ * the estimate adds nothing. */
+int wl_features_global_caustics(const wl_features *f) {
+  return f->integrator == WL_INTEGRATOR_PM && !f->caustic_map &&
+         (f->dielectric || f->cook_torrance || f->seed);
+}
+
 void wl_features_from_scene(const wl_scene *s, wl_features *f) {
   wl_features z = {0};
   *f = z;
@@ -90,9 +99,10 @@ cl_int wl_features_options(const wl_features *f, char *buf, size_t n) {
     int k2 = snprintf(buf + k, n - (size_t)k,
                       " -DWL_INTEGRATOR=%d -DWL_FEAT_PHOTONS=1 -DWL_FEAT_CAUSTIC_MAP=%d"
                       " -DKD_MAX_K=%d -DWL_PM_PRECOMPUTE=%d -DWL_VOL_BEAM=%d"
-                      " -DWL_VOL_BIWEIGHT=%d",
+                      " -DWL_VOL_BIWEIGHT=%d -DWL_PM_GLOBAL_CAUSTICS=%d",
                       f->integrator, f->caustic_map, f->knn_k > 0 ? f->knn_k : 1,
-                      f->pm_precompute, f->volume_beam, f->volume_biweight);
+                      f->pm_precompute, f->volume_beam, f->volume_biweight,
+                      wl_features_global_caustics(f));
     k = k2 < 0 ? k2 : k + k2;
   }
   return (k < 0 || (size_t)k >= n) ? WL_ERR_OPTIONS_TOO_LONG : CL_SUCCESS;

@@ -35,6 +35,9 @@ int wl_medium_active(const wl_scene *s, wl_u32 m);
 
 /* Fills f from the scene's materials, lights, background and integrator. */
 void wl_features_from_scene(const wl_scene *s, wl_features *f);
+/* pm without a caustic map where a material may be specular: the global map carries the
+ * caustic paths (-DWL_PM_GLOBAL_CAUSTICS). */
+int wl_features_global_caustics(const wl_features *f);
 /* Writes "-DWL_FEAT_LAMBERT=1 ..." into buf. Returns CL_SUCCESS or WL_ERR_OPTIONS_TOO_LONG. */
 cl_int wl_features_options(const wl_features *f, char *buf, size_t n);
 #endif

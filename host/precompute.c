@@ -17,21 +17,31 @@ size_t wl_pm_precompute_items(uint32_t n, cl_uint *sub_level) {
   return nsub + (ntop + WL_PM_PRE_RUN - 1) / WL_PM_PRE_RUN;
 }
 
-/* rad[i].y = the largest rad[j].x over node i's subtree (heap order: children after i). */
-static void subtree_max(cl_float2 *rad, uint32_t n) {
+/* reach[2i] = (lo, r_i^2), reach[2i + 1] = (hi, 0) for the n photons ph in tree order with
+ * squared radii rad[i].x: [lo, hi] bounds the balls of radius r_p of the photons p of node
+ * i's subtree with r_p > 0 (lo = +inf, hi = -inf when there are none); heap order puts the
+ * children 2i + 1, 2i + 2 after i. */
+static void reach_boxes(const wl_photon *ph, const cl_float2 *rad, uint32_t n, cl_float4 *reach) {
   for (uint32_t i = n; i-- > 0;) {
-    float v = rad[i].s[0];
-    const uint64_t l = 2 * (uint64_t)i + 1;
-    if (l < n && rad[l].s[1] > v) v = rad[l].s[1];
-    if (l + 1 < n && rad[l + 1].s[1] > v) v = rad[l + 1].s[1];
-    rad[i].s[1] = v;
+    cl_float4 *lo = &reach[2 * (size_t)i], *hi = lo + 1;
+    const float r2 = rad[i].s[0], r = sqrtf(r2);
+    for (int a = 0; a < 3; ++a) {
+      lo->s[a] = r2 > 0 ? ph[i].pos.s[a] - r : INFINITY;
+      hi->s[a] = r2 > 0 ? ph[i].pos.s[a] + r : -INFINITY;
+    }
+    lo->s[3] = r2, hi->s[3] = 0;
+    for (uint64_t c = 2 * (uint64_t)i + 1; c <= 2 * (uint64_t)i + 2 && c < n; ++c)
+      for (int a = 0; a < 3; ++a) {
+        lo->s[a] = fminf(lo->s[a], reach[2 * c].s[a]);
+        hi->s[a] = fmaxf(hi->s[a], reach[2 * c + 1].s[a]);
+      }
   }
 }
 
-/* Map m's estimate buffer est (n photons + n float2, pm_splat): pm_precompute finds every
- * photon's squared k-NN radius among the photons of `mask` (rad.x; 0 for the others; the
- * picks' k-NN estimates it also writes into est are overwritten), the host adds each
- * subtree's largest (rad.y), and the photons, then the radii, are copied into est. */
+/* Map m's estimate buffer est (n photons + 2n float4, pm_splat): pm_precompute finds every
+ * photon's squared k-NN radius among the photons of `mask` (0 for the others; the picks'
+ * k-NN estimates it also writes into est are overwritten), the host makes the subtrees'
+ * reach boxes (reach_boxes), and the photons, then the boxes, are copied into est. */
 static cl_int precompute_map(wl_renderer *r, int m, cl_uint n, cl_uint mask, cl_mem est) {
   cl_int err = CL_SUCCESS;
   wl_cl *cl = r->cl;
@@ -40,7 +50,12 @@ static cl_int precompute_map(wl_renderer *r, int m, cl_uint n, cl_uint mask, cl_
   const size_t bytes = (size_t)n * sizeof(cl_float2), ph_bytes = (size_t)n * sizeof(wl_photon);
   cl_mem rad = NULL, src = r->b.all[photon_store_id(m)];
   cl_float2 *host = malloc(bytes);
-  if (!host) return WL_ERR_NOMEM;
+  wl_photon *ph = malloc(ph_bytes);
+  cl_float4 *reach = malloc(2 * (size_t)n * sizeof *reach);
+  if (!host || !ph || !reach) {
+    err = WL_ERR_NOMEM;
+    goto fail;
+  }
   CL_CHECK(wl_cl_buffer(cl, CL_MEM_READ_WRITE, bytes, NULL, &rad));
   cl_uint sub;
   const size_t items = wl_pm_precompute_items(n, &sub);
@@ -49,12 +64,16 @@ static cl_int precompute_map(wl_renderer *r, int m, cl_uint n, cl_uint mask, cl_
                       WL_ARG(rad), WL_ARG(est)));
   CL_CHECK(wl_cl_run1d(cl, r->k.pm_precompute, items, r->local));
   CL_CHECK(clEnqueueReadBuffer(cl->queue, rad, CL_TRUE, 0, bytes, host, 0, NULL, NULL));
-  subtree_max(host, n);
+  CL_CHECK(clEnqueueReadBuffer(cl->queue, src, CL_TRUE, 0, ph_bytes, ph, 0, NULL, NULL));
+  reach_boxes(ph, host, n, reach);
   CL_CHECK(clEnqueueCopyBuffer(cl->queue, src, est, 0, 0, ph_bytes, 0, NULL, NULL));
-  CL_CHECK(clEnqueueWriteBuffer(cl->queue, est, CL_TRUE, ph_bytes, bytes, host, 0, NULL, NULL));
+  CL_CHECK(clEnqueueWriteBuffer(cl->queue, est, CL_TRUE, ph_bytes, 2 * (size_t)n * sizeof *reach,
+                                reach, 0, NULL, NULL));
 fail:
   if (rad) wl_cl_release(cl, &rad, bytes);
   free(host);
+  free(ph);
+  free(reach);
   return err;
 }
 
@@ -65,9 +84,12 @@ static cl_int precompute_irradiance(wl_renderer *r) {
   for (int m = 0; m < 2; ++m) {
     const int id = m ? WL_BUF_caustic_irradiance : WL_BUF_global_irradiance;
     const cl_uint n = r->count[m];
-    const cl_uint mask = m == 1 ? WL_PHF_CAUSTIC
-                                : r->est.ep.final_gather ? WL_PHF_ANY : WL_PHF_INDIRECT;
-    r->b.bytes[id] = (n ? n : 1) * (sizeof(wl_photon) + sizeof(cl_float2));
+    /* the photons whose radii the estimates read: those of every mask pm_shade uses */
+    const cl_uint gmask = r->est.ep.final_gather ? WL_PHF_ANY
+                          : WL_PHF_INDIRECT |
+                                (wl_features_global_caustics(&r->feat) ? WL_PHF_CAUSTIC : 0u);
+    const cl_uint mask = m == 1 ? WL_PHF_CAUSTIC : gmask;
+    r->b.bytes[id] = (n ? n : 1) * (sizeof(wl_photon) + 2 * sizeof(cl_float4));
     CL_CHECK(wl_cl_buffer(r->cl, CL_MEM_READ_WRITE, r->b.bytes[id], NULL, &r->b.all[id]));
     if (!n) continue;
     CL_CHECK(precompute_map(r, m, n, mask, r->b.all[id]));

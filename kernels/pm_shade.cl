@@ -86,7 +86,7 @@ static float3 pm_medium_direct(__constant wl_frame_params *fp, __global const wl
  * At each vertex the path takes the material's diffuse part with probability pd
  * (pm_diffuse_prob) or its specular part otherwise. The first diffuse vertex x gets: direct
  * light by NEE (no MIS: nothing else counts direct light), caustics from the caustic map
- * (pm), indirect light from the global map (pm without final gather) or from one gather ray
+ * (pm; without one, from the global map's WL_PHF_CAUSTIC photons), indirect light from the global map (pm without final gather) or from one gather ray
  * whose next diffuse vertex y reads the global map with every photon type (pm with final
  * gather), or its visible point (sppm). The path then leaves x as a gather ray; with
  * BG_ONLY (sppm, pm without final gather) that ray counts only the background it escapes to
@@ -203,6 +203,8 @@ static int pm_shade_path(__constant wl_frame_params *fp, __global const wl_tri *
       pm_knobs kn = {KD_MAX_K, max_r2, cone_k, flat};
 #if WL_FEAT_CAUSTIC_MAP
       L += beta * pm_estimate(cmap, n_cmap, x, nn, &part, WL_PHF_CAUSTIC, WL_PM_PRECOMPUTE, &kn);
+#elif WL_PM_GLOBAL_CAUSTICS /* no caustic map: the global map's L S+ D photons */
+      L += beta * pm_estimate(gmap, n_gmap, x, nn, &part, WL_PHF_CAUSTIC, WL_PM_PRECOMPUTE, &kn);
 #endif
       if (!final_gather)
         L += beta * pm_estimate(gmap, n_gmap, x, nn, &part, WL_PHF_INDIRECT, WL_PM_PRECOMPUTE, &kn);

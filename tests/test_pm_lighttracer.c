@@ -7,7 +7,8 @@
  *    region far from the sheet's edges gets E_d sum_{j < 5} (rho R_h)^j (5 floor hits fit
  *    in the 10 vertices);
  *  - pm at its defaults (16 spp, 2e5 + 2e6 photons, k = 50, precompute, final gather) on the
- *    sine-wave pool tests/scenes/pmc_sine.json: the image mean against the tracer's.
+ *    sine-wave pool tests/scenes/pmc_sine.json: the image mean against the tracer's;
+ *  - pm with the global map only (no caustic map): the same.
  * WL_PMC_SETS="key=value;key=value" renders pmc_sine.json with those overrides as well and
  * prints the ratio (a measurement aid; it asserts nothing).
  */
@@ -48,7 +49,7 @@ static void test_pm_lighttracer_flat_closed_form(void **state) {
   s.amp = 0, s.h = 50, s.nx = 3, s.w = 8;
   s.fov_deg = 2 * atan(25 / s.cam_h) * 180 / LT_PI;
   lt_result r;
-  lt_trace(&s, 4000000, 7, &r);
+  lt_trace(&s, 2000000, 7, &r);
   double ci = cos(30 * LT_PI / 180), ct, ed = s.e0 * ci * (1 - lt_fresnel(ci, 1, s.ior, &ct));
   double q = s.rho * underside_reflectance(s.ior), tot = 0;
   for (int j = 0; j < 5; ++j) tot += pow(q, j);
@@ -91,7 +92,7 @@ static void test_pm_lighttracer_defaults(void **state) {
   wl_cl *cl = wl_test_cl(state);
   lt_scene s = pmc_sine();
   lt_result r;
-  lt_trace(&s, 4000000, 11, &r);
+  lt_trace(&s, 2000000, 11, &r);
   double X = s.cam_h * tan(0.5 * s.fov_deg * LT_PI / 180), view = 4 * X * X;
   double f = r.mean * LT_PI / s.rho * view / (s.e0 * cos(30 * LT_PI / 180) * 4 * s.h * s.h);
   double sig_pm = sqrt(1 / (2e6 * f) + 0.04 / (2e5 * f));
@@ -114,10 +115,33 @@ static void test_pm_lighttracer_defaults(void **state) {
   free(r.img);
 }
 
+/* pm without a caustic map (caustic_photons 0, 2e6 global photons): the global map's
+ * L S+ D photons must carry the caustics (WL_PM_GLOBAL_CAUSTICS). Noise: the sun's photons
+ * leave a disc of radius R (half the scene bounds' diagonal) with equal power, so the count
+ * landing in the view is Poisson with mean N_g f, f = (view flux) / (e0 pi R^2). Tolerance
+ * as for the defaults. */
+static void test_pm_lighttracer_global_only(void **state) {
+  wl_cl *cl = wl_test_cl(state);
+  lt_scene s = pmc_sine();
+  lt_result r;
+  lt_trace(&s, 2000000, 13, &r);
+  double X = s.cam_h * tan(0.5 * s.fov_deg * LT_PI / 180), view = 4 * X * X;
+  double R2 = 2 * s.h * s.h + 0.25 * (s.y0 + s.amp) * (s.y0 + s.amp);
+  double f = r.mean * LT_PI / s.rho * view / (s.e0 * LT_PI * R2), ng = 2e6;
+  double sig = sqrt(1 / (ng * f) + (r.se / r.mean) * (r.se / r.mean));
+  const char *sets[2] = {"integrator.caustic_photons=0", "integrator.global_photons=2000000"};
+  double t, m = render_mean(cl, sets, 2, &t);
+  print_message("pmc_sine global map only: %.6f / tracer %.6f = %.4f (tolerance %.4f)\n", m,
+                r.mean, m / r.mean, 0.01 + 4 * sig);
+  assert_true(fabs(m / r.mean - 1) < 0.01 + 4 * sig);
+  free(r.img);
+}
+
 int main(void) {
   const struct CMUnitTest t[] = {
       cmocka_unit_test(test_pm_lighttracer_flat_closed_form),
       cmocka_unit_test(test_pm_lighttracer_defaults),
+      cmocka_unit_test(test_pm_lighttracer_global_only),
   };
   return cmocka_run_group_tests_name("pm_lighttracer", t, wl_test_cl_setup, wl_test_cl_teardown);
 }

@@ -485,48 +485,49 @@ static inline float3 kd_batch_power(const kd_batch *b, __global const wl_photon 
 }
 
 /* The sample-point estimate at x (Terrell & Scott 1992): the sum over the photons p (the
- * filters of kd_knn; node `self` left out) with d2(x, p) < rad[p].x of power_p w_p /
- * (pi rad[p].x c), each photon a disc of its own radius (rad[p].x = its squared k-NN
- * distance, 0 for a photon that does not count) with the cone weight w_p = 1 - d/(cone_k r_p)
- * and its normalisation c (box: 1, 1), so that each photon's disc integrates to its power
- * and the estimate's integral over the surface is the photons' flux. rad[p].y is the largest
- * rad.x in p's subtree: a subtree is searched only where its split plane lies within that
- * reach. */
-static inline float3 kd_splat_sum(__global const wl_photon *ph, __global const float2 *rad,
+ * filters of kd_knn) with d2(x, p) < r_p^2 of power_p w_p / (pi r_p^2 c), each photon a disc
+ * of its own radius r_p (its k-NN distance; r_p = 0 for a photon that does not count) with
+ * the cone weight w_p = 1 - d/(cone_k r_p) and its normalisation c (box: 1, 1), so that each
+ * photon's disc integrates to its power and the estimate's integral over the surface is the
+ * photons' flux. reach[2i] = (lo, r_i^2), reach[2i + 1] = (hi, 0): [lo, hi] bounds the balls
+ * of radius r_p of every photon p in node i's subtree (empty, lo > hi, when none counts), so
+ * a subtree is entered only when x lies in its box. */
+static inline float3 kd_splat_sum(__global const wl_photon *ph, __global const float4 *reach,
                                   uint n, float3 x, float3 nrm, float flat, uint mask,
-                                  float cone_k, uint self) {
+                                  float cone_k) {
   float3 sum = (float3)(0.0f);
   mask &= ~WL_PH_AXIS_MASK;
   int use_nrm = kd_has_nrm(nrm);
   float c = cone_k > 0.0f ? 1.0f - 2.0f / (3.0f * cone_k) : 1.0f;
   uint st_node[KD_STACK];
   int sp = 0;
-  uint node = 0u;
   if (n == 0u) return sum;
+#define KD_IN_REACH(i) (all(x >= reach[2u * (i)].xyz) && all(x <= reach[2u * (i) + 1u].xyz))
+  if (!KD_IN_REACH(0u)) return sum;
+  uint node = 0u;
   for (;;) {
-    while (node < n) {
+    for (;;) { /* node's box holds x */
       float4 p = ph[node].pos;
       uint bits = as_uint(p.w);
-      float2 rr = rad[node];
-      if (!(rr.y > 0.0f)) break; /* nothing in this subtree reaches anywhere */
+      float r2 = reach[2u * node].w;
       float3 d = p.xyz - x;
       float t = dot(d, nrm);
       float dd = dot(d, d) + flat * t * t;
-      if (dd < rr.x && node != self && kd_accept(ph, node, bits, mask, use_nrm, nrm))
-        sum += kd_power_weight(dd, sqrt(rr.x), cone_k) * ph[node].power.xyz /
-               (3.14159265f * rr.x * c);
-      uint a = bits & WL_PH_AXIS_MASK;
-      if (a == WL_PH_LEAF) break;
-      float delta = a == 0u ? d.x : (a == 1u ? d.y : d.z);
-      uint nearc = 2u * node + (delta > 0.0f ? 1u : 2u);
-      uint farc = 4u * node + 3u - nearc;
-      st_node[sp] = farc;
-      sp += (int)(farc < n && delta * delta <= rad[farc].y);
-      node = nearc;
+      if (dd < r2 && kd_accept(ph, node, bits, mask, use_nrm, nrm))
+        sum += kd_power_weight(dd, sqrt(r2), cone_k) * ph[node].power.xyz /
+               (3.14159265f * r2 * c);
+      uint l = 2u * node + 1u;
+      int go_l = l < n && KD_IN_REACH(l), go_r = l + 1u < n && KD_IN_REACH(l + 1u);
+      st_node[sp] = l + 1u;
+      sp += go_l && go_r;
+      if (go_l) node = l;
+      else if (go_r) node = l + 1u;
+      else break;
     }
     if (sp == 0) break;
     node = st_node[--sp];
   }
+#undef KD_IN_REACH
   return sum;
 }
 

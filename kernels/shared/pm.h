@@ -20,6 +20,10 @@
 #include "shared/bsdf.h"
 #include "shared/kdtree.h"
 
+#ifndef WL_PM_GLOBAL_CAUSTICS
+#define WL_PM_GLOBAL_CAUSTICS 0 /* pm without a caustic map: the global map has the caustics */
+#endif
+
 /* Probability that a camera or gather path takes the diffuse part of m at a vertex. */
 static inline float pm_diffuse_prob(const wl_material *m) {
   switch (m->type) {
@@ -127,16 +131,16 @@ static inline float3 pm_irradiance(__global const wl_photon *ph, uint n, float3 
 }
 
 /* The sample-point irradiance at x from a map that pm_precompute prepared (host/precompute.c):
- * the n photons of the map in tree order, followed in the same buffer by n float2, each
- * photon's squared k-NN radius and the largest in its subtree (kd_splat_sum). Every photon
- * is a disc of its own radius that integrates to its power, so the estimate conserves the
- * map's flux, where the k-NN estimate at x (a "balloon" estimate) counts a concentrated
+ * the n photons of the map in tree order, followed in the same buffer by 2n float4, each
+ * node's squared k-NN radius and the box its subtree's discs reach (kd_splat_sum). Every
+ * photon is a disc of its own radius that integrates to its power, so the estimate conserves
+ * the map's flux, where the k-NN estimate at x (a "balloon" estimate) counts a concentrated
  * caustic again over a halo around it. */
 static inline float3 pm_splat(__global const wl_photon *ph, uint n, float3 x, float3 nn,
                               uint mask, const pm_knobs *kn) {
   if (n == 0u) return (float3)(0.0f);
-  __global const float2 *rad = (__global const float2 *)(ph + n);
-  return kd_splat_sum(ph, rad, n, x, nn, kn->flat, mask, kn->cone_k, n);
+  __global const float4 *reach = (__global const float4 *)(ph + n);
+  return kd_splat_sum(ph, reach, n, x, nn, kn->flat, mask, kn->cone_k);
 }
 
 /* Reflected radiance at x from one map: f times the irradiance of each side the diffuse
