@@ -87,7 +87,9 @@ static double render_mean(wl_cl *cl, const char *const *sets, int nsets, double 
  * transmitted flux, about (view flux) / (e0 cos 30 sheet area); its relative sigma
  * 1/sqrt(N_c f). The global map's share (the light after a floor bounce, about 20 % here)
  * has its 2e5 photons: sigma 0.2/sqrt(N_g f). Tolerance: 4 combined sigmas (with the
- * tracer's) plus the 1 % the estimate's bias may keep at these defaults (issue 22's target). */
+ * tracer's); the sample-point estimate conserves the maps' flux, so only the blur across the
+ * view's edge is left of its bias, well below that (0.2 % in tests/long/test_pm_consistency.c;
+ * issue 22's target is 1 %). */
 static void test_pm_lighttracer_defaults(void **state) {
   wl_cl *cl = wl_test_cl(state);
   lt_scene s = pmc_sine();
@@ -100,7 +102,7 @@ static void test_pm_lighttracer_defaults(void **state) {
   double m = render_mean(cl, NULL, 0, &t_render);
   double rel = m / r.mean - 1, sig = sqrt(sig_pm * sig_pm + (r.se / r.mean) * (r.se / r.mean));
   print_message("pmc_sine pm defaults: %.6f / tracer %.6f +- %.6f = %.4f (tolerance %.4f, "
-                "shade %.2f s)\n", m, r.mean, r.se, 1 + rel, 0.01 + 4 * sig, t_render);
+                "shade %.2f s)\n", m, r.mean, r.se, 1 + rel, 4 * sig, t_render);
   const char *env = getenv("WL_PMC_SETS");
   if (env && *env) {
     char buf[1024], *sets[16];
@@ -111,7 +113,7 @@ static void test_pm_lighttracer_defaults(void **state) {
     print_message("pmc_sine with %s: %.6f / tracer = %.4f (shade %.2f s)\n", env, m2,
                   m2 / r.mean, t2);
   }
-  assert_true(fabs(rel) < 0.01 + 4 * sig);
+  assert_true(fabs(rel) < 4 * sig);
   free(r.img);
 }
 
@@ -119,7 +121,7 @@ static void test_pm_lighttracer_defaults(void **state) {
  * L S+ D photons must carry the caustics (WL_PM_GLOBAL_CAUSTICS). Noise: the sun's photons
  * leave a disc of radius R (half the scene bounds' diagonal) with equal power, so the count
  * landing in the view is Poisson with mean N_g f, f = (view flux) / (e0 pi R^2). Tolerance
- * as for the defaults. */
+ * 4 sigma, as for the defaults. */
 static void test_pm_lighttracer_global_only(void **state) {
   wl_cl *cl = wl_test_cl(state);
   lt_scene s = pmc_sine();
@@ -132,8 +134,8 @@ static void test_pm_lighttracer_global_only(void **state) {
   const char *sets[2] = {"integrator.caustic_photons=0", "integrator.global_photons=2000000"};
   double t, m = render_mean(cl, sets, 2, &t);
   print_message("pmc_sine global map only: %.6f / tracer %.6f = %.4f (tolerance %.4f)\n", m,
-                r.mean, m / r.mean, 0.01 + 4 * sig);
-  assert_true(fabs(m / r.mean - 1) < 0.01 + 4 * sig);
+                r.mean, m / r.mean, 4 * sig);
+  assert_true(fabs(m / r.mean - 1) < 4 * sig);
   free(r.img);
 }
 
