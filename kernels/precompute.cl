@@ -1,7 +1,8 @@
-/* precompute.cl: pm's irradiance precompute (Christensen 1999): after a map's kd-tree is
- * built, 1 photon in 4 (those ph_interact marked WL_PHF_IRR_PICK) gets the irradiance
- * estimate at its position, so that a camera path's estimate is one nearest-neighbour lookup
- * (pm_lookup, shared/pm.h) instead of a k-NN search. Part of path_trace.cl (photons on) and
+/* precompute.cl: pm's precompute for the sample-point estimate: after a map's kd-tree is
+ * built, every photon gets its own squared k-NN radius, from which the host makes the reach
+ * boxes that pm_splat (shared/pm.h) reads; the photons ph_interact marked WL_PHF_IRR_PICK
+ * (1 in 4) also get the k-NN irradiance estimate at their position (checked by
+ * tests/test_pm.c; the renderer no longer reads it). Part of path_trace.cl (photons on) and
  * of kernels/tests/pm_test.cl. */
 #include "shared/wl_config.h"
 #include "shared/wl_types.h"
@@ -28,15 +29,17 @@ static inline float pm_pre_guess(float3 lo, float3 hi, uint c, int k) {
   return c > 0u && area > 0.0f ? WL_PM_PRE_GEO * (float)k * area / (WL_PI * (float)c) : NAN;
 }
 
-/* irr[i] = ph[i]; the photons marked WL_PHF_IRR_PICK at tracing (1 in 4) get the irradiance
- * estimate of the photons of `mask` at their position, on their side, in power, and the
- * WL_PHF_IRR flag. The tree order is kept, so irr is a valid kd-tree. The estimates are
- * pm_irradiance's, up to which of the photons tied at the k-th distance count and the order
- * of the sum.
+/* rad[i].x = the squared distance of the k-th nearest photon of `mask` (the photon itself
+ * included, on its side, max_r2 when fewer are found) for every photon of `mask`, 0 for the
+ * others (rad[i].y = 0). irr[i] = ph[i]; the photons marked WL_PHF_IRR_PICK at tracing
+ * (1 in 4) get the irradiance estimate of the photons of `mask` at their position, on their
+ * side, in power, and the WL_PHF_IRR flag. The tree order is kept. The radii and estimates
+ * are kd_knn's and pm_irradiance's, up to which of the photons tied at the k-th distance
+ * count and the order of the sum.
  *
  * Work-items [0, 2^sub_level) each take the subtree of one node of level sub_level (the host
- * picks it so that the subtrees have WL_PM_PRE_SUB levels, at most 63 photons, of which about
- * 16 are picked) and answer its queries as one batch (kd_batch_collect, kd_batch_power): the
+ * picks it so that the subtrees have WL_PM_PRE_SUB levels, at most 63 photons, each a query)
+ * and answer its queries as one batch (kd_batch_collect, kd_batch_knn): the
  * candidates within R of the queries' box, R^2 = pm_pre_guess from the subtree's own photons
  * (clamped to max_r2), or WL_PM_PRE_SHRINK times that when the list would overflow; a pick
  * the list does not hold searches the tree (docs/performance.md: how often, and what the
@@ -44,8 +47,8 @@ static inline float pm_pre_guess(float3 lo, float3 hi, uint c, int k) {
  * 2^sub_level - 1 nodes above the subtrees, WL_PM_PRE_RUN in heap order each, where
  * neighbours in a level are neighbours in space: each search guesses WL_PM_PRE_HINT times
  * the last one's r^2 (kd_knn_hint; none after an estimate of fewer than k photons).
- * From: a built kd-tree ph (the global or caustic map)   To: irr, the same tree with the
- * picks' irradiance */
+ * From: a built kd-tree ph (the global or caustic map)   To: rad (the radii), irr (the
+ * same tree with the picks' irradiance) */
 __kernel void pm_precompute(__global const wl_photon *ph, uint n, uint mask, int k,
                             float max_r2, float cone_k, float flat, uint sub_level,
                             __global float2 *rad, __global wl_photon *irr) {

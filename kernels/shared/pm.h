@@ -10,7 +10,9 @@
  * over the k - 1 nearest photons within max_radius, r = distance of the k-th (max_radius,
  * and all photons found, when fewer than k were found), w_p = 1 - d_p / (k_c r) with c = 1 - 2 / (3 k_c) for the cone filter,
  * w = c = 1 for the box filter. Photons from the other side of the surface are rejected by
- * the kd-tree query (kdtree.h) when the material has no diffuse transmission. */
+ * the kd-tree query (kdtree.h) when the material has no diffuse transmission. With
+ * precompute the estimate is the sample-point one instead (pm_splat): every photon a disc of
+ * its own k-NN radius. */
 #ifndef WL_PM_H
 #define WL_PM_H
 #include "shared/wl_config.h"
