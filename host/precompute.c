@@ -1,11 +1,10 @@
 /* precompute.c: photon_estimates (render.h), what pm's shading needs once the maps exist:
- * the estimate's parameters, the irradiance precomputed at 1 photon in 4 in maps of their own
- * (integrator.precompute; kernels: pm_precompute, ph_count/ph_compact), and the volume
- * estimate's radius. */
+ * the estimate's parameters, with integrator.precompute every photon's own k-NN radius for
+ * the sample-point estimate (kernel pm_precompute; pm_splat in kernels/shared/pm.h), and the
+ * volume estimate's radius. */
 #include <math.h>
 #include <stdlib.h>
 
-#include "compact.h"
 #include "maths.h"
 #include "render.h"
 
@@ -18,67 +17,82 @@ size_t wl_pm_precompute_items(uint32_t n, cl_uint *sub_level) {
   return nsub + (ntop + WL_PM_PRE_RUN - 1) / WL_PM_PRE_RUN;
 }
 
-/* Keeps only the photons of irradiance map m (n of them) that hold a precomputed irradiance,
- * in order, and builds their own kd-tree: lookups then search a map a quarter the size with
- * no photon to skip. The estimate's count (n_gmap or n_cmap) becomes theirs. */
-static cl_int compact_irradiance(wl_renderer *r, int m, cl_uint n) {
+/* reach[2i] = (lo, r_i^2), reach[2i + 1] = (hi, 0) for the n photons ph in tree order with
+ * squared radii rad[i].x: [lo, hi] bounds the balls of radius r_p of the photons p of node
+ * i's subtree with r_p > 0 (lo = +inf, hi = -inf when there are none); heap order puts the
+ * children 2i + 1, 2i + 2 after i. */
+static void reach_boxes(const wl_photon *ph, const cl_float2 *rad, uint32_t n, cl_float4 *reach) {
+  for (uint32_t i = n; i-- > 0;) {
+    cl_float4 *lo = &reach[2 * (size_t)i], *hi = lo + 1;
+    const float r2 = rad[i].s[0], r = sqrtf(r2);
+    for (int a = 0; a < 3; ++a) {
+      lo->s[a] = r2 > 0 ? ph[i].pos.s[a] - r : INFINITY;
+      hi->s[a] = r2 > 0 ? ph[i].pos.s[a] + r : -INFINITY;
+    }
+    lo->s[3] = r2, hi->s[3] = 0;
+    for (uint64_t c = 2 * (uint64_t)i + 1; c <= 2 * (uint64_t)i + 2 && c < n; ++c)
+      for (int a = 0; a < 3; ++a) {
+        lo->s[a] = fminf(lo->s[a], reach[2 * c].s[a]);
+        hi->s[a] = fmaxf(hi->s[a], reach[2 * c + 1].s[a]);
+      }
+  }
+}
+
+/* Map m's estimate buffer est (n photons + 2n float4, pm_splat): pm_precompute finds every
+ * photon's squared k-NN radius among the photons of `mask` (0 for the others; the picks'
+ * k-NN estimates it also writes into est are overwritten), the host makes the subtrees'
+ * reach boxes (reach_boxes), and the photons, then the boxes, are copied into est. */
+static cl_int precompute_map(wl_renderer *r, int m, cl_uint n, cl_uint mask, cl_mem est) {
   cl_int err = CL_SUCCESS;
   wl_cl *cl = r->cl;
-  const int id = m ? WL_BUF_caustic_irradiance : WL_BUF_global_irradiance;
-  const cl_uint nchunks = (n + WL_PH_CHUNK - 1) / WL_PH_CHUNK, keep = WL_PHF_IRR, zero = 0;
-  cl_mem cnt = NULL, out = NULL;
-  cl_uint *scratch = malloc((nchunks ? nchunks : 1) * sizeof *scratch);
-  uint64_t total = 0;
-  if (!scratch) return WL_ERR_NOMEM;
-  CL_CHECK(wl_cl_buffer(cl, CL_MEM_READ_WRITE, nchunks * sizeof *scratch, NULL, &cnt));
-  CL_CHECK(wl_cl_args(r->k.ph_count, 4, WL_ARG(r->b.all[id]), WL_ARG(n), WL_ARG(keep),
-                      WL_ARG(cnt)));
-  CL_CHECK(wl_compact_offsets(cl, r->k.ph_count, nchunks, r->local, cnt, scratch, &total));
-  const size_t bytes = (total ? total : 1) * sizeof(wl_photon);
-  CL_CHECK(wl_cl_buffer(cl, CL_MEM_READ_WRITE, bytes, NULL, &out));
-  CL_CHECK(wl_cl_args(r->k.ph_compact, 6, WL_ARG(r->b.all[id]), WL_ARG(n), WL_ARG(keep),
-                      WL_ARG(cnt), WL_ARG(out), WL_ARG(zero)));
-  CL_CHECK(wl_cl_run1d(cl, r->k.ph_compact, nchunks, r->local));
-  CL_CHECK(clFinish(cl->queue));
-  wl_cl_release(cl, &r->b.all[id], r->b.bytes[id]);
-  r->b.all[id] = out;
-  r->b.bytes[id] = bytes;
-  out = NULL;
-  if (total > 0) {
-    double ms = 0;
-    CL_CHECK(wl_kdtree_build(cl, &r->kd, r->b.all[id], (uint32_t)total, &ms));
-    r->st->kdtree_ms += ms;
+  const wl_estimate_params *e = &r->est.ep;
+  const cl_int k = r->s->pm.k;
+  const size_t bytes = (size_t)n * sizeof(cl_float2), ph_bytes = (size_t)n * sizeof(wl_photon);
+  cl_mem rad = NULL, src = r->b.all[photon_store_id(m)];
+  cl_float2 *host = malloc(bytes);
+  wl_photon *ph = malloc(ph_bytes);
+  cl_float4 *reach = malloc(2 * (size_t)n * sizeof *reach);
+  if (!host || !ph || !reach) {
+    err = WL_ERR_NOMEM;
+    goto fail;
   }
-  if (m) r->est.ep.n_cmap = (wl_u32)total;
-  else r->est.ep.n_gmap = (wl_u32)total;
+  CL_CHECK(wl_cl_buffer(cl, CL_MEM_READ_WRITE, bytes, NULL, &rad));
+  cl_uint sub;
+  const size_t items = wl_pm_precompute_items(n, &sub);
+  CL_CHECK(wl_cl_args(r->k.pm_precompute, 10, WL_ARG(src), WL_ARG(n), WL_ARG(mask), WL_ARG(k),
+                      WL_ARG(e->max_r2), WL_ARG(e->cone_k), WL_ARG(e->flat), WL_ARG(sub),
+                      WL_ARG(rad), WL_ARG(est)));
+  CL_CHECK(wl_cl_run1d(cl, r->k.pm_precompute, items, r->local));
+  CL_CHECK(clEnqueueReadBuffer(cl->queue, rad, CL_TRUE, 0, bytes, host, 0, NULL, NULL));
+  CL_CHECK(clEnqueueReadBuffer(cl->queue, src, CL_TRUE, 0, ph_bytes, ph, 0, NULL, NULL));
+  reach_boxes(ph, host, n, reach);
+  CL_CHECK(clEnqueueCopyBuffer(cl->queue, src, est, 0, 0, ph_bytes, 0, NULL, NULL));
+  CL_CHECK(clEnqueueWriteBuffer(cl->queue, est, CL_TRUE, ph_bytes, 2 * (size_t)n * sizeof *reach,
+                                reach, 0, NULL, NULL));
 fail:
-  if (out) wl_cl_release(cl, &out, 0);
-  if (cnt) wl_cl_release(cl, &cnt, nchunks * sizeof *scratch);
-  free(scratch);
+  if (rad) wl_cl_release(cl, &rad, bytes);
+  free(host);
+  free(ph);
+  free(reach);
   return err;
 }
 
-/* Irradiance at 1 photon in 4 of both maps, each into its irradiance map. */
+/* Both maps' estimate buffers (precompute_map), the maps the shading reads. */
 static cl_int precompute_irradiance(wl_renderer *r) {
   cl_int err = CL_SUCCESS;
   const double t0 = wl_now();
   for (int m = 0; m < 2; ++m) {
     const int id = m ? WL_BUF_caustic_irradiance : WL_BUF_global_irradiance;
     const cl_uint n = r->count[m];
-    const cl_uint mask = m == 1 ? WL_PHF_CAUSTIC
-                                : r->est.ep.final_gather ? WL_PHF_ANY : WL_PHF_INDIRECT;
-    const cl_int k = r->s->pm.k;
-    r->b.bytes[id] = (n ? n : 1) * sizeof(wl_photon);
+    /* the photons whose radii the estimates read: those of every mask pm_shade uses */
+    const cl_uint gmask = r->est.ep.final_gather ? WL_PHF_ANY
+                          : WL_PHF_INDIRECT |
+                                (wl_features_global_caustics(&r->feat) ? WL_PHF_CAUSTIC : 0u);
+    const cl_uint mask = m == 1 ? WL_PHF_CAUSTIC : gmask;
+    r->b.bytes[id] = (n ? n : 1) * (sizeof(wl_photon) + 2 * sizeof(cl_float4));
     CL_CHECK(wl_cl_buffer(r->cl, CL_MEM_READ_WRITE, r->b.bytes[id], NULL, &r->b.all[id]));
     if (!n) continue;
-    cl_uint sub;
-    const size_t items = wl_pm_precompute_items(n, &sub);
-    const wl_estimate_params *e = &r->est.ep;
-    CL_CHECK(wl_cl_args(r->k.pm_precompute, 9, WL_ARG(r->b.all[photon_store_id(m)]), WL_ARG(n),
-                        WL_ARG(mask), WL_ARG(k), WL_ARG(e->max_r2), WL_ARG(e->cone_k),
-                        WL_ARG(e->flat), WL_ARG(sub), WL_ARG(r->b.all[id])));
-    CL_CHECK(wl_cl_run1d(r->cl, r->k.pm_precompute, items, r->local));
-    CL_CHECK(compact_irradiance(r, m, n));
+    CL_CHECK(precompute_map(r, m, n, mask, r->b.all[id]));
   }
   CL_CHECK(clFinish(r->cl->queue));
   r->st->precompute_ms = (wl_now() - t0) * 1e3;

@@ -17,8 +17,8 @@
  *
  * Queries: kd_knn (bounded max-heap of at most KD_MAX_K, explicit stack), kd_knn_hint (the same
  * answer, searched first within a guessed radius), the batched k-NN of nearby queries
- * (kd_batch_collect once, then kd_batch_knn or kd_batch_power each: the same answers) and
- * kd_radius_sum.
+ * (kd_batch_collect once, then kd_batch_knn or kd_batch_power each: the same answers),
+ * kd_splat_sum (discs of the photons' own radii) and kd_radius_sum.
  * Both use the metric d2 = |p-x|^2 + flat (dot(p-x, nrm))^2 with flat >= 0; since d2 >=
  * |p-x|^2 >= (split-plane distance)^2, pruning subtrees by the Euclidean plane distance is
  * exact for the flattened metric too. Filters: (flags & mask) != 0 (mask's axis bits are
@@ -482,6 +482,53 @@ static inline float3 kd_batch_power(const kd_batch *b, __global const wl_photon 
   float d2[KD_MAX_K];
   *m = kd_batch_search(b, ph, n, x, nrm, flat, max_r2, mask, k, idx, d2, r2);
   return kd_weighted_power(ph, *m, idx, d2, sqrt(*r2), cone_k);
+}
+
+/* The sample-point estimate at x (Terrell & Scott 1992): the sum over the photons p (the
+ * filters of kd_knn) with d2(x, p) < r_p^2 of power_p w_p / (pi r_p^2 c), each photon a disc
+ * of its own radius r_p (its k-NN distance; r_p = 0 for a photon that does not count) with
+ * the cone weight w_p = 1 - d/(cone_k r_p) and its normalisation c (box: 1, 1), so that each
+ * photon's disc integrates to its power and the estimate's integral over the surface is the
+ * photons' flux. reach[2i] = (lo, r_i^2), reach[2i + 1] = (hi, 0): [lo, hi] bounds the balls
+ * of radius r_p of every photon p in node i's subtree (empty, lo > hi, when none counts), so
+ * a subtree is entered only when x lies in its box. */
+static inline float3 kd_splat_sum(__global const wl_photon *ph, __global const float4 *reach,
+                                  uint n, float3 x, float3 nrm, float flat, uint mask,
+                                  float cone_k) {
+  float3 sum = (float3)(0.0f);
+  mask &= ~WL_PH_AXIS_MASK;
+  int use_nrm = kd_has_nrm(nrm);
+  float c = cone_k > 0.0f ? 1.0f - 2.0f / (3.0f * cone_k) : 1.0f;
+  uint st_node[KD_STACK];
+  int sp = 0;
+  if (n == 0u) return sum;
+#define KD_IN_REACH(i) (all(x >= reach[2u * (i)].xyz) && all(x <= reach[2u * (i) + 1u].xyz))
+  if (!KD_IN_REACH(0u)) return sum;
+  uint node = 0u;
+  for (;;) {
+    for (;;) { /* node's box holds x */
+      float4 p = ph[node].pos;
+      uint bits = as_uint(p.w);
+      float r2 = reach[2u * node].w;
+      float3 d = p.xyz - x;
+      float t = dot(d, nrm);
+      float dd = dot(d, d) + flat * t * t;
+      if (dd < r2 && kd_accept(ph, node, bits, mask, use_nrm, nrm))
+        sum += kd_power_weight(dd, sqrt(r2), cone_k) * ph[node].power.xyz /
+               (3.14159265f * r2 * c);
+      uint l = 2u * node + 1u;
+      int go_l = l < n && KD_IN_REACH(l), go_r = l + 1u < n && KD_IN_REACH(l + 1u);
+      st_node[sp] = l + 1u;
+      sp += go_l && go_r;
+      if (go_l) node = l;
+      else if (go_r) node = l + 1u;
+      else break;
+    }
+    if (sp == 0) break;
+    node = st_node[--sp];
+  }
+#undef KD_IN_REACH
+  return sum;
 }
 
 /* Sum of power over all photons with d2 (the metric of kd_knn) <= r2 and the same filters;
