@@ -35,7 +35,6 @@ typedef struct {
   int gathers;          /* sppm: camera paths end at visible points, gathered after each tile */
   int volume_photons;   /* pm with media: photon paths also fill the volume map */
   int precompute;       /* pm: irradiance precomputed at 1 photon in 4 (integrator.precompute) */
-  int half_estimate;    /* the two film halves estimate the error (not sppm) */
 } wl_caps;
 
 /* The sizes the buffers' estimates are expressions of (render_buffers.h). */
@@ -69,8 +68,6 @@ typedef struct {
   X(accumulate, "pt_accumulate", 1)                                                         \
   X(ph_emit, "ph_emit", r->caps.photons)                                                    \
   X(ph_interact, "ph_interact", r->caps.photons)                                            \
-  X(ph_count, "ph_count", r->caps.photons)                                                  \
-  X(ph_compact, "ph_compact", r->caps.photons)                                              \
   X(ph_count_staged, "ph_count_staged", r->caps.photons)                                    \
   X(ph_compact_staged, "ph_compact_staged", r->caps.photons)                                \
   X(sppm_gather, "sppm_gather", r->caps.gathers)                                            \

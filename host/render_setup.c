@@ -233,7 +233,6 @@ static void map_capabilities(const wl_features *f, wl_caps *c) {
   c->gathers = c->maps_every_pass;
   c->volume_photons = f->media && c->maps_once;
   c->precompute = f->photons && f->pm_precompute;
-  c->half_estimate = !c->gathers;
 }
 
 /* The program with the scene's feature flags, and the kernels the capabilities need. */

@@ -1,18 +1,15 @@
 /* photon_compact.cl: count -> scan -> compact, order-keeping, of the photons whose flags meet
  * `mask` (SmallVCM's counting sort, one phase a kernel):
- *   ph_count*    work-item c writes counts[c], the kept photons of its chunk;
- *   (host)       offsets = exclusive prefix sum of counts;
- *   ph_compact*  work-item c copies its chunk's kept photons, in slot order, to
- *                map[base + offsets[c] ...]: after it, map[base, base + total) holds every
- *                kept photon once, in the order of the slots.
- * ph_count/ph_compact go over a plain array (the precomputed irradiance map keeps its
- * WL_PHF_IRR photons), a chunk being WL_PH_CHUNK consecutive slots. ph_count_staged/
- * ph_compact_staged go over the staged photons of a batch (the surface photons WL_PHF_ANY,
- * the volume photons WL_PHF_VOLUME): a chunk is WL_PH_CHUNK paths, path p's photons the
- * nstored[p] slots k * npaths + p (k < nstored[p] <= stride), so nothing has to clear the
- * staging slots. Both walk their chunk as runs of slots k, k + step, ... < end (ph_run_count,
- * ph_run_copy): one run of step 1 for a plain chunk, one run of step npaths a path for a
- * staged one. Part of path_trace.cl (photons on). */
+ *   ph_count_staged    work-item c writes counts[c], the kept photons of its chunk;
+ *   (host)             offsets = exclusive prefix sum of counts (host/compact.c);
+ *   ph_compact_staged  work-item c copies its chunk's kept photons, in slot order, to
+ *                      map[base + offsets[c] ...]: after it, map[base, base + total) holds
+ *                      every kept photon once, in the order of the slots.
+ * They go over the staged photons of a batch (the surface photons WL_PHF_ANY, the volume
+ * photons WL_PHF_VOLUME): a chunk is WL_PH_CHUNK paths, path p's photons the nstored[p]
+ * slots k * npaths + p (k < nstored[p] <= stride), so nothing has to clear the staging slots;
+ * a path's slots are walked as one run of step npaths (ph_run_count, ph_run_copy). Part of
+ * path_trace.cl (photons on). */
 
 static inline int ph_kept(__global const wl_photon *st, uint k, uint mask) {
   return (as_uint(st[k].pos.w) & mask) != 0u;
@@ -55,21 +52,4 @@ __kernel void ph_compact_staged(__global const wl_photon *staging, __global cons
   uint o = base + offsets[c], p1 = min(npaths, p0 + WL_PH_CHUNK);
   for (uint p = p0; p < p1; ++p)
     o = ph_run_copy(staging, p, p + min(nstored[p], stride) * npaths, npaths, mask, map, o);
-}
-
-/* From: a plain photon array of nslots   To: counts[c] */
-__kernel void ph_count(__global const wl_photon *staging, uint nslots, uint mask,
-                       __global uint *counts) {
-  uint c = get_global_id(0), k0 = c * WL_PH_CHUNK;
-  if (k0 >= nslots) return;
-  counts[c] = ph_run_count(staging, k0, min(nslots, k0 + WL_PH_CHUNK), 1u, mask);
-}
-
-/* From: the array and the scanned counts   To: map[base + offsets[c] + j] = the j-th kept
- * slot of chunk c */
-__kernel void ph_compact(__global const wl_photon *staging, uint nslots, uint mask,
-                         __global const uint *offsets, __global wl_photon *map, uint base) {
-  uint c = get_global_id(0), k0 = c * WL_PH_CHUNK;
-  if (k0 >= nslots) return;
-  ph_run_copy(staging, k0, min(nslots, k0 + WL_PH_CHUNK), 1u, mask, map, base + offsets[c]);
 }
