@@ -18,6 +18,7 @@ typedef struct {
 struct wl_estimate {
   size_t npix;
   int sppm;                    /* the photon part is tracked (caps.gathers) */
+  int off;                     /* sppm's tracking did not fit in host memory: not estimated */
   est_cum total, pow2, pow2_prev; /* now; at the last power of two; at the one before */
   double *s_prev;              /* npix * 3: tau / (pi R^2) after the last pass */
   double *r_prev;              /* npix: the radius the next pass gathers with */
@@ -25,8 +26,8 @@ struct wl_estimate {
   float *radius;
 };
 
-void estimate_close(wl_estimate *e) {
-  if (!e) return;
+/* Frees the sppm tracking arrays (not e). */
+static void estimate_free_arrays(wl_estimate *e) {
   free(e->total.v);
   free(e->pow2.v);
   free(e->pow2_prev.v);
@@ -34,6 +35,11 @@ void estimate_close(wl_estimate *e) {
   free(e->r_prev);
   free(e->stats);
   free(e->radius);
+}
+
+void estimate_close(wl_estimate *e) {
+  if (!e) return;
+  estimate_free_arrays(e);
   free(e);
 }
 
@@ -54,9 +60,17 @@ cl_int estimate_open(wl_renderer *r, wl_estimate **out) {
     e->radius = malloc(n * sizeof *e->radius);
     if (!e->total.v || !e->pow2.v || !e->pow2_prev.v || !e->s_prev || !e->r_prev ||
         !e->stats || !e->radius) {
-      estimate_close(e);
-      wl_logf("error estimate: out of host memory for %zu pixels", n);
-      return WL_ERR_NOMEM;
+      /* the render goes on without an error estimate (-1: not estimated), so that a large
+         image is not refused for its statistics */
+      estimate_free_arrays(e);
+      memset(&e->total, 0, sizeof e->total);
+      e->pow2 = e->pow2_prev = e->total;
+      e->s_prev = e->r_prev = NULL, e->stats = NULL, e->radius = NULL;
+      e->sppm = 0, e->off = 1;
+      wl_logf("warning: error estimate: not enough host memory to track sppm's %zu pixels; "
+              "estimated_relmse is not estimated and --target-error cannot stop", n);
+      *out = e;
+      return CL_SUCCESS;
     }
     for (size_t i = 0; i < n; ++i) e->r_prev[i] = (float)r->st->sppm_radius0; /* as on the device */
   }
@@ -151,6 +165,7 @@ cl_int estimate_now(wl_renderer *r, wl_estimate *e, double *var, double *bias) {
   cl_int err = CL_SUCCESS;
   const size_t bytes = r->npix * sizeof *r->film;
   *var = *bias = -1;
+  if (e->off) return CL_SUCCESS;
   CL_CHECK(clEnqueueReadBuffer(r->cl->queue, r->b.film, CL_TRUE, 0, bytes, r->film, 0, NULL,
                                NULL));
   CL_CHECK(clEnqueueReadBuffer(r->cl->queue, r->b.film_odd, CL_TRUE, 0, bytes, r->film_odd, 0,

@@ -104,7 +104,7 @@ static int sc_integrator(sc_ctx *c, const cJSON *root, wl_scene *s) {
                      &nglobal));
     TRY(sc_field_int(c, in, &p, "caustic_photons", 0, WL_SCENE_MAX_PHOTONS, &caustic_def,
                      &ncaustic));
-    TRY(sc_field_int(c, in, &p, "k", 1, WL_SCENE_MAX_K, &k_def, &k));
+    TRY(sc_field_int(c, in, &p, "k", 2, WL_SCENE_MAX_K, &k_def, &k)); /* k-1 photons count */
     TRY(sc_field_num(c, in, &p, "max_radius", R_RADIUS, &zero, &max_radius));
     TRY(sc_field_bool(c, in, &p, "final_gather", 1, &gather));
     TRY(sc_field_num(c, in, &p, "cone_filter", R_CONE, &cone_def, &cone));
