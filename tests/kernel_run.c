@@ -55,6 +55,19 @@ void wl_test_bsdf_sample(wl_cl *cl, const wl_material *m, const float wo[3], int
   clReleaseKernel(k);
 }
 
+float *wl_test_render_file(wl_cl *cl, const char *path, const char *const *sets, int nsets,
+                           const wl_render_limits *lim, wl_scene *sc, wl_render_stats *st) {
+  char err[1024];
+  int rc = wl_scene_load(path, sets, nsets, sc, err, sizeof err);
+  if (rc) print_error("scene %s: %s\n", path, err);
+  assert_int_equal(rc, 0);
+  wl_render_opts o = {0};
+  float *rgb = NULL;
+  assert_int_equal(wl_render_limited(cl, sc, &o, lim, &rgb, st), CL_SUCCESS);
+  assert_non_null(rgb);
+  return rgb;
+}
+
 float *wl_test_render_json(wl_cl *cl, const char *json, const char *const *sets, int nsets,
                            wl_scene *sc, wl_render_stats *st) {
   char err[1024];

@@ -25,6 +25,10 @@ void wl_test_bsdf_sample(wl_cl *cl, const wl_material *m, const float wo[3], int
  * error. Returns the w*h*3 linear RGB image (free it) and fills *sc (wl_scene_free it). */
 float *wl_test_render_json(wl_cl *cl, const char *json, const char *const *sets, int nsets,
                            wl_scene *sc, wl_render_stats *st);
+/* The same for the scene file path (relative paths against the current directory), with the
+ * stopping limits lim (NULL: none). */
+float *wl_test_render_file(wl_cl *cl, const char *path, const char *const *sets, int nsets,
+                           const wl_render_limits *lim, wl_scene *sc, wl_render_stats *st);
 /* Mean and standard error of channel c over npix pixels (taken as independent). */
 void wl_test_image_mean(const float *rgb, size_t npix, int c, double *mean, double *se);
 

@@ -90,14 +90,7 @@ static inline void floor_point(const cam_d *c, int w, int h, double px, double p
 
 static float *render_file(wl_cl *cl, const char *file, const char *const *sets, int n,
                           wl_scene *sc, wl_render_stats *st) {
-  char err[1024];
-  int rc = wl_scene_load(file, sets, n, sc, err, sizeof err);
-  if (rc) print_error("scene: %s\n", err);
-  assert_int_equal(rc, 0);
-  wl_render_opts o = {0};
-  float *rgb = NULL;
-  assert_int_equal(wl_render(cl, sc, &o, &rgb, st), CL_SUCCESS);
-  assert_non_null(rgb);
+  float *rgb = wl_test_render_file(cl, file, sets, n, NULL, sc, st);
   assert_int_equal(st->nonfinite_samples, 0);
   return rgb;
 }

@@ -15,6 +15,7 @@
  * hard case for the estimate). The reference takes about 7 s of the ~10 s this file runs. */
 #define _POSIX_C_SOURCE 200809L
 #include "cl_fixture.h"
+#include "kernel_run.h"
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -29,24 +30,10 @@
 #define NSEEDS 5
 #define FACTOR 2.0 /* the tolerance on the median ratio */
 
-/* Renders the scene file path with the --set overrides; fails the test on error. */
-static float *render_file(wl_cl *cl, const char *path, const char *const *sets, int nsets,
-                          const wl_render_limits *lim, wl_scene *sc, wl_render_stats *st) {
-  char err[1024];
-  int rc = wl_scene_load(path, sets, nsets, sc, err, sizeof err);
-  if (rc) print_error("scene: %s\n", err);
-  assert_int_equal(rc, 0);
-  wl_render_opts o = {0};
-  float *rgb = NULL;
-  assert_int_equal(wl_render_limited(cl, sc, &o, lim, &rgb, st), CL_SUCCESS);
-  assert_non_null(rgb);
-  return rgb;
-}
-
 /* Renders SCENE with the --set overrides. */
 static float *render(wl_cl *cl, const char *const *sets, int nsets, const wl_render_limits *lim,
                      wl_scene *sc, wl_render_stats *st) {
-  return render_file(cl, SCENE, sets, nsets, lim, sc, st);
+  return wl_test_render_file(cl, SCENE, sets, nsets, lim, sc, st);
 }
 
 static int cmp_double(const void *a, const void *b) {
@@ -179,14 +166,14 @@ static void test_estimate_sppm_parts_and_target(void **state) {
   const char *sets3[] = {"integrator.type=\"sppm\"", "integrator.initial_radius=0.6",
                          "integrator.photons_per_pass=20000", "film.width=16", "film.height=16",
                          "film.spp=3"};
-  free(render_file(cl, BOX, sets3, 6, NULL, &sc, &st));
+  free(wl_test_render_file(cl, BOX, sets3, 6, NULL, &sc, &st));
   wl_scene_free(&sc);
   assert_true(st.estimated_relmse_variance > 0);
   assert_true(st.estimated_relmse_bias == -1 && st.estimated_relmse == -1);
   const char *sets16[] = {"integrator.type=\"sppm\"", "integrator.initial_radius=0.6",
                           "integrator.photons_per_pass=20000", "film.width=16",
                           "film.height=16", "film.spp=16"};
-  free(render_file(cl, BOX, sets16, 6, NULL, &sc, &st));
+  free(wl_test_render_file(cl, BOX, sets16, 6, NULL, &sc, &st));
   wl_scene_free(&sc);
   print_message("sppm box, 16 passes: variance %.4g + bias %.4g = %.4g\n",
                 st.estimated_relmse_variance, st.estimated_relmse_bias, st.estimated_relmse);
@@ -194,7 +181,7 @@ static void test_estimate_sppm_parts_and_target(void **state) {
   assert_true(fabs(st.estimated_relmse - st.estimated_relmse_variance -
                    st.estimated_relmse_bias) <= 1e-12 * st.estimated_relmse);
   wl_render_limits lim = {0, st.estimated_relmse_variance + st.estimated_relmse_bias / 2};
-  free(render_file(cl, BOX, sets16, 6, &lim, &sc, &st));
+  free(wl_test_render_file(cl, BOX, sets16, 6, &lim, &sc, &st));
   wl_scene_free(&sc);
   print_message("target %.4g: stopped by %s after %d passes, total %.4g (variance %.4g)\n",
                 lim.target_relmse, wl_stop_names[st.stop], st.spp_done, st.estimated_relmse,

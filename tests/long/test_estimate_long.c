@@ -25,6 +25,7 @@
  * through the water is a caustic pt finds only by chance, so no pt reference converges. */
 #define _POSIX_C_SOURCE 200809L
 #include "cl_fixture.h"
+#include "kernel_run.h"
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -67,15 +68,7 @@ static const est_case CASES[] = {
 
 static float *render(wl_cl *cl, const char *path, const char *const *sets, int nsets,
                      wl_scene *sc, wl_render_stats *st) {
-  char err[1024];
-  int rc = wl_scene_load(path, sets, nsets, sc, err, sizeof err);
-  if (rc) print_error("scene: %s\n", err);
-  assert_int_equal(rc, 0);
-  wl_render_opts o = {0};
-  float *rgb = NULL;
-  assert_int_equal(wl_render(cl, sc, &o, &rgb, st), CL_SUCCESS);
-  assert_non_null(rgb);
-  return rgb;
+  return wl_test_render_file(cl, path, sets, nsets, NULL, sc, st);
 }
 
 /* FNV-1a of the file's bytes. */
