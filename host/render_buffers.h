@@ -47,8 +47,10 @@
   X(visible_points, PHOTONS, z->photons ? (z->gathers ? z->tile : 1.0) * sizeof(wl_vpoint) : 0) \
   X(sppm_stats, PHOTONS, z->gathers ? z->npix * (double)sizeof(cl_float4) : 0)              \
   X(sppm_radius, PHOTONS, z->gathers ? z->npix * (double)sizeof(float) : 0)                 \
-  X(global_irradiance, PHOTONS, z->precompute ? z->map_photons[0] * (sizeof(wl_photon) + 32) : 0)  \
-  X(caustic_irradiance, PHOTONS, z->precompute ? z->map_photons[1] * (sizeof(wl_photon) + 32) : 0) \
+  /* the photons, their discs' reach boxes (32 B), and the 8-byte radii the precompute holds    \
+     on the device while it runs (host/precompute.c) */                                        \
+  X(global_irradiance, PHOTONS, z->precompute ? z->map_photons[0] * (sizeof(wl_photon) + 40) : 0)  \
+  X(caustic_irradiance, PHOTONS, z->precompute ? z->map_photons[1] * (sizeof(wl_photon) + 40) : 0) \
   X(uvs, GEOMETRY, z->textured ? z->verts * (double)sizeof(cl_float2) : 0)                  \
   X(textures, GEOMETRY, z->textured ? WL_MAX1(z->textures) * sizeof(wl_texture) : 0)        \
   X(tex_images, BORROWED, 0)                                                                \
