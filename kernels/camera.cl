@@ -38,7 +38,7 @@ __kernel void pt_generate(__constant wl_frame_params *fp, __global wl_path *path
   p.org = (float4)(wl_xyz(fp->cam_pos), 0.0f); /* w: the ray cone's width (surface.h) */
   p.dir = (float4)(d, 2.0f * length(wl_xyz(fp->cam_v)) / (float)fp->height); /* its spread */
   p.beta = (float4)(1.0f, 1.0f, 1.0f, 0.0f);
-  p.radiance = (float4)(0.0f);
+  p.radiance = (float4)(0.0f, 0.0f, 0.0f, 1.0f); /* w: the path's eta^2 (path.h) */
   p.t = WL_INF; p.u = 0.0f; p.v = 0.0f; p.prim = PT_MISS;
   p.pixel = pixel; p.depth = 0u; p.flags = WL_PATHF_SPECULAR; p.medium = fp->camera_medium;
   paths[i] = p;

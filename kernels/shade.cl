@@ -44,7 +44,7 @@ static int pt_medium_vertex(__constant wl_frame_params *fp, __global const wl_li
   float pdf;
   float3 wi = media_phase_sample(wo, med.g, u_phase, &pdf);
   return pt_continue_from(fp, paths, pi, P, x, wi, pdf, beta, L, r1.w,
-                          pdf > 0.0f ? 0u : WL_PATHF_SPECULAR);
+                          pdf > 0.0f ? 0u : WL_PATHF_SPECULAR, 1.0f);
 }
 #endif
 

@@ -36,10 +36,10 @@ Depth conventions (checked against both sources): Mitsuba's max_depth counts pat
 (the first hit is depth 0 and still gets next-event estimation), so Mitsuba's max_depth M is
 waterlight's M - 1. Russian roulette starts at the same vertex for the same rr_depth in both
 (the continuation out of vertex k, k = 0 at the first hit, is rouletted when k + 1 >=
-rr_depth). The rules differ: Mitsuba survives with min(max(throughput) * eta^2, 0.95), eta
-the product of the relative indices crossed, waterlight with min(max(beta), 0.95): a path
-under the water carries the 1/1.33^2 radiance scaling in beta, so waterlight kills it more
-often (unbiased, more variance). Not changed here; docs/performance.md reports it.
+rr_depth). The rule is the same: survival min(max(throughput) * eta^2, 0.95), eta the
+product of the relative indices crossed (waterlight keeps eta^2 in the path record,
+kernels/shared/path.h), so a path under the water is not cut more often for the 1/1.33^2
+its radiance loses entering it.
 """
 import argparse
 import hashlib

@@ -30,6 +30,7 @@ typedef struct {
   float3 weight;
   float pdf;
   uint lobe;
+  float eta2; /* (eta_t / eta_o)^2 of a refraction in radiance mode, else 1 (path.h's RR) */
 } bsdf_sample_t;
 
 /* Side bookkeeping shared by the dielectric-like materials. */
@@ -197,6 +198,7 @@ static inline int ct_sample(const wl_material *mat, float3 n, float3 wo, float3 
   out->weight = f / pdf;
   out->pdf = pdf;
   out->lobe = lobe;
+  if (lobe) out->eta2 = 1.0f / bsdf_transmit_scale(&s, importance);
   return 1;
 }
 #endif
@@ -258,6 +260,7 @@ static inline int seed_sample(const wl_material *mat, float3 n, float3 wo, float
     wi = phong ? math_to_world(sampling_phong(u.xy, mat->phong_n), t) : t;
     if (dot(wi, s.nn) >= 0.0f) return 0;
     out->weight = wl_xyz(mat->spec) * bsdf_transmit_scale(&s, importance);
+    out->eta2 = 1.0f / bsdf_transmit_scale(&s, importance);
     lobe = (phong ? 0u : WL_LOBE_DELTA) | WL_LOBE_TRANSMIT;
   } else if ((x -= mat->kts) < mat->ktd) {
     wi = math_to_world(sampling_cosine(u.xy), -s.nn);
@@ -284,6 +287,7 @@ static inline int seed_sample(const wl_material *mat, float3 n, float3 wo, float
 /* ---- dispatch ---- */
 static inline int bsdf_sample(const wl_material *mat, float3 n, float3 wo, float3 u,
                               int importance, bsdf_sample_t *out) {
+  out->eta2 = 1.0f;
   switch (mat->type) {
 #if WL_FEAT_LAMBERT
     case WL_MAT_LAMBERT: {
@@ -310,6 +314,7 @@ static inline int bsdf_sample(const wl_material *mat, float3 n, float3 wo, float
       } else {
         out->wi = water_refract(wo, s.nn, s.eta_o / s.eta_t, ct);
         out->weight = wl_xyz(mat->spec) * bsdf_transmit_scale(&s, importance);
+        out->eta2 = 1.0f / bsdf_transmit_scale(&s, importance);
         out->lobe = WL_LOBE_DELTA | WL_LOBE_TRANSMIT;
       }
       return 1;

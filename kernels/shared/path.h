@@ -72,14 +72,19 @@ static inline void pt_make_shadow(float3 x, float3 ng, float oscale, const light
   pt_shadow_from(math_offset_ray(x, dot(ls->wi, ng) > 0.0f ? ng : -ng, oscale), ls, c, pi, sh);
 }
 
-/* Continues path P from x along the BSDF sample bs: throughput, Russian roulette from
- * rr_depth on (survival min(max(beta), 0.95), uniform rr_u), then the new ray. Returns 1 with
- * the state written back, 0 when the path ends (its radiance L written back). */
+/* Continues path P from x along direction wi: throughput beta, Russian roulette from
+ * rr_depth on, then the new ray. eta2 is this bounce's factor (eta_t / eta_o)^2 of a
+ * refraction (1 otherwise, bsdf_sample_t.eta2); P.radiance.w carries the path's product of
+ * them, so that the survival min(max(beta) eta^2, 0.95) (uniform rr_u; Mitsuba 3's rule) sees
+ * the throughput without the 1/eta^2 that radiance loses entering the water, and a path under
+ * water is not cut more often than the same path in air. Returns 1 with the state written
+ * back, 0 when the path ends (its radiance L written back). */
 static inline int pt_continue_from(__constant wl_frame_params *fp, __global wl_path *paths,
                                    uint pi, wl_path P, float3 o, float3 wi, float pdf,
-                                   float3 beta, float3 L, float rr_u, uint flags) {
+                                   float3 beta, float3 L, float rr_u, uint flags, float eta2) {
+  eta2 *= P.radiance.w;
   if (P.depth + 1u >= fp->rr_depth) {
-    float q = fmin(wl_max3(beta), 0.95f);
+    float q = fmin(wl_max3(beta) * eta2, 0.95f);
     if (!(rr_u < q)) {
       paths[pi].radiance = (float4)(L, 0.0f);
       return 0;
@@ -98,7 +103,7 @@ static inline int pt_continue_from(__constant wl_frame_params *fp, __global wl_p
   P.org = (float4)(o, cone ? pt_cone_width(&P) : 0.0f);
   P.dir = (float4)(wi, cone ? P.dir.w : 0.0f);
   P.beta = (float4)(beta, pdf);
-  P.radiance = (float4)(L, 0.0f);
+  P.radiance = (float4)(L, eta2);
   P.depth += 1u;
   P.flags = flags;
   paths[pi] = P;
@@ -111,7 +116,7 @@ static inline int pt_continue(__constant wl_frame_params *fp, __global wl_path *
                               uint flags) {
   float3 o = math_offset_ray(x, dot(bs->wi, ng) > 0.0f ? ng : -ng, oscale);
   return pt_continue_from(fp, paths, pi, P, o, bs->wi, bs->pdf, beta * bs->weight, L, rr_u,
-                          flags);
+                          flags, bs->eta2);
 }
 
 /* Ends path pi with radiance L. */
