@@ -14,16 +14,16 @@ __kernel void pt_shadow(__global const wl_bvh4_node *nodes, __global const wl_tr
   int n = min((uint)PT_RAYS_PER_ITEM, count - base);
   float3 org[PT_RAYS_PER_ITEM], dir[PT_RAYS_PER_ITEM];
   float tmax[PT_RAYS_PER_ITEM];
-  wl_hit h[PT_RAYS_PER_ITEM];
+  int occ[PT_RAYS_PER_ITEM];
   for (int k = 0; k < n; ++k) {
     org[k] = wl_xyz(shadows[base + k].org);
     dir[k] = wl_xyz(shadows[base + k].dir);
     tmax[k] = shadows[base + k].dir.w;
   }
-  /* a closest hit below tmax means occluded: interleaving beats bvh_occluded's early exit */
-  bvh_closest_multi(nodes, packets, org, dir, tmax, h, n);
+  /* interleaved any-hit traversals: each ray stops at its first occluder */
+  bvh_occluded_multi(nodes, packets, org, dir, tmax, occ, n);
   for (int k = 0; k < n; ++k) {
-    if (h[k].prim >= 0) continue;
+    if (occ[k]) continue;
     uint pi = as_uint(shadows[base + k].contrib.w);
     paths[pi].radiance += (float4)(wl_xyz(shadows[base + k].contrib), 0.0f);
   }

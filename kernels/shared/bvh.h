@@ -4,6 +4,8 @@
  *   bvh_closest_multi(nodes, packets, org[], dir[], tmax[], hit[], n)  n independent rays
  *                                                      in one work-item, interleaved
  *   bvh_occluded(nodes, packets, org, dir, tmax)       any hit with t in (0, tmax)
+ *   bvh_occluded_multi(nodes, packets, org[], dir[], tmax[], occluded[], n)  n rays'
+ *                                                      any hits, interleaved, early exit
  *   bvh_closest_packets(nodes, packets, in, out, n)    n packets of BVH_PACKET_WIDTH (16)
  *                                                      rays, closest hits, traced together
  *   tri_intersect_watertight(org, dir, a, b, c, tmax, &t, &u, &v)   one triangle
@@ -340,6 +342,63 @@ int bvh_closest_multi(__global const wl_bvh4_node *nodes, __global const wl_tri4
   }
   int hits = 0;
   for (int k = 0; k < n; ++k) hits += bvh_trav_result(&s[k], &hit[k]);
+  return hits;
+}
+
+/* One step of an any-hit traversal (bvh_occluded_multi): the first triangle hit below tmax
+ * ends the ray (prim = 1), and the order of the children does not matter, so they are pushed
+ * unsorted and nothing is compared against a closest t. */
+static inline void bvh_occ_step(bvh_trav *s, __global const wl_bvh4_node *nodes,
+                                __global const wl_tri4 *packets) {
+  int cur = s->cur;
+  if (cur >= 0) {
+    float4 lo4;
+    int4 m = bvh_node_test(&s->r, (__global const float4 *)(nodes + cur), s->tc, &lo4);
+    int bits = bvh_mask_bits(m);
+    if (bits) {
+      int4 ch4 = nodes[cur].child;
+      int c[4] = {ch4.x, ch4.y, ch4.z, ch4.w};
+      int k0 = 31 - clz(bits & -bits);
+      for (bits &= bits - 1; bits; bits &= bits - 1) s->stack[s->sp++] = c[31 - clz(bits & -bits)];
+      s->cur = c[k0];
+      return;
+    }
+  } else if (cur != WL_BVH_EMPTY) {
+    uint enc = ~(uint)cur;
+    uint first = enc >> WL_BVH_LEAF_SHIFT;
+    uint last = first + (enc & ((1u << WL_BVH_LEAF_SHIFT) - 1u));
+    for (uint p = first; p <= last; ++p) {
+      float4 t4, det4, v4, w4;
+      if (BVH_ANY(tri4_packet(&s->r, packets + p, s->tc, &t4, &det4, &v4, &w4))) {
+        s->prim = 1;
+        s->done = 1;
+        return;
+      }
+    }
+  }
+  if (s->sp > 0) s->cur = s->stack[--s->sp];
+  else s->done = 1;
+}
+
+/* Occlusion of n (1..BVH_MULTI_MAX) independent rays by any triangle in (0, tmax), advanced
+ * one step each in turn, each ending at its first hit: occluded[k] = 1 exactly when
+ * bvh_closest_multi() would report a hit for ray k. Returns the number occluded. */
+int bvh_occluded_multi(__global const wl_bvh4_node *nodes, __global const wl_tri4 *packets,
+                       const float3 *org, const float3 *dir, const float *tmax, int *occluded,
+                       int n) {
+  bvh_trav s[BVH_MULTI_MAX];
+  if (n > BVH_MULTI_MAX) n = BVH_MULTI_MAX;
+  for (int k = 0; k < n; ++k) bvh_trav_init(&s[k], org[k], dir[k], tmax[k]);
+  for (int alive = n; alive;) {
+    alive = 0;
+    for (int k = 0; k < n; ++k)
+      if (!s[k].done) {
+        bvh_occ_step(&s[k], nodes, packets);
+        alive += !s[k].done;
+      }
+  }
+  int hits = 0;
+  for (int k = 0; k < n; ++k) hits += occluded[k] = s[k].prim >= 0;
   return hits;
 }
 
