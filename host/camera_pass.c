@@ -101,8 +101,13 @@ static cl_int intersect(wl_renderer *r, int depth, int c, wl_u32 live) {
   if (depth == 0 && !r->o->single_camera_rays) { /* 2 packets of 16 camera rays an item */
     CL_CHECK(wl_cl_args(r->k.intersect_camera, 4, WL_ARG(r->b.bvh_nodes),
                         WL_ARG(r->b.bvh_packets), WL_ARG(r->b.paths), WL_ARG(r->b.count_a)));
+    const double before = *acc;
     CL_CHECK(render_stage(r, r->k.intersect_camera, (live + 31) / 32, 8, acc));
+    r->st->camera_intersect_s += *acc - before;
   } else {
+    if (r->o->sample_closest)
+      CL_CHECK(render_sample_queue(r, r->o->sample_closest, render_queue(r, c), live,
+                                   (wl_u32)r->tile));
     CL_CHECK(bind_intersect(r, c));
     CL_CHECK(render_stage(r, r->k.intersect, (live + r->rpi - 1) / r->rpi, r->local_trace, acc));
   }
@@ -133,6 +138,7 @@ static cl_int bounce(wl_renderer *r, int depth, wl_u32 *live) {
   CL_CHECK(clEnqueueReadBuffer(q, render_count(r, c ^ 1), CL_TRUE, 0, sizeof next, &next, 0,
                                NULL, NULL));
   st->rays_shadow += shadows;
+  if (r->o->sample_shadow) CL_CHECK(render_sample_shadows(r, r->o->sample_shadow, shadows));
   CL_CHECK(render_stage(r, r->k.shadow, (shadows + r->shadow_rpi - 1) / r->shadow_rpi,
                         r->local_trace, &st->stage_s[3]));
   *live = next;

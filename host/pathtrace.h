@@ -49,6 +49,18 @@
  * nothing itself: the application shows it (host/cli/progress.c). */
 typedef void (*wl_render_progress)(void *user, double done, double total, double paths);
 
+/* A sample of the rays a render traces, for the bench (wl_trace_photon_rays, and
+ * wl_render_opts.sample_closest / sample_shadow): of every queue a kernel traces, the blocks
+ * 0, share, 2 share, ... of WL_RAY_SAMPLE_BLOCK entries, in queue order, so that each block
+ * is as coherent as the queue the kernel sees. rays is malloc'd and grows (n of cap); the
+ * caller frees it. */
+#define WL_RAY_SAMPLE_BLOCK 1024u
+typedef struct {
+  uint32_t share;       /* 1 block in share (0 counts as 1) */
+  wl_ray *rays;
+  size_t n, cap;
+} wl_ray_sample;
+
 typedef struct {
   wl_render_progress progress;              /* NULL: none */
   void *progress_user;
@@ -59,6 +71,10 @@ typedef struct {
                                                traces, 1..8; 0: the default (4) */
   int single_camera_rays;                   /* 1: camera rays one by one (pt_intersect)
                                                instead of packets of 16 (for tests) */
+  wl_ray_sample *sample_closest;            /* non-NULL (the bench): sample pt_intersect's
+                                               queues after the camera's (tmax = INF) */
+  wl_ray_sample *sample_shadow;             /* non-NULL: sample pt_shadow's queues (tmax
+                                               in dir.w); not with thesis_shadows */
 } wl_render_opts;
 
 /* Stopping rules besides film.spp (a separate struct so that existing wl_render_opts
@@ -80,6 +96,7 @@ extern const char *const wl_stop_names[4];
 typedef struct {
   double bvh_ms, upload_s, compile_s, render_s;
   double stage_s[5];                        /* generate, intersect, shade, shadow, accumulate */
+  double camera_intersect_s;                /* of stage_s[1]: the camera rays' packets */
   uint64_t rays_closest, rays_shadow, paths;
   uint64_t rays_at_depth[WL_STATS_DEPTHS];  /* closest-hit rays traced at each depth */
   uint64_t nonfinite_samples;

@@ -113,60 +113,6 @@ fail:
   return err;
 }
 
-/* Appends the rays queued in q (live entries; origin, direction, tmax = INF) that lie in
- * every share-th block of WL_PM_RAY_BLOCK entries (blocks 0, share, 2 share, ...) to the
- * sample, in queue order: each block is as coherent as the queue that pt_intersect sees, and
- * the blocks spread over all of it (and so over the batch's whole stretch of the emission
- * curve). Queue entries index the batch's npaths paths; another is an internal error. */
-#define WL_PM_RAY_BLOCK 1024u
-static cl_int sample_rays(wl_renderer *r, cl_mem q, uint32_t live, uint32_t npaths) {
-  cl_int err = CL_SUCCESS;
-  wl_ray_sample *d = r->rays;
-  cl_uint *idx = NULL;
-  wl_path *p = NULL;
-  const size_t stride = (size_t)WL_PM_RAY_BLOCK * d->share;
-  size_t take = 0;
-  for (size_t j = 0; j < live; j += stride)
-    take += live - j < WL_PM_RAY_BLOCK ? live - j : WL_PM_RAY_BLOCK;
-  if (take == 0) return CL_SUCCESS;
-  if (d->n + take > d->cap) {
-    size_t cap = 2 * (d->n + take);
-    wl_ray *nr = realloc(d->rays, cap * sizeof *nr);
-    if (!nr) return WL_ERR_NOMEM;
-    d->rays = nr;
-    d->cap = cap;
-  }
-  idx = malloc(live * sizeof *idx);
-  p = malloc(npaths * sizeof *p); /* the batch's paths */
-  if (!idx || !p) {
-    err = WL_ERR_NOMEM;
-    goto fail;
-  }
-  CL_CHECK(clEnqueueReadBuffer(r->cl->queue, q, CL_TRUE, 0, live * sizeof *idx, idx, 0, NULL,
-                               NULL));
-  CL_CHECK(clEnqueueReadBuffer(r->cl->queue, r->b.paths, CL_TRUE, 0, npaths * sizeof *p, p, 0,
-                               NULL, NULL));
-  for (size_t j = 0; j < live; ++j) {
-    if ((j / WL_PM_RAY_BLOCK) % d->share) continue;
-    if (idx[j] >= npaths) {
-      char what[96];
-      snprintf(what, sizeof what, "photon queue entry %u of %u paths", idx[j], npaths);
-      err = WL_ERR_INTERNAL;
-      wl_cl_report(__FILE__, __LINE__, what, err);
-      goto fail;
-    }
-    wl_ray *ray = &d->rays[d->n++];
-    ray->org = p[idx[j]].org;
-    ray->dir = p[idx[j]].dir;
-    ray->org.s[3] = 0.0f;
-    ray->dir.s[3] = INFINITY;
-  }
-fail:
-  free(idx);
-  free(p);
-  return err;
-}
-
 /* ph_emit's arguments (the same for every batch of a map). */
 static cl_int bind_emit(wl_renderer *r) {
   cl_int err = CL_SUCCESS;
@@ -223,7 +169,7 @@ static cl_int trace_batch(wl_renderer *r, int m, uint64_t first, uint32_t n) {
     CL_CHECK(clEnqueueWriteBuffer(q, render_count(r, c ^ 1), CL_TRUE, 0, sizeof zero, &zero,
                                   0, NULL, NULL));
     CL_CHECK(bind_intersect(r, c));
-    if (r->rays) CL_CHECK(sample_rays(r, render_queue(r, c), live, n));
+    if (r->rays) CL_CHECK(render_sample_queue(r, r->rays, render_queue(r, c), live, n));
     ts = wl_now();
     CL_CHECK(wl_cl_run1d(r->cl, r->k.intersect, (live + r->rpi - 1) / r->rpi, r->local_trace));
     CL_CHECK(clFinish(q));

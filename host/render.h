@@ -86,13 +86,6 @@ typedef struct {
   wl_estimate_params ep;
 } wl_pm_estimate;
 
-/* wl_trace_photon_rays's sample of the photon casts (photon_pass.c). */
-typedef struct {
-  uint32_t share;       /* 1 block in share of every cast queue */
-  wl_ray *rays;
-  size_t n, cap;
-} wl_ray_sample;
-
 typedef struct wl_renderer {
   wl_cl *cl;
   const wl_scene *s;
@@ -145,6 +138,13 @@ size_t photon_batch(size_t batch, uint32_t stride);
 cl_int render_stage(wl_renderer *r, cl_kernel k, size_t n, size_t local, double *acc);
 /* Copies the buffer sizes and the device peak into the stats. */
 void render_note_buffers(wl_renderer *r);
+
+/* ray_sample.c: appends the sampled blocks (wl_ray_sample) of a closest-hit queue q of live
+ * entries indexing the batch's npaths paths (origin, direction, tmax = INF), or of the first
+ * count entries of the shadow queue (tmax in dir.w), to d. */
+cl_int render_sample_queue(wl_renderer *r, wl_ray_sample *d, cl_mem q, uint32_t live,
+                           uint32_t npaths);
+cl_int render_sample_shadows(wl_renderer *r, wl_ray_sample *d, uint32_t count);
 
 /* photon_pass.c */
 /* pm: traces the global and caustic maps (and the volume map from both), builds their trees. */

@@ -256,16 +256,19 @@ static void trace_soa(dev_bvh *d, const wl_ray *rays, size_t n, wl_hit *hits) {
   free(out);
 }
 
-static void occluded(dev_bvh *d, const wl_ray *rays, size_t n, cl_uint *occ) {
+/* Occlusion of n rays by kernel name (geom_occluded: one a work-item; geom_occluded_multi:
+ * GEOM_MULTI a work-item, as pt_shadow traces them). */
+static void occluded(dev_bvh *d, const char *name, const wl_ray *rays, size_t n, cl_uint *occ) {
   wl_cl *cl = d->cl;
-  cl_kernel k = geom_kernel(cl, "geom_occluded");
+  cl_kernel k = geom_kernel(cl, name);
   cl_mem rb = wl_test_buffer(cl, n * sizeof *rays, rays);
   cl_mem ob = wl_test_buffer(cl, n * sizeof *occ, NULL);
   cl_uint nn = (cl_uint)n;
   assert_int_equal(wl_cl_args(k, 5, WL_ARG(d->nodes), WL_ARG(d->packets), WL_ARG(rb), WL_ARG(ob),
                               WL_ARG(nn)),
                    CL_SUCCESS);
-  run_range(cl, k, n, WG_SINGLE);
+  if (strcmp(name, "geom_occluded")) run_range(cl, k, (n + MULTI_RAYS - 1) / MULTI_RAYS, 16);
+  else run_range(cl, k, n, WG_SINGLE);
   wl_test_read(cl, ob, n * sizeof *occ, occ);
   wl_cl_release(cl, &rb, 0);
   wl_cl_release(cl, &ob, 0);
@@ -699,7 +702,8 @@ static size_t check_scene(wl_cl *cl, const mesh *m, const wl_ray *rays, size_t n
   dev_bvh d;
   dev_bvh_build(cl, m, &d);
   wl_hit *hb = malloc(n * sizeof *hb), *hs = malloc(n * sizeof *hs), *hp = malloc(n * sizeof *hp);
-  cl_uint *occ = malloc(n * sizeof *occ);
+  cl_uint *occ = malloc(n * sizeof *occ), *occ_multi = malloc(n * sizeof *occ_multi);
+  assert_non_null(occ_multi);
   assert_non_null(hb);
   assert_non_null(hs);
   assert_non_null(hp);
@@ -707,7 +711,8 @@ static size_t check_scene(wl_cl *cl, const mesh *m, const wl_ray *rays, size_t n
   trace(&d, "geom_brute", rays, n, hb);
   trace(&d, "geom_closest", rays, n, hs);
   trace(&d, "geom_closest_packet", rays, n, hp);
-  occluded(&d, rays, n, occ);
+  occluded(&d, "geom_occluded", rays, n, occ);
+  occluded(&d, "geom_occluded_multi", rays, n, occ_multi);
   wl_hit *hq = malloc(n * sizeof *hq), *hm = malloc(n * sizeof *hm);
   assert_non_null(hq);
   assert_non_null(hm);
@@ -720,7 +725,8 @@ static size_t check_scene(wl_cl *cl, const mesh *m, const wl_ray *rays, size_t n
     int ok = 1;
     if (!same_hit(&hs[i], &hb[i]) || !same_hit(&hm[i], &hs[i])) ++bad_bvh, ok = 0;
     if (!same_hit(&hp[i], &hs[i]) || !same_hit(&hq[i], &hs[i])) ++bad_packet, ok = 0;
-    if ((occ[i] != 0) != (hs[i].prim >= 0)) ++bad_occ, ok = 0;
+    if ((occ[i] != 0) != (hb[i].prim >= 0) || (occ_multi[i] != 0) != (hb[i].prim >= 0))
+      ++bad_occ, ok = 0;
     if (!same_hit(&hc, &hs[i])) ++bad_cpu, ok = 0;
     if (!ok && first == n) first = i;
     nhit += hs[i].prim >= 0;
@@ -743,6 +749,7 @@ static size_t check_scene(wl_cl *cl, const mesh *m, const wl_ray *rays, size_t n
   free(hq);
   free(hm);
   free(occ);
+  free(occ_multi);
   dev_bvh_free(&d);
   return n;
 }

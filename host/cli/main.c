@@ -215,6 +215,7 @@ static char *stats_json(const wl_scene *s, const wl_render_stats *st, const wl_c
   cJSON_AddNumberToObject(j, "upload_seconds", st->upload_s);
   cJSON *stages = cJSON_AddObjectToObject(j, "stage_seconds");
   for (int i = 0; i < 5; ++i) cJSON_AddNumberToObject(stages, wl_stage_names[i], st->stage_s[i]);
+  cJSON_AddNumberToObject(j, "intersect_camera_seconds", st->camera_intersect_s);
   cJSON_AddNumberToObject(j, "paths", (double)st->paths);
   cJSON_AddNumberToObject(j, "rays_closest", (double)st->rays_closest);
   cJSON_AddNumberToObject(j, "rays_shadow", (double)st->rays_shadow);

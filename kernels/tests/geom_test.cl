@@ -239,3 +239,25 @@ __kernel void geom_closest_multi(__global const wl_bvh4_node *restrict nodes,
   bvh_closest_multi(nodes, packets, org, dir, tmax, h, cnt);
   for (int k = 0; k < cnt; ++k) hits[base + k] = h[k];
 }
+
+/* GEOM_MULTI consecutive rays per work-item through bvh_occluded_multi() (pt_shadow's
+ * traversal): occ[i] = 1 when ray i is blocked in (0, tmax). */
+__kernel void geom_occluded_multi(__global const wl_bvh4_node *restrict nodes,
+                                  __global const wl_tri4 *restrict packets,
+                                  __global const wl_ray *restrict rays,
+                                  __global uint *restrict occ, uint n) {
+  uint base = get_global_id(0) * GEOM_MULTI;
+  if (base >= n) return;
+  int cnt = n - base < GEOM_MULTI ? (int)(n - base) : GEOM_MULTI;
+  float3 org[GEOM_MULTI], dir[GEOM_MULTI];
+  float tmax[GEOM_MULTI];
+  int o[GEOM_MULTI];
+  for (int k = 0; k < cnt; ++k) {
+    wl_ray r = rays[base + k];
+    org[k] = r.org.xyz;
+    dir[k] = r.dir.xyz;
+    tmax[k] = r.dir.w;
+  }
+  bvh_occluded_multi(nodes, packets, org, dir, tmax, o, cnt);
+  for (int k = 0; k < cnt; ++k) occ[base + k] = (uint)o[k];
+}
