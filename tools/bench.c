@@ -21,6 +21,8 @@
  *   compile, render  (tools/bench_render.c) whole renders through the CLI: kernel compile
  *            cold/warm, the pool scene's seconds per integrator (pt, and pm/sppm once the
  *            renderer implements them)
+ *   render rays  (tools/bench_pathrays.c) pt_intersect and pt_shadow inside a pool render
+ *            against geom_closest_multi / geom_occluded_multi on a sample of its own rays
  *   ocean    (tools/bench_ocean.c) FFT ocean ms per frame, N = 256..1024, FFTW alongside
  *   photons  (tools/bench_kdtree.c) kd-tree build, k-NN queries/s
  *   texture  (tools/bench_texture.c, when it exists) texture lookups/s
@@ -85,6 +87,9 @@ void bench_ocean_versions(char *buf, size_t n); /* "clFFT a.b.c, fftw-x" */
 int bench_kdtree(void) __attribute__((weak));
 /* tools/bench_texture.c (section "texture"): texture lookups/s, mip chain build; weak too. */
 int bench_texture(void) __attribute__((weak));
+/* tools/bench_pathrays.c (section "render rays"): the render's trace kernels against the same
+ * traversals on the render's own rays; 0 on success. */
+int bench_pathrays(int runs);
 
 #define BENCH_DEFAULT_WG 64        /* single-ray kernel: rays per work-group */
 #define BENCH_DEFAULT_WG_PACKET 8  /* packet kernel: work-items per work-group */
@@ -875,7 +880,7 @@ static void compare_hits(const wl_hit *a, const wl_hit *b, size_t n, size_t *hit
 
 typedef struct {
   int runs, width, height, sweep, embree, scanline, pool_runs, pool_runs_photons;
-  int trace, render, ocean, photons, texture, media, convergence; /* parts (--only, --no-*) */
+  int trace, render, rays, ocean, photons, texture, media, convergence; /* parts (--only, --no-*) */
   int conv_ref; /* --conv-ref: seconds of the convergence part's reference */
   size_t wg, wg_packet;
   wl_bvh_params bvh; /* zero fields: wl_bvh_build defaults */
@@ -1152,7 +1157,8 @@ static const char usage[] =
     "  --conv-ref S   seconds of the sppm reference the convergence part measures the\n"
     "                 10, 30, 100 s renders against (200; the part takes S + 280 s)\n"
     "  --only PARTS   comma list of trace (BVH build and Mrays/s), render (compile and\n"
-    "                 pool seconds), ocean, photons (kd-tree), texture, media (the\n"
+    "                 pool seconds), rays (in-render ray rates against the bench\n"
+    "                 kernels), ocean, photons (kd-tree), texture, media (the\n"
     "                 underwater scene, beam and march), convergence (relMSE against\n"
     "                 time: sppm and pm); default all\n";
 
@@ -1165,6 +1171,7 @@ static int parse_args(int argc, char **argv, bench_opts *o) {
   o->embree = 1;
   o->trace = 1;
   o->render = 1;
+  o->rays = 1;
   o->media = 1;
   o->ocean = 1;
   o->photons = 1;
@@ -1210,13 +1217,14 @@ static int parse_args(int argc, char **argv, bench_opts *o) {
     else if (!strcmp(argv[i], "--only") && i + 1 < argc) {
       const char *l = argv[++i];
       char part[32];
-      o->trace = o->render = o->ocean = o->photons = o->texture = o->media = 0;
+      o->trace = o->render = o->rays = o->ocean = o->photons = o->texture = o->media = 0;
       o->convergence = 0;
       while (*l) {
         size_t k = strcspn(l, ",");
         snprintf(part, sizeof part, "%.*s", (int)(k < 31 ? k : 31), l);
         if (!strcmp(part, "trace")) o->trace = 1;
         else if (!strcmp(part, "render")) o->render = 1;
+        else if (!strcmp(part, "rays")) o->rays = 1;
         else if (!strcmp(part, "ocean")) o->ocean = 1;
         else if (!strcmp(part, "photons")) o->photons = 1;
         else if (!strcmp(part, "texture")) o->texture = 1;
@@ -1247,6 +1255,10 @@ static void bench_parts(const bench_opts *o) {
   if (o->render && bench_render(o->runs, o->pool_runs, o->pool_runs_photons) != 0) {
     bench_section("render");
     bench_row("whole-render figures", NAN, "", "failed (is build/waterlight built? see stderr)");
+  }
+  if (o->rays && bench_pathrays(o->runs) != 0) {
+    bench_section("render rays");
+    bench_row("in-render ray rates", NAN, "", "failed (see stderr)");
   }
   if (o->ocean && bench_ocean() != 0) {
     bench_section("ocean");
