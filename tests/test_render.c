@@ -1,6 +1,10 @@
 /* test_render.c: whole renders through wl_render() checked against independent answers.
  *  - white furnace: a Lambert albedo-1 sphere inside a uniform unit emitter reads 1 within
  *    3 sigma (NEE, MIS, Russian roulette all unbiased); a dielectric sphere never gains;
+ *  - rough dielectric albedo: one rough interface (GGX and Beckmann, seen from air and from
+ *    water) under a unit background reads its directional albedo, reflection plus
+ *    radiance-scaled transmission, by double quadrature of bsdf_ref.h's Walter 2007 model,
+ *    within a Student t bound on the spread between pixels;
  *  - radiance across water: looking up from under a flat water surface at a unit sky gives
  *    R + (1 - R) n^2 (the (n_t/n_i)^2 radiance law), R from the double Fresnel formula;
  *  - direct light: a Lambert floor under an off-centre rectangular emitter matches, pixel by
@@ -20,6 +24,8 @@
 #include "image.h"
 #include "pathtrace.h"
 #include "scene.h"
+#include "bsdf_ref.h"
+#include "stats_t.h"
 
 #define PI 3.14159265358979323846
 
@@ -59,8 +65,12 @@ static void test_render_white_furnace_lambert(void **state) {
 }
 
 static void test_render_white_furnace_dielectric(void **state) {
-  /* a smooth glass sphere (1.5) and a rough water sphere in a unit emitter never gain energy;
-   * they lose only what max_depth truncates (inside TIR), so the mean stays close to 1 */
+  /* a smooth glass sphere (1.5) and a rough water sphere in a unit emitter never gain energy
+   * (a passive object in a unit furnace: at most 1, within 3 se). The smooth sphere loses only
+   * what max_depth truncates (light trapped by total internal reflection between the facets),
+   * so it stays close to 1; the rough sphere's level is not known in closed form (many
+   * interactions, single-scattering microfacets lose energy at each): its albedo is checked
+   * where it is, one interaction at a time (test_render_rough_dielectric_albedo). */
   wl_cl *cl = wl_test_cl(state);
   const char *mats[2] = {
       "{\"name\":\"ball\",\"type\":\"dielectric\",\"ior_inside\":1.5}",
@@ -74,11 +84,117 @@ static void test_render_white_furnace_dielectric(void **state) {
     wl_test_image_mean(rgb, (size_t)sc.width * sc.height, 0, &m, &se);
     print_message("  %s furnace: %.5f +- %.5f\n", k ? "rough" : "smooth", m, se);
     assert_true(m <= 1.0 + 3 * se + 1e-5);
-    assert_true(m >= (k ? 0.8 : 0.97)); /* single-scattering microfacets lose some energy */
+    if (!k) assert_true(m >= 0.97);
     free(rgb);
     free(json);
     wl_scene_free(&sc);
   }
+}
+
+/* The single-scattering albedo of the rough dielectric as a render: a camera 1 m from an
+ * infinite rough interface (a 100 m quad, normal +y: air above, water below) under a uniform
+ * unit background on both sides, a 1 deg field of view. Every camera ray meets the surface
+ * once; the sampled reflection goes up and the sampled transmission goes down, and each
+ * escapes to the background: no second interaction. The pixel therefore reads
+ *   rho(wo) = int f(wo, wi) |wi.n| dwi   (reflection + radiance-scaled transmission),
+ * the directional albedo of bsdf.h's model (Walter 2007, Fresnel at the microfacet, separable
+ * Smith G), which tests/bsdf_ref.h integrates in double (ref_ct_albedo_n: the integral over
+ * wi as one over the microfacet normal, Gauss-Legendre panels; radiance mode: transmission
+ * times (eta_o / eta_t)^2, eta_o the index on the camera's side). NEE to the background and its
+ * MIS weights must add up to the same integral. */
+typedef struct {
+  const char *name;
+  int dist;        /* 0 GGX, 1 Beckmann (bsdf_ref.h numbering) */
+  double alpha;
+  double theta;    /* camera angle from the normal, degrees */
+  int below;       /* 1: the camera is in the water, looking up */
+} rough_case;
+
+#define RA_W 16
+#define RA_SPP 256
+#define RA_NODES 9
+static void test_render_rough_dielectric_albedo(void **state) {
+  /* Per case the image mean over its 256 pixels against the mean of the quadrature albedo at
+   * the 256 pixel-centre directions. The pixels are independent (their own sample streams),
+   * so the standard error of the image mean is the spread between pixels / 16 (255 dof; the
+   * albedo's own variation over the 1 deg field only widens that spread). Bound: the
+   * two-sided Student t quantile at a family-wise 1e-3 over the cases (Bonferroni), plus the
+   * quadrature's refinement error |rho_24 - rho_48| and 1e-4 relative for float arithmetic
+   * (bsdf.h in float: test_bsdf_ref_values_match_formulas bounds its values to that). */
+  wl_cl *cl = wl_test_cl(state);
+  static const rough_case cases[] = {
+      {"ggx 0.3 air->water", 0, 0.3, 0, 0},      {"ggx 0.3 air->water", 0, 0.3, 60, 0},
+      {"ggx 0.3 water->air", 0, 0.3, 30, 1},     {"ggx 0.3 water->air", 0, 0.3, 55, 1},
+      {"beckmann 0.5 air->water", 1, 0.5, 75, 0}, {"beckmann 0.5 water->air", 1, 0.5, 45, 1},
+  };
+  enum { NC = sizeof cases / sizeof cases[0], N = RA_W * RA_W };
+  const double q = st_t_quantile(1e-3 / NC, N - 1);
+  int bad = 0;
+  for (int k = 0; k < NC; ++k) {
+    const rough_case *c = &cases[k];
+    double th = c->theta * PI / 180.0, pos[3] = {sin(th), c->below ? -cos(th) : cos(th), 0};
+    char json[2048];
+    snprintf(json, sizeof json,
+             "{\"camera\":{\"position\":[%.17g,%.17g,0],\"look_at\":[0,0,0],\"up\":[0,0,1],"
+             "\"fov_deg\":1},\"film\":{\"width\":%d,\"height\":%d,\"spp\":%d},"
+             "\"integrator\":{\"type\":\"pt\",\"max_depth\":4,\"rr_depth\":1024,\"seed\":%d},"
+             "\"background\":1,"
+             "\"materials\":[{\"name\":\"rough\",\"type\":\"cook_torrance\",\"roughness\":%g,"
+             "\"distribution\":\"%s\",\"ior_inside\":1.33,\"ior_outside\":1.0}],"
+             "\"shapes\":[{\"type\":\"quad\",\"material\":\"rough\","
+             "\"corners\":[[-50,0,-50],[-50,0,50],[50,0,50],[50,0,-50]]}]}",
+             pos[0], pos[1], RA_W, RA_W, RA_SPP, 21 + k, c->alpha, c->dist ? "beckmann" : "ggx");
+    wl_scene sc;
+    wl_render_stats st;
+    float *rgb = wl_test_render_json(cl, json, NULL, 0, &sc, &st);
+    assert_int_equal(st.nonfinite_samples, 0);
+    /* the camera model (render_setup.c camera_params): pixel centre (px, py) looks along
+     * w + sx tan(fov/2) r + sy tan(fov/2) v, r = w x up, v = r x w */
+    double w[3] = {-pos[0], -pos[1], 0}, r[3] = {w[1], -w[0], 0}, v[3] = {0, 0, 0};
+    v[0] = r[1] * w[2] - r[2] * w[1], v[1] = r[2] * w[0] - r[0] * w[2], v[2] = r[0] * w[1] - r[1] * w[0];
+    double tf = tan(0.5 * PI / 180.0), cz[N], czmin = 1, czmax = 0;
+    for (int py = 0; py < RA_W; ++py)
+      for (int px = 0; px < RA_W; ++px) {
+        double sx = 2.0 * (px + 0.5) / RA_W - 1, sy = 1 - 2.0 * (py + 0.5) / RA_W, d[3], l = 0;
+        for (int i = 0; i < 3; ++i) d[i] = w[i] + tf * (sx * r[i] + sy * v[i]), l += d[i] * d[i];
+        /* cos of wo = -d to the normal on the camera's side */
+        double z = (c->below ? d[1] : -d[1]) / sqrt(l);
+        cz[py * RA_W + px] = z, czmin = fmin(czmin, z), czmax = fmax(czmax, z);
+      }
+    /* rho depends on cos theta_o only (isotropic): a table of RA_NODES nodes over the
+     * image's range of cos, linear in between. Its error: the refinement |rho_24 - rho_48|
+     * at the nodes, and for the interpolation h^2/8 max |rho''|, with rho'' from the second
+     * differences of the table (times 2 for safety). The material seen from below is the
+     * same integral with the indices swapped. */
+    ref_ct_mat m = {c->dist, c->alpha, c->below ? 1.0 : 1.33, c->below ? 1.33 : 1.0, 1, 1};
+    double tab[RA_NODES], h = (czmax - czmin) / (RA_NODES - 1), qerr = 0, d2 = 0, ref = 0;
+    for (int i = 0; i < RA_NODES; ++i) {
+      double z = fmin(czmin + i * h, 1.0);
+      rv3 wo = rv(sqrt(fmax(0.0, 1 - z * z)), 0, z);
+      double a = ref_ct_albedo_n(&m, wo, 0, 24);
+      tab[i] = ref_ct_albedo_n(&m, wo, 0, 48);
+      qerr = fmax(qerr, fabs(tab[i] - a));
+      if (i >= 2) d2 = fmax(d2, fabs(tab[i] - 2 * tab[i - 1] + tab[i - 2]));
+    }
+    qerr += 2 * d2 / 8; /* h^2 max|rho''| / 8, h^2 rho'' ~ the second difference */
+    for (int p = 0; p < N; ++p) {
+      double u = h > 0 ? (cz[p] - czmin) / h : 0;
+      int i = (int)fmin(floor(u), RA_NODES - 2);
+      ref += (tab[i] + (u - i) * (tab[i + 1] - tab[i])) / N;
+    }
+    double mean, se;
+    wl_test_image_mean(rgb, N, 0, &mean, &se);
+    se *= sqrt(N / (N - 1.0)); /* the (n - 1) variance */
+    double tol = q * se + qerr + 1e-4 * ref;
+    int ok = fabs(mean - ref) <= tol;
+    bad += !ok;
+    print_message("  %-24s %2.0f deg: render %.5f +- %.5f, albedo by quadrature %.5f "
+                  "(+- %.1e), %+.2f se%s\n", c->name, c->theta, mean, se, ref, qerr,
+                  (mean - ref) / se, ok ? "" : "  FAIL");
+    free(rgb);
+    wl_scene_free(&sc);
+  }
+  assert_int_equal(bad, 0);
 }
 
 static double fresnel_d(double ci, double ei, double et) {
@@ -372,11 +488,13 @@ int main(void) {
   const struct CMUnitTest tests[] = {
       cmocka_unit_test(test_render_white_furnace_lambert),
       cmocka_unit_test(test_render_white_furnace_dielectric),
+      cmocka_unit_test(test_render_rough_dielectric_albedo),
       cmocka_unit_test(test_render_radiance_scales_into_water),
       cmocka_unit_test(test_render_direct_light_matches_integral),
       cmocka_unit_test(test_render_scale_invariant),
       cmocka_unit_test(test_render_deterministic),
       cmocka_unit_test(test_render_environment_image),
   };
+  if (getenv("WL_TEST_FILTER")) cmocka_set_test_filter(getenv("WL_TEST_FILTER"));
   return cmocka_run_group_tests_name("render", tests, wl_test_cl_setup, wl_test_cl_teardown);
 }
