@@ -20,6 +20,7 @@
  */
 #include "cl_fixture.h"
 #include "kernel_run.h"
+#include "sun_flat.h"
 
 #include <math.h>
 #include <stdio.h>
@@ -112,31 +113,19 @@ static void test_pm_flux_closed_box(void **state) {
   wl_scene_free(&sc);
 }
 
-/* A flat water sheet at y = 1 over a floor at y = 0 (albedo 0.5), delta sun at 60 degrees
- * elevation; max_depth 2 stops photons and camera paths before any interreflection. The camera
- * 0.9 m above the floor with a 60 degree field sees a 1.04 x 1.04 m patch of it.
+/* The flat-water sun scene of sun_flat.h (a water sheet at y = 1 over a floor at y = 0, albedo
+ * 0.5, delta sun at 60 degrees elevation); max_depth 2 stops photons and camera paths before
+ * any interreflection. The camera 0.9 m above the floor sees a 1.04 x 1.04 m patch of it.
  * Tolerance of a rendered mean there: the caustic map puts about 5.1e5 photons on the 64 m^2
  * floor (8e3 per m^2), so the k = 100 estimates have radii near sqrt(100 / (pi 8e3)) = 6.3 cm
  * and the patch holds about 1.08 / (pi 0.063^2) = 87 independent disks, each with relative
  * noise 1/sqrt(k) = 0.1: the mean's sigma is 0.1 / sqrt(87) = 1.1%. Five sigma: 5.4% (the
  * estimates leave the k-th photon out, so they carry no k/(k-1) bias). */
 #define PM_RENDER_TOL (5 * 0.1 / sqrt(87.0))
-static const char *SUN_FLAT =
-    "{\"camera\": {\"position\": [0, 0.9, 0], \"look_at\": [0, 0, 0.001], \"up\": [0, 0, 1],"
-    "             \"fov_deg\": 60},"
-    " \"film\": {\"width\": 32, \"height\": 32, \"spp\": 8},"
-    " \"integrator\": {\"type\": \"pm\", \"max_depth\": 2, \"global_photons\": 0,"
+static const char *SUN_FLAT = SUN_FLAT_JSON(
+    "{\"type\": \"pm\", \"max_depth\": 2, \"global_photons\": 0,"
     "                  \"caustic_photons\": 1000000, \"k\": 100, \"final_gather\": false,"
-    "                  \"seed\": 5},"
-    " \"materials\": [{\"name\": \"floor\", \"type\": \"lambert\", \"albedo\": [0.5, 0.5, 0.5]},"
-    "               {\"name\": \"water\", \"type\": \"dielectric\", \"ior_inside\": 1.33,"
-    "                \"ior_outside\": 1.0}],"
-    " \"shapes\": [{\"type\": \"quad\", \"material\": \"floor\","
-    "              \"corners\": [[-4, 0, -4], [-4, 0, 4], [4, 0, 4], [4, 0, -4]]},"
-    "             {\"type\": \"quad\", \"material\": \"water\","
-    "              \"corners\": [[-4, 1, -4], [-4, 1, 4], [4, 1, 4], [4, 1, -4]]}],"
-    " \"lights\": [{\"type\": \"sun\", \"elevation_deg\": 60, \"irradiance\": 1,"
-    "              \"angular_radius_deg\": 0}]}";
+    "                  \"seed\": 5}");
 
 static int ray_cmp(const void *a, const void *b) { return memcmp(a, b, sizeof(wl_ray)); }
 

@@ -19,15 +19,8 @@
 
 #include "pathtrace.h"
 #include "pm_lighttracer.h"
+#include "pmc_sine.h"
 #include "scene.h"
-
-/* The scene of tests/scenes/pmc_sine.json. */
-static lt_scene pmc_sine(void) {
-  lt_scene s = {.h = 4, .y0 = 1, .amp = 0.03, .lam = 0.5, .rho = 0.5, .ior = 1.33, .e0 = 1,
-                .elev_deg = 60, .sun_r_deg = 0, .cam_h = 0.9, .fov_deg = 90, .nx = 257,
-                .w = 64, .max_vertices = 10};
-  return s;
-}
 
 /* Cosine-weighted reflectance of the water's underside into the water (Simpson). */
 static double underside_reflectance(double n) {
@@ -45,7 +38,7 @@ static void test_pm_lighttracer_flat_closed_form(void **state) {
   (void)state;
   /* a 100 x 100 m sheet; the "view" is the central 50 x 50 m (the tracer's camera is only a
    * splatting grid, so fov may exceed what a camera under the water could see) */
-  lt_scene s = pmc_sine();
+  lt_scene s = pmc_sine_scene();
   s.amp = 0, s.h = 50, s.nx = 3, s.w = 8;
   s.fov_deg = 2 * atan(25 / s.cam_h) * 180 / LT_PI;
   lt_result r;
@@ -63,25 +56,6 @@ static void test_pm_lighttracer_flat_closed_form(void **state) {
   free(r.img);
 }
 
-/* Renders pmc_sine.json with the overrides; returns the image mean (channel 0). */
-static double render_mean(wl_cl *cl, const char *const *sets, int nsets, double *render_s) {
-  char err[512];
-  wl_scene sc;
-  int rc = wl_scene_load("tests/scenes/pmc_sine.json", sets, nsets, &sc, err, sizeof err);
-  if (rc) print_error("scene: %s\n", err);
-  assert_int_equal(rc, 0);
-  wl_render_opts o = {0};
-  float *img = NULL;
-  wl_render_stats st;
-  assert_int_equal(wl_render(cl, &sc, &o, &img, &st), CL_SUCCESS);
-  double mean, se;
-  wl_test_image_mean(img, (size_t)sc.width * sc.height, 0, &mean, &se);
-  if (render_s) *render_s = st.stage_s[2]; /* pt_shade: where pm's estimates run */
-  free(img);
-  wl_scene_free(&sc);
-  return mean;
-}
-
 /* pm's noise in the mean over the view: the caustic photons carry equal power, so the count
  * that lands in the view is Poisson with mean N_c f, f = the view's share of the sheet's
  * transmitted flux, about (view flux) / (e0 cos 30 sheet area); its relative sigma
@@ -92,14 +66,14 @@ static double render_mean(wl_cl *cl, const char *const *sets, int nsets, double 
  * issue 22's target is 1 %). */
 static void test_pm_lighttracer_defaults(void **state) {
   wl_cl *cl = wl_test_cl(state);
-  lt_scene s = pmc_sine();
+  lt_scene s = pmc_sine_scene();
   lt_result r;
   lt_trace(&s, 2000000, 11, &r);
   double X = s.cam_h * tan(0.5 * s.fov_deg * LT_PI / 180), view = 4 * X * X;
   double f = r.mean * LT_PI / s.rho * view / (s.e0 * cos(30 * LT_PI / 180) * 4 * s.h * s.h);
   double sig_pm = sqrt(1 / (2e6 * f) + 0.04 / (2e5 * f));
   double t_render;
-  double m = render_mean(cl, NULL, 0, &t_render);
+  double m = pmc_sine_render_mean(cl, NULL, 0, &t_render);
   double rel = m / r.mean - 1, sig = sqrt(sig_pm * sig_pm + (r.se / r.mean) * (r.se / r.mean));
   print_message("pmc_sine pm defaults: %.6f / tracer %.6f +- %.6f = %.4f (tolerance %.4f, "
                 "shade %.2f s)\n", m, r.mean, r.se, 1 + rel, 4 * sig, t_render);
@@ -109,7 +83,7 @@ static void test_pm_lighttracer_defaults(void **state) {
     int ns = 0;
     snprintf(buf, sizeof buf, "%s", env);
     for (char *t = strtok(buf, ";"); t && ns < 16; t = strtok(NULL, ";")) sets[ns++] = t;
-    double t2, m2 = render_mean(cl, (const char *const *)sets, ns, &t2);
+    double t2, m2 = pmc_sine_render_mean(cl, (const char *const *)sets, ns, &t2);
     print_message("pmc_sine with %s: %.6f / tracer = %.4f (shade %.2f s)\n", env, m2,
                   m2 / r.mean, t2);
   }
@@ -124,7 +98,7 @@ static void test_pm_lighttracer_defaults(void **state) {
  * 4 sigma, as for the defaults. */
 static void test_pm_lighttracer_global_only(void **state) {
   wl_cl *cl = wl_test_cl(state);
-  lt_scene s = pmc_sine();
+  lt_scene s = pmc_sine_scene();
   lt_result r;
   lt_trace(&s, 2000000, 13, &r);
   double X = s.cam_h * tan(0.5 * s.fov_deg * LT_PI / 180), view = 4 * X * X;
@@ -132,7 +106,7 @@ static void test_pm_lighttracer_global_only(void **state) {
   double f = r.mean * LT_PI / s.rho * view / (s.e0 * LT_PI * R2), ng = 2e6;
   double sig = sqrt(1 / (ng * f) + (r.se / r.mean) * (r.se / r.mean));
   const char *sets[2] = {"integrator.caustic_photons=0", "integrator.global_photons=2000000"};
-  double t, m = render_mean(cl, sets, 2, &t);
+  double t, m = pmc_sine_render_mean(cl, sets, 2, &t);
   print_message("pmc_sine global map only: %.6f / tracer %.6f = %.4f (tolerance %.4f)\n", m,
                 r.mean, m / r.mean, 4 * sig);
   assert_true(fabs(m / r.mean - 1) < 4 * sig);

@@ -19,6 +19,7 @@
  */
 #include "cl_fixture.h"
 #include "kernel_run.h"
+#include "sun_flat.h"
 
 #include <math.h>
 #include <stdio.h>
@@ -108,24 +109,12 @@ static void test_sppm_error_falls_with_passes(void **state) {
   free(ref);
 }
 
-/* A delta sun through a flat water sheet (y = 1) onto a Lambert floor (y = 0), seen from
- * under the water (y = 0.9) looking down; max_depth 2, so no light returns from the sheet's
- * underside. The view covers +-0.52 m of the 8 x 8 m floor. */
-static const char *SUN_FLAT =
-    "{\"camera\": {\"position\": [0, 0.9, 0], \"look_at\": [0, 0, 0.001], \"up\": [0, 0, 1],"
-    "             \"fov_deg\": 60},"
-    " \"film\": {\"width\": 32, \"height\": 32, \"spp\": 8},"
-    " \"integrator\": {\"type\": \"sppm\", \"max_depth\": 2, \"photons_per_pass\": 100000,"
-    "                  \"seed\": 5},"
-    " \"materials\": [{\"name\": \"floor\", \"type\": \"lambert\", \"albedo\": [0.5, 0.5, 0.5]},"
-    "               {\"name\": \"water\", \"type\": \"dielectric\", \"ior_inside\": 1.33,"
-    "                \"ior_outside\": 1.0}],"
-    " \"shapes\": [{\"type\": \"quad\", \"material\": \"floor\","
-    "              \"corners\": [[-4, 0, -4], [-4, 0, 4], [4, 0, 4], [4, 0, -4]]},"
-    "             {\"type\": \"quad\", \"material\": \"water\","
-    "              \"corners\": [[-4, 1, -4], [-4, 1, 4], [4, 1, 4], [4, 1, -4]]}],"
-    " \"lights\": [{\"type\": \"sun\", \"elevation_deg\": 60, \"irradiance\": 1,"
-    "              \"angular_radius_deg\": 0}]}";
+/* The flat-water sun scene of sun_flat.h: a delta sun through a flat water sheet (y = 1) onto
+ * a Lambert floor (y = 0), seen from under the water (y = 0.9) looking down; max_depth 2, so
+ * no light returns from the sheet's underside. The view covers +-0.52 m of the 8 x 8 m floor. */
+static const char *SUN_FLAT = SUN_FLAT_JSON(
+    "{\"type\": \"sppm\", \"max_depth\": 2, \"photons_per_pass\": 100000,"
+    "                  \"seed\": 5}");
 
 #define FLAT_SEEDS 4
 #define FLAT_T 4.07 /* Student t, 15 degrees of freedom, two-sided 1e-3 */

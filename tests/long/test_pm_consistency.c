@@ -12,30 +12,12 @@
 
 #include "pathtrace.h"
 #include "pm_lighttracer.h"
+#include "pmc_sine.h"
 #include "scene.h"
-
-static double render_mean(wl_cl *cl, const char *const *sets, int nsets) {
-  char err[512];
-  wl_scene sc;
-  int rc = wl_scene_load("tests/scenes/pmc_sine.json", sets, nsets, &sc, err, sizeof err);
-  if (rc) print_error("scene: %s\n", err);
-  assert_int_equal(rc, 0);
-  wl_render_opts o = {0};
-  float *img = NULL;
-  wl_render_stats st;
-  assert_int_equal(wl_render(cl, &sc, &o, &img, &st), CL_SUCCESS);
-  double mean, se;
-  wl_test_image_mean(img, (size_t)sc.width * sc.height, 0, &mean, &se);
-  free(img);
-  wl_scene_free(&sc);
-  return mean;
-}
 
 static void test_pm_consistency_photon_counts(void **state) {
   wl_cl *cl = wl_test_cl(state);
-  lt_scene s = {.h = 4, .y0 = 1, .amp = 0.03, .lam = 0.5, .rho = 0.5, .ior = 1.33, .e0 = 1,
-                .elev_deg = 60, .sun_r_deg = 0, .cam_h = 0.9, .fov_deg = 90, .nx = 257,
-                .w = 64, .max_vertices = 10};
+  lt_scene s = pmc_sine_scene();
   lt_result r;
   lt_trace(&s, 16000000, 23, &r);
   static const int ks[2] = {50, 10};
@@ -50,7 +32,7 @@ static void test_pm_consistency_photon_counts(void **state) {
       for (int seed = 0; seed < 3; ++seed) {
         snprintf(sset, sizeof sset, "integrator.seed=%d", 101 + seed);
         const char *sets[5] = {kset, cset, gset, sset, "film.spp=8"};
-        m[seed] = render_mean(cl, sets, 5) / r.mean;
+        m[seed] = pmc_sine_render_mean(cl, sets, 5, NULL) / r.mean;
         sum += m[seed];
       }
       double mean = sum / 3;
