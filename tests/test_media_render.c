@@ -12,7 +12,10 @@
  *  - Snell's window: looking up from 1 m under a flat water surface through a weakly
  *    absorbing sea: (1 - F(theta)) n^2 Lb e^{-sigma_a / cos theta} inside the window, 0 beyond
  *    the critical angle, pixel by pixel and in rings of theta;
- *  - pm: the furnaces through the volume photon map (beam estimate) are near 1 (bias bound);
+ *  - pm: from the centre of the water ball (the beams cross no wall), the volume photon map
+ *    (beam estimate, caustic map or global map only) reads n^2 within a Student t bound on
+ *    the spread between 8 seeds plus a derived bound of the beam's loss at the wall; the
+ *    filled furnace reads near 1 (a loose bound, one seed);
  *    an emitter shape in a scene with media must name the medium it shines into
  *    (medium_outside), or the scene is refused: photons and camera paths would otherwise
  *    disagree on where its light starts (test_media_render_pm_filled_furnace);
@@ -30,6 +33,7 @@
 #include <time.h>
 #include "pathtrace.h"
 #include "scene.h"
+#include "stats_t.h"
 
 #define PI 3.14159265358979323846
 #define Z_BOUND 4.5 /* standard errors, as in test_media.c */
@@ -482,51 +486,110 @@ static void test_media_render_snell_window(void **state) {
 
 /* ------------------------------------------------------------------ 4. pm furnace */
 
+/* A camera at the origin (looking down -z, 90 deg) inside medium "m", held by a smooth water
+ * sphere (1.33, radius 1, sb_sphere level 5: 8192 flat triangles) inside an inward unit
+ * emitter sphere of radius 3 in vacuum. */
+static char *pm_ball_centre_scene(const char *medium_json, const char *integrator_json, int w,
+                                  int spp) {
+  sbuf b = sb_new();
+  sb_printf(&b, "{\"camera\":{\"position\":[0,0,0],\"look_at\":[0,0,-1],\"fov_deg\":90,"
+                "\"medium\":\"m\"},\"film\":{\"width\":%d,\"height\":%d,\"spp\":%d},"
+                "\"integrator\":%s,\"media\":{\"m\":%s},"
+                "\"materials\":[{\"name\":\"water\",\"type\":\"dielectric\",\"ior_inside\":1.33,\"ior_outside\":1.0},"
+                "{\"name\":\"sky\",\"type\":\"emitter\",\"radiance\":1}],\"shapes\":[",
+            w, w, spp, integrator_json, medium_json);
+  sb_sphere(&b, "water", "\"medium_inside\":\"m\"", 1.0, 5, 0);
+  sb_printf(&b, ",");
+  sb_sphere(&b, "sky", "\"medium_outside\":\"vacuum\"", 3.0, 5, 1);
+  sb_printf(&b, "]}");
+  return b.s;
+}
+
+#define PMB_SEEDS 8
+#define PMB_R 0.1 /* the beam radius, m */
 static void test_media_render_pm_furnace(void **state) {
-  /* The albedo-1 furnace of the pt test (sigma_s = (1, 2, 4), g = 0) with pm: 4e5 global and
-   * 1e5 caustic photons (the caustic map brings L S+ V, the global map the rest), the volume
-   * photon map read by the beam estimate along every camera segment in the ball. Bound:
-   * |mean - 1| <= 0.10 + 4.5 se per channel (se from the pixel spread). Why 10 %:
-   *  - kernel bias (systematic, low): the beam of radius r collects photons within r of a
-   *    camera segment; where that tube crosses the ball's surface (rays entering obliquely,
-   *    the segments of internal reflections that run along the wall) part of it lies outside
-   *    the medium, where no photons are. The in-scattered light a camera ray sees comes from
-   *    its first ~1/sigma_t, so the loss grows like sigma_t r: measured (11 seeds, 2e5+2e5
-   *    photons, r = 0.079 m) red 1.5 %, green 2.5 %, blue 6 % low, and 15/10/7 % (blue) at
-   *    r = 0.2/0.1/0.05 m; here the automatic r is ~0.075 m: ~1.5 / 3 / 6 %;
-   *  - photon-map noise, shared by every pixel and therefore not in se: over seeds 1-8 this
-   *    render gives red 0.978 .. 1.004 (mean 0.992, sd 0.009), green 0.974 .. 1.000 (0.983,
-   *    0.009), blue 0.932 .. 1.012 (0.961, sd 0.027), so 10 % + 4.5 se leaves ~3.5 sd of the
-   *    map noise beyond the mean bias even in blue.
-   * A wrong factor in the estimate (pi r^2, sigma_s counted twice, the Tr along the beam, the
-   * caustic and global maps both counting L S+ V) is off by far more than 10 %. */
+  /* pm's volume photon map (beam estimate) in a furnace whose answer is a closed form and
+   * whose beams cross no wall: the camera sits at the centre of the water ball, in its
+   * scattering-only medium (sigma_s = (0.5, 1, 2), g = 0), the ball in a unit emitter.
+   * Expected: n^2 = 1.7689 in every pixel and channel. In equilibrium with a uniform unit
+   * field outside, a lossless smooth dielectric holding a non-absorbing medium has the
+   * uniform radiance n^2 inside (L / n^2 is kept along refracted rays, T + R = 1, and the
+   * medium scatters light into the totally reflected directions too), so L_s = sigma_s n^2
+   * everywhere inside: the volume photons' density is uniform and the fixed-radius beam
+   * estimate is unbiased wherever its tube lies inside the medium. No k/(k-1) factor: the
+   * beam has a fixed radius (that bias is vol_point's and the march's, kNN). A camera path
+   * adds the beam along its segment to the wall, then Tr times the specular part (out with
+   * weight (1 - F) n^2 to the emitter, or back with F into the ball); NEE in the medium is
+   * blocked by the dielectric (0), so every in-scattered term is the map's: the caustic
+   * map's (light enters only through the water: class L S V...), or, with caustic_photons
+   * 0, the global map's.
+   * The camera rays are radial: each segment ends on a facet whose normal is within
+   * phi <= 3.5 deg of the ray (level 5: the largest angle between a facet's normal and its
+   * corners' directions is 2.53 deg over the 8192 facets, computed once in double; a radial
+   * ray through a facet's interior is a convex combination of those, so no larger), so the
+   * tube's end is cut by a tilted plane: across the
+   * disk, offsets u along the tilt lose a length u tan(phi) where u > 0, i.e. a relative
+   * bias of at most -sigma_s e^{-sigma_t t1} tan(phi) E[max(0, u)] (t1 >= 0.99, sigma e^{-0.99
+   * sigma} <= 1/(0.99 e) = 0.372; E[max(0, u)] = (2/pi)(16/35) r / 2 = 0.146 r for the
+   * biweight) = 3.3e-4 at r = 0.1 m; the reflected segments (weight F <= 0.021) start and
+   * end on a facet and lose at most 2 x 0.021 sigma_s tan(phi) 0.146 r = 7.5e-5 (sigma_s = 2);
+   * later reflections F^2 of that: BIAS = 5e-4 relative in all.
+   * Noise: the map's noise is shared by all the pixels (their tubes overlap near the camera),
+   * so the per-image spread says nothing about it: 8 seeds, the standard error from the
+   * spread of the 8 image means (7 dof), each channel within the two-sided Student t quantile
+   * at a family-wise 1e-3 over 2 variants x 3 channels (Bonferroni), plus BIAS n^2. */
   wl_cl *cl = wl_test_cl(state);
-  enum { W = 16, SPP = 4 };
-  double t0 = now_s();
-  char *json = furnace_scene("{\"sigma_a\":0,\"sigma_s\":[1,2,4],\"g\":0}",
-                             "{\"type\":\"pm\",\"max_depth\":256,\"rr_depth\":8,\"seed\":4,"
-                             "\"global_photons\":400000,\"caustic_photons\":100000}",
-                             W, SPP);
-  wl_scene sc;
-  wl_render_stats st;
-  float *rgb = wl_test_render_json(cl, json, NULL, 0, &sc, &st);
-  double m[3], se[3];
-  int n = furnace_stats(rgb, W, m, se);
-  print_message("  pm furnace: (%.4f, %.4f, %.4f) +- (%.4f, %.4f, %.4f) over %d px; %llu volume "
-                "photons, r = %.4f m, %.1f s\n", m[0], m[1], m[2], se[0], se[1], se[2], n,
-                (unsigned long long)st.volume_photons, st.volume_radius, now_s() - t0);
-  assert_true(st.volume_photons > 1000);
-  assert_int_equal(st.nonfinite_samples, 0);
-  for (int c = 0; c < 3; ++c) assert_true(fabs(m[c] - 1.0) <= 0.10 + Z_BOUND * se[c]);
-  free(rgb);
-  free(json);
-  wl_scene_free(&sc);
+  static const char *const variants[2][2] = {
+      {"caustic map", "\"global_photons\":100000,\"caustic_photons\":400000"},
+      {"global map only", "\"global_photons\":400000,\"caustic_photons\":0"}};
+  enum { W = 8, SPP = 4, NV = 2 };
+  const double n2 = 1.33 * 1.33, bias = 5e-4;
+  const double q = st_t_quantile(1e-3 / (3 * NV), PMB_SEEDS - 1);
+  for (int v = 0; v < NV; ++v) {
+    double t0 = now_s(), x[3][PMB_SEEDS];
+    unsigned long long nvol = 0;
+    for (int s = 0; s < PMB_SEEDS; ++s) {
+      char integ[512];
+      snprintf(integ, sizeof integ,
+               "{\"type\":\"pm\",\"max_depth\":256,\"rr_depth\":8,\"seed\":%d,%s,"
+               "\"volume_radius\":%g}", 31 + s, variants[v][1], PMB_R);
+      char *json = pm_ball_centre_scene("{\"sigma_a\":0,\"sigma_s\":[0.5,1,2],\"g\":0}", integ,
+                                        W, SPP);
+      wl_scene sc;
+      wl_render_stats st;
+      float *rgb = wl_test_render_json(cl, json, NULL, 0, &sc, &st);
+      assert_int_equal(st.nonfinite_samples, 0);
+      assert_true(fabs(st.volume_radius - PMB_R) < 1e-6);
+      nvol += st.volume_photons;
+      for (int c = 0; c < 3; ++c) {
+        double se;
+        wl_test_image_mean(rgb, (size_t)W * W, c, &x[c][s], &se);
+      }
+      free(rgb);
+      free(json);
+      wl_scene_free(&sc);
+    }
+    for (int c = 0; c < 3; ++c) {
+      double m, var;
+      st_mean_var(x[c], PMB_SEEDS, &m, &var);
+      double se = sqrt(var / PMB_SEEDS), tol = q * se + bias * n2;
+      print_message("  pm ball furnace (%s), channel %d: %.4f +- %.4f over %d seeds (n^2 = "
+                    "%.4f, %+.2f se, tolerance %.4f)\n", variants[v][0], c, m, se, PMB_SEEDS,
+                    n2, (m - n2) / se, tol);
+      assert_true(fabs(m - n2) <= tol);
+    }
+    print_message("  (%llu volume photons a render, %.1f s)\n", nvol / PMB_SEEDS, now_s() - t0);
+  }
 }
 
 static void test_media_render_pm_filled_furnace(void **state) {
   /* pm with the grey medium (sigma_s = 1, g = 0) filling the emitter sphere, camera inside:
-   * 1 within 0.10 + 4.5 se (the bias argument of the test above; no wall crosses the beams
-   * here except the emitter's, measured +1.8 %). Twice: (a) the emitter sphere names the
+   * 1 within 0.10 + 4.5 se, a loose bound from one seed (measured +1.8 %; no wall crosses
+   * the beams except the emitter's). Not yet in the form of test_media_render_pm_furnace (a
+   * t bound on the spread between seeds): here pm_medium_direct's NEE from medium points
+   * near the emitter, which it samples by area without MIS, has unbounded variance (the
+   * 1/d^2 of points close to the wall), so a few seeds' spread would not bound its error
+   * honestly. Twice: (a) the emitter sphere names the
    * medium on its inner side ("medium_outside": "m", its normals point inwards), so its
    * photons start in "m"; (b) the same scene without that key. (b) is the same scene for pt
    * (camera paths carry the medium they started in, and the emitter is no interface), and
@@ -858,5 +921,6 @@ int main(void) {
       cmocka_unit_test(test_media_render_single_scattering_point_light),
       cmocka_unit_test(test_media_render_bad_input_names_the_field),
   };
+  if (getenv("WL_TEST_FILTER")) cmocka_set_test_filter(getenv("WL_TEST_FILTER"));
   return cmocka_run_group_tests_name("media_render", tests, wl_test_cl_setup, wl_test_cl_teardown);
 }
