@@ -80,9 +80,11 @@ static cl_int bind_shade(wl_renderer *r, int c) {
                          WL_ARG(q2), WL_ARG(n2), WL_ARG(b->shadow_rays),
                          WL_ARG(b->shadow_count)));
   if (photons) {
-    CL_CHECK(wl_cl_args_at(k, next, tail, 4, WL_ARG(e->est_map[0]), WL_ARG(e->est_map[1]),
-                           WL_ARG(b->estimate_params), WL_ARG(b->visible_points)));
+    CL_CHECK(wl_cl_args_at(k, next, tail && !r->caps.pm_err, 4, WL_ARG(e->est_map[0]),
+                           WL_ARG(e->est_map[1]), WL_ARG(b->estimate_params),
+                           WL_ARG(b->visible_points)));
     next += 4;
+    if (r->caps.pm_err) CL_CHECK(wl_cl_args_at(k, next++, tail, 1, WL_ARG(b->pm_err)));
   }
   if (vol) {
     CL_CHECK(wl_cl_args_at(k, next, 0, 3, WL_ARG(b->volume_map), WL_ARG(b->bvh_nodes),

@@ -24,6 +24,8 @@ struct wl_estimate {
   double *r_prev;              /* npix: the radius the next pass gathers with */
   cl_float4 *stats;            /* read-back scratch */
   float *radius;
+  int pm;                      /* pm's error sums are on the device (caps.pm_err) */
+  cl_float4 *pm_err;           /* npix * 3: their read-back (d, g0, g1) */
 };
 
 /* Frees the sppm tracking arrays (not e). */
@@ -35,6 +37,7 @@ static void estimate_free_arrays(wl_estimate *e) {
   free(e->r_prev);
   free(e->stats);
   free(e->radius);
+  free(e->pm_err);
 }
 
 void estimate_close(wl_estimate *e) {
@@ -49,6 +52,13 @@ cl_int estimate_open(wl_renderer *r, wl_estimate **out) {
   if (!e) return WL_ERR_NOMEM;
   e->npix = r->npix;
   e->sppm = r->caps.gathers;
+  if (r->caps.pm_err) {
+    e->pm = (e->pm_err = malloc(3 * r->npix * sizeof *e->pm_err)) != NULL;
+    if (!e->pm)
+      wl_logf("warning: error estimate: not enough host memory to read pm's %zu pixels' "
+              "error sums; the bias part is not estimated and --target-error cannot stop",
+              r->npix);
+  }
   if (e->sppm) {
     const size_t n = r->npix;
     e->total.v = calloc(n * EST_K, sizeof(double));
@@ -153,12 +163,26 @@ static void estimate_sppm(const wl_estimate *e, const float *film, const float *
   *bias = has_bias && used ? (sb > 0 ? sb / (double)used : 0) : -1;
 }
 
-/* pm: the hook for the bias of the photon maps' density estimates (fixed maps, k-NN blur).
- * Not estimated yet: -1, never 0, so that --target-error cannot take pm's noise for its
- * error. The pm kernels' term (their per-pixel bias^2) plugs in here. */
-static double estimate_pm_bias(const wl_renderer *r) {
-  (void)r;
-  return -1;
+void wl_estimate_pm_parts(const float *film, const float *odd, const float *err, size_t npix,
+                          double *var, double *bias) {
+  double sv = 0, sb = 0;
+  size_t used = 0;
+  for (size_t p = 0; p < npix; ++p) {
+    const float *f = film + 4 * p, *o = odd + 4 * p, *q = err + 12 * p;
+    const double n = f[3], nb = o[3], na = n - nb;
+    if (!(na > 0 && nb > 0)) continue;
+    const double k = n * (1 / na + 1 / nb);
+    for (int c = 0; c < 3; ++c) {
+      const double ha = (f[c] - o[c]) / na, hb = o[c] / nb, t2 = ha * hb > 0 ? ha * hb : 0;
+      const double d = q[c] / n, g0 = q[4 + c] / n, g1 = q[8 + c] / n;
+      /* camera noise (the half images) + photon noise (d^2); bias^2 = D0 D1, D = 4 g */
+      sv += wl_compare_half_term(ha, hb, k) + d * d / (t2 + WL_RELMSE_EPS);
+      sb += 16 * g0 * g1 / (t2 + WL_RELMSE_EPS);
+      used++;
+    }
+  }
+  *var = used ? sv / (double)used : -1;
+  *bias = used ? (sb > 0 ? sb / (double)used : 0) : -1;
 }
 
 cl_int estimate_now(wl_renderer *r, wl_estimate *e, double *var, double *bias) {
@@ -172,10 +196,17 @@ cl_int estimate_now(wl_renderer *r, wl_estimate *e, double *var, double *bias) {
                                NULL, NULL));
   if (e->sppm) {
     estimate_sppm(e, (const float *)r->film, (const float *)r->film_odd, var, bias);
+  } else if (e->pm) {
+    CL_CHECK(clEnqueueReadBuffer(r->cl->queue, r->b.pm_err, CL_TRUE, 0,
+                                 3 * r->npix * sizeof *e->pm_err, e->pm_err, 0, NULL, NULL));
+    wl_estimate_pm_parts((const float *)r->film, (const float *)r->film_odd,
+                         (const float *)e->pm_err, r->npix, var, bias);
   } else {
     *var = wl_compare_half_estimate_films((const float *)r->film, (const float *)r->film_odd,
                                           r->npix);
-    *bias = r->caps.photons ? estimate_pm_bias(r) : 0; /* pt is unbiased */
+    /* pt is unbiased; pm without its error sums (precompute off, or no host memory) is not
+       estimated: -1, never 0, so that --target-error cannot take its noise for its error */
+    *bias = r->caps.photons ? -1 : 0;
   }
 fail:
   return err;

@@ -51,5 +51,12 @@ cl_int estimate_pass(wl_renderer *r, wl_estimate *e);
  * *bias -1 where not estimated (pm; sppm before 4 passes), 0 for pt. */
 cl_int estimate_now(wl_renderer *r, wl_estimate *e, double *var, double *bias);
 void estimate_close(wl_estimate *e);
+/* pm's parts from the films (npix RGBW sums, as wl_compare_half_estimate_films reads them)
+ * and the pm_err sums err (npix * 3 RGBW: d, g0, g1, summed over the pixel's samples):
+ * *var = the films' half-image term plus d^2, *bias = 16 g0 g1 (clamped at 0), both as means
+ * over the pixels with two non-empty halves and their channels, over max(A B, 0) + 0.01;
+ * -1 when no pixel has two halves. */
+void wl_estimate_pm_parts(const float *film, const float *odd, const float *err, size_t npix,
+                          double *var, double *bias);
 
 #endif

@@ -66,6 +66,7 @@ void wl_features_from_scene(const wl_scene *s, wl_features *f) {
   f->caustic_map = s->integrator_type == WL_INTEGRATOR_PM && s->pm.caustic_photons > 0 && specular;
   f->knn_k = s->integrator_type == WL_INTEGRATOR_PM ? s->pm.k : 0;
   f->pm_precompute = s->integrator_type == WL_INTEGRATOR_PM && s->pm.precompute;
+  f->pm_bias_est = f->pm_precompute; /* host/estimate.h */
   /* media: only those something refers to, and only if they do something */
   for (size_t i = 0; i < s->num_tris && s->num_media > 1; ++i) {
     const wl_material *m = &s->materials[s->tris[i].mat < s->num_materials ? s->tris[i].mat : 0];
@@ -99,10 +100,10 @@ cl_int wl_features_options(const wl_features *f, char *buf, size_t n) {
     int k2 = snprintf(buf + k, n - (size_t)k,
                       " -DWL_INTEGRATOR=%d -DWL_FEAT_PHOTONS=1 -DWL_FEAT_CAUSTIC_MAP=%d"
                       " -DKD_MAX_K=%d -DWL_PM_PRECOMPUTE=%d -DWL_VOL_BEAM=%d"
-                      " -DWL_VOL_BIWEIGHT=%d -DWL_PM_GLOBAL_CAUSTICS=%d",
+                      " -DWL_VOL_BIWEIGHT=%d -DWL_PM_GLOBAL_CAUSTICS=%d -DWL_PM_BIAS_EST=%d",
                       f->integrator, f->caustic_map, f->knn_k > 0 ? f->knn_k : 1,
                       f->pm_precompute, f->volume_beam, f->volume_biweight,
-                      wl_features_global_caustics(f));
+                      wl_features_global_caustics(f), f->pm_precompute && f->pm_bias_est);
     k = k2 < 0 ? k2 : k + k2;
   }
   return (k < 0 || (size_t)k >= n) ? WL_ERR_OPTIONS_TOO_LONG : CL_SUCCESS;

@@ -41,7 +41,8 @@ static int stop_before(wl_renderer *r, int pass, double t_render) {
 
 /* --target-error: after every even pass from the 2nd on (both halves then hold as many
  * passes), whether the estimate, variance plus bias, has reached the target (sets st->stop).
- * Where the bias part is not known (pm; sppm before 4 passes) it never has. */
+ * Where the bias part is not known (pm without precompute; sppm before 4 passes) it never
+ * has. */
 static cl_int target_reached(wl_renderer *r, wl_estimate *e, int *reached) {
   cl_int err = CL_SUCCESS;
   wl_render_stats *st = r->st;
@@ -68,9 +69,10 @@ static cl_int render_passes(wl_renderer *r, wl_estimate *e) {
   if (r->o->progress) r->o->progress(r->o->progress_user, 0, total, 0);
   const double t_render = wl_now();
   st->stop = WL_STOP_SPP;
-  if (r->lim->target_relmse > 0 && r->caps.photons && !r->caps.gathers)
-    wl_logf("target error: the bias of pm is not estimated, so the target cannot be reached; "
-            "film.spp and the time budget still stop the render");
+  if (r->lim->target_relmse > 0 && r->caps.photons && !r->caps.gathers && !r->caps.pm_err)
+    wl_logf("target error: the bias of pm is not estimated with integrator.precompute false "
+            "(or without the host memory for it), so the target cannot be reached; film.spp "
+            "and the time budget still stop the render");
   for (int pass = 0; pass < r->s->spp && !stop_before(r, pass, t_render); ++pass) {
     if (r->caps.maps_every_pass) CL_CHECK(sppm_pass_photons(r, pass));
     for (size_t first = 0; first < npix; first += r->tile) {

@@ -35,6 +35,7 @@ typedef struct {
   int gathers;          /* sppm: camera paths end at visible points, gathered after each tile */
   int volume_photons;   /* pm with media: photon paths also fill the volume map */
   int precompute;       /* pm: irradiance precomputed at 1 photon in 4 (integrator.precompute) */
+  int pm_err;           /* pm with precompute: shading sums its error estimate's terms (pm_err) */
 } wl_caps;
 
 /* The sizes the buffers' estimates are expressions of (render_buffers.h). */
@@ -43,7 +44,7 @@ typedef struct {
   double npix, tile, batch;
   double map_photons[2];  /* photons expected in the global and caustic stores */
   double staging_slots, staging_paths, staging_chunks;
-  int photons, gathers, precompute, textured;
+  int photons, gathers, precompute, textured, pm_err;
 } wl_buffer_sizes;
 
 typedef struct {

@@ -60,7 +60,9 @@
   X(volume_map, PHOTONS, 0 /* grown from both maps' paths: no estimate */)                 \
   X(media, GEOMETRY, z->media * (double)sizeof(wl_medium))                                  \
   X(photon_path_counts, PHOTONS, z->staging_paths * sizeof(cl_uint))                        \
-  X(estimate_params, PHOTONS, z->photons ? sizeof(wl_estimate_params) : 0)
+  X(estimate_params, PHOTONS, z->photons ? sizeof(wl_estimate_params) : 0)                  \
+  /* pm's error estimate: 3 float4 a pixel (host/estimate.h) */                             \
+  X(pm_err, FILM, z->pm_err ? z->npix * 3.0 * sizeof(cl_float4) : 0)
 
 enum {
 #define WL_BUF_ENUM(name, kind, estimate) WL_BUF_##name,

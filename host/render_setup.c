@@ -64,6 +64,7 @@ static void buffer_sizes(const wl_renderer *r, size_t tile, wl_buffer_sizes *z) 
   z->photons = r->caps.photons;
   z->gathers = r->caps.gathers;
   z->precompute = r->caps.precompute;
+  z->pm_err = r->caps.pm_err;
   z->textured = r->feat.textures;
   const double depth = s->max_depth < 4 ? s->max_depth : 4; /* bounces that store */
   if (r->caps.maps_once) {
@@ -233,6 +234,7 @@ static void map_capabilities(const wl_features *f, wl_caps *c) {
   c->gathers = c->maps_every_pass;
   c->volume_photons = f->media && c->maps_once;
   c->precompute = f->photons && f->pm_precompute;
+  c->pm_err = c->precompute && f->pm_bias_est; /* as wl_features_options spells it */
 }
 
 /* The program with the scene's feature flags, and the kernels the capabilities need. */
@@ -323,6 +325,11 @@ static cl_int make_queues_and_film(wl_renderer *r) {
                                r->npix * sizeof(cl_float4), 0, NULL, NULL));
   CL_CHECK(clEnqueueFillBuffer(q, r->b.counters, &zero, sizeof zero, 0, 4 * sizeof(wl_u32), 0,
                                NULL, NULL));
+  if (r->caps.pm_err) {
+    CL_CHECK(render_buffer(r, WL_BUF_pm_err, RW, NULL));
+    CL_CHECK(clEnqueueFillBuffer(q, r->b.pm_err, zero4, sizeof zero4, 0,
+                                 3 * r->npix * sizeof(cl_float4), 0, NULL, NULL));
+  }
 fail:
   return err;
 }

@@ -9,21 +9,30 @@
  * shading kernels' arguments: gmap the global (pm) map, cmap the caustic map, ep the counts
  * and knobs (wl_estimate_params: the estimate's pm.h knobs, final_gather), vps the visible
  * points (sppm). */
+/* pm with WL_PM_BIAS_EST (its error estimate wanted, precompute on) adds pm_err: 3 float4
+ * a pixel, the kd_splat_err sums of the pixel's camera samples (pm_err_store). */
+#if WL_PM_BIAS_EST
+#define PT_PM_ERR_PARAM , __global float4 *pm_err
+#define PT_PM_ERR_ARG , pm_err
+#else
+#define PT_PM_ERR_PARAM
+#define PT_PM_ERR_ARG
+#endif
 #if WL_HAS_PM_MEDIA
 /* pm with media adds the volume photon map (vmap; its count and the estimate's radius and
  * march steps are in ep) and the BVH for the single-scattering shadow rays traced in place
  * (pm_medium_direct). */
 #define PT_PM_PARAMS                                                                         \
   , __global const wl_photon *gmap, __global const wl_photon *cmap,                          \
-      __constant wl_estimate_params *ep, __global wl_vpoint *vps,                            \
+      __constant wl_estimate_params *ep, __global wl_vpoint *vps PT_PM_ERR_PARAM,            \
       __global const wl_photon *vmap, __global const wl_bvh4_node *nodes,                    \
       __global const wl_tri4 *packets
-#define PT_PM_ARGS , gmap, cmap, ep, vps, vmap, nodes, packets
+#define PT_PM_ARGS , gmap, cmap, ep, vps PT_PM_ERR_ARG, vmap, nodes, packets
 #elif WL_FEAT_PHOTONS
 #define PT_PM_PARAMS                                                                         \
   , __global const wl_photon *gmap, __global const wl_photon *cmap,                          \
-      __constant wl_estimate_params *ep, __global wl_vpoint *vps
-#define PT_PM_ARGS , gmap, cmap, ep, vps
+      __constant wl_estimate_params *ep, __global wl_vpoint *vps PT_PM_ERR_PARAM
+#define PT_PM_ARGS , gmap, cmap, ep, vps PT_PM_ERR_ARG
 #else
 #define PT_PM_PARAMS
 #define PT_PM_ARGS
@@ -78,6 +87,22 @@ static float3 pm_medium_direct(__constant wl_frame_params *fp, __global const wl
   wl_shadow sh; /* the same shadow segment the queued rays use, traced here */
   pt_shadow_from(x, &ls, c, 0u, &sh);
   return bvh_occluded(nodes, packets, x, wl_xyz(sh.dir), sh.dir.w) ? (float3)(0.0f) : c;
+}
+#endif
+
+#if WL_PM_BIAS_EST
+/* pm_err[3 pixel ..] += beta times the vertex's error sums e (d, g0, g1; kd_splat_err),
+ * the weight its estimates enter the pixel with. One camera path a pixel in a tile, and one
+ * shading launch at a time, so the pixel's entries are this work-item's alone. Non-finite
+ * sums are dropped, as pt_accumulate drops the sample. */
+static inline void pm_err_store(__global float4 *pm_err, uint pixel, float3 beta,
+                                const kd_splat_err *e) {
+  float3 d = beta * e->d, g0 = beta * e->g0, g1 = beta * e->g1;
+  if (!wl_finite3(d) || !wl_finite3(g0) || !wl_finite3(g1)) return;
+  __global float4 *p = pm_err + 3u * pixel;
+  p[0] += (float4)(d, 0.0f);
+  p[1] += (float4)(g0, 0.0f);
+  p[2] += (float4)(g1, 0.0f);
 }
 #endif
 
@@ -173,7 +198,14 @@ static int pm_shade_path(__constant wl_frame_params *fp, __global const wl_tri *
 #if WL_HAS_MAP_ESTIMATES
       if (!(flags & WL_PATHF_BG_ONLY)) {
         pm_knobs kn = {KD_MAX_K, max_r2, cone_k, flat};
-        L += beta * pm_estimate(gmap, n_gmap, x, nn, &part, WL_PHF_ANY, WL_PM_PRECOMPUTE, &kn);
+#if WL_PM_BIAS_EST
+        kd_splat_err pe = {(float3)(0.0f), (float3)(0.0f), (float3)(0.0f)};
+#endif
+        L += beta * pm_estimate(gmap, n_gmap, x, nn, &part, WL_PHF_ANY, WL_PM_PRECOMPUTE,
+                                &kn KD_SPLAT_ERR_ARG(&pe));
+#if WL_PM_BIAS_EST
+        pm_err_store(pm_err, P.pixel, beta, &pe);
+#endif
       }
 #endif
       paths[pi].radiance = (float4)(L, 0.0f);
@@ -201,13 +233,22 @@ static int pm_shade_path(__constant wl_frame_params *fp, __global const wl_tri *
 #if WL_HAS_MAP_ESTIMATES
     {
       pm_knobs kn = {KD_MAX_K, max_r2, cone_k, flat};
+#if WL_PM_BIAS_EST
+      kd_splat_err pe = {(float3)(0.0f), (float3)(0.0f), (float3)(0.0f)};
+#endif
 #if WL_FEAT_CAUSTIC_MAP
-      L += beta * pm_estimate(cmap, n_cmap, x, nn, &part, WL_PHF_CAUSTIC, WL_PM_PRECOMPUTE, &kn);
+      L += beta * pm_estimate(cmap, n_cmap, x, nn, &part, WL_PHF_CAUSTIC, WL_PM_PRECOMPUTE,
+                              &kn KD_SPLAT_ERR_ARG(&pe));
 #elif WL_PM_GLOBAL_CAUSTICS /* no caustic map: the global map's L S+ D photons */
-      L += beta * pm_estimate(gmap, n_gmap, x, nn, &part, WL_PHF_CAUSTIC, WL_PM_PRECOMPUTE, &kn);
+      L += beta * pm_estimate(gmap, n_gmap, x, nn, &part, WL_PHF_CAUSTIC, WL_PM_PRECOMPUTE,
+                              &kn KD_SPLAT_ERR_ARG(&pe));
 #endif
       if (!final_gather)
-        L += beta * pm_estimate(gmap, n_gmap, x, nn, &part, WL_PHF_INDIRECT, WL_PM_PRECOMPUTE, &kn);
+        L += beta * pm_estimate(gmap, n_gmap, x, nn, &part, WL_PHF_INDIRECT, WL_PM_PRECOMPUTE,
+                                &kn KD_SPLAT_ERR_ARG(&pe));
+#if WL_PM_BIAS_EST
+      pm_err_store(pm_err, P.pixel, beta, &pe);
+#endif
     }
     flags = WL_PATHF_GATHER | (final_gather ? 0u : WL_PATHF_BG_ONLY);
 #else /* WL_HAS_VISIBLE_POINTS */

@@ -171,7 +171,7 @@ static int write_text_atomic(const char *path, const char *text) {
 static const char *bias_method(const wl_scene *s) {
   switch (s->integrator_type) {
   case WL_INTEGRATOR_SPPM: return "radius_extrapolation";
-  case WL_INTEGRATOR_PM: return "not_estimated";
+  case WL_INTEGRATOR_PM: return s->pm.precompute ? "kernel_richardson" : "not_estimated";
   default: return "unbiased";
   }
 }
@@ -188,7 +188,8 @@ static char *stats_json(const wl_scene *s, const wl_render_stats *st, const wl_c
   cJSON_AddNumberToObject(j, "spp_done", st->spp_done);
   cJSON_AddBoolToObject(j, "partial", partial);
   cJSON_AddStringToObject(j, "stop", wl_stop_names[st->stop]);
-  /* the total and its parts; null = not known yet, an absent bias = not estimated (pm) */
+  /* the total and its parts; null = not known yet, an absent bias = not estimated (pm with
+     integrator.precompute false) */
   if (st->estimated_relmse >= 0)
     cJSON_AddNumberToObject(j, "estimated_relmse", st->estimated_relmse);
   else
@@ -199,7 +200,8 @@ static char *stats_json(const wl_scene *s, const wl_render_stats *st, const wl_c
     cJSON_AddNullToObject(j, "estimated_relmse_variance");
   if (st->estimated_relmse_bias >= 0)
     cJSON_AddNumberToObject(j, "estimated_relmse_bias", st->estimated_relmse_bias);
-  else if (s->integrator_type == WL_INTEGRATOR_SPPM)
+  else if (s->integrator_type == WL_INTEGRATOR_SPPM ||
+           (s->integrator_type == WL_INTEGRATOR_PM && s->pm.precompute))
     cJSON_AddNullToObject(j, "estimated_relmse_bias");
   cJSON_AddStringToObject(j, "estimated_relmse_bias_method", bias_method(s));
   cJSON_AddNumberToObject(j, "seed", s->seed);
@@ -652,10 +654,11 @@ static int cmd_render(int argc, char **argv) {
     fprintf(stderr, "waterlight: %s\n", err_msg);
     return exit_code_for(err);
   }
-  if (ra.lim.target_relmse > 0 && scene.integrator_type == WL_INTEGRATOR_PM) {
-    fprintf(stderr, "waterlight: render: --target-error: the bias of integrator \"pm\" is not "
-                    "estimated (its noise alone would stop it too early); use --time or "
-                    "film.spp\n");
+  if (ra.lim.target_relmse > 0 && scene.integrator_type == WL_INTEGRATOR_PM &&
+      !scene.pm.precompute) {
+    fprintf(stderr, "waterlight: render: --target-error: the bias of integrator \"pm\" with "
+                    "integrator.precompute false (the k-NN estimate) is not estimated (its noise "
+                    "alone would stop it too early); use --time or film.spp\n");
     wl_scene_free(&scene);
     return 2;
   }

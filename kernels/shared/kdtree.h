@@ -484,6 +484,42 @@ static inline float3 kd_batch_power(const kd_batch *b, __global const wl_photon 
   return kd_weighted_power(ph, *m, idx, d2, sqrt(*r2), cone_k);
 }
 
+/* The pm error estimate's per-query sums (WL_PM_BIAS_EST, host/estimate.h), from the same
+ * traversal as the estimate: with a_p = power_p w_p / (pi r_p^2 c) a photon's term of the
+ * estimate and s_p the same photon's term with its disc shrunk to r_p / sqrt(2) (same kernel
+ * shape and normalisation, so 2 w_p(r_p / sqrt(2)) / (pi r_p^2 c) inside it),
+ *   d  = sum of a_p over the photons of half 1 minus over those of half 0,
+ *   g0 = sum of (a_p - s_p) over half 0, g1 the same over half 1,
+ * with a photon's half kd_photon_half, a hash of its own position: each photon falls in a
+ * half independently of the others (the tree index would not do: heap order puts the two
+ * children of a node, spatial neighbours, in opposite halves). */
+typedef struct {
+  float3 d, g0, g1;
+} kd_splat_err;
+
+/* Photon half 0 or 1 of a photon at pos: a hash of its coordinates' bits (the split's
+ * invariant: a function of the photon alone, so that the halves are independent samples). */
+static inline uint kd_photon_half(float3 pos) {
+  uint h = as_uint(pos.x) * 0x9e3779b1u;
+  h = (h ^ (h >> 16) ^ as_uint(pos.y)) * 0x85ebca6bu;
+  h = (h ^ (h >> 13) ^ as_uint(pos.z)) * 0xc2b2ae35u;
+  h ^= h >> 16;
+  h *= 0x7feb352du;
+  h ^= h >> 15;
+  return h & 1u;
+}
+
+#ifndef WL_PM_BIAS_EST
+#define WL_PM_BIAS_EST 0 /* host/features.c: pm's error estimate wanted (-DWL_PM_BIAS_EST=1) */
+#endif
+#if WL_PM_BIAS_EST
+#define KD_SPLAT_ERR_PARAM , kd_splat_err *err
+#define KD_SPLAT_ERR_ARG(e) , e
+#else
+#define KD_SPLAT_ERR_PARAM
+#define KD_SPLAT_ERR_ARG(e)
+#endif
+
 /* The sample-point estimate at x (Terrell & Scott 1992): the sum over the photons p (the
  * filters of kd_knn) with d2(x, p) < r_p^2 of power_p w_p / (pi r_p^2 c), each photon a disc
  * of its own radius r_p (its k-NN distance; r_p = 0 for a photon that does not count) with
@@ -491,10 +527,11 @@ static inline float3 kd_batch_power(const kd_batch *b, __global const wl_photon 
  * photon's disc integrates to its power and the estimate's integral over the surface is the
  * photons' flux. reach[2i] = (lo, r_i^2), reach[2i + 1] = (hi, 0): [lo, hi] bounds the balls
  * of radius r_p of every photon p in node i's subtree (empty, lo > hi, when none counts), so
- * a subtree is entered only when x lies in its box. */
+ * a subtree is entered only when x lies in its box. With WL_PM_BIAS_EST, *err gets the error
+ * estimate's sums of this query added (kd_splat_err). */
 static inline float3 kd_splat_sum(__global const wl_photon *ph, __global const float4 *reach,
                                   uint n, float3 x, float3 nrm, float flat, uint mask,
-                                  float cone_k) {
+                                  float cone_k KD_SPLAT_ERR_PARAM) {
   float3 sum = (float3)(0.0f);
   mask &= ~WL_PH_AXIS_MASK;
   int use_nrm = kd_has_nrm(nrm);
@@ -513,9 +550,24 @@ static inline float3 kd_splat_sum(__global const wl_photon *ph, __global const f
       float3 d = p.xyz - x;
       float t = dot(d, nrm);
       float dd = dot(d, d) + flat * t * t;
-      if (dd < r2 && kd_accept(ph, node, bits, mask, use_nrm, nrm))
-        sum += kd_power_weight(dd, sqrt(r2), cone_k) * ph[node].power.xyz /
-               (3.14159265f * r2 * c);
+      if (dd < r2 && kd_accept(ph, node, bits, mask, use_nrm, nrm)) {
+        float3 a = kd_power_weight(dd, sqrt(r2), cone_k) * ph[node].power.xyz /
+                   (3.14159265f * r2 * c);
+        sum += a;
+#if WL_PM_BIAS_EST
+        /* the shrunk disc: r^2 / 2, weight 2 w(r / sqrt 2) / (pi r^2 c) */
+        float3 s = dd < 0.5f * r2 ? 2.0f * kd_power_weight(dd, sqrt(0.5f * r2), cone_k) *
+                                        ph[node].power.xyz / (3.14159265f * r2 * c)
+                                  : (float3)(0.0f);
+        if (kd_photon_half(p.xyz)) {
+          err->d += a;
+          err->g1 += a - s;
+        } else {
+          err->d -= a;
+          err->g0 += a - s;
+        }
+#endif
+      }
       uint l = 2u * node + 1u;
       int go_l = l < n && KD_IN_REACH(l), go_r = l + 1u < n && KD_IN_REACH(l + 1u);
       st_node[sp] = l + 1u;

@@ -137,25 +137,52 @@ static inline float3 pm_irradiance(__global const wl_photon *ph, uint n, float3 
  * node's squared k-NN radius and the box its subtree's discs reach (kd_splat_sum). Every
  * photon is a disc of its own radius that integrates to its power, so the estimate conserves
  * the map's flux, where the k-NN estimate at x (a "balloon" estimate) counts a concentrated
- * caustic again over a halo around it. */
+ * caustic again over a halo around it. With WL_PM_BIAS_EST, *err gets the error estimate's
+ * irradiance sums added (kd_splat_err). */
 static inline float3 pm_splat(__global const wl_photon *ph, uint n, float3 x, float3 nn,
-                              uint mask, const pm_knobs *kn) {
+                              uint mask, const pm_knobs *kn KD_SPLAT_ERR_PARAM) {
   if (n == 0u) return (float3)(0.0f);
   __global const float4 *reach = (__global const float4 *)(ph + n);
-  return kd_splat_sum(ph, reach, n, x, nn, kn->flat, mask, kn->cone_k);
+  return kd_splat_sum(ph, reach, n, x, nn, kn->flat, mask, kn->cone_k KD_SPLAT_ERR_ARG(err));
 }
+
+#if WL_PM_BIAS_EST
+/* acc += f times e, term by term: an irradiance's error sums seen through the BRDF value f. */
+static inline void pm_err_add(kd_splat_err *acc, float3 f, const kd_splat_err *e) {
+  acc->d += f * e->d;
+  acc->g0 += f * e->g0;
+  acc->g1 += f * e->g1;
+}
+#endif
 
 /* Reflected radiance at x from one map: f times the irradiance of each side the diffuse
  * part sees (the front nn, and the back for diffuse transmission). precomputed: the map
- * holds pm_precompute's radii (pm_splat). */
+ * holds pm_precompute's radii (pm_splat). With WL_PM_BIAS_EST (precomputed maps only: the
+ * k-NN estimate has no error sums), *err gets the radiance's error sums added, the same f
+ * applied (kd_splat_err; the caller applies the path weight). */
 static inline float3 pm_estimate(__global const wl_photon *ph, uint n, float3 x, float3 nn,
                                  const wl_material *m, uint mask, int precomputed,
-                                 const pm_knobs *kn) {
+                                 const pm_knobs *kn KD_SPLAT_ERR_PARAM) {
+#if WL_PM_BIAS_EST
+  kd_splat_err e = {(float3)(0.0f), (float3)(0.0f), (float3)(0.0f)};
+  float3 f = pm_diffuse_f(m, nn, nn);
+  float3 L = f * pm_splat(ph, n, x, nn, mask, kn, &e);
+  pm_err_add(err, f, &e);
+  if (pm_two_sided(m)) {
+    kd_splat_err eb = {(float3)(0.0f), (float3)(0.0f), (float3)(0.0f)};
+    float3 fb = pm_diffuse_f(m, nn, -nn);
+    L += fb * pm_splat(ph, n, x, -nn, mask, kn, &eb);
+    pm_err_add(err, fb, &eb);
+  }
+  (void)precomputed;
+  return L;
+#else
   float3 L = pm_diffuse_f(m, nn, nn) *
              (precomputed ? pm_splat(ph, n, x, nn, mask, kn) : pm_irradiance(ph, n, x, nn, mask, kn));
   if (pm_two_sided(m))
     L += pm_diffuse_f(m, nn, -nn) * (precomputed ? pm_splat(ph, n, x, -nn, mask, kn)
                                                  : pm_irradiance(ph, n, x, -nn, mask, kn));
   return L;
+#endif
 }
 #endif
