@@ -66,7 +66,6 @@ void wl_features_from_scene(const wl_scene *s, wl_features *f) {
   f->caustic_map = s->integrator_type == WL_INTEGRATOR_PM && s->pm.caustic_photons > 0 && specular;
   f->knn_k = s->integrator_type == WL_INTEGRATOR_PM ? s->pm.k : 0;
   f->pm_precompute = s->integrator_type == WL_INTEGRATOR_PM && s->pm.precompute;
-  f->pm_bias_est = f->pm_precompute; /* host/estimate.h */
   /* media: only those something refers to, and only if they do something */
   for (size_t i = 0; i < s->num_tris && s->num_media > 1; ++i) {
     const wl_material *m = &s->materials[s->tris[i].mat < s->num_materials ? s->tris[i].mat : 0];

@@ -16,7 +16,8 @@ typedef struct {
   int caustic_map;     /* pm with caustic photons and specular objects to aim them at */
   int knn_k;           /* KD_MAX_K: the k of the estimates (pm), 0 when no photons */
   int pm_precompute;   /* pm: estimates read irradiance precomputed at the photons */
-  int pm_bias_est;     /* pm with precompute: the error estimate's photon sums (estimate.h) */
+  int pm_bias_est;     /* pm with precompute, its estimate wanted (set by render_setup.c, not
+                          from the scene): the error estimate's photon sums (estimate.h) */
   int textures;        /* some used material, or the background, has a texture */
   int envmap;          /* the background is an environment image */
   int media;           /* some camera, light or interface is in a medium with sigma_t > 0 */

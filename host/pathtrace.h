@@ -57,6 +57,8 @@ typedef struct {
   size_t local_size;                        /* work-group size, 0: default (64) */
   int rays_per_item;                        /* rays a pt_intersect/pt_shadow work-item
                                                traces, 1..8; 0: the default (4) */
+  int pm_error_estimate;                    /* pm: sum the error estimate's bias terms even
+                                               without target_relmse (host/estimate.h) */
   int single_camera_rays;                   /* 1: camera rays one by one (pt_intersect)
                                                instead of packets of 16 (for tests) */
 } wl_render_opts;

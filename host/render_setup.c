@@ -243,6 +243,8 @@ static cl_int build_kernels(wl_renderer *r) {
   wl_render_stats *st = r->st;
   wl_features_from_scene(r->s, &r->feat);
   if (r->o->rays_per_item) r->feat.rays_per_item = r->o->rays_per_item;
+  /* pm's bias estimate costs ~15 % of its shading: only when a target or the caller wants it */
+  r->feat.pm_bias_est = r->lim->target_relmse > 0 || r->o->pm_error_estimate;
   map_capabilities(&r->feat, &r->caps);
   r->rpi = (size_t)wl_features_rays_per_item(&r->feat);
   r->shadow_rpi = r->feat.thesis_shadows ? 1 : r->rpi;

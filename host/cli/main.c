@@ -62,10 +62,14 @@ static const char *usage_render =
     "  --time SECONDS        stop after the pass in flight once the render loop has run\n"
     "                        SECONDS (kernel compile and BVH build not counted)\n"
     "  --target-error X      stop once the estimated relMSE (variance + bias) is <= X\n"
-    "                        (checked every 2 passes; refused for pm, whose bias is not\n"
-    "                        estimated); film.spp stays the cap on passes for both; such a\n"
+    "                        (checked every 2 passes; refused for pm with\n"
+    "                        integrator.precompute false, whose bias is not estimated; pm's\n"
+    "                        bias estimate costs ~15% of its shading); film.spp stays the\n"
+    "                        cap on passes for both; such a\n"
     "                        stop is not an interruption: exit 0, waterlight:spp holds the\n"
     "                        passes done\n"
+    "  --estimate-bias       pm: estimate the error's bias part without --target-error too\n"
+    "                        (stats estimated_relmse_bias; ~15% slower shading)\n"
     "  --quality NAME        preset from the pool sweep (docs/tradeoff.md), applied before\n"
     "                        --set: draft (4 spp, max_depth 3), preview (64 spp, max_depth 3),\n"
     "                        final (1024 spp, max_depth 8)\n"
@@ -168,10 +172,11 @@ static int write_text_atomic(const char *path, const char *text) {
 }
 
 /* How the error estimate's bias part is found (pathtrace.h). */
-static const char *bias_method(const wl_scene *s) {
+static const char *bias_method(const wl_scene *s, const wl_render_stats *st) {
   switch (s->integrator_type) {
   case WL_INTEGRATOR_SPPM: return "radius_extrapolation";
-  case WL_INTEGRATOR_PM: return s->pm.precompute ? "kernel_richardson" : "not_estimated";
+  case WL_INTEGRATOR_PM: return strstr(st->options, "-DWL_PM_BIAS_EST=1") ? "kernel_richardson"
+                                                                         : "not_estimated";
   default: return "unbiased";
   }
 }
@@ -188,8 +193,8 @@ static char *stats_json(const wl_scene *s, const wl_render_stats *st, const wl_c
   cJSON_AddNumberToObject(j, "spp_done", st->spp_done);
   cJSON_AddBoolToObject(j, "partial", partial);
   cJSON_AddStringToObject(j, "stop", wl_stop_names[st->stop]);
-  /* the total and its parts; null = not known yet, an absent bias = not estimated (pm with
-     integrator.precompute false) */
+  /* the total and its parts; null = not known yet, an absent bias = not estimated (pm without
+     --target-error or --estimate-bias, or with integrator.precompute false) */
   if (st->estimated_relmse >= 0)
     cJSON_AddNumberToObject(j, "estimated_relmse", st->estimated_relmse);
   else
@@ -201,9 +206,9 @@ static char *stats_json(const wl_scene *s, const wl_render_stats *st, const wl_c
   if (st->estimated_relmse_bias >= 0)
     cJSON_AddNumberToObject(j, "estimated_relmse_bias", st->estimated_relmse_bias);
   else if (s->integrator_type == WL_INTEGRATOR_SPPM ||
-           (s->integrator_type == WL_INTEGRATOR_PM && s->pm.precompute))
+           (s->integrator_type == WL_INTEGRATOR_PM && strstr(st->options, "-DWL_PM_BIAS_EST=1")))
     cJSON_AddNullToObject(j, "estimated_relmse_bias");
-  cJSON_AddStringToObject(j, "estimated_relmse_bias_method", bias_method(s));
+  cJSON_AddStringToObject(j, "estimated_relmse_bias_method", bias_method(s, st));
   cJSON_AddNumberToObject(j, "seed", s->seed);
   cJSON_AddNumberToObject(j, "triangles", (double)s->num_tris);
   cJSON_AddNumberToObject(j, "degenerate_triangles_dropped", (double)s->num_degenerate);
@@ -291,7 +296,7 @@ static void print_stats(FILE *f, const wl_scene *s, const wl_render_stats *st, c
   if (st->estimated_relmse_bias >= 0) snprintf(bias, sizeof bias, "%.4g", st->estimated_relmse_bias);
   if (st->estimated_relmse >= 0) snprintf(total, sizeof total, "%.4g", st->estimated_relmse);
   fprintf(f, "  error          estimated relMSE %s = variance %s (even/odd halves) + bias %s (%s), "
-             "stopped by %s\n", total, var, bias, bias_method(s), wl_stop_names[st->stop]);
+             "stopped by %s\n", total, var, bias, bias_method(s, st), wl_stop_names[st->stop]);
   fprintf(f, "  feature flags  %s\n", st->options);
   fprintf(f, "  total          %.3f s (kernel compile %.3f s, BVH %.1f ms, upload %.3f s, "
              "render %.3f s)\n", total_s, st->compile_s, st->bvh_ms, st->upload_s, st->render_s);
@@ -455,6 +460,7 @@ typedef struct {
   int frame_first, frame_last, frames, resume;
   double fps, max_memory;
   int work_group, tile_pixels; /* 0: the renderer's defaults */
+  int estimate_bias;           /* --estimate-bias */
 } render_args;
 
 /* Reads the render command line into *ra; -1 to go on, else the exit code to return now
@@ -550,6 +556,8 @@ static int parse_render_args(int argc, char **argv, render_args *ra) {
       ra->resume = 1;
     } else if (!strcmp(a, "--quiet") || !strcmp(a, "-q")) {
       ra->quiet = 1;
+    } else if (!strcmp(a, "--estimate-bias")) {
+      ra->estimate_bias = 1;
     } else if (a[0] == '-' && a[1]) {
       fprintf(stderr, "waterlight: render: unknown option or missing value: '%s' (see "
                       "'waterlight render --help')\n", a);
@@ -699,6 +707,7 @@ static int cmd_render(int argc, char **argv) {
   wl_render_opts ro = {.interrupt = &g_interrupt};
   ro.local_size = (size_t)ra.work_group;
   ro.tile_pixels = (size_t)ra.tile_pixels;
+  ro.pm_error_estimate = ra.estimate_bias;
   if (ra.resume && !ra.frames) {
     fprintf(stderr, "waterlight: render: --resume needs --frames\n");
     rc = 2;
