@@ -4,11 +4,46 @@
  * relMSE(F) ~ mean over pixels and channels of (bias^2 + var) / (truth^2 + 0.01), so the
  * estimate is the sum of two means with the same denominators (max(A*B, 0) + 0.01 of the
  * image's even and odd halves A, B, host/compare.h):
- *   variance  the even/odd half images (pathtrace.h, compare.h). pt and pm: the films;
- *             sppm: the films plus each half's own photon part (below).
- *   bias      pt: 0, it is unbiased. pm: not estimated (-1), until the pm kernels provide
- *             their term (estimate_pm_bias is the hook). sppm: extrapolated from the radius
- *             schedule (below); -1 before 4 passes.
+ *   variance  the even/odd half images (pathtrace.h, compare.h). pt: the films; pm: the
+ *             films plus the photon maps' own noise (below); sppm: the films plus each half's
+ *             own photon part (below).
+ *   bias      pt: 0, it is unbiased. pm: the density estimates' kernel bias by Richardson
+ *             extrapolation (below); -1 where not estimated. sppm: extrapolated from the
+ *             radius schedule (below); -1 before 4 passes.
+ *
+ * pm. Its maps are traced once and shared by every camera sample, so the half images see
+ * camera noise only: neither the maps' noise nor the blur of the density estimate. Both
+ * come from the sample-point estimate itself (kd_splat_sum, kernels/shared/kdtree.h), in the
+ * same traversal, when the program has -DWL_PM_BIAS_EST=1. Each photon p adds a_p (its disc
+ * of radius r_p) and would add s_p with its disc shrunk to r_p / sqrt 2 (same kernel shape and
+ * normalisation); for a smooth density E(r) = E0 + c r^2 + O(r^4) (sample-point estimates
+ * too: r_p = h g(p), the expansion is in h^2), so the leading bias is 2 (E(r) - E(r/sqrt 2)).
+ * The photons are split into two halves by a hash of each one's position (independent of
+ * the others; heap-order parity pairs spatial neighbours); per query, with S_h and S_h' the
+ * sums of a_p and of s_p over half h, d = S1 - S0 and g_h = S_h - S_h'. Given the camera samples,
+ * the two halves are independent estimates (each times 2) of the same sum, so
+ *   photon variance of the estimate  E[d^2] = var(S0 + S1),
+ *   bias^2                           E[D0 D1] = b^2, D_h = 2 (2 S_h - 2 S_h') = 4 g_h
+ * (the product of two independent estimates of b: their noise does not inflate it). The
+ * shading kernel weights d, g0, g1 as the estimate enters the pixel (path weight and BRDF
+ * value: pm_estimate, pm_err_store) over the caustic-map and global-map terms of the first
+ * diffuse vertex and the final-gather vertex, into pm_err (3 float4 a pixel, summed over
+ * the pixel's samples); wl_estimate_pm_parts divides by the sample count and adds, per
+ * pixel and channel over max(A B, 0) + 0.01, d^2 to the variance part and 16 g0 g1 to the
+ * bias part (its sum clamped at 0, as sppm's). Checked in tests/test_estimate.c (a quadratic
+ * density: the Richardson term equals the kernel's bias F0 A m2 within 1.5 %; 1024
+ * independent queries: mean d^2 / variance 0.98, mean 16 g0 g1 / D^2 0.95) and against pt
+ * references in tests/long/test_estimate_long.c (docs/photon-mapping.md has the ratios).
+ * Limits: the estimate measures the kernel's blur and the maps' noise only. It does not see
+ * pm's other differences from pt: with the same max_depth pm counts longer paths than pt
+ * (camera depth plus photon depth), +3.7 % red on tests/scenes/est_box.json at max_depth 6,
+ * which the long test avoids with max_depth 16; the variance part's camera-sample spread of
+ * the bias (E[B^2] over the samples, not (E B)^2) makes it slightly high at very few spp;
+ * the r^2 law fails at edges of the light, as for sppm. Cost: the sums add ~14 % to a pm
+ * render's time (scenes/pool.json, below), so they are compiled in only when asked for
+ * (--target-error, --estimate-bias, wl_render_opts.pm_error_estimate); otherwise, and with
+ * integrator.precompute false (the k-NN estimate has no such sums: a balloon estimate
+ * would need two more queries, k and k/2, and a per-half query), the bias part is -1.
  *
  * sppm. With tau and R as sppm_gather keeps them, S = tau / (pi R^2) after pass i minus its
  * value before is c_i = Phi_i / (pi R_i^2), pass i's own density estimate with the radius R_i

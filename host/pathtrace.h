@@ -16,9 +16,12 @@
  * stats.estimated_relmse_variance: noise only, a bias is invisible to it. It needs at least 2 passes
  * (-1 otherwise). sppm adds to each half its own passes' photon part (host/estimate.h).
  * The bias part, stats.estimated_relmse_bias: pt 0 (unbiased); sppm extrapolated from the
- * shrinking radii of successive passes (host/estimate.h; -1 before 4 passes); pm -1, not
- * estimated (the photon maps' blur is not measured yet). stats.estimated_relmse is their sum,
- * -1 when either is unknown; target_relmse compares that sum, so pm never stops by it.
+ * shrinking radii of successive passes (host/estimate.h; -1 before 4 passes); pm the kernel
+ * bias by Richardson extrapolation of its sample-point estimate, with the photon maps' noise
+ * added to the variance part (host/estimate.h), summed only when target_relmse > 0 or
+ * opts.pm_error_estimate (else -1, as always with integrator.precompute false).
+ * stats.estimated_relmse is their sum, -1 when either is unknown; target_relmse compares that
+ * sum, so a render whose bias part is -1 never stops by it.
  *
  * Photon mapping (docs/photon-mapping.md): pm traces the global and caustic maps once before
  * the passes and builds their kd-trees on the device (host/kdtree.c); sppm traces
@@ -91,7 +94,8 @@ typedef struct {
   double estimated_relmse;                  /* the sum; -1 when either part is -1 */
   double estimated_relmse_variance;         /* even/odd half images; -1: < 2 passes */
   double estimated_relmse_bias;             /* pt 0; sppm radius extrapolation (-1: < 4
-                                               passes); pm -1, not estimated */
+                                               passes); pm Richardson kernel bias (-1: not
+                                               asked for, or precompute false) */
   int estimate_checks;                      /* how often the estimate was computed in the loop */
   char options[768];                        /* the -D flags the program was built with */
   size_t device_bytes_peak;
