@@ -37,13 +37,17 @@
  * Limits: the estimate measures the kernel's blur and the maps' noise only. It does not see
  * pm's other differences from pt: with the same max_depth pm counts longer paths than pt
  * (camera depth plus photon depth), +3.7 % red on tests/scenes/est_box.json at max_depth 6,
- * which the long test avoids with max_depth 16; the variance part's camera-sample spread of
- * the bias (E[B^2] over the samples, not (E B)^2) makes it slightly high at very few spp;
- * the r^2 law fails at edges of the light, as for sppm. Cost: the sums add ~14 % to a pm
- * render's time (scenes/pool.json, below), so they are compiled in only when asked for
- * (--target-error, --estimate-bias, wl_render_opts.pm_error_estimate); otherwise, and with
- * integrator.precompute false (the k-NN estimate has no such sums: a balloon estimate
- * would need two more queries, k and k/2, and a per-half query), the bias part is -1.
+ * which the long test avoids with max_depth 16, and on tests/scenes/est_pool.json it runs
+ * low even then (estimate / true 0.54-0.86, box 1.14-1.32): part of pm's difference from pt
+ * there is neither blur nor noise, not tracked down. The bias part is B^2 of the pixel's own
+ * camera samples, so their spread of B makes it slightly high at very few spp; the r^2 law
+ * fails at edges of the light, as for sppm. Cost: the sums add ~14 % to a pm render's time
+ * (scenes/pool.json pm, 96 x 96, 8 spp, 1e5 + 2e5 photons: render loop medians 0.976 ->
+ * 1.113 s; compiled out, 0.822 s on main -> 0.780 s, noise), so they are compiled in only
+ * when asked for (--target-error, --estimate-bias, wl_render_opts.pm_error_estimate);
+ * otherwise, and with integrator.precompute false (the k-NN estimate has no such sums: a
+ * balloon estimate would need more queries, k and k/2 nearest, per photon half), the bias
+ * part is -1.
  *
  * sppm. With tau and R as sppm_gather keeps them, S = tau / (pi R^2) after pass i minus its
  * value before is c_i = Phi_i / (pi R_i^2), pass i's own density estimate with the radius R_i

@@ -1,5 +1,5 @@
 /* test_estimate_long.c (make check-long): the renderer's error estimate, variance part plus
- * bias part (host/estimate.h), against the true error, for pt and sppm.
+ * bias part (host/estimate.h), against the true error, for pt, sppm and pm.
  *
  * True error: relMSE against a converged reference, two long pt renders r1, r2 with seeds of
  * their own, cached under build/test-cache (the name holds a hash of the scene file and the
