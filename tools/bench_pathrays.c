@@ -36,9 +36,10 @@ static const char *const pr_sets[] = {"film.width=500", "film.height=500", "film
                                       "integrator.type=pt", "integrator.max_depth=15",
                                       "integrator.rr_depth=8"};
 
-/* Median seconds of `runs` launches of k (geom_*_multi) over n rays in rb, results in ob. */
-static cl_int pr_time(wl_cl *cl, cl_kernel k, cl_mem nodes, cl_mem packets, cl_mem rb,
-                      cl_mem ob, size_t n, int runs, double *sec) {
+/* Median seconds of `runs` launches of k (rpi rays a work-item, work-groups of wg) over n
+ * rays in rb, results in ob. */
+static cl_int pr_time(wl_cl *cl, cl_kernel k, size_t rpi, size_t wg, cl_mem nodes,
+                      cl_mem packets, cl_mem rb, cl_mem ob, size_t n, int runs, double *sec) {
   cl_int err = CL_SUCCESS;
   double t[PR_MAX_RUNS];
   cl_uint nn = (cl_uint)n;
@@ -46,7 +47,7 @@ static cl_int pr_time(wl_cl *cl, cl_kernel k, cl_mem nodes, cl_mem packets, cl_m
   for (int r = -1; r < runs; ++r) { /* one warm-up */
     CL_CHECK(clFinish(cl->queue));
     double t0 = wl_now();
-    CL_CHECK(wl_cl_run1d(cl, k, (n + PR_RPI - 1) / PR_RPI, PR_WG));
+    CL_CHECK(wl_cl_run1d(cl, k, (n + rpi - 1) / rpi, wg));
     CL_CHECK(clFinish(cl->queue));
     if (r >= 0) t[r] = wl_now() - t0;
   }
@@ -57,11 +58,12 @@ fail:
 
 /* The sampled rays through the bench kernels: Mrays/s of closest and occluded. */
 static cl_int pr_kernels(wl_cl *cl, const wl_scene *s, const wl_ray_sample *rc,
-                         const wl_ray_sample *rs, int runs, double *mc, double *ms) {
+                         const wl_ray_sample *rs, int runs, double *mc, double *mp,
+                         double *ms) {
   cl_int err = CL_SUCCESS;
   wl_bvh b;
   cl_program p = NULL; /* cached by wl_cl_program: released by wl_cl_destroy */
-  cl_kernel kc = NULL, ko = NULL;
+  cl_kernel kc = NULL, kp = NULL, ko = NULL;
   cl_mem nodes = NULL, packets = NULL, rb = NULL, ob = NULL;
   const size_t nmax = rc->n > rs->n ? rc->n : rs->n;
   memset(&b, 0, sizeof b);
@@ -69,6 +71,7 @@ static cl_int pr_kernels(wl_cl *cl, const wl_scene *s, const wl_ray_sample *rc,
   CL_CHECK(wl_cl_program(cl, "tests/geom_test.cl", "", &p));
   CL_CHECK(wl_cl_kernel(cl, p, "geom_closest_multi", &kc));
   CL_CHECK(wl_cl_kernel(cl, p, "geom_occluded_multi", &ko));
+  CL_CHECK(wl_cl_kernel(cl, p, "geom_closest_packet", &kp));
   CL_CHECK(wl_cl_buffer(cl, CL_MEM_READ_ONLY, b.num_nodes * sizeof *b.nodes, b.nodes, &nodes));
   CL_CHECK(wl_cl_buffer(cl, CL_MEM_READ_ONLY, b.num_packets * sizeof *b.packets, b.packets,
                         &packets));
@@ -77,11 +80,13 @@ static cl_int pr_kernels(wl_cl *cl, const wl_scene *s, const wl_ray_sample *rc,
   double sec;
   CL_CHECK(clEnqueueWriteBuffer(cl->queue, rb, CL_TRUE, 0, rc->n * sizeof(wl_ray), rc->rays, 0,
                                 NULL, NULL));
-  CL_CHECK(pr_time(cl, kc, nodes, packets, rb, ob, rc->n, runs, &sec));
+  CL_CHECK(pr_time(cl, kc, PR_RPI, PR_WG, nodes, packets, rb, ob, rc->n, runs, &sec));
   *mc = (double)rc->n / sec * 1e-6;
+  CL_CHECK(pr_time(cl, kp, 32, 8, nodes, packets, rb, ob, rc->n, runs, &sec));
+  *mp = (double)rc->n / sec * 1e-6;
   CL_CHECK(clEnqueueWriteBuffer(cl->queue, rb, CL_TRUE, 0, rs->n * sizeof(wl_ray), rs->rays, 0,
                                 NULL, NULL));
-  CL_CHECK(pr_time(cl, ko, nodes, packets, rb, ob, rs->n, runs, &sec));
+  CL_CHECK(pr_time(cl, ko, PR_RPI, PR_WG, nodes, packets, rb, ob, rs->n, runs, &sec));
   *ms = (double)rs->n / sec * 1e-6;
 fail:
   wl_cl_release(cl, &nodes, 0);
@@ -90,6 +95,7 @@ fail:
   wl_cl_release(cl, &ob, 0);
   if (kc) clReleaseKernel(kc);
   if (ko) clReleaseKernel(ko);
+  if (kp) clReleaseKernel(kp);
   wl_bvh_free(&b);
   return err;
 }
@@ -119,7 +125,7 @@ int bench_pathrays(int runs) {
   wl_scene s;
   char msg[1024] = "";
   wl_ray_sample rc = {PR_SHARE, NULL, 0, 0}, rs = {PR_SHARE, NULL, 0, 0};
-  double in_c[PR_MAX_RUNS], in_s[PR_MAX_RUNS], mc = NAN, ms = NAN;
+  double in_c[PR_MAX_RUNS], in_s[PR_MAX_RUNS], mc = NAN, mp = NAN, ms = NAN;
   int rc_ok = -1;
   if (runs > PR_MAX_RUNS) runs = PR_MAX_RUNS;
   if (runs < 1) runs = 1;
@@ -137,7 +143,7 @@ int bench_pathrays(int runs) {
     in_s[r] = rates[1];
   }
   if (err == CL_SUCCESS) err = pr_render(cl, &s, &rc, &rs, NULL);
-  if (err == CL_SUCCESS) err = pr_kernels(cl, &s, &rc, &rs, runs, &mc, &ms);
+  if (err == CL_SUCCESS) err = pr_kernels(cl, &s, &rc, &rs, runs, &mc, &mp, &ms);
   if (err == CL_SUCCESS) {
     const double ic = bench_median(in_c, runs), is = bench_median(in_s, runs);
     bench_row("in-render closest", ic, "Mrays/s", "pt_intersect after the camera rays, pool "
@@ -146,6 +152,8 @@ int bench_pathrays(int runs) {
               "render's closest rays (1 block of 1024 in %d), median of %d", rc.n, PR_SHARE,
               runs);
     bench_row("ratio in-render/bench closest", ic / mc, "x", "target >= 0.8");
+    bench_row("bench packet16 closest", mp, "Mrays/s", "geom_closest_packet (2 packets of 16 "
+              "a work-item, in queue order) on the same rays: what packets would give there");
     bench_row("in-render shadow", is, "Mrays/s", "pt_shadow, the same renders");
     bench_row("bench kernel shadow", ms, "Mrays/s", "geom_occluded_multi on %zu of the "
               "render's shadow rays, median of %d", rs.n, runs);
