@@ -228,8 +228,11 @@ static inline void bvh_trav_init(bvh_trav *s, float3 org, float3 dir, float tmax
   s->v = s->w = 0.0f;
 }
 
-static inline void bvh_trav_step(bvh_trav *s, __global const wl_bvh4_node *nodes,
-                                 __global const wl_tri4 *packets) {
+/* One step of ray s: a node (children that the ray enters before its closest t so far go on
+ * the stack, nearest on top) or a leaf. any (a constant: each caller compiles its own copy):
+ * an occlusion query, which ends at the first triangle hit (prim = 1). */
+static inline void bvh_trav_step_k(bvh_trav *s, __global const wl_bvh4_node *nodes,
+                                   __global const wl_tri4 *packets, const int any) {
   int cur = s->cur;
   if (cur >= 0) {
     float4 lo4;
@@ -282,6 +285,11 @@ static inline void bvh_trav_step(bvh_trav *s, __global const wl_bvh4_node *nodes
       float4 t4, det4, v4, w4;
       int4 hm = tri4_packet(&s->r, packets + p, s->tc, &t4, &det4, &v4, &w4);
       if (BVH_ANY(hm)) {
+        if (any) { /* an occlusion query ends at its first hit */
+          s->prim = 1;
+          s->done = 1;
+          return;
+        }
         float4 tm = select((float4)INFINITY, t4, hm);
         float mn = min(min(tm.x, tm.y), min(tm.z, tm.w));
         int lane = tm.x == mn ? 0 : (tm.y == mn ? 1 : (tm.z == mn ? 2 : 3));
@@ -301,6 +309,11 @@ static inline void bvh_trav_step(bvh_trav *s, __global const wl_bvh4_node *nodes
     }
   }
   s->done = 1;
+}
+
+static inline void bvh_trav_step(bvh_trav *s, __global const wl_bvh4_node *nodes,
+                                 __global const wl_tri4 *packets) {
+  bvh_trav_step_k(s, nodes, packets, 0);
 }
 
 static inline int bvh_trav_result(const bvh_trav *s, wl_hit *hit) {
@@ -345,43 +358,9 @@ int bvh_closest_multi(__global const wl_bvh4_node *nodes, __global const wl_tri4
   return hits;
 }
 
-/* One step of an any-hit traversal (bvh_occluded_multi): the first triangle hit below tmax
- * ends the ray (prim = 1), and the order of the children does not matter, so they are pushed
- * unsorted and nothing is compared against a closest t. */
-static inline void bvh_occ_step(bvh_trav *s, __global const wl_bvh4_node *nodes,
-                                __global const wl_tri4 *packets) {
-  int cur = s->cur;
-  if (cur >= 0) {
-    float4 lo4;
-    int4 m = bvh_node_test(&s->r, (__global const float4 *)(nodes + cur), s->tc, &lo4);
-    int bits = bvh_mask_bits(m);
-    if (bits) {
-      int4 ch4 = nodes[cur].child;
-      int c[4] = {ch4.x, ch4.y, ch4.z, ch4.w};
-      int k0 = 31 - clz(bits & -bits);
-      for (bits &= bits - 1; bits; bits &= bits - 1) s->stack[s->sp++] = c[31 - clz(bits & -bits)];
-      s->cur = c[k0];
-      return;
-    }
-  } else if (cur != WL_BVH_EMPTY) {
-    uint enc = ~(uint)cur;
-    uint first = enc >> WL_BVH_LEAF_SHIFT;
-    uint last = first + (enc & ((1u << WL_BVH_LEAF_SHIFT) - 1u));
-    for (uint p = first; p <= last; ++p) {
-      float4 t4, det4, v4, w4;
-      if (BVH_ANY(tri4_packet(&s->r, packets + p, s->tc, &t4, &det4, &v4, &w4))) {
-        s->prim = 1;
-        s->done = 1;
-        return;
-      }
-    }
-  }
-  if (s->sp > 0) s->cur = s->stack[--s->sp];
-  else s->done = 1;
-}
-
 /* Occlusion of n (1..BVH_MULTI_MAX) independent rays by any triangle in (0, tmax), advanced
- * one step each in turn, each ending at its first hit: occluded[k] = 1 exactly when
+ * one step each in turn, each ending at its first hit (the closest-hit traversal's order,
+ * nearest child first, which found occluders sooner than an unsorted one): occluded[k] = 1 exactly when
  * bvh_closest_multi() would report a hit for ray k. Returns the number occluded. */
 int bvh_occluded_multi(__global const wl_bvh4_node *nodes, __global const wl_tri4 *packets,
                        const float3 *org, const float3 *dir, const float *tmax, int *occluded,
@@ -393,7 +372,7 @@ int bvh_occluded_multi(__global const wl_bvh4_node *nodes, __global const wl_tri
     alive = 0;
     for (int k = 0; k < n; ++k)
       if (!s[k].done) {
-        bvh_occ_step(&s[k], nodes, packets);
+        bvh_trav_step_k(&s[k], nodes, packets, 1);
         alive += !s[k].done;
       }
   }
