@@ -341,7 +341,7 @@ def main():
                     "(materials[light].radiance=44) to see the region check fail")
     args = ap.parse_args()
     d = dict(width=125, height=125, spp=4, pairs=2, ref_spp=256) if args.quick else \
-        dict(width=500, height=500, spp=16, pairs=3, ref_spp=1024)
+        dict(width=500, height=500, spp=16, pairs=5, ref_spp=1024)
     for k, v in d.items():
         if getattr(args, k) is None:
             setattr(args, k, v)
