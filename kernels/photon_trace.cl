@@ -258,7 +258,8 @@ static inline int ph_medium_step(__constant wl_photon_params *pp, wl_medium med,
   uint vol = ph_store_volume(pp->map, P->flags);
   if (vol) {
     wl_photon v;
-    v.pos = (float4)(x, as_float(vol | WL_PH_LEAF));
+    v.pos = (float4)(x, as_float(vol | (min(P->depth, WL_PH_DEPTH_MAX) << WL_PH_DEPTH_SHIFT) |
+                                 WL_PH_LEAF));
     v.power = (float4)(beta * alb, as_float(photon_pack_dir(dir)));
     *rec = v;
     *keep = 1;
@@ -337,7 +338,7 @@ __kernel void ph_interact(__constant wl_frame_params *fp, __constant wl_photon_p
         uint type = ph_store_type(pp->map, P.flags);
         if (type) {
           uint pick = (rng_hash(P.pixel * 0x9e3779b1u + P.depth) & 3u) == 0u ? WL_PHF_IRR_PICK : 0u;
-          rec = photon_make(x, beta, dir, type | pick, dot(dir, n) < 0.0f ? n : -n);
+          rec = photon_make(x, beta, dir, type | pick, dot(dir, n) < 0.0f ? n : -n, P.depth);
           keep = 1;
         }
       }

@@ -111,9 +111,12 @@ static inline void pm_err_store(__global float4 *pm_err, uint pixel, float3 beta
  * At each vertex the path takes the material's diffuse part with probability pd
  * (pm_diffuse_prob) or its specular part otherwise. The first diffuse vertex x gets: direct
  * light by NEE (no MIS: nothing else counts direct light), caustics from the caustic map
- * (pm; without one, from the global map's WL_PHF_CAUSTIC photons), indirect light from the global map (pm without final gather) or from one gather ray
- * whose next diffuse vertex y reads the global map with every photon type (pm with final
- * gather), or its visible point (sppm). The path then leaves x as a gather ray; with
+ * (pm; without one, from the global map's WL_PHF_CAUSTIC photons), indirect light from the
+ * global map (pm without final gather) or from one gather ray whose next diffuse vertex y
+ * reads the global map with every photon type (pm with final gather), or its visible point
+ * (sppm). A vertex at depth d reads only photons of depth < max_depth - d (kd_depth_mask), so
+ * that pm counts the light paths pt does at the same max_depth (sppm's visible points do not
+ * keep their depth: sppm reads every photon). The path then leaves x as a gather ray; with
  * BG_ONLY (sppm, pm without final gather) that ray counts only the background it escapes to
  * through specular surfaces (photons do not carry the constant sky). Emitters and the sun
  * disk reached by a gather ray are not counted: NEE and the caustic map have them. */
@@ -141,16 +144,17 @@ static int pm_shade_path(__constant wl_frame_params *fp, __global const wl_tri *
       L += beta * pm_medium_direct(fp, lights, light_cdf, nodes, packets, &P, med, P.t, tris,
                                    materials PT_TEX_ARGS);
 #endif
-    if (!(flags & WL_PATHF_BG_ONLY) && n_vmap > 0u) {
+    if (!(flags & WL_PATHF_BG_ONLY) && n_vmap > 0u && depth < fp->max_depth) {
+      const uint vmask = kd_depth_mask(WL_PHF_VOLUME, fp->max_depth - depth); /* kdtree.h */
       float3 o = wl_xyz(P.org);
       float t1 = fmin(P.t, pm_scene_exit(fp, o, dir));
 #if WL_VOL_BEAM
       L += beta * vol_beam_k(vmap, n_vmap, o, dir, 0.0f, t1, vol_r, media_sigma_t(med), med.g,
-                             WL_PHF_VOLUME, WL_VOL_BIWEIGHT);
+                             vmask, WL_VOL_BIWEIGHT);
 #else
       float jit = rng_u4(P.pixel, fp->pass, rng_hash(fp->seed), depth * 8u + 2u).x;
       L += beta * vol_march(vmap, n_vmap, o, dir, 0.0f, t1, vol_steps, jit, KD_MAX_K,
-                            vol_r * vol_r, media_sigma_t(med), med.g, WL_PHF_VOLUME);
+                            vol_r * vol_r, media_sigma_t(med), med.g, vmask);
 #endif
     }
     beta *= media_transmittance(med, P.t);
@@ -184,6 +188,9 @@ static int pm_shade_path(__constant wl_frame_params *fp, __global const wl_tri *
     paths[pi].radiance = (float4)(L, 0.0f);
     return 0;
   }
+  /* the photons a vertex here reads: light paths of at most max_depth vertices in all, as
+   * pt's next-event estimate at this depth counts (kd_depth_mask) */
+  const uint dlim = fp->max_depth - depth;
   uint key = rng_hash(fp->seed);
   float4 r0 = rng_u4(P.pixel, fp->pass, key, depth * 8u + 0u);
   float4 r1 = rng_u4(P.pixel, fp->pass, key, depth * 8u + 1u);
@@ -201,7 +208,8 @@ static int pm_shade_path(__constant wl_frame_params *fp, __global const wl_tri *
 #if WL_PM_BIAS_EST
         kd_splat_err pe = {(float3)(0.0f), (float3)(0.0f), (float3)(0.0f)};
 #endif
-        L += beta * pm_estimate(gmap, n_gmap, x, nn, &part, WL_PHF_ANY, WL_PM_PRECOMPUTE,
+        L += beta * pm_estimate(gmap, n_gmap, x, nn, &part, kd_depth_mask(WL_PHF_ANY, dlim),
+                                WL_PM_PRECOMPUTE,
                                 &kn KD_SPLAT_ERR_ARG(&pe));
 #if WL_PM_BIAS_EST
         pm_err_store(pm_err, P.pixel, beta, &pe);
@@ -237,14 +245,17 @@ static int pm_shade_path(__constant wl_frame_params *fp, __global const wl_tri *
       kd_splat_err pe = {(float3)(0.0f), (float3)(0.0f), (float3)(0.0f)};
 #endif
 #if WL_FEAT_CAUSTIC_MAP
-      L += beta * pm_estimate(cmap, n_cmap, x, nn, &part, WL_PHF_CAUSTIC, WL_PM_PRECOMPUTE,
+      L += beta * pm_estimate(cmap, n_cmap, x, nn, &part, kd_depth_mask(WL_PHF_CAUSTIC, dlim),
+                                WL_PM_PRECOMPUTE,
                               &kn KD_SPLAT_ERR_ARG(&pe));
 #elif WL_PM_GLOBAL_CAUSTICS /* no caustic map: the global map's L S+ D photons */
-      L += beta * pm_estimate(gmap, n_gmap, x, nn, &part, WL_PHF_CAUSTIC, WL_PM_PRECOMPUTE,
+      L += beta * pm_estimate(gmap, n_gmap, x, nn, &part, kd_depth_mask(WL_PHF_CAUSTIC, dlim),
+                                WL_PM_PRECOMPUTE,
                               &kn KD_SPLAT_ERR_ARG(&pe));
 #endif
       if (!final_gather)
-        L += beta * pm_estimate(gmap, n_gmap, x, nn, &part, WL_PHF_INDIRECT, WL_PM_PRECOMPUTE,
+        L += beta * pm_estimate(gmap, n_gmap, x, nn, &part, kd_depth_mask(WL_PHF_INDIRECT, dlim),
+                                WL_PM_PRECOMPUTE,
                                 &kn KD_SPLAT_ERR_ARG(&pe));
 #if WL_PM_BIAS_EST
       pm_err_store(pm_err, P.pixel, beta, &pe);

@@ -40,10 +40,23 @@
 
 static inline int kd_has_nrm(float3 nrm) { return nrm.x != 0.0f || nrm.y != 0.0f || nrm.z != 0.0f; }
 
-/* Whether photon i passes the flag mask and the normal-side filter. */
+/* A query's mask: WL_PHF_* flags, of which a photon must have one, and in the depth bits a
+ * limit: 0 takes every photon, lim > 0 only those of depth < lim (kd_depth_mask), so that a
+ * camera vertex at depth d with max_depth M reads the light paths of at most M vertices in
+ * all, as pt's next-event estimate there does (lim = M - d). */
+static inline uint kd_depth_mask(uint mask, uint lim) {
+  return mask | (lim <= WL_PH_DEPTH_MAX ? lim << WL_PH_DEPTH_SHIFT : 0u);
+}
+static inline int kd_type_ok(uint bits, uint mask) {
+  uint lim = (mask & WL_PH_DEPTH_MASK) >> WL_PH_DEPTH_SHIFT;
+  return (bits & mask & ~WL_PH_DEPTH_MASK) != 0u &&
+         (lim == 0u || ((bits & WL_PH_DEPTH_MASK) >> WL_PH_DEPTH_SHIFT) < lim);
+}
+
+/* Whether photon i passes the flag mask (kd_type_ok) and the normal-side filter. */
 static inline int kd_accept(__global const wl_photon *ph, uint i, uint bits, uint mask,
                             int use_nrm, float3 nrm) {
-  if ((bits & mask) == 0u) return 0;
+  if (!kd_type_ok(bits, mask)) return 0;
   return !use_nrm || dot(photon_unpack_dir(as_uint(ph[i].power.w)), nrm) < 0.0f;
 }
 
@@ -211,7 +224,7 @@ static inline void kd_batch_collect(kd_batch *b, __global const wl_photon *ph, u
       uint bits = as_uint(p.w);
       float3 lo_d = lo - p.xyz, hi_d = p.xyz - hi;        /* > 0: outside on that side */
       float3 q = fmax(fmax(lo_d, hi_d), (float3)(0.0f)); /* p's offset from the box */
-      if (dot(q, q) <= R2 && (bits & mask) != 0u) {
+      if (dot(q, q) <= R2 && kd_type_ok(bits, mask)) {
         if (nc == KD_BATCH_CAND) return; /* too many: nc stays -1 */
         float4 pw = ph[node].power;
         float3 u = photon_unpack_dir(as_uint(pw.w));
@@ -308,7 +321,12 @@ static inline int kd_among_select(const kd_batch *b, float3 x, float3 nrm, float
     float8 e = dx * dx + dy * dy + dz * dz + flat * t * t;
     float8 cs = vload8(0, b->ux + j) * nrm.x + vload8(0, b->uy + j) * nrm.y +
                 vload8(0, b->uz + j) * nrm.z;
-    int8 ok = ((vload8(0, b->bits + j) & mask) != 0u) & (e <= rr) & ((cs < 0.0f) | any_side);
+    uint8 bits = vload8(0, b->bits + j);
+    uint lim = (mask & WL_PH_DEPTH_MASK) >> WL_PH_DEPTH_SHIFT;
+    int8 type_ok = ((bits & (mask & ~WL_PH_DEPTH_MASK)) != 0u) &
+                   ((int8)(-(int)(lim == 0u)) |
+                    (((bits & WL_PH_DEPTH_MASK) >> WL_PH_DEPTH_SHIFT) < (uint8)(lim)));
+    int8 ok = type_ok & (e <= rr) & ((cs < 0.0f) | any_side);
     vstore8(select((float8)(NAN), e, ok), 0, dd + j); /* NaN: never <= or == anything */
   }
   int cnt = kd_count_le(dd, nc, rr);

@@ -49,8 +49,10 @@ static inline float3 photon_normal(const wl_photon *p) {
 }
 
 /* nn: the surface's shading normal on the side the photon arrived from. */
-static inline wl_photon photon_make(float3 x, float3 power, float3 dir, uint flags, float3 nn) {
+static inline wl_photon photon_make(float3 x, float3 power, float3 dir, uint flags, float3 nn,
+                                     uint depth) {
   wl_photon p;
+  flags |= min(depth, WL_PH_DEPTH_MAX) << WL_PH_DEPTH_SHIFT;
   float2 o = photon_oct(nn);
   uint nb = (uint)clamp(rint(o.x * 255.0f), 0.0f, 255.0f) |
             ((uint)clamp(rint(o.y * 255.0f), 0.0f, 255.0f) << 8);

@@ -100,7 +100,7 @@ static inline uint vol_beam_piece(__global const wl_photon *ph, uint n, float3 o
     while (node < n) {
       float4 p = ph[node].pos;
       uint bits = as_uint(p.w);
-      if ((bits & mask) != 0u) {
+      if (kd_type_ok(bits, mask)) {
         float tp = dot(p.xyz - o, d);
         if (tp >= ta && (tp < tb || (closed && tp <= tb))) {
           float3 w = (p.xyz - a) - (tp - ta) * d; /* perpendicular offset from the line */

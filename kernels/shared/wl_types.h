@@ -187,7 +187,9 @@ typedef struct {
 
 /* ---- photons (kernels/shared/photon.h, kd-tree: kernels/shared/kdtree.h) ---- 32 bytes
  * pos:   xyz position (m); w = as_float(bits): bits 0-1 the kd-tree split axis (0 x, 1 y,
- *        2 z, 3 leaf; written by the tree build), bits 8-15 WL_PHF_* path-type flags,
+ *        2 z, 3 leaf; written by the tree build), bits 2-7 the photon's depth: the bounces
+ *        its path made before this vertex (0: straight from the light; 63 also stands for
+ *        more), bits 8-15 WL_PHF_* path-type flags,
  *        bits 16-31 the surface's shading normal on the side the photon arrived from
  *        (octahedral 8+8 bits, about 1 degree: photon_normal in photon.h).
  * power: rgb flux (W); w = as_float(the direction the photon travelled, unit, octahedral
@@ -195,6 +197,9 @@ typedef struct {
  *        so a photon arrived on the side of n when dot(photon_dir, n) < 0. */
 #define WL_PH_AXIS_MASK 3u
 #define WL_PH_LEAF 3u
+#define WL_PH_DEPTH_SHIFT 2u
+#define WL_PH_DEPTH_MASK 0xfcu /* bits 2-7; in a query's mask: a depth limit (kd_type_ok) */
+#define WL_PH_DEPTH_MAX 63u
 #define WL_PHF_SHIFT 8u
 #define WL_PHF_MASK 0xff00u
 #define WL_PHF_DIRECT (1u << 8)   /* first hit from the light: L D */
