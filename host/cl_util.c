@@ -11,6 +11,7 @@
 #include <stdlib.h>
 #include <string.h>
 #include <time.h>
+#include <unistd.h>
 
 #ifndef WL_KERNEL_DIR
 #define WL_KERNEL_DIR "kernels"
@@ -219,6 +220,7 @@ void wl_cl_destroy(wl_cl *cl) {
   }
   if (cl->queue) clReleaseCommandQueue(cl->queue);
   if (cl->ctx) clReleaseContext(cl->ctx);
+  free(cl->build_log);
   free(cl);
 }
 
@@ -235,17 +237,110 @@ static char *read_text(const char *path, size_t *len) {
   return s;
 }
 
-static void print_build_log(cl_program p, cl_device_id dev, const char *file, const char *opts) {
+/* The program's build log for dev, malloc'd and NUL-terminated; NULL when empty or unreadable. */
+static char *get_build_log(cl_program p, cl_device_id dev) {
   size_t n = 0;
-  wl_logf("kernel build failed: %s\n  options: %s", file, opts);
-  if (clGetProgramBuildInfo(p, dev, CL_PROGRAM_BUILD_LOG, 0, NULL, &n) != CL_SUCCESS || !n) return;
+  if (clGetProgramBuildInfo(p, dev, CL_PROGRAM_BUILD_LOG, 0, NULL, &n) != CL_SUCCESS || n < 2)
+    return NULL;
   char *log = malloc(n + 1);
-  if (!log) return;
-  if (clGetProgramBuildInfo(p, dev, CL_PROGRAM_BUILD_LOG, n, log, NULL) == CL_SUCCESS) {
-    log[n] = 0;
-    wl_logf("--- build log ---\n%s\n--- end of build log ---", log);
+  if (!log) return NULL;
+  if (clGetProgramBuildInfo(p, dev, CL_PROGRAM_BUILD_LOG, n, log, NULL) != CL_SUCCESS) {
+    free(log);
+    return NULL;
   }
+  log[n] = 0;
+  return log;
+}
+
+static int has_text(const char *s) {
+  for (; s && *s; ++s)
+    if (*s != ' ' && *s != '\n' && *s != '\r' && *s != '\t') return 1;
+  return 0;
+}
+
+static void print_build_log(cl_program p, cl_device_id dev, const char *file, const char *opts,
+                            const char *captured) {
+  wl_logf("kernel build failed: %s\n  options: %s", file, opts);
+  char *log = get_build_log(p, dev);
+  if (!has_text(log) && has_text(captured)) {
+    free(log);
+    log = malloc(strlen(captured) + 1);
+    if (log) strcpy(log, captured);
+  }
+  if (has_text(log)) wl_logf("--- build log ---\n%s\n--- end of build log ---", log);
   free(log);
+}
+
+/* Appends "== title (opts)\n" + text (+ a newline) to cl->build_log; text without anything
+ * but white space is not recorded. */
+static void build_log_append(wl_cl *cl, const char *title, const char *opts, const char *text) {
+  if (!has_text(text)) return;
+  size_t tl = strlen(text), add = strlen(title) + (opts ? strlen(opts) : 0) + tl + 16;
+  char *b = realloc(cl->build_log, cl->build_log_len + add);
+  if (!b) return; /* the log is a diagnostic; losing it on OOM is acceptable */
+  cl->build_log = b;
+  int k = snprintf(b + cl->build_log_len, add, "== %s%s%s%s\n%s%s", title, opts ? " (" : "",
+                   opts ? opts : "", opts ? ")" : "", text,
+                   tl && text[tl - 1] == '\n' ? "" : "\n");
+  if (k > 0 && (size_t)k < add) cl->build_log_len += (size_t)k;
+  else b[cl->build_log_len] = 0;
+}
+
+const char *wl_cl_build_log(const wl_cl *cl) {
+  return cl && cl->build_log ? cl->build_log : "";
+}
+
+/* WL_DUMP_KERNELS=dir: dir/<name>.log gets text (when it has any); mode "w" or "a". */
+static void dump_log(const char *name, const char *text, const char *mode) {
+  const char *dir = getenv("WL_DUMP_KERNELS");
+  char path[4096];
+  if (!dir || !*dir || !has_text(text)) return;
+  if (snprintf(path, sizeof path, "%s/%s.log", dir, name) >= (int)sizeof path) return;
+  FILE *f = fopen(path, mode);
+  if (f) { fputs(text, f); fclose(f); }
+}
+
+void wl_cl_capture_begin(wl_cl_capture *cap) {
+  cap->saved_fd = -1;
+  cap->tmp = tmpfile();
+  if (!cap->tmp) return;
+  fflush(stderr);
+  cap->saved_fd = dup(STDERR_FILENO);
+  if (cap->saved_fd < 0 || dup2(fileno(cap->tmp), STDERR_FILENO) < 0) {
+    if (cap->saved_fd >= 0) close(cap->saved_fd);
+    cap->saved_fd = -1;
+  }
+}
+
+/* Restores stderr and returns what was written meanwhile (malloc'd, NUL-terminated; NULL when
+ * nothing or on failure). */
+static char *capture_stop(wl_cl_capture *cap) {
+  char *text = NULL;
+  if (cap->saved_fd >= 0) {
+    fflush(stderr);
+    dup2(cap->saved_fd, STDERR_FILENO);
+    close(cap->saved_fd);
+    cap->saved_fd = -1;
+  }
+  if (!cap->tmp) return NULL;
+  long n = ftell(cap->tmp);
+  if (n > 0 && fseek(cap->tmp, 0, SEEK_SET) == 0 && (text = malloc((size_t)n + 1))) {
+    size_t got = fread(text, 1, (size_t)n, cap->tmp);
+    text[got] = 0;
+  }
+  fclose(cap->tmp);
+  cap->tmp = NULL;
+  return text;
+}
+
+void wl_cl_capture_end(wl_cl *cl, wl_cl_capture *cap, const char *what, int failed) {
+  char *text = capture_stop(cap);
+  if (has_text(text)) {
+    if (cl) build_log_append(cl, what, NULL, text);
+    dump_log(what, text, "a"); /* one library, several bakes */
+    if (failed) wl_logf("%s: compiler output:\n%s", what, text);
+  }
+  free(text);
 }
 
 static void dump_kernel(const char *dir, const char *file, const char *opts, const char *src) {
@@ -290,9 +385,24 @@ cl_int wl_cl_program(wl_cl *cl, const char *file, const char *options, cl_progra
     CL_CHECK(err);
   }
   double t0 = wl_now();
-  err = clBuildProgram(p, 1, &cl->device, opts, NULL, NULL);
+  {
+    /* PoCL's clang writes "N warnings generated." to stderr itself: held back here, while the
+       warnings themselves are in the build log (printed on failure, recorded otherwise) */
+    wl_cl_capture cap;
+    wl_cl_capture_begin(&cap);
+    err = clBuildProgram(p, 1, &cl->device, opts, NULL, NULL);
+    char *captured = capture_stop(&cap);
+    if (err != CL_SUCCESS) {
+      print_build_log(p, cl->device, path, opts, captured);
+    } else {
+      char *log = get_build_log(p, cl->device);
+      build_log_append(cl, file, opts, log);
+      dump_log(file, log, "w");
+      free(log);
+    }
+    free(captured);
+  }
   double dt = wl_now() - t0;
-  if (err != CL_SUCCESS) print_build_log(p, cl->device, path, opts);
   CL_CHECK(err);
   cl->compile_s += dt;
   wl_program_entry *e = &cl->programs[cl->num_programs++];

@@ -5,7 +5,12 @@
  * label with `err` set. Programs are built from files in the kernels directory with
  * "-cl-std=CL1.2 -I<absolute kernels dir>" plus the caller's options (features.c), memoized
  * per (file, options) inside the process; PoCL's binary cache does the rest across runs.
- * A failed build prints the options and the build log.
+ * A failed build prints the options and the build log. A successful build's log (compiler
+ * warnings) never reaches the terminal: it is appended to wl_cl.build_log (the render stats
+ * can show it) and, with WL_DUMP_KERNELS=dir, written to dir/<file>.log next to the source.
+ * Builds that another library runs (clFFT's clfftBakePlan) go between wl_cl_capture_begin and
+ * wl_cl_capture_end, which hold back what the compiler writes to stderr (PoCL's clang prints
+ * "N warnings generated." there) and treat it the same way.
  */
 #ifndef WL_CL_UTIL_H
 #define WL_CL_UTIL_H
@@ -52,6 +57,9 @@ typedef struct wl_cl {
   size_t device_bytes;   /* bytes allocated through wl_cl_buffer */
   size_t device_bytes_peak;
   size_t max_bytes;      /* device memory budget of wl_cl_buffer (--max-memory); 0: global_mem */
+  char *build_log;       /* NUL-terminated logs of the builds that said something (warnings),
+                            each after a line "== <file> (<options>)"; NULL: none */
+  size_t build_log_len;
 } wl_cl;
 
 /* Lists platforms and devices to f, one line each: "N: platform / device (type, CUs, MiB)". */
@@ -64,6 +72,23 @@ void wl_cl_destroy(wl_cl *cl);
 
 /* Builds (or returns the memoized) program for kernels/<file> with extra options. */
 cl_int wl_cl_program(wl_cl *cl, const char *file, const char *options, cl_program *out);
+/* The accumulated warnings of every build so far ("" when none): see the header comment. */
+const char *wl_cl_build_log(const wl_cl *cl);
+
+/* Holds back stderr around a build that another library runs (clFFT's plan baking), so the
+ * compiler's chatter goes to the build log instead of the terminal. Between begin and end
+ * nothing else may print. saved_fd < 0 after begin: capturing failed and stderr is untouched
+ * (end is still to be called). */
+typedef struct {
+  int saved_fd;
+  FILE *tmp;
+} wl_cl_capture;
+void wl_cl_capture_begin(wl_cl_capture *cap);
+/* Restores stderr; what was written goes to cl->build_log under "== <what>", to
+ * WL_DUMP_KERNELS/<what>.log, and, when failed != 0, to the log (wl_logf) so that a failed
+ * build still shows its messages. */
+void wl_cl_capture_end(wl_cl *cl, wl_cl_capture *cap, const char *what, int failed);
+
 /* Creates a kernel; reports a missing name. */
 cl_int wl_cl_kernel(wl_cl *cl, cl_program p, const char *name, cl_kernel *out);
 /* Allocates a buffer, optionally copying host data, and counts the bytes. bytes 0 allocates

@@ -294,8 +294,12 @@ static clfftStatus oc_try_plan(wl_ocean *o, size_t batch, int transposed, clfftP
       !(st = clfftSetPlanTransposeResult(*plan, transposed ? CLFFT_TRANSPOSED : CLFFT_NOTRANSPOSE)) &&
       !(st = clfftSetPlanBatchSize(*plan, batch)) && !(st = clfftSetPlanDistance(*plan, nn, nn)) &&
       !(st = clfftSetPlanScale(*plan, CLFFT_BACKWARD, 1.0f)) &&
-      !(st = clfftSetPlanScale(*plan, CLFFT_FORWARD, (cl_float)(1.0 / (double)nn))))
+      !(st = clfftSetPlanScale(*plan, CLFFT_FORWARD, (cl_float)(1.0 / (double)nn)))) {
+    wl_cl_capture cap; /* clFFT's generated kernels warn; the warnings go to the build log */
+    wl_cl_capture_begin(&cap);
     st = clfftBakePlan(*plan, 1, &o->cl->queue, NULL, NULL);
+    wl_cl_capture_end(o->cl, &cap, "clfft_plan", st != CLFFT_SUCCESS);
+  }
   if (st != CLFFT_SUCCESS) clfftDestroyPlan(plan);
   return st;
 }

@@ -1,4 +1,6 @@
-/* test_scene.c: scene loading (host/scene.c), pure host, no OpenCL.
+/* test_scene.c: scene loading (host/scene.c), pure host, no OpenCL -- except the group
+ * "scene_cl" at the end: the first use of a loaded scene's FFT ocean keeps the kernel
+ * compiler's chatter off the terminal.
  *
  * Two halves. A table of hostile or malformed scenes (tests/scenes/bad_*.json and inline
  * strings, each with its own overrides): every entry must fail with its own return code and a
@@ -19,6 +21,7 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
+#include "ocean.h"
 #include "scene.h"
 #include "wl_error.h"
 
@@ -948,6 +951,55 @@ static void test_scene_light_power(void **state) {
   wl_scene_free(&s);
 }
 
+/* ---- group scene_cl: kernel builds of a scene's ocean */
+
+/* Reads a whole file into a static buffer ("" when missing). */
+static const char *slurp(const char *path) {
+  static char buf[1 << 16];
+  buf[0] = 0;
+  FILE *f = fopen(path, "rb");
+  if (!f) return buf;
+  size_t n = fread(buf, 1, sizeof buf - 1, f);
+  buf[n] = 0;
+  fclose(f);
+  return buf;
+}
+
+static void test_scene_ocean_build_quiet(void **state) {
+  /* Baking the pool's clFFT plans (cold kernel cache, so PoCL's clang runs and warns about
+     clFFT's generated code) writes nothing to stderr; the compiler's "N warnings generated."
+     is in the build log instead, so the test cannot pass because nothing was compiled. */
+  wl_cl *cl = wl_test_cl(state);
+  const char *sets[] = {"shapes[water].resolution=64", "shapes[water].size=4.0625"};
+  wl_scene s;
+  load_file("scenes/pool.json", sets, 2, &s);
+  assert_int_equal(s.num_oceans, 1);
+  const char *path = TMP_DIR "/ocean_build_stderr.txt";
+  fflush(stderr);
+  int saved = dup(2);
+  FILE *f = fopen(path, "w");
+  assert_non_null(f);
+  assert_true(saved >= 0 && dup2(fileno(f), 2) >= 0);
+  wl_ocean *o = NULL;
+  cl_int err = wl_ocean_create(cl, &s.oceans[0].desc, &o);
+  fflush(stderr);
+  dup2(saved, 2);
+  close(saved);
+  fclose(f);
+  assert_int_equal(err, CL_SUCCESS);
+  wl_ocean_destroy(o);
+  wl_scene_free(&s);
+  const char *said = slurp(path);
+  if (*said) fail_msg("the ocean's kernel builds printed to stderr:\n%s", said);
+  assert_non_null(strstr(wl_cl_build_log(cl), "warning"));
+  assert_non_null(strstr(wl_cl_build_log(cl), "== clfft_plan"));
+}
+
+static int setup_cold_cl(void **state) {
+  setenv("POCL_KERNEL_CACHE", "0", 1); /* every build compiles, so the compiler speaks */
+  return wl_test_cl_setup(state);
+}
+
 int main(void) {
   mkdir("build", 0777); /* TMP_DIR exists under make's default BUILD, not always otherwise */
   mkdir(TMP_DIR, 0777);
@@ -982,5 +1034,10 @@ int main(void) {
     tests[i] = (struct CMUnitTest){names[i], test_scene_rejects, NULL, NULL, (void *)&bad_cases[i]};
   }
   for (size_t i = 0; i < NUM_FIXED; ++i) tests[NUM_BAD + i] = fixed[i];
-  return cmocka_run_group_tests_name("scene", tests, NULL, NULL);
+  int failed = cmocka_run_group_tests_name("scene", tests, NULL, NULL);
+  static const struct CMUnitTest cl_tests[] = {
+      cmocka_unit_test(test_scene_ocean_build_quiet),
+  };
+  return failed + cmocka_run_group_tests_name("scene_cl", cl_tests, setup_cold_cl,
+                                              wl_test_cl_teardown);
 }
