@@ -11,6 +11,7 @@
  */
 #define _POSIX_C_SOURCE 200809L
 #include "scene_internal.h"
+#include "wl_log.h"
 
 #include <errno.h>
 #include <stdio.h>
@@ -171,9 +172,37 @@ static void sc_ctx_free(sc_ctx *c) {
   free(c->oceans);
   free(c->media);
   free(c->med_names);
-  c->oceans = NULL, c->media = NULL, c->med_names = NULL;
+  free(c->warn);
+  c->oceans = NULL, c->media = NULL, c->med_names = NULL, c->warn = NULL;
   c->pos = c->nrm = NULL, c->tris = NULL, c->lights = NULL, c->sun_irr = NULL, c->mats = NULL;
   c->mat_names = NULL, c->set_node = NULL;
+}
+
+/* The warnings of a scene that loaded (sc_warn; errors with --strict). */
+static int sc_check(sc_ctx *c, const cJSON *root, const wl_scene *s) {
+  sc_path r = sc_root(), sp = sc_key(&r, "shapes");
+  const cJSON *shapes = sc_get(root, "shapes");
+  if (s->num_degenerate)
+    TRY(sc_warn(c, shapes, &sp, "%zu triangle%s dropped (zero area or not finite)%s%s%s",
+                s->num_degenerate, s->num_degenerate == 1 ? "" : "s",
+                c->deg_emissive ? ", " : "",
+                c->deg_emissive ? (c->deg_emissive == s->num_degenerate ? "all" : "some") : "",
+                c->deg_emissive ? " of them emitting" : ""));
+  if (c->nrm_repaired)
+    TRY(sc_warn(c, shapes, &sp, "%zu mesh vertex normal%s zero or not finite, replaced by the "
+                "area-weighted normal of the vertex's faces", c->nrm_repaired,
+                c->nrm_repaired == 1 ? " was" : "s were"));
+  int lit = c->nl > 0 || s->env_map;
+  for (int a = 0; a < 3; ++a) lit |= s->background[a] > 0;
+  if (!lit) {
+    if (c->deg_emissive)
+      TRY(sc_warn(c, shapes, &sp, "no light left: every emitting triangle was degenerate and "
+                  "dropped, so the image will be black"));
+    else
+      TRY(sc_warn(c, NULL, &r, "no light: no emitter with radiance > 0, no \"lights\" entry "
+                  "and a black background, so the image will be black"));
+  }
+  return 0;
 }
 
 /* Line and column (1-based) of offset pos in text. */
@@ -298,16 +327,17 @@ static int sc_build(sc_ctx *c, cJSON *root, wl_scene *s) {
   TRY(sc_finish_geometry(c, root, s));
   TRY(sc_area_lights(c));
   TRY(sc_lights(c, root, s));
-  return 0;
+  return sc_check(c, root, s);
 }
 
 /* The common path of both loaders: text -> scene. */
 static int sc_load(const char *text, const char *name, const char *base_dir, const char *path,
-                   const char *const *sets, int nsets, wl_scene *out, char *err, size_t errn) {
+                   const wl_scene_load_opts *o, wl_scene *out, char *err, size_t errn) {
   sc_ctx c;
   memset(&c, 0, sizeof c);
   c.name = name, c.base_dir = base_dir, c.err = err, c.errn = errn;
-  c.set_text = sets, c.nsets = sets ? (nsets > 0 ? nsets : 0) : 0;
+  c.set_text = o->sets, c.nsets = o->sets ? (o->nsets > 0 ? o->nsets : 0) : 0;
+  c.strict = o->strict;
   wl_scene s;
   memset(&s, 0, sizeof s);
   if (err && errn) err[0] = '\0';
@@ -328,6 +358,7 @@ static int sc_load(const char *text, const char *name, const char *base_dir, con
   s.oceans = c.oceans, s.num_oceans = c.no;
   s.media = c.media, s.medium_names = c.med_names, s.num_media = c.nmed;
   s.num_normals_repaired = c.nrm_repaired;
+  s.warnings = c.warn, s.num_warnings = c.nwarn;
   free(c.set_node);
   *out = s;
   return 0;
@@ -336,13 +367,22 @@ static int sc_load(const char *text, const char *name, const char *base_dir, con
 int wl_scene_load_string(const char *json, const char *name, const char *base_dir,
                          const char *const *sets, int nsets, wl_scene *out, char *err,
                          size_t errn) {
+  wl_scene_load_opts o = {.sets = sets, .nsets = nsets};
+  return wl_scene_load_string_ex(json, name, base_dir, &o, out, err, errn);
+}
+
+int wl_scene_load_string_ex(const char *json, const char *name, const char *base_dir,
+                            const wl_scene_load_opts *opts, wl_scene *out, char *err,
+                            size_t errn) {
+  static const wl_scene_load_opts none;
+  if (!opts) opts = &none;
   if (out) memset(out, 0, sizeof *out);
   if (!name) name = "<string>";
   if (!json || !out) {
     if (err && errn) snprintf(err, errn, "%s: no scene text", name);
     return WL_ERR_SCENE;
   }
-  return sc_load(json, name, base_dir ? base_dir : ".", name, sets, nsets, out, err, errn);
+  return sc_load(json, name, base_dir ? base_dir : ".", name, opts, out, err, errn);
 }
 
 /* Reads a whole file (<= WL_SCENE_MAX_FILE_BYTES) into a NUL-terminated buffer. */
@@ -411,6 +451,14 @@ static int sc_read_file(const char *path, const char *name, char **out, char *er
 
 int wl_scene_load(const char *path, const char *const *sets, int nsets, wl_scene *out,
                   char *err, size_t errn) {
+  wl_scene_load_opts o = {.sets = sets, .nsets = nsets};
+  return wl_scene_load_ex(path, &o, out, err, errn);
+}
+
+int wl_scene_load_ex(const char *path, const wl_scene_load_opts *opts, wl_scene *out,
+                     char *err, size_t errn) {
+  static const wl_scene_load_opts none;
+  if (!opts) opts = &none;
   if (out) memset(out, 0, sizeof *out);
   if (!path || !out) {
     if (err && errn) snprintf(err, errn, "scene: no file given");
@@ -432,7 +480,7 @@ int wl_scene_load(const char *path, const char *const *sets, int nsets, wl_scene
   char *text;
   int rc = sc_read_file(path, name, &text, err, errn);
   if (rc) return rc;
-  rc = sc_load(text, name, dir, path, sets, nsets, out, err, errn);
+  rc = sc_load(text, name, dir, path, opts, out, err, errn);
   free(text);
   return rc;
 }
@@ -452,5 +500,15 @@ void wl_scene_free(wl_scene *s) {
   free(s->oceans);
   free(s->media);
   free(s->medium_names);
+  free(s->warnings);
   memset(s, 0, sizeof *s);
+}
+
+void wl_scene_log_warnings(const wl_scene *s) {
+  for (const char *w = s ? s->warnings : NULL; w && *w;) {
+    const char *e = strchr(w, '\n');
+    int n = e ? (int)(e - w) : (int)strlen(w);
+    wl_logf("warning: %.*s", n, w);
+    w += n + (e ? 1 : 0);
+  }
 }

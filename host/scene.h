@@ -1,7 +1,7 @@
 /* scene.h: scene files (JSON, cJSON) -> validated host scene -> flat arrays for the device.
  *
  * Contract: wl_scene_load() either returns 0 with a complete scene, or a WL_ERR_* code with a
- * one-line message in err ("scene.json: materials[2].albedo: expected 3 numbers in [0,1]"),
+ * one-line message in err ("scene.json: materials[2].albedo: expected a number or 3 numbers in [0,1]"),
  * leaving *out zeroed (nothing to free). It never touches OpenCL, so all validation happens
  * before any device work. Overrides ("film.spp=16", "materials[0].albedo=[1,0,0]") are applied
  * to the JSON tree before validation; the value is parsed as JSON, or taken as a string when it
@@ -146,9 +146,35 @@ typedef struct wl_scene {
 
   float bounds_min[3], bounds_max[3]; /* of all triangles */
   char path[WL_PATH_MAX];             /* the scene file as given */
+
+  /* Questionable input that loaded anyway (a scene left without light, dropped triangles,
+   * repaired normals, ...): num_warnings lines "<file>: <json path>: <reason>\n", in the
+   * format of the error messages; NULL when none. wl_scene_log_warnings hands them to the
+   * log; wl_scene_load_opts.strict makes the first of them the load's error instead. */
+  char *warnings;
+  size_t num_warnings;
 } wl_scene;
 
-/* Loads and validates a scene file. sets: nsets "path=value" overrides. */
+/* How to load: zero means the default (no overrides, warnings kept, not fatal). */
+typedef struct {
+  const char *const *sets; /* nsets "path=value" overrides */
+  int nsets;
+  int strict;              /* 1: a warning is an error (WL_ERR_SCENE, the warning's line) */
+} wl_scene_load_opts;
+
+/* Loads and validates a scene file: JSON (docs/scenes.md), or a glTF 2.0 file (.gltf, .glb)
+ * read as the scene {"shapes": [{"type": "gltf", "file": path}]} with its camera and lights
+ * (docs/scenes.md, "glTF"). opts NULL: the defaults. */
+int wl_scene_load_ex(const char *path, const wl_scene_load_opts *opts, wl_scene *out,
+                     char *err, size_t errn);
+int wl_scene_load_string_ex(const char *json, const char *name, const char *base_dir,
+                            const wl_scene_load_opts *opts, wl_scene *out, char *err,
+                            size_t errn);
+/* Each of s->warnings to the log (wl_logf), as "warning: <line>". */
+void wl_scene_log_warnings(const wl_scene *s);
+
+/* Loads and validates a scene file. sets: nsets "path=value" overrides (wl_scene_load_ex with
+ * only those set). */
 int wl_scene_load(const char *path, const char *const *sets, int nsets, wl_scene *out,
                   char *err, size_t errn);
 /* Same from a JSON string; name is used in messages, base_dir resolves mesh files. */

@@ -105,6 +105,10 @@ int sc_finish_geometry(sc_ctx *c, const cJSON *root, wl_scene *s) {
     double a2 = wl_v3_len(n);
     if (!(a2 > 0) || !isfinite(a2)) {
       ++s->num_degenerate;
+      const wl_material *m = &c->mats[c->tris[t].mat];
+      c->deg_emissive += m->type == WL_MAT_EMITTER && (m->emission.s[0] > 0 ||
+                                                       m->emission.s[1] > 0 ||
+                                                       m->emission.s[2] > 0);
       continue;
     }
     c->tris[kept++] = c->tris[t];

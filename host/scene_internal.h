@@ -19,6 +19,9 @@
  *   prefix is "--set <text>" when an override put the offending node there). Every reader
  *   returns 0 or an error code, and the caller passes it on with TRY(); sc_load frees
  *   whatever was built. Nothing here prints.
+ * - Input that loads but is questionable (triangles dropped, normals repaired, no light
+ *   left) goes through sc_warn(): the same one-line format, kept in wl_scene.warnings, or,
+ *   in strict mode (wl_scene_load_opts.strict), an error like sc_fail's.
  * - Keys are case-sensitive; an unknown or repeated key is an error at every level.
  * - Every number must be finite and inside a stated range (sc_range). The ranges are listed
  *   in docs/scenes.md; keep the two in step.
@@ -83,6 +86,11 @@ typedef struct {
   wl_medium *media; /* media[0] is the vacuum */
   char (*med_names)[WL_SCENE_NAME_MAX];
   size_t nmed;
+  /* warnings (sc_warn): "line\n" each; strict turns the first into an error */
+  int strict;
+  char *warn;
+  size_t warn_len, nwarn;
+  size_t deg_emissive; /* of the dropped triangles, those with an emitting material */
 } sc_ctx;
 
 /* A closed or open interval a number must lie in. */
@@ -122,6 +130,10 @@ int sc_contains(const cJSON *root, const cJSON *node);
 /* Writes "<prefix>: <path>: <reason>" and returns WL_ERR_SCENE. node (may be NULL) is the
  * JSON value at fault; it picks the "--set ..." prefix when an override put it there. */
 int sc_fail(sc_ctx *c, const cJSON *node, const sc_path *p, const char *fmt, ...)
+    __attribute__((format(printf, 4, 5)));
+/* A questionable input that still loads: the sc_fail line is kept as a warning (returns 0),
+ * or, when c->strict, it is the error (" (--strict)" appended; returns WL_ERR_SCENE). */
+int sc_warn(sc_ctx *c, const cJSON *node, const sc_path *p, const char *fmt, ...)
     __attribute__((format(printf, 4, 5)));
 /* "<name>: out of memory"; returns WL_ERR_NOMEM. */
 int sc_nomem(sc_ctx *c);

@@ -113,7 +113,7 @@ static int sc_field_color_tex(sc_ctx *c, const cJSON *m, const sc_path *p, const
     sc_path q = sc_key(p, key);
     return sc_texture(c, it, &q, tex, out);
   }
-  return sc_field_vec(c, m, p, key, 3, R_UNIT, 0, def, out);
+  return sc_field_vec(c, m, p, key, 3, R_UNIT, 1, def, out);
 }
 
 /* ---------------------------------------------------------------- media */
@@ -269,7 +269,7 @@ static int sc_material(sc_ctx *c, const cJSON *m, const sc_path *p, wl_material 
   case WL_MAT_COOK_TORRANCE:
     TRY(sc_field_num(c, m, p, "ior_inside", R_IOR, &ior_in_def, &ior_in));
     TRY(sc_field_num(c, m, p, "ior_outside", R_IOR, &ior_out_def, &ior_out));
-    TRY(sc_field_vec(c, m, p, "tint", 3, R_UNIT, 0, one3, tint));
+    TRY(sc_field_vec(c, m, p, "tint", 3, R_UNIT, 1, one3, tint));
     if (type == WL_MAT_COOK_TORRANCE) {
       int dist, refl, trans;
       TRY(sc_field_num(c, m, p, "roughness", R_ROUGH, NULL, &rough));
@@ -293,7 +293,7 @@ static int sc_material(sc_ctx *c, const cJSON *m, const sc_path *p, wl_material 
     }
     TRY(sc_field_num(c, m, p, "phong_exponent", R_PHONG, &zero, &phong));
     TRY(sc_field_color_tex(c, m, p, "albedo", one3, albedo, &out->albedo_tex));
-    TRY(sc_field_vec(c, m, p, "tint", 3, R_UNIT, 0, one3, tint));
+    TRY(sc_field_vec(c, m, p, "tint", 3, R_UNIT, 1, one3, tint));
     TRY(sc_field_num(c, m, p, "ior_inside", R_IOR, &ior_in_def, &ior_in));
     TRY(sc_field_num(c, m, p, "ior_outside", R_IOR, &ior_out_def, &ior_out));
     break;

@@ -11,6 +11,7 @@
 #include <math.h>
 #include <stdarg.h>
 #include <stdio.h>
+#include <stdlib.h>
 #include <string.h>
 
 sc_path sc_root(void) {
@@ -44,27 +45,52 @@ int sc_contains(const cJSON *root, const cJSON *node) {
 
 /* Writes "<prefix>: <path>: <reason>" and returns WL_ERR_SCENE. node (may be NULL) is the JSON
  * value at fault; it picks the "--set ..." prefix when an override put it there. */
-int sc_fail(sc_ctx *c, const cJSON *node, const sc_path *p, const char *fmt, ...) {
+/* The one-line "<prefix>: <path>: <reason>" of sc_fail and sc_warn into buf. */
+static void sc_vline(const sc_ctx *c, const cJSON *node, const sc_path *p, char *buf, size_t n,
+                     const char *fmt, va_list ap) {
   char reason[512];
-  va_list ap;
-  va_start(ap, fmt);
   vsnprintf(reason, sizeof reason, fmt, ap);
-  va_end(ap);
   const char *prefix = c->name, *set = NULL;
   for (int i = c->nsets - 1; i >= 0 && node; --i)
     if (sc_contains(c->set_node[i], node)) {
       set = c->set_text[i];
       break;
     }
-  if (c->err && c->errn) {
-    if (set)
-      snprintf(c->err, c->errn, "--set %s: %s%s%s", set, p ? p->s : "", p && p->s[0] ? ": " : "",
-               reason);
-    else
-      snprintf(c->err, c->errn, "%s: %s%s%s", prefix, p ? p->s : "",
-               p && p->s[0] ? ": " : "", reason);
-  }
+  if (!buf || !n) return;
+  if (set)
+    snprintf(buf, n, "--set %s: %s%s%s", set, p ? p->s : "", p && p->s[0] ? ": " : "", reason);
+  else
+    snprintf(buf, n, "%s: %s%s%s", prefix, p ? p->s : "", p && p->s[0] ? ": " : "", reason);
+}
+
+int sc_fail(sc_ctx *c, const cJSON *node, const sc_path *p, const char *fmt, ...) {
+  va_list ap;
+  va_start(ap, fmt);
+  sc_vline(c, node, p, c->err, c->errn, fmt, ap);
+  va_end(ap);
   return WL_ERR_SCENE;
+}
+
+int sc_warn(sc_ctx *c, const cJSON *node, const sc_path *p, const char *fmt, ...) {
+  char line[1024];
+  va_list ap;
+  va_start(ap, fmt);
+  sc_vline(c, node, p, line, sizeof line, fmt, ap);
+  va_end(ap);
+  if (c->strict) {
+    if (c->err && c->errn) snprintf(c->err, c->errn, "%s (an error with --strict)", line);
+    return WL_ERR_SCENE;
+  }
+  size_t l = strlen(line);
+  char *w = realloc(c->warn, c->warn_len + l + 2);
+  if (!w) return sc_nomem(c);
+  c->warn = w;
+  memcpy(w + c->warn_len, line, l);
+  w[c->warn_len + l] = '\n';
+  w[c->warn_len + l + 1] = 0;
+  c->warn_len += l + 1;
+  c->nwarn++;
+  return 0;
 }
 
 int sc_nomem(sc_ctx *c) {

@@ -186,7 +186,7 @@ static const bad_case bad_cases[] = {
     /* 20 */ {NULL, SCENE(BASE), {"camera.fov_deg=180"}, WL_ERR_SCENE,
               "camera.fov_deg: expected a number in (0,180), got 180"},
     {NULL, SCENE(BASE), {"materials[m].albedo=[0.5,1.5,0.5]"}, WL_ERR_SCENE,
-     "materials[0].albedo: expected 3 numbers in [0,1]"},
+     "materials[0].albedo: expected a number or 3 numbers in [0,1]"},
     {NULL,
      SCENE(CAM ",'film':{'width':8,'width':9,'height':8}," MAT "," SHAPES), NO_SETS,
      WL_ERR_SCENE, "film.width: duplicate key"},
@@ -377,6 +377,7 @@ static void test_scene_pool_counts(void **state) {
   assert_int_equal(s.num_verts, 5 * 4 + 256 * 256 + 4);
   assert_int_equal(s.num_degenerate, 0);
   assert_int_equal(s.num_lights, 2);
+  assert_int_equal(s.num_warnings, 0); /* nothing questionable in the default scene */
   assert_int_equal(s.num_materials, 3);
   assert_string_equal(s.material_names[1], "water");
   const wl_material *w = &s.materials[1];
@@ -951,6 +952,127 @@ static void test_scene_light_power(void **state) {
   wl_scene_free(&s);
 }
 
+/* ---- colours and warnings */
+
+static void test_scene_colors_scalar_or_rgb(void **state) {
+  /* every colour field takes one number for grey: the scalar loads as the array [v,v,v] */
+  (void)state;
+  static const char *const mats[][2] = {
+      {"{'name':'x','type':'lambert','albedo':0.5}",
+       "{'name':'x','type':'lambert','albedo':[0.5,0.5,0.5]}"},
+      {"{'name':'x','type':'dielectric','tint':0.9}",
+       "{'name':'x','type':'dielectric','tint':[0.9,0.9,0.9]}"},
+      {"{'name':'x','type':'cook_torrance','roughness':0.3,'tint':0.8}",
+       "{'name':'x','type':'cook_torrance','roughness':0.3,'tint':[0.8,0.8,0.8]}"},
+      {"{'name':'x','type':'seed','kd':0.5,'albedo':0.25,'tint':0.75}",
+       "{'name':'x','type':'seed','kd':0.5,'albedo':[0.25,0.25,0.25],'tint':[0.75,0.75,0.75]}"},
+      {"{'name':'x','type':'emitter','radiance':40}",
+       "{'name':'x','type':'emitter','radiance':[40,40,40]}"},
+      {"{'name':'x','type':'lambert','albedo':{'texture':'tiles','tile':0.1,'color':0.2,"
+       "'color_b':0.7,'grout_color':0.1}}",
+       "{'name':'x','type':'lambert','albedo':{'texture':'tiles','tile':0.1,"
+       "'color':[0.2,0.2,0.2],'color_b':[0.7,0.7,0.7],'grout_color':[0.1,0.1,0.1]}}"},
+  };
+  for (size_t i = 0; i < sizeof mats / sizeof mats[0]; ++i) {
+    char a[1024], b[1024];
+    wl_scene sa, sb;
+    snprintf(a, sizeof a, "{" CAM "," FILM ",'materials':[%s],'shapes':[{'type':'triangles',"
+             "'material':'x','vertices':[[0,0,0],[1,0,0],[0,1,0]],'indices':[[0,1,2]]}]}",
+             mats[i][0]);
+    snprintf(b, sizeof b, "{" CAM "," FILM ",'materials':[%s],'shapes':[{'type':'triangles',"
+             "'material':'x','vertices':[[0,0,0],[1,0,0],[0,1,0]],'indices':[[0,1,2]]}]}",
+             mats[i][1]);
+    load_inline(a, NULL, 0, &sa);
+    load_inline(b, NULL, 0, &sb);
+    assert_int_equal(sa.num_materials, sb.num_materials);
+    if (memcmp(sa.materials, sb.materials, sa.num_materials * sizeof *sa.materials))
+      fail_msg("case %zu: the scalar colour loads differently from its array", i);
+    assert_int_equal(sa.num_textures, sb.num_textures);
+    if (sa.num_textures && memcmp(sa.textures, sb.textures, sa.num_textures * sizeof *sa.textures))
+      fail_msg("case %zu: the scalar texture colour loads differently from its array", i);
+    wl_scene_free(&sa);
+    wl_scene_free(&sb);
+  }
+}
+
+#define LIGHT_QUAD                                                                           \
+  "{'type':'quad','material':'l','corners':[[0,2,0],[1,2,0],[1,2,1],[0,2,1]]}"
+#define MATS_L                                                                               \
+  "'materials':[{'name':'m','type':'lambert','albedo':0.5},"                                 \
+  "{'name':'l','type':'emitter','radiance':10}]"
+
+/* Loads src (inline) with strict; returns the code, the message in err. */
+static int load_strict(const char *src, char *err, size_t n, wl_scene *s) {
+  wl_scene_load_opts o = {.strict = 1};
+  return wl_scene_load_string_ex(json(src), "inline.json", "tests/scenes", &o, s, err, n);
+}
+
+static void test_scene_warns_no_light(void **state) {
+  /* no emitter, no lights entry, black background: one warning, an error with strict; a
+     light quad, a lit background or a sun each silence it */
+  (void)state;
+  wl_scene s;
+  char err[512];
+  load_inline(SCENE(BASE), NULL, 0, &s);
+  assert_int_equal(s.num_warnings, 1);
+  assert_non_null(s.warnings);
+  assert_non_null(strstr(s.warnings, "inline.json: no light: "));
+  assert_non_null(strstr(s.warnings, "the image will be black\n"));
+  wl_scene_free(&s);
+  assert_int_equal(load_strict(SCENE(BASE), err, sizeof err, &s), WL_ERR_SCENE);
+  assert_non_null(strstr(err, "inline.json: no light: "));
+  assert_non_null(strstr(err, "--strict"));
+  assert_true(is_zero(&s, sizeof s));
+  static const char *const lit[] = {
+      SCENE(CAM "," FILM "," MATS_L ",'shapes':[" TRI "," LIGHT_QUAD "]"),
+      SCENE(BASE ",'background':0.1"),
+      SCENE(BASE ",'lights':[{'type':'sun','direction':[0,-1,0],'irradiance':1}]"),
+  };
+  for (size_t i = 0; i < sizeof lit / sizeof lit[0]; ++i) {
+    assert_int_equal(load_strict(lit[i], err, sizeof err, &s), 0);
+    assert_int_equal(s.num_warnings, 0);
+    assert_null(s.warnings);
+    wl_scene_free(&s);
+  }
+}
+
+static void test_scene_warns_degenerate_emitter(void **state) {
+  /* the only emitter is a zero-area triangle: it is dropped (counted), and the scene left
+     without light says so: two warnings naming why; strict refuses it with the first */
+  (void)state;
+  const char *src = SCENE(CAM "," FILM "," MATS_L ",'shapes':[" TRI ",{'type':'triangles',"
+                                "'material':'l','vertices':[[0,2,0],[1,2,0],[2,2,0]],"
+                                "'indices':[[0,1,2]]}]");
+  wl_scene s;
+  char err[512];
+  load_inline(src, NULL, 0, &s);
+  assert_int_equal(s.num_degenerate, 1);
+  assert_int_equal(s.num_lights, 0);
+  assert_int_equal(s.num_warnings, 2);
+  assert_non_null(strstr(s.warnings, "inline.json: shapes: 1 triangle dropped (zero area or not "
+                                     "finite), all of them emitting\n"));
+  assert_non_null(strstr(s.warnings, "no light left: every emitting triangle was degenerate"));
+  wl_scene_free(&s);
+  assert_int_equal(load_strict(src, err, sizeof err, &s), WL_ERR_SCENE);
+  assert_non_null(strstr(err, "1 triangle dropped"));
+}
+
+static void test_scene_warns_mesh_repairs(void **state) {
+  /* repaired normals and dropped faces of a mesh are warnings too (strict: errors) */
+  (void)state;
+  wl_scene s;
+  char err[512];
+  load_inline(MESH_SCENE("mesh_bad_normals.ply"), NULL, 0, &s);
+  assert_non_null(strstr(s.warnings, "shapes: 2 mesh vertex normals were zero or not finite"));
+  wl_scene_free(&s);
+  load_inline(MESH_SCENE("mesh_degenerate_faces.ply"), NULL, 0, &s);
+  assert_non_null(strstr(s.warnings, "shapes: 2 triangles dropped (zero area or not finite)\n"));
+  wl_scene_free(&s);
+  assert_int_equal(load_strict(MESH_SCENE("mesh_bad_normals.ply"), err, sizeof err, &s),
+                   WL_ERR_SCENE);
+  assert_non_null(strstr(err, "normals were zero"));
+}
+
 /* ---- group scene_cl: kernel builds of a scene's ocean */
 
 /* Reads a whole file into a static buffer ("" when missing). */
@@ -1025,6 +1147,10 @@ int main(void) {
       cmocka_unit_test(test_scene_mesh_degenerate_faces_dropped),
       cmocka_unit_test(test_scene_mesh_assimp_hang_refused),
       cmocka_unit_test(test_scene_light_power),
+      cmocka_unit_test(test_scene_colors_scalar_or_rgb),
+      cmocka_unit_test(test_scene_warns_no_light),
+      cmocka_unit_test(test_scene_warns_degenerate_emitter),
+      cmocka_unit_test(test_scene_warns_mesh_repairs),
   };
   enum { NUM_FIXED = sizeof fixed / sizeof fixed[0] };
   static char names[NUM_BAD][48];
