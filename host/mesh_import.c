@@ -61,6 +61,8 @@ typedef struct {
   const sc_path *path;
   wl_u32 mat;
   size_t tris_before;
+  const wl_u32 *mat_of; /* "file_materials": scene material of the file's material i, or NULL */
+  size_t n_mat_of;
 } sc_mesh_job;
 
 static int sc_mesh_emit(sc_ctx *c, const sc_mesh_job *job, const struct aiMesh *me,
@@ -102,10 +104,11 @@ static int sc_mesh_emit(sc_ctx *c, const sc_mesh_job *job, const struct aiMesh *
       if (fc->mIndices[k] >= me->mNumVertices)
         return sc_fail(c, job->shape, job->path, "'%s': face index out of range", job->file);
     wl_u32 a = base + fc->mIndices[0], b = base + fc->mIndices[1], d = base + fc->mIndices[2];
+    wl_u32 mat = me->mMaterialIndex < job->n_mat_of ? job->mat_of[me->mMaterialIndex] : job->mat;
     if (det < 0)
-      sc_tri(c, a, d, b, job->mat);
+      sc_tri(c, a, d, b, mat);
     else
-      sc_tri(c, a, b, d, job->mat);
+      sc_tri(c, a, b, d, mat);
   }
   if (need_repair) { /* area-weighted face normals into the flagged vertices (w = 1) */
     for (size_t t = c->nt; t-- > job->tris_before;) {
@@ -311,7 +314,7 @@ static int sc_ply_check(FILE *f, long long size, char *why, size_t n) {
 
 /* Checks before Assimp sees a mesh file: it exists, is a regular non-empty file, and a PLY (by
  * extension or magic) has a sound header (sc_ply_check). 0 = fine, else the reason in why. */
-static int sc_mesh_precheck(const char *path, char *why, size_t n) {
+int sc_mesh_precheck(const char *path, char *why, size_t n) {
   FILE *f = fopen(path, "rb");
   if (!f) return sc_why(why, n, "%s", strerror(errno));
   struct stat st;
@@ -352,6 +355,25 @@ int sc_mesh(sc_ctx *c, const cJSON *sh, const sc_path *p, wl_u32 mat) {
       return sc_fail(c, sc_get(sh, "scale"), &q, "expected |scale| >= 1e-6 on every axis");
     }
   TRY(sc_field_vec(c, sh, p, "rotate_deg", 3, R_ANGLE, 0, zero3, r));
+  /* "file_materials": [name, ...]: the file's material i becomes the scene material named by
+     entry i (a "gltf" shape writes it); meshes beyond the list get "material" */
+  wl_u32 mat_of[WL_SCENE_MAX_MATERIALS];
+  size_t n_mat_of = 0;
+  const cJSON *fm = sc_get(sh, "file_materials");
+  if (fm) {
+    sc_path q = sc_key(p, "file_materials");
+    if (!cJSON_IsArray(fm) || cJSON_GetArraySize(fm) > WL_SCENE_MAX_MATERIALS)
+      return sc_fail(c, fm, &q, "expected an array of at most %d material names",
+                     WL_SCENE_MAX_MATERIALS);
+    for (const cJSON *e = fm->child; e; e = e->next, ++n_mat_of) {
+      sc_path qi = sc_idx(&q, n_mat_of);
+      if (!cJSON_IsString(e)) return sc_fail(c, e, &qi, "expected a material name");
+      size_t m = 0;
+      while (m < c->nm && strcmp(c->mat_names[m], e->valuestring)) ++m;
+      if (m == c->nm) return sc_fail(c, e, &qi, "unknown material '%s'", e->valuestring);
+      mat_of[n_mat_of] = (wl_u32)m;
+    }
+  }
 
   /* p' = translate + Rz Ry Rx (scale * p) */
   double cx = cos(r[0] * WL_PI / 180), sx = sin(r[0] * WL_PI / 180);
@@ -431,7 +453,7 @@ int sc_mesh(sc_ctx *c, const cJSON *sh, const sc_path *p, wl_u32 mat) {
                    msg && msg[0] ? msg : "post-processing failed");
   }
   /* the user transform goes on top of the file's own node transforms */
-  sc_mesh_job job = {full, fnode, &fp, mat, c->nt};
+  sc_mesh_job job = {full, fnode, &fp, mat, c->nt, mat_of, n_mat_of};
   int rc = sc_mesh_node(c, &job, sc, sc->mRootNode, &user, 0);
   aiReleaseImport(sc);
   if (rc) return rc;

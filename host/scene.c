@@ -17,6 +17,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <strings.h>
 #include <sys/stat.h>
 
 #define SC_MAX_SETS 1024
@@ -259,6 +260,7 @@ static int sc_build(sc_ctx *c, cJSON *root, wl_scene *s) {
     c->set_node = calloc((size_t)c->nsets, sizeof *c->set_node);
     if (!c->set_node) return sc_nomem(c);
   }
+  TRY(sc_gltf_expand(c, root)); /* before the overrides, so that they apply to its parts */
   for (int i = 0; i < c->nsets; ++i) TRY(sc_apply_set(c, root, i));
   if (sc_tree_depth(root, WL_SCENE_MAX_DEPTH) > WL_SCENE_MAX_DEPTH)
     return sc_fail(c, NULL, NULL, "nesting deeper than %d levels", WL_SCENE_MAX_DEPTH);
@@ -478,9 +480,25 @@ int wl_scene_load_ex(const char *path, const wl_scene_load_opts *opts, wl_scene 
   else
     snprintf(dir, sizeof dir, "%.*s", (int)(slash - path), path);
   char *text;
-  int rc = sc_read_file(path, name, &text, err, errn);
-  if (rc) return rc;
-  rc = sc_load(text, name, dir, path, opts, out, err, errn);
+  size_t pl = strlen(path);
+  if ((pl > 5 && !strcasecmp(path + pl - 5, ".gltf")) || (pl > 4 && !strcasecmp(path + pl - 4, ".glb"))) {
+    /* a glTF file is the scene {"shapes": [{"type": "gltf", "file": name}]} (scene_gltf.c) */
+    cJSON *j = cJSON_CreateObject(), *arr = j ? cJSON_AddArrayToObject(j, "shapes") : NULL;
+    cJSON *sh = cJSON_CreateObject();
+    if (sh && arr) cJSON_AddItemToArray(arr, sh);
+    else cJSON_Delete(sh);
+    if (!sh || !arr || !cJSON_AddStringToObject(sh, "type", "gltf") ||
+        !cJSON_AddStringToObject(sh, "file", name) || !(text = cJSON_PrintUnformatted(j))) {
+      cJSON_Delete(j);
+      if (err && errn) snprintf(err, errn, "%s: out of memory", name);
+      return WL_ERR_NOMEM;
+    }
+    cJSON_Delete(j);
+  } else {
+    int rc = sc_read_file(path, name, &text, err, errn);
+    if (rc) return rc;
+  }
+  int rc = sc_load(text, name, dir, path, opts, out, err, errn);
   free(text);
   return rc;
 }

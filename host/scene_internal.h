@@ -216,6 +216,15 @@ void sc_bounds(const wl_f4 *pos, size_t n, float lo[3], float hi[3]);
 /* ---- shapes.c, mesh_import.c, scene_ocean.c: one builder per shape type */
 int sc_shapes(sc_ctx *c, const cJSON *root);
 int sc_mesh(sc_ctx *c, const cJSON *sh, const sc_path *p, wl_u32 mat);
+/* Checks before Assimp sees a mesh file (mesh_import.c): 0, or the reason in why. */
+int sc_mesh_precheck(const char *path, char *why, size_t n);
+
+/* ---- scene_gltf.c */
+/* Rewrites every "gltf" shape of root into what the loader knows: the file's materials
+ * appended to "materials", its punctual lights to "lights", its first camera as "camera" and
+ * a "film" when the scene has none, and the shape itself into a "mesh" shape with
+ * "file_materials". Runs before anything else reads root. */
+int sc_gltf_expand(sc_ctx *c, cJSON *root);
 int sc_ocean(sc_ctx *c, const cJSON *sh, const sc_path *p, wl_u32 mat);
 
 /* ---- lights.c */
