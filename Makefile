@@ -85,9 +85,13 @@ $(BUILD)/tests/%: tests/%.c $(TEST_AUX) $(LIB_OBJ) $(HDRS)
 # these two run the binary (WL_BIN) as well
 $(BUILD)/tests/test_cli $(BUILD)/tests/test_ocean: | $(BUILD)/waterlight
 
+# The default picture: the thesis pool with its photon maps (pm, 16 spp), which beats the
+# scene's own 100-spp path tracing by ~30x in relMSE in no more time (docs/scenes.md, "The
+# default picture"); waterlight prints where the images went and the seconds it took.
+RUN_SETS := --set integrator.type=pm --set film.spp=16
 run: deps all
 	@mkdir -p out
-	$(BUILD)/waterlight render scenes/pool.json -o out/pool.exr -o out/pool.png
+	$(BUILD)/waterlight render scenes/pool.json $(RUN_SETS) -o out/pool.exr -o out/pool.png
 
 # Unit and kernel tests; cmocka prints a summary per binary, tools/run-tests.sh totals them.
 test: deps $(TEST_BIN) $(BUILD)/waterlight
@@ -157,7 +161,8 @@ FUZZ_SECONDS ?= 60
 FUZZ_CFLAGS := -g -O1 -fsanitize=fuzzer,address,undefined -iquote host -iquote kernels \
                -DCL_TARGET_OPENCL_VERSION=120
 FUZZ_SRC := host/scene.c host/scene_read.c host/scene_set.c host/scene_materials.c \
-            host/scene_geom.c host/shapes.c host/mesh_import.c host/scene_ocean.c host/lights.c \
+            host/scene_geom.c host/shapes.c host/mesh_import.c host/scene_gltf.c host/scene_ocean.c \
+            host/lights.c \
             host/ocean.c host/cl_util.c host/media.c host/wl_log.c
 $(BUILD)/fuzz/fuzz_%: tests/fuzz/fuzz_%.c $(FUZZ_SRC) $(HDRS)
 	@mkdir -p $(dir $@)

@@ -194,11 +194,7 @@ static int gl_material(sc_ctx *c, const cJSON *sh, const sc_path *p, const char 
 /* The camera of the file (its first) into root.camera, and a film when root has none. */
 static int gl_camera(sc_ctx *c, cJSON *root, const cJSON *sh, const sc_path *p, const char *file,
                      const struct aiScene *sc, const cJSON *gj) {
-  const cJSON *jcam = cJSON_GetArrayItem(gl_get(gj, "cameras"), 0);
-  const cJSON *jt = gl_get(jcam, "type");
-  if (cJSON_IsString(jt) && strcmp(jt->valuestring, "perspective"))
-    return sc_fail(c, sh, p, "'%s': camera 0 is %s; only perspective cameras are supported",
-                   file, jt->valuestring);
+  const cJSON *jcam = cJSON_GetArrayItem(gl_get(gj, "cameras"), 0); /* perspective: checked */
   if (!sc->mNumCameras)
     return sc_fail(c, sh, p, "'%s' has no camera and the scene gives none (add a camera in "
                    "Blender, or a \"camera\" object)", file);
@@ -301,6 +297,14 @@ static int gl_expand_shape(sc_ctx *c, cJSON *root, cJSON *sh, const sc_path *p) 
   if (!cJSON_IsString(ver) || strncmp(ver->valuestring, "2.", 2)) {
     cJSON_Delete(gj);
     return sc_fail(c, fnode, &fp, "'%s': not a glTF 2.x file (asset.version)", full);
+  }
+  const cJSON *jt = gl_get(cJSON_GetArrayItem(gl_get(gj, "cameras"), 0), "type");
+  if (use_camera && !sc_get(root, "camera") && cJSON_IsString(jt) &&
+      strcmp(jt->valuestring, "perspective")) { /* before Assimp, which may refuse it first */
+    int rc = sc_fail(c, fnode, &fp, "'%s': camera 0 is %s; only perspective cameras are "
+                     "supported", full, jt->valuestring);
+    cJSON_Delete(gj);
+    return rc;
   }
   const struct aiScene *sc = aiImportFile(full, 0);
   if (!sc || !sc->mRootNode || (sc->mFlags & AI_SCENE_FLAGS_INCOMPLETE)) {

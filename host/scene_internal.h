@@ -10,6 +10,8 @@
  *   shapes.c           the shape list and the analytic tessellators (quad, box, sphere,
  *                      triangles, grid)
  *   mesh_import.c      mesh files through Assimp, with the PLY header pre-check
+ *   scene_gltf.c       glTF 2.0 files: a "gltf" shape rewritten into materials, lights,
+ *                      camera, film and a mesh shape before the overrides run
  *   scene_ocean.c      the "ocean" shape's lattice, and moving it to an evaluated sea
  *   lights.c           one area light per emissive triangle, the "lights" array
  *

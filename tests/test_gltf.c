@@ -1,0 +1,231 @@
+/* test_gltf.c: glTF 2.0 scenes through Assimp (host/scene_gltf.c), pure host, no OpenCL.
+ *
+ * tests/scenes/fc_basic.gltf (written by build/fc/gen_gltf.py's recipe, kept as text) holds
+ * values chosen by hand, so every expectation below follows from the glTF spec, not from the
+ * loader: a 4 x 4 m floor (2 triangles, material "Red": base colour (0.8, 0.1, 0.1), roughness
+ * 0.9), a tetrahedron (4 triangles) under translation (0.5, 0, -0.5) and scale 2 of material
+ * "Glass" (transmission 1, KHR_materials_ior 1.45, base colour (0.9, 0.95, 1)), a 0.5 m lamp
+ * quad at y = 3 facing down (2 triangles, emissive (1, 0.9, 0.8) x KHR_materials_emissive_
+ * strength 5), a triangle of "Chrome" (metallic 1, roughness 0.5, base (0.7, 0.7, 0.75)); a
+ * perspective camera at (0, 1, 5) looking down -z with yfov 0.6 rad, aspect 1.5; a point light
+ * at (1, 2.5, 0.5) of colour (1, 0.5, 0.25) x 20 cd, and a directional light of 3 lux turned
+ * -90 degrees about x (so it shines straight down). Variants for the error cases are written
+ * by the tests into build/tests by editing that text.
+ */
+#define _POSIX_C_SOURCE 200809L
+#include "cl_fixture.h" /* cmocka with its include order */
+
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/stat.h>
+
+#include "scene.h"
+#include "wl_error.h"
+
+#define PI 3.14159265358979323846
+#define EPS 1e-5 /* float storage of exact decimal inputs */
+#define TMP_DIR "build/tests"
+#define BASIC "tests/scenes/fc_basic.gltf"
+
+static void load_ok(const char *path, const char *const *sets, int nsets, int strict,
+                    wl_scene *s) {
+  char err[1024] = "";
+  wl_scene_load_opts o = {.sets = sets, .nsets = nsets, .strict = strict};
+  int rc = wl_scene_load_ex(path, &o, s, err, sizeof err);
+  if (rc) fail_msg("%s failed to load: %s", path, err);
+}
+
+#define assert_near(a, b, eps)                                                               \
+  do {                                                                                      \
+    double a_ = (a), b_ = (b);                                                              \
+    if (!(fabs(a_ - b_) <= (eps))) fail_msg("%s = %.9g, expected %.9g", #a, a_, b_);         \
+  } while (0)
+#define assert_v3(v, x, y, z, eps)                                                           \
+  do {                                                                                      \
+    assert_near((v).s[0], x, eps);                                                          \
+    assert_near((v).s[1], y, eps);                                                          \
+    assert_near((v).s[2], z, eps);                                                          \
+  } while (0)
+
+/* The material index of the shape's triangles t0..t1 (all the same). */
+static const wl_material *tri_mat(const wl_scene *s, size_t t0, size_t t1) {
+  for (size_t t = t0 + 1; t <= t1; ++t) assert_int_equal(s->tris[t].mat, s->tris[t0].mat);
+  return &s->materials[s->tris[t0].mat];
+}
+
+static void test_gltf_file_is_a_scene(void **state) {
+  /* render x.gltf: 2 + 4 + 2 + 1 triangles in node order, each mesh with its own material's
+     values, the camera from its node, a 640 x 427 film (aspect 1.5), the lights */
+  (void)state;
+  wl_scene s;
+  load_ok(BASIC, NULL, 0, 0, &s);
+  assert_int_equal(s.num_tris, 9);
+  assert_int_equal(s.num_degenerate, 0);
+  const wl_material *red = tri_mat(&s, 0, 1), *glass = tri_mat(&s, 2, 5);
+  const wl_material *lamp = tri_mat(&s, 6, 7), *chrome = tri_mat(&s, 8, 8);
+  assert_int_equal(red->type, WL_MAT_LAMBERT);
+  assert_v3(red->albedo, 0.8, 0.1, 0.1, EPS);
+  assert_int_equal(glass->type, WL_MAT_DIELECTRIC);
+  assert_near(glass->ior_in, 1.45, EPS);
+  assert_near(glass->ior_out, 1.0, 0);
+  assert_v3(glass->spec, 0.9, 0.95, 1.0, EPS);
+  assert_int_equal(lamp->type, WL_MAT_EMITTER);
+  assert_v3(lamp->emission, 5.0, 4.5, 4.0, EPS);
+  assert_int_equal(chrome->type, WL_MAT_COOK_TORRANCE);
+  assert_near(chrome->roughness, 0.25, EPS); /* alpha = roughness^2 */
+  assert_int_equal(chrome->flags, WL_MATF_REFLECT);
+  assert_v3(chrome->spec, 0.7, 0.7, 0.75, EPS);
+  assert_string_equal(s.material_names[s.tris[0].mat], "gltf#0:Red");
+  /* the glass node's transform: vertex (1,0,0) -> (2.5, 0, -0.5), (0,1,0) -> (0.5, 2, -0.5) */
+  assert_near(s.bounds_max[0], 2.5, EPS);
+  assert_near(s.bounds_max[1], 3.0, EPS); /* the lamp at y = 3 */
+  assert_near(s.bounds_min[0], -2.0, EPS);
+  assert_near(s.bounds_max[2], 2.0, EPS);
+  /* camera */
+  assert_near(s.camera.position[0], 0, EPS);
+  assert_near(s.camera.position[1], 1, EPS);
+  assert_near(s.camera.position[2], 5, EPS);
+  assert_near(s.camera.look_at[2] - s.camera.position[2], -1, EPS);
+  assert_near(s.camera.look_at[1], 1, EPS);
+  assert_near(s.camera.up[1], 1, EPS);
+  assert_near(s.camera.fov_deg, 0.6 * 180 / PI, 1e-9);
+  assert_int_equal(s.width, 640);
+  assert_int_equal(s.height, 427);
+  assert_int_equal(s.spp, 64);
+  /* lights: the lamp's 2 triangles facing down, then the point light and the sun */
+  assert_int_equal(s.num_lights, 4);
+  assert_int_equal(s.lights[0].type, WL_LIGHT_AREA);
+  assert_v3(s.lights[0].n_area, 0, -1, 0, EPS);
+  assert_near(s.lights[0].n_area.s[3] + s.lights[1].n_area.s[3], 0.25, EPS); /* 0.5 x 0.5 m */
+  assert_int_equal(s.lights[2].type, WL_LIGHT_POINT);
+  assert_v3(s.lights[2].p0, 1, 2.5, 0.5, EPS);
+  assert_v3(s.lights[2].radiance, 20, 10, 5, EPS);
+  assert_int_equal(s.lights[3].type, WL_LIGHT_SUN);
+  assert_v3(s.lights[3].p0, 0, 1, 0, EPS); /* towards the sun: straight up */
+  assert_near(s.sun_irradiance[3], 3, EPS);
+  assert_int_equal(s.num_warnings, 0);
+  wl_scene_free(&s);
+}
+
+static void test_gltf_overrides_apply(void **state) {
+  /* --set reaches the parts the glTF made: the film, the camera and its materials */
+  (void)state;
+  const char *sets[] = {"film.width=64", "film.height=32", "camera.fov_deg=20",
+                        "materials[gltf#0:Red].albedo=0.5"};
+  wl_scene s;
+  load_ok(BASIC, sets, 4, 1, &s);
+  assert_int_equal(s.width, 64);
+  assert_int_equal(s.height, 32);
+  assert_near(s.camera.fov_deg, 20, 0);
+  assert_v3(s.materials[s.tris[0].mat].albedo, 0.5, 0.5, 0.5, EPS);
+  wl_scene_free(&s);
+}
+
+static void test_gltf_included_by_json(void **state) {
+  /* fc_include.json: its own camera and material stay, the glTF adds 9 triangles and its
+     materials after "wall", and "lights": false leaves only the lamp's area lights */
+  (void)state;
+  wl_scene s;
+  load_ok("tests/scenes/fc_include.json", NULL, 0, 1, &s);
+  assert_int_equal(s.num_tris, 2 + 9);
+  assert_near(s.camera.position[2], 8, 0);
+  assert_near(s.camera.fov_deg, 50, 0);
+  assert_int_equal(s.width, 32);
+  assert_string_equal(s.material_names[s.tris[0].mat], "wall");
+  assert_string_equal(s.material_names[s.tris[2].mat], "blend#0:Red");
+  assert_int_equal(s.materials[s.tris[4].mat].type, WL_MAT_DIELECTRIC);
+  assert_int_equal(s.num_lights, 2);
+  assert_int_equal(s.lights[0].type, WL_LIGHT_AREA);
+  wl_scene_free(&s);
+}
+
+/* Writes BASIC with `from` replaced by `to` (which must occur) to TMP_DIR/name. */
+static const char *variant(const char *name, const char *from, const char *to) {
+  static char path[256], text[1 << 16], out[1 << 16];
+  FILE *f = fopen(BASIC, "rb");
+  assert_non_null(f);
+  size_t n = fread(text, 1, sizeof text - 1, f);
+  fclose(f);
+  text[n] = 0;
+  char *at = strstr(text, from);
+  if (!at) fail_msg("'%s' not in %s", from, BASIC);
+  snprintf(out, sizeof out, "%.*s%s%s", (int)(at - text), text, to, at + strlen(from));
+  snprintf(path, sizeof path, TMP_DIR "/%s", name);
+  f = fopen(path, "wb");
+  assert_non_null(f);
+  fputs(out, f);
+  fclose(f);
+  return path;
+}
+
+static void test_gltf_unsupported_refused(void **state) {
+  /* what is not supported is a one-line error naming the file and the reason, leaving the
+     scene zeroed */
+  (void)state;
+  static const char *const cases[][4] = {
+      {"fc_spot.gltf", "\"type\": \"point\"",
+       "\"type\": \"spot\", \"spot\": {\"innerConeAngle\": 0.1, \"outerConeAngle\": 0.5}",
+       "light 'Bulb' is a spot light, not supported"},
+      {"fc_nocam.gltf", "\"camera\": 0,", "", "has no camera and the scene gives none"},
+      {"fc_ortho.gltf", "\"type\": \"perspective\"", "\"type\": \"orthographic\"",
+       "camera 0 is orthographic; only perspective cameras are supported"},
+      {"fc_v1.gltf", "\"version\": \"2.0\"", "\"version\": \"1.0\"", "not a glTF 2.x file"},
+  };
+  for (size_t i = 0; i < sizeof cases / sizeof cases[0]; ++i) {
+    const char *path = variant(cases[i][0], cases[i][1], cases[i][2]);
+    wl_scene s;
+    char err[1024] = "";
+    int rc = wl_scene_load(path, NULL, 0, &s, err, sizeof err);
+    if (rc != WL_ERR_SCENE || !strstr(err, cases[i][3]))
+      fail_msg("%s: rc %d, message \"%s\" lacks \"%s\"", cases[i][0], rc, err, cases[i][3]);
+    assert_non_null(strstr(err, cases[i][0]));
+    assert_null(strchr(err, '\n'));
+    assert_null(s.tris);
+  }
+  /* not JSON at all, and a PLY in disguise (Assimp 5.2 would loop on it) */
+  wl_scene s;
+  char err[1024] = "";
+  const char *junk = TMP_DIR "/fc_junk.gltf";
+  FILE *f = fopen(junk, "wb");
+  assert_non_null(f);
+  fputs("hello", f);
+  fclose(f);
+  assert_int_equal(wl_scene_load(junk, NULL, 0, &s, err, sizeof err), WL_ERR_SCENE);
+  assert_non_null(strstr(err, "fc_junk.gltf"));
+  assert_non_null(strstr(err, "not glTF 2.0 JSON"));
+  assert_int_equal(wl_scene_load("tests/scenes/bad_mesh_ply_as_gltf.gltf", NULL, 0, &s, err,
+                                 sizeof err), WL_ERR_SCENE);
+  assert_non_null(strstr(err, "not a PLY file")); /* the pre-check, before Assimp */
+}
+
+static void test_gltf_warns_what_it_ignores(void **state) {
+  /* a translucent base colour is rendered opaque: a warning naming the material; strict
+     makes it the error */
+  (void)state;
+  const char *path = variant("fc_alpha.gltf", "0.1,\n     1\n", "0.1,\n     0.5\n");
+  wl_scene s;
+  load_ok(path, NULL, 0, 0, &s);
+  assert_int_equal(s.num_warnings, 1);
+  assert_non_null(strstr(s.warnings, "material 'gltf#0:Red': alpha (rendered opaque) is not "
+                                     "supported"));
+  wl_scene_free(&s);
+  char err[1024];
+  wl_scene_load_opts o = {.strict = 1};
+  assert_int_equal(wl_scene_load_ex(path, &o, &s, err, sizeof err), WL_ERR_SCENE);
+  assert_non_null(strstr(err, "alpha"));
+}
+
+int main(void) {
+  mkdir("build", 0777);
+  mkdir(TMP_DIR, 0777);
+  const struct CMUnitTest tests[] = {
+      cmocka_unit_test(test_gltf_file_is_a_scene),
+      cmocka_unit_test(test_gltf_overrides_apply),
+      cmocka_unit_test(test_gltf_included_by_json),
+      cmocka_unit_test(test_gltf_unsupported_refused),
+      cmocka_unit_test(test_gltf_warns_what_it_ignores),
+  };
+  return cmocka_run_group_tests_name("gltf", tests, NULL, NULL);
+}
