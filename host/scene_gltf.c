@@ -332,7 +332,11 @@ static int gl_expand_shape(sc_ctx *c, cJSON *root, cJSON *sh, const sc_path *p) 
     char name[WL_SCENE_NAME_MAX];
     if (aiGetMaterialString(sc->mMaterials[i], AI_MATKEY_NAME, &an) != AI_SUCCESS)
       an.data[0] = 0, an.length = 0;
-    snprintf(name, sizeof name, "%s#%u:%s", sname, i, an.data);
+    char full_name[WL_SCENE_NAME_MAX + 16 + sizeof an.data];
+    snprintf(full_name, sizeof full_name, "%s#%u:%s", sname, i, an.data);
+    size_t nl = strlen(full_name) < sizeof name - 1 ? strlen(full_name) : sizeof name - 1;
+    memcpy(name, full_name, nl); /* truncated to a material name's 63 bytes */
+    name[nl] = 0;
     cJSON *mo = NULL;
     rc = gl_material(c, sh, p, full, sc->mMaterials[i], cJSON_GetArrayItem(jmats, (int)i), name,
                      &mo);
