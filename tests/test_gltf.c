@@ -1,6 +1,6 @@
 /* test_gltf.c: glTF 2.0 scenes through Assimp (host/scene_gltf.c), pure host, no OpenCL.
  *
- * tests/scenes/fc_basic.gltf (written by build/fc/gen_gltf.py's recipe, kept as text) holds
+ * tests/scenes/fc_basic.gltf (written by tests/scenes/fc_gen_gltf.py, kept as text) holds
  * values chosen by hand, so every expectation below follows from the glTF spec, not from the
  * loader: a 4 x 4 m floor (2 triangles, material "Red": base colour (0.8, 0.1, 0.1), roughness
  * 0.9), a tetrahedron (4 triangles) under translation (0.5, 0, -0.5) and scale 2 of material
