@@ -10,6 +10,8 @@
  *   shapes.c           the shape list and the analytic tessellators (quad, box, sphere,
  *                      triangles, grid)
  *   mesh_import.c      mesh files through Assimp, with the PLY header pre-check
+ *   scene_gltf.c       glTF 2.0 files: a "gltf" shape rewritten into materials, lights,
+ *                      camera, film and a mesh shape before the overrides run
  *   scene_ocean.c      the "ocean" shape's lattice, and moving it to an evaluated sea
  *   lights.c           one area light per emissive triangle, the "lights" array
  *
@@ -19,6 +21,9 @@
  *   prefix is "--set <text>" when an override put the offending node there). Every reader
  *   returns 0 or an error code, and the caller passes it on with TRY(); sc_load frees
  *   whatever was built. Nothing here prints.
+ * - Input that loads but is questionable (triangles dropped, normals repaired, no light
+ *   left) goes through sc_warn(): the same one-line format, kept in wl_scene.warnings, or,
+ *   in strict mode (wl_scene_load_opts.strict), an error like sc_fail's.
  * - Keys are case-sensitive; an unknown or repeated key is an error at every level.
  * - Every number must be finite and inside a stated range (sc_range). The ranges are listed
  *   in docs/scenes.md; keep the two in step.
@@ -83,6 +88,11 @@ typedef struct {
   wl_medium *media; /* media[0] is the vacuum */
   char (*med_names)[WL_SCENE_NAME_MAX];
   size_t nmed;
+  /* warnings (sc_warn): "line\n" each; strict turns the first into an error */
+  int strict;
+  char *warn;
+  size_t warn_len, nwarn;
+  size_t deg_emissive; /* of the dropped triangles, those with an emitting material */
 } sc_ctx;
 
 /* A closed or open interval a number must lie in. */
@@ -122,6 +132,10 @@ int sc_contains(const cJSON *root, const cJSON *node);
 /* Writes "<prefix>: <path>: <reason>" and returns WL_ERR_SCENE. node (may be NULL) is the
  * JSON value at fault; it picks the "--set ..." prefix when an override put it there. */
 int sc_fail(sc_ctx *c, const cJSON *node, const sc_path *p, const char *fmt, ...)
+    __attribute__((format(printf, 4, 5)));
+/* A questionable input that still loads: the sc_fail line is kept as a warning (returns 0),
+ * or, when c->strict, it is the error (" (--strict)" appended; returns WL_ERR_SCENE). */
+int sc_warn(sc_ctx *c, const cJSON *node, const sc_path *p, const char *fmt, ...)
     __attribute__((format(printf, 4, 5)));
 /* "<name>: out of memory"; returns WL_ERR_NOMEM. */
 int sc_nomem(sc_ctx *c);
@@ -204,6 +218,15 @@ void sc_bounds(const wl_f4 *pos, size_t n, float lo[3], float hi[3]);
 /* ---- shapes.c, mesh_import.c, scene_ocean.c: one builder per shape type */
 int sc_shapes(sc_ctx *c, const cJSON *root);
 int sc_mesh(sc_ctx *c, const cJSON *sh, const sc_path *p, wl_u32 mat);
+/* Checks before Assimp sees a mesh file (mesh_import.c): 0, or the reason in why. */
+int sc_mesh_precheck(const char *path, char *why, size_t n);
+
+/* ---- scene_gltf.c */
+/* Rewrites every "gltf" shape of root into what the loader knows: the file's materials
+ * appended to "materials", its punctual lights to "lights", its first camera as "camera" and
+ * a "film" when the scene has none, and the shape itself into a "mesh" shape with
+ * "file_materials". Runs before anything else reads root. */
+int sc_gltf_expand(sc_ctx *c, cJSON *root);
 int sc_ocean(sc_ctx *c, const cJSON *sh, const sc_path *p, wl_u32 mat);
 
 /* ---- lights.c */
