@@ -6,7 +6,9 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <dirent.h>
 #include <sys/stat.h>
+#include <time.h>
 #include <sys/wait.h>
 #include <unistd.h>
 #include "image.h"
@@ -28,7 +30,7 @@ static int run(const char *cmd, char *out, size_t n) {
     else expanded[k0++] = *c;
   }
   expanded[k0] = 0;
-  snprintf(full, sizeof full, "%s > " TMP "/out.txt 2>&1", expanded);
+  snprintf(full, sizeof full, "{ %s\n} > " TMP "/out.txt 2>&1", expanded);
   int st = system(full);
   FILE *f = fopen(TMP "/out.txt", "r");
   size_t k = f ? fread(out, 1, n - 1, f) : 0;
@@ -127,7 +129,7 @@ static void test_cli_render_writes_outputs(void **state) {
   assert_non_null(strstr(js, "\"host_peak_rss_bytes\""));
   rc = run("@ render scenes/tiny_pool.json --set film.spp=1 -o " TMP "/missing-dir/r.exr",
            out, sizeof out);
-  assert_int_equal(rc, 1);
+  assert_int_equal(rc, 2); /* refused before the render (issue 27), no longer after it */
   assert_false(exists(TMP "/missing-dir"));
 }
 
@@ -257,6 +259,98 @@ static void test_cli_render_stopping_rules(void **state) {
   assert_int_equal(run("@ render scenes/tiny_pool.json --time abc", out, sizeof out), 2);
   assert_int_equal(run("@ render scenes/tiny_pool.json --target-error -1", out, sizeof out), 2);
   assert_non_null(strstr(out, "--target-error"));
+}
+
+/* Seconds since some fixed point (CLOCK_MONOTONIC). */
+static double now_s(void) {
+  struct timespec ts;
+  clock_gettime(CLOCK_MONOTONIC, &ts);
+  return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
+}
+
+/* Files in dir whose name contains part (0 when dir cannot be read). */
+static int count_files(const char *dir, const char *part) {
+  DIR *d = opendir(dir);
+  int n = 0;
+  if (!d) return 0;
+  for (struct dirent *e; (e = readdir(d));) n += strstr(e->d_name, part) != NULL;
+  closedir(d);
+  return n;
+}
+
+static void test_cli_bad_output_path_refused_at_once(void **state) {
+  /* issue 27: every output path (-o, film.output, --stats-json, the frame pattern) is checked
+   * before any work: a missing or non-directory parent, a read-only directory, a directory
+   * as the target, an unsupported format give exit 2 within a second (the pool at 40 spp
+   * takes far longer to build and render), one line naming the option and the path, and
+   * nothing created */
+  (void)state;
+  static const struct { const char *args, *names, *reason; } cases[] = {
+      {"-o /nonexistent/x.exr", "-o /nonexistent/x.exr", "directory '/nonexistent' does not exist"},
+      {"-o " TMP "/ok.exr -o " TMP "/nodir/x.png", TMP "/nodir/x.png", "does not exist"},
+      {"-o scenes/pool.json/x.exr", "scenes/pool.json/x.exr", "is not a directory"},
+      {"-o /proc/x.exr", "/proc/x.exr", "is not writable"},
+      {"-o " TMP, TMP, "unsupported output format"},
+      {"-o " TMP "/x.tga", "x.tga", "unsupported output format"},
+      {"-o " TMP "/adir.exr", "adir.exr", "is a directory"},
+      {"-o " TMP "/ok.exr --stats-json /nonexistent/s.json", "--stats-json /nonexistent/s.json",
+       "does not exist"},
+      {"--set film.output=/nonexistent/f.exr", "film.output (scenes/pool.json) /nonexistent/f.exr",
+       "does not exist"},
+      {"--frames 0:2 -o /nonexistent/fr.exr", "/nonexistent/fr_0000.exr", "does not exist"},
+  };
+  char out[8192], cmd[1024];
+  mkdir(TMP "/adir.exr", 0755);
+  for (size_t i = 0; i < sizeof cases / sizeof cases[0]; ++i) {
+    remove(TMP "/ok.exr");
+    snprintf(cmd, sizeof cmd, "@ render scenes/pool.json --set film.spp=40 %s", cases[i].args);
+    const double t0 = now_s();
+    const int rc = run(cmd, out, sizeof out);
+    const double dt = now_s() - t0;
+    print_message("  %-60s exit %d in %.2f s: %s", cases[i].args, rc, dt, out);
+    assert_int_equal(rc, 2);
+    assert_true(dt < 1.0);
+    assert_non_null(strstr(out, cases[i].names));
+    assert_non_null(strstr(out, cases[i].reason));
+    assert_ptr_equal(strchr(out, '\n'), out + strlen(out) - 1); /* one line */
+    assert_false(exists(TMP "/ok.exr"));
+  }
+  assert_int_equal(count_files(TMP, ".waterlight-probe-"), 0); /* the probe is removed */
+}
+
+static void test_cli_failed_write_falls_back(void **state) {
+  /* issue 27: the output directory disappears during the render, so the final write fails
+   * after the up-front check passed: the image goes to <stem>.fallback-<pid>.exr next to the
+   * scene, the message names that path, exit 1; with the scene's directory gone too it goes
+   * to $TMPDIR; the fallback holds the whole render (its spp attribute) */
+  wl_test_cl(state);
+  char out[16384], cmd[2048];
+  const char *dirs[] = {TMP "/fb", TMP "/fb/scene", TMP "/fb/out", TMP "/fb/tmp"};
+  for (int pass = 0; pass < 2; ++pass) {
+    run("rm -rf " TMP "/fb", out, sizeof out);
+    for (int i = 0; i < 4; ++i) mkdir(dirs[i], 0755);
+    assert_int_equal(run("cp scenes/tiny_pool.json " TMP "/fb/scene/s.json", out, sizeof out), 0);
+    /* --time 3: the render loop runs 3 s, the directories go 1.5 s after the start (the
+       up-front check is done within milliseconds) */
+    snprintf(cmd, sizeof cmd,
+             "TMPDIR=" TMP "/fb/tmp @ render " TMP "/fb/scene/s.json --set film.width=32 "
+             "--set film.height=32 --set film.spp=1000000 --time 3 --quiet -o " TMP
+             "/fb/out/x.exr -o " TMP "/fb/out/x.png & pid=$!; sleep 1.5; rm -rf " TMP "/fb/out%s;"
+             " wait $pid", pass ? " " TMP "/fb/scene" : "");
+    const int rc = run(cmd, out, sizeof out);
+    print_message("  %s", out);
+    assert_int_equal(rc, 1);
+    assert_non_null(strstr(out, "x.exr: directory"));
+    const char *where = pass ? TMP "/fb/tmp" : TMP "/fb/scene";
+    assert_int_equal(count_files(where, "x.fallback-"), 1);
+    const char *msg = strstr(out, "the image was saved to ");
+    assert_non_null(msg);
+    char path[512];
+    assert_int_equal(sscanf(msg + strlen("the image was saved to "), "%511s", path), 1);
+    assert_non_null(strstr(path, where));
+    assert_true(atol(attr(path, "waterlight:spp")) >= 1);
+    assert_string_equal(attr(path, "waterlight:partial"), "0");
+  }
 }
 
 static void test_cli_frames_and_resume(void **state) {
@@ -440,11 +534,14 @@ static void test_cli_signals_keep_the_work(void **state) {
 
 int main(void) {
   setup(NULL);
+  if (getenv("WL_TEST_FILTER")) cmocka_set_test_filter(getenv("WL_TEST_FILTER"));
   const struct CMUnitTest tests[] = {
       cmocka_unit_test(test_cli_help_everywhere),
       cmocka_unit_test(test_cli_bad_input_exits_2),
       cmocka_unit_test(test_cli_no_device_exits_1),
       cmocka_unit_test(test_cli_render_writes_outputs),
+      cmocka_unit_test(test_cli_bad_output_path_refused_at_once),
+      cmocka_unit_test(test_cli_failed_write_falls_back),
       cmocka_unit_test(test_cli_devices_lists_pocl),
       cmocka_unit_test(test_cli_frames_and_resume),
       cmocka_unit_test(test_cli_compare_metrics_and_refusals),

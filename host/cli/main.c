@@ -17,6 +17,7 @@
 #include <stdlib.h>
 #include <string.h>
 #include <strings.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
 #include "cl_util.h"
@@ -168,6 +169,67 @@ static int write_text_atomic(const char *path, const char *text) {
     remove(tmp);
     return -1;
   }
+  return 0;
+}
+
+/* The directory part of path ("." when it has none, "/" for a file at the root). */
+static void dir_of(const char *path, char *dir, size_t n) {
+  const char *slash = strrchr(path, '/');
+  if (!slash) snprintf(dir, n, ".");
+  else if (slash == path) snprintf(dir, n, "/");
+  else snprintf(dir, n, "%.*s", (int)(slash - path), path);
+}
+
+/* Whether a render could write path, checked before any work (issue 27): an image needs a
+ * supported extension; the directory must exist, be a directory and take a new file (a
+ * probe file is created and removed: this also catches read-only file systems and works for
+ * root, whom access() would not refuse); the path itself must not be a directory. what names
+ * the option or field that gave the path ("-o", "--stats-json", "film.output (scene.json)").
+ * Prints one line and returns 2 when not, else 0. */
+static int check_output_path(const char *what, const char *path, int image) {
+  char dir[WL_PATH_MAX];
+  struct stat sb;
+  if (!*path) {
+    fprintf(stderr, "waterlight: %s: empty output path\n", what);
+    return 2;
+  }
+  if (strlen(path) >= WL_PATH_MAX - 64) {
+    fprintf(stderr, "waterlight: %s %s: path too long\n", what, path);
+    return 2;
+  }
+  if (image) {
+    const char *dot = strrchr(path, '.'), *slash = strrchr(path, '/');
+    if (!dot || (slash && dot < slash) ||
+        (strcasecmp(dot, ".exr") && strcasecmp(dot, ".png") && strcasecmp(dot, ".ppm"))) {
+      fprintf(stderr, "waterlight: %s %s: unsupported output format (use .exr, .png or "
+                      ".ppm)\n", what, path);
+      return 2;
+    }
+  }
+  dir_of(path, dir, sizeof dir);
+  if (stat(dir, &sb) != 0) {
+    fprintf(stderr, "waterlight: %s %s: directory '%s' %s\n", what, path, dir,
+            errno == ENOENT ? "does not exist" : strerror(errno));
+    return 2;
+  }
+  if (!S_ISDIR(sb.st_mode)) {
+    fprintf(stderr, "waterlight: %s %s: '%s' is not a directory\n", what, path, dir);
+    return 2;
+  }
+  if (stat(path, &sb) == 0 && S_ISDIR(sb.st_mode)) {
+    fprintf(stderr, "waterlight: %s %s: is a directory\n", what, path);
+    return 2;
+  }
+  char probe[WL_PATH_MAX + 32];
+  snprintf(probe, sizeof probe, "%s/.waterlight-probe-XXXXXX", dir);
+  const int fd = mkstemp(probe);
+  if (fd < 0) {
+    fprintf(stderr, "waterlight: %s %s: directory '%s' is not writable: %s\n", what, path, dir,
+            strerror(errno));
+    return 2;
+  }
+  close(fd);
+  unlink(probe);
   return 0;
 }
 
@@ -360,6 +422,37 @@ static void show_progress(void *user, double done, double total, double paths) {
   else wl_progress_update(bar, done, paths);
 }
 
+/* The image of a render whose output could not be written after all (disk full, the
+ * directory gone or made read-only during the render; issue 27): it goes, as EXR with the
+ * same metadata, to "<stem>.fallback-<pid>.exr" (stem: the failed output's file name
+ * without its extension) next to the scene file, else in $TMPDIR, else /tmp. Returns 0
+ * with the path in used[n], -1 when every place failed (each reason printed). */
+static int write_fallback(const wl_scene *scene, const char *failed, const float *rgb,
+                          const wl_image_attr *attrs, int nattrs, char *used, size_t n) {
+  const char *base = strrchr(failed, '/');
+  base = base ? base + 1 : failed;
+  const char *dot = strrchr(base, '.');
+  const int len = dot && dot > base ? (int)(dot - base) : (int)strlen(base);
+  char dirs[3][WL_PATH_MAX];
+  const char *tmpdir = getenv("TMPDIR");
+  dir_of(scene->path, dirs[0], sizeof dirs[0]);
+  snprintf(dirs[1], sizeof dirs[1], "%s", tmpdir && *tmpdir ? tmpdir : "/tmp");
+  snprintf(dirs[2], sizeof dirs[2], "/tmp");
+  for (int k = 0; k < 3; ++k) {
+    if (k > 0 && !strcmp(dirs[k], dirs[k - 1])) continue;
+    char err[1024];
+    const int w = snprintf(used, n, "%s/%.*s.fallback-%ld.exr", dirs[k], len, base,
+                           (long)getpid());
+    if (w < 0 || (size_t)w >= n) continue;
+    if (!wl_image_write(used, scene->width, scene->height, 3, rgb, attrs, nattrs, 0, err,
+                        sizeof err))
+      return 0;
+    fprintf(stderr, "waterlight: fallback %s\n", err);
+  }
+  used[0] = 0;
+  return -1;
+}
+
 /* Renders the scene as it is now and writes its outputs and stats; returns the exit code. */
 static int render_frame(wl_cl *cl, const wl_scene *scene, const wl_render_opts *ro,
                         const wl_render_limits *lim, const char *const *outs, int nout,
@@ -396,15 +489,27 @@ static int render_frame(wl_cl *cl, const wl_scene *scene, const wl_render_opts *
                              {"waterlight:stop", wl_stop_names[st.stop]},
                              {"waterlight:estimated_relmse", est},
                              {"waterlight:scene", scene->path}};
-    for (int i = 0; i < nout; ++i) {
-      if (wl_image_write(outs[i], scene->width, scene->height, 3, rgb, attrs,
-                         (int)(sizeof attrs / sizeof attrs[0]), exposure, err_msg,
-                         sizeof err_msg)) {
+    const int nattrs = (int)(sizeof attrs / sizeof attrs[0]);
+    const char *failed = NULL;
+    for (int i = 0; i < nout; ++i) { /* every output is tried, whatever an earlier one did */
+      if (wl_image_write(outs[i], scene->width, scene->height, 3, rgb, attrs, nattrs, exposure,
+                         err_msg, sizeof err_msg)) {
         fprintf(stderr, "waterlight: %s\n", err_msg);
-        rc = 1;
-        goto fail;
+        if (!failed) failed = outs[i];
+        continue;
       }
       if (!quiet) fprintf(stderr, "waterlight: wrote %s\n", outs[i]);
+    }
+    if (failed) { /* the render is never dropped: one fallback copy (EXR) of the image */
+      char fb[WL_PATH_MAX + 64];
+      if (write_fallback(scene, failed, rgb, attrs, nattrs, fb, sizeof fb) == 0)
+        fprintf(stderr, "waterlight: %s could not be written; the image was saved to %s\n",
+                failed, fb);
+      else
+        fprintf(stderr, "waterlight: %s could not be written, nor a fallback copy: the image "
+                        "is lost\n", failed);
+      rc = 1;
+      goto fail;
     }
   }
   if (!quiet) print_stats(stderr, scene, &st, cl, total_s);
@@ -649,11 +754,43 @@ done:
   return rc;
 }
 
+/* check_output_path for each output (frame-named with --frames, i.e. what will really be
+ * written) and the stats file; what names where the outputs came from. Returns 0 or 2. */
+static int check_outputs(const render_args *ra, const char *what) {
+  char name[WL_PATH_MAX];
+  for (int i = 0; i < ra->nout; ++i) {
+    const char *p = ra->outputs[i];
+    if (ra->frames) {
+      if (frame_name(p, ra->frame_first, name, sizeof name)) {
+        fprintf(stderr, "waterlight: %s %s: path too long for frame names\n", what, p);
+        return 2;
+      }
+      p = name;
+    }
+    if (check_output_path(what, p, 1)) return 2;
+  }
+  if (ra->stats_path) {
+    const char *p = ra->stats_path;
+    if (ra->frames) {
+      if (frame_name(p, ra->frame_first, name, sizeof name)) {
+        fprintf(stderr, "waterlight: --stats-json %s: path too long for frame names\n", p);
+        return 2;
+      }
+      p = name;
+    }
+    if (check_output_path("--stats-json", p, 0)) return 2;
+  }
+  return 0;
+}
+
 /* waterlight render: arguments -> scene -> device -> frames; returns the exit code. */
 static int cmd_render(int argc, char **argv) {
   render_args ra;
   int rc = parse_render_args(argc, argv, &ra);
   if (rc >= 0) return rc;
+  /* every output the command line names is checked before the scene is even read, the
+     scene's film.output once it is (issue 27: a bad path must not cost a render) */
+  if (check_outputs(&ra, "-o")) return 2;
   rc = 0;
   double t0 = wl_now();
   wl_scene scene;
@@ -671,7 +808,7 @@ static int cmd_render(int argc, char **argv) {
     wl_scene_free(&scene);
     return 2;
   }
-  char default_out[WL_PATH_MAX];
+  char default_out[WL_PATH_MAX], what[WL_PATH_MAX + 32];
   if (ra.nout == 0) {
     if (scene.output[0]) {
       ra.outputs[ra.nout++] = scene.output;
@@ -683,12 +820,9 @@ static int cmd_render(int argc, char **argv) {
       snprintf(default_out, sizeof default_out, "out/%.*s.exr", len, base);
       ra.outputs[ra.nout++] = default_out;
     }
-  }
-  for (int i = 0; i < ra.nout; ++i) { /* refuse a bad extension before rendering */
-    const char *dot = strrchr(ra.outputs[i], '.');
-    if (!dot || (strcasecmp(dot, ".exr") && strcasecmp(dot, ".png") && strcasecmp(dot, ".ppm"))) {
-      fprintf(stderr, "waterlight: %s: unsupported output format (use .exr, .png or .ppm)\n",
-              ra.outputs[i]);
+    snprintf(what, sizeof what, "%s (%s)", scene.output[0] ? "film.output" : "default output",
+             ra.scene_path);
+    if (check_outputs(&ra, what)) {
       wl_scene_free(&scene);
       return 2;
     }
