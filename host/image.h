@@ -40,6 +40,20 @@ int wl_image_write(const char *path, int w, int h, int ch, const float *px,
                    const wl_image_attr *attrs, int nattrs, float exposure_stops, char *err,
                    size_t errn);
 
+/* Writes an EXR of ch (1..1024) float channels named names[0..ch-1] (px interleaved as
+ * above), lossless (zip), atomically as wl_image_write; sync != 0 also fsyncs the file before
+ * the rename and the directory after it, so that it survives a crash of the machine (the
+ * checkpoints, host/checkpoint.h). A path that is not .exr is an error. */
+int wl_image_write_channels(const char *path, int w, int h, int ch, const char *const *names,
+                            const float *px, const wl_image_attr *attrs, int nattrs, int sync,
+                            char *err, size_t errn);
+
+/* Reads the channels named names[0..nch-1] of the first subimage, which must be w x h, into
+ * px (caller's, w*h*nch floats, interleaved in the order of names); a missing channel or
+ * another size is an error. */
+int wl_image_read_channels(const char *path, int w, int h, int nch, const char *const *names,
+                           float *px, char *err, size_t errn);
+
 /* Reads the first subimage of any OIIO-readable file as floats (8-bit formats give code/255,
  * alpha untouched). *px is malloc'd (w*h*ch floats, same layout as above); free() it. ch is
  * whatever the file holds (1 to 4 for the usual formats). On failure *px is NULL. */

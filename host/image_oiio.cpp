@@ -8,6 +8,7 @@
 
 #include <OpenImageIO/imageio.h>
 
+#include <fcntl.h>
 #include <sys/stat.h>
 #include <unistd.h>
 
@@ -127,9 +128,21 @@ struct TempFile {
 
 std::atomic<unsigned> g_temp_seq{0};
 
+// fsync()s path (a file, or a directory so that a rename in it is durable); errno on failure.
+int sync_path(const std::string &path) {
+  const int fd = ::open(path.c_str(), O_RDONLY);
+  if (fd < 0) return errno;
+  const int rc = ::fsync(fd) == 0 ? 0 : errno;
+  ::close(fd);
+  return rc == EINVAL ? 0 : rc; // some file systems cannot sync a directory: not an error
+}
+
+// names: EXR channel names (any ch >= 1; EXR only) or null (ch 3 or 4, R G B [A]); sync: the
+// file is fsync'd before the rename and its directory after, so the new file survives a crash
+// of the machine too (checkpoints).
 int write_impl(const char *cpath, int w, int h, int ch, const float *px,
                const wl_image_attr *attrs, int nattrs, float exposure_stops, char *err,
-               size_t errn) {
+               size_t errn, const char *const *names = nullptr, bool sync = false) {
   if (!cpath || !*cpath) return wl_fail(err, errn, "", "no output path given");
   const std::string path(cpath);
   PathParts parts = split_path(path);
@@ -139,10 +152,16 @@ int write_impl(const char *cpath, int w, int h, int ch, const float *px,
   if (w <= 0 || h <= 0)
     return wl_fail(err, errn, path,
                    "invalid image size " + std::to_string(w) + "x" + std::to_string(h));
-  if (ch != 3 && ch != 4)
+  if (names && fmt != Format::exr)
+    return wl_fail(err, errn, path, "named channels need an .exr file");
+  if (names ? ch < 1 || ch > 1024 : ch != 3 && ch != 4)
     return wl_fail(err, errn, path,
-                   "unsupported channel count " + std::to_string(ch) + " (need 3 or 4)");
-  if ((uint64_t)w * (uint64_t)h > (uint64_t)SIZE_MAX / 16u)
+                   "unsupported channel count " + std::to_string(ch) +
+                   (names ? " (need 1 to 1024)" : " (need 3 or 4)"));
+  for (int c = 0; names && c < ch; ++c)
+    if (!names[c] || !*names[c])
+      return wl_fail(err, errn, path, "channel " + std::to_string(c) + " has no name");
+  if ((uint64_t)w * (uint64_t)h > (uint64_t)SIZE_MAX / (4u * (uint64_t)ch))
     return wl_fail(err, errn, path, "image too large");
   if (!px) return wl_fail(err, errn, path, "no pixel data");
   if (nattrs < 0 || (nattrs > 0 && !attrs))
@@ -181,6 +200,12 @@ int write_impl(const char *cpath, int w, int h, int ch, const float *px,
                                                         : OIIO::TypeDesc::UINT8);
   if (fmt == Format::exr) {
     spec.attribute("oiio:ColorSpace", "Linear");
+    spec.attribute("compression", "zip"); // lossless: every float bit comes back
+    if (names) {
+      spec.channelnames.clear();
+      for (int c = 0; c < ch; ++c) spec.channelnames.emplace_back(names[c]);
+      spec.alpha_channel = -1;
+    }
   } else if (fmt == Format::png) {
     spec.attribute("oiio:ColorSpace", "sRGB");
     if (out_ch == 4) spec.attribute("oiio:UnassociatedAlpha", 1); // write our codes verbatim
@@ -215,11 +240,21 @@ int write_impl(const char *cpath, int w, int h, int ch, const float *px,
   }
   if (!out->close()) return oiio_fail("write failed");
   out.reset();
+  if (sync) {
+    if (int e = sync_path(tmp.path))
+      return wl_fail(err, errn, path, "cannot sync the temporary file: " +
+                     std::string(std::strerror(e)));
+  }
   if (std::rename(tmp.path.c_str(), path.c_str()) != 0) {
     int e = errno;
     return wl_fail(err, errn, path, "cannot rename temporary file: " + std::string(std::strerror(e)));
   }
   tmp.live = false;
+  if (sync) {
+    if (int e = sync_path(parts.dir.empty() ? "." : parts.dir))
+      return wl_fail(err, errn, path, "written, but its directory cannot be synced: " +
+                     std::string(std::strerror(e)));
+  }
   return 0;
 }
 
@@ -262,6 +297,36 @@ int read_impl(const char *path, int *w, int *h, int *ch, float **px, char *err, 
   *ch = spec.nchannels;
   in->close();
   *px = data.release();
+  return 0;
+}
+
+int read_channels_impl(const char *path, int w, int h, int nch, const char *const *names,
+                       float *px, char *err, size_t errn) {
+  if (!path || !*path) return wl_fail(err, errn, "", "no input path given");
+  if (w <= 0 || h <= 0 || nch <= 0 || !names || !px)
+    return wl_fail(err, errn, path, "invalid channel request");
+  auto in = open_input(path, err, errn);
+  if (!in) return -1;
+  const OIIO::ImageSpec &spec = in->spec();
+  if (spec.deep || spec.depth != 1 || spec.width != w || spec.height != h)
+    return wl_fail(err, errn, path, "is " + std::to_string(spec.width) + "x" +
+                   std::to_string(spec.height) + ", expected " + std::to_string(w) + "x" +
+                   std::to_string(h));
+  std::vector<int> idx((size_t)nch);
+  for (int c = 0; c < nch; ++c) {
+    idx[(size_t)c] = spec.channelindex(names[c] ? names[c] : "");
+    if (idx[(size_t)c] < 0)
+      return wl_fail(err, errn, path, "no channel '" + std::string(names[c] ? names[c] : "") +
+                     "'");
+  }
+  const size_t npix = (size_t)w * (size_t)h, all = (size_t)spec.nchannels;
+  if (npix > SIZE_MAX / sizeof(float) / all) return wl_fail(err, errn, path, "image too large");
+  std::vector<float> buf(npix * all);
+  if (!in->read_image(0, 0, 0, spec.nchannels, OIIO::TypeDesc::FLOAT, buf.data()))
+    return wl_fail(err, errn, path, "read failed: " + or_unknown(in->geterror()));
+  in->close();
+  for (size_t i = 0; i < npix; ++i)
+    for (int c = 0; c < nch; ++c) px[i * (size_t)nch + (size_t)c] = buf[i * all + (size_t)idx[(size_t)c]];
   return 0;
 }
 
@@ -351,6 +416,32 @@ extern "C" int wl_image_write(const char *path, int w, int h, int ch, const floa
                               char *err, size_t errn) {
   try {
     return write_impl(path, w, h, ch, px, attrs, nattrs, exposure_stops, err, errn);
+  } catch (const std::exception &e) {
+    return fail_c(err, errn, path, "C++ exception: ", e.what());
+  } catch (...) {
+    return fail_c(err, errn, path, "unexpected C++ exception", "");
+  }
+}
+
+extern "C" int wl_image_write_channels(const char *path, int w, int h, int ch,
+                                       const char *const *names, const float *px,
+                                       const wl_image_attr *attrs, int nattrs, int sync,
+                                       char *err, size_t errn) {
+  try {
+    if (!names) return fail_c(err, errn, path, "no channel names given", "");
+    return write_impl(path, w, h, ch, px, attrs, nattrs, 0.0f, err, errn, names, sync != 0);
+  } catch (const std::exception &e) {
+    return fail_c(err, errn, path, "C++ exception: ", e.what());
+  } catch (...) {
+    return fail_c(err, errn, path, "unexpected C++ exception", "");
+  }
+}
+
+extern "C" int wl_image_read_channels(const char *path, int w, int h, int nch,
+                                      const char *const *names, float *px, char *err,
+                                      size_t errn) {
+  try {
+    return read_channels_impl(path, w, h, nch, names, px, err, errn);
   } catch (const std::exception &e) {
     return fail_c(err, errn, path, "C++ exception: ", e.what());
   } catch (...) {

@@ -2,9 +2,11 @@
  * renderer (render_setup.c), the photon maps once (pm), then the passes, each an optional
  * fresh photon map (sppm) and the camera paths tile by tile (camera_pass.c), then the
  * resolve. The stopping rules are checked after whole passes only, so the film always holds
- * a valid n-pass render. */
+ * a valid n-pass render; that is also when a checkpoint is taken (checkpoint.h), and a
+ * resumed render restores one before its first pass. */
 #include <stdlib.h>
 
+#include "checkpoint.h"
 #include "estimate.h"
 #include "render.h"
 #include "wl_log.h"
@@ -60,20 +62,43 @@ fail:
   return err;
 }
 
-/* The passes: each traces one sample of every pixel, tile by tile. */
-static cl_int render_passes(wl_renderer *r, wl_estimate *e) {
+/* The checkpoint hook (checkpoint.h) after `passes` passes, when it says one is due. */
+static cl_int checkpoint_pass(wl_renderer *r, const wl_checkpoint_hook *hook, int passes,
+                              int final, double t_render, double render_before) {
+  cl_int err = CL_SUCCESS;
+  wl_checkpoint ck;
+  if (!hook || !hook->save || !hook->due || !hook->due(hook->user, passes, final))
+    return CL_SUCCESS;
+  CL_CHECK(checkpoint_capture(r, passes, &ck));
+  ck.render_s = render_before + (wl_now() - t_render);
+  hook->save(hook->user, &ck);
+  wl_checkpoint_free(&ck);
+fail:
+  return err;
+}
+
+/* The passes: each traces one sample of every pixel, tile by tile. With hook->resume they
+ * start after the checkpoint's passes, from its state. */
+static cl_int render_passes(wl_renderer *r, wl_estimate *e, const wl_checkpoint_hook *hook) {
   cl_int err = CL_SUCCESS;
   wl_render_stats *st = r->st;
   const size_t npix = r->npix;
   const double total = (double)r->s->spp * (double)npix;
+  const wl_checkpoint *resume = hook ? hook->resume : NULL;
+  const int start = resume ? resume->passes : 0;
+  const double render_before = resume ? resume->render_s : 0;
+  double t_render = wl_now();
+  if (resume) CL_CHECK(checkpoint_restore(r, resume));
   if (r->o->progress) r->o->progress(r->o->progress_user, 0, total, 0);
-  const double t_render = wl_now();
+  if (r->o->progress && start)
+    r->o->progress(r->o->progress_user, (double)start * (double)npix, total, (double)st->paths);
+  t_render = wl_now();
   st->stop = WL_STOP_SPP;
   if (r->lim->target_relmse > 0 && r->caps.photons && !r->caps.gathers && !r->caps.pm_err)
     wl_logf("target error: the bias of pm is not estimated with integrator.precompute false "
             "(or without the host memory for it), so the target cannot be reached; film.spp "
             "and the time budget still stop the render");
-  for (int pass = 0; pass < r->s->spp && !stop_before(r, pass, t_render); ++pass) {
+  for (int pass = start; pass < r->s->spp && !stop_before(r, pass - start, t_render); ++pass) {
     if (r->caps.maps_every_pass) CL_CHECK(sppm_pass_photons(r, pass));
     for (size_t first = 0; first < npix; first += r->tile) {
       const wl_u32 n = (wl_u32)(npix - first < r->tile ? npix - first : r->tile);
@@ -87,7 +112,12 @@ static cl_int render_passes(wl_renderer *r, wl_estimate *e) {
     int reached;
     CL_CHECK(target_reached(r, e, &reached));
     if (reached) break;
+    if (st->spp_done < r->s->spp)
+      CL_CHECK(checkpoint_pass(r, hook, st->spp_done, 0, t_render, render_before));
   }
+  /* stopped early by the time budget or an interrupt: the state goes on in a last one */
+  if ((st->stop == WL_STOP_TIME || st->stop == WL_STOP_INTERRUPT) && st->spp_done < r->s->spp)
+    CL_CHECK(checkpoint_pass(r, hook, st->spp_done, 1, t_render, render_before));
 fail:
   st->render_s = wl_now() - t_render;
   return err;
@@ -118,8 +148,9 @@ fail:
   return err;
 }
 
-cl_int wl_render_limited(wl_cl *cl, const wl_scene *s, const wl_render_opts *o,
-                         const wl_render_limits *lim, float **rgb, wl_render_stats *st) {
+cl_int wl_render_checkpointed(wl_cl *cl, const wl_scene *s, const wl_render_opts *o,
+                              const wl_render_limits *lim, const wl_checkpoint_hook *hook,
+                              float **rgb, wl_render_stats *st) {
   wl_renderer r;
   wl_estimate *e = NULL;
   *rgb = NULL;
@@ -128,11 +159,16 @@ cl_int wl_render_limited(wl_cl *cl, const wl_scene *s, const wl_render_opts *o,
   if (err == CL_SUCCESS) err = estimate_open(&r, &e);
   if (err == CL_SUCCESS && r.caps.maps_once) err = photon_maps(&r);
   if (err == CL_SUCCESS && r.caps.photons) err = photon_estimates(&r);
-  if (err == CL_SUCCESS) err = render_passes(&r, e);
+  if (err == CL_SUCCESS) err = render_passes(&r, e, hook);
   if (err == CL_SUCCESS) err = render_resolve(&r, e, rgb);
   estimate_close(e);
   render_close(&r);
   return err;
+}
+
+cl_int wl_render_limited(wl_cl *cl, const wl_scene *s, const wl_render_opts *o,
+                         const wl_render_limits *lim, float **rgb, wl_render_stats *st) {
+  return wl_render_checkpointed(cl, s, o, lim, NULL, rgb, st);
 }
 
 cl_int wl_render(wl_cl *cl, const wl_scene *s, const wl_render_opts *o, float **rgb,

@@ -20,6 +20,7 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
+#include "checkpoint.h"
 #include "cl_util.h"
 #include "cli.h"
 #include "compare.h"
@@ -453,10 +454,61 @@ static int write_fallback(const wl_scene *scene, const char *failed, const float
   return -1;
 }
 
-/* Renders the scene as it is now and writes its outputs and stats; returns the exit code. */
+/* One frame's checkpoints (--checkpoint, --resume; host/checkpoint.h): where they go, how
+ * often, and the state resumed from. */
+typedef struct {
+  char path[WL_PATH_MAX];
+  double interval_s;     /* < 0: no checkpoints written (a --resume without --checkpoint) */
+  double last;           /* when the last one was written (or the frame started) */
+  uint64_t hash;         /* wl_checkpoint_scene_hash of this frame */
+  int quiet, written, failed;
+  int kill_after;        /* test hook: SIGKILL itself after that many checkpoints (0: never) */
+  wl_checkpoint resume;  /* resume.film != NULL: continue from it */
+} ckpt_state;
+
+static int ckpt_due(void *user, int passes, int final) {
+  const ckpt_state *cs = user;
+  (void)passes;
+  return cs->interval_s >= 0 && (final || wl_now() - cs->last >= cs->interval_s);
+}
+
+/* Writes the checkpoint; a failure is reported once and the render goes on (the final
+ * image does not depend on it). */
+static void ckpt_save(void *user, const wl_checkpoint *state) {
+  ckpt_state *cs = user;
+  wl_checkpoint ck = *state; /* shallow: the arrays stay the renderer's */
+  char err[1024];
+  ck.scene_hash = cs->hash;
+  cs->last = wl_now();
+  if (wl_checkpoint_write(cs->path, &ck, err, sizeof err)) {
+    if (!cs->failed++)
+      fprintf(stderr, "\nwaterlight: checkpoint failed (the render goes on): %s\n", err);
+    return;
+  }
+  ++cs->written;
+  if (!cs->quiet)
+    fprintf(stderr, "\nwaterlight: checkpoint: %d of %d passes in %s\n", ck.passes, ck.spp,
+            cs->path);
+  if (cs->kill_after > 0 && cs->written == cs->kill_after) raise(SIGKILL);
+}
+
+/* "out/pool_0003.png" -> "out/pool_0003.checkpoint.exr": a frame's checkpoint sits beside its
+ * first output. */
+static int checkpoint_name(const char *out, char *buf, size_t n) {
+  const char *slash = strrchr(out, '/'), *dot = strrchr(out, '.');
+  if (!dot || (slash && dot < slash)) dot = out + strlen(out);
+  const int k = snprintf(buf, n, "%.*s.checkpoint.exr", (int)(dot - out), out);
+  return k < 0 || (size_t)k >= n ? -1 : 0;
+}
+
+/* Renders the scene as it is now and writes its outputs and stats; returns the exit code.
+ * cs (may be NULL): checkpoints to write and/or the state to resume from; the checkpoint is
+ * removed once the frame's outputs are written and the render is complete (kept after a
+ * --time or interrupt stop, which --resume can continue). */
 static int render_frame(wl_cl *cl, const wl_scene *scene, const wl_render_opts *ro,
                         const wl_render_limits *lim, const char *const *outs, int nout,
-                        const char *stats_out, float exposure, int quiet, double t0) {
+                        const char *stats_out, float exposure, int quiet, double t0,
+                        ckpt_state *cs) {
   float *rgb = NULL;
   wl_render_stats st;
   char err_msg[1024];
@@ -465,7 +517,13 @@ static int render_frame(wl_cl *cl, const wl_scene *scene, const wl_render_opts *
   wl_render_opts o = *ro;
   o.progress = show_progress;
   o.progress_user = &bar;
-  cl_int err = wl_render_limited(cl, scene, &o, lim, &rgb, &st);
+  wl_checkpoint_hook hook = {0};
+  if (cs) {
+    hook = (wl_checkpoint_hook){.due = ckpt_due, .save = ckpt_save, .user = cs,
+                                .resume = cs->resume.film ? &cs->resume : NULL};
+    cs->last = wl_now();
+  }
+  cl_int err = wl_render_checkpointed(cl, scene, &o, lim, cs ? &hook : NULL, &rgb, &st);
   wl_progress_end(&bar);
   if (err) {
     fprintf(stderr, "waterlight: render failed: %s\n", wl_cl_err_name(err));
@@ -521,9 +579,14 @@ static int render_frame(wl_cl *cl, const wl_scene *scene, const wl_render_opts *
     }
     free(txt);
   }
+  if (cs && rc == 0 && st.stop != WL_STOP_TIME && st.stop != WL_STOP_INTERRUPT &&
+      access(cs->path, F_OK) == 0 && remove(cs->path) != 0)
+    fprintf(stderr, "waterlight: %s: cannot remove the finished render's checkpoint: %s\n",
+            cs->path, strerror(errno));
   if (partial && rc == 0) {
     fprintf(stderr, "waterlight: interrupted after %d of %d passes; the image so far was "
-                    "written\n", st.spp_done, scene->spp);
+                    "written%s\n", st.spp_done, scene->spp,
+            cs && cs->written ? " (and a checkpoint for --resume)" : "");
     rc = 128 + (g_interrupt ? (int)g_interrupt : SIGINT); /* 130 SIGINT, 143 SIGTERM */
   }
 fail:
@@ -567,13 +630,14 @@ typedef struct {
   double fps, max_memory;
   int work_group, tile_pixels; /* 0: the renderer's defaults */
   int estimate_bias;           /* --estimate-bias */
+  double checkpoint_s;         /* --checkpoint SECONDS; < 0: none */
 } render_args;
 
 /* Reads the render command line into *ra; -1 to go on, else the exit code to return now
  * (0 after --help, 2 for bad arguments, with the message printed). */
 static int parse_render_args(int argc, char **argv, render_args *ra) {
   memset(ra, 0, sizeof *ra);
-  ra->device = -1, ra->fps = 24.0;
+  ra->device = -1, ra->fps = 24.0, ra->checkpoint_s = -1;
   for (int i = 0; i < argc; ++i) {
     const char *a = argv[i];
     int has_next = i + 1 < argc;
@@ -658,6 +722,13 @@ static int parse_render_args(int argc, char **argv, render_args *ra) {
         fprintf(stderr, "waterlight: render: --fps '%s': expected a number > 0\n", argv[i]);
         return 2;
       }
+    } else if (!strcmp(a, "--checkpoint") && has_next) {
+      if (parse_double(argv[++i], &ra->checkpoint_s) || ra->checkpoint_s < 0 ||
+          ra->checkpoint_s > 1e9) {
+        fprintf(stderr, "waterlight: render: --checkpoint '%s': expected seconds >= 0\n",
+                argv[i]);
+        return 2;
+      }
     } else if (!strcmp(a, "--resume")) {
       ra->resume = 1;
     } else if (!strcmp(a, "--quiet") || !strcmp(a, "-q")) {
@@ -692,6 +763,53 @@ static int parse_render_args(int argc, char **argv, render_args *ra) {
   return -1;
 }
 
+/* Sets up frame `frame`'s checkpoints in *cs (the scene already at the frame's time): the
+ * file beside the first output, the scene hash, and with --resume the state of an existing
+ * checkpoint, refused (exit 2, saying why) when unreadable or made for another render.
+ * Returns 0 or the exit code. */
+static int frame_checkpoint(const wl_scene *scene, const render_args *ra, int frame,
+                            const char *first_out, ckpt_state *cs) {
+  char err[1024];
+  const char *kill = getenv("WL_TEST_KILL_AFTER_CHECKPOINT");
+  wl_checkpoint_free(&cs->resume);
+  cs->interval_s = ra->checkpoint_s, cs->quiet = ra->quiet;
+  cs->written = cs->failed = 0;
+  cs->kill_after = kill ? atoi(kill) : 0;
+  if (checkpoint_name(first_out, cs->path, sizeof cs->path)) {
+    fprintf(stderr, "waterlight: %s: path too long for its checkpoint's name\n", first_out);
+    return 2;
+  }
+  double t = 0;
+  for (size_t i = 0; i < scene->num_oceans; ++i)
+    t += scene->oceans[i].time_s + (ra->frames ? frame / ra->fps : 0.0);
+  if (wl_checkpoint_scene_hash(scene, ra->scene_path, ra->sets, ra->nsets, frame, t, &cs->hash,
+                               err, sizeof err)) {
+    fprintf(stderr, "waterlight: %s\n", err);
+    return 2;
+  }
+  if (!ra->resume) return 0;
+  if (access(cs->path, F_OK) != 0) {
+    if (!ra->quiet)
+      fprintf(stderr, "waterlight: --resume: no checkpoint %s, rendering from the start\n",
+              cs->path);
+    return 0;
+  }
+  if (wl_checkpoint_read(cs->path, &cs->resume, err, sizeof err)) {
+    fprintf(stderr, "waterlight: --resume: %s (delete it to render from the start)\n", err);
+    return 2;
+  }
+  if (wl_checkpoint_matches(&cs->resume, scene, cs->hash, err, sizeof err)) {
+    fprintf(stderr, "waterlight: --resume: %s: %s; delete it or render without --resume\n",
+            cs->path, err);
+    wl_checkpoint_free(&cs->resume);
+    return 2;
+  }
+  if (!ra->quiet)
+    fprintf(stderr, "waterlight: resuming from %s: %d of %d passes done\n", cs->path,
+            cs->resume.passes, scene->spp);
+  return 0;
+}
+
 /* Renders frames ra->frame_first..frame_last (one when not --frames): the FFT oceans are
  * created once (so clFFT's plans are baked once) and moved to each frame's time before it
  * is rendered. Returns the exit code. */
@@ -700,6 +818,8 @@ static int render_frames(wl_cl *cl, wl_scene *scene, const render_args *ra,
   wl_ocean **oceans = NULL;
   cl_int err;
   int rc = 0;
+  ckpt_state *cs = calloc(1, sizeof *cs); /* (a WL_PATH_MAX path and a state: not the stack) */
+  if (!cs) return 1;
   if (scene->num_oceans) {
     if (!(oceans = calloc(scene->num_oceans, sizeof *oceans))) {
       rc = 1;
@@ -745,12 +865,21 @@ static int render_frames(wl_cl *cl, wl_scene *scene, const render_args *ra,
         goto done;
       }
     }
-    rc = render_frame(cl, scene, ro, &ra->lim, outs, ra->nout, stats_out, (float)ra->exposure,
-                      ra->quiet, ra->frames ? t_frame : t0);
+    if (ra->checkpoint_s >= 0 || ra->resume) {
+      if ((rc = frame_checkpoint(scene, ra, frame, outs[0], cs))) goto done;
+      rc = render_frame(cl, scene, ro, &ra->lim, outs, ra->nout, stats_out,
+                        (float)ra->exposure, ra->quiet, ra->frames ? t_frame : t0, cs);
+      wl_checkpoint_free(&cs->resume);
+    } else {
+      rc = render_frame(cl, scene, ro, &ra->lim, outs, ra->nout, stats_out,
+                        (float)ra->exposure, ra->quiet, ra->frames ? t_frame : t0, NULL);
+    }
   }
 done:
   for (size_t i = 0; oceans && i < scene->num_oceans; ++i) wl_ocean_destroy(oceans[i]);
   free(oceans);
+  wl_checkpoint_free(&cs->resume);
+  free(cs);
   return rc;
 }
 
@@ -843,11 +972,6 @@ static int cmd_render(int argc, char **argv) {
   ro.local_size = (size_t)ra.work_group;
   ro.tile_pixels = (size_t)ra.tile_pixels;
   ro.pm_error_estimate = ra.estimate_bias;
-  if (ra.resume && !ra.frames) {
-    fprintf(stderr, "waterlight: render: --resume needs --frames\n");
-    rc = 2;
-    goto done;
-  }
   rc = render_frames(cl, &scene, &ra, &ro, t0);
 done:
   wl_cl_destroy(cl);
