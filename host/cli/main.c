@@ -462,7 +462,8 @@ typedef struct {
   double last;           /* when the last one was written (or the frame started) */
   uint64_t hash;         /* wl_checkpoint_scene_hash of this frame */
   int quiet, written, failed;
-  int kill_after;        /* test hook: SIGKILL itself after that many checkpoints (0: never) */
+  int kill_after;        /* test hook ($WL_TEST_KILL_AFTER_CHECKPOINT): SIGKILL itself right
+                            after the process's n-th checkpoint, all frames counted (0: never) */
   wl_checkpoint resume;  /* resume.film != NULL: continue from it */
 } ckpt_state;
 
@@ -486,10 +487,12 @@ static void ckpt_save(void *user, const wl_checkpoint *state) {
     return;
   }
   ++cs->written;
+  static int written_in_process = 0; /* the test hook counts over all frames */
+  ++written_in_process;
   if (!cs->quiet)
     fprintf(stderr, "\nwaterlight: checkpoint: %d of %d passes in %s\n", ck.passes, ck.spp,
             cs->path);
-  if (cs->kill_after > 0 && cs->written == cs->kill_after) raise(SIGKILL);
+  if (cs->kill_after > 0 && written_in_process == cs->kill_after) raise(SIGKILL);
 }
 
 /* "out/pool_0003.png" -> "out/pool_0003.checkpoint.exr": a frame's checkpoint sits beside its
