@@ -392,7 +392,11 @@ static void test_cli_frames_and_resume(void **state) {
   assert_non_null(strstr(out, "frame 1 complete, skipped"));
   assert_non_null(strstr(out, "wrote " TMP "/sea_0002.exr"));
   assert_int_equal(run("@ render scenes/ocean.json --frames 3:1", out, sizeof out), 2);
-  assert_int_equal(run("@ render scenes/tiny_pool.json --resume", out, sizeof out), 2);
+  /* --resume no longer needs --frames (issue 27: it continues a checkpoint, test_resume.c);
+     a bad --checkpoint interval is exit 2 naming it */
+  assert_int_equal(run("@ render scenes/tiny_pool.json --checkpoint -1", out, sizeof out), 2);
+  assert_non_null(strstr(out, "--checkpoint"));
+  assert_int_equal(run("@ render scenes/tiny_pool.json --checkpoint 5s", out, sizeof out), 2);
 }
 
 static void test_cli_max_memory(void **state) {

@@ -361,7 +361,7 @@ static void test_resume_random_kills(void **state) {
   for (int t = 0; t < 3; ++t) {
     remove(TMP "/rk.exr");
     remove(TMP "/rk.checkpoint.exr");
-    int killed_in = 0;
+    int killed_in = 0, seen = 0;
     for (int round = 0; round < 20; ++round) { /* kill until a run gets through */
       const int ms = 100 + rand() % 1000;
       snprintf(cmd, sizeof cmd, "@ render %s%s --checkpoint 0 --resume --quiet -o " TMP
@@ -376,6 +376,10 @@ static void test_resume_random_kills(void **state) {
       }
       if (exists(TMP "/rk.exr"))
         assert_string_equal(attr(TMP "/rk.exr", "waterlight:partial"), "0");
+      /* once there was a checkpoint, there is always one or the finished image */
+      if (seen && !exists(TMP "/rk.checkpoint.exr") && !exists(TMP "/rk.exr"))
+        fail_msg("after a kill at %d ms: neither the checkpoint nor the image exists", ms);
+      seen |= exists(TMP "/rk.checkpoint.exr");
       if (rc == 0) break;
       if (rc != 137) print_error("%s\n", out);
       assert_int_equal(rc, 137);

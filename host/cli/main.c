@@ -7,6 +7,9 @@
  *   waterlight help | --help, and --help on every subcommand
  * Exit codes: 0 done, 2 bad input (scene, flags, files), 1 runtime failure (OpenCL, I/O),
  * 130 interrupted by SIGINT, 143 by SIGTERM (the image so far is written, marked partial).
+ * Nothing lost (issue 27): every output path is checked before any work (exit 2); an output
+ * that cannot be written after the render leaves the image in a fallback EXR (exit 1);
+ * --checkpoint / --resume continue a killed render bit for bit (host/checkpoint.h).
  */
 #define _POSIX_C_SOURCE 200809L
 #include <cJSON.h>
@@ -79,7 +82,13 @@ static const char *usage_render =
     "                        time + frame/fps); every output and --stats-json gets _NNNN\n"
     "                        before its extension; kernels are built once\n"
     "  --fps F               frames per second for --frames (default 24)\n"
-    "  --resume              with --frames: skip frames whose outputs exist and are complete\n"
+    "  --checkpoint SECONDS  every SECONDS (0: after every pass) write the render's state,\n"
+    "                        atomically, to <first output>.checkpoint.exr (with --frames:\n"
+    "                        each frame's); removed once the render is complete, kept after\n"
+    "                        a --time stop or an interrupt\n"
+    "  --resume              continue from that checkpoint when it exists (refused, exit 2,\n"
+    "                        when it was made from another scene, override or spp); with\n"
+    "                        --frames also skip frames whose outputs exist and are complete\n"
     "  --quiet               no progress bar and no stats block\n"
     "  --work-group N        tuning: work-group size of every stage, 1..4096 (default 64,\n"
     "                        16 for the tracing kernels)\n"
