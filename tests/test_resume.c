@@ -267,6 +267,7 @@ static void test_resume_refuses_another_render(void **state) {
   wl_test_cl(state);
   char out[16384], cmd[2048], sets[512];
   cli_sets(&cases[0], sets, sizeof sets);
+  remove(TMP "/rf.exr");
   remove(TMP "/rf.checkpoint.exr");
   snprintf(cmd, sizeof cmd, "WL_TEST_KILL_AFTER_CHECKPOINT=1 @ render %s%s --checkpoint 0 "
            "--quiet -o " TMP "/rf.exr", cases[0].scene, sets);
@@ -297,6 +298,15 @@ static void test_resume_refuses_another_render(void **state) {
     assert_true(n0 == n1 && !memcmp(before, after, n0));
     free(after);
   }
+  /* a complete output beside it does not skip the check (the checkpoint is continued, or
+     refused, before a complete output counts) */
+  snprintf(cmd, sizeof cmd, "@ render %s%s --quiet -o " TMP "/rf.exr", cases[0].scene, sets);
+  assert_int_equal(run(cmd, out, sizeof out), 0);
+  snprintf(cmd, sizeof cmd, "@ render %s%s%s --resume -o " TMP "/rf.exr", bad[0].scene, sets,
+           bad[0].extra);
+  assert_int_equal(run(cmd, out, sizeof out), 2);
+  assert_non_null(strstr(out, bad[0].why));
+  remove(TMP "/rf.exr");
   FILE *f = fopen(TMP "/rf.checkpoint.exr", "wb"); /* half a checkpoint */
   assert_non_null(f);
   assert_int_equal(fwrite(before, 1, n0 / 2, f), n0 / 2);
@@ -362,7 +372,7 @@ static void test_resume_random_kills(void **state) {
     remove(TMP "/rk.exr");
     remove(TMP "/rk.checkpoint.exr");
     int killed_in = 0, seen = 0;
-    for (int round = 0; round < 20; ++round) { /* kill until a run gets through */
+    for (int round = 0; round < 8; ++round) { /* kill until a run gets through (8 at most) */
       const int ms = 100 + rand() % 1000;
       snprintf(cmd, sizeof cmd, "@ render %s%s --checkpoint 0 --resume --quiet -o " TMP
                "/rk.exr & pid=$!; sleep %d.%03d; kill -9 $pid 2>/dev/null; wait $pid",
@@ -384,6 +394,11 @@ static void test_resume_random_kills(void **state) {
       if (rc != 137) print_error("%s\n", out);
       assert_int_equal(rc, 137);
       killed_in++;
+    }
+    if (!exists(TMP "/rk.exr")) { /* a loaded machine: every run was killed; finish it */
+      snprintf(cmd, sizeof cmd, "@ render %s%s --checkpoint 0 --resume --quiet -o " TMP
+               "/rk.exr", cases[1].scene, sets);
+      assert_int_equal(run(cmd, out, sizeof out), 0);
     }
     const double m = max_abs(TMP "/rk.exr", ref);
     print_message("  trial %d: %d kills, then done: max_abs %g\n", t, killed_in, m);

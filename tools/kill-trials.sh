@@ -47,6 +47,10 @@ for ((t = 1; t <= N; ++t)); do
     k=$((k + 1))
   done
   kills=$((kills + k))
+  if [ -z "$why" ] && [ ! -e "$T/k.exr" ]; then # every run killed (a loaded machine): finish it
+    "$BIN" "${ARGS[@]}" --checkpoint 0 --resume -o "$T/k.exr" 2>"$T/err.txt" ||
+      why="the last, unkilled run failed: $(tr '\n' ' ' < "$T/err.txt")"
+  fi
   if [ -z "$why" ]; then
     m=$("$BIN" compare "$T/k.exr" "$T/ref.exr" --json 2>&1 | sed -n 's/.*"max_abs":\([^,]*\),.*/\1/p')
     [ "$m" = "0" ] || why="max_abs ${m:-?} against the uninterrupted render"

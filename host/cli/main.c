@@ -864,7 +864,13 @@ static int render_frames(wl_cl *cl, wl_scene *scene, const render_args *ra,
       }
       stats_out = frame_stats;
     }
-    if (ra->resume && frame_complete(outs, ra->nout)) {
+    /* a checkpoint wins over a complete output (a --time stop that --resume continues, or a
+       kill between the final write and the checkpoint's removal): it is checked, then
+       continued, in frame_checkpoint */
+    char ck_name[WL_PATH_MAX];
+    const int has_ck = checkpoint_name(outs[0], ck_name, sizeof ck_name) == 0 &&
+                       access(ck_name, F_OK) == 0;
+    if (ra->resume && !has_ck && frame_complete(outs, ra->nout)) {
       if (!ra->quiet) fprintf(stderr, "waterlight: frame %d complete, skipped\n", frame);
       continue;
     }
