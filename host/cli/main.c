@@ -7,6 +7,9 @@
  *   waterlight help | --help, and --help on every subcommand
  * Exit codes: 0 done, 2 bad input (scene, flags, files), 1 runtime failure (OpenCL, I/O),
  * 130 interrupted by SIGINT, 143 by SIGTERM (the image so far is written, marked partial).
+ * Nothing lost (issue 27): every output path is checked before any work (exit 2); an output
+ * that cannot be written after the render leaves the image in a fallback EXR (exit 1);
+ * --checkpoint / --resume continue a killed render bit for bit (host/checkpoint.h).
  */
 #define _POSIX_C_SOURCE 200809L
 #include <cJSON.h>
@@ -17,8 +20,10 @@
 #include <stdlib.h>
 #include <string.h>
 #include <strings.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
+#include "checkpoint.h"
 #include "cl_util.h"
 #include "cli.h"
 #include "compare.h"
@@ -77,7 +82,13 @@ static const char *usage_render =
     "                        time + frame/fps); every output and --stats-json gets _NNNN\n"
     "                        before its extension; kernels are built once\n"
     "  --fps F               frames per second for --frames (default 24)\n"
-    "  --resume              with --frames: skip frames whose outputs exist and are complete\n"
+    "  --checkpoint SECONDS  every SECONDS (0: after every pass) write the render's state,\n"
+    "                        atomically, to <first output>.checkpoint.exr (with --frames:\n"
+    "                        each frame's); removed once the render is complete, kept after\n"
+    "                        a --time stop or an interrupt\n"
+    "  --resume              continue from that checkpoint when it exists (refused, exit 2,\n"
+    "                        when it was made from another scene, override or spp); with\n"
+    "                        --frames also skip frames whose outputs exist and are complete\n"
     "  --quiet               no progress bar and no stats block\n"
     "  --work-group N        tuning: work-group size of every stage, 1..4096 (default 64,\n"
     "                        16 for the tracing kernels)\n"
@@ -168,6 +179,67 @@ static int write_text_atomic(const char *path, const char *text) {
     remove(tmp);
     return -1;
   }
+  return 0;
+}
+
+/* The directory part of path ("." when it has none, "/" for a file at the root). */
+static void dir_of(const char *path, char *dir, size_t n) {
+  const char *slash = strrchr(path, '/');
+  if (!slash) snprintf(dir, n, ".");
+  else if (slash == path) snprintf(dir, n, "/");
+  else snprintf(dir, n, "%.*s", (int)(slash - path), path);
+}
+
+/* Whether a render could write path, checked before any work (issue 27): an image needs a
+ * supported extension; the directory must exist, be a directory and take a new file (a
+ * probe file is created and removed: this also catches read-only file systems and works for
+ * root, whom access() would not refuse); the path itself must not be a directory. what names
+ * the option or field that gave the path ("-o", "--stats-json", "film.output (scene.json)").
+ * Prints one line and returns 2 when not, else 0. */
+static int check_output_path(const char *what, const char *path, int image) {
+  char dir[WL_PATH_MAX];
+  struct stat sb;
+  if (!*path) {
+    fprintf(stderr, "waterlight: %s: empty output path\n", what);
+    return 2;
+  }
+  if (strlen(path) >= WL_PATH_MAX - 64) {
+    fprintf(stderr, "waterlight: %s %s: path too long\n", what, path);
+    return 2;
+  }
+  if (image) {
+    const char *dot = strrchr(path, '.'), *slash = strrchr(path, '/');
+    if (!dot || (slash && dot < slash) ||
+        (strcasecmp(dot, ".exr") && strcasecmp(dot, ".png") && strcasecmp(dot, ".ppm"))) {
+      fprintf(stderr, "waterlight: %s %s: unsupported output format (use .exr, .png or "
+                      ".ppm)\n", what, path);
+      return 2;
+    }
+  }
+  dir_of(path, dir, sizeof dir);
+  if (stat(dir, &sb) != 0) {
+    fprintf(stderr, "waterlight: %s %s: directory '%s' %s\n", what, path, dir,
+            errno == ENOENT ? "does not exist" : strerror(errno));
+    return 2;
+  }
+  if (!S_ISDIR(sb.st_mode)) {
+    fprintf(stderr, "waterlight: %s %s: '%s' is not a directory\n", what, path, dir);
+    return 2;
+  }
+  if (stat(path, &sb) == 0 && S_ISDIR(sb.st_mode)) {
+    fprintf(stderr, "waterlight: %s %s: is a directory\n", what, path);
+    return 2;
+  }
+  char probe[WL_PATH_MAX + 32];
+  snprintf(probe, sizeof probe, "%s/.waterlight-probe-XXXXXX", dir);
+  const int fd = mkstemp(probe);
+  if (fd < 0) {
+    fprintf(stderr, "waterlight: %s %s: directory '%s' is not writable: %s\n", what, path, dir,
+            strerror(errno));
+    return 2;
+  }
+  close(fd);
+  unlink(probe);
   return 0;
 }
 
@@ -360,10 +432,95 @@ static void show_progress(void *user, double done, double total, double paths) {
   else wl_progress_update(bar, done, paths);
 }
 
-/* Renders the scene as it is now and writes its outputs and stats; returns the exit code. */
+/* The image of a render whose output could not be written after all (disk full, the
+ * directory gone or made read-only during the render; issue 27): it goes, as EXR with the
+ * same metadata, to "<stem>.fallback-<pid>.exr" (stem: the failed output's file name
+ * without its extension) next to the scene file, else in $TMPDIR, else /tmp. Returns 0
+ * with the path in used[n], -1 when every place failed (each reason printed). */
+static int write_fallback(const wl_scene *scene, const char *failed, const float *rgb,
+                          const wl_image_attr *attrs, int nattrs, char *used, size_t n) {
+  const char *base = strrchr(failed, '/');
+  base = base ? base + 1 : failed;
+  const char *dot = strrchr(base, '.');
+  const int len = dot && dot > base ? (int)(dot - base) : (int)strlen(base);
+  char dirs[3][WL_PATH_MAX];
+  const char *tmpdir = getenv("TMPDIR");
+  dir_of(scene->path, dirs[0], sizeof dirs[0]);
+  snprintf(dirs[1], sizeof dirs[1], "%s", tmpdir && *tmpdir ? tmpdir : "/tmp");
+  snprintf(dirs[2], sizeof dirs[2], "/tmp");
+  for (int k = 0; k < 3; ++k) {
+    if (k > 0 && !strcmp(dirs[k], dirs[k - 1])) continue;
+    char err[1024];
+    const int w = snprintf(used, n, "%s/%.*s.fallback-%ld.exr", dirs[k], len, base,
+                           (long)getpid());
+    if (w < 0 || (size_t)w >= n) continue;
+    if (!wl_image_write(used, scene->width, scene->height, 3, rgb, attrs, nattrs, 0, err,
+                        sizeof err))
+      return 0;
+    fprintf(stderr, "waterlight: fallback %s\n", err);
+  }
+  used[0] = 0;
+  return -1;
+}
+
+/* One frame's checkpoints (--checkpoint, --resume; host/checkpoint.h): where they go, how
+ * often, and the state resumed from. */
+typedef struct {
+  char path[WL_PATH_MAX];
+  double interval_s;     /* < 0: no checkpoints written (a --resume without --checkpoint) */
+  double last;           /* when the last one was written (or the frame started) */
+  uint64_t hash;         /* wl_checkpoint_scene_hash of this frame */
+  int quiet, written, failed;
+  int kill_after;        /* test hook ($WL_TEST_KILL_AFTER_CHECKPOINT): SIGKILL itself right
+                            after the process's n-th checkpoint, all frames counted (0: never) */
+  wl_checkpoint resume;  /* resume.film != NULL: continue from it */
+} ckpt_state;
+
+static int ckpt_due(void *user, int passes, int final) {
+  const ckpt_state *cs = user;
+  (void)passes;
+  return cs->interval_s >= 0 && (final || wl_now() - cs->last >= cs->interval_s);
+}
+
+/* Writes the checkpoint; a failure is reported once and the render goes on (the final
+ * image does not depend on it). */
+static void ckpt_save(void *user, const wl_checkpoint *state) {
+  ckpt_state *cs = user;
+  wl_checkpoint ck = *state; /* shallow: the arrays stay the renderer's */
+  char err[1024];
+  ck.scene_hash = cs->hash;
+  cs->last = wl_now();
+  if (wl_checkpoint_write(cs->path, &ck, err, sizeof err)) {
+    if (!cs->failed++)
+      fprintf(stderr, "\nwaterlight: checkpoint failed (the render goes on): %s\n", err);
+    return;
+  }
+  ++cs->written;
+  static int written_in_process = 0; /* the test hook counts over all frames */
+  ++written_in_process;
+  if (!cs->quiet)
+    fprintf(stderr, "\nwaterlight: checkpoint: %d of %d passes in %s\n", ck.passes, ck.spp,
+            cs->path);
+  if (cs->kill_after > 0 && written_in_process == cs->kill_after) raise(SIGKILL);
+}
+
+/* "out/pool_0003.png" -> "out/pool_0003.checkpoint.exr": a frame's checkpoint sits beside its
+ * first output. */
+static int checkpoint_name(const char *out, char *buf, size_t n) {
+  const char *slash = strrchr(out, '/'), *dot = strrchr(out, '.');
+  if (!dot || (slash && dot < slash)) dot = out + strlen(out);
+  const int k = snprintf(buf, n, "%.*s.checkpoint.exr", (int)(dot - out), out);
+  return k < 0 || (size_t)k >= n ? -1 : 0;
+}
+
+/* Renders the scene as it is now and writes its outputs and stats; returns the exit code.
+ * cs (may be NULL): checkpoints to write and/or the state to resume from; the checkpoint is
+ * removed once the frame's outputs are written and the render is complete (kept after a
+ * --time or interrupt stop, which --resume can continue). */
 static int render_frame(wl_cl *cl, const wl_scene *scene, const wl_render_opts *ro,
                         const wl_render_limits *lim, const char *const *outs, int nout,
-                        const char *stats_out, float exposure, int quiet, double t0) {
+                        const char *stats_out, float exposure, int quiet, double t0,
+                        ckpt_state *cs) {
   float *rgb = NULL;
   wl_render_stats st;
   char err_msg[1024];
@@ -372,7 +529,13 @@ static int render_frame(wl_cl *cl, const wl_scene *scene, const wl_render_opts *
   wl_render_opts o = *ro;
   o.progress = show_progress;
   o.progress_user = &bar;
-  cl_int err = wl_render_limited(cl, scene, &o, lim, &rgb, &st);
+  wl_checkpoint_hook hook = {0};
+  if (cs) {
+    hook = (wl_checkpoint_hook){.due = ckpt_due, .save = ckpt_save, .user = cs,
+                                .resume = cs->resume.film ? &cs->resume : NULL};
+    cs->last = wl_now();
+  }
+  cl_int err = wl_render_checkpointed(cl, scene, &o, lim, cs ? &hook : NULL, &rgb, &st);
   wl_progress_end(&bar);
   if (err) {
     fprintf(stderr, "waterlight: render failed: %s\n", wl_cl_err_name(err));
@@ -396,15 +559,27 @@ static int render_frame(wl_cl *cl, const wl_scene *scene, const wl_render_opts *
                              {"waterlight:stop", wl_stop_names[st.stop]},
                              {"waterlight:estimated_relmse", est},
                              {"waterlight:scene", scene->path}};
-    for (int i = 0; i < nout; ++i) {
-      if (wl_image_write(outs[i], scene->width, scene->height, 3, rgb, attrs,
-                         (int)(sizeof attrs / sizeof attrs[0]), exposure, err_msg,
-                         sizeof err_msg)) {
+    const int nattrs = (int)(sizeof attrs / sizeof attrs[0]);
+    const char *failed = NULL;
+    for (int i = 0; i < nout; ++i) { /* every output is tried, whatever an earlier one did */
+      if (wl_image_write(outs[i], scene->width, scene->height, 3, rgb, attrs, nattrs, exposure,
+                         err_msg, sizeof err_msg)) {
         fprintf(stderr, "waterlight: %s\n", err_msg);
-        rc = 1;
-        goto fail;
+        if (!failed) failed = outs[i];
+        continue;
       }
       if (!quiet) fprintf(stderr, "waterlight: wrote %s\n", outs[i]);
+    }
+    if (failed) { /* the render is never dropped: one fallback copy (EXR) of the image */
+      char fb[WL_PATH_MAX + 64];
+      if (write_fallback(scene, failed, rgb, attrs, nattrs, fb, sizeof fb) == 0)
+        fprintf(stderr, "waterlight: %s could not be written; the image was saved to %s\n",
+                failed, fb);
+      else
+        fprintf(stderr, "waterlight: %s could not be written, nor a fallback copy: the image "
+                        "is lost\n", failed);
+      rc = 1;
+      goto fail;
     }
   }
   if (!quiet) print_stats(stderr, scene, &st, cl, total_s);
@@ -416,9 +591,14 @@ static int render_frame(wl_cl *cl, const wl_scene *scene, const wl_render_opts *
     }
     free(txt);
   }
+  if (cs && rc == 0 && st.stop != WL_STOP_TIME && st.stop != WL_STOP_INTERRUPT &&
+      access(cs->path, F_OK) == 0 && remove(cs->path) != 0)
+    fprintf(stderr, "waterlight: %s: cannot remove the finished render's checkpoint: %s\n",
+            cs->path, strerror(errno));
   if (partial && rc == 0) {
     fprintf(stderr, "waterlight: interrupted after %d of %d passes; the image so far was "
-                    "written\n", st.spp_done, scene->spp);
+                    "written%s\n", st.spp_done, scene->spp,
+            cs && cs->written ? " (and a checkpoint for --resume)" : "");
     rc = 128 + (g_interrupt ? (int)g_interrupt : SIGINT); /* 130 SIGINT, 143 SIGTERM */
   }
 fail:
@@ -462,13 +642,14 @@ typedef struct {
   double fps, max_memory;
   int work_group, tile_pixels; /* 0: the renderer's defaults */
   int estimate_bias;           /* --estimate-bias */
+  double checkpoint_s;         /* --checkpoint SECONDS; < 0: none */
 } render_args;
 
 /* Reads the render command line into *ra; -1 to go on, else the exit code to return now
  * (0 after --help, 2 for bad arguments, with the message printed). */
 static int parse_render_args(int argc, char **argv, render_args *ra) {
   memset(ra, 0, sizeof *ra);
-  ra->device = -1, ra->fps = 24.0;
+  ra->device = -1, ra->fps = 24.0, ra->checkpoint_s = -1;
   for (int i = 0; i < argc; ++i) {
     const char *a = argv[i];
     int has_next = i + 1 < argc;
@@ -553,6 +734,13 @@ static int parse_render_args(int argc, char **argv, render_args *ra) {
         fprintf(stderr, "waterlight: render: --fps '%s': expected a number > 0\n", argv[i]);
         return 2;
       }
+    } else if (!strcmp(a, "--checkpoint") && has_next) {
+      if (parse_double(argv[++i], &ra->checkpoint_s) || ra->checkpoint_s < 0 ||
+          ra->checkpoint_s > 1e9) {
+        fprintf(stderr, "waterlight: render: --checkpoint '%s': expected seconds >= 0\n",
+                argv[i]);
+        return 2;
+      }
     } else if (!strcmp(a, "--resume")) {
       ra->resume = 1;
     } else if (!strcmp(a, "--quiet") || !strcmp(a, "-q")) {
@@ -587,6 +775,53 @@ static int parse_render_args(int argc, char **argv, render_args *ra) {
   return -1;
 }
 
+/* Sets up frame `frame`'s checkpoints in *cs (the scene already at the frame's time): the
+ * file beside the first output, the scene hash, and with --resume the state of an existing
+ * checkpoint, refused (exit 2, saying why) when unreadable or made for another render.
+ * Returns 0 or the exit code. */
+static int frame_checkpoint(const wl_scene *scene, const render_args *ra, int frame,
+                            const char *first_out, ckpt_state *cs) {
+  char err[1024];
+  const char *kill = getenv("WL_TEST_KILL_AFTER_CHECKPOINT");
+  wl_checkpoint_free(&cs->resume);
+  cs->interval_s = ra->checkpoint_s, cs->quiet = ra->quiet;
+  cs->written = cs->failed = 0;
+  cs->kill_after = kill ? atoi(kill) : 0;
+  if (checkpoint_name(first_out, cs->path, sizeof cs->path)) {
+    fprintf(stderr, "waterlight: %s: path too long for its checkpoint's name\n", first_out);
+    return 2;
+  }
+  double t = 0;
+  for (size_t i = 0; i < scene->num_oceans; ++i)
+    t += scene->oceans[i].time_s + (ra->frames ? frame / ra->fps : 0.0);
+  if (wl_checkpoint_scene_hash(scene, ra->scene_path, ra->sets, ra->nsets, frame, t, &cs->hash,
+                               err, sizeof err)) {
+    fprintf(stderr, "waterlight: %s\n", err);
+    return 2;
+  }
+  if (!ra->resume) return 0;
+  if (access(cs->path, F_OK) != 0) {
+    if (!ra->quiet)
+      fprintf(stderr, "waterlight: --resume: no checkpoint %s, rendering from the start\n",
+              cs->path);
+    return 0;
+  }
+  if (wl_checkpoint_read(cs->path, &cs->resume, err, sizeof err)) {
+    fprintf(stderr, "waterlight: --resume: %s (delete it to render from the start)\n", err);
+    return 2;
+  }
+  if (wl_checkpoint_matches(&cs->resume, scene, cs->hash, err, sizeof err)) {
+    fprintf(stderr, "waterlight: --resume: %s: %s; delete it or render without --resume\n",
+            cs->path, err);
+    wl_checkpoint_free(&cs->resume);
+    return 2;
+  }
+  if (!ra->quiet)
+    fprintf(stderr, "waterlight: resuming from %s: %d of %d passes done\n", cs->path,
+            cs->resume.passes, scene->spp);
+  return 0;
+}
+
 /* Renders frames ra->frame_first..frame_last (one when not --frames): the FFT oceans are
  * created once (so clFFT's plans are baked once) and moved to each frame's time before it
  * is rendered. Returns the exit code. */
@@ -595,6 +830,8 @@ static int render_frames(wl_cl *cl, wl_scene *scene, const render_args *ra,
   wl_ocean **oceans = NULL;
   cl_int err;
   int rc = 0;
+  ckpt_state *cs = calloc(1, sizeof *cs); /* (a WL_PATH_MAX path and a state: not the stack) */
+  if (!cs) return 1;
   if (scene->num_oceans) {
     if (!(oceans = calloc(scene->num_oceans, sizeof *oceans))) {
       rc = 1;
@@ -627,7 +864,13 @@ static int render_frames(wl_cl *cl, wl_scene *scene, const render_args *ra,
       }
       stats_out = frame_stats;
     }
-    if (ra->resume && frame_complete(outs, ra->nout)) {
+    /* a checkpoint wins over a complete output (a --time stop that --resume continues, or a
+       kill between the final write and the checkpoint's removal): it is checked, then
+       continued, in frame_checkpoint */
+    char ck_name[WL_PATH_MAX];
+    const int has_ck = checkpoint_name(outs[0], ck_name, sizeof ck_name) == 0 &&
+                       access(ck_name, F_OK) == 0;
+    if (ra->resume && !has_ck && frame_complete(outs, ra->nout)) {
       if (!ra->quiet) fprintf(stderr, "waterlight: frame %d complete, skipped\n", frame);
       continue;
     }
@@ -640,13 +883,51 @@ static int render_frames(wl_cl *cl, wl_scene *scene, const render_args *ra,
         goto done;
       }
     }
-    rc = render_frame(cl, scene, ro, &ra->lim, outs, ra->nout, stats_out, (float)ra->exposure,
-                      ra->quiet, ra->frames ? t_frame : t0);
+    if (ra->checkpoint_s >= 0 || ra->resume) {
+      if ((rc = frame_checkpoint(scene, ra, frame, outs[0], cs))) goto done;
+      rc = render_frame(cl, scene, ro, &ra->lim, outs, ra->nout, stats_out,
+                        (float)ra->exposure, ra->quiet, ra->frames ? t_frame : t0, cs);
+      wl_checkpoint_free(&cs->resume);
+    } else {
+      rc = render_frame(cl, scene, ro, &ra->lim, outs, ra->nout, stats_out,
+                        (float)ra->exposure, ra->quiet, ra->frames ? t_frame : t0, NULL);
+    }
   }
 done:
   for (size_t i = 0; oceans && i < scene->num_oceans; ++i) wl_ocean_destroy(oceans[i]);
   free(oceans);
+  wl_checkpoint_free(&cs->resume);
+  free(cs);
   return rc;
+}
+
+/* check_output_path for each output (frame-named with --frames, i.e. what will really be
+ * written) and the stats file; what names where the outputs came from. Returns 0 or 2. */
+static int check_outputs(const render_args *ra, const char *what) {
+  char name[WL_PATH_MAX];
+  for (int i = 0; i < ra->nout; ++i) {
+    const char *p = ra->outputs[i];
+    if (ra->frames) {
+      if (frame_name(p, ra->frame_first, name, sizeof name)) {
+        fprintf(stderr, "waterlight: %s %s: path too long for frame names\n", what, p);
+        return 2;
+      }
+      p = name;
+    }
+    if (check_output_path(what, p, 1)) return 2;
+  }
+  if (ra->stats_path) {
+    const char *p = ra->stats_path;
+    if (ra->frames) {
+      if (frame_name(p, ra->frame_first, name, sizeof name)) {
+        fprintf(stderr, "waterlight: --stats-json %s: path too long for frame names\n", p);
+        return 2;
+      }
+      p = name;
+    }
+    if (check_output_path("--stats-json", p, 0)) return 2;
+  }
+  return 0;
 }
 
 /* waterlight render: arguments -> scene -> device -> frames; returns the exit code. */
@@ -654,6 +935,9 @@ static int cmd_render(int argc, char **argv) {
   render_args ra;
   int rc = parse_render_args(argc, argv, &ra);
   if (rc >= 0) return rc;
+  /* every output the command line names is checked before the scene is even read, the
+     scene's film.output once it is (issue 27: a bad path must not cost a render) */
+  if (check_outputs(&ra, "-o")) return 2;
   rc = 0;
   double t0 = wl_now();
   wl_scene scene;
@@ -671,7 +955,7 @@ static int cmd_render(int argc, char **argv) {
     wl_scene_free(&scene);
     return 2;
   }
-  char default_out[WL_PATH_MAX];
+  char default_out[WL_PATH_MAX], what[WL_PATH_MAX + 32];
   if (ra.nout == 0) {
     if (scene.output[0]) {
       ra.outputs[ra.nout++] = scene.output;
@@ -683,12 +967,9 @@ static int cmd_render(int argc, char **argv) {
       snprintf(default_out, sizeof default_out, "out/%.*s.exr", len, base);
       ra.outputs[ra.nout++] = default_out;
     }
-  }
-  for (int i = 0; i < ra.nout; ++i) { /* refuse a bad extension before rendering */
-    const char *dot = strrchr(ra.outputs[i], '.');
-    if (!dot || (strcasecmp(dot, ".exr") && strcasecmp(dot, ".png") && strcasecmp(dot, ".ppm"))) {
-      fprintf(stderr, "waterlight: %s: unsupported output format (use .exr, .png or .ppm)\n",
-              ra.outputs[i]);
+    snprintf(what, sizeof what, "%s (%s)", scene.output[0] ? "film.output" : "default output",
+             ra.scene_path);
+    if (check_outputs(&ra, what)) {
       wl_scene_free(&scene);
       return 2;
     }
@@ -709,11 +990,6 @@ static int cmd_render(int argc, char **argv) {
   ro.local_size = (size_t)ra.work_group;
   ro.tile_pixels = (size_t)ra.tile_pixels;
   ro.pm_error_estimate = ra.estimate_bias;
-  if (ra.resume && !ra.frames) {
-    fprintf(stderr, "waterlight: render: --resume needs --frames\n");
-    rc = 2;
-    goto done;
-  }
   rc = render_frames(cl, &scene, &ra, &ro, t0);
 done:
   wl_cl_destroy(cl);
