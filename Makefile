@@ -149,13 +149,29 @@ valgrind: deps all
 	$(BUILD)/waterlight render $(VG_PT) && $(VALGRIND) $(BUILD)/waterlight render $(VG_PT)
 	$(BUILD)/waterlight render $(VG_PM) && $(VALGRIND) $(BUILD)/waterlight render $(VG_PM)
 
-# Fuzzing (libFuzzer, clang): the scene parser and the Assimp mesh path, FUZZ_SECONDS each.
+# Fuzzing (libFuzzer, clang): the scene parser and the Assimp mesh path (docs/fuzzing.md).
+# Each harness is built twice:
+#   build/fuzz/fuzz_*       with the loader's own limits: fuzz-ci and the leak pass run these
+#   build/fuzz/fast/fuzz_*  with FUZZ_LIMITS (the same checks refuse a scene of more than 16384
+#                           vertices or 32768 triangles sooner): the campaign runs these
+# make fuzz: both fast harnesses at once for FUZZ_SECONDS, one process each, at the lowest CPU
+# priority (tests/fuzz/idle.sh); the mesh harness with ASan's fast unwinder and without leak
+# checks (FUZZ_MESH_ENV), then the leak pass: the full mesh build (full unwinding, so Assimp's
+# own leaks can be suppressed) runs every input of the mesh corpus once. A finding stops its
+# harness and is saved to build/fuzz/artifacts/; any artifact fails the target. Logs go to
+# build/fuzz/logs/.
 # fuzz-ci: a short scene-parser pass plus every saved regression input of the mesh fuzzer
 # (the mesh_*_assimp_hang.bin inputs loop Assimp 5.2's PLY parser forever: mesh_import.c's PLY
 # header pre-check refuses them first, and -timeout=10 turns a regression into a failure).
 FUZZ_SECONDS ?= 60
+FUZZ_NICE ?= tests/fuzz/idle.sh
 FUZZ_CFLAGS := -g -O1 -fsanitize=fuzzer,address,undefined -iquote host -iquote kernels \
                -DCL_TARGET_OPENCL_VERSION=120
+FUZZ_LIMITS := -DWL_SCENE_MAX_VERTS=16384 -DWL_SCENE_MAX_TRIS=32768
+FUZZ_OPTS := -timeout=10 -rss_limit_mb=4096
+FUZZ_CAMPAIGN_OPTS := $(FUZZ_OPTS) -max_total_time=$(FUZZ_SECONDS) -print_final_stats=1 \
+                      -artifact_prefix=$(BUILD)/fuzz/artifacts/
+FUZZ_MESH_ENV := ASAN_OPTIONS=fast_unwind_on_malloc=1:detect_leaks=0
 FUZZ_SRC := host/scene.c host/scene_read.c host/scene_set.c host/scene_materials.c \
             host/scene_geom.c host/shapes.c host/mesh_import.c host/scene_ocean.c host/lights.c \
             host/ocean.c host/cl_util.c host/media.c host/wl_log.c
@@ -163,20 +179,30 @@ $(BUILD)/fuzz/fuzz_%: tests/fuzz/fuzz_%.c $(FUZZ_SRC) $(HDRS)
 	@mkdir -p $(dir $@)
 	clang $(FUZZ_CFLAGS) $(PKG_CFLAGS) -o $@ $< $(FUZZ_SRC) $(PKG_LIBS) -lm
 
+$(BUILD)/fuzz/fast/fuzz_%: tests/fuzz/fuzz_%.c $(FUZZ_SRC) $(HDRS)
+	@mkdir -p $(dir $@)
+	clang $(FUZZ_CFLAGS) $(FUZZ_LIMITS) $(PKG_CFLAGS) -o $@ $< $(FUZZ_SRC) $(PKG_LIBS) -lm
+
 $(BUILD)/fuzz/corpus_scene: $(wildcard scenes/*.json tests/scenes/*.json)
 	@mkdir -p $@ && cp $^ $@/
 
-fuzz: deps-fuzz $(BUILD)/fuzz/fuzz_scene $(BUILD)/fuzz/fuzz_mesh $(BUILD)/fuzz/corpus_scene
-	@mkdir -p $(BUILD)/fuzz/corpus_mesh $(BUILD)/fuzz/artifacts
+fuzz: deps-fuzz $(BUILD)/fuzz/fast/fuzz_scene $(BUILD)/fuzz/fast/fuzz_mesh $(BUILD)/fuzz/fuzz_mesh \
+      $(BUILD)/fuzz/corpus_scene
+	@mkdir -p $(BUILD)/fuzz/corpus_mesh $(BUILD)/fuzz/artifacts $(BUILD)/fuzz/logs
 	for f in tests/scenes/*.ply; do { printf '\000'; cat $$f; } > $(BUILD)/fuzz/corpus_mesh/$$(basename $$f); done
 	for f in tests/scenes/*.obj; do { printf '\001'; cat $$f; } > $(BUILD)/fuzz/corpus_mesh/$$(basename $$f); done
-	$(BUILD)/fuzz/fuzz_scene -max_total_time=$(FUZZ_SECONDS) -timeout=10 -rss_limit_mb=4096 \
-	  -artifact_prefix=$(BUILD)/fuzz/artifacts/ $(BUILD)/fuzz/corpus_scene
-	$(BUILD)/fuzz/fuzz_mesh -max_total_time=$(FUZZ_SECONDS) -timeout=10 -rss_limit_mb=4096 \
-	  -artifact_prefix=$(BUILD)/fuzz/artifacts/ $(BUILD)/fuzz/corpus_mesh
+	$(FUZZ_NICE) $(BUILD)/fuzz/fast/fuzz_scene $(FUZZ_CAMPAIGN_OPTS) $(BUILD)/fuzz/corpus_scene \
+	  > $(BUILD)/fuzz/logs/scene.log 2>&1 & scene=$$!; \
+	$(FUZZ_MESH_ENV) $(FUZZ_NICE) $(BUILD)/fuzz/fast/fuzz_mesh $(FUZZ_CAMPAIGN_OPTS) -detect_leaks=0 \
+	  $(BUILD)/fuzz/corpus_mesh > $(BUILD)/fuzz/logs/mesh.log 2>&1; mesh=$$?; \
+	wait $$scene; scene=$$?; tail -n 2 $(BUILD)/fuzz/logs/scene.log $(BUILD)/fuzz/logs/mesh.log; \
+	test $$scene = 0 && test $$mesh = 0
+	$(FUZZ_NICE) $(BUILD)/fuzz/fuzz_mesh $(FUZZ_OPTS) $(BUILD)/fuzz/corpus_mesh/* \
+	  > $(BUILD)/fuzz/logs/mesh_leaks.log 2>&1 || { tail -n 40 $(BUILD)/fuzz/logs/mesh_leaks.log; exit 1; }
+	@if [ -n "$$(ls $(BUILD)/fuzz/artifacts)" ]; then ls -l $(BUILD)/fuzz/artifacts; exit 1; fi
 
 fuzz-ci: deps-fuzz $(BUILD)/fuzz/fuzz_scene $(BUILD)/fuzz/fuzz_mesh $(BUILD)/fuzz/corpus_scene
-	$(BUILD)/fuzz/fuzz_scene -max_total_time=20 -timeout=10 -rss_limit_mb=4096 \
+	$(BUILD)/fuzz/fuzz_scene -max_total_time=20 $(FUZZ_OPTS) \
 	  -artifact_prefix=$(BUILD)/fuzz/ $(BUILD)/fuzz/corpus_scene
 	$(BUILD)/fuzz/fuzz_mesh -timeout=10 tests/fuzz/regressions/*.bin
 

@@ -22,8 +22,14 @@
 /* Limits enforced by the loader (docs/scenes.md lists every per-field range). */
 #define WL_SCENE_MAX_FILE_BYTES (64 << 20) /* scene file size */
 #define WL_SCENE_MAX_DEPTH 64              /* JSON nesting, overrides included */
+/* Geometry limits: a build may set lower ones with -D (the fuzz harnesses do, so that
+ * inputs stay small; make fuzz, docs/fuzzing.md); the same checks then refuse sooner. */
+#ifndef WL_SCENE_MAX_TRIS
 #define WL_SCENE_MAX_TRIS (1u << 28)       /* triangles in the whole scene */
+#endif
+#ifndef WL_SCENE_MAX_VERTS
 #define WL_SCENE_MAX_VERTS (1u << 30)
+#endif
 #define WL_SCENE_MAX_SIDE 16384            /* film width and height */
 #define WL_SCENE_MAX_PIXELS 67108864       /* width * height */
 #define WL_SCENE_MAX_SPP 1048576

@@ -16,7 +16,10 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size);
 
 /* Assimp 5.2's importers leak on their exception paths (e.g. 1.4 KB when the ASCII PLY reader
  * throws on a malformed number, inside BaseImporter::ReadFile): not our code. Suppressing them
- * needs the allocation's full stack (Assimp has no frame pointers for the fast unwinder). */
+ * needs the allocation's full stack (Assimp has no frame pointers for the fast unwinder). The
+ * slow unwinder at every allocation costs 5x on a PLY input, so make fuzz's campaign runs with
+ * ASAN_OPTIONS=fast_unwind_on_malloc=1:detect_leaks=0 (which override these defaults) and then
+ * a leak pass, these defaults, over the whole corpus (docs/fuzzing.md). */
 const char *__asan_default_options(void);
 const char *__asan_default_options(void) { return "fast_unwind_on_malloc=0"; }
 const char *__lsan_default_suppressions(void);
@@ -26,8 +29,10 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size) {
   static const char *exts[3] = {"ply", "obj", "gltf"};
   if (size < 1) return 0;
   const char *ext = exts[data[0] % 3];
+  const char *dir = getenv("TMPDIR"); /* one file per process, removed after each input */
   char path[256];
-  snprintf(path, sizeof path, "/tmp/wl_fuzz_mesh_%ld.%s", (long)getpid(), ext);
+  snprintf(path, sizeof path, "%s/wl_fuzz_mesh_%ld.%s", dir && *dir ? dir : "/tmp",
+           (long)getpid(), ext);
   FILE *f = fopen(path, "wb");
   if (!f) return 0;
   fwrite(data + 1, 1, size - 1, f);
