@@ -160,15 +160,19 @@ valgrind: deps all
 # own leaks can be suppressed) runs every input of the mesh corpus once. A finding stops its
 # harness and is saved to build/fuzz/artifacts/; any artifact fails the target. Logs go to
 # build/fuzz/logs/.
-# fuzz-ci: a short scene-parser pass plus every saved regression input of the mesh fuzzer
+# fuzz-ci: a short scene-parser pass plus every saved regression input (tests/fuzz/regressions/:
+# scene_* for the scene harness, mesh_* for the mesh one). Both builds stop at the first UBSan
+# report (-fno-sanitize-recover), so undefined behaviour is a finding, not a line in the log
 # (the mesh_*_assimp_hang.bin inputs loop Assimp 5.2's PLY parser forever: mesh_import.c's PLY
 # header pre-check refuses them first, and -timeout=10 turns a regression into a failure).
 FUZZ_SECONDS ?= 60
 FUZZ_NICE ?= tests/fuzz/idle.sh
-FUZZ_CFLAGS := -g -O1 -fsanitize=fuzzer,address,undefined -iquote host -iquote kernels \
+FUZZ_CFLAGS := -g -O1 -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=undefined \
+               -iquote host -iquote kernels \
                -DCL_TARGET_OPENCL_VERSION=120
 FUZZ_LIMITS := -DWL_SCENE_MAX_VERTS=16384 -DWL_SCENE_MAX_TRIS=32768
-FUZZ_OPTS := -timeout=10 -rss_limit_mb=4096
+# -timeout counts wall time, and a starved idle-priority input took up to 80x its CPU time here
+FUZZ_OPTS := -timeout=60 -rss_limit_mb=4096
 FUZZ_CAMPAIGN_OPTS := $(FUZZ_OPTS) -max_total_time=$(FUZZ_SECONDS) -print_final_stats=1 \
                       -artifact_prefix=$(BUILD)/fuzz/artifacts/
 FUZZ_MESH_ENV := ASAN_OPTIONS=fast_unwind_on_malloc=1:detect_leaks=0
@@ -191,6 +195,7 @@ fuzz: deps-fuzz $(BUILD)/fuzz/fast/fuzz_scene $(BUILD)/fuzz/fast/fuzz_mesh $(BUI
 	@mkdir -p $(BUILD)/fuzz/corpus_mesh $(BUILD)/fuzz/artifacts $(BUILD)/fuzz/logs
 	for f in tests/scenes/*.ply; do { printf '\000'; cat $$f; } > $(BUILD)/fuzz/corpus_mesh/$$(basename $$f); done
 	for f in tests/scenes/*.obj; do { printf '\001'; cat $$f; } > $(BUILD)/fuzz/corpus_mesh/$$(basename $$f); done
+	for f in tests/fuzz/seeds/*.gltf; do { printf '\002'; cat $$f; } > $(BUILD)/fuzz/corpus_mesh/$$(basename $$f); done
 	$(FUZZ_NICE) $(BUILD)/fuzz/fast/fuzz_scene $(FUZZ_CAMPAIGN_OPTS) $(BUILD)/fuzz/corpus_scene \
 	  > $(BUILD)/fuzz/logs/scene.log 2>&1 & scene=$$!; \
 	$(FUZZ_MESH_ENV) $(FUZZ_NICE) $(BUILD)/fuzz/fast/fuzz_mesh $(FUZZ_CAMPAIGN_OPTS) -detect_leaks=0 \
@@ -202,9 +207,10 @@ fuzz: deps-fuzz $(BUILD)/fuzz/fast/fuzz_scene $(BUILD)/fuzz/fast/fuzz_mesh $(BUI
 	@if [ -n "$$(ls $(BUILD)/fuzz/artifacts)" ]; then ls -l $(BUILD)/fuzz/artifacts; exit 1; fi
 
 fuzz-ci: deps-fuzz $(BUILD)/fuzz/fuzz_scene $(BUILD)/fuzz/fuzz_mesh $(BUILD)/fuzz/corpus_scene
-	$(BUILD)/fuzz/fuzz_scene -max_total_time=20 $(FUZZ_OPTS) \
+	$(BUILD)/fuzz/fuzz_scene -max_total_time=20 -timeout=10 -rss_limit_mb=4096 \
 	  -artifact_prefix=$(BUILD)/fuzz/ $(BUILD)/fuzz/corpus_scene
-	$(BUILD)/fuzz/fuzz_mesh -timeout=10 tests/fuzz/regressions/*.bin
+	$(BUILD)/fuzz/fuzz_scene -timeout=10 tests/fuzz/regressions/scene_*
+	$(BUILD)/fuzz/fuzz_mesh -timeout=10 tests/fuzz/regressions/mesh_*
 
 deps-fuzz:
 	@bash tools/deps.sh $(FUZZ_DEB_PKGS)

@@ -298,7 +298,7 @@ static int sc_grid(sc_ctx *c, const cJSON *sh, const sc_path *p, wl_u32 mat) {
     for (const cJSON *e = ok ? res->child : NULL; e && ok; e = e->next, ++k) {
       double d = cJSON_IsNumber(e) ? e->valuedouble : 0;
       ok = d == floor(d) && d >= 2 && d <= WL_SCENE_MAX_GRID;
-      n[k] = (int64_t)d;
+      if (ok) n[k] = (int64_t)d; /* converting an out-of-range double is undefined */
     }
     if (!ok)
       return sc_fail(c, res, &rp, "expected an integer or 2 integers in [2,%d]", WL_SCENE_MAX_GRID);
