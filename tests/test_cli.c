@@ -133,6 +133,35 @@ static void test_cli_render_writes_outputs(void **state) {
   assert_false(exists(TMP "/missing-dir"));
 }
 
+/* Scene warnings reach the user (one "warning:" line), and --strict makes them errors: a
+ * lit-by-nothing scene renders with exit 0 and its warning, and with --strict exits 2 before
+ * any work, writing nothing. */
+static void test_cli_warnings_and_strict(void **state) {
+  wl_test_cl(state);
+  char out[8192];
+  FILE *f = fopen(TMP "/nolight.json", "w");
+  assert_non_null(f);
+  fputs("{\"camera\": {\"position\": [0, 0, 3], \"look_at\": [0, 0, 0], \"fov_deg\": 40},"
+        " \"film\": {\"width\": 8, \"height\": 8, \"spp\": 1},"
+        " \"materials\": [{\"name\": \"w\", \"type\": \"lambert\", \"albedo\": 0.5}],"
+        " \"shapes\": [{\"type\": \"quad\", \"material\": \"w\","
+        " \"corners\": [[-1, -1, 0], [1, -1, 0], [1, 1, 0], [-1, 1, 0]]}]}",
+        f);
+  fclose(f);
+  remove(TMP "/nolight.exr");
+  int rc = run("@ render " TMP "/nolight.json --quiet -o " TMP "/nolight.exr", out, sizeof out);
+  assert_int_equal(rc, 0);
+  assert_non_null(strstr(out, "warning: nolight.json: no light"));
+  assert_true(exists(TMP "/nolight.exr"));
+  remove(TMP "/nolight.exr");
+  rc = run("@ render " TMP "/nolight.json --quiet --strict -o " TMP "/nolight.exr", out,
+           sizeof out);
+  assert_int_equal(rc, 2);
+  assert_non_null(strstr(out, "no light"));
+  assert_non_null(strstr(out, "(an error with --strict)"));
+  assert_false(exists(TMP "/nolight.exr"));
+}
+
 static void test_cli_devices_lists_pocl(void **state) {
   /* 'waterlight devices' lists the PoCL CPU device as number 0 */
   wl_test_cl(state);
@@ -556,6 +585,7 @@ int main(void) {
       cmocka_unit_test(test_cli_bad_output_path_refused_at_once),
       cmocka_unit_test(test_cli_failed_write_falls_back),
       cmocka_unit_test(test_cli_devices_lists_pocl),
+      cmocka_unit_test(test_cli_warnings_and_strict),
       cmocka_unit_test(test_cli_frames_and_resume),
       cmocka_unit_test(test_cli_compare_metrics_and_refusals),
       cmocka_unit_test(test_cli_render_stopping_rules),

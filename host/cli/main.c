@@ -75,6 +75,8 @@ static const char *usage_render =
     "                        passes done\n"
     "  --estimate-bias       pm: estimate the error's bias part without --target-error too\n"
     "                        (stats estimated_relmse_bias; ~15% slower shading)\n"
+    "  --strict              scene warnings (no light, dropped triangles, repaired\n"
+    "                        normals, unsupported glTF parts) are errors (exit 2)\n"
     "  --quality NAME        preset from the pool sweep (docs/tradeoff.md), applied before\n"
     "                        --set: draft (4 spp, max_depth 3), preview (64 spp, max_depth 3),\n"
     "                        final (1024 spp, max_depth 8)\n"
@@ -642,6 +644,7 @@ typedef struct {
   double fps, max_memory;
   int work_group, tile_pixels; /* 0: the renderer's defaults */
   int estimate_bias;           /* --estimate-bias */
+  int strict;                  /* --strict: scene warnings are errors */
   double checkpoint_s;         /* --checkpoint SECONDS; < 0: none */
 } render_args;
 
@@ -747,6 +750,8 @@ static int parse_render_args(int argc, char **argv, render_args *ra) {
       ra->quiet = 1;
     } else if (!strcmp(a, "--estimate-bias")) {
       ra->estimate_bias = 1;
+    } else if (!strcmp(a, "--strict")) {
+      ra->strict = 1;
     } else if (a[0] == '-' && a[1]) {
       fprintf(stderr, "waterlight: render: unknown option or missing value: '%s' (see "
                       "'waterlight render --help')\n", a);
@@ -942,11 +947,13 @@ static int cmd_render(int argc, char **argv) {
   double t0 = wl_now();
   wl_scene scene;
   char err_msg[1024];
-  cl_int err = wl_scene_load(ra.scene_path, ra.sets, ra.nsets, &scene, err_msg, sizeof err_msg);
+  const wl_scene_load_opts lo = {.sets = ra.sets, .nsets = ra.nsets, .strict = ra.strict};
+  cl_int err = wl_scene_load_ex(ra.scene_path, &lo, &scene, err_msg, sizeof err_msg);
   if (err) {
     fprintf(stderr, "waterlight: %s\n", err_msg);
     return exit_code_for(err);
   }
+  wl_scene_log_warnings(&scene);
   if (ra.lim.target_relmse > 0 && scene.integrator_type == WL_INTEGRATOR_PM &&
       !scene.pm.precompute) {
     fprintf(stderr, "waterlight: render: --target-error: the bias of integrator \"pm\" with "
