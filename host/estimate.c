@@ -46,6 +46,17 @@ void estimate_close(wl_estimate *e) {
   free(e);
 }
 
+void estimate_drop_sppm(wl_estimate *e, const char *why) {
+  if (!e || !e->sppm) return;
+  estimate_free_arrays(e);
+  memset(&e->total, 0, sizeof e->total);
+  e->pow2 = e->pow2_prev = e->total;
+  e->s_prev = e->r_prev = NULL, e->stats = NULL, e->radius = NULL, e->pm_err = NULL;
+  e->sppm = 0, e->pm = 0, e->off = 1;
+  wl_logf("warning: error estimate: %s; estimated_relmse is not estimated and "
+          "--target-error cannot stop", why);
+}
+
 cl_int estimate_open(wl_renderer *r, wl_estimate **out) {
   wl_estimate *e = calloc(1, sizeof *e);
   *out = NULL;
@@ -72,14 +83,8 @@ cl_int estimate_open(wl_renderer *r, wl_estimate **out) {
         !e->stats || !e->radius) {
       /* the render goes on without an error estimate (-1: not estimated), so that a large
          image is not refused for its statistics */
-      estimate_free_arrays(e);
-      memset(&e->total, 0, sizeof e->total);
-      e->pow2 = e->pow2_prev = e->total;
-      e->s_prev = e->r_prev = NULL, e->stats = NULL, e->radius = NULL;
-      e->sppm = 0, e->off = 1;
-      wl_logf("warning: error estimate: not enough host memory to track sppm's %zu pixels; "
-              "estimated_relmse is not estimated and --target-error cannot stop", n);
       *out = e;
+      estimate_drop_sppm(e, "not enough host memory to track sppm's pixels");
       return CL_SUCCESS;
     }
     for (size_t i = 0; i < n; ++i) e->r_prev[i] = (float)r->st->sppm_radius0; /* as on the device */
@@ -189,11 +194,12 @@ cl_int estimate_now(wl_renderer *r, wl_estimate *e, double *var, double *bias) {
   cl_int err = CL_SUCCESS;
   const size_t bytes = r->npix * sizeof *r->film;
   *var = *bias = -1;
-  if (e->off) return CL_SUCCESS;
+  /* the films always: render_resolve makes the image from these host copies */
   CL_CHECK(clEnqueueReadBuffer(r->cl->queue, r->b.film, CL_TRUE, 0, bytes, r->film, 0, NULL,
                                NULL));
   CL_CHECK(clEnqueueReadBuffer(r->cl->queue, r->b.film_odd, CL_TRUE, 0, bytes, r->film_odd, 0,
                                NULL, NULL));
+  if (e->off) return CL_SUCCESS;
   if (e->sppm) {
     estimate_sppm(e, (const float *)r->film, (const float *)r->film_odd, var, bias);
   } else if (e->pm) {

@@ -84,6 +84,10 @@ typedef struct wl_estimate wl_estimate;
 /* After render_open: the estimate's state for r (sppm's per-pixel sums; nothing for pt, pm).
  * *e is NULL-safe for estimate_close. */
 cl_int estimate_open(wl_renderer *r, wl_estimate **e);
+/* sppm: stops tracking (estimate_now then gives -1, "not estimated") and says why in the
+ * log: after a host allocation failed, or on a resumed render, whose per-pass sums before the
+ * checkpoint are not in it. No-op for pt and pm. */
+void estimate_drop_sppm(wl_estimate *e, const char *why);
 /* After every whole pass (sppm: reads tau and R back and updates the sums). */
 cl_int estimate_pass(wl_renderer *r, wl_estimate *e);
 /* The estimate now: reads the films into r->film, r->film_odd; *var -1 before 2 passes,

@@ -89,6 +89,8 @@ static cl_int render_passes(wl_renderer *r, wl_estimate *e, const wl_checkpoint_
   const double render_before = resume ? resume->render_s : 0;
   double t_render = wl_now();
   if (resume) CL_CHECK(checkpoint_restore(r, resume));
+  if (resume) estimate_drop_sppm(e, "a resumed sppm render lacks its sums of the passes before the "
+                                    "checkpoint");
   if (r->o->progress) r->o->progress(r->o->progress_user, 0, total, 0);
   if (r->o->progress && start)
     r->o->progress(r->o->progress_user, (double)start * (double)npix, total, (double)st->paths);

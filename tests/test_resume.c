@@ -104,6 +104,12 @@ static float *render_case(wl_cl *cl, const rcase *c, const wl_checkpoint_hook *h
   cl_int e = wl_render_checkpointed(cl, &s, &o, NULL, hook, &rgb, &st);
   if (e) fail_msg("%s: render failed: %s", c->name, wl_cl_err_name(e));
   assert_int_equal(st.spp_done, s.spp);
+  /* sppm's error estimate needs every pass's sums, which a checkpoint does not keep: a
+   * resumed sppm render reports it as not estimated (-1) rather than a wrong figure */
+  if (s.integrator_type == WL_INTEGRATOR_SPPM && s.spp >= 4) {
+    if (hook && hook->resume) assert_true(st.estimated_relmse == -1);
+    else assert_true(st.estimated_relmse >= 0);
+  }
   *w = s.width, *h = s.height;
   wl_scene_free(&s);
   return rgb;
