@@ -115,8 +115,8 @@ static inline void pm_err_store(__global float4 *pm_err, uint pixel, float3 beta
  * global map (pm without final gather) or from one gather ray whose next diffuse vertex y
  * reads the global map with every photon type (pm with final gather), or its visible point
  * (sppm). A vertex at depth d reads only photons of depth < max_depth - d (kd_depth_mask), so
- * that pm counts the light paths pt does at the same max_depth (sppm's visible points do not
- * keep their depth: sppm reads every photon). The path then leaves x as a gather ray; with
+ * that pm and sppm count the light paths pt does at the same max_depth (a visible point keeps
+ * its limit in nn.w). The path then leaves x as a gather ray; with
  * BG_ONLY (sppm, pm without final gather) that ray counts only the background it escapes to
  * through specular surfaces (photons do not carry the constant sky). Emitters and the sun
  * disk reached by a gather ray are not counted: NEE and the caustic map have them. */
@@ -264,7 +264,7 @@ static int pm_shade_path(__constant wl_frame_params *fp, __global const wl_tri *
     flags = WL_PATHF_GATHER | (final_gather ? 0u : WL_PATHF_BG_ONLY);
 #else /* WL_HAS_VISIBLE_POINTS */
     vps[pi].x = (float4)(x, as_float(sf.mat));
-    vps[pi].nn = (float4)(nn, 0.0f);
+    vps[pi].nn = (float4)(nn, as_float(dlim)); /* w: the depth limit, kd_depth_mask */
     vps[pi].weight = (float4)(beta, 1.0f);
     flags = WL_PATHF_GATHER | WL_PATHF_BG_ONLY;
 #endif

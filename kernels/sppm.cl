@@ -24,10 +24,11 @@ __kernel void sppm_gather(__constant wl_frame_params *fp, __global const wl_mate
   wl_material full = materials[as_uint(vp.x.w)];
   wl_material mat = pm_part(&full, 0);
   float3 x = wl_xyz(vp.x), nn = wl_xyz(vp.nn), sum, phi;
-  uint M = kd_radius_sum(map, nmap, x, nn, 0.0f, R * R, WL_PHF_ANY, &sum);
+  const uint mask = kd_depth_mask(WL_PHF_ANY, as_uint(vp.nn.w)); /* pm_shade_path's limit */
+  uint M = kd_radius_sum(map, nmap, x, nn, 0.0f, R * R, mask, &sum);
   phi = pm_diffuse_f(&mat, nn, nn) * sum;
   if (pm_two_sided(&mat)) {
-    M += kd_radius_sum(map, nmap, x, -nn, 0.0f, R * R, WL_PHF_ANY, &sum);
+    M += kd_radius_sum(map, nmap, x, -nn, 0.0f, R * R, mask, &sum);
     phi += pm_diffuse_f(&mat, nn, -nn) * sum;
   }
   if (M == 0u) return;

@@ -704,56 +704,88 @@ static void test_pm_sppm_match_pt(void **state) {
 /* The depth rule (kd_depth_mask): a camera vertex at depth d reads only the photons whose
  * paths made fewer than max_depth - d bounces, so pm counts the light paths pt counts at the
  * same max_depth. Without it pm read photons of any depth at every vertex and the box at
- * max_depth 2 came out 29 / 17 / 7 % bright (r, g, b), at 6 still 3.9 / 0.8 / 0.2 %. Per
- * channel the mean of 3 pm seeds against the mean of 2 pt seeds at 512 spp: 5 standard
+ * max_depth 2 came out 29 / 17 / 7 % bright (r, g, b), at 6 still 3.9 / 0.8 / 0.2 %. The same
+ * for sppm (its visible points keep the limit), 32 passes. Per
+ * channel the mean of 3 pm (or sppm) seeds against the mean of 2 pt seeds at 512 spp: 5 standard
  * errors of the difference plus 1 % for the disc estimate's blur at the box's edges
  * (measured 0.2 %). The errors are noise only: pm's from its seeds' spread (the photon
  * map's noise is shared by every pixel of one image), pt's from the pixel-wise difference of
  * its two seeds (its pixels' noise is independent; the image's own shading cancels). */
-static void test_pm_depth_matches_pt(void **state) {
-  wl_cl *cl = wl_test_cl(state);
-  static const char *depths[] = {"integrator.max_depth=2", "integrator.max_depth=4"};
+static void depth_matches_pt(wl_cl *cl, const char *scene, const char *const depths[2]) {
   for (int d = 0; d < 2; ++d) {
     const char *pt1[] = {"film.spp=512", depths[d], "integrator.seed=21"};
     const char *pt2[] = {"film.spp=512", depths[d], "integrator.seed=22"};
     wl_scene sc;
     wl_render_stats st;
-    float *ref = wl_test_render_json(cl, DIFFUSE_BOX, pt1, 3, &sc, &st);
+    float *ref = wl_test_render_json(cl, scene, pt1, 3, &sc, &st);
     size_t npix = (size_t)sc.width * sc.height;
     wl_scene_free(&sc);
-    float *ref2 = wl_test_render_json(cl, DIFFUSE_BOX, pt2, 3, &sc, &st);
+    float *ref2 = wl_test_render_json(cl, scene, pt2, 3, &sc, &st);
     wl_scene_free(&sc);
-    double m[3][3];
-    for (int s = 0; s < 3; ++s) {
-      char seed[40];
-      snprintf(seed, sizeof seed, "integrator.seed=%d", 11 + s);
-      const char *sets[] = {"integrator.type=\"pm\"", depths[d], seed};
-      float *img = wl_test_render_json(cl, DIFFUSE_BOX, sets, 3, &sc, &st);
+    for (int integ = 0; integ < 2; ++integ) {
+      double m[3][3];
+      for (int s = 0; s < 3; ++s) {
+        char seed[40];
+        snprintf(seed, sizeof seed, "integrator.seed=%d", 11 + s);
+        const char *sets[] = {integ ? "integrator.type=\"sppm\"" : "integrator.type=\"pm\"",
+                              depths[d], seed, "film.spp=32"};
+        float *img = wl_test_render_json(cl, scene, sets, integ ? 4 : 3, &sc, &st);
+        for (int c = 0; c < 3; ++c) {
+          double se;
+          wl_test_image_mean(img, npix, c, &m[s][c], &se);
+        }
+        free(img);
+        wl_scene_free(&sc);
+      }
       for (int c = 0; c < 3; ++c) {
-        double se;
-        wl_test_image_mean(img, npix, c, &m[s][c], &se);
+        double mean = (m[0][c] + m[1][c] + m[2][c]) / 3, var = 0, m_ref = 0, dd = 0, d1 = 0;
+        for (size_t i = 0; i < npix; ++i) {
+          double a = ref[3 * i + c], b = ref2[3 * i + c];
+          m_ref += (a + b) / (2.0 * npix);
+          d1 += (a - b) / npix;
+          dd += (a - b) * (a - b) / npix;
+        }
+        double se_ref = sqrt((dd - d1 * d1) / (4.0 * npix)); /* of the two seeds' mean */
+        for (int s = 0; s < 3; ++s) var += (m[s][c] - mean) * (m[s][c] - mean) / 2;
+        double tol = 5 * sqrt(var / 3 + se_ref * se_ref) + 0.01 * m_ref;
+        print_message("%s channel %d: %s %.5f vs pt %.5f (%+.2f%%, tol %.5f)\n", depths[d], c,
+                      integ ? "sppm" : "pm", mean, m_ref, 100 * (mean / m_ref - 1), tol);
+        assert_true(fabs(mean - m_ref) < tol);
       }
-      free(img);
-      wl_scene_free(&sc);
-    }
-    for (int c = 0; c < 3; ++c) {
-      double mean = (m[0][c] + m[1][c] + m[2][c]) / 3, var = 0, m_ref = 0, dd = 0, d1 = 0;
-      for (size_t i = 0; i < npix; ++i) {
-        double a = ref[3 * i + c], b = ref2[3 * i + c];
-        m_ref += (a + b) / (2.0 * npix);
-        d1 += (a - b) / npix;
-        dd += (a - b) * (a - b) / npix;
-      }
-      double se_ref = sqrt((dd - d1 * d1) / (4.0 * npix)); /* of the two seeds' mean */
-      for (int s = 0; s < 3; ++s) var += (m[s][c] - mean) * (m[s][c] - mean) / 2;
-      double tol = 5 * sqrt(var / 3 + se_ref * se_ref) + 0.01 * m_ref;
-      print_message("%s channel %d: pm %.5f vs pt %.5f (%+.2f%%, tol %.5f)\n", depths[d], c,
-                    mean, m_ref, 100 * (mean / m_ref - 1), tol);
-      assert_true(fabs(mean - m_ref) < tol);
     }
     free(ref);
     free(ref2);
   }
+}
+
+static void test_pm_depth_matches_pt(void **state) {
+  static const char *const depths[] = {"integrator.max_depth=2", "integrator.max_depth=4"};
+  depth_matches_pt(wl_test_cl(state), DIFFUSE_BOX, depths);
+}
+
+/* The same box seen through a glass slab (ior 1.5) in front of the camera: the first diffuse
+ * vertex is at depth 2, so a vertex there may read only photons of depth < max_depth - 2.
+ * Without the rule, at max_depth 4: pm +36.3 % (red), sppm +34.0 % (its visible points read
+ * every photon); with it both within 0.4 %. */
+static const char *GLASS_BOX =
+    "{\"camera\": {\"position\": [0, 0, 0.95], \"look_at\": [0, 0, 0], \"fov_deg\": 50},"
+    " \"film\": {\"width\": 24, \"height\": 24, \"spp\": 16},"
+    " \"integrator\": {\"type\": \"pt\", \"max_depth\": 6, \"seed\": 7,"
+    "                  \"global_photons\": 200000, \"k\": 100, \"photons_per_pass\": 100000},"
+    " \"materials\": [{\"name\": \"w\", \"type\": \"lambert\", \"albedo\": [0.7, 0.5, 0.3]},"
+    "               {\"name\": \"g\", \"type\": \"dielectric\", \"ior_inside\": 1.5},"
+    "               {\"name\": \"e\", \"type\": \"emitter\", \"radiance\": 5}],"
+    " \"shapes\": [{\"type\": \"box\", \"material\": \"w\", \"min\": [-1, -1, -1],"
+    "              \"max\": [1, 1, 1], \"inward\": true},"
+    "             {\"type\": \"box\", \"material\": \"g\", \"min\": [-0.9, -0.9, 0.7],"
+    "              \"max\": [0.9, 0.9, 0.8]},"
+    "             {\"type\": \"quad\", \"material\": \"e\","
+    "              \"corners\": [[-0.3, 0.99, -0.3], [0.3, 0.99, -0.3], [0.3, 0.99, 0.3],"
+    "                            [-0.3, 0.99, 0.3]]}]}";
+
+static void test_pm_depth_through_glass(void **state) {
+  static const char *const depths[] = {"integrator.max_depth=4", "integrator.max_depth=6"};
+  depth_matches_pt(wl_test_cl(state), GLASS_BOX, depths);
 }
 
 /* A point light (1 W/sr) at the centre of a black sphere of radius 15 m filled with fog. */
@@ -834,6 +866,7 @@ int main(void) {
       cmocka_unit_test(test_pm_extremes_and_determinism),
       cmocka_unit_test(test_pm_sppm_match_pt),
       cmocka_unit_test(test_pm_depth_matches_pt),
+      cmocka_unit_test(test_pm_depth_through_glass),
       cmocka_unit_test(test_pm_volume_photons_flux),
   };
   return cmocka_run_group_tests(tests, wl_test_cl_setup, wl_test_cl_teardown);

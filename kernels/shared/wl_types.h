@@ -264,7 +264,8 @@ typedef struct {
 } wl_estimate_params;
 
 /* SPPM visible point of a camera path in this pass (Hachisuka & Jensen 2009). 48 bytes.
- * x: position, w = as_float(material index); nn: shading normal on the camera's side;
+ * x: position, w = as_float(material index); nn: shading normal on the camera's side, w =
+ * as_uint the photon depth limit of its vertex (kd_depth_mask);
  * weight: path throughput times 1/p(diffuse part), w = 1 when the point exists this pass. */
 typedef struct {
   wl_f4 x, nn, weight;
