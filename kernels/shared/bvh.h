@@ -337,6 +337,22 @@ int bvh_closest(__global const wl_bvh4_node *nodes, __global const wl_tri4 *pack
 #define BVH_MULTI_MAX 8
 #endif
 
+/* Runs n (1..BVH_MULTI_MAX) traversals s[] from org, dir, tmax to their ends, one step each
+ * in turn, so that the core overlaps their latency chains; any: occlusion queries. */
+static inline void bvh_multi_run(bvh_trav *s, __global const wl_bvh4_node *nodes,
+                                 __global const wl_tri4 *packets, const float3 *org,
+                                 const float3 *dir, const float *tmax, int n, const int any) {
+  for (int k = 0; k < n; ++k) bvh_trav_init(&s[k], org[k], dir[k], tmax[k]);
+  for (int alive = n; alive;) {
+    alive = 0;
+    for (int k = 0; k < n; ++k)
+      if (!s[k].done) {
+        bvh_trav_step_k(&s[k], nodes, packets, any);
+        alive += !s[k].done;
+      }
+  }
+}
+
 /* Closest hits of n (1..BVH_MULTI_MAX) independent rays, advanced one step each in turn.
  * Equal to n calls of bvh_closest() bitwise; returns the number of rays that hit. */
 int bvh_closest_multi(__global const wl_bvh4_node *nodes, __global const wl_tri4 *packets,
@@ -344,15 +360,7 @@ int bvh_closest_multi(__global const wl_bvh4_node *nodes, __global const wl_tri4
                       int n) {
   bvh_trav s[BVH_MULTI_MAX];
   if (n > BVH_MULTI_MAX) n = BVH_MULTI_MAX;
-  for (int k = 0; k < n; ++k) bvh_trav_init(&s[k], org[k], dir[k], tmax[k]);
-  for (int alive = n; alive;) {
-    alive = 0;
-    for (int k = 0; k < n; ++k)
-      if (!s[k].done) {
-        bvh_trav_step(&s[k], nodes, packets);
-        alive += !s[k].done;
-      }
-  }
+  bvh_multi_run(s, nodes, packets, org, dir, tmax, n, 0);
   int hits = 0;
   for (int k = 0; k < n; ++k) hits += bvh_trav_result(&s[k], &hit[k]);
   return hits;
@@ -360,22 +368,14 @@ int bvh_closest_multi(__global const wl_bvh4_node *nodes, __global const wl_tri4
 
 /* Occlusion of n (1..BVH_MULTI_MAX) independent rays by any triangle in (0, tmax), advanced
  * one step each in turn, each ending at its first hit (the closest-hit traversal's order,
- * nearest child first, which found occluders sooner than an unsorted one): occluded[k] = 1 exactly when
- * bvh_closest_multi() would report a hit for ray k. Returns the number occluded. */
+ * nearest child first, which found occluders sooner than an unsorted one): occluded[k] = 1
+ * exactly when bvh_closest_multi() would report a hit for ray k. Returns the number occluded. */
 int bvh_occluded_multi(__global const wl_bvh4_node *nodes, __global const wl_tri4 *packets,
                        const float3 *org, const float3 *dir, const float *tmax, int *occluded,
                        int n) {
   bvh_trav s[BVH_MULTI_MAX];
   if (n > BVH_MULTI_MAX) n = BVH_MULTI_MAX;
-  for (int k = 0; k < n; ++k) bvh_trav_init(&s[k], org[k], dir[k], tmax[k]);
-  for (int alive = n; alive;) {
-    alive = 0;
-    for (int k = 0; k < n; ++k)
-      if (!s[k].done) {
-        bvh_trav_step_k(&s[k], nodes, packets, 1);
-        alive += !s[k].done;
-      }
-  }
+  bvh_multi_run(s, nodes, packets, org, dir, tmax, n, 1);
   int hits = 0;
   for (int k = 0; k < n; ++k) hits += occluded[k] = s[k].prim >= 0;
   return hits;
