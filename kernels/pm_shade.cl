@@ -106,6 +106,27 @@ static inline void pm_err_store(__global float4 *pm_err, uint pixel, float3 beta
 }
 #endif
 
+#if WL_HAS_PM_MEDIA
+/* The volume photon map's in-scattered radiance along path P's segment in medium med (to its
+ * hit, or where it leaves the scene), from the photons its depth may read (kd_depth_mask):
+ * the beam estimate, or ray marching. */
+static float3 pm_segment_volume(__constant wl_frame_params *fp, __constant wl_estimate_params *ep,
+                                __global const wl_photon *vmap, const wl_path *P,
+                                wl_medium med) {
+  const uint vmask = kd_depth_mask(WL_PHF_VOLUME, fp->max_depth - P->depth);
+  float3 o = wl_xyz(P->org), dir = wl_xyz(P->dir);
+  float t1 = fmin(P->t, pm_scene_exit(fp, o, dir));
+#if WL_VOL_BEAM
+  return vol_beam_k(vmap, ep->n_vmap, o, dir, 0.0f, t1, ep->vol_r, media_sigma_t(med), med.g,
+                    vmask, WL_VOL_BIWEIGHT);
+#else
+  float jit = rng_u4(P->pixel, fp->pass, rng_hash(fp->seed), P->depth * 8u + 2u).x;
+  return vol_march(vmap, ep->n_vmap, o, dir, 0.0f, t1, ep->vol_steps, jit, KD_MAX_K,
+                   ep->vol_r * ep->vol_r, media_sigma_t(med), med.g, vmask);
+#endif
+}
+#endif
+
 #if WL_FEAT_PHOTONS
 /* pm and sppm camera paths (docs/photon-mapping.md has the bookkeeping of light paths).
  * At each vertex the path takes the material's diffuse part with probability pd
@@ -128,10 +149,6 @@ static int pm_shade_path(__constant wl_frame_params *fp, __global const wl_tri *
                          PT_TEX_PARAMS) {
   const uint n_gmap = ep->n_gmap, n_cmap = ep->n_cmap, final_gather = ep->final_gather;
   const float max_r2 = ep->max_r2, cone_k = ep->cone_k, flat = ep->flat;
-#if WL_HAS_PM_MEDIA
-  const uint n_vmap = ep->n_vmap, vol_steps = ep->vol_steps;
-  const float vol_r = ep->vol_r;
-#endif
   wl_path P = paths[pi];
   float3 beta = wl_xyz(P.beta), L = wl_xyz(P.radiance), dir = wl_xyz(P.dir);
   uint depth = P.depth, flags = P.flags;
@@ -144,30 +161,17 @@ static int pm_shade_path(__constant wl_frame_params *fp, __global const wl_tri *
       L += beta * pm_medium_direct(fp, lights, light_cdf, nodes, packets, &P, med, P.t, tris,
                                    materials PT_TEX_ARGS);
 #endif
-    if (!(flags & WL_PATHF_BG_ONLY) && n_vmap > 0u && depth < fp->max_depth) {
-      const uint vmask = kd_depth_mask(WL_PHF_VOLUME, fp->max_depth - depth); /* kdtree.h */
-      float3 o = wl_xyz(P.org);
-      float t1 = fmin(P.t, pm_scene_exit(fp, o, dir));
-#if WL_VOL_BEAM
-      L += beta * vol_beam_k(vmap, n_vmap, o, dir, 0.0f, t1, vol_r, media_sigma_t(med), med.g,
-                             vmask, WL_VOL_BIWEIGHT);
-#else
-      float jit = rng_u4(P.pixel, fp->pass, rng_hash(fp->seed), depth * 8u + 2u).x;
-      L += beta * vol_march(vmap, n_vmap, o, dir, 0.0f, t1, vol_steps, jit, KD_MAX_K,
-                            vol_r * vol_r, media_sigma_t(med), med.g, vmask);
-#endif
-    }
+    if (!(flags & WL_PATHF_BG_ONLY) && ep->n_vmap > 0u && depth < fp->max_depth)
+      L += beta * pm_segment_volume(fp, ep, vmap, &P, med);
     beta *= media_transmittance(med, P.t);
     if (!(wl_max3(beta) > 0.0f)) return pt_end(paths, pi, L);
   }
 #endif
 
-  if (P.prim == PT_MISS) {
-    if (gather) {
-      L += beta * pt_background(fp, dir PT_TEX_ARGS);
-    } else {
-      L += beta * pt_escape(fp, lights, light_cdf, dir, WL_PATHF_SPECULAR, 0.0f PT_TEX_ARGS);
-    }
+  if (P.prim == PT_MISS) { /* a gather ray sees the background only (path.h) */
+    L += beta * (gather ? pt_background(fp, dir PT_TEX_ARGS)
+                        : pt_escape(fp, lights, light_cdf, dir, WL_PATHF_SPECULAR,
+                                    0.0f PT_TEX_ARGS));
     paths[pi].radiance = (float4)(L, 0.0f);
     return 0;
   }
