@@ -78,6 +78,7 @@ void wl_features_from_scene(const wl_scene *s, wl_features *f) {
   f->volume_beam = s->pm.volume_beam;
   f->volume_biweight = s->pm.volume_biweight;
   f->thesis_shadows = s->thesis_shadows && s->integrator_type == WL_INTEGRATOR_PT;
+  f->sheets = !f->thesis_shadows && s->num_tris > 0; /* any surface may be a sheet */
 }
 
 int wl_features_rays_per_item(const wl_features *f) {
@@ -90,11 +91,12 @@ cl_int wl_features_options(const wl_features *f, char *buf, size_t n) {
                    "-DWL_FEAT_SEED=%d -DWL_FEAT_EMITTER=%d -DWL_FEAT_AREA_LIGHTS=%d "
                    "-DWL_FEAT_SUN=%d -DWL_FEAT_POINT_LIGHTS=%d -DWL_FEAT_BACKGROUND=%d "
                    "-DWL_DEBUG=%d -DPT_RAYS_PER_ITEM=%d -DWL_FEAT_TEXTURES=%d "
-                   "-DWL_FEAT_ENVMAP=%d -DWL_FEAT_MEDIA=%d -DWL_THESIS_SHADOWS=%d",
+                   "-DWL_FEAT_ENVMAP=%d -DWL_FEAT_MEDIA=%d -DWL_THESIS_SHADOWS=%d "
+                   "-DWL_FEAT_SHEETS=%d",
                    f->lambert, f->dielectric, f->cook_torrance, f->seed, f->emitter,
                    f->area_lights, f->sun, f->point_lights, f->background, f->debug,
                    wl_features_rays_per_item(f), f->textures, f->envmap, f->media,
-                   f->thesis_shadows);
+                   f->thesis_shadows, f->sheets);
   if (k >= 0 && (size_t)k < n && f->photons) {
     int k2 = snprintf(buf + k, n - (size_t)k,
                       " -DWL_INTEGRATOR=%d -DWL_FEAT_PHOTONS=1 -DWL_FEAT_CAUSTIC_MAP=%d"

@@ -24,6 +24,8 @@ typedef struct {
   int volume_beam;     /* pm with media: beam estimate (else ray marching) */
   int volume_biweight; /* pm with media, beam: Silverman's biweight kernel (else box) */
   int thesis_shadows;  /* pt: shadow rays through smooth dielectrics (pt_shadow_thesis) */
+  int sheets;          /* sheets (host/sheets.h) block shadow rays: the test before the
+                          traversal (not with thesis_shadows, where dielectrics let them by) */
 } wl_features;
 
 /* The value the kernels are built with for f->rays_per_item. */

@@ -13,12 +13,12 @@ _Static_assert(sizeof(wl_vpoint) == 48, "wl_vpoint layout changed: update wl_typ
 _Static_assert(sizeof(wl_tri) == 16, "wl_tri layout changed: update wl_types.h docs and the probe");
 _Static_assert(sizeof(wl_bvh4_node) == 112, "wl_bvh4_node layout changed: update wl_types.h docs and the probe");
 _Static_assert(sizeof(wl_tri4) == 160, "wl_tri4 layout changed: update wl_types.h docs and the probe");
-_Static_assert(sizeof(wl_frame_params) == 176, "wl_frame_params layout changed: update wl_types.h docs and the probe");
+_Static_assert(sizeof(wl_frame_params) == 256, "wl_frame_params layout changed: update wl_types.h docs and the probe");
 _Static_assert(sizeof(wl_path) == 96, "wl_path layout changed: update wl_types.h docs and the probe");
 _Static_assert(sizeof(wl_shadow) == 48, "wl_shadow layout changed: update wl_types.h docs and the probe");
 _Static_assert(sizeof(wl_ray) == 32, "wl_ray layout changed: update wl_types.h docs and the probe");
 _Static_assert(sizeof(wl_hit) == 16, "wl_hit layout changed: update wl_types.h docs and the probe");
-_Static_assert(offsetof(wl_frame_params, width) == 112, "vectors first, scalars after");
+_Static_assert(offsetof(wl_frame_params, width) == 176, "vectors first, scalars after");
 _Static_assert(offsetof(wl_path, t) == 64, "wl_path vectors first");
 _Static_assert(offsetof(wl_material, type) == 48, "wl_material vectors first");
 

@@ -80,6 +80,8 @@ typedef struct {
                                                queues after the camera's (tmax = INF) */
   wl_ray_sample *sample_shadow;             /* non-NULL: sample pt_shadow's queues (tmax
                                                in dir.w); not with thesis_shadows */
+  int no_sheets;                            /* 1: trace every shadow ray, none decided by
+                                               the sheets' test (host/sheets.h; tests) */
 } wl_render_opts;
 
 /* Stopping rules besides film.spp (a separate struct so that existing wl_render_opts

@@ -11,6 +11,7 @@
 
 #include "maths.h"
 #include "render.h"
+#include "sheets.h"
 #include "wl_log.h"
 
 const char *const wl_buffer_names[WL_NUM_BUFFERS] = {
@@ -243,6 +244,7 @@ static cl_int build_kernels(wl_renderer *r) {
   wl_render_stats *st = r->st;
   wl_features_from_scene(r->s, &r->feat);
   if (r->o->rays_per_item) r->feat.rays_per_item = r->o->rays_per_item;
+  if (r->o->no_sheets) r->feat.sheets = 0;
   /* pm's bias estimate costs ~15 % of its shading: only when a target or the caller wants it */
   r->feat.pm_bias_est = r->lim->target_relmse > 0 || r->o->pm_error_estimate;
   map_capabilities(&r->feat, &r->caps);
@@ -410,6 +412,9 @@ cl_int render_open(wl_renderer *r, wl_cl *cl, const wl_scene *s, const wl_render
   st->bvh_nodes = r->bvh.num_nodes;
   st->bvh_packets = r->bvh.num_packets;
   if ((err = build_kernels(r))) return err;
+  if (r->feat.sheets) /* after build_kernels: the features say whether sheets block */
+    r->fp.num_sheets = (wl_u32)wl_find_sheets(s->pos, s->num_verts, s->tris, s->num_tris,
+                                              r->fp.sheet_lo, r->fp.sheet_hi, WL_MAX_SHEETS);
   if ((err = fit_memory(r))) return err;
   r->batch = r->caps.photons && r->tile < WL_PM_BATCH ? WL_PM_BATCH : r->tile;
   const double t_up = wl_now();

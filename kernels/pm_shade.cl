@@ -86,6 +86,7 @@ static float3 pm_medium_direct(__constant wl_frame_params *fp, __global const wl
   if (!(wl_max3(c) > 0.0f) || !wl_finite3(c)) return (float3)(0.0f);
   wl_shadow sh; /* the same shadow segment the queued rays use, traced here */
   pt_shadow_from(x, &ls, c, 0u, &sh);
+  if (pt_sheets_occlude(fp, x, wl_xyz(sh.dir), sh.dir.w)) return (float3)(0.0f);
   return bvh_occluded(nodes, packets, x, wl_xyz(sh.dir), sh.dir.w) ? (float3)(0.0f) : c;
 }
 #endif

@@ -189,6 +189,8 @@ __kernel void pt_shade(__constant wl_frame_params *fp, __global const wl_tri *tr
                               paths, pi, &sh, &want_shadow PT_MED_ARGS PT_TEX_ARGS);
 #endif
   }
+  if (want_shadow && pt_sheets_occlude(fp, wl_xyz(sh.org), wl_xyz(sh.dir), sh.dir.w))
+    want_shadow = 0; /* it would only find the sea in its way */
   queue_push2(next_count, shadow_count, want_next, want_shadow, scratch, &slot_next,
               &slot_shadow);
   if (want_next) next_idx[slot_next] = pi;

@@ -8,7 +8,8 @@
 
 cl_kernel wl_test_kernel(wl_cl *cl, const char *file, const char *name) {
   wl_features f = {.lambert = 1, .dielectric = 1, .cook_torrance = 1, .seed = 1, .emitter = 1,
-                   .area_lights = 1, .sun = 1, .point_lights = 1, .background = 1};
+                   .area_lights = 1, .sun = 1, .point_lights = 1, .background = 1,
+                   .sheets = 1};
   char opts[512];
   cl_program p = NULL;
   cl_kernel k = NULL;

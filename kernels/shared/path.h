@@ -11,6 +11,7 @@
 #include "shared/wl_math.h"
 #include "shared/lights.h"
 #include "shared/surface.h"
+#include "shared/sheets.h"
 
 /* The background's radiance in direction dir: the constant, or the environment image's
  * lat-long value times it (u = 0.5 + atan2(z, x) / 2pi + rotation, v = 1 - acos(y) / pi: the

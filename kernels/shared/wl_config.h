@@ -63,6 +63,10 @@
 #ifndef WL_VOL_BIWEIGHT /* the beam's kernel across the ray: Silverman's biweight (1) or box */
 #define WL_VOL_BIWEIGHT 1
 #endif
+/* an ocean sheet blocks shadow rays (host/sheets.h): path.h's test before the traversal */
+#ifndef WL_FEAT_SHEETS
+#define WL_FEAT_SHEETS 0
+#endif
 /* pt with integrator.thesis_shadows: shadow rays pass smooth dielectrics (pt_shadow_thesis) */
 #ifndef WL_THESIS_SHADOWS
 #define WL_THESIS_SHADOWS 0

@@ -83,6 +83,8 @@
   X(offsetof(wl_frame_params, scene_min)) \
   X(offsetof(wl_frame_params, scene_max)) \
   X(offsetof(wl_frame_params, background)) \
+  X(offsetof(wl_frame_params, sheet_lo)) \
+  X(offsetof(wl_frame_params, sheet_hi)) \
   X(offsetof(wl_frame_params, width)) \
   X(offsetof(wl_frame_params, height)) \
   X(offsetof(wl_frame_params, spp)) \
@@ -99,6 +101,7 @@
   X(offsetof(wl_frame_params, scene_scale)) \
   X(offsetof(wl_frame_params, env_tex)) \
   X(offsetof(wl_frame_params, camera_medium)) \
+  X(offsetof(wl_frame_params, num_sheets)) \
   X(sizeof(wl_path)) \
   X(offsetof(wl_path, org)) \
   X(offsetof(wl_path, dir)) \

@@ -135,15 +135,21 @@ typedef struct {
   wl_i4 prim;
 } wl_tri4;
 
-/* ---- frame parameters, one __constant block (Cycles KernelData) ---- 224 bytes
+/* ---- frame parameters, one __constant block (Cycles KernelData) ---- 256 bytes
  * cam_*: pinhole; a pixel (px,py) in [0,w)x[0,h) maps to
  *   dir = normalize(cam_w + (2(px)/w - 1) cam_u + (1 - 2(py)/h) cam_v)
  *   where |cam_u| = tan(fov/2)*aspect and |cam_v| = tan(fov/2).
- * scene_min/max: bounds of all geometry (w: 0). scene_scale = largest extent (m). */
+ * scene_min/max: bounds of all geometry (w: 0). scene_scale = largest extent (m).
+ * sheet_lo/hi[i], i < num_sheets (WL_FEAT_SHEETS): the boxes [lo.x, hi.x] x [lo.y, hi.y] x
+ *   [lo.z, hi.z] of the ocean sheets (host/sheets.c): a straight segment that enters the box
+ *   through its bottom face and leaves through its top face (or the reverse) crosses the
+ *   sheet, so a shadow ray that does is occluded without a traversal (path.h). */
+#define WL_MAX_SHEETS 2
 typedef struct {
   wl_f4 cam_pos, cam_u, cam_v, cam_w;
   wl_f4 scene_min, scene_max;
   wl_f4 background; /* rgb radiance of rays that escape (constant sky); w unused */
+  wl_f4 sheet_lo[WL_MAX_SHEETS], sheet_hi[WL_MAX_SHEETS];
   wl_u32 width, height, spp, seed;
   wl_u32 max_depth, rr_depth, num_lights, num_tris;
   wl_u32 pass, num_pixels, first_pixel, num_area_lights; /* pass = sample index; area
@@ -152,6 +158,8 @@ typedef struct {
   wl_u32 env_tex;       /* textures index of the environment image (WL_FEAT_ENVMAP):
                            background = its lat-long value at the direction times background */
   wl_u32 camera_medium; /* the medium the camera is in (media index, 0 = vacuum) */
+  wl_u32 num_sheets;    /* sheet_lo/hi in use (0 without WL_FEAT_SHEETS) */
+  wl_u32 pad_[3];
 } wl_frame_params;
 
 /* ---- path state (AoS, accessed only by the renderer program, kernels/path_trace.cl) ---- 96 bytes
