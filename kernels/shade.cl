@@ -120,22 +120,26 @@ static int pt_shade_path(__constant wl_frame_params *fp, __global const wl_tri *
     if (pt_sample_light(lights, light_cdf, fp->num_lights, x, r0.xyz, &ls, tris,
                         materials PT_TEX_ARGS) &&
         dot(ls.wi, ng) * dot(ls.wi, n) > 0.0f) {
-      float pdf_b;
-      float3 f = bsdf_eval(&mat, n, wo, ls.wi, 0, &pdf_b);
-      float3 c = beta * f * ls.le;
+      pt_make_shadow(x, ng, oscale, &ls, (float3)(0.0f), pi, sh);
+      /* a shadow ray a sheet blocks costs neither the BSDF nor the traversal */
+      if (!pt_sheets_occlude(fp, wl_xyz(sh->org), wl_xyz(sh->dir), sh->dir.w)) {
+        float pdf_b;
+        float3 f = bsdf_eval(&mat, n, wo, ls.wi, 0, &pdf_b);
+        float3 c = beta * f * ls.le;
 #if WL_FEAT_MEDIA
-      uint light_side = pt_medium_after(&mat, n, wo, ls.wi, P.medium);
+        uint light_side = pt_medium_after(&mat, n, wo, ls.wi, P.medium);
 #if !WL_THESIS_SHADOWS
-      c *= pt_medium_tr(media, light_side, ls.dist);
+        c *= pt_medium_tr(media, light_side, ls.dist);
 #endif
 #endif
-      if (ls.pdf > 0.0f) c *= math_power_heuristic(ls.pdf, pdf_b) / ls.pdf;
-      if (wl_max3(c) > 0.0f && wl_finite3(c)) {
-        pt_make_shadow(x, ng, oscale, &ls, c, pi, sh);
+        if (ls.pdf > 0.0f) c *= math_power_heuristic(ls.pdf, pdf_b) / ls.pdf;
+        if (wl_max3(c) > 0.0f && wl_finite3(c)) {
+          sh->contrib = (float4)(c, as_float(pi));
 #if WL_FEAT_MEDIA && WL_THESIS_SHADOWS
-        sh->org.w = as_float(light_side);
+          sh->org.w = as_float(light_side);
 #endif
-        *want_shadow = 1;
+          *want_shadow = 1;
+        }
       }
     }
   }
@@ -189,8 +193,10 @@ __kernel void pt_shade(__constant wl_frame_params *fp, __global const wl_tri *tr
                               paths, pi, &sh, &want_shadow PT_MED_ARGS PT_TEX_ARGS);
 #endif
   }
+#if WL_FEAT_PHOTONS || WL_FEAT_MEDIA /* pt's surface vertices test before they evaluate */
   if (want_shadow && pt_sheets_occlude(fp, wl_xyz(sh.org), wl_xyz(sh.dir), sh.dir.w))
-    want_shadow = 0; /* it would only find the sea in its way */
+    want_shadow = 0; /* it would only find a sheet in its way */
+#endif
   queue_push2(next_count, shadow_count, want_next, want_shadow, scratch, &slot_next,
               &slot_shadow);
   if (want_next) next_idx[slot_next] = pi;
