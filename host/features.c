@@ -78,7 +78,7 @@ void wl_features_from_scene(const wl_scene *s, wl_features *f) {
   f->volume_beam = s->pm.volume_beam;
   f->volume_biweight = s->pm.volume_biweight;
   f->thesis_shadows = s->thesis_shadows && s->integrator_type == WL_INTEGRATOR_PT;
-  f->sheets = !f->thesis_shadows && s->num_tris > 0; /* any surface may be a sheet */
+  f->sheets = !f->thesis_shadows && s->num_tris > 0 && s->num_lights > 0; /* shadow rays */
 }
 
 int wl_features_rays_per_item(const wl_features *f) {

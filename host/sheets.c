@@ -4,17 +4,13 @@
 #include <math.h>
 #include <stdint.h>
 #include <stdlib.h>
+#include <string.h>
 
 #define SHEET_CANDIDATES 4 /* components tried, the largest first */
 
 static wl_u32 uf_find(wl_u32 *parent, wl_u32 v) {
   while (parent[v] != v) v = parent[v] = parent[parent[v]];
   return v;
-}
-
-static int cmp_u64(const void *a, const void *b) {
-  uint64_t x = *(const uint64_t *)a, y = *(const uint64_t *)b;
-  return x < y ? -1 : x > y;
 }
 
 typedef struct {
@@ -38,32 +34,55 @@ static int segment_meets(const sheet_rect *r, double ax, double az, double bx, d
   return 1;
 }
 
+/* Scratch for boundary_edges: a bucket of upper vertex indices per lower one. */
+typedef struct {
+  wl_u32 *start; /* num_verts + 1 */
+  wl_u32 *upper; /* 3 num_tris */
+  uint64_t *e;   /* 3 num_tris: the boundary edges found */
+} edge_scratch;
+
 /* The boundary edges (used by an odd number of the triangles) of component comp, as vertex
- * pairs in e[0..*n). */
-static size_t boundary_edges(const wl_tri *tris, size_t num_tris, const wl_u32 *tcomp,
-                             wl_u32 comp, uint64_t *e) {
-  size_t n = 0, m = 0;
-  for (size_t i = 0; i < num_tris; ++i) {
-    if (tcomp[i] != comp) continue;
-    const wl_u32 v[3] = {tris[i].v0, tris[i].v1, tris[i].v2};
-    for (int k = 0; k < 3; ++k) {
-      wl_u32 a = v[k], b = v[(k + 1) % 3];
-      e[n++] = a < b ? ((uint64_t)a << 32 | b) : ((uint64_t)b << 32 | a);
+ * pairs (lo << 32 | hi) in x->e; returns how many. Linear: the edges are bucketed by their
+ * lower vertex (a counting sort), and each bucket (a vertex's few neighbours) is sorted by
+ * insertion. */
+static size_t boundary_edges(const wl_tri *tris, size_t num_tris, size_t num_verts,
+                             const wl_u32 *tcomp, wl_u32 comp, edge_scratch *x) {
+  wl_u32 *start = x->start, *up = x->upper;
+  memset(start, 0, (num_verts + 1) * sizeof *start);
+  for (int pass = 0; pass < 2; ++pass) {
+    for (size_t i = 0; i < num_tris; ++i) {
+      if (tcomp[i] != comp) continue;
+      const wl_u32 v[3] = {tris[i].v0, tris[i].v1, tris[i].v2};
+      for (int k = 0; k < 3; ++k) {
+        wl_u32 a = v[k], b = v[(k + 1) % 3], lo = a < b ? a : b, hi = a < b ? b : a;
+        if (pass == 0) ++start[lo + 1];
+        else up[start[lo]++] = hi; /* start[lo] ends as the bucket's end */
+      }
     }
+    if (pass == 0)
+      for (size_t v = 0; v < num_verts; ++v) start[v + 1] += start[v];
   }
-  qsort(e, n, sizeof *e, cmp_u64);
-  for (size_t i = 0; i < n;) {
-    size_t j = i;
-    while (j < n && e[j] == e[i]) ++j;
-    if ((j - i) & 1) e[m++] = e[i];
-    i = j;
+  size_t m = 0;
+  for (size_t v = 0; v < num_verts; ++v) {
+    wl_u32 b0 = v ? start[v - 1] : 0, b1 = start[v];
+    for (wl_u32 i = b0 + 1; i < b1; ++i) { /* insertion sort of the bucket */
+      wl_u32 t = up[i], j = i;
+      for (; j > b0 && up[j - 1] > t; --j) up[j] = up[j - 1];
+      up[j] = t;
+    }
+    for (wl_u32 i = b0; i < b1;) {
+      wl_u32 j = i;
+      while (j < b1 && up[j] == up[i]) ++j;
+      if ((j - i) & 1) x->e[m++] = (uint64_t)v << 32 | up[i];
+      i = j;
+    }
   }
   return m;
 }
 
 /* The box of component comp (sheets.h), or 0 when it has none. */
-static int sheet_box(const wl_f4 *pos, const wl_tri *tris, size_t num_tris,
-                     const wl_u32 *tcomp, wl_u32 comp, uint64_t *e, wl_f4 *lo, wl_f4 *hi) {
+static int sheet_box(const wl_f4 *pos, size_t num_verts, const wl_tri *tris, size_t num_tris,
+                     const wl_u32 *tcomp, wl_u32 comp, edge_scratch *x, wl_f4 *lo, wl_f4 *hi) {
   double ylo = INFINITY, yhi = -INFINITY, bx0 = INFINITY, bx1 = -INFINITY, bz0 = INFINITY,
          bz1 = -INFINITY;
   for (size_t i = 0; i < num_tris; ++i) {
@@ -76,7 +95,8 @@ static int sheet_box(const wl_f4 *pos, const wl_tri *tris, size_t num_tris,
       bx0 = fmin(bx0, p[0]), bx1 = fmax(bx1, p[0]), bz0 = fmin(bz0, p[2]), bz1 = fmax(bz1, p[2]);
     }
   }
-  const size_t nb = boundary_edges(tris, num_tris, tcomp, comp, e);
+  const size_t nb = boundary_edges(tris, num_tris, num_verts, tcomp, comp, x);
+  const uint64_t *e = x->e;
   const double w = bx1 - bx0, h = bz1 - bz0;
   if (nb < 3 || !(w > 0 && h > 0)) return 0;
   /* the rectangle: each boundary edge pushes in the side of the bounding box it is nearest */
@@ -126,8 +146,9 @@ int wl_find_sheets(const wl_f4 *pos, size_t num_verts, const wl_tri *tris, size_
   if (!num_tris || max <= 0 || num_verts > UINT32_MAX) return 0;
   wl_u32 *parent = malloc(num_verts * sizeof *parent), *tcomp = malloc(num_tris * sizeof *tcomp);
   wl_u32 *size = calloc(num_verts, sizeof *size);
-  uint64_t *e = malloc(3 * num_tris * sizeof *e);
-  if (!parent || !tcomp || !size || !e) goto done;
+  edge_scratch x = {malloc((num_verts + 1) * sizeof(wl_u32)),
+                    malloc(3 * num_tris * sizeof(wl_u32)), malloc(3 * num_tris * sizeof(uint64_t))};
+  if (!parent || !tcomp || !size || !x.start || !x.upper || !x.e) goto done;
   for (size_t v = 0; v < num_verts; ++v) parent[v] = (wl_u32)v;
   for (size_t i = 0; i < num_tris; ++i) {
     if (tris[i].v0 >= num_verts || tris[i].v1 >= num_verts || tris[i].v2 >= num_verts) goto done;
@@ -143,12 +164,15 @@ int wl_find_sheets(const wl_f4 *pos, size_t num_verts, const wl_tri *tris, size_
       if (size[v] > size[best]) best = (wl_u32)v;
     if (size[best] < 2) break;
     size[best] = 0;
-    if (sheet_box(pos, tris, num_tris, tcomp, best, e, &lo[found], &hi[found])) ++found;
+    if (sheet_box(pos, num_verts, tris, num_tris, tcomp, best, &x, &lo[found], &hi[found]))
+      ++found;
   }
 done:
   free(parent);
   free(tcomp);
   free(size);
-  free(e);
+  free(x.start);
+  free(x.upper);
+  free(x.e);
   return found;
 }
