@@ -9,6 +9,7 @@
  * Missing or broken vertex normals are rebuilt from the area-weighted face normals.
  */
 #define _POSIX_C_SOURCE 200809L
+#include "gltf_internal.h"
 #include "scene_internal.h"
 
 #include <assimp/cimport.h>
@@ -312,8 +313,9 @@ static int sc_ply_check(FILE *f, long long size, char *why, size_t n) {
   return rc;
 }
 
-/* Checks before Assimp sees a mesh file: it exists, is a regular non-empty file, and a PLY (by
- * extension or magic) has a sound header (sc_ply_check). 0 = fine, else the reason in why. */
+/* Checks before Assimp sees a mesh file: it exists, is a regular non-empty file, a PLY (by
+ * extension or magic) has a sound header (sc_ply_check), and a glTF file (by extension, magic
+ * or JSON text) is sound throughout (sc_gltf_check). 0 = fine, else the reason in why. */
 int sc_mesh_precheck(const char *path, char *why, size_t n) {
   FILE *f = fopen(path, "rb");
   if (!f) return sc_why(why, n, "%s", strerror(errno));
@@ -339,6 +341,7 @@ int sc_mesh_precheck(const char *path, char *why, size_t n) {
     }
   }
   fclose(f);
+  if (!rc && S_ISREG(st.st_mode)) rc = sc_gltf_precheck(path, why, n); /* gltf_check.c */
   return rc;
 }
 

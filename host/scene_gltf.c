@@ -24,7 +24,7 @@
  * the kinds of camera and light), from the .glb's JSON chunk for a binary file.
  */
 #define _POSIX_C_SOURCE 200809L
-#include "scene_internal.h"
+#include "gltf_internal.h"
 
 #include <assimp/cimport.h>
 #include <assimp/light.h>
@@ -36,49 +36,9 @@
 #include <stdlib.h>
 #include <string.h>
 
-#define GL_MAX_JSON (64 << 20)
 #define GL_FILM_WIDTH 640
 #define GL_FILM_SPP 64
 #define GL_ROUGH_DIELECTRIC 0.1 /* glTF roughness above which transmission is cook_torrance */
-
-/* The glTF JSON of path (the whole text, or a .glb's first chunk); NULL when unreadable (the
- * reason in why). */
-static cJSON *gl_read_json(const char *path, char *why, size_t n) {
-  FILE *f = fopen(path, "rb");
-  if (!f) return snprintf(why, n, "cannot open"), NULL;
-  unsigned char h[20];
-  size_t got = fread(h, 1, sizeof h, f);
-  long start = 0, len = -1;
-  if (got >= 12 && !memcmp(h, "glTF", 4)) { /* binary: header, then the JSON chunk */
-    uint32_t clen = (uint32_t)h[12] | (uint32_t)h[13] << 8 | (uint32_t)h[14] << 16 |
-                    (uint32_t)h[15] << 24;
-    if (got < 20 || memcmp(h + 16, "JSON", 4) || clen == 0 || clen > GL_MAX_JSON) {
-      fclose(f);
-      return snprintf(why, n, "a .glb whose first chunk is not its JSON"), NULL;
-    }
-    start = 20, len = (long)clen;
-  } else {
-    if (fseek(f, 0, SEEK_END) != 0 || (len = ftell(f)) < 0 || len > GL_MAX_JSON) {
-      fclose(f);
-      return snprintf(why, n, "cannot read (or larger than %d MiB)", GL_MAX_JSON >> 20), NULL;
-    }
-  }
-  char *buf = malloc((size_t)len + 1);
-  if (!buf || fseek(f, start, SEEK_SET) != 0 || fread(buf, 1, (size_t)len, f) != (size_t)len) {
-    free(buf);
-    fclose(f);
-    return snprintf(why, n, "cannot read"), NULL;
-  }
-  fclose(f);
-  buf[len] = 0;
-  cJSON *j = cJSON_ParseWithLength(buf, (size_t)len);
-  free(buf);
-  if (!j || !cJSON_IsObject(j)) {
-    cJSON_Delete(j);
-    return snprintf(why, n, "not glTF 2.0 JSON"), NULL;
-  }
-  return j;
-}
 
 /* j[key] as an object/array member, NULL-safe. */
 static const cJSON *gl_get(const cJSON *j, const char *key) {
@@ -289,15 +249,9 @@ static int gl_expand_shape(sc_ctx *c, cJSON *root, cJSON *sh, const sc_path *p) 
   sc_path fp = sc_key(p, "file");
   const cJSON *fnode = sc_get(sh, "file");
   if (k < 0 || (size_t)k >= sizeof full) return sc_fail(c, fnode, &fp, "path too long");
-  if (sc_mesh_precheck(full, why, sizeof why))
-    return sc_fail(c, fnode, &fp, "cannot read '%s': %s", full, why);
-  cJSON *gj = gl_read_json(full, why, sizeof why);
-  if (!gj) return sc_fail(c, fnode, &fp, "'%s': %s", full, why);
-  const cJSON *ver = gl_get(gl_get(gj, "asset"), "version");
-  if (!cJSON_IsString(ver) || strncmp(ver->valuestring, "2.", 2)) {
-    cJSON_Delete(gj);
-    return sc_fail(c, fnode, &fp, "'%s': not a glTF 2.x file (asset.version)", full);
-  }
+  cJSON *gj = NULL; /* the whole file checked before Assimp sees it (gltf_check.c) */
+  if (sc_gltf_check(full, &gj, why, sizeof why))
+    return sc_fail(c, fnode, &fp, "'%s': %s", full, why);
   const cJSON *jt = gl_get(cJSON_GetArrayItem(gl_get(gj, "cameras"), 0), "type");
   if (use_camera && !sc_get(root, "camera") && cJSON_IsString(jt) &&
       strcmp(jt->valuestring, "perspective")) { /* before Assimp, which may refuse it first */

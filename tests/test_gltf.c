@@ -169,7 +169,9 @@ static void test_gltf_unsupported_refused(void **state) {
        "\"type\": \"spot\", \"spot\": {\"innerConeAngle\": 0.1, \"outerConeAngle\": 0.5}",
        "light 'Bulb' is a spot light, not supported"},
       {"fc_nocam.gltf", "\"camera\": 0,", "", "has no camera and the scene gives none"},
-      {"fc_ortho.gltf", "\"type\": \"perspective\"", "\"type\": \"orthographic\"",
+      {"fc_ortho.gltf", "\"type\": \"perspective\"",
+       "\"type\": \"orthographic\", \"orthographic\": {\"xmag\": 1, \"ymag\": 1, \"znear\": 0, "
+       "\"zfar\": 9}",
        "camera 0 is orthographic; only perspective cameras are supported"},
       {"fc_v1.gltf", "\"version\": \"2.0\"", "\"version\": \"1.0\"", "not a glTF 2.x file"},
   };
@@ -197,7 +199,7 @@ static void test_gltf_unsupported_refused(void **state) {
   assert_non_null(strstr(err, "not glTF 2.0 JSON"));
   assert_int_equal(wl_scene_load("tests/scenes/bad_mesh_ply_as_gltf.gltf", NULL, 0, &s, err,
                                  sizeof err), WL_ERR_SCENE);
-  assert_non_null(strstr(err, "not a PLY file")); /* the pre-check, before Assimp */
+  assert_non_null(strstr(err, "not glTF 2.0 JSON")); /* the glTF check, before Assimp */
 }
 
 static void test_gltf_warns_what_it_ignores(void **state) {
