@@ -20,6 +20,7 @@
 #include <stdlib.h>
 #include <string.h>
 #include <sys/stat.h>
+#include <unistd.h>
 
 #include "scene.h"
 #include "wl_error.h"
@@ -219,6 +220,140 @@ static void test_gltf_warns_what_it_ignores(void **state) {
   assert_non_null(strstr(err, "alpha"));
 }
 
+/* The hostile files of tests/scenes/gltf_hostile (gen.py: sound.gltf / sound.glb with one
+ * thing broken each) and the field and reason each message must name. */
+static const char *const hostile[][2] = {
+    {"abs_uri.gltf", "buffers[0].uri: absolute path '/etc/passwd' refused"},
+    {"dotdot_uri.gltf", "buffers[0].uri: '..' in URI '../tri.bin' refused"},
+    {"dotdot_inner_uri.gltf", "buffers[0].uri: '..' in URI 'sub/../../tri.bin' refused"},
+    {"scheme_uri.gltf", "buffers[0].uri: URI 'file:///etc/passwd' has a scheme"},
+    {"http_uri.gltf", "buffers[0].uri: URI 'http://example.com/tri.bin' has a scheme"},
+    {"missing_uri_file.gltf", "buffers[0].uri: cannot open"},
+    {"image_abs_uri.gltf", "images[0].uri: absolute path '/etc/hostname' refused"},
+    {"image_dotdot_uri.gltf", "images[0].uri: '..' in URI '../x.png' refused"},
+    {"accessor_past_view.gltf", "accessors[0]: 4 VEC3 elements of 12 bytes (stride 12) from "
+                                "byte 0 need 48 bytes, past the end of bufferViews[0] (36 bytes)"},
+    {"count_overflow.gltf", "accessors[0]: 357913942 VEC3 elements of 12 bytes (stride 12) from "
+                            "byte 0 need 4294967304 bytes"},
+    {"count_negative.gltf", "accessors[0].count: expected an integer in [1,4294967295]"},
+    {"count_huge.gltf", "accessors[0].count: expected an integer in [1,4294967295]"},
+    {"view_past_buffer.gltf", "bufferViews[1]: bytes [36, 636) lie past the end of buffers[0] "
+                              "(44 bytes)"},
+    {"offset_misaligned.gltf", "accessors[0].byteOffset: 2 is not a multiple of the component size 4"},
+    {"stride_odd.gltf", "bufferViews[0].byteStride: 13 is not a multiple of 4"},
+    {"index_out_of_range.gltf", "meshes[0].primitives[0].indices: accessors[1] element 2 is 7, "
+                                "out of range (3 vertices)"},
+    {"index_at_count.gltf", "meshes[0].primitives[0].indices: accessors[1] element 0 is 3, "
+                            "out of range (3 vertices)"},
+    {"tris_not_multiple_of_3.gltf", "meshes[0].primitives[0]: 2 indices for triangles"},
+    {"bad_b64.gltf", "buffers[0].uri: bad data URI: character 0 is not base64"},
+    {"bad_data_type.gltf", "buffers[0].uri: bad data URI: type 'text/html'"},
+    {"data_not_base64.gltf", "buffers[0].uri: bad data URI: expected data:<type>;base64,<data>"},
+    {"data_short.gltf", "buffers[0].byteLength: 400, but the data holds 44 bytes"},
+    {"mesh_ref.gltf", "nodes[0].mesh: 5 is not an index of meshes (1 entries)"},
+    {"view_ref.gltf", "accessors[0].bufferView: 9 is not an index of bufferViews (2 entries)"},
+    {"material_ref.gltf", "meshes[0].primitives[0].material: -1 is not an index of materials"},
+    {"texture_ref.gltf", "materials[0].pbrMetallicRoughness.baseColorTexture.index: 3 is not an "
+                         "index of textures (0 entries)"},
+    {"light_ref.gltf", "nodes[1].extensions.KHR_lights_punctual.light: the file defines no"},
+    {"indices_signed.gltf", "meshes[0].primitives[0].indices: accessors[1] is not SCALAR unsigned"},
+    {"position_vec2.gltf", "attributes.POSITION: accessors[0] (VEC2 of component type 5126) is "
+                           "not a valid POSITION"},
+    {"attr_count.gltf", "attributes.NORMAL: accessors[2] has 2 elements, the other attributes 3"},
+    {"sparse.gltf", "accessors[0].sparse: sparse accessors are not supported"},
+    {"required_ext.gltf", "extensionsRequired[0]: 'KHR_draco_mesh_compression' is not supported"},
+    {"self_child.gltf", "nodes[0].children[0]: a node cannot be its own child"},
+    {"two_parents.gltf", "nodes[2].children[0]: nodes[0] is already a child of nodes[1]"},
+    {"cycle.gltf", "nodes[2]: the node hierarchy is cyclic or deeper than 64 levels"},
+    {"root_is_child.gltf", "scenes[0].nodes[0]: nodes[0] is a child of nodes[1], not a root"},
+    {"deep_nodes.gltf", "the node hierarchy is cyclic or deeper than 64 levels"},
+    {"version_1.gltf", "asset.version: not a glTF 2.x file"},
+    {"not_json.gltf", "not glTF 2.0 JSON"},
+    {"truncated.glb", ".glb header: length 912, but the file has 902 bytes (truncated)"},
+    {"bad_magic.glb", ".glb header: the magic is not 'glTF'"},
+    {"version1.glb", ".glb header: version 1, not 2"},
+    {"bad_length.glb", ".glb header: length 908, but the file has 912 bytes"},
+    {"chunk_past_end.glb", ".glb chunk 0: length 912 at byte 12 runs past the end of the file"},
+    {"bin_first.glb", ".glb chunk 0: not the JSON chunk"},
+    {"bin_short.glb", "buffers[0].byteLength: 400, but the data holds 44 bytes"},
+};
+
+/* Loads dir/file as a scene (as_mesh: through a JSON "mesh" shape); the return code, the
+ * message in err. */
+static int load_hostile(const char *dir, const char *file, int as_mesh, char *err, size_t n) {
+  char path[512], json[1024];
+  wl_scene s;
+  snprintf(path, sizeof path, "%s/%s", dir, file);
+  snprintf(json, sizeof json,
+           "{\"camera\": {\"position\": [0, 0, 3], \"look_at\": [0, 0, 0], \"fov_deg\": 40},"
+           " \"film\": {\"width\": 8, \"height\": 8},"
+           " \"materials\": [{\"name\": \"m\", \"type\": \"lambert\", \"albedo\": 0.5}],"
+           " \"shapes\": [{\"type\": \"mesh\", \"material\": \"m\", \"file\": \"%s\"}]}", file);
+  err[0] = 0;
+  int rc = as_mesh ? wl_scene_load_string(json, "host.json", dir, NULL, 0, &s, err, n)
+                   : wl_scene_load(path, NULL, 0, &s, err, n);
+  if (!rc) wl_scene_free(&s);
+  else if (s.tris || s.num_tris) fail_msg("%s: a refused scene is not zeroed", file);
+  return rc;
+}
+
+static void test_gltf_hostile_refused(void **state) {
+  /* each hostile file, read as the scene and through a mesh shape, is refused before Assimp
+     sees it with one line naming the file, the glTF field and the reason; the two sound
+     files they were made from load */
+  (void)state;
+  const char *dir = "tests/scenes/gltf_hostile";
+  char err[1024];
+  for (int m = 0; m < 4; ++m)
+    if (load_hostile(dir, m & 2 ? "sound.glb" : "sound.gltf", m & 1, err, sizeof err))
+      fail_msg("the sound file does not load: %s", err);
+  for (size_t i = 0; i < sizeof hostile / sizeof hostile[0]; ++i)
+    for (int m = 0; m < 2; ++m) {
+      int rc = load_hostile(dir, hostile[i][0], m, err, sizeof err);
+      if (rc != WL_ERR_SCENE || !strstr(err, hostile[i][0]) || !strstr(err, hostile[i][1]) ||
+          strchr(err, '\n'))
+        fail_msg("%s (%s): rc %d, message \"%s\", expected \"%s\"", hostile[i][0],
+                 m ? "mesh shape" : "scene", rc, err, hostile[i][1]);
+    }
+}
+
+static void test_gltf_uri_links_stay_inside(void **state) {
+  /* a buffer file that is a link out of the glTF file's directory is refused; the same
+     buffer as a regular file inside, and a link to it inside, load */
+  (void)state;
+  const char *dir = TMP_DIR "/gltf_links";
+  mkdir(dir, 0777);
+  char bin[600], cmd[1200];
+  wl_scene s;
+  char err[1024];
+  snprintf(cmd, sizeof cmd,
+           "python3 -c \"import base64,json,sys; g=json.load(open('tests/scenes/gltf_hostile/"
+           "sound.gltf')); d=base64.b64decode(g['buffers'][0]['uri'].split(',')[1]); "
+           "open('%s/tri.bin','wb').write(d); open('" TMP_DIR "/outside.bin','wb').write(d); "
+           "[json.dump(dict(g, buffers=[dict(g['buffers'][0], uri=u)]), open('%s/'+n,'w')) "
+           "for n,u in (('in.gltf','tri.bin'),('link_in.gltf','in_link.bin'),"
+           "('link_out.gltf','out_link.bin'))]\"", dir, dir);
+  assert_int_equal(system(cmd), 0);
+  snprintf(bin, sizeof bin, "%s/out_link.bin", dir);
+  remove(bin);
+  assert_int_equal(symlink("../outside.bin", bin), 0);
+  snprintf(bin, sizeof bin, "%s/in_link.bin", dir);
+  remove(bin);
+  assert_int_equal(symlink("tri.bin", bin), 0);
+  snprintf(cmd, sizeof cmd, "%s/in.gltf", dir);
+  load_ok(cmd, NULL, 0, 0, &s);
+  assert_int_equal(s.num_tris, 1);
+  wl_scene_free(&s);
+  snprintf(cmd, sizeof cmd, "%s/link_in.gltf", dir);
+  load_ok(cmd, NULL, 0, 0, &s);
+  wl_scene_free(&s);
+  snprintf(cmd, sizeof cmd, "%s/link_out.gltf", dir);
+  assert_int_equal(wl_scene_load(cmd, NULL, 0, &s, err, sizeof err), WL_ERR_SCENE);
+  if (!strstr(err, "link_out.gltf") || !strstr(err, "buffers[0].uri: 'out_link.bin' resolves to") ||
+      !strstr(err, "outside the glTF file's directory"))
+    fail_msg("message \"%s\"", err);
+}
+
 int main(void) {
   mkdir("build", 0777);
   mkdir(TMP_DIR, 0777);
@@ -228,6 +363,8 @@ int main(void) {
       cmocka_unit_test(test_gltf_included_by_json),
       cmocka_unit_test(test_gltf_unsupported_refused),
       cmocka_unit_test(test_gltf_warns_what_it_ignores),
+      cmocka_unit_test(test_gltf_hostile_refused),
+      cmocka_unit_test(test_gltf_uri_links_stay_inside),
   };
   return cmocka_run_group_tests_name("gltf", tests, NULL, NULL);
 }
