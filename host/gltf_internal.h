@@ -12,6 +12,7 @@
 #include "scene_internal.h"
 
 struct aiScene;
+struct aiNode;
 
 #define GL_MAX_JSON (64 << 20) /* bytes of a glTF file's JSON */
 
@@ -26,6 +27,11 @@ int sc_gltf_check(const char *path, cJSON **json_out, char *why, size_t n);
 /* 0 when path is not glTF-like (extension .gltf/.glb, the "glTF" magic, or JSON text) or is
  * a sound one (sc_gltf_check); 1 with the reason in why otherwise. The mesh pre-check. */
 int sc_gltf_precheck(const char *path, char *why, size_t n);
+
+/* The node named name under n (depth-first, at most 64 deep), or NULL; the world transform
+ * of the node named name as the rows of a 3x4 affine (0, or -1 when there is none). */
+const struct aiNode *sc_gltf_find(const struct aiNode *n, const char *name, int depth);
+int sc_gltf_world(const struct aiScene *sc, const char *name, double w[3][4]);
 
 /* The oceans the extras of gj ask for (gltf_ocean.c): each marked mesh node becomes an
  * "ocean" shape inserted into root.shapes after sh, with the node's first material (mat_names

@@ -64,7 +64,14 @@ typedef struct {
   size_t tris_before;
   const wl_u32 *mat_of; /* "file_materials": scene material of the file's material i, or NULL */
   size_t n_mat_of;
+  const cJSON *skip; /* "skip_nodes": names of nodes whose meshes are left out, or NULL */
 } sc_mesh_job;
+
+static int sc_mesh_skipped(const sc_mesh_job *job, const char *name) {
+  for (const cJSON *e = job->skip ? job->skip->child : NULL; e; e = e->next)
+    if (!strcmp(e->valuestring, name)) return 1;
+  return 0;
+}
 
 static int sc_mesh_emit(sc_ctx *c, const sc_mesh_job *job, const struct aiMesh *me,
                         const sc_affine *xf) {
@@ -142,7 +149,7 @@ static int sc_mesh_node(sc_ctx *c, const sc_mesh_job *job, const struct aiScene 
   sc_affine local = {{{m->a1, m->a2, m->a3}, {m->b1, m->b2, m->b3}, {m->c1, m->c2, m->c3}},
                      {m->a4, m->b4, m->c4}};
   sc_affine xf = sc_affine_mul(parent, &local);
-  for (unsigned i = 0; i < node->mNumMeshes; ++i) {
+  for (unsigned i = 0; i < node->mNumMeshes && !sc_mesh_skipped(job, node->mName.data); ++i) {
     if (node->mMeshes[i] >= sc->mNumMeshes)
       return sc_fail(c, job->shape, job->path, "'%s': bad mesh reference", job->file);
     TRY(sc_mesh_emit(c, job, sc->mMeshes[node->mMeshes[i]], &xf));
@@ -377,6 +384,17 @@ int sc_mesh(sc_ctx *c, const cJSON *sh, const sc_path *p, wl_u32 mat) {
       mat_of[n_mat_of] = (wl_u32)m;
     }
   }
+  /* "skip_nodes": [name, ...]: nodes whose own meshes are left out (a gltf shape's oceans) */
+  const cJSON *skip = sc_get(sh, "skip_nodes");
+  if (skip) {
+    sc_path q = sc_key(p, "skip_nodes");
+    size_t k = 0;
+    if (!cJSON_IsArray(skip)) return sc_fail(c, skip, &q, "expected an array of node names");
+    for (const cJSON *e = skip->child; e; e = e->next, ++k) {
+      sc_path qi = sc_idx(&q, k);
+      if (!cJSON_IsString(e)) return sc_fail(c, e, &qi, "expected a node name");
+    }
+  }
 
   /* p' = translate + Rz Ry Rx (scale * p) */
   double cx = cos(r[0] * WL_PI / 180), sx = sin(r[0] * WL_PI / 180);
@@ -456,11 +474,11 @@ int sc_mesh(sc_ctx *c, const cJSON *sh, const sc_path *p, wl_u32 mat) {
                    msg && msg[0] ? msg : "post-processing failed");
   }
   /* the user transform goes on top of the file's own node transforms */
-  sc_mesh_job job = {full, fnode, &fp, mat, c->nt, mat_of, n_mat_of};
+  sc_mesh_job job = {full, fnode, &fp, mat, c->nt, mat_of, n_mat_of, skip};
   int rc = sc_mesh_node(c, &job, sc, sc->mRootNode, &user, 0);
   aiReleaseImport(sc);
   if (rc) return rc;
-  if (c->nt == job.tris_before)
+  if (c->nt == job.tris_before && !(skip && skip->child)) /* all skipped: fine */
     return sc_fail(c, fnode, &fp, "'%s' contains no triangles", full);
   return 0;
 }

@@ -49,19 +49,18 @@ static double gl_num(const cJSON *j, const char *key, double def) {
   return cJSON_IsNumber(v) && isfinite(v->valuedouble) ? v->valuedouble : def;
 }
 
-/* The world transform of the node named name (rows of a 3x4 affine), 0 when found. */
-static const struct aiNode *gl_find(const struct aiNode *n, const char *name, int depth) {
+const struct aiNode *sc_gltf_find(const struct aiNode *n, const char *name, int depth) {
   if (!n || depth > 64) return NULL;
   if (!strcmp(n->mName.data, name)) return n;
   for (unsigned i = 0; i < n->mNumChildren; ++i) {
-    const struct aiNode *r = gl_find(n->mChildren[i], name, depth + 1);
+    const struct aiNode *r = sc_gltf_find(n->mChildren[i], name, depth + 1);
     if (r) return r;
   }
   return NULL;
 }
 
-static int gl_world(const struct aiScene *sc, const char *name, double w[3][4]) {
-  const struct aiNode *n = gl_find(sc->mRootNode, name, 0);
+int sc_gltf_world(const struct aiScene *sc, const char *name, double w[3][4]) {
+  const struct aiNode *n = sc_gltf_find(sc->mRootNode, name, 0);
   if (!n) return -1;
   double m[3][4] = {{1, 0, 0, 0}, {0, 1, 0, 0}, {0, 0, 1, 0}};
   for (int depth = 0; n && depth < 65; n = n->mParent, ++depth) { /* m = node * m */
@@ -160,7 +159,7 @@ static int gl_camera(sc_ctx *c, cJSON *root, const cJSON *sh, const sc_path *p, 
                    "Blender, or a \"camera\" object)", file);
   const struct aiCamera *cam = sc->mCameras[0];
   double w[3][4];
-  if (gl_world(sc, cam->mName.data, w))
+  if (sc_gltf_world(sc, cam->mName.data, w))
     return sc_fail(c, sh, p, "'%s': camera '%s' is on no node", file, cam->mName.data);
   const double fwd0[3] = {0, 0, -1}, up0[3] = {0, 1, 0};
   double pos[3] = {w[0][3], w[1][3], w[2][3]}, fwd[3], up[3], at[3];
@@ -205,7 +204,7 @@ static int gl_lights(sc_ctx *c, cJSON *arr, const cJSON *sh, const sc_path *p, c
       return sc_fail(c, sh, p, "'%s': light '%s': only point and directional lights are "
                      "supported", file, nm);
     double w[3][4];
-    if (gl_world(sc, nm, w))
+    if (sc_gltf_world(sc, nm, w))
       return sc_fail(c, sh, p, "'%s': light '%s' is on no node", file, nm);
     double rgb[3] = {gl_clamp(l->mColorDiffuse.r, 0, SC_RADIANCE_MAX),
                      gl_clamp(l->mColorDiffuse.g, 0, SC_RADIANCE_MAX),
@@ -281,7 +280,11 @@ static int gl_expand_shape(sc_ctx *c, cJSON *root, cJSON *sh, const sc_path *p) 
     goto done;
   }
   const cJSON *jmats = gl_get(gj, "materials");
-  for (unsigned i = 0; i < sc->mNumMaterials && !rc; ++i) {
+  unsigned nmat = 0; /* up to the last one a mesh uses: Assimp appends an unused default */
+  for (unsigned m = 0; m < sc->mNumMeshes; ++m)
+    if (sc->mMeshes[m]->mMaterialIndex >= nmat) nmat = sc->mMeshes[m]->mMaterialIndex + 1;
+  if (nmat > sc->mNumMaterials) nmat = sc->mNumMaterials;
+  for (unsigned i = 0; i < nmat && !rc; ++i) {
     struct aiString an;
     char name[WL_SCENE_NAME_MAX];
     if (aiGetMaterialString(sc->mMaterials[i], AI_MATKEY_NAME, &an) != AI_SUCCESS)
@@ -297,6 +300,9 @@ static int gl_expand_shape(sc_ctx *c, cJSON *root, cJSON *sh, const sc_path *p) 
     if (mo) cJSON_AddItemToArray(mats, mo);
     cJSON_AddItemToArray(names, cJSON_CreateString(name));
   }
+  cJSON *skip = rc ? NULL : cJSON_CreateArray();
+  if (!rc && !skip) rc = sc_nomem(c);
+  if (!rc) rc = sc_gltf_oceans(c, root, sh, p, full, gj, sc, names, skip); /* gltf_ocean.c */
   if (!rc && use_lights && sc->mNumLights) {
     cJSON *arr = cJSON_GetObjectItemCaseSensitive(root, "lights");
     if (!arr) cJSON_AddItemToObject(root, "lights", arr = cJSON_CreateArray());
@@ -312,7 +318,9 @@ static int gl_expand_shape(sc_ctx *c, cJSON *root, cJSON *sh, const sc_path *p) 
     cJSON_AddStringToObject(sh, "material", first ? first->valuestring : "");
     cJSON_AddItemToObject(sh, "file_materials", names);
     names = NULL;
+    if (skip->child) cJSON_AddItemToObject(sh, "skip_nodes", skip), skip = NULL;
   }
+  cJSON_Delete(skip);
 done:
   cJSON_Delete(names);
   aiReleaseImport(sc);

@@ -228,6 +228,10 @@ int sc_mesh_precheck(const char *path, char *why, size_t n);
  * "file_materials". Runs before anything else reads root. */
 int sc_gltf_expand(sc_ctx *c, cJSON *root);
 int sc_ocean(sc_ctx *c, const cJSON *sh, const sc_path *p, wl_u32 mat);
+/* The ocean fields of sh (sc_ocean_keys, NULL-terminated; no key check here) validated into
+ * so, its lattice (first_i, first_j, nx, nz) included; nothing is appended. */
+extern const char *const sc_ocean_keys[];
+int sc_ocean_params(sc_ctx *c, const cJSON *sh, const sc_path *p, wl_scene_ocean *so);
 
 /* ---- lights.c */
 /* One WL_LIGHT_AREA per emissive triangle, after sc_finish_geometry; makes room for the

@@ -24,9 +24,12 @@ double wl_scene_ocean_coord(const wl_scene_ocean *so, int axis, size_t idx) {
   return v;
 }
 
-/* The "ocean" shape: validates the parameters (wl_ocean_validate included), records a
- * wl_scene_ocean and appends its flat lattice (y = y_m, normals +y, uv = world x, z). */
-int sc_ocean(sc_ctx *c, const cJSON *sh, const sc_path *p, wl_u32 mat) {
+const char *const sc_ocean_keys[] = {"resolution", "size",  "wind_speed", "wind_dir", "a",
+                                     "rms_height", "l",     "depth",      "choppiness",
+                                     "time",       "seed",  "spectrum",   "fetch",
+                                     "gamma",      "extent", "origin",    "y",  NULL};
+
+int sc_ocean_params(sc_ctx *c, const cJSON *sh, const sc_path *p, wl_scene_ocean *so) {
   static const sc_range r_size = {0, 1e6, 1, 0}, r_wind = {0, 100, 1, 0};
   static const sc_range r_pos = {0, 1e6, 0, 0}, r_chop = {0, 100, 0, 0};
   static const sc_range r_rms = {0, 1e3, 0, 0}, r_depth = {0, 1e5, 0, 0};
@@ -105,7 +108,22 @@ int sc_ocean(sc_ctx *c, const cJSON *sh, const sc_path *p, wl_u32 mat) {
       2 * (i1 - i0) * (j1 - j0) > (double)WL_SCENE_MAX_TRIS)
     return sc_fail(c, sh, p, "the extent needs %.0f x %.0f vertices: too many", i1 - i0 + 1,
                    j1 - j0 + 1);
-  size_t nx = (size_t)(i1 - i0) + 1, nz = (size_t)(j1 - j0) + 1;
+  memset(so, 0, sizeof *so);
+  so->desc = d, so->y_m = y, so->time_s = t;
+  memcpy(so->origin_m, org, sizeof org);
+  memcpy(so->extent_m, ext, sizeof ext);
+  so->first_i = (int64_t)i0, so->first_j = (int64_t)j0;
+  so->nx = (size_t)(i1 - i0) + 1, so->nz = (size_t)(j1 - j0) + 1;
+  return 0;
+}
+
+/* The "ocean" shape: validates the parameters (sc_ocean_params), records a wl_scene_ocean
+ * and appends its flat lattice (y = y_m, normals +y, uv = world x, z). */
+int sc_ocean(sc_ctx *c, const cJSON *sh, const sc_path *p, wl_u32 mat) {
+  wl_scene_ocean par;
+  TRY(sc_ocean_params(c, sh, p, &par));
+  size_t nx = par.nx, nz = par.nz;
+  double y = par.y_m;
   if (c->no == c->cap_o) {
     size_t cap = c->cap_o ? 2 * c->cap_o : 4;
     wl_scene_ocean *o = realloc(c->oceans, cap * sizeof *o);
@@ -114,11 +132,7 @@ int sc_ocean(sc_ctx *c, const cJSON *sh, const sc_path *p, wl_u32 mat) {
   }
   TRY(sc_reserve(c, sh, p, nx * nz, 2 * (nx - 1) * (nz - 1)));
   wl_scene_ocean *so = &c->oceans[c->no++];
-  memset(so, 0, sizeof *so);
-  so->desc = d, so->y_m = y, so->time_s = t;
-  memcpy(so->origin_m, org, sizeof org);
-  memcpy(so->extent_m, ext, sizeof ext);
-  so->first_i = (int64_t)i0, so->first_j = (int64_t)j0, so->nx = nx, so->nz = nz;
+  *so = par;
   so->first_vert = c->nv, so->first_tri = c->nt, so->num_tris = 2 * (nx - 1) * (nz - 1);
   wl_u32 base = (wl_u32)c->nv;
   static const double up[3] = {0, 1, 0};

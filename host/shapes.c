@@ -364,7 +364,7 @@ static int sc_shape(sc_ctx *c, const cJSON *sh, const sc_path *p) {
   static const char *const k_tris[] = {"type",    "material", "name", "medium_inside", "medium_outside", "vertices",
                                        "indices", "normals",  NULL};
   static const char *const k_mesh[] = {"type",  "material",   "name", "medium_inside", "medium_outside", "file", "translate",
-                                       "scale", "rotate_deg", "file_materials", NULL};
+                                       "scale", "rotate_deg", "file_materials", "skip_nodes", NULL};
   static const char *const k_grid[] = {"type", "material", "name", "medium_inside", "medium_outside", "resolution",
                                        "min",  "max",      "y",    "waves", NULL};
   static const char *const k_ocean[] = {

@@ -161,6 +161,127 @@ static const char *variant(const char *name, const char *from, const char *to) {
   return path;
 }
 
+/* Writes scenes/blender_pool.gltf with `from` replaced by `to` (which must occur) to
+ * TMP_DIR/name, its .bin beside it. */
+static const char *pool_variant(const char *name, const char *from, const char *to) {
+  static char path[256], text[1 << 15], out[1 << 15];
+  FILE *f = fopen("scenes/blender_pool.gltf", "rb");
+  assert_non_null(f);
+  size_t n = fread(text, 1, sizeof text - 1, f);
+  fclose(f);
+  text[n] = 0;
+  char *at = strstr(text, from);
+  if (!at) fail_msg("'%s' not in scenes/blender_pool.gltf", from);
+  snprintf(out, sizeof out, "%.*s%s%s", (int)(at - text), text, to, at + strlen(from));
+  snprintf(path, sizeof path, TMP_DIR "/%s", name);
+  f = fopen(path, "wb");
+  assert_non_null(f);
+  fputs(out, f);
+  fclose(f);
+  assert_int_equal(system("cp scenes/blender_pool.bin " TMP_DIR "/"), 0);
+  return path;
+}
+
+#define POOL_OCEAN "\"ocean\": {\n                        \"size\": 4,"
+
+static void test_gltf_ocean_from_extras(void **state) {
+  /* the water node's extras make an ocean of their fields after the file's meshes, over the
+     plane's world bounds ([-2, 2] in x and z, y = 1.5 from the node's translation), with the
+     plane's material; the plane itself is not imported. Fields the extras give win. */
+  (void)state;
+  wl_scene s;
+  load_ok("scenes/blender_pool.gltf", NULL, 0, 1, &s);
+  assert_int_equal(s.num_oceans, 1);
+  const wl_scene_ocean *o = &s.oceans[0];
+  assert_int_equal(o->desc.resolution, 32);
+  assert_near(o->desc.size_m, 4, 0);
+  assert_near(o->desc.wind_speed_mps, 6, 0);
+  assert_near(o->desc.wind_dir[0], cos(30 * PI / 180), 1e-15);
+  assert_near(o->desc.choppiness, 0.5, 0);
+  assert_near(o->desc.rms_height_m, 0.015625, 0);
+  assert_int_equal(o->desc.seed, 7);
+  assert_near(o->y_m, 1.5, 0);
+  for (int k = 0; k < 4; ++k) assert_near(o->extent_m[k], k < 2 ? -2 : 2, 0);
+  assert_int_equal(o->nx, 33);
+  assert_int_equal(o->first_tri, 2 + 8 + 2); /* after floor, walls and lamp */
+  assert_int_equal(s.num_tris, 12 + 2 * 32 * 32);
+  assert_string_equal(s.material_names[s.tris[o->first_tri].mat], "gltf#2:Water");
+  wl_scene_free(&s);
+  const char *path = pool_variant("oc_given.gltf", POOL_OCEAN,
+                                  "\"ocean\": {\"y\": 1.25, \"extent\": [-1, -1, 1, 1], \"size\": 4,");
+  load_ok(path, NULL, 0, 1, &s);
+  assert_near(s.oceans[0].y_m, 1.25, 0);
+  assert_near(s.oceans[0].extent_m[2], 1, 0);
+  assert_int_equal(s.oceans[0].nx, 17);
+  wl_scene_free(&s);
+  /* the marker on the mesh (Blender's mesh-data custom properties) instead of the node */
+  path = pool_variant("oc_mesh_extras.gltf", "\"name\": \"Plane.001\",",
+                      "\"name\": \"Plane.001\", \"extras\": {\"waterlight\": {\"ocean\": "
+                      "{\"size\": 8, \"resolution\": 16}}},");
+  char *text = NULL;
+  { /* and without the node's: cut "extras" out of the Water node */
+    FILE *f = fopen(path, "rb");
+    static char buf[1 << 15];
+    size_t n = fread(buf, 1, sizeof buf - 1, f);
+    fclose(f);
+    buf[n] = 0;
+    char *a = strstr(buf, "\"extras\": {\n"), *b = a ? strstr(a, "\"mesh\": 2") : NULL;
+    assert_non_null(b);
+    memmove(a, b, strlen(b) + 1);
+    f = fopen(path, "wb");
+    fputs(buf, f);
+    fclose(f);
+    text = buf;
+  }
+  assert_non_null(text);
+  load_ok(path, NULL, 0, 1, &s);
+  assert_int_equal(s.num_oceans, 1);
+  assert_near(s.oceans[0].desc.size_m, 8, 0);
+  assert_int_equal(s.oceans[0].desc.resolution, 16);
+  wl_scene_free(&s);
+}
+
+static void test_gltf_ocean_extras_refused(void **state) {
+  /* bad extras are refused with the glTF field in the message: the JSON ocean's own checks
+     (its parser), keys it does not know, a marker without "ocean", a name Assimp cannot tell
+     apart; a plane that is not flat is a warning (an error with --strict) */
+  (void)state;
+  static const char *const cases[][4] = {
+      {"oc_res.gltf", "\"resolution\": 32", "\"resolution\": 100",
+       "nodes[4].extras.waterlight.ocean.resolution: expected a power of two in [16,2048], got 100"},
+      {"oc_nosize.gltf", "\"size\": 4,", "",
+       "nodes[4].extras.waterlight.ocean.size: missing"},
+      {"oc_key.gltf", "\"seed\": 7", "\"seed\": 7, \"swell\": 1",
+       "nodes[4].extras.waterlight.ocean.swell: unknown key (expected one of: material,"},
+      {"oc_wind.gltf", "\"wind_speed\": 6", "\"wind_speed\": -6",
+       "nodes[4].extras.waterlight.ocean.wind_speed"},
+      {"oc_noocean.gltf", "\"ocean\": {", "\"sea\": {",
+       "nodes[4].extras.waterlight: expected {\"ocean\": {...}}"},
+      {"oc_dup.gltf", "\"name\": \"Lamp\"", "\"name\": \"Water\"",
+       "nodes[4] and nodes[5] are both named 'Water'"},
+  };
+  for (size_t i = 0; i < sizeof cases / sizeof cases[0]; ++i) {
+    const char *path = pool_variant(cases[i][0], cases[i][1], cases[i][2]);
+    wl_scene s;
+    char err[1024] = "";
+    int rc = wl_scene_load(path, NULL, 0, &s, err, sizeof err);
+    if (rc != WL_ERR_SCENE || !strstr(err, cases[i][3]) || !strstr(err, cases[i][0]) ||
+        strchr(err, '\n'))
+      fail_msg("%s: rc %d, message \"%s\" lacks \"%s\"", cases[i][0], rc, err, cases[i][3]);
+    assert_null(s.tris);
+  }
+  const char *path = pool_variant("oc_tilted.gltf", "\"mesh\": 2,",
+                                  "\"mesh\": 2, \"rotation\": [0.1, 0, 0, 0.99498743710662],");
+  wl_scene s;
+  load_ok(path, NULL, 0, 0, &s);
+  assert_int_equal(s.num_warnings, 1);
+  assert_non_null(strstr(s.warnings, "nodes[4].extras.waterlight.ocean: the marked mesh is not flat"));
+  wl_scene_free(&s);
+  char err[1024];
+  wl_scene_load_opts o = {.strict = 1};
+  assert_int_equal(wl_scene_load_ex(path, &o, &s, err, sizeof err), WL_ERR_SCENE);
+}
+
 static void test_gltf_unsupported_refused(void **state) {
   /* what is not supported is a one-line error naming the file and the reason, leaving the
      scene zeroed */
@@ -363,6 +484,8 @@ int main(void) {
       cmocka_unit_test(test_gltf_included_by_json),
       cmocka_unit_test(test_gltf_unsupported_refused),
       cmocka_unit_test(test_gltf_warns_what_it_ignores),
+      cmocka_unit_test(test_gltf_ocean_from_extras),
+      cmocka_unit_test(test_gltf_ocean_extras_refused),
       cmocka_unit_test(test_gltf_hostile_refused),
       cmocka_unit_test(test_gltf_uri_links_stay_inside),
   };
