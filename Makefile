@@ -82,8 +82,9 @@ $(BUILD)/tests/%: tests/%.c $(TEST_AUX) $(LIB_OBJ) $(HDRS)
 	@mkdir -p $(dir $@)
 	$(CC) $(CPPFLAGS) $(CFLAGS) -Itests -o $@ $< $(TEST_AUX) $(LIB_OBJ) $(LDLIBS)
 
-# these two run the binary (WL_BIN) as well
-$(BUILD)/tests/test_cli $(BUILD)/tests/test_ocean $(BUILD)/tests/test_gltf_render: | $(BUILD)/waterlight
+# these run the binary (WL_BIN) as well
+$(BUILD)/tests/test_cli $(BUILD)/tests/test_ocean $(BUILD)/tests/test_gltf_render \
+  $(BUILD)/tests/test_ocean_export: | $(BUILD)/waterlight
 
 # The default picture: the thesis pool with its photon maps (pm, 16 spp), which beats the
 # scene's own 100-spp path tracing by ~30x in relMSE in no more time (docs/scenes.md, "The
