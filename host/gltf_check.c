@@ -23,7 +23,7 @@
  * buffer is limited to GC_MAX_BUFFER bytes.
  */
 #define _XOPEN_SOURCE 700 /* realpath */
-#include "gltf_internal.h"
+#include "gltf_check.h"
 
 #include <errno.h>
 #include <limits.h>
@@ -36,27 +36,10 @@
 #include <strings.h>
 #include <sys/stat.h>
 
-#define GC_MAX_BUFFER (1u << 30) /* bytes of one buffer */
-#define GC_MAX_ITEMS (1 << 20)   /* entries of one top-level array */
-#define GC_MAX_DEPTH 64          /* node hierarchy, as mesh_import.c */
 #define GC_GLB_JSON 0x4E4F534Au
 #define GC_GLB_BIN 0x004E4942u
 
-typedef struct {
-  const cJSON *j;
-  char dir[WL_PATH_MAX], real_dir[PATH_MAX];
-  const unsigned char *bin; /* the .glb's BIN chunk, or NULL */
-  size_t bin_len;
-  unsigned char **buf; /* each buffer's bytes (the BIN chunk aliased, not owned) */
-  size_t *buf_len;
-  int *buf_owned;
-  size_t nbuf;
-  char *why;
-  size_t n;
-} gc_ctx;
-
-static int gc_fail(gc_ctx *g, const char *fmt, ...) __attribute__((format(printf, 2, 3)));
-static int gc_fail(gc_ctx *g, const char *fmt, ...) {
+int gc_fail(gc_ctx *g, const char *fmt, ...) {
   va_list ap;
   va_start(ap, fmt);
   vsnprintf(g->why, g->n, fmt, ap);
@@ -64,18 +47,18 @@ static int gc_fail(gc_ctx *g, const char *fmt, ...) {
   return 1;
 }
 
-static const cJSON *gc_get(const cJSON *o, const char *key) {
+const cJSON *gc_get(const cJSON *o, const char *key) {
   return cJSON_IsObject(o) ? cJSON_GetObjectItemCaseSensitive(o, key) : NULL;
 }
 
 /* Entries of the top-level array name (0 when absent; gc_arrays checked the type). */
-static int gc_count(const gc_ctx *g, const char *name) {
+int gc_count(const gc_ctx *g, const char *name) {
   const cJSON *a = gc_get(g->j, name);
   return cJSON_IsArray(a) ? cJSON_GetArraySize(a) : 0;
 }
 
 /* o[key] as an integer in [lo, hi]; absent: def, or an error when def < lo (required). */
-static int gc_int(gc_ctx *g, const cJSON *o, const char *at, const char *key, double lo,
+int gc_int(gc_ctx *g, const cJSON *o, const char *at, const char *key, double lo,
                   double hi, double def, double *out) {
   const cJSON *v = gc_get(o, key);
   if (!v) {
@@ -91,7 +74,7 @@ static int gc_int(gc_ctx *g, const cJSON *o, const char *at, const char *key, do
 }
 
 /* o[key] as an index of the top-level array name; *out = -1 when absent and optional. */
-static int gc_ref(gc_ctx *g, const cJSON *o, const char *at, const char *key, const char *name,
+int gc_ref(gc_ctx *g, const cJSON *o, const char *at, const char *key, const char *name,
                   int required, long *out) {
   const cJSON *v = gc_get(o, key);
   *out = -1;
@@ -108,7 +91,7 @@ static int gc_ref(gc_ctx *g, const cJSON *o, const char *at, const char *key, co
 }
 
 /* o[key], when present, as n finite numbers. */
-static int gc_numbers(gc_ctx *g, const cJSON *o, const char *at, const char *key, int n) {
+int gc_numbers(gc_ctx *g, const cJSON *o, const char *at, const char *key, int n) {
   const cJSON *v = gc_get(o, key);
   if (!v) return 0;
   int ok = cJSON_IsArray(v) && cJSON_GetArraySize(v) == n;
@@ -188,7 +171,7 @@ static int gc_read(gc_ctx *g, const char *path, const char *at, size_t limit,
 
 /* A relative URI: no scheme, no absolute path, no "..", no backslash, and, links
  * followed, a regular file inside the glTF file's directory. full receives the path. */
-static int gc_uri_path(gc_ctx *g, const char *uri, const char *at, char *full, size_t fn) {
+int gc_uri_path(gc_ctx *g, const char *uri, const char *at, char *full, size_t fn) {
   size_t colon = strcspn(uri, ":/?#");
   if (!uri[0]) return gc_fail(g, "%s: empty URI", at);
   if (uri[colon] == ':')
@@ -226,7 +209,7 @@ static int gc_b64(int ch) {
 
 /* A data: URI "data:<type>;base64,<payload>" with type one of types (NULL-terminated);
  * out (may be NULL) receives the decoded bytes. */
-static int gc_data_uri(gc_ctx *g, const char *uri, const char *at, const char *const *types,
+int gc_data_uri(gc_ctx *g, const char *uri, const char *at, const char *const *types,
                        unsigned char **out, size_t *len) {
   const char *semi = strchr(uri, ';'), *comma = strchr(uri, ',');
   if (!semi || !comma || comma < semi || strncmp(semi, ";base64,", 8))
@@ -321,18 +304,7 @@ static int gc_views(gc_ctx *g) {
   return 0;
 }
 
-typedef struct {
-  int comp;  /* componentType */
-  int ncomp; /* components per element */
-  int csize; /* bytes per component */
-  double count;
-  double elem; /* bytes of one element (matrix columns padded to 4 bytes) */
-  long view;   /* -1: no buffer view (zeros) */
-  double offset, stride;
-  const char *type;
-} gc_accessor;
-
-static int gc_accessor_get(gc_ctx *g, long idx, gc_accessor *out) {
+int gc_accessor_get(gc_ctx *g, long idx, gc_accessor *out) {
   static const char *const types[] = {"SCALAR", "VEC2", "VEC3", "VEC4", "MAT2", "MAT3", "MAT4", NULL};
   static const int ncomp[] = {1, 2, 3, 4, 4, 9, 16}, rows[] = {1, 2, 3, 4, 2, 3, 4};
   const cJSON *a = cJSON_GetArrayItem(gc_get(g->j, "accessors"), (int)idx);
@@ -492,242 +464,6 @@ static int gc_meshes(gc_ctx *g) {
       snprintf(at, sizeof at, "meshes[%zu].primitives[%d]", i, k);
       if (gc_primitive(g, pr, at)) return 1;
     }
-  }
-  return 0;
-}
-
-/* ------------------------------------------------------------------ nodes and scenes */
-
-static int gc_nodes(gc_ctx *g) {
-  const cJSON *a = gc_get(g->j, "nodes");
-  int n = gc_count(g, "nodes"), nl = cJSON_GetArraySize(gc_get(gc_get(gc_get(g->j, "extensions"),
-                                                                "KHR_lights_punctual"), "lights"));
-  long *parent = malloc((size_t)(n ? n : 1) * sizeof *parent);
-  if (!parent) return gc_fail(g, "nodes: out of memory");
-  for (int i = 0; i < n; ++i) parent[i] = -1;
-  int rc = 0, i = 0;
-  for (const cJSON *nd = a ? a->child : NULL; nd && !rc; nd = nd->next, ++i) {
-    char at[48];
-    long r;
-    snprintf(at, sizeof at, "nodes[%d]", i);
-    rc = gc_ref(g, nd, at, "mesh", "meshes", 0, &r) || gc_ref(g, nd, at, "camera", "cameras", 0, &r) ||
-         gc_ref(g, nd, at, "skin", "skins", 0, &r) || gc_numbers(g, nd, at, "matrix", 16) ||
-         gc_numbers(g, nd, at, "translation", 3) || gc_numbers(g, nd, at, "rotation", 4) ||
-         gc_numbers(g, nd, at, "scale", 3);
-    const cJSON *lp = gc_get(gc_get(nd, "extensions"), "KHR_lights_punctual");
-    if (!rc && lp) {
-      double li;
-      char q[96];
-      snprintf(q, sizeof q, "%s.extensions.KHR_lights_punctual", at);
-      rc = nl ? gc_int(g, lp, q, "light", 0, nl - 1, -1, &li)
-              : gc_fail(g, "%s.light: the file defines no KHR_lights_punctual lights", q);
-    }
-    const cJSON *ch = gc_get(nd, "children");
-    if (!rc && ch && !cJSON_IsArray(ch)) rc = gc_fail(g, "%s.children: expected an array", at);
-    int k = 0;
-    for (const cJSON *c = ch ? ch->child : NULL; c && !rc; c = c->next, ++k) {
-      double d = cJSON_IsNumber(c) ? c->valuedouble : -1;
-      if (!(d >= 0 && d < n && d == floor(d)))
-        rc = gc_fail(g, "%s.children[%d]: not an index of nodes (%d entries)", at, k, n);
-      else if ((long)d == i)
-        rc = gc_fail(g, "%s.children[%d]: a node cannot be its own child", at, k);
-      else if (parent[(long)d] >= 0)
-        rc = gc_fail(g, "%s.children[%d]: nodes[%.0f] is already a child of nodes[%ld]: the "
-                     "nodes must form a tree", at, k, d, parent[(long)d]);
-      else
-        parent[(long)d] = i;
-    }
-  }
-  for (int s = 0; s < n && !rc; ++s) { /* each node's ancestors: a cycle never ends */
-    int depth = 0;
-    for (long p = parent[s]; p >= 0 && depth <= GC_MAX_DEPTH; p = parent[p]) ++depth;
-    if (depth > GC_MAX_DEPTH)
-      rc = gc_fail(g, "nodes[%d]: the node hierarchy is cyclic or deeper than %d levels", s,
-                   GC_MAX_DEPTH);
-  }
-  const cJSON *scenes = gc_get(g->j, "scenes");
-  int si = 0;
-  for (const cJSON *sc = scenes ? scenes->child : NULL; sc && !rc; sc = sc->next, ++si) {
-    const cJSON *roots = gc_get(sc, "nodes");
-    if (roots && !cJSON_IsArray(roots)) rc = gc_fail(g, "scenes[%d].nodes: expected an array", si);
-    int k = 0;
-    for (const cJSON *r = roots ? roots->child : NULL; r && !rc; r = r->next, ++k) {
-      double d = cJSON_IsNumber(r) ? r->valuedouble : -1;
-      if (!(d >= 0 && d < n && d == floor(d)))
-        rc = gc_fail(g, "scenes[%d].nodes[%d]: not an index of nodes (%d entries)", si, k, n);
-      else if (parent[(long)d] >= 0)
-        rc = gc_fail(g, "scenes[%d].nodes[%d]: nodes[%.0f] is a child of nodes[%ld], not a root",
-                     si, k, d, parent[(long)d]);
-    }
-  }
-  free(parent);
-  long def;
-  return rc || gc_ref(g, g->j, "(top level)", "scene", "scenes", 0, &def);
-}
-
-/* ------------------------------------------------------------------ the rest */
-
-static int gc_cameras(gc_ctx *g) {
-  const cJSON *a = gc_get(g->j, "cameras");
-  int i = 0;
-  for (const cJSON *c = a ? a->child : NULL; c; c = c->next, ++i) {
-    const cJSON *t = gc_get(c, "type");
-    const char *kind = cJSON_IsString(t) ? t->valuestring : "";
-    const cJSON *pp = gc_get(c, kind);
-    if ((strcmp(kind, "perspective") && strcmp(kind, "orthographic")) || !cJSON_IsObject(pp))
-      return gc_fail(g, "cameras[%d]: expected type perspective or orthographic and its object", i);
-    /* > 0, except an orthographic znear (>= 0) and xmag, ymag (nonzero) */
-    static const char *const keys[] = {"yfov", "aspectRatio", "zfar", "znear", "xmag", "ymag", NULL};
-    int ortho = !strcmp(kind, "orthographic");
-    for (int k = 0; keys[k]; ++k) {
-      const cJSON *v = gc_get(pp, keys[k]);
-      double d = cJSON_IsNumber(v) ? v->valuedouble : NAN;
-      int ok = k < 3 ? d > 0 : k == 3 ? (ortho ? d >= 0 : d > 0) : d != 0;
-      if (v && !(isfinite(d) && ok))
-        return gc_fail(g, "cameras[%d].%s.%s: expected a finite number %s", i, kind, keys[k],
-                       k < 3 || (k == 3 && !ortho) ? "> 0" : k == 3 ? ">= 0" : "other than 0");
-    }
-    if (!strcmp(kind, "perspective") && !gc_get(pp, "yfov"))
-      return gc_fail(g, "cameras[%d].perspective.yfov: missing", i);
-  }
-  return 0;
-}
-
-/* Every "...Texture" object under o (materials and their extensions) names a texture. */
-static int gc_texture_refs(gc_ctx *g, const cJSON *o, const char *at, int depth) {
-  if (depth > 8) return 0;
-  for (const cJSON *e = cJSON_IsObject(o) ? o->child : NULL; e; e = e->next) {
-    size_t l = e->string ? strlen(e->string) : 0;
-    char q[160];
-    snprintf(q, sizeof q, "%s.%s", at, e->string ? e->string : "?");
-    long t;
-    if (l >= 7 && !strcmp(e->string + l - 7, "Texture")) {
-      if (!cJSON_IsObject(e)) return gc_fail(g, "%s: expected a texture object", q);
-      if (gc_ref(g, e, q, "index", "textures", 1, &t)) return 1;
-    } else if (cJSON_IsObject(e) && gc_texture_refs(g, e, q, depth + 1)) {
-      return 1;
-    }
-  }
-  return 0;
-}
-
-static int gc_materials(gc_ctx *g) {
-  const cJSON *a = gc_get(g->j, "materials");
-  int i = 0;
-  for (const cJSON *m = a ? a->child : NULL; m; m = m->next, ++i) {
-    char at[48], q[80];
-    snprintf(at, sizeof at, "materials[%d]", i);
-    snprintf(q, sizeof q, "%s.pbrMetallicRoughness", at);
-    if (gc_numbers(g, gc_get(m, "pbrMetallicRoughness"), q, "baseColorFactor", 4) ||
-        gc_numbers(g, m, at, "emissiveFactor", 3) || gc_texture_refs(g, m, at, 0))
-      return 1;
-  }
-  const cJSON *t = gc_get(g->j, "textures");
-  i = 0;
-  for (const cJSON *x = t ? t->child : NULL; x; x = x->next, ++i) {
-    char at[48];
-    long r;
-    snprintf(at, sizeof at, "textures[%d]", i);
-    if (gc_ref(g, x, at, "source", "images", 0, &r) || gc_ref(g, x, at, "sampler", "samplers", 0, &r))
-      return 1;
-  }
-  return 0;
-}
-
-static int gc_images(gc_ctx *g) {
-  static const char *const types[] = {"image/png", "image/jpeg", NULL};
-  const cJSON *a = gc_get(g->j, "images");
-  int i = 0;
-  for (const cJSON *im = a ? a->child : NULL; im; im = im->next, ++i) {
-    char at[48], full[2 * WL_PATH_MAX + 2];
-    long v;
-    snprintf(at, sizeof at, "images[%d].uri", i);
-    const cJSON *uri = gc_get(im, "uri");
-    if (uri && !cJSON_IsString(uri)) return gc_fail(g, "%s: expected a string", at);
-    snprintf(at, sizeof at, "images[%d]", i);
-    if (gc_ref(g, im, at, "bufferView", "bufferViews", 0, &v)) return 1;
-    if (!uri == (v < 0)) return gc_fail(g, "%s: expected either a uri or a bufferView", at);
-    snprintf(at, sizeof at, "images[%d].uri", i);
-    if (uri && (!strncmp(uri->valuestring, "data:", 5)
-                    ? gc_data_uri(g, uri->valuestring, at, types, NULL, NULL)
-                    : gc_uri_path(g, uri->valuestring, at, full, sizeof full)))
-      return 1;
-  }
-  return 0;
-}
-
-static int gc_skins_animations(gc_ctx *g) {
-  const cJSON *a = gc_get(g->j, "skins");
-  int i = 0;
-  for (const cJSON *s = a ? a->child : NULL; s; s = s->next, ++i) {
-    char at[48];
-    long r;
-    snprintf(at, sizeof at, "skins[%d]", i);
-    const cJSON *joints = gc_get(s, "joints");
-    if (!cJSON_IsArray(joints) || !joints->child)
-      return gc_fail(g, "%s.joints: expected an array of node indices", at);
-    int k = 0;
-    for (const cJSON *j = joints->child; j; j = j->next, ++k) {
-      double d = cJSON_IsNumber(j) ? j->valuedouble : -1;
-      if (!(d >= 0 && d < gc_count(g, "nodes") && d == floor(d)))
-        return gc_fail(g, "%s.joints[%d]: not an index of nodes", at, k);
-    }
-    if (gc_ref(g, s, at, "skeleton", "nodes", 0, &r) ||
-        gc_ref(g, s, at, "inverseBindMatrices", "accessors", 0, &r))
-      return 1;
-    gc_accessor acc;
-    if (r >= 0 && gc_accessor_get(g, r, &acc)) return 1;
-    if (r >= 0 && (strcmp(acc.type, "MAT4") || acc.comp != 5126 || acc.count < k))
-      return gc_fail(g, "%s.inverseBindMatrices: expected at least %d float MAT4", at, k);
-  }
-  a = gc_get(g->j, "animations");
-  i = 0;
-  for (const cJSON *an = a ? a->child : NULL; an; an = an->next, ++i) {
-    const cJSON *smp = gc_get(an, "samplers"), *chs = gc_get(an, "channels");
-    if (!cJSON_IsArray(smp) || !cJSON_IsArray(chs))
-      return gc_fail(g, "animations[%d]: expected arrays samplers and channels", i);
-    int ns = cJSON_GetArraySize(smp), k = 0;
-    for (const cJSON *s = smp->child; s; s = s->next, ++k) {
-      char at[64];
-      long in, out;
-      gc_accessor ai, ao;
-      snprintf(at, sizeof at, "animations[%d].samplers[%d]", i, k);
-      if (gc_ref(g, s, at, "input", "accessors", 1, &in) || gc_ref(g, s, at, "output", "accessors", 1, &out) ||
-          gc_accessor_get(g, in, &ai) || gc_accessor_get(g, out, &ao))
-        return 1;
-      const cJSON *ip = gc_get(s, "interpolation");
-      double per = cJSON_IsString(ip) && !strcmp(ip->valuestring, "CUBICSPLINE") ? 3 : 1;
-      if (ai.comp != 5126 || strcmp(ai.type, "SCALAR") || ao.count < per * ai.count)
-        return gc_fail(g, "%s: input must be float SCALAR and output at least %.0f x its %.0f "
-                       "elements", at, per, ai.count);
-    }
-    k = 0;
-    for (const cJSON *c = chs->child; c; c = c->next, ++k) {
-      char at[64];
-      double si;
-      long nd;
-      snprintf(at, sizeof at, "animations[%d].channels[%d]", i, k);
-      if (gc_int(g, c, at, "sampler", 0, ns - 1, -1, &si)) return 1;
-      snprintf(at, sizeof at, "animations[%d].channels[%d].target", i, k);
-      if (gc_ref(g, gc_get(c, "target"), at, "node", "nodes", 0, &nd)) return 1;
-    }
-  }
-  return 0;
-}
-
-static int gc_lights(gc_ctx *g) {
-  const cJSON *lp = gc_get(gc_get(g->j, "extensions"), "KHR_lights_punctual");
-  const cJSON *a = gc_get(lp, "lights");
-  if (lp && !cJSON_IsArray(a)) return gc_fail(g, "extensions.KHR_lights_punctual.lights: expected an array");
-  int i = 0;
-  for (const cJSON *l = a ? a->child : NULL; l; l = l->next, ++i) {
-    char at[64];
-    snprintf(at, sizeof at, "extensions.KHR_lights_punctual.lights[%d]", i);
-    const cJSON *t = gc_get(l, "type"), *in = gc_get(l, "intensity");
-    if (!cJSON_IsString(t)) return gc_fail(g, "%s.type: missing", at);
-    if (gc_numbers(g, l, at, "color", 3)) return 1;
-    if (in && !(cJSON_IsNumber(in) && isfinite(in->valuedouble) && in->valuedouble >= 0))
-      return gc_fail(g, "%s.intensity: expected a finite number >= 0", at);
   }
   return 0;
 }
