@@ -183,6 +183,7 @@ FUZZ_CAMPAIGN_OPTS := $(FUZZ_OPTS) -max_total_time=$(FUZZ_SECONDS) -print_final_
 FUZZ_MESH_ENV := ASAN_OPTIONS=fast_unwind_on_malloc=1:detect_leaks=0
 FUZZ_SRC := host/scene.c host/scene_read.c host/scene_set.c host/scene_materials.c \
             host/scene_geom.c host/shapes.c host/mesh_import.c host/scene_gltf.c host/scene_ocean.c \
+            host/gltf_check.c host/gltf_check_refs.c host/gltf_ocean.c \
             host/lights.c \
             host/ocean.c host/cl_util.c host/media.c host/wl_log.c
 $(BUILD)/fuzz/fuzz_%: tests/fuzz/fuzz_%.c $(FUZZ_SRC) $(HDRS)
@@ -202,6 +203,9 @@ fuzz: deps-fuzz $(BUILD)/fuzz/fast/fuzz_scene $(BUILD)/fuzz/fast/fuzz_mesh $(BUI
 	for f in tests/scenes/*.ply; do { printf '\000'; cat $$f; } > $(BUILD)/fuzz/corpus_mesh/$$(basename $$f); done
 	for f in tests/scenes/*.obj; do { printf '\001'; cat $$f; } > $(BUILD)/fuzz/corpus_mesh/$$(basename $$f); done
 	for f in tests/fuzz/seeds/*.gltf; do { printf '\002'; cat $$f; } > $(BUILD)/fuzz/corpus_mesh/$$(basename $$f); done
+	for f in tests/fuzz/seeds/*.gltf; do { printf '\032'; cat $$f; } > $(BUILD)/fuzz/corpus_mesh/shape_$$(basename $$f); done
+	for f in tests/fuzz/seeds/*.glb; do { printf '\016'; cat $$f; } > $(BUILD)/fuzz/corpus_mesh/$$(basename $$f); done
+	for f in tests/fuzz/seeds/*.glb; do { printf '\046'; cat $$f; } > $(BUILD)/fuzz/corpus_mesh/shape_$$(basename $$f); done
 	$(FUZZ_NICE) $(BUILD)/fuzz/fast/fuzz_scene $(FUZZ_CAMPAIGN_OPTS) $(BUILD)/fuzz/corpus_scene \
 	  > $(BUILD)/fuzz/logs/scene.log 2>&1 & scene=$$!; \
 	$(FUZZ_MESH_ENV) $(FUZZ_NICE) $(BUILD)/fuzz/fast/fuzz_mesh $(FUZZ_CAMPAIGN_OPTS) -detect_leaks=0 \

@@ -254,8 +254,9 @@ static int gc_buffers(gc_ctx *g) {
   g->buf_owned = calloc(n + 1, sizeof *g->buf_owned);
   if (!g->buf || !g->buf_len || !g->buf_owned) return gc_fail(g, "buffers: out of memory");
   size_t i = 0;
-  for (const cJSON *b = a ? a->child : NULL; b; b = b->next, ++i, g->nbuf = i) {
+  for (const cJSON *b = a ? a->child : NULL; b; b = b->next, ++i) {
     char at[48], full[2 * WL_PATH_MAX + 2];
+    g->nbuf = i + 1; /* freed by sc_gltf_check, also after a failure below */
     snprintf(at, sizeof at, "buffers[%zu]", i);
     double bl;
     if (gc_int(g, b, at, "byteLength", 1, GC_MAX_BUFFER, -1, &bl)) return 1;

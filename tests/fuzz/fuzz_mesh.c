@@ -1,7 +1,12 @@
 /* fuzz_mesh.c: libFuzzer harness for the mesh path (Assimp through host/mesh_import.c): the input
- * is written as a mesh file (the first byte picks .ply, .obj or .gltf) and loaded by a scene
- * that references it. Invalid meshes must be refused with a message; non-finite positions,
- * normals and UVs and bad indices dropped or refused; never a crash. */
+ * is written as a mesh file and loaded by a scene that references it. The first byte b is the
+ * format hint: b % 3 picks .ply, .obj or glTF; for glTF, bit 2 of b / 3 makes it a .glb and
+ * bit 3 loads it through a "gltf" shape (camera, lights, materials and extras, host/
+ * scene_gltf.c) instead of a "mesh" shape. So 0 = .ply, 1 = .obj, 2 = .gltf mesh, 14 = .glb
+ * mesh, 26 = .gltf shape, 38 = .glb shape (make fuzz writes its seeds with these). Invalid
+ * files must be refused with a message (glTF ones by host/gltf_check.c before Assimp sees
+ * them); non-finite positions, normals and UVs and bad indices dropped or refused; never a
+ * crash. */
 #define _POSIX_C_SOURCE 200809L
 #include <math.h>
 #include <stddef.h>
@@ -28,7 +33,8 @@ const char *__lsan_default_suppressions(void) { return "leak:Assimp::BaseImporte
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size) {
   static const char *exts[3] = {"ply", "obj", "gltf"};
   if (size < 1) return 0;
-  const char *ext = exts[data[0] % 3];
+  int gltf = data[0] % 3 == 2, glb = gltf && (data[0] / 3) & 4, shape = gltf && (data[0] / 3) & 8;
+  const char *ext = glb ? "glb" : exts[data[0] % 3];
   const char *dir = getenv("TMPDIR"); /* one file per process, removed after each input */
   char path[256];
   snprintf(path, sizeof path, "%s/wl_fuzz_mesh_%ld.%s", dir && *dir ? dir : "/tmp",
@@ -42,7 +48,8 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size) {
            "{\"camera\":{\"position\":[0,0,5],\"look_at\":[0,0,0],\"fov_deg\":40},"
            "\"film\":{\"width\":8,\"height\":8},"
            "\"materials\":[{\"name\":\"m\",\"type\":\"lambert\",\"albedo\":[0.5,0.5,0.5]}],"
-           "\"shapes\":[{\"type\":\"mesh\",\"material\":\"m\",\"file\":\"%s\"}]}", path);
+           "\"shapes\":[{\"type\":\"%s\",%s\"file\":\"%s\"}]}", /* gltf: no material */
+           shape ? "gltf" : "mesh", shape ? "" : "\"material\":\"m\",", path);
   wl_scene sc;
   char err[1024];
   if (wl_scene_load_string(json, "fuzz.json", "/", NULL, 0, &sc, err, sizeof err) == 0) {
