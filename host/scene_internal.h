@@ -12,6 +12,9 @@
  *   mesh_import.c      mesh files through Assimp, with the PLY header pre-check
  *   scene_gltf.c       glTF 2.0 files: a "gltf" shape rewritten into materials, lights,
  *                      camera, film and a mesh shape before the overrides run
+ *   gltf_ocean.c       a glTF node marked as an ocean in its extras -> an "ocean" shape
+ *   gltf_check.c,      every glTF file checked with cJSON before Assimp sees it
+ *   gltf_check_refs.c  (gltf_internal.h, gltf_check.h)
  *   scene_ocean.c      the "ocean" shape's lattice, and moving it to an evaluated sea
  *   lights.c           one area light per emissive triangle, the "lights" array
  *
