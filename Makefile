@@ -82,8 +82,9 @@ $(BUILD)/tests/%: tests/%.c $(TEST_AUX) $(LIB_OBJ) $(HDRS)
 	@mkdir -p $(dir $@)
 	$(CC) $(CPPFLAGS) $(CFLAGS) -Itests -o $@ $< $(TEST_AUX) $(LIB_OBJ) $(LDLIBS)
 
-# these two run the binary (WL_BIN) as well
-$(BUILD)/tests/test_cli $(BUILD)/tests/test_ocean: | $(BUILD)/waterlight
+# these run the binary (WL_BIN) as well
+$(BUILD)/tests/test_cli $(BUILD)/tests/test_ocean $(BUILD)/tests/test_gltf_render \
+  $(BUILD)/tests/test_ocean_export: | $(BUILD)/waterlight
 
 # The default picture: the thesis pool with its photon maps (pm, 16 spp), which beats the
 # scene's own 100-spp path tracing by ~30x in relMSE in no more time (docs/scenes.md, "The
@@ -182,6 +183,7 @@ FUZZ_CAMPAIGN_OPTS := $(FUZZ_OPTS) -max_total_time=$(FUZZ_SECONDS) -print_final_
 FUZZ_MESH_ENV := ASAN_OPTIONS=fast_unwind_on_malloc=1:detect_leaks=0
 FUZZ_SRC := host/scene.c host/scene_read.c host/scene_set.c host/scene_materials.c \
             host/scene_geom.c host/shapes.c host/mesh_import.c host/scene_gltf.c host/scene_ocean.c \
+            host/gltf_check.c host/gltf_check_refs.c host/gltf_ocean.c \
             host/lights.c \
             host/ocean.c host/cl_util.c host/media.c host/wl_log.c
 $(BUILD)/fuzz/fuzz_%: tests/fuzz/fuzz_%.c $(FUZZ_SRC) $(HDRS)
@@ -201,6 +203,9 @@ fuzz: deps-fuzz $(BUILD)/fuzz/fast/fuzz_scene $(BUILD)/fuzz/fast/fuzz_mesh $(BUI
 	for f in tests/scenes/*.ply; do { printf '\000'; cat $$f; } > $(BUILD)/fuzz/corpus_mesh/$$(basename $$f); done
 	for f in tests/scenes/*.obj; do { printf '\001'; cat $$f; } > $(BUILD)/fuzz/corpus_mesh/$$(basename $$f); done
 	for f in tests/fuzz/seeds/*.gltf; do { printf '\002'; cat $$f; } > $(BUILD)/fuzz/corpus_mesh/$$(basename $$f); done
+	for f in tests/fuzz/seeds/*.gltf; do { printf '\032'; cat $$f; } > $(BUILD)/fuzz/corpus_mesh/shape_$$(basename $$f); done
+	for f in tests/fuzz/seeds/*.glb; do { printf '\016'; cat $$f; } > $(BUILD)/fuzz/corpus_mesh/$$(basename $$f); done
+	for f in tests/fuzz/seeds/*.glb; do { printf '\046'; cat $$f; } > $(BUILD)/fuzz/corpus_mesh/shape_$$(basename $$f); done
 	$(FUZZ_NICE) $(BUILD)/fuzz/fast/fuzz_scene $(FUZZ_CAMPAIGN_OPTS) $(BUILD)/fuzz/corpus_scene \
 	  > $(BUILD)/fuzz/logs/scene.log 2>&1 & scene=$$!; \
 	$(FUZZ_MESH_ENV) $(FUZZ_NICE) $(BUILD)/fuzz/fast/fuzz_mesh $(FUZZ_CAMPAIGN_OPTS) -detect_leaks=0 \

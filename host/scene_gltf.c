@@ -24,7 +24,7 @@
  * the kinds of camera and light), from the .glb's JSON chunk for a binary file.
  */
 #define _POSIX_C_SOURCE 200809L
-#include "scene_internal.h"
+#include "gltf_internal.h"
 
 #include <assimp/cimport.h>
 #include <assimp/light.h>
@@ -36,49 +36,9 @@
 #include <stdlib.h>
 #include <string.h>
 
-#define GL_MAX_JSON (64 << 20)
 #define GL_FILM_WIDTH 640
 #define GL_FILM_SPP 64
 #define GL_ROUGH_DIELECTRIC 0.1 /* glTF roughness above which transmission is cook_torrance */
-
-/* The glTF JSON of path (the whole text, or a .glb's first chunk); NULL when unreadable (the
- * reason in why). */
-static cJSON *gl_read_json(const char *path, char *why, size_t n) {
-  FILE *f = fopen(path, "rb");
-  if (!f) return snprintf(why, n, "cannot open"), NULL;
-  unsigned char h[20];
-  size_t got = fread(h, 1, sizeof h, f);
-  long start = 0, len = -1;
-  if (got >= 12 && !memcmp(h, "glTF", 4)) { /* binary: header, then the JSON chunk */
-    uint32_t clen = (uint32_t)h[12] | (uint32_t)h[13] << 8 | (uint32_t)h[14] << 16 |
-                    (uint32_t)h[15] << 24;
-    if (got < 20 || memcmp(h + 16, "JSON", 4) || clen == 0 || clen > GL_MAX_JSON) {
-      fclose(f);
-      return snprintf(why, n, "a .glb whose first chunk is not its JSON"), NULL;
-    }
-    start = 20, len = (long)clen;
-  } else {
-    if (fseek(f, 0, SEEK_END) != 0 || (len = ftell(f)) < 0 || len > GL_MAX_JSON) {
-      fclose(f);
-      return snprintf(why, n, "cannot read (or larger than %d MiB)", GL_MAX_JSON >> 20), NULL;
-    }
-  }
-  char *buf = malloc((size_t)len + 1);
-  if (!buf || fseek(f, start, SEEK_SET) != 0 || fread(buf, 1, (size_t)len, f) != (size_t)len) {
-    free(buf);
-    fclose(f);
-    return snprintf(why, n, "cannot read"), NULL;
-  }
-  fclose(f);
-  buf[len] = 0;
-  cJSON *j = cJSON_ParseWithLength(buf, (size_t)len);
-  free(buf);
-  if (!j || !cJSON_IsObject(j)) {
-    cJSON_Delete(j);
-    return snprintf(why, n, "not glTF 2.0 JSON"), NULL;
-  }
-  return j;
-}
 
 /* j[key] as an object/array member, NULL-safe. */
 static const cJSON *gl_get(const cJSON *j, const char *key) {
@@ -89,19 +49,18 @@ static double gl_num(const cJSON *j, const char *key, double def) {
   return cJSON_IsNumber(v) && isfinite(v->valuedouble) ? v->valuedouble : def;
 }
 
-/* The world transform of the node named name (rows of a 3x4 affine), 0 when found. */
-static const struct aiNode *gl_find(const struct aiNode *n, const char *name, int depth) {
+const struct aiNode *sc_gltf_find(const struct aiNode *n, const char *name, int depth) {
   if (!n || depth > 64) return NULL;
   if (!strcmp(n->mName.data, name)) return n;
   for (unsigned i = 0; i < n->mNumChildren; ++i) {
-    const struct aiNode *r = gl_find(n->mChildren[i], name, depth + 1);
+    const struct aiNode *r = sc_gltf_find(n->mChildren[i], name, depth + 1);
     if (r) return r;
   }
   return NULL;
 }
 
-static int gl_world(const struct aiScene *sc, const char *name, double w[3][4]) {
-  const struct aiNode *n = gl_find(sc->mRootNode, name, 0);
+int sc_gltf_world(const struct aiScene *sc, const char *name, double w[3][4]) {
+  const struct aiNode *n = sc_gltf_find(sc->mRootNode, name, 0);
   if (!n) return -1;
   double m[3][4] = {{1, 0, 0, 0}, {0, 1, 0, 0}, {0, 0, 1, 0}};
   for (int depth = 0; n && depth < 65; n = n->mParent, ++depth) { /* m = node * m */
@@ -200,7 +159,7 @@ static int gl_camera(sc_ctx *c, cJSON *root, const cJSON *sh, const sc_path *p, 
                    "Blender, or a \"camera\" object)", file);
   const struct aiCamera *cam = sc->mCameras[0];
   double w[3][4];
-  if (gl_world(sc, cam->mName.data, w))
+  if (sc_gltf_world(sc, cam->mName.data, w))
     return sc_fail(c, sh, p, "'%s': camera '%s' is on no node", file, cam->mName.data);
   const double fwd0[3] = {0, 0, -1}, up0[3] = {0, 1, 0};
   double pos[3] = {w[0][3], w[1][3], w[2][3]}, fwd[3], up[3], at[3];
@@ -245,7 +204,7 @@ static int gl_lights(sc_ctx *c, cJSON *arr, const cJSON *sh, const sc_path *p, c
       return sc_fail(c, sh, p, "'%s': light '%s': only point and directional lights are "
                      "supported", file, nm);
     double w[3][4];
-    if (gl_world(sc, nm, w))
+    if (sc_gltf_world(sc, nm, w))
       return sc_fail(c, sh, p, "'%s': light '%s' is on no node", file, nm);
     double rgb[3] = {gl_clamp(l->mColorDiffuse.r, 0, SC_RADIANCE_MAX),
                      gl_clamp(l->mColorDiffuse.g, 0, SC_RADIANCE_MAX),
@@ -289,15 +248,9 @@ static int gl_expand_shape(sc_ctx *c, cJSON *root, cJSON *sh, const sc_path *p) 
   sc_path fp = sc_key(p, "file");
   const cJSON *fnode = sc_get(sh, "file");
   if (k < 0 || (size_t)k >= sizeof full) return sc_fail(c, fnode, &fp, "path too long");
-  if (sc_mesh_precheck(full, why, sizeof why))
-    return sc_fail(c, fnode, &fp, "cannot read '%s': %s", full, why);
-  cJSON *gj = gl_read_json(full, why, sizeof why);
-  if (!gj) return sc_fail(c, fnode, &fp, "'%s': %s", full, why);
-  const cJSON *ver = gl_get(gl_get(gj, "asset"), "version");
-  if (!cJSON_IsString(ver) || strncmp(ver->valuestring, "2.", 2)) {
-    cJSON_Delete(gj);
-    return sc_fail(c, fnode, &fp, "'%s': not a glTF 2.x file (asset.version)", full);
-  }
+  cJSON *gj = NULL; /* the whole file checked before Assimp sees it (gltf_check.c) */
+  if (sc_gltf_check(full, &gj, why, sizeof why))
+    return sc_fail(c, fnode, &fp, "'%s': %s", full, why);
   const cJSON *jt = gl_get(cJSON_GetArrayItem(gl_get(gj, "cameras"), 0), "type");
   if (use_camera && !sc_get(root, "camera") && cJSON_IsString(jt) &&
       strcmp(jt->valuestring, "perspective")) { /* before Assimp, which may refuse it first */
@@ -327,7 +280,11 @@ static int gl_expand_shape(sc_ctx *c, cJSON *root, cJSON *sh, const sc_path *p) 
     goto done;
   }
   const cJSON *jmats = gl_get(gj, "materials");
-  for (unsigned i = 0; i < sc->mNumMaterials && !rc; ++i) {
+  unsigned nmat = 0; /* up to the last one a mesh uses: Assimp appends an unused default */
+  for (unsigned m = 0; m < sc->mNumMeshes; ++m)
+    if (sc->mMeshes[m]->mMaterialIndex >= nmat) nmat = sc->mMeshes[m]->mMaterialIndex + 1;
+  if (nmat > sc->mNumMaterials) nmat = sc->mNumMaterials;
+  for (unsigned i = 0; i < nmat && !rc; ++i) {
     struct aiString an;
     char name[WL_SCENE_NAME_MAX];
     if (aiGetMaterialString(sc->mMaterials[i], AI_MATKEY_NAME, &an) != AI_SUCCESS)
@@ -343,6 +300,9 @@ static int gl_expand_shape(sc_ctx *c, cJSON *root, cJSON *sh, const sc_path *p) 
     if (mo) cJSON_AddItemToArray(mats, mo);
     cJSON_AddItemToArray(names, cJSON_CreateString(name));
   }
+  cJSON *skip = rc ? NULL : cJSON_CreateArray();
+  if (!rc && !skip) rc = sc_nomem(c);
+  if (!rc) rc = sc_gltf_oceans(c, root, sh, p, full, gj, sc, names, skip); /* gltf_ocean.c */
   if (!rc && use_lights && sc->mNumLights) {
     cJSON *arr = cJSON_GetObjectItemCaseSensitive(root, "lights");
     if (!arr) cJSON_AddItemToObject(root, "lights", arr = cJSON_CreateArray());
@@ -358,7 +318,9 @@ static int gl_expand_shape(sc_ctx *c, cJSON *root, cJSON *sh, const sc_path *p) 
     cJSON_AddStringToObject(sh, "material", first ? first->valuestring : "");
     cJSON_AddItemToObject(sh, "file_materials", names);
     names = NULL;
+    if (skip->child) cJSON_AddItemToObject(sh, "skip_nodes", skip), skip = NULL;
   }
+  cJSON_Delete(skip);
 done:
   cJSON_Delete(names);
   aiReleaseImport(sc);

@@ -12,6 +12,9 @@
  *   mesh_import.c      mesh files through Assimp, with the PLY header pre-check
  *   scene_gltf.c       glTF 2.0 files: a "gltf" shape rewritten into materials, lights,
  *                      camera, film and a mesh shape before the overrides run
+ *   gltf_ocean.c       a glTF node marked as an ocean in its extras -> an "ocean" shape
+ *   gltf_check.c,      every glTF file checked with cJSON before Assimp sees it
+ *   gltf_check_refs.c  (gltf_internal.h, gltf_check.h)
  *   scene_ocean.c      the "ocean" shape's lattice, and moving it to an evaluated sea
  *   lights.c           one area light per emissive triangle, the "lights" array
  *
@@ -228,6 +231,10 @@ int sc_mesh_precheck(const char *path, char *why, size_t n);
  * "file_materials". Runs before anything else reads root. */
 int sc_gltf_expand(sc_ctx *c, cJSON *root);
 int sc_ocean(sc_ctx *c, const cJSON *sh, const sc_path *p, wl_u32 mat);
+/* The ocean fields of sh (sc_ocean_keys, NULL-terminated; no key check here) validated into
+ * so, its lattice (first_i, first_j, nx, nz) included; nothing is appended. */
+extern const char *const sc_ocean_keys[];
+int sc_ocean_params(sc_ctx *c, const cJSON *sh, const sc_path *p, wl_scene_ocean *so);
 
 /* ---- lights.c */
 /* One WL_LIGHT_AREA per emissive triangle, after sc_finish_geometry; makes room for the
