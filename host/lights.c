@@ -11,6 +11,8 @@
 #include "scene_internal.h"
 
 #include <math.h>
+
+#include "solar.h"
 #include <stdlib.h>
 #include <string.h>
 
@@ -64,11 +66,46 @@ int sc_area_lights(sc_ctx *c) {
   return 0;
 }
 
+/* A sun's "solar_position" object: the direction towards the sun that NOAA's algorithm
+ * (host/solar.c) gives for its date, UTC time and place, north along scene azimuth
+ * north_deg (default -90: north -z, east +x). */
+static int sc_sun_solar(sc_ctx *c, const cJSON *sp, const sc_path *p, double d[3]) {
+  static const char *const keys[] = {"date",          "time_utc", "latitude_deg",
+                                     "longitude_deg", "north_deg", NULL};
+  static const sc_range R_LAT = {-90, 90, 0, 0}, R_LON = {-180, 180, 0, 0};
+  static const double north_def = -90;
+  const char *date, *time;
+  wl_solar_time t;
+  wl_solar_pos pos;
+  double north;
+  if (!cJSON_IsObject(sp)) return sc_fail(c, sp, p, "expected an object");
+  TRY(sc_keys(c, sp, p, keys));
+  TRY(sc_field_str(c, sp, p, "date", 1, 63, NULL, &date));
+  if (wl_solar_parse_date(date, &t.year, &t.month, &t.day)) {
+    sc_path q = sc_key(p, "date");
+    return sc_fail(c, sc_get(sp, "date"), &q, "expected a date \"YYYY-MM-DD\" from %d to %d, got \"%s\"",
+                   WL_SOLAR_YEAR_MIN, WL_SOLAR_YEAR_MAX, date);
+  }
+  TRY(sc_field_str(c, sp, p, "time_utc", 1, 63, NULL, &time));
+  if (wl_solar_parse_time(time, &t.seconds_utc)) {
+    sc_path q = sc_key(p, "time_utc");
+    return sc_fail(c, sc_get(sp, "time_utc"), &q,
+                   "expected a time \"HH:MM\" or \"HH:MM:SS[.s]\" from 00:00 to 24:00, got \"%s\"",
+                   time);
+  }
+  TRY(sc_field_num(c, sp, p, "latitude_deg", R_LAT, NULL, &t.latitude_deg));
+  TRY(sc_field_num(c, sp, p, "longitude_deg", R_LON, NULL, &t.longitude_deg));
+  TRY(sc_field_num(c, sp, p, "north_deg", R_ANGLE, &north_def, &north));
+  if (wl_solar_position(&t, &pos)) return sc_fail(c, sp, p, "no solar position for this input");
+  wl_solar_direction(pos.elevation_deg, pos.azimuth_deg, north, d);
+  return 0;
+}
+
 int sc_lights(sc_ctx *c, const cJSON *root, const wl_scene *s) {
   static const char *const types[] = {"sun", "point", NULL};
   static const char *const k_sun[] = {"type",         "name",        "direction",
                                       "elevation_deg", "azimuth_deg", "irradiance",
-                                      "angular_radius_deg", NULL};
+                                      "angular_radius_deg", "solar_position", NULL};
   static const char *const k_point[] = {"type", "name", "position", "intensity", "medium", NULL};
   static const double zero = 0, sun_radius_def = 0.27;
   sc_path r = sc_root(), p = sc_key(&r, "lights");
@@ -90,11 +127,17 @@ int sc_lights(sc_ctx *c, const cJSON *root, const wl_scene *s) {
     memset(l, 0, sizeof *l);
     if (type == 0) {
       double d[3], e[3], el, az, rdeg;
-      const cJSON *dir = sc_get(it, "direction");
+      const cJSON *dir = sc_get(it, "direction"), *solar = sc_get(it, "solar_position");
       int has_angles = sc_get(it, "elevation_deg") || sc_get(it, "azimuth_deg");
       if (dir && has_angles)
         return sc_fail(c, it, &q, "give either direction or elevation_deg/azimuth_deg, not both");
-      if (dir) {
+      if (solar && (dir || has_angles))
+        return sc_fail(c, it, &q, "give solar_position alone, without %s",
+                       dir ? "direction" : "elevation_deg/azimuth_deg");
+      if (solar) {
+        sc_path sq = sc_key(&q, "solar_position");
+        TRY(sc_sun_solar(c, solar, &sq, d));
+      } else if (dir) {
         sc_path dq = sc_key(&q, "direction");
         TRY(sc_numbers(c, dir, &dq, 3, R_COORD, 0, d));
         if (!wl_v3_normalize(d)) return sc_fail(c, dir, &dq, "expected a nonzero vector");
@@ -105,7 +148,8 @@ int sc_lights(sc_ctx *c, const cJSON *root, const wl_scene *s) {
         d[0] = cos(el) * cos(az), d[1] = sin(el), d[2] = cos(el) * sin(az);
       } else {
         return sc_missing(c, it, &q, "direction",
-                          "3 numbers towards the sun, or elevation_deg/azimuth_deg");
+                          "3 numbers towards the sun, elevation_deg/azimuth_deg or "
+                          "solar_position");
       }
       TRY(sc_field_vec(c, it, &q, "irradiance", 3, R_RADIANCE, 1, NULL, e));
       TRY(sc_field_num(c, it, &q, "angular_radius_deg", R_SUN_RADIUS, &sun_radius_def, &rdeg));
