@@ -61,6 +61,7 @@ void wl_features_from_scene(const wl_scene *s, wl_features *f) {
   }
   f->background = s->background[0] > 0.0f || s->background[1] > 0.0f || s->background[2] > 0.0f;
   if (s->env_map) f->envmap = f->textures = f->background = 1;
+  f->sky = s->sky.on;
   f->integrator = s->integrator_type;
   f->photons = s->integrator_type != WL_INTEGRATOR_PT;
   f->caustic_map = s->integrator_type == WL_INTEGRATOR_PM && s->pm.caustic_photons > 0 && specular;
@@ -95,6 +96,11 @@ cl_int wl_features_options(const wl_features *f, char *buf, size_t n) {
                    f->area_lights, f->sun, f->point_lights, f->background, f->debug,
                    wl_features_rays_per_item(f), f->textures, f->envmap, f->media,
                    f->thesis_shadows);
+  /* the sky's flags are spelled only when on: other scenes keep their options (and cache) */
+  if (k >= 0 && (size_t)k < n && f->sky) {
+    int k2 = snprintf(buf + k, n - (size_t)k, " -DWL_FEAT_SKY=1");
+    k = k2 < 0 ? k2 : k + k2;
+  }
   if (k >= 0 && (size_t)k < n && f->photons) {
     int k2 = snprintf(buf + k, n - (size_t)k,
                       " -DWL_INTEGRATOR=%d -DWL_FEAT_PHOTONS=1 -DWL_FEAT_CAUSTIC_MAP=%d"

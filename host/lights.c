@@ -43,7 +43,7 @@ int sc_area_lights(sc_ctx *c) {
     n_area += sc_emissive(&c->mats[c->tris[t].mat]);
   }
   if (n_area > WL_SCENE_MAX_TRIS) return sc_nomem(c); /* cannot happen: tris are capped */
-  c->cap_l = n_area + WL_SCENE_MAX_LIGHTS;
+  c->cap_l = n_area + WL_SCENE_MAX_LIGHTS + 2; /* + the sky's sun and the environment */
   c->lights = calloc(c->cap_l, sizeof *c->lights);
   c->sun_irr = calloc(c->cap_l, sizeof *c->sun_irr);
   if (!c->lights || !c->sun_irr) return sc_nomem(c);
@@ -101,13 +101,61 @@ static int sc_sun_solar(sc_ctx *c, const cJSON *sp, const sc_path *p, double d[3
   return 0;
 }
 
+int sc_sun_direction(sc_ctx *c, const cJSON *it, const sc_path *q, double d[3]) {
+  static const double zero = 0;
+  double el, az;
+  const cJSON *dir = sc_get(it, "direction"), *solar = sc_get(it, "solar_position");
+  int has_angles = sc_get(it, "elevation_deg") || sc_get(it, "azimuth_deg");
+  if (dir && has_angles)
+    return sc_fail(c, it, q, "give either direction or elevation_deg/azimuth_deg, not both");
+  if (solar && (dir || has_angles))
+    return sc_fail(c, it, q, "give solar_position alone, without %s",
+                   dir ? "direction" : "elevation_deg/azimuth_deg");
+  if (solar) {
+    sc_path sq = sc_key(q, "solar_position");
+    return sc_sun_solar(c, solar, &sq, d);
+  }
+  if (dir) {
+    sc_path dq = sc_key(q, "direction");
+    TRY(sc_numbers(c, dir, &dq, 3, R_COORD, 0, d));
+    if (!wl_v3_normalize(d)) return sc_fail(c, dir, &dq, "expected a nonzero vector");
+    return 0;
+  }
+  if (!has_angles)
+    return sc_missing(c, it, q, "direction",
+                      "3 numbers towards the sun, elevation_deg/azimuth_deg or "
+                      "solar_position");
+  TRY(sc_field_num(c, it, q, "elevation_deg", R_ELEVATION, NULL, &el));
+  TRY(sc_field_num(c, it, q, "azimuth_deg", R_ANGLE, &zero, &az));
+  el *= WL_PI / 180, az *= WL_PI / 180;
+  d[0] = cos(el) * cos(az), d[1] = sin(el), d[2] = cos(el) * sin(az);
+  return 0;
+}
+
+void sc_sun_light(sc_ctx *c, const double d[3], const double e[3], double rdeg,
+                  const wl_scene *s) {
+  wl_light *l = &c->lights[c->nl++];
+  memset(l, 0, sizeof *l);
+  double rr = rdeg * WL_PI / 180, half = sin(0.5 * rr);
+  double omega = 4 * WL_PI * half * half; /* = 2 pi (1 - cos r), without cancellation */
+  double rad[3] = {e[0], e[1], e[2]};
+  if (rr > 0)
+    for (int a = 0; a < 3; ++a) rad[a] = e[a] / omega;
+  l->type = WL_LIGHT_SUN;
+  l->p0 = sc_f4(d, cos(rr));
+  l->n_area.s[3] = (float)omega;
+  l->radiance = sc_f4(rad, 0);
+  c->sun_irr[c->nl - 1] = wl_v3_mean(e);
+  l->power = sc_sun_power(c->sun_irr[c->nl - 1], s->bounds_min, s->bounds_max);
+}
+
 int sc_lights(sc_ctx *c, const cJSON *root, const wl_scene *s) {
   static const char *const types[] = {"sun", "point", NULL};
   static const char *const k_sun[] = {"type",         "name",        "direction",
                                       "elevation_deg", "azimuth_deg", "irradiance",
                                       "angular_radius_deg", "solar_position", NULL};
   static const char *const k_point[] = {"type", "name", "position", "intensity", "medium", NULL};
-  static const double zero = 0, sun_radius_def = 0.27;
+  static const double sun_radius_def = 0.27;
   sc_path r = sc_root(), p = sc_key(&r, "lights");
   const cJSON *arr = sc_get(root, "lights");
   if (!arr) return 0;
@@ -123,49 +171,16 @@ int sc_lights(sc_ctx *c, const cJSON *root, const wl_scene *s) {
     TRY(sc_field_enum(c, it, &q, "type", types, -1, &type));
     TRY(sc_keys(c, it, &q, type ? k_point : k_sun));
     TRY(sc_field_str(c, it, &q, "name", 1, WL_SCENE_NAME_MAX - 1, "", &name));
-    wl_light *l = &c->lights[c->nl++];
-    memset(l, 0, sizeof *l);
     if (type == 0) {
-      double d[3], e[3], el, az, rdeg;
-      const cJSON *dir = sc_get(it, "direction"), *solar = sc_get(it, "solar_position");
-      int has_angles = sc_get(it, "elevation_deg") || sc_get(it, "azimuth_deg");
-      if (dir && has_angles)
-        return sc_fail(c, it, &q, "give either direction or elevation_deg/azimuth_deg, not both");
-      if (solar && (dir || has_angles))
-        return sc_fail(c, it, &q, "give solar_position alone, without %s",
-                       dir ? "direction" : "elevation_deg/azimuth_deg");
-      if (solar) {
-        sc_path sq = sc_key(&q, "solar_position");
-        TRY(sc_sun_solar(c, solar, &sq, d));
-      } else if (dir) {
-        sc_path dq = sc_key(&q, "direction");
-        TRY(sc_numbers(c, dir, &dq, 3, R_COORD, 0, d));
-        if (!wl_v3_normalize(d)) return sc_fail(c, dir, &dq, "expected a nonzero vector");
-      } else if (has_angles) {
-        TRY(sc_field_num(c, it, &q, "elevation_deg", R_ELEVATION, NULL, &el));
-        TRY(sc_field_num(c, it, &q, "azimuth_deg", R_ANGLE, &zero, &az));
-        el *= WL_PI / 180, az *= WL_PI / 180;
-        d[0] = cos(el) * cos(az), d[1] = sin(el), d[2] = cos(el) * sin(az);
-      } else {
-        return sc_missing(c, it, &q, "direction",
-                          "3 numbers towards the sun, elevation_deg/azimuth_deg or "
-                          "solar_position");
-      }
+      double d[3], e[3], rdeg;
+      TRY(sc_sun_direction(c, it, &q, d));
       TRY(sc_field_vec(c, it, &q, "irradiance", 3, R_RADIANCE, 1, NULL, e));
       TRY(sc_field_num(c, it, &q, "angular_radius_deg", R_SUN_RADIUS, &sun_radius_def, &rdeg));
-      double rr = rdeg * WL_PI / 180, half = sin(0.5 * rr);
-      double omega = 4 * WL_PI * half * half; /* = 2 pi (1 - cos r), without cancellation */
-      double rad[3] = {e[0], e[1], e[2]};
-      if (rr > 0)
-        for (int a = 0; a < 3; ++a) rad[a] = e[a] / omega;
-      l->type = WL_LIGHT_SUN;
-      l->p0 = sc_f4(d, cos(rr));
-      l->n_area.s[3] = (float)omega;
-      l->radiance = sc_f4(rad, 0);
-      c->sun_irr[c->nl - 1] = wl_v3_mean(e);
-      l->power = sc_sun_power(c->sun_irr[c->nl - 1], s->bounds_min, s->bounds_max);
+      sc_sun_light(c, d, e, rdeg, s);
     } else {
       double pos[3], in[3];
+      wl_light *l = &c->lights[c->nl++];
+      memset(l, 0, sizeof *l);
       TRY(sc_field_vec(c, it, &q, "position", 3, R_COORD, 0, NULL, pos));
       TRY(sc_field_vec(c, it, &q, "intensity", 3, R_RADIANCE, 1, NULL, in));
       TRY(sc_field_medium(c, it, &q, "medium", 0, &l->medium));

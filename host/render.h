@@ -41,6 +41,7 @@ typedef struct {
 /* The sizes the buffers' estimates are expressions of (render_buffers.h). */
 typedef struct {
   double bvh_nodes, bvh_packets, tris, verts, materials, lights, textures, media;
+  double cdf_floats;      /* the light cdf and what follows it (host/env_light.h) */
   double npix, tile, batch;
   double map_photons[2];  /* photons expected in the global and caustic stores */
   double staging_slots, staging_paths, staging_chunks;
@@ -104,7 +105,9 @@ typedef struct wl_renderer {
   size_t npix, tile, batch;      /* pixels; camera paths a tile; ray buffer entries */
   size_t local, local_trace;     /* work-group sizes: shading, tracing */
   size_t rpi, shadow_rpi;        /* rays a tracing work-item */
-  float *cdf;                    /* light selection cdf (host copy) */
+  float *cdf;                    /* light selection cdf (host copy), then the sky block and
+                                    the environment's table (host/env_light.h) */
+  size_t cdf_len;                /* its floats */
   wl_u32 *prim_light;            /* triangle -> area light, ~0 for none */
   cl_float4 *film, *film_odd;    /* host copies for the error estimate */
   /* photons (caps.photons) */

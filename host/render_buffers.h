@@ -28,7 +28,7 @@
   X(normals, GEOMETRY, z->verts * (double)sizeof(wl_f4))                                    \
   X(materials, GEOMETRY, z->materials * (double)sizeof(wl_material))                        \
   X(lights, GEOMETRY, z->lights * (double)sizeof(wl_light))                                 \
-  X(light_cdf, GEOMETRY, WL_MAX1(z->lights) * sizeof(float))                                \
+  X(light_cdf, GEOMETRY, z->cdf_floats * sizeof(float))                                     \
   X(prim_light, GEOMETRY, WL_MAX1(z->tris) * sizeof(wl_u32))                                \
   X(paths, QUEUES, z->batch * (double)sizeof(wl_path))                                      \
   X(queue_a, QUEUES, z->batch * (double)sizeof(wl_u32))                                     \

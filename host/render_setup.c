@@ -10,6 +10,7 @@
 #include <string.h>
 
 #include "maths.h"
+#include "env_light.h"
 #include "render.h"
 #include "wl_log.h"
 
@@ -56,6 +57,7 @@ static void buffer_sizes(const wl_renderer *r, size_t tile, wl_buffer_sizes *z) 
   z->verts = (double)s->num_verts;
   z->materials = (double)s->num_materials;
   z->lights = (double)s->num_lights;
+  z->cdf_floats = (double)r->cdf_len;
   z->textures = (double)s->num_textures;
   z->media = r->feat.media ? (double)s->num_media : 0;
   z->npix = (double)r->npix;
@@ -171,10 +173,12 @@ static cl_int camera_params(const wl_scene *s, wl_frame_params *fp) {
   return CL_SUCCESS;
 }
 
-/* cdf over light power, last entry exactly 1. */
-static float *light_cdf(const wl_scene *s, float *total) {
-  float *c = malloc((s->num_lights ? s->num_lights : 1) * sizeof *c);
+/* cdf over light power, last entry exactly 1, then the tail of tail_n floats (copied). */
+static float *light_cdf(const wl_scene *s, const float *tail, size_t tail_n, float *total) {
+  size_t n = s->num_lights ? s->num_lights : 1;
+  float *c = malloc((n + tail_n) * sizeof *c);
   if (!c) return NULL;
+  if (tail_n) memcpy(c + n, tail, tail_n * sizeof *c);
   double sum = 0, acc = 0;
   for (size_t i = 0; i < s->num_lights; ++i) sum += s->lights[i].power;
   for (size_t i = 0; i < s->num_lights; ++i) {
@@ -215,8 +219,14 @@ static cl_int frame_params(wl_renderer *r) {
   fp->env_tex = s->env_tex;
   fp->camera_medium = s->camera_medium;
   const size_t ntris = s->num_tris ? s->num_tris : 1;
-  if (!(r->cdf = light_cdf(s, &fp->total_light_power)) ||
-      !(r->prim_light = malloc(ntris * sizeof *r->prim_light)))
+  float *tail = NULL;
+  size_t tail_n = 0;
+  cl_int err = wl_env_tail(s, &tail, &tail_n);
+  if (err) return err;
+  r->cdf = light_cdf(s, tail, tail_n, &fp->total_light_power);
+  r->cdf_len = (s->num_lights ? s->num_lights : 1) + tail_n;
+  free(tail);
+  if (!r->cdf || !(r->prim_light = malloc(ntris * sizeof *r->prim_light)))
     return WL_ERR_NOMEM;
   memset(r->prim_light, 0xff, ntris * sizeof *r->prim_light);
   for (size_t i = 0; i < s->num_lights; ++i)

@@ -252,7 +252,6 @@ static int sc_parse_text(sc_ctx *c, const char *text, cJSON **out) {
 static int sc_build(sc_ctx *c, cJSON *root, wl_scene *s) {
   static const char *const keys[] = {"description", "camera", "film", "integrator", "background",
                                      "media", "materials", "shapes", "lights", NULL};
-  static const double zero3[3] = {0, 0, 0};
   sc_path r = sc_root();
   if (c->nsets > SC_MAX_SETS)
     return sc_fail(c, NULL, NULL, "more than %d --set overrides", SC_MAX_SETS);
@@ -273,41 +272,7 @@ static int sc_build(sc_ctx *c, cJSON *root, wl_scene *s) {
   TRY(sc_camera(c, root, s));
   TRY(sc_film(c, root, s));
   TRY(sc_integrator(c, root, s));
-  double bg[3];
-  const cJSON *bgj = sc_get(root, "background");
-  s->env_map = 0, s->env_tex = 0;
-  if (bgj && cJSON_IsObject(bgj)) { /* an environment image: lat-long radiance */
-    static const char *const k_env[] = {"file", "scale", "rotation_deg", NULL};
-    sc_path q = sc_key(&r, "background");
-    TRY(sc_keys(c, bgj, &q, k_env));
-    double scale[3], rot;
-    static const double one3[3] = {1, 1, 1}, zero = 0;
-    TRY(sc_field_vec(c, bgj, &q, "scale", 3, R_RADIANCE, 1, one3, scale));
-    TRY(sc_field_num(c, bgj, &q, "rotation_deg", R_ANGLE, &zero, &rot));
-    /* reuse the image-texture parser: {"texture": "image", "file": ..., "wrap": "repeat"} */
-    cJSON *t = cJSON_CreateObject();
-    if (!t) return sc_nomem(c);
-    const cJSON *file = sc_get(bgj, "file");
-    /* u (longitude) wraps around, v must not (the poles never blend with each other): the
-       image's wrap becomes WL_TEX_WRAP_LONGITUDE once parsed */
-    if (!cJSON_AddStringToObject(t, "texture", "image") ||
-        !cJSON_AddStringToObject(t, "wrap", "clamp") ||
-        (file && !cJSON_AddItemToObject(t, "file", cJSON_Duplicate(file, 1)))) {
-      cJSON_Delete(t);
-      return sc_nomem(c);
-    }
-    double mean[3];
-    int rc = sc_texture(c, t, &q, &s->env_tex, mean);
-    cJSON_Delete(t);
-    if (rc) return rc;
-    c->texs[s->env_tex].uv_xform.s[2] = (float)(rot / 360.0); /* longitude offset */
-    c->images[c->texs[s->env_tex].image].wrap = WL_TEX_WRAP_LONGITUDE;
-    s->env_map = 1;
-    for (int a = 0; a < 3; ++a) s->background[a] = (float)scale[a];
-  } else {
-    TRY(sc_field_vec(c, root, &r, "background", 3, R_RADIANCE, 1, zero3, bg));
-    for (int a = 0; a < 3; ++a) s->background[a] = (float)bg[a];
-  }
+  TRY(sc_background(c, root, s));
   TRY(sc_media(c, root));
   {
     sc_path cq = sc_key(&r, "camera");
@@ -329,6 +294,7 @@ static int sc_build(sc_ctx *c, cJSON *root, wl_scene *s) {
   TRY(sc_finish_geometry(c, root, s));
   TRY(sc_area_lights(c));
   TRY(sc_lights(c, root, s));
+  TRY(sc_sky_lights(c, s));
   return sc_check(c, root, s);
 }
 

@@ -97,6 +97,27 @@ typedef struct {
 
 #define WL_SCENE_MAX_TEXTURES 1024
 
+/* The "sky" background: Preetham et al. 1999's daylight (host/sky.h) with its sun, which the
+ * loader appends to the lights as a WL_LIGHT_SUN of the model's radiance. */
+typedef struct {
+  int on;                /* the background is this sky */
+  double turbidity;      /* [WL_SKY_T_MIN, WL_SKY_T_MAX] */
+  double sun_dir[3];     /* unit, towards the sun (below the horizon too) */
+  double scale;          /* radiance multiplier of sky and sun */
+  double sun_radius_deg; /* the sun light's angular radius (its irradiance is the model's) */
+  uint32_t sun_light;    /* its index in lights */
+} wl_scene_sky;
+
+/* Next-event estimation of the environment (the sky, or an environment image): with
+ * sample on and the pt integrator, lights ends with one WL_LIGHT_ENV, sampled from a
+ * piecewise-constant table of res[0] x res[1] cells (longitude x latitude) that the
+ * renderer builds (host/env_light.h). */
+typedef struct {
+  int sample;
+  int res[2];
+  uint32_t light; /* the WL_LIGHT_ENV's index in lights (when sample and pt) */
+} wl_scene_env;
+
 typedef struct wl_scene {
   /* camera, film, integrator */
   wl_camera_desc camera;
@@ -112,6 +133,8 @@ typedef struct wl_scene {
   float background[3];      /* radiance of escaping rays (default 0); with env_tex its scale */
   int env_map;              /* the background is a lat-long environment image ... */
   uint32_t env_tex;         /* ... textures[env_tex] */
+  wl_scene_sky sky;         /* ... or the Preetham sky (sky.on) */
+  wl_scene_env env;         /* next-event estimation of either */
 
   /* geometry: every shape flattened into one indexed triangle list */
   wl_f4 *pos;       /* num_verts positions, w = 0 */

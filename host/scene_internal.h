@@ -235,6 +235,19 @@ int sc_ocean(sc_ctx *c, const cJSON *sh, const sc_path *p, wl_u32 mat);
 int sc_area_lights(sc_ctx *c);
 /* The "lights" array (suns and point lights), after sc_area_lights and the bounds. */
 int sc_lights(sc_ctx *c, const cJSON *root, const wl_scene *s);
+/* A sun's direction from obj: "direction", "elevation_deg"/"azimuth_deg" or
+ * "solar_position" (exactly one form), unit, into d. */
+int sc_sun_direction(sc_ctx *c, const cJSON *obj, const sc_path *p, double d[3]);
+/* Appends a sun towards unit d with irradiance e (W/m^2 facing it) and angular radius rdeg
+ * (room made by sc_area_lights); its power follows s's bounds. */
+void sc_sun_light(sc_ctx *c, const double d[3], const double e[3], double rdeg,
+                  const wl_scene *s);
+
+/* ---- scene_sky.c */
+/* The "background": constant, environment image or sky (s->background, env_*, sky, env). */
+int sc_background(sc_ctx *c, const cJSON *root, wl_scene *s);
+/* After sc_lights: the sky's sun, then the WL_LIGHT_ENV when the environment is sampled. */
+int sc_sky_lights(sc_ctx *c, wl_scene *s);
 /* Sets the power of every sun among lights[0..n) from sun_irradiance (NULL: no change) and
  * the bounds [lo, hi]. */
 void sc_sun_powers(wl_light *lights, const double *sun_irradiance, size_t n, const float lo[3],

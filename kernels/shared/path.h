@@ -11,6 +11,9 @@
 #include "shared/wl_math.h"
 #include "shared/lights.h"
 #include "shared/surface.h"
+#if WL_FEAT_SKY
+#include "shared/sky.h"
+#endif
 
 /* The background's radiance in direction dir: the constant, or the environment image's
  * lat-long value times it (u = 0.5 + atan2(z, x) / 2pi + rotation, v = 1 - acos(y) / pi: the
@@ -31,11 +34,15 @@ static inline float3 pt_background(__constant wl_frame_params *fp, float3 dir PT
 #endif
 }
 
-/* Radiance of an escaped ray: the background and any sun disk it points into. */
+/* Radiance of an escaped ray: the background (or the sky) and any sun disk it points into. */
 static inline float3 pt_escape(__constant wl_frame_params *fp, __global const wl_light *lights,
                                __global const float *cdf, float3 dir, uint flags,
                                float last_pdf PT_TEX_PARAMS) {
+#if WL_FEAT_SKY
+  float3 L = sky_radiance(sky_block(cdf, fp->num_lights), dir);
+#else
   float3 L = pt_background(fp, dir PT_TEX_ARGS);
+#endif
 #if WL_FEAT_SUN
   for (uint i = fp->num_area_lights; i < fp->num_lights; ++i) {
     if (lights[i].type != WL_LIGHT_SUN || lights[i].p0.w >= 1.0f) continue;

@@ -51,6 +51,10 @@
 #ifndef WL_FEAT_ENVMAP
 #define WL_FEAT_ENVMAP 0
 #endif
+/* the background is the Preetham sky (shared/sky.h; its block follows the light cdf) */
+#ifndef WL_FEAT_SKY
+#define WL_FEAT_SKY 0
+#endif
 /* participating media (kernels/shared/media.h): some camera, light or interface is in a
  * medium that absorbs or scatters; WL_VOL_BEAM: pm's volume estimate is the beam radiance
  * estimate (1) or ray marching with point queries (0) */

@@ -85,6 +85,7 @@ typedef struct {
 #define WL_LIGHT_AREA 0u  /* one emissive triangle */
 #define WL_LIGHT_SUN 1u   /* distant disk */
 #define WL_LIGHT_POINT 2u /* isotropic point */
+#define WL_LIGHT_ENV 3u   /* the environment at infinity (sky or image), importance-sampled */
 
 /* 96 bytes.
  * AREA:  p0 = vertex 0, e1 = v1 - v0, e2 = v2 - v0, n_area = (unit front normal, area),
@@ -93,6 +94,10 @@ typedef struct {
  *        radiance = rgb radiance of the disk, n_area.w = solid angle of the disk (sr).
  *        A sun of angular radius 0 is a delta light: radiance then holds the irradiance.
  * POINT: p0 = position, radiance = rgb intensity (W/sr).
+ * ENV:   the escaping rays' environment as a light (WL_FEAT_ENV_LIGHT, pt only): radiance =
+ *        rgb scale of the environment image (1 for the sky, whose scale is in its block),
+ *        prim = the image's textures index (WL_NO_TEXTURE: the sky); its sampling table
+ *        follows the cdf (and the sky block) in the light_cdf buffer (shared/env.h).
  * power (rgb-average, W) selects lights in proportion; cdf array is separate.
  * medium: the medium the light emits into (index into the scene's media, 0 = vacuum): an
  *   area light's is its material's medium_out (its front side), a point light's its
