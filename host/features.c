@@ -56,6 +56,7 @@ void wl_features_from_scene(const wl_scene *s, wl_features *f) {
       case WL_LIGHT_AREA: f->area_lights = 1; break;
       case WL_LIGHT_SUN: f->sun = 1; break;
       case WL_LIGHT_POINT: f->point_lights = 1; break;
+      case WL_LIGHT_ENV: f->env_light = 1; break;
       default: break;
     }
   }
@@ -97,8 +98,9 @@ cl_int wl_features_options(const wl_features *f, char *buf, size_t n) {
                    wl_features_rays_per_item(f), f->textures, f->envmap, f->media,
                    f->thesis_shadows);
   /* the sky's flags are spelled only when on: other scenes keep their options (and cache) */
-  if (k >= 0 && (size_t)k < n && f->sky) {
-    int k2 = snprintf(buf + k, n - (size_t)k, " -DWL_FEAT_SKY=1");
+  if (k >= 0 && (size_t)k < n && (f->sky || f->env_light)) {
+    int k2 = snprintf(buf + k, n - (size_t)k, "%s%s", f->sky ? " -DWL_FEAT_SKY=1" : "",
+                      f->env_light ? " -DWL_FEAT_ENV_LIGHT=1" : "");
     k = k2 < 0 ? k2 : k + k2;
   }
   if (k >= 0 && (size_t)k < n && f->photons) {

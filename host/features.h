@@ -25,6 +25,7 @@ typedef struct {
   int volume_biweight; /* pm with media, beam: Silverman's biweight kernel (else box) */
   int thesis_shadows;  /* pt: shadow rays through smooth dielectrics (pt_shadow_thesis) */
   int sky;             /* the background is the Preetham sky (kernels/shared/sky.h) */
+  int env_light;       /* pt: the environment is sampled by next-event estimation (env.h) */
 } wl_features;
 
 /* The value the kernels are built with for f->rays_per_item. */

@@ -173,16 +173,22 @@ static cl_int camera_params(const wl_scene *s, wl_frame_params *fp) {
   return CL_SUCCESS;
 }
 
+/* A light's power for the selection: its own, or env_power for the environment. */
+static double light_power(const wl_light *l, double env_power) {
+  return l->type == WL_LIGHT_ENV ? env_power : l->power;
+}
+
 /* cdf over light power, last entry exactly 1, then the tail of tail_n floats (copied). */
-static float *light_cdf(const wl_scene *s, const float *tail, size_t tail_n, float *total) {
+static float *light_cdf(const wl_scene *s, const float *tail, size_t tail_n, double env_power,
+                        float *total) {
   size_t n = s->num_lights ? s->num_lights : 1;
   float *c = malloc((n + tail_n) * sizeof *c);
   if (!c) return NULL;
   if (tail_n) memcpy(c + n, tail, tail_n * sizeof *c);
   double sum = 0, acc = 0;
-  for (size_t i = 0; i < s->num_lights; ++i) sum += s->lights[i].power;
+  for (size_t i = 0; i < s->num_lights; ++i) sum += light_power(&s->lights[i], env_power);
   for (size_t i = 0; i < s->num_lights; ++i) {
-    acc += s->lights[i].power;
+    acc += light_power(&s->lights[i], env_power);
     c[i] = sum > 0 ? (float)(acc / sum) : (float)(i + 1) / (float)s->num_lights;
   }
   if (s->num_lights) c[s->num_lights - 1] = 1.0f;
@@ -221,9 +227,10 @@ static cl_int frame_params(wl_renderer *r) {
   const size_t ntris = s->num_tris ? s->num_tris : 1;
   float *tail = NULL;
   size_t tail_n = 0;
-  cl_int err = wl_env_tail(s, &tail, &tail_n);
+  double env_power = 0;
+  cl_int err = wl_env_tail(s, &tail, &tail_n, &env_power);
   if (err) return err;
-  r->cdf = light_cdf(s, tail, tail_n, &fp->total_light_power);
+  r->cdf = light_cdf(s, tail, tail_n, env_power, &fp->total_light_power);
   r->cdf_len = (s->num_lights ? s->num_lights : 1) + tail_n;
   free(tail);
   if (!r->cdf || !(r->prim_light = malloc(ntris * sizeof *r->prim_light)))

@@ -11,14 +11,37 @@
 
 #include "sky.h"
 
-/* {"file": ..., "scale", "rotation_deg"}: a lat-long image. */
+#define SC_ENV_RES_DEF_U 256
+#define SC_ENV_RES_DEF_V 128
+
+/* "sample" and "resolution" of an environment object into s->env. */
+static int sc_env_sampling(sc_ctx *c, const cJSON *bg, const sc_path *q, int sample_def,
+                           wl_scene *s) {
+  static const double res_def[2] = {SC_ENV_RES_DEF_U, SC_ENV_RES_DEF_V};
+  static const sc_range r_res = {4, 4096, 0, 0};
+  double res[2];
+  TRY(sc_field_bool(c, bg, q, "sample", sample_def, &s->env.sample));
+  TRY(sc_field_vec(c, bg, q, "resolution", 2, r_res, 0, res_def, res));
+  for (int a = 0; a < 2; ++a) {
+    if (res[a] != floor(res[a])) {
+      sc_path rq = sc_key(q, "resolution");
+      return sc_fail(c, sc_get(bg, "resolution"), &rq, "expected 2 integers in [4,4096]");
+    }
+    s->env.res[a] = (int)res[a];
+  }
+  return 0;
+}
+
+/* {"file": ..., "scale", "rotation_deg", "sample", "resolution"}: a lat-long image. */
 static int sc_env_image(sc_ctx *c, const cJSON *bgj, const sc_path *q, wl_scene *s) {
-  static const char *const k_env[] = {"file", "scale", "rotation_deg", NULL};
+  static const char *const k_env[] = {"file", "scale", "rotation_deg", "sample", "resolution",
+                                      NULL};
   static const double one3[3] = {1, 1, 1}, zero = 0;
   double scale[3], rot;
   TRY(sc_keys(c, bgj, q, k_env));
   TRY(sc_field_vec(c, bgj, q, "scale", 3, R_RADIANCE, 1, one3, scale));
   TRY(sc_field_num(c, bgj, q, "rotation_deg", R_ANGLE, &zero, &rot));
+  TRY(sc_env_sampling(c, bgj, q, 0, s));
   /* reuse the image-texture parser: {"texture": "image", "file": ..., "wrap": "repeat"} */
   cJSON *t = cJSON_CreateObject();
   if (!t) return sc_nomem(c);
@@ -42,9 +65,11 @@ static int sc_env_image(sc_ctx *c, const cJSON *bgj, const sc_path *q, wl_scene 
   return 0;
 }
 
-/* {"sky": "preetham", "turbidity", "scale", "sun": {direction, angular_radius_deg}}. */
+/* {"sky": "preetham", "turbidity", "scale", "sun": {direction, angular_radius_deg},
+ *  "sample", "resolution"}. */
 static int sc_sky(sc_ctx *c, const cJSON *bgj, const sc_path *q, wl_scene *s) {
-  static const char *const k_sky[] = {"sky", "turbidity", "scale", "sun", NULL};
+  static const char *const k_sky[] = {"sky",    "turbidity", "scale", "sun",
+                                      "sample", "resolution", NULL};
   static const char *const k_sun[] = {"direction",   "elevation_deg",      "azimuth_deg",
                                       "solar_position", "angular_radius_deg", NULL};
   static const char *const models[] = {"preetham", NULL};
@@ -55,6 +80,7 @@ static int sc_sky(sc_ctx *c, const cJSON *bgj, const sc_path *q, wl_scene *s) {
   TRY(sc_field_enum(c, bgj, q, "sky", models, -1, &model));
   TRY(sc_field_num(c, bgj, q, "turbidity", r_t, &t_def, &s->sky.turbidity));
   TRY(sc_field_num(c, bgj, q, "scale", r_scale, &one, &s->sky.scale));
+  TRY(sc_env_sampling(c, bgj, q, 0, s));
   const cJSON *sun = sc_get(bgj, "sun");
   sc_path sq = sc_key(q, "sun");
   if (!sun) return sc_missing(c, bgj, q, "sun", "an object giving the sun's direction");
@@ -93,6 +119,18 @@ int sc_sky_lights(sc_ctx *c, wl_scene *s) {
     for (int a = 0; a < 3; ++a) e[a] = rgb[a] * 4 * WL_PI * half * half * s->sky.scale;
     s->sky.sun_light = (uint32_t)c->nl;
     sc_sun_light(c, s->sky.sun_dir, e, s->sky.sun_radius_deg, s);
+  }
+  if (s->env.sample && (s->sky.on || s->env_map) && s->integrator_type == WL_INTEGRATOR_PT) {
+    wl_light *l = &c->lights[c->nl++];
+    memset(l, 0, sizeof *l);
+    double scale[3] = {1, 1, 1};
+    if (!s->sky.on)
+      for (int a = 0; a < 3; ++a) scale[a] = s->background[a];
+    l->type = WL_LIGHT_ENV;
+    l->radiance = sc_f4(scale, 0);
+    l->prim = s->sky.on ? WL_NO_TEXTURE : s->env_tex;
+    l->power = 0; /* the renderer's table gives it (host/env_light.h) */
+    s->env.light = (uint32_t)(c->nl - 1);
   }
   return 0;
 }

@@ -4,13 +4,18 @@
  *    direction, distance (INF for the sun), emitted radiance and pdf (solid angle, includes
  *    the selection probability; 0 for delta lights, which then use weight = Le / p_select).
  *  lights_pdf_area: the pdf NEE would have had for reaching area light l at distance d
- *    with cosine cos_l on the light. */
+ *    with cosine cos_l on the light.
+ *  The environment (WL_LIGHT_ENV, shared/env.h) is sampled from its table; its radiance is
+ *    the sky's here, an image's is looked up by pt_sample_light (surface.h). */
 #ifndef WL_LIGHTS_H
 #define WL_LIGHTS_H
 #include "shared/wl_config.h"
 #include "shared/wl_types.h"
 #include "shared/wl_math.h"
 #include "shared/sampling.h"
+#if WL_FEAT_ENV_LIGHT
+#include "shared/env.h"
+#endif
 
 typedef struct {
   float3 wi;    /* unit, from x towards the light */
@@ -103,6 +108,22 @@ static inline int lights_sample(__global const wl_light *lights, __global const 
       s->wi = d / dist; s->dist = dist; s->p = wl_xyz(l.p0); s->nl = -s->wi; s->scale = 0.0f;
       s->le = wl_xyz(l.radiance) / (d2 * psel);
       s->pdf = 0.0f;
+      return 1;
+    }
+#endif
+#if WL_FEAT_ENV_LIGHT
+    case WL_LIGHT_ENV: { /* the sky's radiance here; an image's in pt_sample_light */
+      float pdf;
+      float3 wi = env_sample(env_table(cdf, nlights), u.xy, &pdf);
+      if (!(pdf > 0.0f)) return 0;
+      s->wi = wi; s->dist = WL_INF; s->p = x; s->nl = -wi; s->scale = 0.0f;
+      s->pdf = psel * pdf;
+      s->prim = l.prim;
+#if WL_FEAT_SKY
+      s->le = sky_radiance(sky_block(cdf, nlights), wi);
+#else
+      s->le = (float3)(0.0f);
+#endif
       return 1;
     }
 #endif

@@ -43,6 +43,13 @@ static inline float3 pt_escape(__constant wl_frame_params *fp, __global const wl
 #else
   float3 L = pt_background(fp, dir PT_TEX_ARGS);
 #endif
+#if WL_FEAT_ENV_LIGHT
+  if (!(flags & WL_PATHF_SPECULAR)) { /* next-event estimation samples it too: MIS */
+    __global const float *tab = env_table(cdf, fp->num_lights);
+    float p_env = lights_select_pdf(cdf, env_light_index(tab)) * env_pdf(tab, dir);
+    L *= math_power_heuristic(last_pdf, p_env);
+  }
+#endif
 #if WL_FEAT_SUN
   for (uint i = fp->num_area_lights; i < fp->num_lights; ++i) {
     if (lights[i].type != WL_LIGHT_SUN || lights[i].p0.w >= 1.0f) continue;

@@ -178,6 +178,11 @@ static inline int pt_sample_light(__global const wl_light *lights, __global cons
                                   __global const wl_tri *tris,
                                   __global const wl_material *materials PT_TEX_PARAMS) {
   if (!lights_sample(lights, cdf, nlights, x, u, ls)) return 0;
+#if WL_FEAT_ENV_LIGHT && WL_FEAT_ENVMAP
+  if (ls->type == WL_LIGHT_ENV) /* the image as pt_background reads it, times its scale */
+    ls->le = wl_xyz(lights[env_light_index(env_table(cdf, nlights))].radiance) *
+             env_image_le(texs[ls->prim], tex_images, texels, ls->wi);
+#endif
 #if WL_FEAT_TEXTURES && WL_FEAT_EMITTER && WL_FEAT_AREA_LIGHTS
   if (ls->type == WL_LIGHT_AREA)
     ls->le = pt_area_le(tris, materials, ls->prim, ls->bary, ls->le PT_TEX_ARGS);

@@ -78,7 +78,13 @@
 #define WL_DEBUG 0
 #endif
 
-#define WL_FEAT_ANY_LIGHT (WL_FEAT_AREA_LIGHTS || WL_FEAT_SUN || WL_FEAT_POINT_LIGHTS)
+/* pt: the environment (sky or image) is a light of next-event estimation (shared/env.h) */
+#ifndef WL_FEAT_ENV_LIGHT
+#define WL_FEAT_ENV_LIGHT 0
+#endif
+
+#define WL_FEAT_ANY_LIGHT \
+  (WL_FEAT_AREA_LIGHTS || WL_FEAT_SUN || WL_FEAT_POINT_LIGHTS || WL_FEAT_ENV_LIGHT)
 
 /* ---- what the integrator does, decided once here (SmallVCM style) ----
  * WL_HAS_MAP_ESTIMATES   pm: a camera path's first diffuse vertex reads radiance estimates
