@@ -65,7 +65,10 @@ static void oc_defaults(const wl_ocean_desc *in, wl_ocean_desc *d) {
     d->wind_dir[0] = 1, d->wind_dir[1] = 0;
   if (d->fetch_m == 0) d->fetch_m = 100e3;
   if (d->gamma == 0) d->gamma = 3.3;
-  if (d->spectrum == WL_OCEAN_PHILLIPS && d->amplitude == 0 && d->rms_height_m == 0) {
+  if (d->calibration == WL_OCEAN_CAL_COX_MUNK && d->cutoff_m == 0)
+    d->cutoff_m = WL_OCEAN_CAPILLARY_L;
+  if (d->spectrum == WL_OCEAN_PHILLIPS && d->amplitude == 0 && d->rms_height_m == 0 &&
+      d->calibration == WL_OCEAN_CAL_NONE) {
     double hs = 0.21 * d->wind_speed_mps * d->wind_speed_mps / WL_OCEAN_G;
     d->rms_height_m = hs / 4;
   }
@@ -109,6 +112,12 @@ int wl_ocean_validate(const wl_ocean_desc *in, char *err, size_t errn) {
     return oc_bad(err, errn, "fetch: expected (0,1e8] m, got %g", d.fetch_m);
   if (!(d.gamma >= 1 && d.gamma <= 20))
     return oc_bad(err, errn, "gamma: expected [1,20], got %g", d.gamma);
+  if (d.calibration < WL_OCEAN_CAL_NONE || d.calibration > WL_OCEAN_CAL_COX_MUNK)
+    return oc_bad(err, errn, "calibration: unknown calibration %d", d.calibration);
+  if (d.calibration == WL_OCEAN_CAL_COX_MUNK &&
+      (d.amplitude > 0 || d.rms_height_m > 0 || d.spectrum == WL_OCEAN_SINGLE))
+    return oc_bad(err, errn, "calibration cox_munk sets the amplitude: give neither a nor "
+                             "rms_height");
   if (d.spectrum < WL_OCEAN_PHILLIPS || d.spectrum > WL_OCEAN_SINGLE)
     return oc_bad(err, errn, "spectrum: unknown spectrum %d", d.spectrum);
   if (d.spectrum == WL_OCEAN_SINGLE &&
@@ -165,13 +174,11 @@ static double oc_jonswap(const wl_ocean_desc *d, double kx, double kz, double dk
   return isfinite(p) && p > 0 ? p : 0;
 }
 
-static double oc_mode_variance(const wl_ocean_desc *d, int n, int m) {
-  int half = d->resolution / 2;
-  if ((n == 0 && m == 0) || n <= -half || m <= -half || n >= half || m >= half) return 0;
-  double dk = 2 * WL_PI / d->size_m, kx = dk * n, kz = dk * m, k = hypot(kx, kz);
+/* The variance of a mode of spacing dk at wave vector (kx, kz) (not SINGLE), unscaled. */
+static double oc_variance_k(const wl_ocean_desc *d, double kx, double kz, double dk) {
+  double k = hypot(kx, kz);
+  if (!(k > 0)) return 0;
   switch (d->spectrum) {
-  case WL_OCEAN_SINGLE:
-    return n == d->mode_n && m == d->mode_m ? d->amplitude * d->amplitude / 4 : 0;
   case WL_OCEAN_JONSWAP:
     return oc_jonswap(d, kx, kz, dk);
   default: {
@@ -186,6 +193,23 @@ static double oc_mode_variance(const wl_ocean_desc *d, int n, int m) {
   }
 }
 
+static double oc_mode_variance(const wl_ocean_desc *d, int n, int m) {
+  int half = d->resolution / 2;
+  if ((n == 0 && m == 0) || n <= -half || m <= -half || n >= half || m >= half) return 0;
+  if (d->spectrum == WL_OCEAN_SINGLE)
+    return n == d->mode_n && m == d->mode_m ? d->amplitude * d->amplitude / 4 : 0;
+  double dk = 2 * WL_PI / d->size_m;
+  return oc_variance_k(d, dk * n, dk * m, dk);
+}
+
+void wl_ocean_resolve(const wl_ocean_desc *in, wl_ocean_desc *out) { oc_defaults(in, out); }
+
+double wl_ocean_density(const wl_ocean_desc *d, double kx, double kz) {
+  if (d->spectrum == WL_OCEAN_SINGLE) return 0;
+  double dk = 2 * WL_PI / d->size_m;
+  return oc_variance_k(d, kx, kz, dk) / (dk * dk);
+}
+
 double wl_ocean_mode_variance(const wl_ocean_desc *in, int n, int m) {
   wl_ocean_desc d;
   oc_defaults(in, &d);
@@ -193,6 +217,7 @@ double wl_ocean_mode_variance(const wl_ocean_desc *in, int n, int m) {
 }
 
 double wl_ocean_variance(const wl_ocean *o) { return o ? o->variance : 0; }
+double wl_ocean_scale(const wl_ocean *o) { return o ? o->scale : 0; }
 int wl_ocean_resolution(const wl_ocean *o) { return o ? o->n : 0; }
 void wl_ocean_set_packed(wl_ocean *o, int packed) {
   if (o) o->packed = packed ? 1 : 0;
@@ -251,6 +276,10 @@ static cl_int oc_bake_h0(wl_ocean *o) {
   o->scale = 1;
   if (o->d.spectrum != WL_OCEAN_SINGLE && o->d.rms_height_m > 0 && sum > 0)
     o->scale = o->d.rms_height_m * o->d.rms_height_m / (2 * sum);
+  if (o->d.calibration == WL_OCEAN_CAL_COX_MUNK) {
+    double mss = wl_ocean_mss_resolved(&o->d) + wl_ocean_mss_subgrid(&o->d);
+    if (mss > 0 && isfinite(mss)) o->scale = wl_ocean_cox_munk_mss(o->d.wind_speed_mps) / mss;
+  }
   o->variance = o->d.spectrum == WL_OCEAN_SINGLE ? o->d.amplitude * o->d.amplitude / 2
                                                   : 2 * sum * o->scale;
   double dk = 2 * WL_PI / o->d.size_m;

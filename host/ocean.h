@@ -53,6 +53,14 @@
 #define WL_OCEAN_JONSWAP 1
 #define WL_OCEAN_SINGLE 2 /* tests: one mode (mode_n, mode_m) of height amplitude `amplitude` */
 
+/* wl_ocean_desc.calibration */
+#define WL_OCEAN_CAL_NONE 0     /* the amplitude is a, rms_height or the wind's default Hs */
+#define WL_OCEAN_CAL_COX_MUNK 1 /* the amplitude makes the mean-square slope, resolved plus
+                                   sub-grid, Cox & Munk's clean-surface 0.003 + 5.12e-3 U */
+#define WL_OCEAN_CAPILLARY_L 0.01 /* m: the damping length l that calibration uses when l is
+                                     0 (the slope spectrum of Phillips and JONSWAP tails
+                                     diverges like log k without one) */
+
 #define WL_OCEAN_MIN_N 16
 #define WL_OCEAN_MAX_N 2048
 #define WL_OCEAN_G 9.81 /* m/s^2 */
@@ -73,6 +81,7 @@ typedef struct {
   uint32_t seed;
   int spectrum;          /* WL_OCEAN_* */
   int mode_n, mode_m;    /* WL_OCEAN_SINGLE: integer wave numbers of the mode */
+  int calibration;       /* WL_OCEAN_CAL_*; COX_MUNK excludes a and rms_height */
 } wl_ocean_desc;
 
 struct wl_cl;
@@ -99,6 +108,25 @@ int wl_ocean_validate(const wl_ocean_desc *d, char *err, size_t errn);
 double wl_ocean_mode_variance(const wl_ocean_desc *d, int n, int m);
 /* Expected height variance of the grid, after the rms rescale: 2 sum_K P(K). */
 double wl_ocean_variance(const wl_ocean *o);
+/* The factor the spectrum is scaled by (rms_height or calibration; 1 otherwise). */
+double wl_ocean_scale(const wl_ocean *o);
+
+/* ---- slopes (host/ocean_slope.c). Mean-square slope = E[hx^2 + hz^2] of the height field
+ * (before the choppy displacement), Cox & Munk's sigma_u^2 + sigma_c^2. */
+/* Cox & Munk 1954, clean surface: 0.003 + 5.12e-3 U, U the wind (m/s) at 12.5 m (the
+ * ocean's 10 m wind is taken for it: 1-2 % apart in a neutral log profile). */
+double wl_ocean_cox_munk_mss(double wind_mps);
+/* d with the defaults applied (what the ocean is built from). */
+void wl_ocean_resolve(const wl_ocean_desc *in, wl_ocean_desc *out);
+/* The spectrum as a density over the wave-vector plane: P(K) / dK^2 (m^4) at any K
+ * (kx, kz) (rad/m), unscaled; 0 at K = 0. */
+double wl_ocean_density(const wl_ocean_desc *d, double kx, double kz);
+/* Unscaled expected mean-square slopes: of the grid's modes, 2 sum_K k^2 P(K), and of the
+ * spectrum outside the grid's square of modes |kx|, |kz| < (N/2 - 1/2) dK (the sub-grid
+ * roughness the mesh cannot carry), 2 int k^2 density d^2K by quadrature (polar, log-spaced
+ * in k); the latter is +inf without a damping length (l = 0). */
+double wl_ocean_mss_resolved(const wl_ocean_desc *d);
+double wl_ocean_mss_subgrid(const wl_ocean_desc *d);
 
 /* Creates the ocean: clfftSetup (first ocean), plan bake for N, device buffers, h0. */
 cl_int wl_ocean_create(struct wl_cl *cl, const wl_ocean_desc *desc, wl_ocean **out);

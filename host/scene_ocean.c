@@ -13,6 +13,7 @@
 #include <string.h>
 
 static const char *const sc_spectra[] = {"phillips", "jonswap", NULL};
+static const char *const sc_calibrations[] = {"none", "cox_munk", NULL};
 
 double wl_scene_ocean_coord(const wl_scene_ocean *so, int axis, size_t idx) {
   double dx = so->desc.size_m / (double)so->desc.resolution;
@@ -74,9 +75,18 @@ int sc_ocean(sc_ctx *c, const cJSON *sh, const sc_path *p, wl_u32 mat) {
   TRY(sc_field_num(c, sh, p, "gamma", r_gamma, &g33, &d.gamma));
   TRY(sc_field_int(c, sh, p, "seed", 0, 4294967295.0, &def_seed, &seed));
   d.seed = (uint32_t)seed;
-  int spec;
+  int spec, cal;
   TRY(sc_field_enum(c, sh, p, "spectrum", sc_spectra, 0, &spec));
   d.spectrum = spec ? WL_OCEAN_JONSWAP : WL_OCEAN_PHILLIPS;
+  /* the default for a sea: Cox & Munk's slopes, unless the amplitude is given */
+  int amp_given = sc_get(sh, "a") || sc_get(sh, "rms_height");
+  TRY(sc_field_enum(c, sh, p, "calibration", sc_calibrations, amp_given ? 0 : 1, &cal));
+  d.calibration = cal ? WL_OCEAN_CAL_COX_MUNK : WL_OCEAN_CAL_NONE;
+  if (cal && amp_given) {
+    sc_path q = sc_key(p, "calibration");
+    return sc_fail(c, sc_get(sh, "calibration"), &q,
+                   "cox_munk sets the amplitude: give neither a nor rms_height");
+  }
   double y, t;
   TRY(sc_field_num(c, sh, p, "y", R_COORD, &zero, &y));
   TRY(sc_field_num(c, sh, p, "time", r_time, &zero, &t));
