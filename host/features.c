@@ -44,7 +44,10 @@ void wl_features_from_scene(const wl_scene *s, wl_features *f) {
       f->textures = 1;
     switch (s->materials[m].type) {
       case WL_MAT_LAMBERT: f->lambert = 1; break;
-      case WL_MAT_DIELECTRIC: f->dielectric = 1; break;
+      case WL_MAT_DIELECTRIC:
+        f->dielectric = 1;
+        if (s->materials[m].flags & WL_MATF_FOAM) f->foam = f->lambert = 1;
+        break;
       case WL_MAT_COOK_TORRANCE: f->cook_torrance = 1; break;
       case WL_MAT_SEED: f->seed = 1; break;
       case WL_MAT_EMITTER: f->emitter = 1; break;
@@ -98,9 +101,10 @@ cl_int wl_features_options(const wl_features *f, char *buf, size_t n) {
                    wl_features_rays_per_item(f), f->textures, f->envmap, f->media,
                    f->thesis_shadows);
   /* the sky's flags are spelled only when on: other scenes keep their options (and cache) */
-  if (k >= 0 && (size_t)k < n && (f->sky || f->env_light)) {
-    int k2 = snprintf(buf + k, n - (size_t)k, "%s%s", f->sky ? " -DWL_FEAT_SKY=1" : "",
-                      f->env_light ? " -DWL_FEAT_ENV_LIGHT=1" : "");
+  if (k >= 0 && (size_t)k < n && (f->sky || f->env_light || f->foam)) {
+    int k2 = snprintf(buf + k, n - (size_t)k, "%s%s%s", f->sky ? " -DWL_FEAT_SKY=1" : "",
+                      f->env_light ? " -DWL_FEAT_ENV_LIGHT=1" : "",
+                      f->foam ? " -DWL_FEAT_FOAM=1" : "");
     k = k2 < 0 ? k2 : k + k2;
   }
   if (k >= 0 && (size_t)k < n && f->photons) {

@@ -26,6 +26,7 @@ typedef struct {
   int thesis_shadows;  /* pt: shadow rays through smooth dielectrics (pt_shadow_thesis) */
   int sky;             /* the background is the Preetham sky (kernels/shared/sky.h) */
   int env_light;       /* pt: the environment is sampled by next-event estimation (env.h) */
+  int foam;            /* a foaming sea: its dielectric becomes Lambert where foam covers it */
 } wl_features;
 
 /* The value the kernels are built with for f->rays_per_item. */

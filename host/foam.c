@@ -4,25 +4,42 @@
 #include <math.h>
 #include <stdint.h>
 #include <stdlib.h>
+#include <string.h>
 
 #include "maths.h"
 
+#define FOAM_DIM (3 * WL_FOAM_AGES)
+
 double wl_foam_monahan(double u) { return fmin(1.0, 3.84e-6 * pow(u, 3.41)); }
 
-void wl_foam_covariance(const wl_ocean_desc *in, double scale, double cov[6]) {
+int wl_foam_ages(double fade_s, double ages[WL_FOAM_AGES]) {
+  ages[0] = 0;
+  if (!(fade_s > 0)) return 1;
+  for (int k = 1; k < WL_FOAM_AGES; ++k) ages[k] = fade_s * log(2.0) * k / (WL_FOAM_AGES - 1);
+  return WL_FOAM_AGES;
+}
+
+/* Deep or finite-depth dispersion, as host/ocean.c's. */
+static double foam_omega(double k, double depth) {
+  if (depth > 0 && k * depth < 20) return sqrt(WL_OCEAN_G * k * tanh(k * depth));
+  return sqrt(WL_OCEAN_G * k);
+}
+
+void wl_foam_covariance(const wl_ocean_desc *in, double scale, double lag, double cov[9]) {
   wl_ocean_desc d;
   wl_ocean_resolve(in, &d);
   int half = d.resolution / 2;
   double dk = 2 * WL_PI / d.size_m, l2 = d.choppiness * d.choppiness * scale;
-  for (int i = 0; i < 6; ++i) cov[i] = 0;
+  memset(cov, 0, 9 * sizeof *cov);
   for (int m = -half + 1; m < half; ++m)
     for (int n = -half + 1; n < half; ++n) {
       double kx = dk * n, kz = dk * m, k = hypot(kx, kz);
       if (!(k > 0)) continue;
-      double p = (wl_ocean_mode_variance(&d, n, m) + wl_ocean_mode_variance(&d, -n, -m)) * l2;
-      double a = kx * kx / k, b = kz * kz / k, c = kx * kz / k;
-      cov[0] += a * a * p, cov[1] += b * b * p, cov[2] += c * c * p;
-      cov[3] += a * b * p, cov[4] += a * c * p, cov[5] += b * c * p;
+      double p = (wl_ocean_mode_variance(&d, n, m) + wl_ocean_mode_variance(&d, -n, -m)) * l2 *
+                 cos(foam_omega(k, d.depth_m) * lag);
+      double c[3] = {kx * kx / k, kz * kz / k, kx * kz / k};
+      for (int a = 0; a < 3; ++a)
+        for (int b = 0; b < 3; ++b) cov[3 * a + b] += c[a] * c[b] * p;
     }
 }
 
@@ -32,12 +49,11 @@ static uint64_t foam_mix(uint64_t z) {
   return z ^ (z >> 31);
 }
 
-/* The i-th pair of standard normals of the fixed stream (splitmix64, Box-Muller). */
-static void foam_normals(uint64_t i, double *g0, double *g1) {
+/* The i-th standard normal of the fixed stream (splitmix64, Box-Muller, one of the pair). */
+static double foam_normal(uint64_t i) {
   uint64_t z = foam_mix(i * 0x9e3779b97f4a7c15ull + 0x2545f4914f6cdd1dull);
   double u1 = ((double)(z >> 32) + 0.5) / 4294967296.0, u2 = (double)(z & 0xffffffffu) / 4294967296.0;
-  double r = sqrt(-2 * log(u1));
-  *g0 = r * cos(2 * WL_PI * u2), *g1 = r * sin(2 * WL_PI * u2);
+  return sqrt(-2 * log(u1)) * cos(2 * WL_PI * u2);
 }
 
 static int foam_cmp(const void *a, const void *b) {
@@ -45,30 +61,57 @@ static int foam_cmp(const void *a, const void *b) {
   return (x > y) - (x < y);
 }
 
-int wl_foam_threshold(const wl_ocean_desc *d, double scale, double fraction, double *jt) {
-  double c[6];
-  wl_foam_covariance(d, scale, c);
-  if (!(fraction > 0) || !(c[0] + c[1] > 0)) {
+/* In-place lower Cholesky factor of the n x n matrix m (a ridge of 1e-12 of the trace keeps
+ * it definite: ages close together make it nearly singular). */
+static void foam_cholesky(double *m, int n) {
+  double tr = 0;
+  for (int i = 0; i < n; ++i) tr += m[i * n + i];
+  for (int i = 0; i < n; ++i) m[i * n + i] += 1e-12 * tr;
+  for (int j = 0; j < n; ++j) {
+    double s = m[j * n + j];
+    for (int k = 0; k < j; ++k) s -= m[j * n + k] * m[j * n + k];
+    m[j * n + j] = sqrt(fmax(s, 1e-300));
+    for (int i = j + 1; i < n; ++i) {
+      double t = m[i * n + j];
+      for (int k = 0; k < j; ++k) t -= m[i * n + k] * m[j * n + k];
+      m[i * n + j] = t / m[j * n + j];
+    }
+    for (int i = 0; i < j; ++i) m[i * n + j] = 0;
+  }
+}
+
+int wl_foam_threshold(const wl_ocean_desc *d, double scale, double fraction, const double *ages,
+                      int nages, double *jt) {
+  int n = 3 * nages;
+  double m[FOAM_DIM * FOAM_DIM], c[9];
+  if (nages < 1 || nages > WL_FOAM_AGES) return -1;
+  wl_foam_covariance(d, scale, 0, c);
+  if (!(fraction > 0) || !(c[0] + c[4] > 0)) {
     *jt = -INFINITY;
     return 0;
   }
-  /* Cholesky of [[AA AB AC] [AB BB BC] [AC BC CC]] (a tiny ridge keeps it definite) */
-  double r = 1e-12 * (c[0] + c[1] + c[2]);
-  double l00 = sqrt(c[0] + r), l10 = c[3] / l00, l20 = c[4] / l00;
-  double l11 = sqrt(fmax(c[1] + r - l10 * l10, r)), l21 = (c[5] - l20 * l10) / l11;
-  double l22 = sqrt(fmax(c[2] + r - l20 * l20 - l21 * l21, r));
+  for (int p = 0; p < nages; ++p)
+    for (int q = 0; q < nages; ++q) {
+      wl_foam_covariance(d, scale, ages[q] - ages[p], c);
+      for (int a = 0; a < 3; ++a)
+        for (int b = 0; b < 3; ++b) m[(3 * p + a) * n + 3 * q + b] = c[3 * a + b];
+    }
+  foam_cholesky(m, n);
   double *j = malloc(WL_FOAM_SAMPLES * sizeof *j);
   if (!j) return -1;
   for (uint64_t i = 0; i < WL_FOAM_SAMPLES; ++i) {
-    double g0, g1, g2, g3;
-    foam_normals(2 * i, &g0, &g1);
-    foam_normals(2 * i + 1, &g2, &g3);
-    double a = l00 * g0, b = l10 * g0 + l11 * g1, cc = l20 * g0 + l21 * g1 + l22 * g2;
-    j[i] = (1 + a) * (1 + b) - cc * cc;
+    double g[FOAM_DIM], x[FOAM_DIM], lo = INFINITY;
+    for (int r = 0; r < n; ++r) g[r] = foam_normal(i * FOAM_DIM + (uint64_t)r);
+    for (int r = 0; r < n; ++r) {
+      x[r] = 0;
+      for (int k = 0; k <= r; ++k) x[r] += m[r * n + k] * g[k];
+    }
+    for (int p = 0; p < nages; ++p)
+      lo = fmin(lo, (1 + x[3 * p]) * (1 + x[3 * p + 1]) - x[3 * p + 2] * x[3 * p + 2]);
+    j[i] = lo;
   }
   qsort(j, WL_FOAM_SAMPLES, sizeof *j, foam_cmp);
-  size_t k = (size_t)floor(fmin(fraction, 1.0) * (WL_FOAM_SAMPLES - 1));
-  *jt = j[k];
+  *jt = j[(size_t)floor(fmin(fraction, 1.0) * (WL_FOAM_SAMPLES - 1))];
   free(j);
   return 0;
 }

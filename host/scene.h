@@ -79,6 +79,9 @@ typedef struct {
   double y_m;              /* mean water level */
   double time_s;           /* the shape's "time" (s) */
   double origin_m[2];      /* [x, z] of lattice point (0, 0) */
+  int foam;                /* whitecaps (host/foam.h): the vertices' normals carry the foam
+                              coverage in w (0 otherwise) */
+  double foam_fade_s;      /* foam lasts this e-folding time after the breaking */
   double extent_m[4];      /* [xmin, zmin, xmax, zmax] */
   int64_t first_i, first_j;
   size_t nx, nz;

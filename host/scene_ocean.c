@@ -12,6 +12,9 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "foam.h"
+
+
 static const char *const sc_spectra[] = {"phillips", "jonswap", NULL};
 static const char *const sc_calibrations[] = {"none", "cox_munk", NULL};
 
@@ -23,6 +26,33 @@ double wl_scene_ocean_coord(const wl_scene_ocean *so, int axis, size_t idx) {
   if (fabs(v - lo) <= 1e-9 * dx) return lo; /* the edges the 1e-9 slack let in */
   if (fabs(v - hi) <= 1e-9 * dx) return hi;
   return v;
+}
+
+/* The shape's "foam": {"albedo", "fade_s"}: marks its material WL_MATF_FOAM with the foam's
+ * albedo (a dielectric does not use albedo otherwise). Foam needs choppiness (the Jacobian
+ * is 1 without it) and a dielectric; two foaming oceans sharing a material must agree. */
+static int sc_ocean_foam(sc_ctx *c, const cJSON *sh, const sc_path *p, wl_u32 mat,
+                         double chop, int *foam, double *fade) {
+  static const char *const keys[] = {"albedo", "fade_s", NULL};
+  static const sc_range r_fade = {0, 60, 0, 0};
+  static const double albedo_def = 0.5, fade_def = 3;
+  const cJSON *fj = sc_get(sh, "foam");
+  if (!fj) return 0;
+  sc_path q = sc_key(p, "foam");
+  if (!cJSON_IsObject(fj)) return sc_fail(c, fj, &q, "expected an object");
+  TRY(sc_keys(c, fj, &q, keys));
+  double a[3];
+  TRY(sc_field_vec(c, fj, &q, "albedo", 3, R_UNIT, 1, (double[3]){albedo_def, albedo_def, albedo_def}, a));
+  TRY(sc_field_num(c, fj, &q, "fade_s", r_fade, &fade_def, fade));
+  if (!(chop > 0)) return sc_fail(c, fj, &q, "foam needs choppiness > 0 (its Jacobian is 1 without)");
+  wl_material *m = &c->mats[mat];
+  if (m->type != WL_MAT_DIELECTRIC) return sc_fail(c, fj, &q, "foam needs a dielectric material");
+  wl_f4 al = sc_f4(a, 0);
+  if ((m->flags & WL_MATF_FOAM) && memcmp(&m->albedo, &al, sizeof al))
+    return sc_fail(c, fj, &q, "another foaming ocean uses this material with another albedo");
+  m->flags |= WL_MATF_FOAM, m->albedo = al;
+  *foam = 1;
+  return 0;
 }
 
 /* The "ocean" shape: validates the parameters (wl_ocean_validate included), records a
@@ -102,6 +132,9 @@ int sc_ocean(sc_ctx *c, const cJSON *sh, const sc_path *p, wl_u32 mat) {
   }
   char msg[200];
   if (wl_ocean_validate(&d, msg, sizeof msg)) return sc_fail(c, sh, p, "%s", msg);
+  double fade = 0;
+  int foam = 0;
+  TRY(sc_ocean_foam(c, sh, p, mat, d.choppiness, &foam, &fade));
   /* lattice columns inside the extent (a slack of 1e-9 cells keeps exact edges) */
   double dx = d.size_m / (double)n;
   double i0 = ceil((ext[0] - org[0]) / dx - 1e-9), i1 = floor((ext[2] - org[0]) / dx + 1e-9);
@@ -126,6 +159,7 @@ int sc_ocean(sc_ctx *c, const cJSON *sh, const sc_path *p, wl_u32 mat) {
   wl_scene_ocean *so = &c->oceans[c->no++];
   memset(so, 0, sizeof *so);
   so->desc = d, so->y_m = y, so->time_s = t;
+  so->foam = foam, so->foam_fade_s = fade;
   memcpy(so->origin_m, org, sizeof org);
   memcpy(so->extent_m, ext, sizeof ext);
   so->first_i = (int64_t)i0, so->first_j = (int64_t)j0, so->nx = nx, so->nz = nz;
@@ -152,6 +186,35 @@ static int64_t sc_mod(int64_t a, int64_t n) {
   return r < 0 ? r + n : r;
 }
 
+/* cover[g] (N^2): the foam coverage of grid point g at time t: e^{-s / fade} for the
+ * youngest age s of wl_foam_ages (0 ... fade ln 2) at which J < J_t, else 0, so that a
+ * breaking crest stays foam (>= 0.5) for the fade's half-life; J_t from the same ages. */
+static cl_int sc_foam_cover(const wl_scene_ocean *so, wl_ocean *o, double t, float *cover) {
+  int n = wl_ocean_resolution(o);
+  size_t nn = (size_t)n * (size_t)n;
+  double jt, ages[WL_FOAM_AGES];
+  int nages = wl_foam_ages(so->foam_fade_s, ages);
+  if (wl_foam_threshold(&so->desc, wl_ocean_scale(o), wl_foam_monahan(so->desc.wind_speed_mps),
+                        ages, nages, &jt))
+    return WL_ERR_NOMEM;
+  float *jac = malloc(nn * sizeof *jac);
+  if (!jac) return WL_ERR_NOMEM;
+  cl_int err = CL_SUCCESS;
+  for (size_t g = 0; g < nn; ++g) cover[g] = 0;
+  for (int k = nages - 1; k >= 0 && err == CL_SUCCESS; --k) { /* oldest first: younger wins */
+    double age = ages[k];
+    wl_ocean_fields f;
+    memset(&f, 0, sizeof f);
+    f.jacobian = jac;
+    err = wl_ocean_evaluate(o, t - age, &f);
+    float c = (float)(age > 0 ? exp(-age / so->foam_fade_s) : 1.0);
+    for (size_t g = 0; err == CL_SUCCESS && g < nn; ++g)
+      if (jac[g] < jt) cover[g] = c;
+  }
+  free(jac);
+  return err;
+}
+
 cl_int wl_scene_apply_ocean(wl_scene *s, size_t index, wl_ocean *o, double time_s) {
   if (!o || !s || index >= s->num_oceans) return WL_ERR_ARGS;
   const wl_scene_ocean *so = &s->oceans[index];
@@ -164,8 +227,11 @@ cl_int wl_scene_apply_ocean(wl_scene *s, size_t index, wl_ocean *o, double time_
   f.height = malloc(nn * sizeof *f.height);
   f.disp = malloc(2 * nn * sizeof *f.disp);
   f.normal = malloc(nn * sizeof *f.normal);
+  float *cover = so->foam ? malloc(nn * sizeof *cover) : NULL;
   cl_int err = WL_ERR_NOMEM;
-  if (f.height && f.disp && f.normal) err = wl_ocean_evaluate(o, time_s, &f);
+  if (f.height && f.disp && f.normal && (cover || !so->foam))
+    err = cover ? sc_foam_cover(so, o, time_s, cover) : CL_SUCCESS;
+  if (err == CL_SUCCESS) err = wl_ocean_evaluate(o, time_s, &f);
   for (size_t r = 0; err == CL_SUCCESS && r < so->nz; ++r) {
     size_t jj = (size_t)sc_mod(so->first_j + (int64_t)r + n / 2, n);
     for (size_t c = 0; c < so->nx; ++c) { /* lattice index i samples column (i + N/2) mod N */
@@ -177,9 +243,10 @@ cl_int wl_scene_apply_ocean(wl_scene *s, size_t index, wl_ocean *o, double time_
       p->s[2] = (float)(wl_scene_ocean_coord(so, 1, r) + f.disp[2 * g + 1]);
       p->s[3] = 0;
       *nv = f.normal[g];
-      nv->s[3] = 0;
+      nv->s[3] = cover ? cover[g] : 0.0f;
     }
   }
+  free(cover);
   free(f.height);
   free(f.disp);
   free(f.normal);

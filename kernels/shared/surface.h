@@ -78,6 +78,9 @@ typedef struct {
   float2 uv;
   float oscale, fw, uv_per_m;
   uint mat;
+#if WL_FEAT_FOAM
+  float foam; /* the vertices' foam coverage (normals' w) interpolated */
+#endif
 } pt_surface_t;
 
 static inline pt_surface_t pt_surface(__global const wl_tri *tris, __global const float4 *pos,
@@ -94,6 +97,9 @@ static inline pt_surface_t pt_surface(__global const wl_tri *tris, __global cons
   sf.n = nl > 0.0f ? ns / nl : sf.ng;
   sf.oscale = math_offset_scale(v0, v1, v2);
   sf.mat = tri.mat;
+#if WL_FEAT_FOAM
+  sf.foam = w * nrm[tri.v0].w + P->u * nrm[tri.v1].w + P->v * nrm[tri.v2].w;
+#endif
 #if WL_FEAT_TEXTURES
   sf.uv = w * uvs[tri.v0] + P->u * uvs[tri.v1] + P->v * uvs[tri.v2];
   {
@@ -113,6 +119,9 @@ static inline pt_surface_t pt_surface(__global const wl_tri *tris, __global cons
 static inline wl_material pt_material_at(__global const wl_material *materials,
                                          const pt_surface_t *sf PT_TEX_PARAMS) {
   wl_material m = materials[sf->mat];
+#if WL_FEAT_FOAM
+  if ((m.flags & WL_MATF_FOAM) && sf->foam >= 0.5f) m.type = WL_MAT_LAMBERT; /* whitecap */
+#endif
 #if WL_FEAT_TEXTURES
   (void)uvs;
   if (m.albedo_tex != WL_NO_TEXTURE) {

@@ -51,6 +51,10 @@
 #ifndef WL_FEAT_ENVMAP
 #define WL_FEAT_ENVMAP 0
 #endif
+/* a foaming sea (WL_MATF_FOAM): surface.h turns it Lambert where the foam covers it */
+#ifndef WL_FEAT_FOAM
+#define WL_FEAT_FOAM 0
+#endif
 /* the background is the Preetham sky (shared/sky.h; its block follows the light cdf) */
 #ifndef WL_FEAT_SKY
 #define WL_FEAT_SKY 0

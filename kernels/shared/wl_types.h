@@ -49,6 +49,9 @@ typedef cl_int wl_i32;
 /* wl_material.flags */
 #define WL_MATF_REFLECT 1u  /* Cook-Torrance: reflection lobe on */
 #define WL_MATF_TRANSMIT 2u /* Cook-Torrance: transmission lobe on */
+#define WL_MATF_FOAM 4u     /* a foaming sea's surface (WL_FEAT_FOAM): where the vertices'
+                               foam coverage (normals' w, host/scene_ocean.c) interpolates to
+                               >= 0.5 it is a Lambert surface of albedo `albedo` */
 
 /* 112 bytes.
  * albedo:   rgb Lambert albedo / seed-material diffuse colour; w unused (0)
