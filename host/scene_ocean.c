@@ -12,7 +12,10 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "foam.h"
+
 static const char *const sc_spectra[] = {"phillips", "jonswap", NULL};
+static const char *const sc_calibrations[] = {"none", "cox_munk", NULL};
 
 double wl_scene_ocean_coord(const wl_scene_ocean *so, int axis, size_t idx) {
   double dx = so->desc.size_m / (double)so->desc.resolution;
@@ -24,10 +27,38 @@ double wl_scene_ocean_coord(const wl_scene_ocean *so, int axis, size_t idx) {
   return v;
 }
 
+/* The shape's "foam": {"albedo", "fade_s"}: marks its material WL_MATF_FOAM with the foam's
+ * albedo (a dielectric does not use albedo otherwise). Foam needs choppiness (the Jacobian
+ * is 1 without it) and a dielectric; two foaming oceans sharing a material must agree. */
+static int sc_ocean_foam(sc_ctx *c, const cJSON *sh, const sc_path *p, wl_u32 mat,
+                         double chop, int *foam, double *fade) {
+  static const char *const keys[] = {"albedo", "fade_s", NULL};
+  static const sc_range r_fade = {0, 60, 0, 0};
+  static const double albedo_def = 0.5, fade_def = 3;
+  const cJSON *fj = sc_get(sh, "foam");
+  if (!fj) return 0;
+  sc_path q = sc_key(p, "foam");
+  if (!cJSON_IsObject(fj)) return sc_fail(c, fj, &q, "expected an object");
+  TRY(sc_keys(c, fj, &q, keys));
+  double a[3];
+  TRY(sc_field_vec(c, fj, &q, "albedo", 3, R_UNIT, 1, (double[3]){albedo_def, albedo_def, albedo_def}, a));
+  TRY(sc_field_num(c, fj, &q, "fade_s", r_fade, &fade_def, fade));
+  if (!(chop > 0)) return sc_fail(c, fj, &q, "foam needs choppiness > 0 (its Jacobian is 1 without)");
+  wl_material *m = &c->mats[mat];
+  if (m->type != WL_MAT_DIELECTRIC) return sc_fail(c, fj, &q, "foam needs a dielectric material");
+  wl_f4 al = sc_f4(a, 0);
+  if ((m->flags & WL_MATF_FOAM) && memcmp(&m->albedo, &al, sizeof al))
+    return sc_fail(c, fj, &q, "another foaming ocean uses this material with another albedo");
+  m->flags |= WL_MATF_FOAM, m->albedo = al;
+  *foam = 1;
+  return 0;
+}
+
 const char *const sc_ocean_keys[] = {"resolution", "size",  "wind_speed", "wind_dir", "a",
                                      "rms_height", "l",     "depth",      "choppiness",
                                      "time",       "seed",  "spectrum",   "fetch",
-                                     "gamma",      "extent", "origin",    "y",  NULL};
+                                     "gamma",      "extent", "origin",    "y",
+                                     "calibration", "foam", NULL};
 
 int sc_ocean_params(sc_ctx *c, const cJSON *sh, const sc_path *p, wl_scene_ocean *so) {
   static const sc_range r_size = {0, 1e6, 1, 0}, r_wind = {0, 100, 1, 0};
@@ -77,9 +108,18 @@ int sc_ocean_params(sc_ctx *c, const cJSON *sh, const sc_path *p, wl_scene_ocean
   TRY(sc_field_num(c, sh, p, "gamma", r_gamma, &g33, &d.gamma));
   TRY(sc_field_int(c, sh, p, "seed", 0, 4294967295.0, &def_seed, &seed));
   d.seed = (uint32_t)seed;
-  int spec;
+  int spec, cal;
   TRY(sc_field_enum(c, sh, p, "spectrum", sc_spectra, 0, &spec));
   d.spectrum = spec ? WL_OCEAN_JONSWAP : WL_OCEAN_PHILLIPS;
+  /* the default for a sea: Cox & Munk's slopes, unless the amplitude is given */
+  int amp_given = sc_get(sh, "a") || sc_get(sh, "rms_height");
+  TRY(sc_field_enum(c, sh, p, "calibration", sc_calibrations, amp_given ? 0 : 1, &cal));
+  d.calibration = cal ? WL_OCEAN_CAL_COX_MUNK : WL_OCEAN_CAL_NONE;
+  if (cal && amp_given) {
+    sc_path q = sc_key(p, "calibration");
+    return sc_fail(c, sc_get(sh, "calibration"), &q,
+                   "cox_munk sets the amplitude: give neither a nor rms_height");
+  }
   double y, t;
   TRY(sc_field_num(c, sh, p, "y", R_COORD, &zero, &y));
   TRY(sc_field_num(c, sh, p, "time", r_time, &zero, &t));
@@ -122,6 +162,10 @@ int sc_ocean_params(sc_ctx *c, const cJSON *sh, const sc_path *p, wl_scene_ocean
 int sc_ocean(sc_ctx *c, const cJSON *sh, const sc_path *p, wl_u32 mat) {
   wl_scene_ocean par;
   TRY(sc_ocean_params(c, sh, p, &par));
+  double fade = 0;
+  int foam = 0;
+  TRY(sc_ocean_foam(c, sh, p, mat, par.desc.choppiness, &foam, &fade));
+  par.foam = foam, par.foam_fade_s = fade;
   size_t nx = par.nx, nz = par.nz;
   double y = par.y_m;
   if (c->no == c->cap_o) {
@@ -156,6 +200,35 @@ static int64_t sc_mod(int64_t a, int64_t n) {
   return r < 0 ? r + n : r;
 }
 
+/* cover[g] (N^2): the foam coverage of grid point g at time t: e^{-s / fade} for the
+ * youngest age s of wl_foam_ages (0 ... fade ln 2) at which J < J_t, else 0, so that a
+ * breaking crest stays foam (>= 0.5) for the fade's half-life; J_t from the same ages. */
+static cl_int sc_foam_cover(const wl_scene_ocean *so, wl_ocean *o, double t, float *cover) {
+  int n = wl_ocean_resolution(o);
+  size_t nn = (size_t)n * (size_t)n;
+  double jt, ages[WL_FOAM_AGES];
+  int nages = wl_foam_ages(so->foam_fade_s, ages);
+  if (wl_foam_threshold(&so->desc, wl_ocean_scale(o), wl_foam_monahan(so->desc.wind_speed_mps),
+                        ages, nages, &jt))
+    return WL_ERR_NOMEM;
+  float *jac = malloc(nn * sizeof *jac);
+  if (!jac) return WL_ERR_NOMEM;
+  cl_int err = CL_SUCCESS;
+  for (size_t g = 0; g < nn; ++g) cover[g] = 0;
+  for (int k = nages - 1; k >= 0 && err == CL_SUCCESS; --k) { /* oldest first: younger wins */
+    double age = ages[k];
+    wl_ocean_fields f;
+    memset(&f, 0, sizeof f);
+    f.jacobian = jac;
+    err = wl_ocean_evaluate(o, t - age, &f);
+    float c = (float)(age > 0 ? exp(-age / so->foam_fade_s) : 1.0);
+    for (size_t g = 0; err == CL_SUCCESS && g < nn; ++g)
+      if (jac[g] < jt) cover[g] = c;
+  }
+  free(jac);
+  return err;
+}
+
 cl_int wl_scene_apply_ocean(wl_scene *s, size_t index, wl_ocean *o, double time_s) {
   if (!o || !s || index >= s->num_oceans) return WL_ERR_ARGS;
   const wl_scene_ocean *so = &s->oceans[index];
@@ -168,8 +241,11 @@ cl_int wl_scene_apply_ocean(wl_scene *s, size_t index, wl_ocean *o, double time_
   f.height = malloc(nn * sizeof *f.height);
   f.disp = malloc(2 * nn * sizeof *f.disp);
   f.normal = malloc(nn * sizeof *f.normal);
+  float *cover = so->foam ? malloc(nn * sizeof *cover) : NULL;
   cl_int err = WL_ERR_NOMEM;
-  if (f.height && f.disp && f.normal) err = wl_ocean_evaluate(o, time_s, &f);
+  if (f.height && f.disp && f.normal && (cover || !so->foam))
+    err = cover ? sc_foam_cover(so, o, time_s, cover) : CL_SUCCESS;
+  if (err == CL_SUCCESS) err = wl_ocean_evaluate(o, time_s, &f);
   for (size_t r = 0; err == CL_SUCCESS && r < so->nz; ++r) {
     size_t jj = (size_t)sc_mod(so->first_j + (int64_t)r + n / 2, n);
     for (size_t c = 0; c < so->nx; ++c) { /* lattice index i samples column (i + N/2) mod N */
@@ -181,9 +257,10 @@ cl_int wl_scene_apply_ocean(wl_scene *s, size_t index, wl_ocean *o, double time_
       p->s[2] = (float)(wl_scene_ocean_coord(so, 1, r) + f.disp[2 * g + 1]);
       p->s[3] = 0;
       *nv = f.normal[g];
-      nv->s[3] = 0;
+      nv->s[3] = cover ? cover[g] : 0.0f;
     }
   }
+  free(cover);
   free(f.height);
   free(f.disp);
   free(f.normal);

@@ -78,6 +78,9 @@ typedef struct {
   float2 uv;
   float oscale, fw, uv_per_m;
   uint mat;
+#if WL_FEAT_FOAM
+  float foam; /* the vertices' foam coverage (normals' w) interpolated */
+#endif
 } pt_surface_t;
 
 static inline pt_surface_t pt_surface(__global const wl_tri *tris, __global const float4 *pos,
@@ -94,6 +97,9 @@ static inline pt_surface_t pt_surface(__global const wl_tri *tris, __global cons
   sf.n = nl > 0.0f ? ns / nl : sf.ng;
   sf.oscale = math_offset_scale(v0, v1, v2);
   sf.mat = tri.mat;
+#if WL_FEAT_FOAM
+  sf.foam = w * nrm[tri.v0].w + P->u * nrm[tri.v1].w + P->v * nrm[tri.v2].w;
+#endif
 #if WL_FEAT_TEXTURES
   sf.uv = w * uvs[tri.v0] + P->u * uvs[tri.v1] + P->v * uvs[tri.v2];
   {
@@ -113,6 +119,9 @@ static inline pt_surface_t pt_surface(__global const wl_tri *tris, __global cons
 static inline wl_material pt_material_at(__global const wl_material *materials,
                                          const pt_surface_t *sf PT_TEX_PARAMS) {
   wl_material m = materials[sf->mat];
+#if WL_FEAT_FOAM
+  if ((m.flags & WL_MATF_FOAM) && sf->foam >= 0.5f) m.type = WL_MAT_LAMBERT; /* whitecap */
+#endif
 #if WL_FEAT_TEXTURES
   (void)uvs;
   if (m.albedo_tex != WL_NO_TEXTURE) {
@@ -178,6 +187,11 @@ static inline int pt_sample_light(__global const wl_light *lights, __global cons
                                   __global const wl_tri *tris,
                                   __global const wl_material *materials PT_TEX_PARAMS) {
   if (!lights_sample(lights, cdf, nlights, x, u, ls)) return 0;
+#if WL_FEAT_ENV_LIGHT && WL_FEAT_ENVMAP
+  if (ls->type == WL_LIGHT_ENV) /* the image as pt_background reads it, times its scale */
+    ls->le = wl_xyz(lights[env_light_index(env_table(cdf, nlights))].radiance) *
+             env_image_le(texs[ls->prim], tex_images, texels, ls->wi);
+#endif
 #if WL_FEAT_TEXTURES && WL_FEAT_EMITTER && WL_FEAT_AREA_LIGHTS
   if (ls->type == WL_LIGHT_AREA)
     ls->le = pt_area_le(tris, materials, ls->prim, ls->bary, ls->le PT_TEX_ARGS);

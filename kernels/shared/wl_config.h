@@ -51,6 +51,14 @@
 #ifndef WL_FEAT_ENVMAP
 #define WL_FEAT_ENVMAP 0
 #endif
+/* a foaming sea (WL_MATF_FOAM): surface.h turns it Lambert where the foam covers it */
+#ifndef WL_FEAT_FOAM
+#define WL_FEAT_FOAM 0
+#endif
+/* the background is the Preetham sky (shared/sky.h; its block follows the light cdf) */
+#ifndef WL_FEAT_SKY
+#define WL_FEAT_SKY 0
+#endif
 /* participating media (kernels/shared/media.h): some camera, light or interface is in a
  * medium that absorbs or scatters; WL_VOL_BEAM: pm's volume estimate is the beam radiance
  * estimate (1) or ray marching with point queries (0) */
@@ -78,7 +86,13 @@
 #define WL_DEBUG 0
 #endif
 
-#define WL_FEAT_ANY_LIGHT (WL_FEAT_AREA_LIGHTS || WL_FEAT_SUN || WL_FEAT_POINT_LIGHTS)
+/* pt: the environment (sky or image) is a light of next-event estimation (shared/env.h) */
+#ifndef WL_FEAT_ENV_LIGHT
+#define WL_FEAT_ENV_LIGHT 0
+#endif
+
+#define WL_FEAT_ANY_LIGHT \
+  (WL_FEAT_AREA_LIGHTS || WL_FEAT_SUN || WL_FEAT_POINT_LIGHTS || WL_FEAT_ENV_LIGHT)
 
 /* ---- what the integrator does, decided once here (SmallVCM style) ----
  * WL_HAS_MAP_ESTIMATES   pm: a camera path's first diffuse vertex reads radiance estimates
