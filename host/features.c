@@ -48,7 +48,10 @@ void wl_features_from_scene(const wl_scene *s, wl_features *f) {
         f->dielectric = 1;
         if (s->materials[m].flags & WL_MATF_FOAM) f->foam = f->lambert = 1;
         break;
-      case WL_MAT_COOK_TORRANCE: f->cook_torrance = 1; break;
+      case WL_MAT_COOK_TORRANCE:
+        f->cook_torrance = 1;
+        if (s->materials[m].flags & WL_MATF_FOAM) f->foam = f->lambert = 1;
+        break;
       case WL_MAT_SEED: f->seed = 1; break;
       case WL_MAT_EMITTER: f->emitter = 1; break;
       default: break;

@@ -204,6 +204,22 @@ static double oc_mode_variance(const wl_ocean_desc *d, int n, int m) {
 
 void wl_ocean_resolve(const wl_ocean_desc *in, wl_ocean_desc *out) { oc_defaults(in, out); }
 
+double wl_ocean_desc_scale(const wl_ocean_desc *in) {
+  wl_ocean_desc d;
+  oc_defaults(in, &d);
+  if (d.spectrum == WL_OCEAN_SINGLE) return 1;
+  if (d.calibration == WL_OCEAN_CAL_COX_MUNK) {
+    double mss = wl_ocean_mss_resolved(&d) + wl_ocean_mss_subgrid(&d);
+    return mss > 0 && isfinite(mss) ? wl_ocean_cox_munk_mss(d.wind_speed_mps) / mss : 1;
+  }
+  if (!(d.rms_height_m > 0)) return 1;
+  int half = d.resolution / 2;
+  double sum = 0;
+  for (int m = -half; m < half; ++m)
+    for (int n = -half; n < half; ++n) sum += oc_mode_variance(&d, n, m);
+  return sum > 0 ? d.rms_height_m * d.rms_height_m / (2 * sum) : 1;
+}
+
 double wl_ocean_density(const wl_ocean_desc *d, double kx, double kz) {
   if (d->spectrum == WL_OCEAN_SINGLE) return 0;
   double dk = 2 * WL_PI / d->size_m;
@@ -273,13 +289,7 @@ static cl_int oc_bake_h0(wl_ocean *o) {
   double sum = 0;
   for (int j = 0; j < n; ++j)
     for (int i = 0; i < n; ++i) sum += oc_mode_variance(&o->d, i - half, j - half);
-  o->scale = 1;
-  if (o->d.spectrum != WL_OCEAN_SINGLE && o->d.rms_height_m > 0 && sum > 0)
-    o->scale = o->d.rms_height_m * o->d.rms_height_m / (2 * sum);
-  if (o->d.calibration == WL_OCEAN_CAL_COX_MUNK) {
-    double mss = wl_ocean_mss_resolved(&o->d) + wl_ocean_mss_subgrid(&o->d);
-    if (mss > 0 && isfinite(mss)) o->scale = wl_ocean_cox_munk_mss(o->d.wind_speed_mps) / mss;
-  }
+  o->scale = wl_ocean_desc_scale(&o->d);
   o->variance = o->d.spectrum == WL_OCEAN_SINGLE ? o->d.amplitude * o->d.amplitude / 2
                                                   : 2 * sum * o->scale;
   double dk = 2 * WL_PI / o->d.size_m;

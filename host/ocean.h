@@ -110,6 +110,8 @@ double wl_ocean_mode_variance(const wl_ocean_desc *d, int n, int m);
 double wl_ocean_variance(const wl_ocean *o);
 /* The factor the spectrum is scaled by (rms_height or calibration; 1 otherwise). */
 double wl_ocean_scale(const wl_ocean *o);
+/* The same from a desc alone (host only; what wl_ocean_create will apply). */
+double wl_ocean_desc_scale(const wl_ocean_desc *d);
 
 /* ---- slopes (host/ocean_slope.c). Mean-square slope = E[hx^2 + hz^2] of the height field
  * (before the choppy displacement), Cox & Munk's sigma_u^2 + sigma_c^2. */

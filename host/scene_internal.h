@@ -193,6 +193,9 @@ int sc_texture(sc_ctx *c, const cJSON *t, const sc_path *p, wl_u32 *index, doubl
 /* The material index for base material mat with the medium interface (in, out): a copy made
  * once per distinct interface. */
 int sc_material_interface(sc_ctx *c, size_t mat, wl_u32 in, wl_u32 out, size_t *res);
+/* The index of material m (a changed copy of material mat, with its name): an existing
+ * identical entry, or m appended. */
+int sc_material_variant(sc_ctx *c, size_t mat, const wl_material *m, size_t *res);
 
 /* ---- scene_geom.c: the triangle-list builder */
 /* Makes room for add_v vertices and add_t triangles; refuses scenes over the limits. */

@@ -214,6 +214,11 @@ int sc_field_medium(sc_ctx *c, const cJSON *obj, const sc_path *p, const char *k
 int sc_material_interface(sc_ctx *c, size_t mat, wl_u32 in, wl_u32 out, size_t *res) {
   wl_material m = c->mats[mat];
   m.medium_in = in, m.medium_out = out;
+  return sc_material_variant(c, mat, &m, res);
+}
+
+int sc_material_variant(sc_ctx *c, size_t mat, const wl_material *mv, size_t *res) {
+  wl_material m = *mv;
   for (size_t j = 0; j < c->nm; ++j)
     if (!memcmp(&c->mats[j], &m, sizeof m) && !strcmp(c->mat_names[j], c->mat_names[mat])) {
       *res = j;

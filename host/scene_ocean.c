@@ -28,30 +28,47 @@ double wl_scene_ocean_coord(const wl_scene_ocean *so, int axis, size_t idx) {
   return v;
 }
 
-/* The shape's "foam": {"albedo", "fade_s"}: marks its material WL_MATF_FOAM with the foam's
- * albedo (a dielectric does not use albedo otherwise). Foam needs choppiness (the Jacobian
- * is 1 without it) and a dielectric; two foaming oceans sharing a material must agree. */
-static int sc_ocean_foam(sc_ctx *c, const cJSON *sh, const sc_path *p, wl_u32 mat,
+/* The shape's "foam": {"albedo", "fade_s"} into m (its material, a dielectric): flag
+ * WL_MATF_FOAM and the foam's albedo (a dielectric does not use albedo otherwise). Foam
+ * needs choppiness (the Jacobian is 1 without it). */
+static int sc_ocean_foam(sc_ctx *c, const cJSON *sh, const sc_path *p, wl_material *m,
                          double chop, int *foam, double *fade) {
   static const char *const keys[] = {"albedo", "fade_s", NULL};
   static const sc_range r_fade = {0, 60, 0, 0};
-  static const double albedo_def = 0.5, fade_def = 3;
+  static const double albedo_def[3] = {0.5, 0.5, 0.5}, fade_def = 3;
   const cJSON *fj = sc_get(sh, "foam");
   if (!fj) return 0;
   sc_path q = sc_key(p, "foam");
   if (!cJSON_IsObject(fj)) return sc_fail(c, fj, &q, "expected an object");
   TRY(sc_keys(c, fj, &q, keys));
   double a[3];
-  TRY(sc_field_vec(c, fj, &q, "albedo", 3, R_UNIT, 1, (double[3]){albedo_def, albedo_def, albedo_def}, a));
+  TRY(sc_field_vec(c, fj, &q, "albedo", 3, R_UNIT, 1, albedo_def, a));
   TRY(sc_field_num(c, fj, &q, "fade_s", r_fade, &fade_def, fade));
   if (!(chop > 0)) return sc_fail(c, fj, &q, "foam needs choppiness > 0 (its Jacobian is 1 without)");
-  wl_material *m = &c->mats[mat];
   if (m->type != WL_MAT_DIELECTRIC) return sc_fail(c, fj, &q, "foam needs a dielectric material");
-  wl_f4 al = sc_f4(a, 0);
-  if ((m->flags & WL_MATF_FOAM) && memcmp(&m->albedo, &al, sizeof al))
-    return sc_fail(c, fj, &q, "another foaming ocean uses this material with another albedo");
-  m->flags |= WL_MATF_FOAM, m->albedo = al;
+  m->flags |= WL_MATF_FOAM, m->albedo = sc_f4(a, 0);
   *foam = 1;
+  return 0;
+}
+
+/* "subgrid_roughness": true turns m (a dielectric) into a Beckmann rough dielectric whose
+ * mean-square slope alpha^2 is the spectrum's beyond the grid (host/ocean.h), scaled as the
+ * sea will be (isotropic: the spectrum's up/cross-wind anisotropy is not kept). */
+static int sc_ocean_roughness(sc_ctx *c, const cJSON *sh, const sc_path *p,
+                              const wl_ocean_desc *d, wl_material *m) {
+  int on;
+  TRY(sc_field_bool(c, sh, p, "subgrid_roughness", 0, &on));
+  if (!on) return 0;
+  sc_path q = sc_key(p, "subgrid_roughness");
+  if (m->type != WL_MAT_DIELECTRIC)
+    return sc_fail(c, sc_get(sh, "subgrid_roughness"), &q, "needs a dielectric material");
+  double mss = wl_ocean_mss_subgrid(d) * wl_ocean_desc_scale(d);
+  if (!isfinite(mss))
+    return sc_fail(c, sc_get(sh, "subgrid_roughness"), &q,
+                   "needs a damping length l > 0 (the sub-grid slopes diverge without one)");
+  m->type = WL_MAT_COOK_TORRANCE, m->distribution = WL_MF_BECKMANN;
+  m->flags |= WL_MATF_REFLECT | WL_MATF_TRANSMIT;
+  m->roughness = (float)fmin(1.0, fmax(1e-4, sqrt(mss)));
   return 0;
 }
 
@@ -134,7 +151,14 @@ int sc_ocean(sc_ctx *c, const cJSON *sh, const sc_path *p, wl_u32 mat) {
   if (wl_ocean_validate(&d, msg, sizeof msg)) return sc_fail(c, sh, p, "%s", msg);
   double fade = 0;
   int foam = 0;
-  TRY(sc_ocean_foam(c, sh, p, mat, d.choppiness, &foam, &fade));
+  wl_material mv = c->mats[mat];
+  TRY(sc_ocean_foam(c, sh, p, &mv, d.choppiness, &foam, &fade));
+  TRY(sc_ocean_roughness(c, sh, p, &d, &mv));
+  if (memcmp(&mv, &c->mats[mat], sizeof mv)) { /* a copy for this sea */
+    size_t res;
+    TRY(sc_material_variant(c, mat, &mv, &res));
+    mat = (wl_u32)res;
+  }
   /* lattice columns inside the extent (a slack of 1e-9 cells keeps exact edges) */
   double dx = d.size_m / (double)n;
   double i0 = ceil((ext[0] - org[0]) / dx - 1e-9), i1 = floor((ext[2] - org[0]) / dx + 1e-9);

@@ -370,7 +370,7 @@ static int sc_shape(sc_ctx *c, const cJSON *sh, const sc_path *p) {
   static const char *const k_ocean[] = {
       "type",       "material", "name",  "medium_inside", "medium_outside", "resolution", "size", "wind_speed", "wind_dir",
       "a",          "rms_height", "l",   "depth",      "choppiness", "time", "seed",
-      "spectrum",   "fetch",    "gamma", "extent",     "origin", "y",  "calibration", "foam", NULL};
+      "spectrum",   "fetch",    "gamma", "extent",     "origin", "y",  "calibration", "foam", "subgrid_roughness", NULL};
   static const char *const *const keys[] = {k_quad, k_box,  k_sphere, k_tris,
                                             k_mesh, k_grid, k_ocean};
   typedef int (*builder)(sc_ctx *, const cJSON *, const sc_path *, wl_u32);

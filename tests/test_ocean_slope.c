@@ -166,8 +166,35 @@ static void test_slope_scene_default(void **state) {
   assert_non_null(strstr(err, "shapes[0].calibration: expected one of \"none\", \"cox_munk\""));
 }
 
+static void test_slope_subgrid_roughness(void **state) {
+  /* subgrid_roughness: the sea's own copy of its dielectric becomes Beckmann Cook-Torrance
+   * with alpha^2 = the sub-grid mean-square slope times the sea's scale (float); the quad
+   * sharing the material keeps the smooth one; refused without a damping length */
+  (void)state;
+  wl_scene s;
+  char err[512];
+  const char *json = SEA(",\"subgrid_roughness\":true},{\"type\":\"quad\",\"material\":"
+                         "\"w\",\"corners\":[[0,-1,0],[1,-1,0],[1,-1,1],[0,-1,1]]");
+  assert_int_equal(wl_scene_load_string(json, "sea.json", ".", NULL, 0, &s, err, sizeof err), 0);
+  const wl_scene_ocean *so = &s.oceans[0];
+  const wl_material *sea = &s.materials[s.tris[so->first_tri].mat];
+  const wl_material *quad = &s.materials[s.tris[s.num_tris - 1].mat];
+  double want = wl_ocean_mss_subgrid(&so->desc) * wl_ocean_desc_scale(&so->desc);
+  printf("  sea alpha %.5f (sub-grid mean-square slope %.5f)\n", sea->roughness, want);
+  assert_int_equal(sea->type, WL_MAT_COOK_TORRANCE);
+  assert_int_equal(sea->distribution, WL_MF_BECKMANN);
+  assert_true(fabs((double)sea->roughness * sea->roughness - want) < 1e-6 * want);
+  assert_int_equal(quad->type, WL_MAT_DIELECTRIC);
+  wl_scene_free(&s);
+  int rc = wl_scene_load_string(SEA(",\"rms_height\":0.1,\"subgrid_roughness\":true"), "sea.json",
+                                ".", NULL, 0, &s, err, sizeof err);
+  assert_int_equal(rc, WL_ERR_SCENE);
+  assert_non_null(strstr(err, "shapes[0].subgrid_roughness: needs a damping length"));
+}
+
 int main(void) {
   const struct CMUnitTest t[] = {cmocka_unit_test(test_slope_cox_munk),
-                                 cmocka_unit_test(test_slope_scene_default)};
+                                 cmocka_unit_test(test_slope_scene_default),
+                                 cmocka_unit_test(test_slope_subgrid_roughness)};
   return cmocka_run_group_tests_name("ocean_slope", t, wl_test_cl_setup, wl_test_cl_teardown);
 }
