@@ -119,7 +119,7 @@ cl_int wl_bvh_refit_run(wl_bvh_refit *f, cl_mem nodes, cl_mem packets, cl_mem tr
     CL_CHECK(wl_cl_args(f->k_nodes, 7, WL_ARG(nodes), WL_ARG(packets), WL_ARG(tris),
                         WL_ARG(pos), WL_ARG(f->node_list_buf), WL_ARG(first), WL_ARG(n)));
     /* in-order queue: each level's launch starts after the deeper one has finished */
-    CL_CHECK(wl_cl_run1d(f->cl, f->k_nodes, n, n < REFIT_LOCAL ? 1 : REFIT_LOCAL));
+    CL_CHECK(wl_cl_run1d(f->cl, f->k_nodes, n, REFIT_LOCAL));
   }
   CL_CHECK(clFinish(f->cl->queue));
   if (ms) *ms = (wl_now() - t0) * 1e3;

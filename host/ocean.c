@@ -193,6 +193,11 @@ double wl_ocean_mode_variance(const wl_ocean_desc *in, int n, int m) {
 }
 
 double wl_ocean_variance(const wl_ocean *o) { return o ? o->variance : 0; }
+void wl_ocean_device_fields(const wl_ocean *o, cl_mem *disp, cl_mem *nrm) {
+  *disp = o->disp_buf;
+  *nrm = o->nrm_buf;
+}
+
 int wl_ocean_resolution(const wl_ocean *o) { return o ? o->n : 0; }
 void wl_ocean_set_packed(wl_ocean *o, int packed) {
   if (o) o->packed = packed ? 1 : 0;

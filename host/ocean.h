@@ -115,6 +115,11 @@ cl_int wl_ocean_read_spectrum(wl_ocean *o, double time_s, cl_float2 *out);
 /* Tests: in-place transform of 4 N^2 complex values through the baked plan. */
 cl_int wl_ocean_transform(wl_ocean *o, int forward, cl_float2 *data);
 int wl_ocean_resolution(const wl_ocean *o);
+/* The device buffers the last wl_ocean_evaluate left (owned by the ocean, valid until the next
+ * evaluate or destroy), N*N float4 each, index j*N + i: disp = (x displacement, h,
+ * z displacement, J), nrm = (unit normal, 0). For kernels that read the sea where it is
+ * (host/animate.c); the queue orders them after the evaluation. */
+void wl_ocean_device_fields(const wl_ocean *o, cl_mem *disp, cl_mem *nrm);
 void wl_ocean_destroy(wl_ocean *o); /* NULL-safe; the last one calls clfftTeardown */
 
 #endif

@@ -80,6 +80,9 @@ typedef struct {
                                                queues after the camera's (tmax = INF) */
   wl_ray_sample *sample_shadow;             /* non-NULL: sample pt_shadow's queues (tmax
                                                in dir.w); not with thesis_shadows */
+  int dynamic_geometry;                     /* 1: positions, normals and the BVH writable
+                                               by kernels (an animation moves and refits
+                                               them on the device: host/animate.h) */
 } wl_render_opts;
 
 /* Stopping rules besides film.spp (a separate struct so that existing wl_render_opts

@@ -150,20 +150,27 @@ fail:
   return err;
 }
 
+cl_int render_run(wl_renderer *r, const wl_checkpoint_hook *hook, float **rgb) {
+  wl_estimate *e = NULL;
+  *rgb = NULL;
+  r->st->estimated_relmse_variance = r->st->estimated_relmse_bias = -1;
+  cl_int err = estimate_open(r, &e);
+  if (err == CL_SUCCESS && r->caps.maps_once) err = photon_maps(r);
+  if (err == CL_SUCCESS && r->caps.photons) err = photon_estimates(r);
+  if (err == CL_SUCCESS) err = render_passes(r, e, hook);
+  if (err == CL_SUCCESS) err = render_resolve(r, e, rgb);
+  estimate_close(e);
+  return err;
+}
+
 cl_int wl_render_checkpointed(wl_cl *cl, const wl_scene *s, const wl_render_opts *o,
                               const wl_render_limits *lim, const wl_checkpoint_hook *hook,
                               float **rgb, wl_render_stats *st) {
   wl_renderer r;
-  wl_estimate *e = NULL;
   *rgb = NULL;
   cl_int err = render_open(&r, cl, s, o, lim, st);
   st->estimated_relmse_variance = st->estimated_relmse_bias = -1;
-  if (err == CL_SUCCESS) err = estimate_open(&r, &e);
-  if (err == CL_SUCCESS && r.caps.maps_once) err = photon_maps(&r);
-  if (err == CL_SUCCESS && r.caps.photons) err = photon_estimates(&r);
-  if (err == CL_SUCCESS) err = render_passes(&r, e, hook);
-  if (err == CL_SUCCESS) err = render_resolve(&r, e, rgb);
-  estimate_close(e);
+  if (err == CL_SUCCESS) err = render_run(&r, hook, rgb);
   render_close(&r);
   return err;
 }

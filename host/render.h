@@ -20,6 +20,7 @@
 #include <stdint.h>
 
 #include "bvh.h"
+#include "checkpoint.h"
 #include "kdtree.h"
 #include "pathtrace.h"
 #include "render_buffers.h"
@@ -128,6 +129,30 @@ static inline cl_mem render_count(const wl_renderer *r, int c) {
 cl_int render_open(wl_renderer *r, wl_cl *cl, const wl_scene *s, const wl_render_opts *o,
                    const wl_render_limits *lim, wl_render_stats *st);
 void render_close(wl_renderer *r);
+/* The renderer's stages for its scene as it is now: the photon maps and estimates (pm), the
+ * passes (hook: checkpoints, may be NULL), the resolve into *rgb (malloc'd). On an open
+ * renderer, once; again only after render_frame_reset. */
+cl_int render_run(wl_renderer *r, const wl_checkpoint_hook *hook, float **rgb);
+/* Makes an open renderer that has run ready to run again (the next frame of an animation):
+ * empty films and counters, this frame's stats in st (the caller fills what render_open
+ * put there), the per-frame buffers released (precomputed irradiance, estimate parameters)
+ * or made afresh (sppm's statistics). */
+cl_int render_frame_reset(wl_renderer *r, wl_render_stats *st);
+/* The parts of the frame parameters that follow the scene's bounds (scene_min/max/scale)
+ * and the light cdf (light powers: a sun's follows the bounds), from r->s. */
+cl_int render_frame_bounds(wl_renderer *r);
+/* After the scene's vertices moved on the device and its bounds and lights were updated
+ * (host/animate.c): render_frame_bounds, then the frame parameters, lights and light cdf
+ * written to the device. */
+cl_int render_upload_moved(wl_renderer *r);
+/* The bounds lo, hi of the vertices of the scene's specular triangles, those t with skip[t]
+ * excluded (skip may be NULL); returns whether there is one (else lo, hi are unset). */
+int render_specular_bounds(const wl_scene *s, const unsigned char *skip, float lo[3],
+                           float hi[3]);
+/* The photon emission's geometry in r->pp from the scene's bounds and the specular
+ * triangles' bounds (any: whether there are any): the scene's bounding sphere, the caustic
+ * photons' target sphere and box. */
+void render_photon_aim(wl_renderer *r, int any, const float lo[3], const float hi[3]);
 /* Buffer id's estimate (bytes) for the sizes z. */
 double wl_buffer_estimate(const wl_buffer_sizes *z, int id);
 /* Makes buffer id at its estimated size (at least 16 bytes) from host (may be NULL). */

@@ -187,6 +187,20 @@ static float *light_cdf(const wl_scene *s, float *total) {
   return c;
 }
 
+cl_int render_frame_bounds(wl_renderer *r) {
+  const wl_scene *s = r->s;
+  wl_frame_params *fp = &r->fp;
+  fp->scene_scale = 0;
+  for (int i = 0; i < 3; ++i) {
+    fp->scene_min.s[i] = s->bounds_min[i];
+    fp->scene_max.s[i] = s->bounds_max[i];
+    float e = s->bounds_max[i] - s->bounds_min[i];
+    if (e > fp->scene_scale) fp->scene_scale = e;
+  }
+  free(r->cdf);
+  return (r->cdf = light_cdf(s, &fp->total_light_power)) ? CL_SUCCESS : WL_ERR_NOMEM;
+}
+
 /* The frame parameters, the light cdf and the triangle -> area light table. */
 static cl_int frame_params(wl_renderer *r) {
   const wl_scene *s = r->s;
@@ -203,19 +217,13 @@ static cl_int frame_params(wl_renderer *r) {
   fp->rr_depth = (wl_u32)s->rr_depth;
   fp->num_lights = (wl_u32)s->num_lights;
   fp->num_tris = (wl_u32)s->num_tris;
-  for (int i = 0; i < 3; ++i) {
-    fp->scene_min.s[i] = s->bounds_min[i];
-    fp->scene_max.s[i] = s->bounds_max[i];
-    fp->background.s[i] = s->background[i];
-    float e = s->bounds_max[i] - s->bounds_min[i];
-    if (e > fp->scene_scale) fp->scene_scale = e;
-  }
+  for (int i = 0; i < 3; ++i) fp->background.s[i] = s->background[i];
   for (size_t i = 0; i < s->num_lights; ++i)
     if (s->lights[i].type == WL_LIGHT_AREA) fp->num_area_lights = (wl_u32)(i + 1);
   fp->env_tex = s->env_tex;
   fp->camera_medium = s->camera_medium;
   const size_t ntris = s->num_tris ? s->num_tris : 1;
-  if (!(r->cdf = light_cdf(s, &fp->total_light_power)) ||
+  if (render_frame_bounds(r) != CL_SUCCESS ||
       !(r->prim_light = malloc(ntris * sizeof *r->prim_light)))
     return WL_ERR_NOMEM;
   memset(r->prim_light, 0xff, ntris * sizeof *r->prim_light);
@@ -274,9 +282,15 @@ static cl_int upload_scene(wl_renderer *r) {
             {WL_BUF_materials, s->materials}, {WL_BUF_lights, s->lights},
             {WL_BUF_light_cdf, r->cdf},      {WL_BUF_prim_light, r->prim_light},
             {WL_BUF_media, r->feat.media ? s->media : NULL}};
-  for (size_t i = 0; i < sizeof up / sizeof up[0]; ++i)
-    if (up[i].id != WL_BUF_media || r->feat.media)
-      CL_CHECK(render_buffer(r, up[i].id, CL_MEM_READ_ONLY, up[i].host));
+  for (size_t i = 0; i < sizeof up / sizeof up[0]; ++i) {
+    const int id = up[i].id;
+    /* an animation moves the vertices and refits the BVH on the device (animate.c) */
+    const int moved = id == WL_BUF_positions || id == WL_BUF_normals ||
+                      id == WL_BUF_bvh_nodes || id == WL_BUF_bvh_packets;
+    const cl_mem_flags f = r->o->dynamic_geometry && moved ? CL_MEM_READ_WRITE
+                                                           : CL_MEM_READ_ONLY;
+    if (id != WL_BUF_media || r->feat.media) CL_CHECK(render_buffer(r, id, f, up[i].host));
+  }
 fail:
   return err;
 }
@@ -336,22 +350,11 @@ fail:
   return err;
 }
 
-/* The photon stage's buffers and the emission geometry: the scene's bounding sphere, and the
- * box and sphere of the specular objects the caustic photons are aimed at. */
-static cl_int make_photon_buffers(wl_renderer *r) {
-  cl_int err = CL_SUCCESS;
-  const wl_scene *s = r->s;
-  const cl_mem_flags RW = CL_MEM_READ_WRITE;
-  CL_CHECK(render_buffer(r, WL_BUF_photon_params, CL_MEM_READ_ONLY, NULL));
-  static const int ids[] = {WL_BUF_store_count, WL_BUF_photon_staging, WL_BUF_photon_chunks,
-                            WL_BUF_photon_path_counts, WL_BUF_visible_points};
-  for (size_t i = 0; i < sizeof ids / sizeof ids[0]; ++i)
-    CL_CHECK(render_buffer(r, ids[i], RW, NULL));
-  wl_photon_params *pp = &r->pp;
-  float lo[3], hi[3];
+int render_specular_bounds(const wl_scene *s, const unsigned char *skip, float lo[3],
+                           float hi[3]) {
   int any = 0;
   for (size_t t = 0; t < s->num_tris; ++t) {
-    if (s->tris[t].mat >= s->num_materials ||
+    if ((skip && skip[t]) || s->tris[t].mat >= s->num_materials ||
         !wl_material_is_specular(&s->materials[s->tris[t].mat]))
       continue;
     const wl_u32 v[3] = {s->tris[t].v0, s->tris[t].v1, s->tris[t].v2};
@@ -364,15 +367,19 @@ static cl_int make_photon_buffers(wl_renderer *r) {
       any = 1;
     }
   }
+  return any;
+}
+
+void render_photon_aim(wl_renderer *r, int any, const float lo[3], const float hi[3]) {
+  const wl_scene *s = r->s;
+  wl_photon_params *pp = &r->pp;
   double sr = 0, tr = 0;
   for (int a = 0; a < 3; ++a) {
     const double e = (double)(s->bounds_max[a] - s->bounds_min[a]);
     pp->scene_sphere.s[a] = 0.5f * (s->bounds_min[a] + s->bounds_max[a]);
     sr += 0.25 * e * e;
-    if (any) {
-      pp->target_sphere.s[a] = 0.5f * (lo[a] + hi[a]);
-      tr += 0.25 * (double)(hi[a] - lo[a]) * (double)(hi[a] - lo[a]);
-    }
+    pp->target_sphere.s[a] = any ? 0.5f * (lo[a] + hi[a]) : 0.0f;
+    if (any) tr += 0.25 * (double)(hi[a] - lo[a]) * (double)(hi[a] - lo[a]);
   }
   pp->scene_sphere.s[3] = (float)(sqrt(sr) * 1.001 + 1e-6);
   pp->target_sphere.s[3] = any ? (float)(sqrt(tr) * 1.001 + 1e-6) : 0.0f;
@@ -383,9 +390,73 @@ static cl_int make_photon_buffers(wl_renderer *r) {
     pp->target_lo.s[a] = any ? (float)(lo[a] - pad) : 0.0f;
     pp->target_hi.s[a] = any ? (float)(hi[a] + pad) : -1.0f;
   }
-  pp->seed = s->seed;
-  pp->max_depth = (wl_u32)s->max_depth;
+}
+
+/* The photon stage's buffers and the emission geometry: the scene's bounding sphere, and the
+ * box and sphere of the specular objects the caustic photons are aimed at. */
+static cl_int make_photon_buffers(wl_renderer *r) {
+  cl_int err = CL_SUCCESS;
+  const wl_scene *s = r->s;
+  const cl_mem_flags RW = CL_MEM_READ_WRITE;
+  CL_CHECK(render_buffer(r, WL_BUF_photon_params, CL_MEM_READ_ONLY, NULL));
+  static const int ids[] = {WL_BUF_store_count, WL_BUF_photon_staging, WL_BUF_photon_chunks,
+                            WL_BUF_photon_path_counts, WL_BUF_visible_points};
+  for (size_t i = 0; i < sizeof ids / sizeof ids[0]; ++i)
+    CL_CHECK(render_buffer(r, ids[i], RW, NULL));
+  float lo[3], hi[3];
+  const int any = render_specular_bounds(s, NULL, lo, hi);
+  render_photon_aim(r, any, lo, hi);
+  r->pp.seed = s->seed;
+  r->pp.max_depth = (wl_u32)s->max_depth;
   r->st->max_radius = s->pm.max_radius > 0 ? s->pm.max_radius : 0.02 * r->fp.scene_scale;
+fail:
+  return err;
+}
+
+cl_int render_upload_moved(wl_renderer *r) {
+  cl_int err = CL_SUCCESS;
+  const wl_scene *s = r->s;
+  cl_command_queue q = r->cl->queue;
+  CL_CHECK(render_frame_bounds(r));
+  CL_CHECK(clEnqueueWriteBuffer(q, r->b.frame_params, CL_FALSE, 0, sizeof r->fp, &r->fp, 0,
+                                NULL, NULL));
+  if (s->num_lights) {
+    CL_CHECK(clEnqueueWriteBuffer(q, r->b.lights, CL_FALSE, 0,
+                                  s->num_lights * sizeof *s->lights, s->lights, 0, NULL, NULL));
+    CL_CHECK(clEnqueueWriteBuffer(q, r->b.light_cdf, CL_FALSE, 0,
+                                  s->num_lights * sizeof *r->cdf, r->cdf, 0, NULL, NULL));
+  }
+  CL_CHECK(clFinish(q)); /* the host copies may change before the next frame */
+fail:
+  return err;
+}
+
+cl_int render_frame_reset(wl_renderer *r, wl_render_stats *st) {
+  cl_int err = CL_SUCCESS;
+  static const int per_frame[] = {WL_BUF_global_irradiance, WL_BUF_caustic_irradiance,
+                                  WL_BUF_estimate_params, WL_BUF_sppm_stats,
+                                  WL_BUF_sppm_radius};
+  for (size_t i = 0; i < sizeof per_frame / sizeof per_frame[0]; ++i)
+    wl_cl_release(r->cl, &r->b.all[per_frame[i]], r->b.bytes[per_frame[i]]);
+  r->st = st;
+  memset(&r->est, 0, sizeof r->est);
+  memset(r->count, 0, sizeof r->count);
+  const cl_float zero4[4] = {0, 0, 0, 0};
+  const wl_u32 zero = 0;
+  cl_command_queue q = r->cl->queue;
+  CL_CHECK(clEnqueueFillBuffer(q, r->b.film, zero4, sizeof zero4, 0,
+                               r->npix * sizeof(cl_float4), 0, NULL, NULL));
+  CL_CHECK(clEnqueueFillBuffer(q, r->b.film_odd, zero4, sizeof zero4, 0,
+                               r->npix * sizeof(cl_float4), 0, NULL, NULL));
+  CL_CHECK(clEnqueueFillBuffer(q, r->b.counters, &zero, sizeof zero, 0, 4 * sizeof(wl_u32), 0,
+                               NULL, NULL));
+  if (r->caps.pm_err)
+    CL_CHECK(clEnqueueFillBuffer(q, r->b.pm_err, zero4, sizeof zero4, 0,
+                                 3 * r->npix * sizeof(cl_float4), 0, NULL, NULL));
+  if (r->caps.photons)
+    st->max_radius = r->s->pm.max_radius > 0 ? r->s->pm.max_radius : 0.02 * r->fp.scene_scale;
+  if (r->caps.gathers) CL_CHECK(sppm_init(r));
+  CL_CHECK(clFinish(q));
 fail:
   return err;
 }

@@ -193,6 +193,10 @@ void wl_scene_free(wl_scene *s);
 /* The one place that follows moved vertices: whoever changes s->pos after loading calls this
  * before the BVH build; it recomputes the bounds and what depends on them (the suns' power). */
 void wl_scene_geometry_changed(wl_scene *s);
+/* The same for vertices that moved where the host does not see them (on the device: an
+ * animation, host/animate.c): the caller gives the new bounds of all vertices; s->pos is
+ * left as it is. */
+void wl_scene_bounds_moved(wl_scene *s, const float lo[3], const float hi[3]);
 
 /* Moves the vertices and normals of s->oceans[index] (see wl_scene_ocean) to an evaluation
  * of o at time_s, then calls wl_scene_geometry_changed. o must have been created (or

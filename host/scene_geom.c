@@ -173,3 +173,9 @@ void wl_scene_geometry_changed(wl_scene *s) {
   sc_bounds(s->pos, s->num_verts, s->bounds_min, s->bounds_max);
   sc_sun_powers(s->lights, s->sun_irradiance, s->num_lights, s->bounds_min, s->bounds_max);
 }
+
+void wl_scene_bounds_moved(wl_scene *s, const float lo[3], const float hi[3]) {
+  if (!s) return;
+  for (int a = 0; a < 3; ++a) s->bounds_min[a] = lo[a], s->bounds_max[a] = hi[a];
+  sc_sun_powers(s->lights, s->sun_irradiance, s->num_lights, s->bounds_min, s->bounds_max);
+}

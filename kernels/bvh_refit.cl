@@ -1,7 +1,6 @@
 #line 2 "bvh_refit.cl"
-/* bvh_refit.cl: the BVH4's bounds refit after its triangles moved (host/bvh_refit.c), and
- * the placing of an FFT ocean's evaluated lattice into the scene's vertices. A program of its
- * own, built without the scene's options.
+/* bvh_refit.cl: the BVH4's bounds refit after its triangles moved (host/bvh_refit.c). A
+ * program of its own, built without the scene's options.
  *
  * refit_packets: one work-item a packet of the list; From: the moved positions; To: the
  *   packet's vertex lanes (a degenerate triangle's lanes zero, as host/bvh.c makes them).
@@ -12,25 +11,13 @@
  *   refit before its parent (invariant: after level l, every listed node at depth >= l
  *   bounds exactly the triangles below it). The tree's shape and its child and prim
  *   references never change.
- * ocean_place: one work-item a lattice vertex of one ocean; From: the ocean's device fields
- *   (host/ocean.c: disp = (-lambda Dx, h, -lambda Dz, J), the unit normal) and the lattice's
- *   coordinates at rest; To: its scene vertex and normal, computed as
- *   host/scene_ocean.c's wl_scene_apply_ocean computes them (in double where the device has
- *   it, then rounded to float: the same floats), and the bounds of the ocean's vertices,
- *   reduced per work-group, then one atomic min and max a group on order-preserving integer
- *   keys of the floats.
  * Min and max are written as host/bvh.c's comparisons (a < b ? a : b), so bounds are the
  * exact extremes of the vertex floats. */
 #include "shared/wl_types.h"
 
 #ifdef cl_khr_fp64
 #pragma OPENCL EXTENSION cl_khr_fp64 : enable
-typedef double place_real; /* the rest coordinates: exact as the host's doubles */
-#else
-typedef float place_real;  /* without double: within one float rounding of the host */
 #endif
-
-#define REFIT_WG 64 /* ocean_place's work-group (its local reduction) */
 
 static float refit_min(float a, float b) { return a < b ? a : b; }
 static float refit_max(float a, float b) { return a > b ? a : b; }
@@ -133,49 +120,4 @@ __kernel void refit_nodes(__global wl_bvh4_node *nodes, __global const wl_tri4 *
   nodes[id].max_y = (float4)(hi[0].y, hi[1].y, hi[2].y, hi[3].y);
   nodes[id].min_z = (float4)(lo[0].z, lo[1].z, lo[2].z, lo[3].z);
   nodes[id].max_z = (float4)(hi[0].z, hi[1].z, hi[2].z, hi[3].z);
-}
-
-/* Order-preserving int key of a float (no NaN): a < b <=> key(a) < key(b). */
-static int refit_key(float f) {
-  const int i = as_int(f);
-  return i < 0 ? i ^ 0x7fffffff : i;
-}
-
-/* From: the ocean's disp and nrm (N x N, index j N + i), the rest coordinates xs[nx], zs[nz]
- * and y_m. Lattice vertex (c, r) samples grid column (col0 + c) mod N, row (row0 + r) mod N.
- * To: pos and nrm at first_vert + r nx + c; bounds[0..3) the min keys, [3..6) the max keys
- * of the vertices (atomic: the caller fills them with INT_MAX and INT_MIN first). */
-__kernel __attribute__((reqd_work_group_size(REFIT_WG, 1, 1)))
-void ocean_place(__global const float4 *disp, __global const float4 *nrm_in,
-                 __global const place_real *xs, __global const place_real *zs,
-                 place_real y_m, uint n, uint nx, uint nz, uint col0, uint row0,
-                 uint first_vert, __global float4 *pos, __global float4 *nrm,
-                 __global int *bounds) {
-  __local int red[6][REFIT_WG];
-  const uint i = get_global_id(0), l = get_local_id(0);
-  int key[6] = {INT_MAX, INT_MAX, INT_MAX, INT_MIN, INT_MIN, INT_MIN};
-  if (i < nx * nz) {
-    const uint r = i / nx, c = i - r * nx;
-    const uint g = ((row0 + r) & (n - 1u)) * n + ((col0 + c) & (n - 1u));
-    const float4 d = disp[g];
-    const float4 p = (float4)((float)(xs[c] + (place_real)d.x), (float)(y_m + (place_real)d.y),
-                              (float)(zs[r] + (place_real)d.z), 0.0f);
-    pos[first_vert + i] = p;
-    nrm[first_vert + i] = (float4)(nrm_in[g].xyz, 0.0f);
-    key[0] = key[3] = refit_key(p.x);
-    key[1] = key[4] = refit_key(p.y);
-    key[2] = key[5] = refit_key(p.z);
-  }
-  for (int a = 0; a < 6; ++a) red[a][l] = key[a];
-  barrier(CLK_LOCAL_MEM_FENCE);
-  for (uint s = REFIT_WG / 2; s > 0; s >>= 1) {
-    if (l < s)
-      for (int a = 0; a < 6; ++a)
-        red[a][l] = a < 3 ? min(red[a][l], red[a][l + s]) : max(red[a][l], red[a][l + s]);
-    barrier(CLK_LOCAL_MEM_FENCE);
-  }
-  if (l == 0) {
-    for (int a = 0; a < 3; ++a) atomic_min(&bounds[a], red[a][0]);
-    for (int a = 3; a < 6; ++a) atomic_max(&bounds[a], red[a][0]);
-  }
 }

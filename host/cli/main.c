@@ -23,6 +23,7 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
+#include "animate.h"
 #include "checkpoint.h"
 #include "cl_util.h"
 #include "cli.h"
@@ -334,13 +335,14 @@ static int checkpoint_name(const char *out, char *buf, size_t n) {
 }
 
 /* Renders the scene as it is now and writes its outputs and stats; returns the exit code.
- * cs (may be NULL): checkpoints to write and/or the state to resume from; the checkpoint is
+ * anim (may be NULL): the animation whose kept renderer renders it (host/animate.h), else a
+ * renderer of its own. cs (may be NULL): checkpoints to write and/or the state to resume from; the checkpoint is
  * removed once the frame's outputs are written and the render is complete (kept after a
  * --time or interrupt stop, which --resume can continue). */
-static int render_frame(wl_cl *cl, const wl_scene *scene, const wl_render_opts *ro,
-                        const wl_render_limits *lim, const char *const *outs, int nout,
-                        const char *stats_out, float exposure, int quiet, double t0,
-                        ckpt_state *cs) {
+static int render_frame(wl_cl *cl, wl_anim *anim, const wl_scene *scene,
+                        const wl_render_opts *ro, const wl_render_limits *lim,
+                        const char *const *outs, int nout, const char *stats_out,
+                        float exposure, int quiet, double t0, ckpt_state *cs) {
   float *rgb = NULL;
   wl_render_stats st;
   char err_msg[1024];
@@ -355,7 +357,8 @@ static int render_frame(wl_cl *cl, const wl_scene *scene, const wl_render_opts *
                                 .resume = cs->resume.film ? &cs->resume : NULL};
     cs->last = wl_now();
   }
-  cl_int err = wl_render_checkpointed(cl, scene, &o, lim, cs ? &hook : NULL, &rgb, &st);
+  cl_int err = anim ? wl_anim_render(anim, &o, cs ? &hook : NULL, &rgb, &st)
+                   : wl_render_checkpointed(cl, scene, &o, lim, cs ? &hook : NULL, &rgb, &st);
   wl_progress_end(&bar);
   if (err) {
     fprintf(stderr, "waterlight: render failed: %s\n", wl_cl_err_name(err));
@@ -645,28 +648,65 @@ static int frame_checkpoint(const wl_scene *scene, const render_args *ra, int fr
   return 0;
 }
 
+/* Moves the scene to frame `frame`: the FFT oceans at the shape's time + frame / fps; with
+ * anim (--frames) on the device after its first frame (host/animate.h), else on the host
+ * through oceans. Returns 0 or the exit code. */
+static int move_to_frame(wl_scene *scene, const render_args *ra, wl_anim *anim,
+                         wl_ocean **oceans, int frame) {
+  cl_int err = CL_SUCCESS;
+  if (anim) {
+    if ((err = wl_anim_move(anim, frame)) != CL_SUCCESS) {
+      fprintf(stderr, "waterlight: frame %d: moving the scene failed: %s\n", frame,
+              wl_cl_err_name(err));
+      return exit_code_for(err);
+    }
+    return 0;
+  }
+  for (size_t i = 0; i < scene->num_oceans; ++i) {
+    double t = scene->oceans[i].time_s + (ra->frames ? frame / ra->fps : 0.0);
+    if ((err = wl_scene_apply_ocean(scene, i, oceans[i], t)) != CL_SUCCESS) {
+      fprintf(stderr, "waterlight: ocean evaluation failed: %s\n", wl_cl_err_name(err));
+      return exit_code_for(err);
+    }
+  }
+  return 0;
+}
+
+/* The oceans of a single render (not --frames), or the animation of --frames, which keeps
+ * one renderer for all frames. Returns 0 or the exit code. */
+static int open_motion(wl_cl *cl, wl_scene *scene, const render_args *ra,
+                       const wl_render_opts *ro, wl_ocean ***oceans, wl_anim **anim) {
+  cl_int err;
+  if (ra->frames) {
+    const wl_anim_desc d = {.fps = ra->fps, .host_mirror = ra->checkpoint_s >= 0 || ra->resume};
+    if ((err = wl_anim_open(cl, scene, ro, &ra->lim, &d, anim)) != CL_SUCCESS) {
+      fprintf(stderr, "waterlight: animation setup failed: %s\n", wl_cl_err_name(err));
+      return exit_code_for(err);
+    }
+    return 0;
+  }
+  if (!scene->num_oceans) return 0;
+  if (!(*oceans = calloc(scene->num_oceans, sizeof **oceans))) return 1;
+  for (size_t i = 0; i < scene->num_oceans; ++i)
+    if ((err = wl_ocean_create(cl, &scene->oceans[i].desc, &(*oceans)[i])) != CL_SUCCESS) {
+      fprintf(stderr, "waterlight: ocean setup failed: %s\n", wl_cl_err_name(err));
+      return exit_code_for(err);
+    }
+  return 0;
+}
+
 /* Renders frames ra->frame_first..frame_last (one when not --frames): the FFT oceans are
  * created once (so clFFT's plans are baked once) and moved to each frame's time before it
- * is rendered. Returns the exit code. */
+ * is rendered; with --frames one renderer serves every frame (host/animate.h). Returns the
+ * exit code. */
 static int render_frames(wl_cl *cl, wl_scene *scene, const render_args *ra,
                          const wl_render_opts *ro, double t0) {
   wl_ocean **oceans = NULL;
-  cl_int err;
+  wl_anim *anim = NULL;
   int rc = 0;
   ckpt_state *cs = calloc(1, sizeof *cs); /* (a WL_PATH_MAX path and a state: not the stack) */
   if (!cs) return 1;
-  if (scene->num_oceans) {
-    if (!(oceans = calloc(scene->num_oceans, sizeof *oceans))) {
-      rc = 1;
-      goto done;
-    }
-    for (size_t i = 0; i < scene->num_oceans; ++i)
-      if ((err = wl_ocean_create(cl, &scene->oceans[i].desc, &oceans[i])) != CL_SUCCESS) {
-        fprintf(stderr, "waterlight: ocean setup failed: %s\n", wl_cl_err_name(err));
-        rc = exit_code_for(err);
-        goto done;
-      }
-  }
+  if ((rc = open_motion(cl, scene, ra, ro, &oceans, &anim))) goto done;
   for (int frame = ra->frame_first; frame <= ra->frame_last && rc == 0; ++frame) {
     char frame_out[WL_MAX_OUTPUTS][WL_PATH_MAX], frame_stats[WL_PATH_MAX];
     const char *outs[WL_MAX_OUTPUTS];
@@ -698,25 +738,19 @@ static int render_frames(wl_cl *cl, wl_scene *scene, const render_args *ra,
       continue;
     }
     double t_frame = wl_now();
-    for (size_t i = 0; i < scene->num_oceans; ++i) {
-      double t = scene->oceans[i].time_s + (ra->frames ? frame / ra->fps : 0.0);
-      if ((err = wl_scene_apply_ocean(scene, i, oceans[i], t)) != CL_SUCCESS) {
-        fprintf(stderr, "waterlight: ocean evaluation failed: %s\n", wl_cl_err_name(err));
-        rc = exit_code_for(err);
-        goto done;
-      }
-    }
+    if ((rc = move_to_frame(scene, ra, anim, oceans, frame))) goto done;
     if (ra->checkpoint_s >= 0 || ra->resume) {
       if ((rc = frame_checkpoint(scene, ra, frame, outs[0], cs))) goto done;
-      rc = render_frame(cl, scene, ro, &ra->lim, outs, ra->nout, stats_out,
+      rc = render_frame(cl, anim, scene, ro, &ra->lim, outs, ra->nout, stats_out,
                         (float)ra->exposure, ra->quiet, ra->frames ? t_frame : t0, cs);
       wl_checkpoint_free(&cs->resume);
     } else {
-      rc = render_frame(cl, scene, ro, &ra->lim, outs, ra->nout, stats_out,
+      rc = render_frame(cl, anim, scene, ro, &ra->lim, outs, ra->nout, stats_out,
                         (float)ra->exposure, ra->quiet, ra->frames ? t_frame : t0, NULL);
     }
   }
 done:
+  wl_anim_close(anim);
   for (size_t i = 0; oceans && i < scene->num_oceans; ++i) wl_ocean_destroy(oceans[i]);
   free(oceans);
   wl_checkpoint_free(&cs->resume);
