@@ -8,6 +8,7 @@
  * one function a kernel, each argument list written once. */
 #include <stdlib.h>
 
+#include "lightmesh.h"
 #include "render.h"
 
 cl_int bind_media_textures(wl_renderer *r, cl_kernel k, int first, int media) {
@@ -71,7 +72,8 @@ static cl_int bind_shade(wl_renderer *r, int c) {
   const cl_mem q = render_queue(r, c), n = render_count(r, c);
   const cl_mem q2 = render_queue(r, c ^ 1), n2 = render_count(r, c ^ 1);
   const int photons = r->caps.photons, vol = r->caps.volume_photons;
-  const int media = r->feat.media, tail = !r->feat.textures && !media;
+  const int media = r->feat.media, lm = r->feat.light_mesh;
+  const int tail = !r->feat.textures && !media && !lm;
   int next = 15;
   CL_CHECK(wl_cl_args_at(k, 0, tail && !photons, 15, WL_ARG(b->frame_params),
                          WL_ARG(b->triangles), WL_ARG(b->positions), WL_ARG(b->normals),
@@ -89,6 +91,10 @@ static cl_int bind_shade(wl_renderer *r, int c) {
   if (vol) {
     CL_CHECK(wl_cl_args_at(k, next, 0, 3, WL_ARG(b->volume_map), WL_ARG(b->bvh_nodes),
                            WL_ARG(b->bvh_packets)));
+    next += 3;
+  }
+  if (lm) { /* the light mesh's caustics (PT_LM_PARAMS) */
+    CL_CHECK(lightmesh_bind_shade(r, k, next, !r->feat.textures && !media));
     next += 3;
   }
   CL_CHECK(bind_media_textures(r, k, next, media));

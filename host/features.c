@@ -78,6 +78,8 @@ void wl_features_from_scene(const wl_scene *s, wl_features *f) {
   f->volume_beam = s->pm.volume_beam;
   f->volume_biweight = s->pm.volume_biweight;
   f->thesis_shadows = s->thesis_shadows && s->integrator_type == WL_INTEGRATOR_PT;
+  f->light_mesh = s->integrator_type == WL_INTEGRATOR_PM && s->pm.light_mesh && f->sun &&
+                  f->dielectric;
 }
 
 int wl_features_rays_per_item(const wl_features *f) {
@@ -104,6 +106,11 @@ cl_int wl_features_options(const wl_features *f, char *buf, size_t n) {
                       f->pm_precompute, f->volume_beam, f->volume_biweight,
                       wl_features_global_caustics(f), f->pm_precompute && f->pm_bias_est);
     k = k2 < 0 ? k2 : k + k2;
+  }
+  if (k >= 0 && (size_t)k < n && f->light_mesh) { /* spelt only when on: other scenes' options
+                                                     (and PoCL's cache) stay as they were */
+    int k3 = snprintf(buf + k, n - (size_t)k, " -DWL_FEAT_LIGHT_MESH=1");
+    k = k3 < 0 ? k3 : k + k3;
   }
   return (k < 0 || (size_t)k >= n) ? WL_ERR_OPTIONS_TOO_LONG : CL_SUCCESS;
 }

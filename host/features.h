@@ -24,6 +24,8 @@ typedef struct {
   int volume_beam;     /* pm with media: beam estimate (else ray marching) */
   int volume_biweight; /* pm with media, beam: Silverman's biweight kernel (else box) */
   int thesis_shadows;  /* pt: shadow rays through smooth dielectrics (pt_shadow_thesis) */
+  int light_mesh;      /* pm, integrator.caustics "light_mesh", a sun and a smooth
+                          dielectric: the light mesh's caustics (host/lightmesh.h) */
 } wl_features;
 
 /* The value the kernels are built with for f->rays_per_item. */

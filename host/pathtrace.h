@@ -142,6 +142,17 @@ typedef struct {
   uint64_t volume_photons;                  /* volume photons stored */
   double volume_radius;                     /* the beam radius / march search cap used (m) */
   double volume_kdtree_ms;                  /* its kd-tree build (also in kdtree_ms) */
+  /* pm with integrator.caustics "light_mesh" (host/lightmesh.h), this frame */
+  double lm_s;                              /* the light mesh's kernels */
+  uint32_t lm_receivers, lm_texels;
+  uint64_t lm_triangles;                    /* caster triangles splatted (x suns) */
+  uint64_t lm_focus_splats;                 /* of them: projected area ~0, flux in one texel */
+  uint64_t lm_oversize_splats;              /* of them: > 65536 texels, flux in one texel */
+  uint64_t lm_unreached;                    /* caster triangles whose rays reach no receiver */
+  uint32_t lm_blur_capped;                  /* receivers whose disk blur was capped */
+  double lm_flux_w, lm_flux_off_w;          /* flux splatted; flux meant for no receiver or
+                                               beyond a receiver's edge (W) */
+  double lm_blur_m;                         /* the largest disk blur radius used (m) */
 } wl_render_stats;
 
 extern const char *const wl_stage_names[5];

@@ -10,6 +10,7 @@
 #include <string.h>
 
 #include "compact.h"
+#include "lightmesh.h"
 #include "render.h"
 #include "wl_log.h"
 
@@ -132,14 +133,15 @@ static cl_int bind_interact(wl_renderer *r, int c) {
   wl_buffers *b = &r->b;
   const cl_mem q = render_queue(r, c), n = render_count(r, c);
   const cl_mem q2 = render_queue(r, c ^ 1), n2 = render_count(r, c ^ 1);
-  const int media = r->caps.volume_photons;
-  CL_CHECK(wl_cl_args_at(r->k.ph_interact, 0, !r->feat.textures && !media, 13,
+  const int media = r->caps.volume_photons, lm = r->feat.light_mesh;
+  CL_CHECK(wl_cl_args_at(r->k.ph_interact, 0, !r->feat.textures && !media && !lm, 13,
                          WL_ARG(b->frame_params), WL_ARG(b->photon_params),
                          WL_ARG(b->triangles), WL_ARG(b->positions), WL_ARG(b->normals),
                          WL_ARG(b->materials), WL_ARG(b->paths), WL_ARG(q), WL_ARG(n),
                          WL_ARG(q2), WL_ARG(n2), WL_ARG(b->photon_staging),
                          WL_ARG(b->photon_path_counts)));
-  CL_CHECK(bind_media_textures(r, r->k.ph_interact, 13, media));
+  if (lm) CL_CHECK(lightmesh_bind_photons(r, r->k.ph_interact, 13, !r->feat.textures && !media));
+  CL_CHECK(bind_media_textures(r, r->k.ph_interact, 13 + lm, media));
 fail:
   return err;
 }

@@ -8,6 +8,7 @@
 
 #include "checkpoint.h"
 #include "estimate.h"
+#include "lightmesh.h"
 #include "render.h"
 #include "wl_log.h"
 
@@ -155,6 +156,7 @@ cl_int render_run(wl_renderer *r, const wl_checkpoint_hook *hook, float **rgb) {
   *rgb = NULL;
   r->st->estimated_relmse_variance = r->st->estimated_relmse_bias = -1;
   cl_int err = estimate_open(r, &e);
+  if (err == CL_SUCCESS && r->feat.light_mesh) err = lightmesh_frame(r);
   if (err == CL_SUCCESS && r->caps.maps_once) err = photon_maps(r);
   if (err == CL_SUCCESS && r->caps.photons) err = photon_estimates(r);
   if (err == CL_SUCCESS) err = render_passes(r, e, hook);

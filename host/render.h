@@ -115,6 +115,7 @@ typedef struct wl_renderer {
   uint32_t cap[3];               /* their capacity */
   wl_pm_estimate est;
   wl_ray_sample *rays;           /* wl_trace_photon_rays: sample the casts; else NULL */
+  struct wl_lightmesh *lm;       /* feat.light_mesh: host/lightmesh.h */
 } wl_renderer;
 
 /* The ping-pong ray queues: queue c (0 = a, 1 = b) and its counter. */

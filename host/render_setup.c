@@ -9,6 +9,7 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "lightmesh.h"
 #include "maths.h"
 #include "render.h"
 #include "wl_log.h"
@@ -489,6 +490,7 @@ cl_int render_open(wl_renderer *r, wl_cl *cl, const wl_scene *s, const wl_render
   if (r->feat.textures && (err = upload_textures(r))) return err;
   if (r->caps.photons && (err = make_photon_buffers(r))) return err;
   if (r->caps.gathers && (err = sppm_init(r))) return err;
+  if (r->feat.light_mesh && (err = lightmesh_open(r))) return err;
   CL_CHECK(clFinish(cl->queue));
   st->upload_s = wl_now() - t_up;
   render_note_buffers(r);
@@ -504,6 +506,7 @@ void render_close(wl_renderer *r) {
   WL_KERNEL_LIST(WL_KERNEL_RELEASE)
 #undef WL_KERNEL_RELEASE
   wl_kdtree_release(r->cl, &r->kd);
+  lightmesh_close(r);
   wl_texture_set_free(r->cl, &r->texset);
   for (int id = 0; id < WL_NUM_BUFFERS; ++id)
     if (buffer_kind[id] != KIND_BORROWED) wl_cl_release(r->cl, &r->b.all[id], r->b.bytes[id]);

@@ -78,7 +78,10 @@ static int sc_integrator(sc_ctx *c, const cJSON *root, wl_scene *s) {
                                      "caustic_photons", "k", "max_radius", "final_gather",
                                      "cone_filter", "ellipsoid", "alpha", "photons_per_pass",
                                      "initial_radius", "precompute", "volume_estimate",
-                                     "volume_radius", "volume_steps", "thesis_shadows", "volume_kernel", NULL};
+                                     "volume_radius", "volume_steps", "thesis_shadows", "volume_kernel",
+                                     "caustics", "light_mesh_resolution", NULL};
+  static const char *const caustic_modes[] = {"photons", "light_mesh", NULL};
+  static const int64_t lm_res_def = 512;
   static const char *const vol_kernels[] = {"biweight", "box", NULL};
   static const char *const vol_modes[] = {"beam", "march", NULL};
   static const int64_t steps_def = 16;
@@ -91,6 +94,8 @@ static int sc_integrator(sc_ctx *c, const cJSON *root, wl_scene *s) {
   static const sc_range R_ALPHA = {0, 1, 1, 0};
   static const sc_range R_FLAT = {0, 1, 0, 1};
   int type = 0, gather = 1, precompute = 1, vol_mode = 0, thesis = 0, vol_kernel = 0;
+  int caustics = 0;
+  int64_t lm_res = lm_res_def;
   int64_t vol_steps = steps_def;
   double vol_r = 0;
   int64_t max_depth = depth_def, rr_depth = rr_def, seed = seed_def;
@@ -125,6 +130,13 @@ static int sc_integrator(sc_ctx *c, const cJSON *root, wl_scene *s) {
     TRY(sc_field_int(c, in, &p, "volume_steps", 1, 4096, &steps_def, &vol_steps));
     TRY(sc_field_bool(c, in, &p, "thesis_shadows", 0, &thesis));
     TRY(sc_field_enum(c, in, &p, "volume_kernel", vol_kernels, 0, &vol_kernel));
+    TRY(sc_field_enum(c, in, &p, "caustics", caustic_modes, 0, &caustics));
+    TRY(sc_field_int(c, in, &p, "light_mesh_resolution", 16, 8192, &lm_res_def, &lm_res));
+    if (caustics && type != WL_INTEGRATOR_PM) {
+      sc_path q = sc_key(&p, "caustics");
+      return sc_fail(c, sc_get(in, "caustics"), &q,
+                     "\"light_mesh\" only with type \"pm\" (it stands in for pm's caustic map)");
+    }
     if (thesis && type != WL_INTEGRATOR_PT) {
       sc_path q = sc_key(&p, "thesis_shadows");
       return sc_fail(c, sc_get(in, "thesis_shadows"), &q,
@@ -152,6 +164,8 @@ static int sc_integrator(sc_ctx *c, const cJSON *root, wl_scene *s) {
   pm->volume_biweight = vol_kernel == 0;
   pm->volume_radius = vol_r;
   pm->volume_steps = (int)vol_steps;
+  pm->light_mesh = caustics == 1;
+  pm->light_mesh_res = (int)lm_res;
   return 0;
 }
 
@@ -329,6 +343,16 @@ static int sc_build(sc_ctx *c, cJSON *root, wl_scene *s) {
   TRY(sc_finish_geometry(c, root, s));
   TRY(sc_area_lights(c));
   TRY(sc_lights(c, root, s));
+  for (size_t i = 0; s->pm.light_mesh && i < c->nl; ++i)
+    if (c->lights[i].type != WL_LIGHT_SUN) {
+      sc_path q = sc_key(&r, "integrator");
+      q = sc_key(&q, "caustics");
+      const cJSON *in = sc_get(root, "integrator");
+      return sc_fail(c, in ? sc_get(in, "caustics") : NULL, &q,
+                     "\"light_mesh\" covers suns only, and the scene has %s",
+                     c->lights[i].type == WL_LIGHT_AREA ? "an emissive surface (area light)"
+                                                        : "a point light");
+    }
   return sc_check(c, root, s);
 }
 

@@ -60,6 +60,10 @@ typedef struct {
   double volume_radius;      /* pm with media: beam radius / march search cap (m); 0 = auto */
   int volume_steps;          /* pm with media, ray marching: points per segment */
   int volume_biweight;       /* pm with media, beam: biweight kernel (1) or box (0) */
+  int light_mesh;            /* pm: integrator.caustics "light_mesh": the suns' caustics
+                                through smooth dielectrics onto planar lambert receivers
+                                from the light mesh (host/lightmesh.h), not the caustic map */
+  int light_mesh_res;        /* pm, light mesh: texels along the longest receiver side */
 } wl_pm_params;
 
 typedef struct {

@@ -282,6 +282,13 @@ static inline int ph_medium_step(__constant wl_photon_params *pp, wl_medium med,
 }
 #endif
 
+#if WL_FEAT_LIGHT_MESH /* the caustic map leaves the light mesh's light out (lm_covers) */
+#include "shared/lightmesh.h"
+#define PH_LM_PARAM , __global const uint *lm_tri_recv
+#else
+#define PH_LM_PARAM
+#endif
+
 /* Whether map stores a photon of path flags at a diffuse vertex, and its WL_PHF_* type. */
 static inline uint ph_store_type(uint map, uint flags) {
   uint type = (flags & (WL_PPF_DIFFUSE | WL_PPF_VOLUME)) ? WL_PHF_INDIRECT
@@ -300,7 +307,7 @@ __kernel void ph_interact(__constant wl_frame_params *fp, __constant wl_photon_p
                           __global wl_path *paths, __global const uint *q_idx,
                           __global const uint *q_count, __global uint *next_idx,
                           __global uint *next_count, __global wl_photon *staging,
-                          __global uint *nstored PT_MED_PARAMS PT_TEX_PARAMS) {
+                          __global uint *nstored PH_LM_PARAM PT_MED_PARAMS PT_TEX_PARAMS) {
   __local uint scratch[4];
   uint i = get_global_id(0), pi = 0u, slot_next, unused;
   int go_on = 0, keep = 0;
@@ -336,6 +343,10 @@ __kernel void ph_interact(__constant wl_frame_params *fp, __constant wl_photon_p
       wl_material mat = pt_material_at(materials, &sf PT_TEX_ARGS);
       if (pm_diffuse_prob(&mat) > 0.0f) {
         uint type = ph_store_type(pp->map, P.flags);
+#if WL_FEAT_LIGHT_MESH
+        if (pp->map == WL_PMAP_CAUSTIC && lm_covers(lm_tri_recv, P.prim, P.depth, P.flags))
+          type = 0u;
+#endif
         if (type) {
           uint pick = (rng_hash(P.pixel * 0x9e3779b1u + P.depth) & 3u) == 0u ? WL_PHF_IRR_PICK : 0u;
           rec = photon_make(x, beta, dir, type | pick, dot(dir, n) < 0.0f ? n : -n, P.depth);
@@ -357,6 +368,10 @@ __kernel void ph_interact(__constant wl_frame_params *fp, __constant wl_photon_p
           bsdf_sample(&mat, n, -dir, r.xyz, 1, &bs) && dot(bs.wi, ng) * dot(bs.wi, n) > 0.0f) {
         uint flags = P.flags | ((bs.lobe & WL_LOBE_DIFFUSE) ? WL_PPF_DIFFUSE : WL_PPF_SPECULAR);
         if (P.depth == 0u && !(bs.lobe & WL_LOBE_DIFFUSE)) flags |= WL_PPF_SFIRST;
+#if WL_FEAT_LIGHT_MESH
+        if (P.depth == 0u && mat.type == WL_MAT_DIELECTRIC && (bs.lobe & WL_LOBE_TRANSMIT))
+          flags |= WL_PPF_LM;
+#endif
         float q = fmin(wl_max3(bs.weight), 1.0f);
         int useful = !(pp->map == WL_PMAP_CAUSTIC && (flags & WL_PPF_DIFFUSE));
 #if WL_HAS_PM_MEDIA

@@ -11,6 +11,12 @@
  * points (sppm). */
 /* pm with WL_PM_BIAS_EST (its error estimate wanted, precompute on) adds pm_err: 3 float4
  * a pixel, the kd_splat_err sums of the pixel's camera samples (pm_err_store). */
+#if WL_FEAT_LIGHT_MESH /* the light mesh's lightmaps (PT_LM_PARAMS) end pm's arguments */
+#include "shared/lightmesh.h"
+#else
+#define PT_LM_PARAMS
+#define PT_LM_ARGS
+#endif
 #if WL_PM_BIAS_EST
 #define PT_PM_ERR_PARAM , __global float4 *pm_err
 #define PT_PM_ERR_ARG , pm_err
@@ -26,13 +32,13 @@
   , __global const wl_photon *gmap, __global const wl_photon *cmap,                          \
       __constant wl_estimate_params *ep, __global wl_vpoint *vps PT_PM_ERR_PARAM,            \
       __global const wl_photon *vmap, __global const wl_bvh4_node *nodes,                    \
-      __global const wl_tri4 *packets
-#define PT_PM_ARGS , gmap, cmap, ep, vps PT_PM_ERR_ARG, vmap, nodes, packets
+      __global const wl_tri4 *packets PT_LM_PARAMS
+#define PT_PM_ARGS , gmap, cmap, ep, vps PT_PM_ERR_ARG, vmap, nodes, packets PT_LM_ARGS
 #elif WL_FEAT_PHOTONS
 #define PT_PM_PARAMS                                                                         \
   , __global const wl_photon *gmap, __global const wl_photon *cmap,                          \
-      __constant wl_estimate_params *ep, __global wl_vpoint *vps PT_PM_ERR_PARAM
-#define PT_PM_ARGS , gmap, cmap, ep, vps PT_PM_ERR_ARG
+      __constant wl_estimate_params *ep, __global wl_vpoint *vps PT_PM_ERR_PARAM PT_LM_PARAMS
+#define PT_PM_ARGS , gmap, cmap, ep, vps PT_PM_ERR_ARG PT_LM_ARGS
 #else
 #define PT_PM_PARAMS
 #define PT_PM_ARGS
@@ -256,6 +262,9 @@ static int pm_shade_path(__constant wl_frame_params *fp, __global const wl_tri *
       L += beta * pm_estimate(gmap, n_gmap, x, nn, &part, kd_depth_mask(WL_PHF_CAUSTIC, dlim),
                                 WL_PM_PRECOMPUTE,
                               &kn KD_SPLAT_ERR_ARG(&pe));
+#endif
+#if WL_FEAT_LIGHT_MESH /* L T D onto a receiver: the light mesh's, not the map's */
+      if (1u < dlim) L += beta * lm_shade(lm_recv, lm_texels, lm_tri_recv, P.prim, x, ng, wo, &part);
 #endif
       if (!final_gather)
         L += beta * pm_estimate(gmap, n_gmap, x, nn, &part, kd_depth_mask(WL_PHF_INDIRECT, dlim),

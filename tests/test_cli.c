@@ -550,6 +550,31 @@ static void test_cli_frames_no_flicker(void **state) {
   assert_true(moving > 2 * frozen);
 }
 
+static void test_cli_frames_progress(void **state) {
+  /* --frames 0:2 (issue 25): each frame is written as it finishes and followed by one line
+   * "frame F done (k of 3) in S s; T so far, ETA E": wrote f_0000 < frame 0 done < wrote
+   * f_0001 < frame 1 done < ...; the last ETA is 0.0s */
+  wl_test_cl(state);
+  char out[65536];
+  int rc = run("@ render scenes/ocean.json --frames 0:2 --set film.width=24 --set film.height=16"
+               " --set film.spp=1 -o " TMP "/pg.exr", out, sizeof out);
+  if (rc) print_error("%s\n", out);
+  assert_int_equal(rc, 0);
+  const char *at = out;
+  for (int f = 0; f < 3; ++f) {
+    char wrote[128], done[64];
+    snprintf(wrote, sizeof wrote, "wrote " TMP "/pg_%04d.exr", f);
+    snprintf(done, sizeof done, "frame %d done (%d of 3) in ", f, f + 1);
+    const char *w = strstr(at, wrote), *d = w ? strstr(w, done) : NULL;
+    if (!w || !d) print_error("missing or out of order: '%s' then '%s' in:\n%s\n", wrote, done, out);
+    assert_non_null(w);
+    assert_non_null(d);
+    assert_non_null(strstr(d, "so far, ETA "));
+    at = d + strlen(done);
+  }
+  assert_non_null(strstr(at, "ETA 0.0s"));
+}
+
 static void test_cli_signals_keep_the_work(void **state) {
   /* SIGINT / SIGTERM in the middle of a long render: the pass in flight finishes, the image so
    * far is written (waterlight:partial = 1, waterlight:spp = the passes done, fewer than
@@ -592,6 +617,7 @@ int main(void) {
       cmocka_unit_test(test_cli_max_memory),
       cmocka_unit_test(test_cli_tuning_options),
       cmocka_unit_test(test_cli_frames_no_flicker),
+      cmocka_unit_test(test_cli_frames_progress),
       cmocka_unit_test(test_cli_signals_keep_the_work),
   };
   return cmocka_run_group_tests_name("cli", tests, wl_test_cl_setup, wl_test_cl_teardown);

@@ -17,8 +17,7 @@ static double progress_now(void) {
   return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
 }
 
-/* "12.3s", "4m05s", "2h03m" into buf. */
-static void progress_fmt_time(double s, char *buf, size_t n) {
+void wl_progress_fmt_time(double s, char *buf, size_t n) {
   if (!(s >= 0.0)) s = 0.0;
   if (s < 60.0) snprintf(buf, n, "%.1fs", s);
   else if (s < 3600.0) snprintf(buf, n, "%dm%02ds", (int)(s / 60.0), (int)s % 60);
@@ -55,9 +54,11 @@ void wl_progress_update(wl_progress *p, double done_units, double samples_done) 
   bar[WL_PROGRESS_BAR_WIDTH] = '\0';
 
   char el[16], eta[16];
-  progress_fmt_time(elapsed, el, sizeof el);
-  if (frac > 0.0 && elapsed > 0.0) progress_fmt_time(elapsed * (1.0 - frac) / frac, eta, sizeof eta);
-  else snprintf(eta, sizeof eta, "?");
+  wl_progress_fmt_time(elapsed, el, sizeof el);
+  if (frac > 0.0 && elapsed > 0.0)
+    wl_progress_fmt_time(elapsed * (1.0 - frac) / frac, eta, sizeof eta);
+  else
+    snprintf(eta, sizeof eta, "?");
   double msps = elapsed > 0.0 && samples_done > 0.0 ? samples_done / elapsed * 1e-6 : 0.0;
 
   char line[160];
@@ -81,6 +82,10 @@ void wl_progress_end(wl_progress *p) {
   fprintf(stderr, "\r%*s\r", p->drawn_chars, "");
   fflush(stderr);
   p->drawn_chars = 0;
+}
+
+void wl_progress_relabel(wl_progress *p, const char *label) {
+  if (p) snprintf(p->label, sizeof p->label, "%s", label ? label : "");
 }
 
 size_t wl_peak_rss_bytes(void) {

@@ -5,7 +5,9 @@
  * per second (the final 100% is always drawn), each one a single "\r..." line:
  *   "label  42% [############.................]  3.1s  ETA 4.3s  12.50 Msamples/s"
  * wl_progress_end clears the line so later output starts on a clean row. The struct is
- * caller-owned (stack is fine) and needs no destruction beyond wl_progress_end.
+ * caller-owned (stack is fine) and needs no destruction beyond wl_progress_end. An
+ * animation (--frames) keeps one bar over all its frames: units are frames (fractions
+ * within a frame), relabelled "frame F (k/n)" as they go.
  */
 #ifndef WL_PROGRESS_H
 #define WL_PROGRESS_H
@@ -26,6 +28,10 @@ void wl_progress_begin(wl_progress *p, const char *label, double total_units, in
 void wl_progress_update(wl_progress *p, double done_units, double samples_done);
 /* Clears the line (if one was drawn). */
 void wl_progress_end(wl_progress *p);
+/* A new label (truncated to 31 bytes) from the next redraw on; the timing goes on. */
+void wl_progress_relabel(wl_progress *p, const char *label);
+/* "12.3s", "4m05s", "2h03m" (">99h" beyond) into buf. */
+void wl_progress_fmt_time(double s, char *buf, size_t n);
 
 /* Peak resident set size of this process in bytes (0 if unknown). */
 size_t wl_peak_rss_bytes(void);

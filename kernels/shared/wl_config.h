@@ -48,6 +48,9 @@
 #ifndef WL_FEAT_CAUSTIC_MAP
 #define WL_FEAT_CAUSTIC_MAP 0
 #endif
+#ifndef WL_FEAT_LIGHT_MESH
+#define WL_FEAT_LIGHT_MESH 0 /* pm: integrator.caustics "light_mesh" (shared/lightmesh.h) */
+#endif
 #ifndef WL_FEAT_ENVMAP
 #define WL_FEAT_ENVMAP 0
 #endif

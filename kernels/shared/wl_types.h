@@ -171,6 +171,8 @@ typedef struct {
 #define WL_PPF_SPECULAR 32u  /* a non-diffuse (delta or glossy) bounce happened */
 #define WL_PPF_VOLUME 64u    /* a scattering in a medium happened */
 #define WL_PPF_SFIRST 128u   /* the path's first event was a specular bounce (L S ...) */
+#define WL_PPF_LM 256u       /* the first event refracted through a smooth dielectric (the
+                                light mesh's L T D class: kernels/shared/lightmesh.h) */
 typedef struct {
   wl_f4 org, dir, beta, radiance;
   float t, u, v;
