@@ -29,6 +29,8 @@ typedef struct {
   int sky;             /* the background is the Preetham sky (kernels/shared/sky.h) */
   int env_light;       /* pt: the environment is sampled by next-event estimation (env.h) */
   int foam;            /* a foaming sea: its dielectric becomes Lambert where foam covers it */
+  int light_mesh;      /* pm, integrator.caustics "light_mesh", a sun and a smooth
+                          dielectric: the light mesh's caustics (host/lightmesh.h) */
 } wl_features;
 
 /* The value the kernels are built with for f->rays_per_item. */
