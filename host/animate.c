@@ -173,6 +173,21 @@ fail:
   return err;
 }
 
+/* A foaming ocean's coverage lives in its normals' w (scene.h), which ocean_place does not
+ * compute: the host evaluates the sea with its foam (wl_scene_apply_ocean) and its normals
+ * replace the device's. The positions are ocean_place's, equal to the host's. */
+static cl_int foam_to_device(wl_anim *a, size_t i, int frame) {
+  cl_int err = CL_SUCCESS;
+  const wl_scene_ocean *so = &a->s->oceans[i];
+  CL_CHECK(wl_scene_apply_ocean(a->s, i, a->oceans[i], ocean_time(a, i, frame)));
+  CL_CHECK(clEnqueueWriteBuffer(a->cl->queue, a->r.b.normals, CL_TRUE,
+                                so->first_vert * sizeof *a->s->nrm,
+                                so->nx * so->nz * sizeof *a->s->nrm,
+                                a->s->nrm + so->first_vert, 0, NULL, NULL));
+fail:
+  return err;
+}
+
 static float key_float(cl_int k) {
   const cl_int i = k < 0 ? k ^ 0x7fffffff : k;
   float f;
@@ -250,7 +265,10 @@ cl_int wl_anim_move(wl_anim *a, int frame) {
     return err;
   }
   if (!a->s->num_oceans) return CL_SUCCESS;
-  for (size_t i = 0; i < a->s->num_oceans; ++i) CL_CHECK(place_ocean(a, i, frame));
+  for (size_t i = 0; i < a->s->num_oceans; ++i) {
+    CL_CHECK(place_ocean(a, i, frame));
+    if (a->s->oceans[i].foam) CL_CHECK(foam_to_device(a, i, frame));
+  }
   double ms = 0;
   CL_CHECK(wl_bvh_refit_run(&a->refit, a->r.b.bvh_nodes, a->r.b.bvh_packets, a->r.b.triangles,
                             a->r.b.positions, &ms));
