@@ -186,6 +186,34 @@ static void run_sum_all(wl_cl *cl, const wl_beam *beams, size_t nb, const wl_med
   free(qb);
 }
 
+/* Builds the beams' tree and runs t_beam_gather for nq queries; out as run_sum_all's. */
+static void run_gather(wl_cl *cl, const wl_beam *beams, size_t nb, const wl_medium *m,
+                       const query *qs, uint32_t nq, cl_float4 *out) {
+  wl_beam_tree t;
+  assert_int_equal(wl_beam_tree_build(beams, nb, &t), 0);
+  assert_true(t.count >= nb && t.count % 4 == 0 && t.real == nb);
+  cl_kernel k = wl_test_kernel(cl, "tests/beams_test.cl", "t_beam_gather");
+  cl_float4 *qb = calloc(3 * (size_t)nq, sizeof *qb);
+  assert_non_null(qb);
+  for (uint32_t i = 0; i < nq; ++i) query_pack(&qs[i], qb + 3 * (size_t)i);
+  const cl_uint count = (cl_uint)t.count;
+  cl_mem bn = wl_test_buffer(cl, t.bvh.num_nodes * sizeof *t.bvh.nodes, t.bvh.nodes);
+  cl_mem bb = wl_test_buffer(cl, t.count * sizeof *t.beams, t.beams);
+  cl_mem bm = wl_test_buffer(cl, sizeof *m, m);
+  cl_mem bq = wl_test_buffer(cl, 3 * (size_t)nq * sizeof *qb, qb);
+  cl_mem bo = wl_test_buffer(cl, (size_t)nq * sizeof *out, NULL);
+  assert_int_equal(wl_cl_args(k, 7, WL_ARG(bn), WL_ARG(bb), WL_ARG(count), WL_ARG(bm),
+                              WL_ARG(bq), WL_ARG(nq), WL_ARG(bo)),
+                   CL_SUCCESS);
+  wl_test_run(cl, k, nq);
+  wl_test_read(cl, bo, (size_t)nq * sizeof *out, out);
+  cl_mem *bs[5] = {&bn, &bb, &bm, &bq, &bo};
+  for (int i = 0; i < 5; ++i) wl_cl_release(cl, bs[i], 0);
+  clReleaseKernel(k);
+  free(qb);
+  wl_beam_tree_free(&t);
+}
+
 /* Checks one device result against the brute-force reference over the query's beams;
  * returns 1 when it agrees (prints the first disagreements). */
 static int check_query(const wl_beam *beams, const query *q, const wl_medium *m,
@@ -454,11 +482,134 @@ static void test_beams_uniform_cloud_statistics(void **state) {
   free(beams);
 }
 
+/* Gathers the queries over the tree of beams[0, nb) and over the plain array: the same beams
+ * count in both (the same per-beam test), the sums agree to the rounding of their order, and
+ * both agree with the double brute force. Returns the beams counted. */
+static uint64_t gather_vs_all(wl_cl *cl, const wl_beam *beams, int nb, query *qs, uint32_t nq,
+                              const wl_medium *m, const char *what) {
+  cl_float4 *g = calloc(nq, sizeof *g), *a = calloc(nq, sizeof *a);
+  assert_true(g && a);
+  for (uint32_t i = 0; i < nq; ++i) qs[i].first = 0, qs[i].count = (uint32_t)nb;
+  run_gather(cl, beams, (size_t)nb, m, qs, nq, g);
+  run_sum_all(cl, beams, (size_t)nb, m, qs, nq, a);
+  int bad = 0, printed = 0, diff = 0;
+  uint64_t counted = 0;
+  for (uint32_t i = 0; i < nq; ++i) {
+    const uint32_t cg = wl_test_f2u(g[i].s[3]), ca = wl_test_f2u(a[i].s[3]);
+    counted += cg;
+    if (cg != ca) {
+      if (diff++ < 4)
+        print_error("%s query %u: tree counts %u beams, the plain array %u\n", what, i, cg, ca);
+    }
+    for (int k = 0; k < 3; ++k) {
+      const double x = f2d(g[i].s[k]), y = f2d(a[i].s[k]);
+      if (fabs(x - y) > 4.0 * (cg + 2) * U * fmax(fabs(x), fabs(y)) + 1e-37) ++diff;
+    }
+    bad += !check_query(beams, &qs[i], m, &g[i], &printed);
+  }
+  print_message("    %s: %u segments, %llu beam terms, %d differ from the plain sum, %d from "
+                "the brute force\n", what, nq, (unsigned long long)counted, diff, bad);
+  assert_int_equal(diff, 0);
+  assert_int_equal(bad, 0);
+  free(g);
+  free(a);
+  return counted;
+}
+
+static wl_medium test_medium(float g) {
+  const float sa[3] = {0.0f, 0.2f, 1.0f}, ss[3] = {0.3f, 0.5f, 2.0f};
+  wl_medium m;
+  char err[256];
+  assert_int_equal(wl_medium_set(&m, sa, ss, g, err, sizeof err), CL_SUCCESS);
+  return m;
+}
+
+static void test_beams_gather_matches_brute_force(void **state) {
+  /* the BVH walk over the random, parallel and star beams of the brute-force test, and over
+   * long beams (10-100 m, radii 1e-3-0.05 m) seen by unbounded segments: every beam that
+   * the plain scan counts, the walk counts too (no beam culled), and the sums agree */
+  wl_cl *cl = wl_test_cl(state);
+  uint64_t rng = 0x6265616d32ull;
+  int nb;
+  wl_beam *beams = make_set(&rng, 3000, 800, 400, &nb);
+  uint32_t nq;
+  query *qs = make_queries(&rng, (uint32_t)nb, &nq);
+  wl_medium m = test_medium(0.9f);
+  assert_true(gather_vs_all(cl, beams, nb, qs, nq, &m, "random+parallel+star") > 50000);
+  free(beams);
+  /* long beams through a 20 m region, unbounded segments */
+  const int nl = 2000;
+  beams = calloc(nl, sizeof *beams);
+  assert_non_null(beams);
+  for (int i = 0; i < nl; ++i) {
+    double o[3], d[3], pw[3] = {1.0, 0.5, 0.25};
+    for (int k = 0; k < 3; ++k) o[k] = 20.0 * wl_test_rand(&rng) - 10.0;
+    rand_dir(&rng, d);
+    put_beam(&beams[i], o, d, 10.0 + 90.0 * wl_test_rand(&rng),
+             1e-3 * pow(50.0, wl_test_rand(&rng)), pw, 1u, 0u);
+  }
+  for (uint32_t i = 0; i < nq; ++i) {
+    for (int k = 0; k < 3; ++k) qs[i].o[k] *= 6.0;
+    qs[i].s1 = (i % 3u) ? INFINITY : 40.0;
+    qs[i].medium = 1u;
+    qs[i].dl = 255u;
+    query_round(&qs[i]);
+  }
+  m = test_medium(0.0f);
+  m.sigma_a.s[2] = 0.0f; /* slow attenuation: the far beams count */
+  m.sigma_s.s[2] = 0.01f;
+  assert_true(gather_vs_all(cl, beams, nl, qs, nq, &m, "long beams") > 1000);
+  free(beams);
+  free(qs);
+}
+
+static void test_beams_gather_degenerate_sets(void **state) {
+  /* n = 0, 1, 5, 64, 65 random beams; 300 beams all from one point along one direction (the
+   * build cannot split them); 500 beams around (1000, -800, 3) (an ocean tile's size):
+   * the walk agrees with the plain scan and the brute force */
+  wl_cl *cl = wl_test_cl(state);
+  uint64_t rng = 0x6265616d33ull;
+  const int sizes[5] = {0, 1, 5, 64, 65};
+  wl_medium m = test_medium(-0.5f);
+  uint32_t nq;
+  query *qs = make_queries(&rng, 0, &nq);
+  for (int si = 0; si < 5; ++si) {
+    wl_beam *beams = calloc((size_t)sizes[si] + 1, sizeof *beams);
+    assert_non_null(beams);
+    for (int i = 0; i < sizes[si]; ++i) random_beam(&rng, &beams[i]);
+    char what[32];
+    snprintf(what, sizeof what, "n = %d", sizes[si]);
+    gather_vs_all(cl, beams, sizes[si], qs, nq, &m, what);
+    free(beams);
+  }
+  const int ns = 300;
+  wl_beam *beams = calloc(ns, sizeof *beams);
+  assert_non_null(beams);
+  const double o0[3] = {0.1, -0.2, 0.05}, z[3] = {0.6, 0.0, 0.8}, pw[3] = {1, 1, 1};
+  for (int i = 0; i < ns; ++i) put_beam(&beams[i], o0, z, 1.0, 0.2, pw, 1u, 0u);
+  assert_true(gather_vs_all(cl, beams, ns, qs, nq, &m, "one point") > 0);
+  for (int i = 0; i < ns; ++i) {
+    random_beam(&rng, &beams[i]);
+    beams[i].org_len.s[0] += 1000.0f;
+    beams[i].org_len.s[1] -= 800.0f;
+    beams[i].org_len.s[2] += 3.0f;
+  }
+  for (uint32_t i = 0; i < nq; ++i) {
+    qs[i].o[0] += 1000.0, qs[i].o[1] -= 800.0, qs[i].o[2] += 3.0;
+    query_round(&qs[i]);
+  }
+  assert_true(gather_vs_all(cl, beams, ns, qs, nq, &m, "far from the origin") > 0);
+  free(beams);
+  free(qs);
+}
+
 int main(void) {
   const struct CMUnitTest tests[] = {
       cmocka_unit_test(test_beams_layout_device_matches_host),
       cmocka_unit_test(test_beams_sum_matches_brute_force),
       cmocka_unit_test(test_beams_uniform_cloud_statistics),
+      cmocka_unit_test(test_beams_gather_matches_brute_force),
+      cmocka_unit_test(test_beams_gather_degenerate_sets),
   };
   const char *f = getenv("WL_TEST_FILTER");
   if (f) cmocka_set_test_filter(f);

@@ -100,4 +100,58 @@ static inline float3 beams_sum_all(__global const wl_beam *beams, uint n, float3
   return media_sigma_s(med) * sum;
 }
 
+/* The estimate over the beams' BVH (host/beams.c wl_beam_tree: the BVH4 of host/bvh.c over
+ * the beams' padded cylinder boxes, the beams in its leaves' order, 4 a packet). A beam that
+ * counts has its closest point within r of a point of the segment [0, s1], so the segment
+ * passes through the beam's box, hence through every box above it: the walk enters every child
+ * whose box the segment meets (bvh_node_test, padded), in any order (the sum does not need
+ * the nearest first), and the result is beams_sum_all's up to the order of the float sum.
+ * The stack holds 3 entries a level, which the builder's depth bound allows for. */
+static inline float3 beams_gather(__global const wl_bvh4_node *nodes,
+                                  __global const wl_beam *beams, uint count, float3 o, float3 d,
+                                  float s1, uint medium, uint depth_lim, wl_medium med,
+                                  int biweight, uint *used) {
+  float3 sum = (float3)(0.0f), st = media_sigma_t(med);
+  uint cnt = 0u;
+  *used = 0u;
+  if (count == 0u || !(s1 >= 0.0f)) return sum;
+  bvh_ray r;
+  bvh_ray_setup(&r, o, d);
+  int stack[WL_BVH_STACK];
+  int sp = 0, cur = 0;
+  for (;;) {
+    int next = WL_BVH_EMPTY;
+    if (cur >= 0) {
+      float4 lo4;
+      int bits = bvh_mask_bits(
+          bvh_node_test(&r, (__global const float4 *)(nodes + cur), s1, &lo4));
+      int4 ch = nodes[cur].child;
+      int c[4] = {ch.x, ch.y, ch.z, ch.w};
+      for (int k = 0; k < 4; ++k) {
+        if (!((bits >> k) & 1)) continue;
+        if (next == WL_BVH_EMPTY) next = c[k];
+        else stack[sp++] = c[k];
+      }
+    } else if (cur != WL_BVH_EMPTY) {
+      uint enc = ~(uint)cur;
+      uint first = 4u * (enc >> WL_BVH_LEAF_SHIFT);
+      uint end = first + 4u * ((enc & ((1u << WL_BVH_LEAF_SHIFT) - 1u)) + 1u);
+      for (uint i = first; i < end && i < count; ++i) {
+        float4 pw = beams[i].power;
+        if (!beam_selected(pw, medium, depth_lim)) continue;
+        sum += beam_term(beams[i].org_len, beams[i].dir_r, pw, o, d, s1, st, med.g, biweight,
+                         &cnt);
+      }
+    }
+    if (next != WL_BVH_EMPTY) {
+      cur = next;
+      continue;
+    }
+    if (sp == 0) break;
+    cur = stack[--sp];
+  }
+  *used = cnt;
+  return media_sigma_s(med) * sum;
+}
+
 #endif

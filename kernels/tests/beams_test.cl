@@ -31,3 +31,18 @@ __kernel void t_beam_sum_all(__global const wl_beam *beams, __global const wl_me
                            (int)q2.z, &used);
   out[i] = (float4)(L, as_float(used));
 }
+
+/* The BVH walk (beams_gather) over the tree's leaf-ordered beams (count entries); the query's
+ * first is ignored. */
+__kernel void t_beam_gather(__global const wl_bvh4_node *nodes, __global const wl_beam *beams,
+                            uint count, __global const wl_medium *med,
+                            __global const float4 *q, uint nq, __global float4 *out) {
+  uint i = get_global_id(0);
+  if (i >= nq) return;
+  float4 q0 = q[3u * i], q1 = q[3u * i + 1u];
+  uint4 q2 = as_uint4(q[3u * i + 2u]);
+  uint used = 0u;
+  float3 L = beams_gather(nodes, beams, count, q0.xyz, q1.xyz, q0.w, q2.x, q2.y, *med,
+                          (int)q2.z, &used);
+  out[i] = (float4)(L, as_float(used));
+}
