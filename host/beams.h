@@ -37,4 +37,25 @@ int wl_beam_tree_build(const wl_beam *beams, size_t n, wl_beam_tree *t);
 /* NULL-safe and idempotent. */
 void wl_beam_tree_free(wl_beam_tree *t);
 
+/* The first-pass radius field (beam_radius.c): from up to 16384 points on a pilot set of beams
+ * (spread along them by length), the distance to the k-th nearest other beam, kept per cell
+ * of a WL_BEAM_GRID^3 grid over the points' box as sqrt(mean r_k^2); a cell without points
+ * holds the median. Points outside the box take the nearest cell. */
+#define WL_BEAM_GRID 16
+#define WL_BEAM_GRID3 (WL_BEAM_GRID * WL_BEAM_GRID * WL_BEAM_GRID)
+typedef struct {
+  double lo[3], hi[3], inv_cell[3];
+  float r[WL_BEAM_GRID3];
+  double median, fallback;
+  size_t samples; /* points that found a neighbour */
+  int ready;      /* 0: no density measured (fewer than 2 beams): the fallback everywhere */
+} wl_beam_grid;
+
+/* Measures the field from n pilot beams (their radii are ignored). fallback: the radius where
+ * nothing could be measured. Returns 0 or WL_ERR_NOMEM. */
+int wl_beam_grid_build(const wl_beam *beams, size_t n, int k, double fallback,
+                       wl_beam_grid *g);
+/* The field's radius at p (m). */
+double wl_beam_grid_radius(const wl_beam_grid *g, const double p[3]);
+
 #endif

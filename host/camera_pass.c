@@ -90,6 +90,11 @@ static cl_int bind_shade(wl_renderer *r, int c) {
     CL_CHECK(wl_cl_args_at(k, next, 0, 3, WL_ARG(b->volume_map), WL_ARG(b->bvh_nodes),
                            WL_ARG(b->bvh_packets)));
     next += 3;
+  } else if (photons && media) { /* sppm in media: the BVH, then the beams (beam_pass.c) */
+    CL_CHECK(wl_cl_args_at(k, next, 0, 2, WL_ARG(b->bvh_nodes), WL_ARG(b->bvh_packets)));
+    next += 2;
+    if (r->caps.beams) CL_CHECK(beams_bind_shade(r, k, next));
+    next += r->caps.beams ? 3 : 0;
   }
   CL_CHECK(bind_media_textures(r, k, next, media));
 fail:

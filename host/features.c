@@ -13,6 +13,13 @@ int wl_material_is_specular(const wl_material *m) {
   }
 }
 
+/* Whether media index m of s scatters in some channel. */
+static int medium_scatters(const wl_scene *s, wl_u32 m) {
+  if (m == 0 || m >= s->num_media) return 0;
+  const wl_medium *d = &s->media[m];
+  return d->sigma_s.s[0] > 0 || d->sigma_s.s[1] > 0 || d->sigma_s.s[2] > 0;
+}
+
 int wl_medium_active(const wl_scene *s, wl_u32 m) {
   if (m == 0 || m >= s->num_media) return 0;
   const wl_medium *d = &s->media[m];
@@ -75,6 +82,15 @@ void wl_features_from_scene(const wl_scene *s, wl_features *f) {
   }
   f->media |= wl_medium_active(s, s->camera_medium);
   for (size_t i = 0; i < s->num_lights; ++i) f->media |= wl_medium_active(s, s->lights[i].medium);
+  /* photon beams: sppm where a medium that something refers to scatters */
+  int scatters = medium_scatters(s, s->camera_medium);
+  for (size_t i = 0; i < s->num_lights; ++i) scatters |= medium_scatters(s, s->lights[i].medium);
+  for (size_t i = 0; i < s->num_tris && s->num_media > 1; ++i) {
+    const wl_material *m = &s->materials[s->tris[i].mat < s->num_materials ? s->tris[i].mat : 0];
+    if (m->medium_in != WL_MEDIUM_KEEP)
+      scatters |= medium_scatters(s, m->medium_in) || medium_scatters(s, m->medium_out);
+  }
+  f->beams = s->integrator_type == WL_INTEGRATOR_SPPM && f->media && scatters;
   f->volume_beam = s->pm.volume_beam;
   f->volume_biweight = s->pm.volume_biweight;
   f->thesis_shadows = s->thesis_shadows && s->integrator_type == WL_INTEGRATOR_PT;
@@ -99,10 +115,12 @@ cl_int wl_features_options(const wl_features *f, char *buf, size_t n) {
     int k2 = snprintf(buf + k, n - (size_t)k,
                       " -DWL_INTEGRATOR=%d -DWL_FEAT_PHOTONS=1 -DWL_FEAT_CAUSTIC_MAP=%d"
                       " -DKD_MAX_K=%d -DWL_PM_PRECOMPUTE=%d -DWL_VOL_BEAM=%d"
-                      " -DWL_VOL_BIWEIGHT=%d -DWL_PM_GLOBAL_CAUSTICS=%d -DWL_PM_BIAS_EST=%d",
+                      " -DWL_VOL_BIWEIGHT=%d -DWL_PM_GLOBAL_CAUSTICS=%d -DWL_PM_BIAS_EST=%d"
+                      " -DWL_FEAT_BEAMS=%d",
                       f->integrator, f->caustic_map, f->knn_k > 0 ? f->knn_k : 1,
                       f->pm_precompute, f->volume_beam, f->volume_biweight,
-                      wl_features_global_caustics(f), f->pm_precompute && f->pm_bias_est);
+                      wl_features_global_caustics(f), f->pm_precompute && f->pm_bias_est,
+                      f->beams);
     k = k2 < 0 ? k2 : k + k2;
   }
   return (k < 0 || (size_t)k >= n) ? WL_ERR_OPTIONS_TOO_LONG : CL_SUCCESS;

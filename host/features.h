@@ -24,6 +24,7 @@ typedef struct {
   int volume_beam;     /* pm with media: beam estimate (else ray marching) */
   int volume_biweight; /* pm with media, beam: Silverman's biweight kernel (else box) */
   int thesis_shadows;  /* pt: shadow rays through smooth dielectrics (pt_shadow_thesis) */
+  int beams;           /* sppm with a scattering medium in use: photon beams (issue 24) */
 } wl_features;
 
 /* The value the kernels are built with for f->rays_per_item. */

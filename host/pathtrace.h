@@ -139,6 +139,13 @@ typedef struct {
   uint64_t volume_photons;                  /* volume photons stored */
   double volume_radius;                     /* the beam radius / march search cap used (m) */
   double volume_kdtree_ms;                  /* its kd-tree build (also in kdtree_ms) */
+  /* sppm in scattering media: photon beams (docs/media.md, "Photon beams") */
+  uint64_t beams;                           /* beams traced, all passes (pilot not counted) */
+  uint64_t beam_pieces;                     /* the last pass's tree entries (beams split) */
+  double beam_radius_mean;                  /* the last pass's mean piece radius (m) */
+  double beam_radius0;                      /* the first-pass field's median radius (m) */
+  double beam_s;                            /* host: read-back, order, radii, tree, upload */
+  double beam_pilot_s;                      /* the pilot trace and the radius field */
 } wl_render_stats;
 
 extern const char *const wl_stage_names[5];

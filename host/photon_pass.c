@@ -132,14 +132,19 @@ static cl_int bind_interact(wl_renderer *r, int c) {
   wl_buffers *b = &r->b;
   const cl_mem q = render_queue(r, c), n = render_count(r, c);
   const cl_mem q2 = render_queue(r, c ^ 1), n2 = render_count(r, c ^ 1);
-  const int media = r->caps.volume_photons;
+  const int media = r->feat.media; /* photons of pm and sppm cross media */
   CL_CHECK(wl_cl_args_at(r->k.ph_interact, 0, !r->feat.textures && !media, 13,
                          WL_ARG(b->frame_params), WL_ARG(b->photon_params),
                          WL_ARG(b->triangles), WL_ARG(b->positions), WL_ARG(b->normals),
                          WL_ARG(b->materials), WL_ARG(b->paths), WL_ARG(q), WL_ARG(n),
                          WL_ARG(q2), WL_ARG(n2), WL_ARG(b->photon_staging),
                          WL_ARG(b->photon_path_counts)));
-  CL_CHECK(bind_media_textures(r, r->k.ph_interact, 13, media));
+  int next = 13;
+  if (r->caps.beams) { /* the pass's beam store (beam_pass.c) */
+    CL_CHECK(beams_bind_trace(r, r->k.ph_interact, next));
+    next += 4;
+  }
+  CL_CHECK(bind_media_textures(r, r->k.ph_interact, next, media));
 fail:
   return err;
 }
@@ -209,6 +214,7 @@ cl_int photon_trace_map(wl_renderer *r, int m, uint32_t type, uint32_t total, ui
   for (uint64_t first = 0; first < total; first += batch) {
     uint32_t n = (uint32_t)((uint64_t)total - first < batch ? (uint64_t)total - first : batch);
     CL_CHECK(trace_batch(r, m, first, n));
+    if (r->caps.beams) CL_CHECK(beams_collect_batch(r, (uint32_t)first, n));
     const double ts = wl_now();
     /* staging -> map in slot order (surface photons), and -> the volume map */
     CL_CHECK(compact_staging(r, m, WL_PHF_ANY, n, scratch, &stored));

@@ -36,6 +36,7 @@ typedef struct {
   int volume_photons;   /* pm with media: photon paths also fill the volume map */
   int precompute;       /* pm: irradiance precomputed at 1 photon in 4 (integrator.precompute) */
   int pm_err;           /* pm with precompute: shading sums its error estimate's terms (pm_err) */
+  int beams;            /* sppm in scattering media: photon beams every pass (beam_pass.c) */
 } wl_caps;
 
 /* The sizes the buffers' estimates are expressions of (render_buffers.h). */
@@ -114,6 +115,7 @@ typedef struct wl_renderer {
   uint32_t cap[3];               /* their capacity */
   wl_pm_estimate est;
   wl_ray_sample *rays;           /* wl_trace_photon_rays: sample the casts; else NULL */
+  struct wl_beam_pass *beams;    /* caps.beams: the photon beams' state (beam_pass.c) */
 } wl_renderer;
 
 /* The ping-pong ray queues: queue c (0 = a, 1 = b) and its counter. */
@@ -170,6 +172,24 @@ cl_int sppm_pass_photons(wl_renderer *r, int pass);
 cl_int sppm_gather_tile(wl_renderer *r, wl_u32 n);
 /* sppm: adds tau / (pi R^2 passes) to rgb and records the mean radius. */
 cl_int sppm_resolve(wl_renderer *r, float *rgb);
+
+/* beam_pass.c: photon beams (caps.beams; docs/media.md, "Photon beams") */
+/* The beams' buffers and state (r->beams), an empty tree bound; beams_close frees them. */
+cl_int beams_open(wl_renderer *r);
+void beams_close(wl_renderer *r);
+/* Before pass `pass`'s photons: the first-pass radius field on the first call (a pilot photon
+ * trace), then an empty beam list for the pass. */
+cl_int beams_pass_begin(wl_renderer *r, int pass);
+/* After each photon batch: the batch's beams (photon indices [first, first + n)) in photon
+ * order onto the pass's list. */
+cl_int beams_collect_batch(wl_renderer *r, uint32_t first, uint32_t n);
+/* After the pass's photons: radii, pieces, the tree, on the device for the camera paths. */
+cl_int beams_pass_end(wl_renderer *r, int pass);
+/* ph_interact's beam arguments (4, from index first) and pt_shade's (3). */
+cl_int beams_bind_trace(wl_renderer *r, cl_kernel k, int first);
+cl_int beams_bind_shade(wl_renderer *r, cl_kernel k, int first);
+/* The radius schedule's factor s_i of pass `pass` (0-based): r = r_1(x) s_i. */
+double beams_radius_scale(double alpha, int pass);
 
 /* camera_pass.c: the kernels' argument binding, one function a kernel */
 /* pt_intersect on queue c. */

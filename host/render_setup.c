@@ -235,6 +235,7 @@ static void map_capabilities(const wl_features *f, wl_caps *c) {
   c->volume_photons = f->media && c->maps_once;
   c->precompute = f->photons && f->pm_precompute;
   c->pm_err = c->precompute && f->pm_bias_est; /* as wl_features_options spells it */
+  c->beams = f->beams && c->maps_every_pass;
 }
 
 /* The program with the scene's feature flags, and the kernels the capabilities need. */
@@ -418,6 +419,7 @@ cl_int render_open(wl_renderer *r, wl_cl *cl, const wl_scene *s, const wl_render
   if (r->feat.textures && (err = upload_textures(r))) return err;
   if (r->caps.photons && (err = make_photon_buffers(r))) return err;
   if (r->caps.gathers && (err = sppm_init(r))) return err;
+  if (r->caps.beams && (err = beams_open(r))) return err;
   CL_CHECK(clFinish(cl->queue));
   st->upload_s = wl_now() - t_up;
   render_note_buffers(r);
@@ -432,6 +434,7 @@ void render_close(wl_renderer *r) {
   if (r->k.field) clReleaseKernel(r->k.field);
   WL_KERNEL_LIST(WL_KERNEL_RELEASE)
 #undef WL_KERNEL_RELEASE
+  beams_close(r);
   wl_kdtree_release(r->cl, &r->kd);
   wl_texture_set_free(r->cl, &r->texset);
   for (int id = 0; id < WL_NUM_BUFFERS; ++id)

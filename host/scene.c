@@ -71,6 +71,25 @@ static int sc_film(sc_ctx *c, const cJSON *root, wl_scene *s) {
   return 0;
 }
 
+/* The photon beams' knobs (sppm with a scattering medium; docs/scenes.md). */
+static int sc_beam_knobs(sc_ctx *c, const cJSON *in, const sc_path *p, wl_pm_params *pm) {
+  static const int64_t k_def = 16;
+  static const double zero = 0, alpha_def = 0.8;
+  static const sc_range R_RADIUS = {0, SC_COORD_MAX, 0, 0}; /* 0: from beam_k */
+  static const sc_range R_ALPHA = {0, 1, 1, 0};
+  int64_t k = k_def;
+  double r = 0, alpha = alpha_def;
+  int direct = 0;
+  if (in) {
+    TRY(sc_field_int(c, in, p, "beam_k", 1, WL_SCENE_MAX_K, &k_def, &k));
+    TRY(sc_field_num(c, in, p, "beam_radius", R_RADIUS, &zero, &r));
+    TRY(sc_field_num(c, in, p, "beam_alpha", R_ALPHA, &alpha_def, &alpha));
+    TRY(sc_field_bool(c, in, p, "beam_direct", 0, &direct));
+  }
+  pm->beam_k = (int)k, pm->beam_radius = r, pm->beam_alpha = alpha, pm->beam_direct = direct;
+  return 0;
+}
+
 static int sc_integrator(sc_ctx *c, const cJSON *root, wl_scene *s) {
   sc_path r = sc_root(), p = sc_key(&r, "integrator");
   const cJSON *in = sc_get(root, "integrator");
@@ -78,7 +97,8 @@ static int sc_integrator(sc_ctx *c, const cJSON *root, wl_scene *s) {
                                      "caustic_photons", "k", "max_radius", "final_gather",
                                      "cone_filter", "ellipsoid", "alpha", "photons_per_pass",
                                      "initial_radius", "precompute", "volume_estimate",
-                                     "volume_radius", "volume_steps", "thesis_shadows", "volume_kernel", NULL};
+                                     "volume_radius", "volume_steps", "thesis_shadows", "volume_kernel",
+                                     "beam_k", "beam_radius", "beam_alpha", "beam_direct", NULL};
   static const char *const vol_kernels[] = {"biweight", "box", NULL};
   static const char *const vol_modes[] = {"beam", "march", NULL};
   static const int64_t steps_def = 16;
@@ -152,7 +172,7 @@ static int sc_integrator(sc_ctx *c, const cJSON *root, wl_scene *s) {
   pm->volume_biweight = vol_kernel == 0;
   pm->volume_radius = vol_r;
   pm->volume_steps = (int)vol_steps;
-  return 0;
+  return sc_beam_knobs(c, in, &p, pm);
 }
 
 /* ---------------------------------------------------------------- loading */
@@ -315,17 +335,6 @@ static int sc_build(sc_ctx *c, cJSON *root, wl_scene *s) {
   }
   TRY(sc_materials(c, root));
   TRY(sc_shapes(c, root));
-  if (s->integrator_type == WL_INTEGRATOR_SPPM) {
-    int med = s->camera_medium != 0;
-    for (size_t i = 0; i < c->nm; ++i) med |= c->mats[i].medium_in != WL_MEDIUM_KEEP;
-    if (med) {
-      sc_path q = sc_key(&r, "integrator");
-      q = sc_key(&q, "type");
-      const cJSON *in = sc_get(root, "integrator");
-      return sc_fail(c, in ? sc_get(in, "type") : NULL, &q,
-                     "sppm does not render participating media (use pm or pt)");
-    }
-  }
   TRY(sc_finish_geometry(c, root, s));
   TRY(sc_area_lights(c));
   TRY(sc_lights(c, root, s));

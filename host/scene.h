@@ -60,6 +60,11 @@ typedef struct {
   double volume_radius;      /* pm with media: beam radius / march search cap (m); 0 = auto */
   int volume_steps;          /* pm with media, ray marching: points per segment */
   int volume_biweight;       /* pm with media, beam: biweight kernel (1) or box (0) */
+  /* sppm with a scattering medium: photon beams (docs/media.md, "Photon beams") */
+  int beam_k;                /* first-pass radii: the distance to the k-th nearest beam */
+  double beam_radius;        /* first-pass radius (m) everywhere instead; 0 = from beam_k */
+  double beam_alpha;         /* radius schedule r_{i+1} = r_i (i + alpha) / (i + 1), (0, 1] */
+  int beam_direct;           /* beams also carry L V (next-event estimation then does not) */
 } wl_pm_params;
 
 typedef struct {

@@ -27,11 +27,13 @@ fail:
 
 cl_int sppm_pass_photons(wl_renderer *r, int pass) {
   cl_int err = CL_SUCCESS;
+  if (r->caps.beams) CL_CHECK(beams_pass_begin(r, pass)); /* photon beams: beam_pass.c */
   if (r->s->num_lights > 0)
     CL_CHECK(photon_trace_map(r, 0, WL_PMAP_SPPM, r->s->pm.photons_per_pass, (uint32_t)pass));
   else
     CL_CHECK(photon_reserve(r, 0, 1, 0));
   CL_CHECK(photon_reserve(r, 1, 1, 0));
+  if (r->caps.beams) CL_CHECK(beams_pass_end(r, pass));
 fail:
   return err;
 }

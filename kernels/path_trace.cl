@@ -16,6 +16,7 @@
  *   (kdtree_build.cl   kd_build_init, kd_build_level, kd_build_subtree, kd_build_gather:
  *                      its own program, built without the scene's options)
  *   precompute.cl      pm_precompute
+ *   beams.cl           beam_emit, pm_segment_beams (photon beams, WL_FEAT_BEAMS)
  * Camera pass (one sample for every pixel of a tile)
  *   camera.cl          pt_generate          From: host (tile)     To: ray queue
  *   intersect.cl       pt_intersect, pt_intersect_camera          ray queue, hits filled
@@ -50,6 +51,10 @@
 #endif
 
 /* ---- the photon pass ---- */
+#if WL_FEAT_BEAMS /* photon beams (sppm in scattering media): the estimator, emission, gather */
+#include "shared/beams.h"
+#include "beams.cl"
+#endif
 #if WL_FEAT_PHOTONS
 #include "photon_trace.cl"
 #include "photon_compact.cl"

@@ -282,6 +282,16 @@ static inline int ph_medium_step(__constant wl_photon_params *pp, wl_medium med,
 }
 #endif
 
+/* With photon beams, ph_interact also appends every photon segment in a scattering medium to
+ * the pass's beam store (kernels/beams.cl beam_emit). */
+#if WL_FEAT_BEAMS
+#define PH_BEAM_PARAMS                                                                       \
+  , __constant wl_beam_params *bp, __global wl_beam *beam_store, __global uint *beam_keys,  \
+      __global uint *beam_count
+#else
+#define PH_BEAM_PARAMS
+#endif
+
 /* Whether map stores a photon of path flags at a diffuse vertex, and its WL_PHF_* type. */
 static inline uint ph_store_type(uint map, uint flags) {
   uint type = (flags & (WL_PPF_DIFFUSE | WL_PPF_VOLUME)) ? WL_PHF_INDIRECT
@@ -300,7 +310,7 @@ __kernel void ph_interact(__constant wl_frame_params *fp, __constant wl_photon_p
                           __global wl_path *paths, __global const uint *q_idx,
                           __global const uint *q_count, __global uint *next_idx,
                           __global uint *next_count, __global wl_photon *staging,
-                          __global uint *nstored PT_MED_PARAMS PT_TEX_PARAMS) {
+                          __global uint *nstored PH_BEAM_PARAMS PT_MED_PARAMS PT_TEX_PARAMS) {
   __local uint scratch[4];
   uint i = get_global_id(0), pi = 0u, slot_next, unused;
   int go_on = 0, keep = 0;
@@ -312,6 +322,9 @@ __kernel void ph_interact(__constant wl_frame_params *fp, __constant wl_photon_p
     int in_medium = 0;
 #if WL_HAS_PM_MEDIA
     if (P.medium != 0u) {
+#if WL_FEAT_BEAMS
+      beam_emit(bp, &P, media[P.medium], beam_store, beam_keys, beam_count);
+#endif
       uint mkey = rng_hash(pp->seed ^ (0x85ebca6bu * (pp->map + 1u)));
       float4 rm = rng_u4(P.pixel, pp->pass, mkey, 2u * P.depth);
       float r_az = rng_u4(P.pixel, pp->pass, mkey, 2u * P.depth + 1u).x;

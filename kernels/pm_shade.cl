@@ -18,7 +18,7 @@
 #define PT_PM_ERR_PARAM
 #define PT_PM_ERR_ARG
 #endif
-#if WL_HAS_PM_MEDIA
+#if WL_HAS_PM_MEDIA && WL_HAS_MAP_ESTIMATES
 /* pm with media adds the volume photon map (vmap; its count and the estimate's radius and
  * march steps are in ep) and the BVH for the single-scattering shadow rays traced in place
  * (pm_medium_direct). */
@@ -28,6 +28,24 @@
       __global const wl_photon *vmap, __global const wl_bvh4_node *nodes,                    \
       __global const wl_tri4 *packets
 #define PT_PM_ARGS , gmap, cmap, ep, vps PT_PM_ERR_ARG, vmap, nodes, packets
+#elif WL_HAS_PM_MEDIA
+/* sppm with media adds the BVH for pm_medium_direct's shadow rays and, with photon beams,
+ * the pass's beams: their scalars (bp), the beams in their tree's leaf order and its nodes
+ * (kernels/beams.cl pm_segment_beams). */
+#if WL_FEAT_BEAMS
+#define PT_BEAM_PARAMS                                                                       \
+  , __constant wl_beam_params *bp, __global const wl_beam *beams,                            \
+      __global const wl_bvh4_node *beam_nodes
+#define PT_BEAM_ARGS , bp, beams, beam_nodes
+#else
+#define PT_BEAM_PARAMS
+#define PT_BEAM_ARGS
+#endif
+#define PT_PM_PARAMS                                                                         \
+  , __global const wl_photon *gmap, __global const wl_photon *cmap,                          \
+      __constant wl_estimate_params *ep, __global wl_vpoint *vps PT_PM_ERR_PARAM,            \
+      __global const wl_bvh4_node *nodes, __global const wl_tri4 *packets PT_BEAM_PARAMS
+#define PT_PM_ARGS , gmap, cmap, ep, vps PT_PM_ERR_ARG, nodes, packets PT_BEAM_ARGS
 #elif WL_FEAT_PHOTONS
 #define PT_PM_PARAMS                                                                         \
   , __global const wl_photon *gmap, __global const wl_photon *cmap,                          \
@@ -106,7 +124,7 @@ static inline void pm_err_store(__global float4 *pm_err, uint pixel, float3 beta
 }
 #endif
 
-#if WL_HAS_PM_MEDIA
+#if WL_HAS_PM_MEDIA && WL_HAS_MAP_ESTIMATES
 /* The volume photon map's in-scattered radiance along path P's segment in medium med (to its
  * hit, or where it leaves the scene), from the photons its depth may read (kd_depth_mask):
  * the beam estimate, or ray marching. */
@@ -157,12 +175,21 @@ static int pm_shade_path(__constant wl_frame_params *fp, __global const wl_tri *
   if (P.medium != 0u) { /* the segment to the hit: in-scattering, then its transmittance */
     wl_medium med = media[P.medium];
 #if WL_FEAT_ANY_LIGHT
+#if WL_FEAT_BEAMS /* L V is the beams' with WL_BEAMP_DIRECT, else next-event estimation's */
+    if (!(flags & WL_PATHF_BG_ONLY) && fp->num_lights && !(bp->flags & WL_BEAMP_DIRECT))
+#else
     if (!(flags & WL_PATHF_BG_ONLY) && fp->num_lights)
+#endif
       L += beta * pm_medium_direct(fp, lights, light_cdf, nodes, packets, &P, med, P.t, tris,
                                    materials PT_TEX_ARGS);
 #endif
+#if WL_FEAT_BEAMS
+    if (!(flags & WL_PATHF_BG_ONLY) && depth < fp->max_depth)
+      L += beta * pm_segment_beams(fp, bp, beams, beam_nodes, &P, med);
+#elif WL_HAS_MAP_ESTIMATES
     if (!(flags & WL_PATHF_BG_ONLY) && ep->n_vmap > 0u && depth < fp->max_depth)
       L += beta * pm_segment_volume(fp, ep, vmap, &P, med);
+#endif
     beta *= media_transmittance(med, P.t);
     if (!(wl_max3(beta) > 0.0f)) return pt_end(paths, pi, L);
   }

@@ -21,7 +21,7 @@
  *    disagree on where its light starts (test_media_render_pm_filled_furnace);
  *  - a point light in a medium: a Lambert floor lit through an absorbing sea (deterministic,
  *    exact), and single scattering in a chromatic fog with g = +-0.7 (numerical integral);
- *  - bad input: media errors name the JSON path; sppm with a medium is refused.
+ *  - bad input: media errors name the JSON path, and so do sppm's photon-beam knobs.
  * Spheres are flat-shaded inline triangles (a subdivided octahedron), so the shading and
  * geometric normals agree and the furnace's answer is exactly 1. */
 #define _POSIX_C_SOURCE 200809L /* clock_gettime */
@@ -856,8 +856,15 @@ static void test_media_render_bad_input_names_the_field(void **state) {
       {"", "pt", "{\"preset\":\"water_muddy\"}", "fog", "media.fog.preset", "water_muddy"},
       {"", "pt", "{\"sigma_a\":1,\"sigma_s\":1,\"scale\":-1}", "fog", "media.fog.scale", ""},
       {"", "pt", "{\"sigma_a\":1,\"sigma_s\":1,\"density\":2}", "fog", "media.fog.density", "unknown key"},
-      {"", "sppm", "{\"preset\":\"water\"}", "fog", "integrator.type", "sppm"},
-      {",\"medium\":\"fog\"", "sppm", "{\"preset\":\"water\"}", "vacuum", "integrator.type", "sppm"},
+      /* sppm renders media with photon beams; their knobs are checked */
+      {"", "sppm\",\"beam_alpha\":0,\"volume_kernel\":\"box", "{\"preset\":\"water\"}", "fog",
+       "integrator.beam_alpha", ""},
+      {",\"medium\":\"fog\"", "sppm\",\"beam_k\":0,\"volume_kernel\":\"box",
+       "{\"preset\":\"water\"}", "vacuum", "integrator.beam_k", ""},
+      {"", "sppm\",\"beam_direct\":3,\"volume_kernel\":\"box", "{\"preset\":\"water\"}",
+       "fog", "integrator.beam_direct", ""},
+      {"", "sppm\",\"beam_radius\":-1,\"volume_kernel\":\"box", "{\"preset\":\"water\"}",
+       "fog", "integrator.beam_radius", ""},
   };
   char json[2048], err[512];
   for (size_t i = 0; i < sizeof cases / sizeof cases[0]; ++i) {
@@ -894,8 +901,8 @@ static void test_media_render_bad_input_names_the_field(void **state) {
     assert_non_null(strstr(err, "smoke"));
   }
   /* and the base scene itself loads (the cases fail for their one change), with pm too */
-  const char *good[2] = {"pt", "pm"};
-  for (int k = 0; k < 2; ++k) {
+  const char *good[3] = {"pt", "pm", "sppm"};
+  for (int k = 0; k < 3; ++k) {
     snprintf(json, sizeof json, bad_base, ",\"medium\":\"fog\"", good[k], "{\"preset\":\"water\"}", "fog");
     wl_scene sc;
     int rc = wl_scene_load_string(json, "good.json", ".", NULL, 0, &sc, err, sizeof err);

@@ -29,14 +29,21 @@ typedef struct {
   wl_f4 power;
 } wl_beam;
 
-/* What the camera-segment gather needs besides the beams and their BVH. 16 bytes.
- * count: beams in the buffer (padding included; 0: no beams this pass)
- * flags: WL_BEAMP_* */
+/* The beams' scalars for a pass, one __constant block read by the photon tracer (which
+ * appends the beams: ph_interact, kernels/beams.cl beam_emit) and the camera-segment gather
+ * (pm_shade.cl). 16 bytes.
+ * count: beams in the gather's buffer (padding included; 0: no beams this pass)
+ * flags: WL_BEAMP_*
+ * cap:   entries of the tracer's beam store (beams past it are counted, not written: the host
+ *        sizes the store so that it never happens, and fails the render if it does) */
 #define WL_BEAMP_BIWEIGHT 1u /* the 1-D kernel across the beams: biweight (else box) */
+#define WL_BEAMP_DIRECT 2u   /* beams also carry L V (light straight into the medium); then
+                                the camera segments' next-event estimate of it is off */
 typedef struct {
   wl_u32 count;
   wl_u32 flags;
-  wl_u32 pad0, pad1;
+  wl_u32 cap;
+  wl_u32 pad0;
 } wl_beam_params;
 
 #define WL_BEAM_LAYOUT_LIST(X, offsetof) \
@@ -46,7 +53,8 @@ typedef struct {
   X(offsetof(wl_beam, power)) \
   X(sizeof(wl_beam_params)) \
   X(offsetof(wl_beam_params, count)) \
-  X(offsetof(wl_beam_params, flags))
-#define WL_BEAM_LAYOUT_COUNT 7
+  X(offsetof(wl_beam_params, flags)) \
+  X(offsetof(wl_beam_params, cap))
+#define WL_BEAM_LAYOUT_COUNT 8
 
 #endif

@@ -63,6 +63,11 @@
 #ifndef WL_VOL_BIWEIGHT /* the beam's kernel across the ray: Silverman's biweight (1) or box */
 #define WL_VOL_BIWEIGHT 1
 #endif
+/* photon beams (issue 24): sppm in a scene with a scattering medium; its camera segments read
+ * the pass's beams (shared/beams.h, kernels/beams.cl) */
+#ifndef WL_FEAT_BEAMS
+#define WL_FEAT_BEAMS 0
+#endif
 /* pt with integrator.thesis_shadows: shadow rays pass smooth dielectrics (pt_shadow_thesis) */
 #ifndef WL_THESIS_SHADOWS
 #define WL_THESIS_SHADOWS 0
