@@ -53,6 +53,25 @@
  * photon's power unchanged (Jensen's albedo roulette). Photons are stored, before the bounce,
  * at every vertex whose material has a diffuse part, by the map's rule (WL_PMAP_*). */
 
+/* The light of photon g's stratum u = (g + x) / total (x = bits / 2^32) by the light cdf, and
+ * u rescaled to that light's share, *ul in [0, 1). The rescaled value keeps 32 bits of u:
+ * u itself as a float has 24, so with many lights (the cdf step p_sel small) u's own steps of
+ * 2^-24 would leave only 2^-24 / p_sel distinct values of *ul (2048 for 8192 lights), and the
+ * curve points they pick (rng_curve_point) would cover a fixed sparse set of cells: a biased
+ * sample of the light's directions, the same in every pass. The low 8 bits are added after
+ * the subtraction u - cdf[i-1], which is exact or rounded at the scale of the difference. */
+static inline uint ph_pick_light(__global const float *cdf, uint n, uint g, uint total, uint bits,
+                                 float *psel, float *ul) {
+  ulong fixed = ((((ulong)g) << 32) | (ulong)bits) / (ulong)total; /* u in 32 fraction bits */
+  float u = (float)(uint)(fixed >> 8) * (1.0f / 16777216.0f);      /* rng_stratum's value */
+  float lo = (float)(uint)(fixed & 0xffu) * (1.0f / 4294967296.0f);
+  float coarse;
+  uint li = lights_pick_reuse(cdf, n, u, psel, &coarse);
+  float prev = li ? cdf[li - 1u] : 0.0f;
+  *ul = *psel > 0.0f ? fmin(fmax((u - prev + lo) / *psel, 0.0f), 0x1.fffffep-1f) : coarse;
+  return li;
+}
+
 /* Origin, direction and power of photon g; returns 0 when it carries nothing. */
 static inline int ph_emit_one(__constant wl_frame_params *fp, __constant wl_photon_params *pp,
                               __global const wl_light *lights, __global const float *cdf,
@@ -64,8 +83,8 @@ static inline int ph_emit_one(__constant wl_frame_params *fp, __constant wl_phot
   uint4 h1 = rng_pcg4d((uint4)(g, pp->pass, key, 1u));
   /* u: the light (by its cdf), then, rescaled to the light's share, where along the curve the
    * photon's "landing" sample sc lies; sf: the other 2-D sample */
-  float u = rng_stratum(g, pp->total, h0.x), psel, ul;
-  uint li = lights_pick_reuse(cdf, fp->num_lights, u, &psel, &ul);
+  float psel, ul;
+  uint li = ph_pick_light(cdf, fp->num_lights, g, pp->total, h0.x, &psel, &ul);
   if (!(psel > 0.0f)) return 0;
   float2 sc = rng_curve_point(ul, h0.y, h0.z);
   float2 sf = (float2)(rng_float(h0.w), rng_float(h1.x));
