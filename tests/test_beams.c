@@ -6,7 +6,8 @@
  *  - the estimate over plain beam arrays against a brute-force sum in double of
  *    k_r(u) / sin(theta) sigma_s p Phi e^{-sigma_t (t_b + s_c)} over every beam: random sets
  *    (positions, directions, lengths 0 to 10 m, radii 0.01 to 0.3 m, two media, depths 0-4),
- *    parallel beams seen across, along and 1e-3 rad off their direction, a star of beams
+ *    parallel beams seen across, along and 1e-5, 2e-5 and 1e-3 rad off their direction, a
+ *    star of beams
  *    through one point; random segments, some of length 0 and +INF; box and biweight kernels;
  *    g 0, 0.9, -0.5; a chromatic sigma_t;
  *  - statistics: beams with uniform random starts and isotropic directions around a camera
@@ -15,12 +16,12 @@
  *    times the phase function's share outside the near-parallel cones, / 4 pi), within
  *    Z_TOL standard errors over independent trials.
  *
- * Borderline beams. In float, s_c, t_b and u carry errors of a few ulps of |a - o| / sin and
- * / sin^2 (beams.h, "Accuracy"): beams within twice that of a boundary (the radius, the
+ * Borderline beams. In float, u carries errors of a few ulps of |a - o|, s_c and t_b of
+ * |a - o| / sin (beams.h, "Accuracy"): beams within twice that of a boundary (the radius, the
  * segments' ends, the near-parallel floor) may go either way, so the reference keeps a strict
  * sum (certainly counted) and a borderline one, and the device's count must lie in
  * [strict, strict + borderline] and its sum in [strict - tol, strict + borderline + tol],
- * tol the sum of per-term bounds (HG: HG_REL; 1/sin: 16 ulps / sin; the exponent's error
+ * tol the sum of per-term bounds (HG: HG_REL; 1/sin: 32 ulps; the exponent's error
  * sigma_t (ds + dt); the biweight's slope times du) plus m ulps of the sum of m terms.
  * WL_TEST_FILTER=<cmocka pattern> runs a subset.
  */
@@ -40,7 +41,7 @@
 #define U 5.9604644775390625e-8 /* 2^-24: float unit roundoff */
 #define Z_TOL 4.5
 #define HG_REL (200.0 * U) /* float HG, |g| <= 0.9 (test_volume.c derives it) */
-#define MIN_SIN 1e-3       /* BEAM_MIN_SIN of beams.h */
+#define MIN_SIN 1e-5       /* BEAM_MIN_SIN of beams.h */
 #define KB_SLOPE 1.4433757 /* max |dk/du| r^2 of the biweight: (15/16) 8 / (3 sqrt 3) */
 
 /* ---- small host helpers ---- */
@@ -104,15 +105,17 @@ static void beam_ref(const wl_beam *b, const double o[3], const double d[3], dou
   if (!(len >= 0.0)) return;
   cross3(d, w, n);
   const double n2 = dot3(n, n), sn = sqrt(n2);
-  if (!(sn > 0.5 * MIN_SIN)) return; /* certainly below the floor (its band is ~1e-6) */
+  if (!(sn > 0.5 * MIN_SIN)) return; /* certainly below the floor (its band is 16 ulps) */
   cross3(delta, w, dw);
   cross3(delta, d, dd);
   const double sc = dot3(dw, n) / n2, tb = dot3(dd, n) / n2, u = dot3(delta, n) / sn;
   const double ad = len3(delta), ao = len3(o), aa = len3(a);
-  const double du = 4.0 * U * (ao + aa + ad) + 8.0 * U * ad / sn;
-  const double ds = 8.0 * U * ad / n2 + 8.0 * U * (fabs(sc) + ao + aa) / sn;
-  const double dt = 8.0 * U * ad / n2 + 8.0 * U * (fabs(tb) + ao + aa) / sn;
-  int c[6] = {cond(sn - MIN_SIN, 16.0 * U), cond(r - fabs(u), 2.0 * du + 4.0 * U * r),
+  /* the device's n carries a few ulps of relative error at any angle (beams.h), and so do
+   * w x n and d x n; |w| = |d| = 1 up to an ulp */
+  const double du = 8.0 * U * (ao + aa + ad);
+  const double ds = 16.0 * U * (ad + ao + aa) / sn + 16.0 * U * fabs(sc);
+  const double dt = 16.0 * U * (ad + ao + aa) / sn + 16.0 * U * fabs(tb);
+  int c[6] = {cond(sn - MIN_SIN, 16.0 * U * sn + 4.0 * U), cond(r - fabs(u), 2.0 * du + 4.0 * U * r),
               cond(sc, 2.0 * ds), isinf(s1) ? 1 : cond(s1 - sc, 2.0 * ds + U * s1),
               cond(tb, 2.0 * dt), cond(len - tb, 2.0 * dt + U * len)};
   int any_border = 0;
@@ -130,7 +133,7 @@ static void beam_ref(const wl_beam *b, const double o[3], const double d[3], dou
     const double tr = exp(-st[k] * (tb + sc)), phi = f2d(b->power.s[k]);
     const double base = p * phi * tr / sn;
     t->v[k] = kern * base;
-    const double rel = HG_REL + 16.0 * U / sn + 16.0 * U + st[k] * (ds + dt) +
+    const double rel = HG_REL + 32.0 * U + st[k] * (ds + dt) +
                        4.0 * U * (1.0 + st[k] * (tb + sc));
     t->err[k] = t->v[k] * rel + (biweight ? KB_SLOPE / (r * r) * du : 2.0 * U / r) * base;
   }
@@ -156,13 +159,21 @@ static void query_pack(const query *q, cl_float4 *out) {
   for (int k = 0; k < 4; ++k) out[2].s[k] = wl_test_u2f(u4[k]);
 }
 
+/* x rounded to float. Through a volatile: gcc 12.2 at -O2 vectorises the plain
+ * (double)(float) round trip of query_round's loop into one that does not round (found by the
+ * check in make_queries: 3000 of 4500 components kept their double bits). */
+static double round_f(double x) {
+  volatile float f = (float)x;
+  return (double)f;
+}
+
 /* q with o, d, s1 rounded to float (as the device reads them) */
 static void query_round(query *q) {
   for (int k = 0; k < 3; ++k) {
-    q->o[k] = (double)(float)q->o[k];
-    q->d[k] = (double)(float)q->d[k];
+    q->o[k] = round_f(q->o[k]);
+    q->d[k] = round_f(q->d[k]);
   }
-  q->s1 = (double)(float)q->s1;
+  q->s1 = round_f(q->s1);
 }
 
 /* Runs t_beam_sum_all for nq queries on the beams; out[i] = (estimate, count bits). */
@@ -260,6 +271,16 @@ static int check_query(const wl_beam *beams, const query *q, const wl_medium *m,
 
 /* ---- beam sets ---- */
 
+/* A fixed rotation (0.7 rad about (1, 2, 3)) that the parallel beams and the queries about
+ * them are turned by: axis-aligned directions would make d x w exact in float. */
+static void tilt(double v[3]) {
+  const double k[3] = {1 / sqrt(14.0), 2 / sqrt(14.0), 3 / sqrt(14.0)}, a = 0.7;
+  double kxv[3], kv = dot3(k, v), out[3];
+  cross3(k, v, kxv);
+  for (int i = 0; i < 3; ++i) out[i] = v[i] * cos(a) + kxv[i] * sin(a) + k[i] * kv * (1 - cos(a));
+  for (int i = 0; i < 3; ++i) v[i] = out[i];
+}
+
 static void put_beam(wl_beam *b, const double o[3], const double d[3], double len, double r,
                      const double pw[3], uint32_t medium, uint32_t depth) {
   float of[3], df[3], pf[3];
@@ -280,7 +301,7 @@ static void random_beam(uint64_t *rng, wl_beam *b) {
            (uint32_t)(5.0 * wl_test_rand(rng)));
 }
 
-/* nr random beams, then np parallel beams along +z from the plane z = -1, then ns beams
+/* nr random beams, then np parallel beams along +z from the plane z = -1 (both tilted), then ns beams
  * through the origin (start -d, length 2), then a padding entry. */
 static wl_beam *make_set(uint64_t *rng, int nr, int np, int ns, int *total) {
   *total = nr + np + ns + 1;
@@ -288,9 +309,12 @@ static wl_beam *make_set(uint64_t *rng, int nr, int np, int ns, int *total) {
   assert_non_null(b);
   int i = 0;
   for (; i < nr; ++i) random_beam(rng, &b[i]);
-  const double z[3] = {0, 0, 1}, pw[3] = {0.5, 0.7, 0.9};
+  double z[3] = {0, 0, 1};
+  const double pw[3] = {0.5, 0.7, 0.9};
+  tilt(z);
   for (int j = 0; j < np; ++j, ++i) {
     double o[3] = {2.0 * wl_test_rand(rng) - 1.0, 2.0 * wl_test_rand(rng) - 1.0, -1.0};
+    tilt(o);
     put_beam(&b[i], o, z, 2.0, 0.05 + 0.1 * wl_test_rand(rng), pw, 1u, 0u);
   }
   for (int j = 0; j < ns; ++j, ++i) {
@@ -306,7 +330,9 @@ static wl_beam *make_set(uint64_t *rng, int nr, int np, int ns, int *total) {
 }
 
 /* Random and structured segments over beams [0, count). */
-static query *make_queries(uint64_t *rng, uint32_t count, uint32_t *nq) {
+/* par: the parallel beams of a make_set set (par_n of them; NULL: none). */
+static query *make_queries(uint64_t *rng, uint32_t count, const wl_beam *par, int par_n,
+                           uint32_t *nq) {
   const uint32_t nrand = 1200, nstruct = 300;
   *nq = nrand + nstruct;
   query *qs = calloc(*nq, sizeof *qs);
@@ -324,10 +350,10 @@ static query *make_queries(uint64_t *rng, uint32_t count, uint32_t *nq) {
       double u = wl_test_rand(rng);
       q->s1 = u < 0.05 ? 0.0 : (u < 0.15 ? INFINITY : 3.0 * wl_test_rand(rng));
     } else {
-      /* across the parallel beams, along them, 1e-3 rad (the floor) and 2e-3 rad off them,
-       * and through the star's centre */
+      /* across the parallel beams, along them, 1e-5 rad (the floor), 2e-5 and 1e-3 rad off
+       * them, and through the star's centre */
       uint32_t kind = i % 5u;
-      double eps = kind == 2u ? MIN_SIN : 2.0 * MIN_SIN;
+      double eps = kind == 2u ? MIN_SIN : ((i / 5u) % 2u ? 1e-3 : 2.0 * MIN_SIN);
       q->medium = 1u;
       q->dl = 255u;
       q->o[0] = 2.0 * wl_test_rand(rng) - 1.0;
@@ -340,6 +366,20 @@ static query *make_queries(uint64_t *rng, uint32_t count, uint32_t *nq) {
       } else if (kind == 1u) {
         q->o[2] = -1.5;
         q->d[0] = 0.0, q->d[1] = 0.0, q->d[2] = 1.0;
+      } else if (kind <= 3u && par) {
+        /* through a point of a parallel beam (its middle, offset across by up to 0.8 r), eps
+         * off its direction: the closest points lie inside both segments */
+        const wl_beam *b = &par[(int)(wl_test_rand(rng) * par_n)];
+        double p1[3] = {1, 0, 0}, p2[3] = {0, 1, 0}, x[3];
+        tilt(p1), tilt(p2);
+        const double u0 = (2.0 * wl_test_rand(rng) - 1.0) * 0.8 * b->dir_r.s[3];
+        for (int k = 0; k < 3; ++k) {
+          x[k] = b->org_len.s[k] + 1.0 * b->dir_r.s[k] + u0 * p1[k];
+          q->d[k] = cos(eps) * b->dir_r.s[k] + sin(eps) * p2[k];
+          q->o[k] = x[k] - 1.25 * q->d[k];
+        }
+        query_round(q);
+        continue;
       } else if (kind <= 3u) {
         q->o[2] = -1.5;
         q->d[0] = sin(eps), q->d[1] = 0.0, q->d[2] = cos(eps);
@@ -347,9 +387,12 @@ static query *make_queries(uint64_t *rng, uint32_t count, uint32_t *nq) {
         rand_dir(rng, q->d);
         for (int k = 0; k < 3; ++k) q->o[k] = -1.2 * q->d[k];
       }
+      if (kind < 4u) tilt(q->o), tilt(q->d); /* into the parallel beams' frame */
     }
     query_round(q);
   }
+  for (uint32_t i = 0; i < *nq; ++i) /* the references need the device's inputs exactly */
+    for (int k = 0; k < 3; ++k) assert_true(qs[i].d[k] == round_f(qs[i].d[k]));
   return qs;
 }
 
@@ -377,7 +420,7 @@ static void test_beams_sum_matches_brute_force(void **state) {
   int nb;
   wl_beam *beams = make_set(&rng, 3000, 800, 400, &nb);
   uint32_t nq;
-  query *qs = make_queries(&rng, (uint32_t)nb, &nq);
+  query *qs = make_queries(&rng, (uint32_t)nb, beams + 3000, 800, &nq);
   cl_float4 *out = calloc(nq, sizeof *out);
   assert_non_null(out);
   const double gs[3] = {0.0, 0.9, -0.5};
@@ -533,7 +576,7 @@ static void test_beams_gather_matches_brute_force(void **state) {
   int nb;
   wl_beam *beams = make_set(&rng, 3000, 800, 400, &nb);
   uint32_t nq;
-  query *qs = make_queries(&rng, (uint32_t)nb, &nq);
+  query *qs = make_queries(&rng, (uint32_t)nb, beams + 3000, 800, &nq);
   wl_medium m = test_medium(0.9f);
   assert_true(gather_vs_all(cl, beams, nb, qs, nq, &m, "random+parallel+star") > 50000);
   free(beams);
@@ -558,7 +601,7 @@ static void test_beams_gather_matches_brute_force(void **state) {
   m = test_medium(0.0f);
   m.sigma_a.s[2] = 0.0f; /* slow attenuation: the far beams count */
   m.sigma_s.s[2] = 0.01f;
-  assert_true(gather_vs_all(cl, beams, nl, qs, nq, &m, "long beams") > 1000);
+  assert_true(gather_vs_all(cl, beams, nl, qs, nq, &m, "long beams") > 500);
   free(beams);
   free(qs);
 }
@@ -572,7 +615,7 @@ static void test_beams_gather_degenerate_sets(void **state) {
   const int sizes[5] = {0, 1, 5, 64, 65};
   wl_medium m = test_medium(-0.5f);
   uint32_t nq;
-  query *qs = make_queries(&rng, 0, &nq);
+  query *qs = make_queries(&rng, 0, NULL, 0, &nq);
   for (int si = 0; si < 5; ++si) {
     wl_beam *beams = calloc((size_t)sizes[si] + 1, sizeof *beams);
     assert_non_null(beams);

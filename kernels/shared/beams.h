@@ -24,15 +24,17 @@
  *
  * Rules: a beam with org_len.w < 0 is padding and counts nothing; a beam counts only when its
  * medium is the segment's (power.w bits) and its depth is below the segment's limit. Pairs
- * closer than BEAM_MIN_SIN to parallel (sin theta < 1e-3) count nothing: their closest points
- * are ill-conditioned and 1/sin theta unbounded. That leaves out the share of the beams within
- * 1e-3 rad of the camera ray, about 1e-3 / pi of the light for isotropic beam directions;
- * docs/media.md has the cases where it matters (a camera looking along the beams of a delta
- * sun). s1 may be +INF (an unbounded segment); l must be finite.
+ * closer than BEAM_MIN_SIN to parallel (sin theta < 1e-5) count nothing: 1/sin theta is
+ * unbounded there. That leaves out the beams within 1e-5 rad of the camera ray's line: about
+ * 1e-5 * 2 / pi of the light for isotropic beam directions, and for a phase function peaked
+ * within 1 - |g| of the forward direction about (1e-5 / (1 - |g|))^2 of it (1e-4 at
+ * g = 0.999). s1 may be +INF (an unbounded segment); l must be finite.
  *
- * Accuracy (float): s_c and t_b come from cross products of a - o; their rounding is a few
- * ulps of |a - o| / sin theta, and u's of |a - o|. Beams within that of the radius or of the
- * segments' ends may go either way (tests/test_beams.c derives its bands from this).
+ * Accuracy (float): n = d x w is formed as d x (w -+ d), exact differences for nearly
+ * (anti)parallel unit vectors, so sin theta carries a few ulps of relative error at any angle;
+ * u = (a - o) . n / |n| a few ulps of |a - o|, s_c and t_b a few ulps of |a - o| / sin theta
+ * (plus their own size's). Beams within that of the radius or of the segments' ends may go
+ * either way (tests/test_beams.c derives its bands from this).
  */
 #ifndef WL_BEAMS_H
 #define WL_BEAMS_H
@@ -41,7 +43,7 @@
 #include "shared/media.h"
 #include "shared/bvh.h"
 
-#define BEAM_MIN_SIN 1e-3f
+#define BEAM_MIN_SIN 1e-5f
 
 static inline uint beam_medium(float4 power) { return as_uint(power.w) & WL_BEAM_MEDIUM_MASK; }
 static inline uint beam_depth(float4 power) {
@@ -63,12 +65,16 @@ static inline float beam_kernel(float u, float r, int biweight) {
 static inline float3 beam_term(float4 org_len, float4 dir_r, float4 power, float3 o, float3 d,
                                float s1, float3 sigma_t, float g, int biweight, uint *hit) {
   float3 w = wl_xyz(dir_r), delta = wl_xyz(org_len) - o;
-  float3 n = cross(d, w);
+  /* n = d x w as d x (w -+ d): for nearly (anti)parallel unit vectors w -+ d is exact
+   * (Sterbenz), so n keeps a few ulps of relative accuracy however small it is */
+  float3 n = cross(d, dot(d, w) >= 0.0f ? w - d : w + d);
   float n2 = dot(n, n);
   if (!(n2 >= BEAM_MIN_SIN * BEAM_MIN_SIN) || !(org_len.w >= 0.0f)) return (float3)(0.0f);
   float inv_n2 = 1.0f / n2;
-  float sc = dot(cross(delta, w), n) * inv_n2; /* along the camera segment */
-  float tb = dot(cross(delta, d), n) * inv_n2; /* along the beam */
+  /* the closest points: s_c = (delta x w) . n / |n|^2 = delta . (w x n) / |n|^2 (w x n is
+   * accurate with n), and t_b likewise */
+  float sc = dot(delta, cross(w, n)) * inv_n2; /* along the camera segment */
+  float tb = dot(delta, cross(d, n)) * inv_n2; /* along the beam */
   if (!(sc >= 0.0f && sc <= s1 && tb >= 0.0f && tb <= org_len.w)) return (float3)(0.0f);
   float sin_t = sqrt(n2);
   float k = beam_kernel(dot(delta, n) / sin_t, dir_r.w, biweight);
