@@ -2,6 +2,7 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "beam_estimate.h"
 #include "compare.h"
 #include "estimate.h"
 #include "maths.h"
@@ -26,6 +27,8 @@ struct wl_estimate {
   float *radius;
   int pm;                      /* pm's error sums are on the device (caps.pm_err) */
   cl_float4 *pm_err;           /* npix * 3: their read-back (d, g0, g1) */
+  int beams;                   /* sppm with photon beams: their bias too (beam_estimate.h) */
+  wl_beam_est beam;
 };
 
 /* Frees the sppm tracking arrays (not e). */
@@ -38,6 +41,7 @@ static void estimate_free_arrays(wl_estimate *e) {
   free(e->stats);
   free(e->radius);
   free(e->pm_err);
+  beam_est_close(&e->beam);
 }
 
 void estimate_close(wl_estimate *e) {
@@ -52,7 +56,7 @@ void estimate_drop_sppm(wl_estimate *e, const char *why) {
   memset(&e->total, 0, sizeof e->total);
   e->pow2 = e->pow2_prev = e->total;
   e->s_prev = e->r_prev = NULL, e->stats = NULL, e->radius = NULL, e->pm_err = NULL;
-  e->sppm = 0, e->pm = 0, e->off = 1;
+  e->sppm = 0, e->pm = 0, e->off = 1, e->beams = 0;
   wl_logf("warning: error estimate: %s; estimated_relmse is not estimated and "
           "--target-error cannot stop", why);
 }
@@ -88,6 +92,14 @@ cl_int estimate_open(wl_renderer *r, wl_estimate **out) {
       return CL_SUCCESS;
     }
     for (size_t i = 0; i < n; ++i) e->r_prev[i] = (float)r->st->sppm_radius0; /* as on the device */
+    if (r->caps.beams) {
+      e->beams = beam_est_open(&e->beam, n, r->s->pm.beam_alpha) == 0;
+      if (!e->beams) {
+        *out = e;
+        estimate_drop_sppm(e, "not enough host memory to track the photon beams' bias");
+        return CL_SUCCESS;
+      }
+    }
   }
   *out = e;
   return CL_SUCCESS;
@@ -121,6 +133,7 @@ cl_int estimate_pass(wl_renderer *r, wl_estimate *e) {
     memcpy(e->pow2.v, e->total.v, n * EST_K * sizeof(double));
     e->pow2.passes = done;
   }
+  if (e->beams) CL_CHECK(beam_est_pass(r, &e->beam));
 fail:
   return err;
 }
@@ -158,10 +171,17 @@ static void estimate_sppm(const wl_estimate *e, const float *film, const float *
       const double ha = (f[c] - o[c]) / na + t[c] / ne, hb = o[c] / nb + t[3 + c] / no;
       sv += wl_compare_half_term(ha, hb, N * (1 / ne + 1 / no));
       used++;
-      if (!(g > 0)) continue;
+      double x = 0, dn = 0; /* the photon beams' term (beam_estimate.h), in the film */
+      if (has_bias && e->beams) beam_est_pixel(&e->beam, m, film, odd, p, c, &x, &dn);
+      if (!(g > 0) && x == 0 && dn == 0) continue;
       const double d = (a[c] + a[3 + c]) / m - (t[c] - a[c] + t[3 + c] - a[3 + c]) / (N - m);
       const double dh = t[c] / ne - t[3 + c] / no, t2 = ha * hb > 0 ? ha * hb : 0;
-      sb += g * g * (d * d - kappa * dh * dh) / (t2 + WL_RELMSE_EPS);
+      if (x == 0 && dn == 0) {
+        sb += g * g * (d * d - kappa * dh * dh) / (t2 + WL_RELMSE_EPS);
+      } else { /* the two biases add in the pixel, and so do their noise terms */
+        const double bx = g * d + x, bd = g * dh + dn;
+        sb += (bx * bx - kappa * bd * bd) / (t2 + WL_RELMSE_EPS);
+      }
     }
   }
   *var = used ? sv / (double)used : -1;

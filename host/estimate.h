@@ -74,7 +74,10 @@
  * (1 - 2^(-alpha)): 1.93 for alpha = 2/3; the host uses each pixel's measured radii instead.
  * A pixel whose radius did not shrink (no photons yet, or alpha = 1) adds no bias term. The
  * R^2 law fails where the disc straddles an edge of the light (shadow or geometry edges,
- * where the bias grows as R): there the part is an approximation. */
+ * where the bias grows as R): there the part is an approximation.
+ *
+ * sppm with photon beams: their radiance is in the film, and their bias is extrapolated from
+ * the film's pass values with the beams' own schedule (beam_estimate.h). */
 #ifndef WL_ESTIMATE_H
 #define WL_ESTIMATE_H
 #include "render.h"

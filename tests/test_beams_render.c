@@ -11,7 +11,23 @@
  *    from the surface to x along the refracted direction w_b, averaged over 4 x 4 points of
  *    each pixel. Per pixel and for the image mean, the mean over SS_SEEDS renders within
  *    Student's t (family-wise ALPHA) times the seeds' standard error, plus the 1-D kernel's
- *    blur bound derived below.
+ *    blur bound derived below;
+ *  - the bias falls with the passes: the same tank in a denser medium with a fixed first-pass
+ *    radius (integrator.beam_radius), so pass i blurs with r_i = R s_i exactly; for the
+ *    exponential field e^{kappa n_y u} across the blur direction n, pass i's expectation is
+ *    the integral times G(r_i) = int K(x) cosh(kappa n_y r_i x) dx (K the biweight), so the
+ *    image after N passes has the predicted bias mean_i G(r_i) - 1 per ray; the measured
+ *    image means after 1 and 16 passes (seeds' spread) against it;
+ *  - light straight into a medium (L V): a point light in a fog, max_depth 1, with
+ *    integrator.beam_direct (the beams carry L V) and without (next-event estimation does),
+ *    both against the numerical single-scattering integral of a point light;
+ *  - energy: the camera at the centre of a lossless scattering ball (water, 1.33) in a unit
+ *    emitter: n^2 = 1.7689 in every pixel, every in-scattered term from the beams (the
+ *    dielectric blocks next-event estimation), many bounces and scatterings;
+ *  - extremes: sigma_s = 1e-6 (reads n^2), 1e4 (transmittance underflow), g = +-0.999, beams
+ *    grazing a floor from a light 1 mm above it: every pixel finite and >= 0; the radius
+ *    schedule after 1e4 passes positive and finite in float, equal to the Gamma-function
+ *    form Gamma(i + alpha) / (Gamma(1 + alpha) Gamma(i + 1)).
  * WL_TEST_FILTER=<cmocka pattern> runs a subset. */
 #include "cl_fixture.h"
 #include "kernel_run.h"
@@ -22,6 +38,7 @@
 #include <string.h>
 
 #include "pathtrace.h"
+#include "render.h"
 #include "scene.h"
 #include "stats_t.h"
 
@@ -206,9 +223,382 @@ static void test_beams_render_single_scattering(void **state) {
   (void)rmax;
 }
 
+/* ---- the bias of the blur, and how it falls with the passes ---- */
+
+/* G(a) = int_-1^1 (15/16) (1 - x^2)^2 cosh(a x) dx, 16-point Gauss-Legendre (exact for the
+ * polynomial part, cosh's series converges fast for |a| < 3). */
+static double bw_cosh(double a) {
+  static const double x8[8] = {0.0950125098376374, 0.2816035507792589, 0.4580167776572274,
+                               0.6178762444026438, 0.7554044083550030, 0.8656312023878318,
+                               0.9445750230732326, 0.9894009349916499};
+  static const double w8[8] = {0.1894506104550685, 0.1826034150449236, 0.1691565193950025,
+                               0.1495959888165767, 0.1246289712555339, 0.0951585116824928,
+                               0.0622535239386479, 0.0271524594117541};
+  double s = 0;
+  for (int i = 0; i < 8; ++i) {
+    const double y = 1 - x8[i] * x8[i];
+    s += 2 * w8[i] * (15.0 / 16.0) * y * y * cosh(a * x8[i]);
+  }
+  return s;
+}
+
+/* The blur factor of a ray d with radius r in channel c: the field varies as e^{kappa n_y u}
+ * along the unit n = d x w_b / |d x w_b| (kappa = sigma_t / cos th_t). */
+static double ray_blur(const ss_setup *u, const double d[3], double r, int c) {
+  const double n[3] = {d[1] * u->wb[2] - d[2] * u->wb[1], d[2] * u->wb[0] - d[0] * u->wb[2],
+                       d[0] * u->wb[1] - d[1] * u->wb[0]};
+  const double ln = sqrt(n[0] * n[0] + n[1] * n[1] + n[2] * n[2]);
+  return bw_cosh(u->st[c] / u->cost * n[1] / ln * r);
+}
+
+/* Per pixel and channel of the tank scene sc: the integral (ref0) and the expectation after
+ * each of npass counts of passes with first radius R (refN[k]). */
+static void tank_refs(const wl_scene *sc, double R, const int *npass, int nk, double *ref0,
+                      double *refN) {
+  ss_setup u;
+  ss_init(&u, sc, 60, 1.33);
+  u.lo[0] = -12, u.lo[1] = -4, u.lo[2] = -3, u.hi[0] = 12, u.hi[1] = 0, u.hi[2] = 21;
+  cam_d cam = cam_of(sc);
+  const int w = sc->width, h = sc->height;
+  for (int p = 0; p < w * h; ++p)
+    for (int c = 0; c < 3; ++c) {
+      double s0 = 0, sk[8] = {0};
+      for (int j = 0; j < 4; ++j)
+        for (int i = 0; i < 4; ++i) {
+          double d[3];
+          cam_ray(&cam, w, h, p % w + (i + 0.5) / 4, p / w + (j + 0.5) / 4, d);
+          const double v = ss_ray(&u, cam.o, d, c) / 16;
+          s0 += v;
+          for (int k = 0; k < nk; ++k) {
+            double g = 0;
+            for (int q = 0; q < npass[k]; ++q)
+              g += ray_blur(&u, d, R * beams_radius_scale(sc->pm.beam_alpha, q), c);
+            sk[k] += v * g / npass[k];
+          }
+        }
+      ref0[3 * p + c] = s0;
+      for (int k = 0; k < nk; ++k) refN[(k * w * h + p) * 3 + c] = sk[k];
+    }
+}
+
+#define BIAS_SEEDS 4
+static void test_beams_render_bias_falls_with_passes(void **state) {
+  /* the tank in a denser fog (sigma_t 0.4, 0.8, 1.6), beam_radius 1 m: image means after 1
+   * and 16 passes (BIAS_SEEDS seeds each) against the predicted expectations, which differ
+   * from the integral by the blur; the bias after 16 passes is smaller than after 1 by the
+   * schedule's factor */
+  wl_cl *cl = wl_test_cl(state);
+  const int npass[2] = {1, 16};
+  static const char *fog = "media.fog={\"sigma_s\":[0.3,0.6,1.2],\"sigma_a\":[0.1,0.2,0.4],"
+                           "\"g\":0.5}";
+  double img[2][BIAS_SEEDS][3], rimg0[3] = {0}, rimgN[2][3] = {{0}};
+  for (int k = 0; k < 2; ++k)
+    for (int s = 0; s < BIAS_SEEDS; ++s) {
+      char seedset[48], spp[32];
+      snprintf(seedset, sizeof seedset, "integrator.seed=%d", 501 + 7 * s);
+      snprintf(spp, sizeof spp, "film.spp=%d", npass[k]);
+      const char *sets[6] = {"integrator.type=\"sppm\"", "integrator.photons_per_pass=60000",
+                             "integrator.beam_radius=1", fog, spp, seedset};
+      wl_scene sc;
+      wl_render_stats st;
+      float *rgb = wl_test_render_file(cl, "tests/scenes/cons_fog.json", sets, 6, NULL, &sc, &st);
+      assert_int_equal(st.nonfinite_samples, 0);
+      const int n = sc.width * sc.height;
+      if (k == 0 && s == 0) {
+        double *r0 = calloc((size_t)n * 3, sizeof *r0), *rN = calloc((size_t)n * 6, sizeof *rN);
+        assert_true(r0 && rN);
+        tank_refs(&sc, 1.0, npass, 2, r0, rN);
+        for (int p = 0; p < n; ++p)
+          for (int c = 0; c < 3; ++c) {
+            rimg0[c] += r0[3 * p + c] / n;
+            for (int j = 0; j < 2; ++j) rimgN[j][c] += rN[(j * n + p) * 3 + c] / n;
+          }
+        free(r0);
+        free(rN);
+      }
+      for (int c = 0; c < 3; ++c) {
+        img[k][s][c] = 0;
+        for (int p = 0; p < n; ++p) img[k][s][c] += rgb[3 * p + c] / n;
+      }
+      free(rgb);
+      wl_scene_free(&sc);
+    }
+  const double tq = st_t_quantile(ALPHA / 6, BIAS_SEEDS - 1);
+  int bad = 0;
+  for (int k = 0; k < 2; ++k)
+    for (int c = 0; c < 3; ++c) {
+      double x[BIAS_SEEDS], mean, var;
+      for (int s = 0; s < BIAS_SEEDS; ++s) x[s] = img[k][s][c];
+      st_mean_var(x, BIAS_SEEDS, &mean, &var);
+      const double sd = sqrt(var / BIAS_SEEDS), z = (mean - rimgN[k][c]) / sd;
+      print_message("    %2d passes, channel %d: mean %.6f, expected %.6f (bias %+.3f %% of the "
+                    "integral; measured %+.3f %% +- %.3f), z %+.2f (bound %.2f)\n",
+                    npass[k], c, mean, rimgN[k][c], 100 * (rimgN[k][c] / rimg0[c] - 1),
+                    100 * (mean / rimg0[c] - 1), 100 * sd / rimg0[c], z, tq);
+      bad += !(fabs(z) <= tq);
+    }
+  /* the blur is visible at 1 pass in blue (a bias far above the noise), and shrinks */
+  assert_true(rimgN[0][2] / rimg0[2] - 1 > 0.01);
+  assert_true(rimgN[1][2] / rimg0[2] - 1 < 0.8 * (rimgN[0][2] / rimg0[2] - 1));
+  assert_int_equal(bad, 0);
+}
+
+/* ---- light straight into the medium (L V): a point light in a fog ---- */
+
+/* int_0^60 e^{-st s} ss p(theta) I e^{-st D} / D^2 ds for the ray o + s d and the light at lp
+ * (D its distance, theta between the light's direction at x and -d), Gauss-Legendre panels
+ * refined near the point closest to the light. */
+static double point_single_scatter(const double o[3], const double d[3], const double lp[3],
+                                   double I, double ss, double st, double g) {
+  static const double x8[4] = {0.1834346424956498, 0.5255324099163290, 0.7966664774136267,
+                               0.9602898564975363};
+  static const double w8[4] = {0.3626837833783620, 0.3137066458778873, 0.2223810344533745,
+                               0.1012285362903763};
+  double sum = 0;
+  const int np = 2000;
+  for (int i = 0; i < np; ++i) {
+    const double a = 60.0 * i / np, h = 0.5 * 60.0 / np, m = a + h;
+    for (int j = 0; j < 8; ++j) {
+      const double t = m + (j < 4 ? -1 : 1) * h * x8[j & 3];
+      double v[3], D2 = 0;
+      for (int k = 0; k < 3; ++k) v[k] = o[k] + t * d[k] - lp[k], D2 += v[k] * v[k];
+      const double D = sqrt(D2);
+      const double c = -(v[0] * d[0] + v[1] * d[1] + v[2] * d[2]) / D; /* light dir . -d */
+      sum += h * w8[j & 3] * exp(-st * (t + D)) * ss * hg(g, c) * I / D2;
+    }
+  }
+  return sum;
+}
+
+#define PL_SEEDS 5
+static void test_beams_render_direct_point_light(void **state) {
+  /* a point light (I = 3) in a chromatic fog, g = 0.7, out of the camera's view, max_depth 1
+   * (single scattering): with beam_direct the beams carry L V (beams of depth 0, next-event
+   * estimation off), without it next-event estimation does and the beams hold nothing; both
+   * images' means over PL_SEEDS seeds equal the integral's within t sd + 1e-3 (the integral's
+   * own accuracy: 3 x 3 points a pixel) */
+  wl_cl *cl = wl_test_cl(state);
+  enum { W = 16 };
+  static const double ss[3] = {0.4, 0.3, 0.2}, sab[3] = {0.05, 0.1, 0.2}, lp[3] = {0, 1.5, 2};
+  const double I = 3.0, g = 0.7;
+  double ref[3] = {0, 0, 0};
+  const double tq = st_t_quantile(ALPHA / 6, PL_SEEDS - 1);
+  int bad = 0;
+  for (int direct = 1; direct >= 0; --direct) {
+    double m[3][PL_SEEDS];
+    uint64_t beams = 0;
+    for (int s = 0; s < PL_SEEDS; ++s) {
+      char json[2048];
+      snprintf(json, sizeof json,
+               "{\"camera\":{\"position\":[0,0,0],\"look_at\":[0,0,1],\"fov_deg\":40,\"medium\":\"fog\"},"
+               "\"film\":{\"width\":%d,\"height\":%d,\"spp\":8},"
+               "\"integrator\":{\"type\":\"sppm\",\"max_depth\":1,\"seed\":%d,"
+               "\"photons_per_pass\":40000,\"beam_direct\":%s},"
+               "\"media\":{\"fog\":{\"sigma_a\":[0.05,0.1,0.2],\"sigma_s\":[0.4,0.3,0.2],\"g\":%g}},"
+               "\"materials\":[{\"name\":\"black\",\"type\":\"lambert\",\"albedo\":[0,0,0]}],"
+               "\"shapes\":[{\"type\":\"quad\",\"material\":\"black\",\"corners\":[[-1,-1,-50],[1,-1,-50],[1,1,-50],[-1,1,-50]]}],"
+               "\"lights\":[{\"type\":\"point\",\"position\":[0,1.5,2],\"intensity\":3,\"medium\":\"fog\"}]}",
+               W, W, 41 + 3 * s, direct ? "true" : "false", g);
+      wl_scene sc;
+      wl_render_stats st;
+      float *rgb = wl_test_render_json(cl, json, NULL, 0, &sc, &st);
+      assert_int_equal(st.nonfinite_samples, 0);
+      beams += st.beams;
+      if (s == 0 && direct) {
+        cam_d cam = cam_of(&sc);
+        for (int p = 0; p < W * W; ++p)
+          for (int q = 0; q < 9; ++q) {
+            double d[3];
+            cam_ray(&cam, W, W, p % W + (q % 3 + 0.5) / 3, p / W + (q / 3 + 0.5) / 3, d);
+            for (int c = 0; c < 3; ++c)
+              ref[c] += point_single_scatter(cam.o, d, lp, I, ss[c], ss[c] + sab[c], g) /
+                        (9.0 * W * W);
+          }
+      }
+      for (int c = 0; c < 3; ++c) {
+        double se;
+        wl_test_image_mean(rgb, (size_t)W * W, c, &m[c][s], &se);
+      }
+      free(rgb);
+      wl_scene_free(&sc);
+    }
+    if (!direct) assert_true(beams == 0); /* max_depth 1: only L V, which NEE has */
+    else assert_true(beams > 0);
+    for (int c = 0; c < 3; ++c) {
+      double mean, var;
+      st_mean_var(m[c], PL_SEEDS, &mean, &var);
+      const double sd = sqrt(var / PL_SEEDS), z = (mean - ref[c]) / sd;
+      print_message("    %s, channel %d: image mean %.6f, integral %.6f (%+.2f %%), sd %.2g, "
+                    "z %+.2f\n", direct ? "beams (beam_direct)" : "next-event estimation", c,
+                    mean, ref[c], 100 * (mean / ref[c] - 1), sd, z);
+      bad += !(fabs(mean - ref[c]) <= tq * sd + 1e-3 * ref[c]);
+    }
+  }
+  assert_int_equal(bad, 0);
+}
+
+/* ---- energy: the lossless ball in a furnace ---- */
+
+/* The camera at the origin inside medium "m", held by a smooth water sphere (1.33, radius 1,
+ * 8192 flat triangles) inside an inward unit emitter sphere of radius 3 (test_media_render.c
+ * has the same scene for pm). */
+static char *ball_scene(const char *medium_json, const char *integrator_json, int w, int spp) {
+  sbuf b = sb_new();
+  sb_printf(&b, "{\"camera\":{\"position\":[0,0,0],\"look_at\":[0,0,-1],\"fov_deg\":90,"
+                "\"medium\":\"m\"},\"film\":{\"width\":%d,\"height\":%d,\"spp\":%d},"
+                "\"integrator\":%s,\"media\":{\"m\":%s},"
+                "\"materials\":[{\"name\":\"water\",\"type\":\"dielectric\",\"ior_inside\":1.33,\"ior_outside\":1.0},"
+                "{\"name\":\"sky\",\"type\":\"emitter\",\"radiance\":1}],\"shapes\":[",
+            w, w, spp, integrator_json, medium_json);
+  sb_sphere(&b, "water", "\"medium_inside\":\"m\"", 1.0, 5, 0);
+  sb_printf(&b, ",");
+  sb_sphere(&b, "sky", "\"medium_outside\":\"vacuum\"", 3.0, 5, 1);
+  sb_printf(&b, "]}");
+  return b.s;
+}
+
+#define FB_SEEDS 6
+static void test_beams_render_furnace(void **state) {
+  /* sigma_s = (0.5, 1, 2), g = 0 and 0.6, beam_radius 0.1: the mean of FB_SEEDS images per
+   * channel equals n^2 within t sd + 5e-4 n^2. Uniform radiance n^2 inside (test_media_render
+   * pm_furnace has the argument), so the blur has no bias but where a radial camera ray's
+   * segment ends on a facet up to 3.5 deg off normal: beams whose closest point lies past the
+   * tilted end are lost, at most sigma_s e^{-sigma_t t1} tan(3.5 deg) E[max(0, u)] relative
+   * (E[max(0, u)] = r/6 for the 1-D biweight; sigma e^{-0.99 sigma} <= 0.372): 3.8e-4 at
+   * r = 0.1, plus 7.5e-5 on the reflected segments: 5e-4 */
+  wl_cl *cl = wl_test_cl(state);
+  enum { W = 8, SPP = 4 };
+  const double n2 = 1.33 * 1.33, bias = 5e-4;
+  const char *media[2] = {"{\"sigma_a\":0,\"sigma_s\":[0.5,1,2],\"g\":0}",
+                          "{\"sigma_a\":0,\"sigma_s\":[0.5,1,2],\"g\":0.6}"};
+  const double q = st_t_quantile(ALPHA / 6, FB_SEEDS - 1);
+  int bad = 0;
+  for (int v = 0; v < 2; ++v) {
+    double x[3][FB_SEEDS];
+    uint64_t beams = 0;
+    for (int s = 0; s < FB_SEEDS; ++s) {
+      char integ[256];
+      snprintf(integ, sizeof integ,
+               "{\"type\":\"sppm\",\"max_depth\":256,\"rr_depth\":8,\"seed\":%d,"
+               "\"photons_per_pass\":60000,\"beam_radius\":0.1}", 61 + s);
+      char *json = ball_scene(media[v], integ, W, SPP);
+      wl_scene sc;
+      wl_render_stats st;
+      float *rgb = wl_test_render_json(cl, json, NULL, 0, &sc, &st);
+      assert_int_equal(st.nonfinite_samples, 0);
+      beams += st.beams;
+      for (int c = 0; c < 3; ++c) {
+        double se;
+        wl_test_image_mean(rgb, (size_t)W * W, c, &x[c][s], &se);
+      }
+      free(rgb);
+      free(json);
+      wl_scene_free(&sc);
+    }
+    for (int c = 0; c < 3; ++c) {
+      double mean, var;
+      st_mean_var(x[c], FB_SEEDS, &mean, &var);
+      const double se = sqrt(var / FB_SEEDS), tol = q * se + bias * n2;
+      print_message("    ball furnace %s, channel %d: %.4f +- %.4f (n^2 = %.4f, %+.2f se, "
+                    "tolerance %.4f)\n", media[v], c, mean, se, n2, (mean - n2) / se, tol);
+      bad += !(fabs(mean - n2) <= tol);
+    }
+    print_message("    (%llu beams a render)\n", (unsigned long long)(beams / FB_SEEDS));
+  }
+  assert_int_equal(bad, 0);
+}
+
+/* ---- extremes ---- */
+
+static void check_finite_image(const float *rgb, size_t n, const char *what, double *mean) {
+  size_t badn = 0;
+  double s = 0;
+  for (size_t i = 0; i < 3 * n; ++i) {
+    badn += !(isfinite(rgb[i]) && rgb[i] >= 0.0f);
+    s += rgb[i];
+  }
+  *mean = s / (3.0 * n);
+  print_message("    %s: mean %.5f, %zu values not finite or < 0\n", what, *mean, badn);
+  assert_int_equal(badn, 0);
+}
+
+static void test_beams_render_extremes(void **state) {
+  /* the ball furnace with sigma_s 1e-6 (reads n^2 within 1 %: next to nothing scatters),
+   * 1e4 (beams of a millimetre, transmittance underflow), g = +0.999 and -0.999; a point light
+   * 1 mm over a black floor in a fog, its L V beams grazing it: finite and >= 0 everywhere;
+   * the radius schedule after 1e4 passes */
+  wl_cl *cl = wl_test_cl(state);
+  static const struct {
+    const char *medium, *what;
+    int check_n2;
+  } cases[] = {
+      {"{\"sigma_a\":0,\"sigma_s\":1e-6,\"g\":0}", "sigma_s 1e-6", 1},
+      {"{\"sigma_a\":0,\"sigma_s\":1e4,\"g\":0}", "sigma_s 1e4", 0},
+      {"{\"sigma_a\":0,\"sigma_s\":1,\"g\":0.999}", "g +0.999", 0},
+      {"{\"sigma_a\":0,\"sigma_s\":1,\"g\":-0.999}", "g -0.999", 0},
+  };
+  for (size_t i = 0; i < sizeof cases / sizeof cases[0]; ++i) {
+    char *json = ball_scene(cases[i].medium,
+                            "{\"type\":\"sppm\",\"max_depth\":64,\"rr_depth\":8,\"seed\":5,"
+                            "\"photons_per_pass\":20000}", 8, 2);
+    wl_scene sc;
+    wl_render_stats st;
+    float *rgb = wl_test_render_json(cl, json, NULL, 0, &sc, &st);
+    assert_int_equal(st.nonfinite_samples, 0);
+    double mean;
+    check_finite_image(rgb, 64, cases[i].what, &mean);
+    assert_true(isfinite(st.beam_radius_mean) && st.beam_radius_mean >= 0);
+    if (cases[i].check_n2) assert_true(fabs(mean / (1.33 * 1.33) - 1) < 0.01);
+    else assert_true(mean <= 1.33 * 1.33 * 1.2);
+    free(rgb);
+    free(json);
+    wl_scene_free(&sc);
+  }
+  { /* beams grazing a floor: a point light 1 mm above it, the camera looking along it */
+    const char *json =
+        "{\"camera\":{\"position\":[0,0.05,-2],\"look_at\":[0,0.05,0],\"fov_deg\":40,\"medium\":\"fog\"},"
+        "\"film\":{\"width\":16,\"height\":16,\"spp\":2},"
+        "\"integrator\":{\"type\":\"sppm\",\"max_depth\":2,\"seed\":9,\"photons_per_pass\":20000,"
+        "\"beam_direct\":true},"
+        "\"media\":{\"fog\":{\"sigma_a\":0.1,\"sigma_s\":0.5,\"g\":0.3}},"
+        "\"materials\":[{\"name\":\"black\",\"type\":\"lambert\",\"albedo\":[0,0,0]}],"
+        "\"shapes\":[{\"type\":\"quad\",\"material\":\"black\",\"medium_outside\":\"fog\","
+        "\"corners\":[[-5,0,-5],[-5,0,5],[5,0,5],[5,0,-5]]}],"
+        "\"lights\":[{\"type\":\"point\",\"position\":[0,0.001,0],\"intensity\":1,\"medium\":\"fog\"}]}";
+    wl_scene sc;
+    wl_render_stats st;
+    float *rgb = wl_test_render_json(cl, json, NULL, 0, &sc, &st);
+    assert_int_equal(st.nonfinite_samples, 0);
+    double mean;
+    check_finite_image(rgb, 256, "beams grazing a floor", &mean);
+    assert_true(st.beams > 0 && mean > 0);
+    free(rgb);
+    wl_scene_free(&sc);
+  }
+  /* the schedule: s_i = prod_{j<i} (j + alpha) / (j + 1) against the Gamma-function form, and
+   * a radius of 1 mm after 1e4 passes stays positive and finite in float, and so does the
+   * kernel's normalisation 15 / (16 r) */
+  const double alphas[3] = {0.5, 0.8, 1.0};
+  for (int a = 0; a < 3; ++a) {
+    const int passes = 10000;
+    const double s = beams_radius_scale(alphas[a], passes - 1);
+    const double g = exp(lgamma(passes + alphas[a] - 1 + 1) - lgamma(1 + alphas[a]) -
+                         lgamma(passes - 1 + 2));
+    const float r = (float)(1e-3 * s), k = 0.9375f / r;
+    print_message("    alpha %.1f: s after %d passes %.6g (Gamma form %.6g), r %.3g m, "
+                  "kernel %.3g / m\n", alphas[a], passes, s, g, (double)r, (double)k);
+    assert_true(fabs(s / g - 1) < 1e-9);
+    assert_true(r > 0.0f && isfinite(r) && isfinite(k));
+  }
+}
+
 int main(void) {
   const struct CMUnitTest tests[] = {
       cmocka_unit_test(test_beams_render_single_scattering),
+      cmocka_unit_test(test_beams_render_bias_falls_with_passes),
+      cmocka_unit_test(test_beams_render_direct_point_light),
+      cmocka_unit_test(test_beams_render_furnace),
+      cmocka_unit_test(test_beams_render_extremes),
   };
   const char *f = getenv("WL_TEST_FILTER");
   if (f) cmocka_set_test_filter(f);

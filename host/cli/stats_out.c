@@ -121,6 +121,15 @@ char *wl_cli_stats_json(const wl_scene *s, const wl_render_stats *st, const wl_c
     } else {
       cJSON_AddNumberToObject(pm, "initial_radius", st->sppm_radius0);
       cJSON_AddNumberToObject(pm, "mean_radius", st->sppm_radius_mean);
+      if (st->beams > 0 || st->beam_radius0 > 0) { /* photon beams (docs/media.md) */
+        cJSON *b = cJSON_AddObjectToObject(pm, "beams");
+        cJSON_AddNumberToObject(b, "traced", (double)st->beams);
+        cJSON_AddNumberToObject(b, "pieces_last_pass", (double)st->beam_pieces);
+        cJSON_AddNumberToObject(b, "radius_first_pass", st->beam_radius0);
+        cJSON_AddNumberToObject(b, "radius_last_pass", st->beam_radius_mean);
+        cJSON_AddNumberToObject(b, "host_seconds", st->beam_s);
+        cJSON_AddNumberToObject(b, "pilot_seconds", st->beam_pilot_s);
+      }
     }
   }
   char *txt = cJSON_Print(j);
@@ -178,6 +187,11 @@ void wl_cli_print_stats(FILE *f, const wl_scene *s, const wl_render_stats *st, c
     else
       fprintf(f, "  sppm radius    %.4g m initially, %.4g m mean now; gather %.3f s\n",
               st->sppm_radius0, st->sppm_radius_mean, st->gather_s);
+    if (st->beams > 0 || st->beam_radius0 > 0)
+      fprintf(f, "  photon beams   %.3g traced (%.3g pieces in the last pass), radius %.4g m "
+              "(first pass, median) -> %.4g m (last pass, mean); host %.3f s, pilot %.3f s\n",
+              (double)st->beams, (double)st->beam_pieces, st->beam_radius0,
+              st->beam_radius_mean, st->beam_s, st->beam_pilot_s);
   }
   fprintf(f, "  rays by depth ");
   for (int i = 0; i < WL_STATS_DEPTHS && st->rays_at_depth[i]; ++i)
