@@ -12,16 +12,17 @@
  *    each pixel. Per pixel and for the image mean, the mean over SS_SEEDS renders within
  *    Student's t (family-wise ALPHA) times the seeds' standard error, plus the 1-D kernel's
  *    blur bound derived below;
- *  - the bias falls with the passes: the same tank in a denser medium with a fixed first-pass
+ *  - (long, tests/long/test_beams_long.c) the bias falls with the passes: the same tank in a denser medium with a fixed first-pass
  *    radius (integrator.beam_radius), so pass i blurs with r_i = R s_i exactly; for the
  *    exponential field e^{kappa n_y u} across the blur direction n, pass i's expectation is
  *    the integral times G(r_i) = int K(x) cosh(kappa n_y r_i x) dx (K the biweight), so the
  *    image after N passes has the predicted bias mean_i G(r_i) - 1 per ray; the measured
- *    image means after 1 and 16 passes (seeds' spread) against it;
+ *    image means after 1, 4, 16 and 64 passes against it, and the log-log slope of the
+ *    measured bias against the prediction's; the error estimate's bias part against it;
  *  - light straight into a medium (L V): a point light in a fog, max_depth 1, with
  *    integrator.beam_direct (the beams carry L V) and without (next-event estimation does),
  *    both against the numerical single-scattering integral of a point light;
- *  - energy: the camera at the centre of a lossless scattering ball (water, 1.33) in a unit
+ *  - (long) energy: the camera at the centre of a lossless scattering ball (water, 1.33) in a unit
  *    emitter: n^2 = 1.7689 in every pixel, every in-scattered term from the beams (the
  *    dielectric blocks next-event estimation), many bounces and scatterings;
  *  - extremes: sigma_s = 1e-6 (reads n^2), 1e4 (transmittance underflow), g = +-0.999, beams
@@ -139,6 +140,7 @@ static double ss_ray(const ss_setup *u, const double o[3], const double d[3], in
   return sum;
 }
 
+#ifndef BEAMS_LONG /* the tests of make test; the long ones are in tests/long */
 static void test_beams_render_single_scattering(void **state) {
   /* cons_fog.json as sppm (photon beams, radii from k = 16 nearest): every pixel's mean over
    * SS_SEEDS seeds equals the numerical single-scattering integral within t sd + blur */
@@ -223,8 +225,11 @@ static void test_beams_render_single_scattering(void **state) {
   (void)rmax;
 }
 
+#endif
+
 /* ---- the bias of the blur, and how it falls with the passes ---- */
 
+#ifdef BEAMS_LONG
 /* G(a) = int_-1^1 (15/16) (1 - x^2)^2 cosh(a x) dx, 16-point Gauss-Legendre (exact for the
  * polynomial part, cosh's series converges fast for |a| < 3). */
 static double bw_cosh(double a) {
@@ -250,9 +255,11 @@ static double ray_blur(const ss_setup *u, const double d[3], double r, int c) {
   const double ln = sqrt(n[0] * n[0] + n[1] * n[1] + n[2] * n[2]);
   return bw_cosh(u->st[c] / u->cost * n[1] / ln * r);
 }
+#endif
 
 /* Per pixel and channel of the tank scene sc: the integral (ref0) and the expectation after
  * each of npass counts of passes with first radius R (refN[k]). */
+#ifdef BEAMS_LONG
 static void tank_refs(const wl_scene *sc, double R, const int *npass, int nk, double *ref0,
                       double *refN) {
   ss_setup u;
@@ -280,69 +287,9 @@ static void tank_refs(const wl_scene *sc, double R, const int *npass, int nk, do
       for (int k = 0; k < nk; ++k) refN[(k * w * h + p) * 3 + c] = sk[k];
     }
 }
+#endif
 
-#define BIAS_SEEDS 4
-static void test_beams_render_bias_falls_with_passes(void **state) {
-  /* the tank in a denser fog (sigma_t 0.4, 0.8, 1.6), beam_radius 1 m: image means after 1
-   * and 16 passes (BIAS_SEEDS seeds each) against the predicted expectations, which differ
-   * from the integral by the blur; the bias after 16 passes is smaller than after 1 by the
-   * schedule's factor */
-  wl_cl *cl = wl_test_cl(state);
-  const int npass[2] = {1, 16};
-  static const char *fog = "media.fog={\"sigma_s\":[0.3,0.6,1.2],\"sigma_a\":[0.1,0.2,0.4],"
-                           "\"g\":0.5}";
-  double img[2][BIAS_SEEDS][3], rimg0[3] = {0}, rimgN[2][3] = {{0}};
-  for (int k = 0; k < 2; ++k)
-    for (int s = 0; s < BIAS_SEEDS; ++s) {
-      char seedset[48], spp[32];
-      snprintf(seedset, sizeof seedset, "integrator.seed=%d", 501 + 7 * s);
-      snprintf(spp, sizeof spp, "film.spp=%d", npass[k]);
-      const char *sets[6] = {"integrator.type=\"sppm\"", "integrator.photons_per_pass=60000",
-                             "integrator.beam_radius=1", fog, spp, seedset};
-      wl_scene sc;
-      wl_render_stats st;
-      float *rgb = wl_test_render_file(cl, "tests/scenes/cons_fog.json", sets, 6, NULL, &sc, &st);
-      assert_int_equal(st.nonfinite_samples, 0);
-      const int n = sc.width * sc.height;
-      if (k == 0 && s == 0) {
-        double *r0 = calloc((size_t)n * 3, sizeof *r0), *rN = calloc((size_t)n * 6, sizeof *rN);
-        assert_true(r0 && rN);
-        tank_refs(&sc, 1.0, npass, 2, r0, rN);
-        for (int p = 0; p < n; ++p)
-          for (int c = 0; c < 3; ++c) {
-            rimg0[c] += r0[3 * p + c] / n;
-            for (int j = 0; j < 2; ++j) rimgN[j][c] += rN[(j * n + p) * 3 + c] / n;
-          }
-        free(r0);
-        free(rN);
-      }
-      for (int c = 0; c < 3; ++c) {
-        img[k][s][c] = 0;
-        for (int p = 0; p < n; ++p) img[k][s][c] += rgb[3 * p + c] / n;
-      }
-      free(rgb);
-      wl_scene_free(&sc);
-    }
-  const double tq = st_t_quantile(ALPHA / 6, BIAS_SEEDS - 1);
-  int bad = 0;
-  for (int k = 0; k < 2; ++k)
-    for (int c = 0; c < 3; ++c) {
-      double x[BIAS_SEEDS], mean, var;
-      for (int s = 0; s < BIAS_SEEDS; ++s) x[s] = img[k][s][c];
-      st_mean_var(x, BIAS_SEEDS, &mean, &var);
-      const double sd = sqrt(var / BIAS_SEEDS), z = (mean - rimgN[k][c]) / sd;
-      print_message("    %2d passes, channel %d: mean %.6f, expected %.6f (bias %+.3f %% of the "
-                    "integral; measured %+.3f %% +- %.3f), z %+.2f (bound %.2f)\n",
-                    npass[k], c, mean, rimgN[k][c], 100 * (rimgN[k][c] / rimg0[c] - 1),
-                    100 * (mean / rimg0[c] - 1), 100 * sd / rimg0[c], z, tq);
-      bad += !(fabs(z) <= tq);
-    }
-  /* the blur is visible at 1 pass in blue (a bias far above the noise), and shrinks */
-  assert_true(rimgN[0][2] / rimg0[2] - 1 > 0.01);
-  assert_true(rimgN[1][2] / rimg0[2] - 1 < 0.8 * (rimgN[0][2] / rimg0[2] - 1));
-  assert_int_equal(bad, 0);
-}
-
+#ifndef BEAMS_LONG
 /* ---- light straight into the medium (L V): a point light in a fog ---- */
 
 /* int_0^60 e^{-st s} ss p(theta) I e^{-st D} / D^2 ds for the ray o + s d and the light at lp
@@ -370,18 +317,57 @@ static double point_single_scatter(const double o[3], const double d[3], const d
   return sum;
 }
 
+/* The in-scattered field of the point light at x towards -d (per metre, without sigma_s I):
+ * p(theta) e^{-st D} / D^2. */
+static double point_field(const double x[3], const double d[3], const double lp[3], double st,
+                          double g) {
+  double v[3], D2 = 0;
+  for (int k = 0; k < 3; ++k) v[k] = x[k] - lp[k], D2 += v[k] * v[k];
+  const double D = sqrt(D2), c = -(v[0] * d[0] + v[1] * d[1] + v[2] * d[2]) / D;
+  return hg(g, c) * exp(-st * D) / D2;
+}
+
+/* The largest |d^2 F / du^2| / F over points t of the ray o + t d (0.1 m steps to 30 m), u
+ * across the beam through the point and the ray (n = d x w / |d x w|, w the light's direction
+ * there), by the second difference with step h. */
+static double point_curvature(const double o[3], const double d[3], const double lp[3],
+                              double st, double g, double h) {
+  double worst = 0;
+  for (int i = 0; i <= 300; ++i) {
+    const double t = 0.1 * i;
+    double x[3], w[3], n[3], wl = 0, nl = 0;
+    for (int k = 0; k < 3; ++k) x[k] = o[k] + t * d[k], w[k] = x[k] - lp[k], wl += w[k] * w[k];
+    for (int k = 0; k < 3; ++k) w[k] /= sqrt(wl);
+    n[0] = d[1] * w[2] - d[2] * w[1], n[1] = d[2] * w[0] - d[0] * w[2], n[2] = d[0] * w[1] - d[1] * w[0];
+    for (int k = 0; k < 3; ++k) nl += n[k] * n[k];
+    if (!(nl > 1e-12)) continue;
+    double xp[3], xm[3];
+    for (int k = 0; k < 3; ++k) xp[k] = x[k] + h * n[k] / sqrt(nl), xm[k] = x[k] - h * n[k] / sqrt(nl);
+    const double f0 = point_field(x, d, lp, st, g);
+    const double c = fabs(point_field(xp, d, lp, st, g) + point_field(xm, d, lp, st, g) - 2 * f0) /
+                     (h * h * f0);
+    if (c > worst) worst = c;
+  }
+  return worst;
+}
+
 #define PL_SEEDS 5
+#define PL_R 0.05 /* the beams' fixed radius, m */
 static void test_beams_render_direct_point_light(void **state) {
-  /* a point light (I = 3) in a chromatic fog, g = 0.7, out of the camera's view, max_depth 1
-   * (single scattering): with beam_direct the beams carry L V (beams of depth 0, next-event
-   * estimation off), without it next-event estimation does and the beams hold nothing; both
-   * images' means over PL_SEEDS seeds equal the integral's within t sd + 1e-3 (the integral's
-   * own accuracy: 3 x 3 points a pixel) */
+  /* a point light (I = 3, 3.2 m from the camera, >= 1.6 m from every ray) in a chromatic fog,
+   * g = 0.7, out of view, max_depth 1 (single scattering): with beam_direct the beams carry
+   * L V (beams of depth 0, next-event estimation off), without it next-event estimation does
+   * and no beam is traced; both images' means over PL_SEEDS seeds equal the integral's within
+   * t sd + 1e-3 (the integral's own accuracy: 3 x 3 points a pixel) + the blur's bias. The
+   * blur: the 1-D biweight of radius r averages the field across u, so the bias is at most
+   * <u^2>/2 max |F''/F| = r^2/14 max |F''/F| (second-order expansion; the field is smooth
+   * at >= 1.6 m), max |F''/F| taken along every reference ray; twice that for the beams' own
+   * spread of directions across u (a term of the same order, u / D) */
   wl_cl *cl = wl_test_cl(state);
   enum { W = 16 };
-  static const double ss[3] = {0.4, 0.3, 0.2}, sab[3] = {0.05, 0.1, 0.2}, lp[3] = {0, 1.5, 2};
+  static const double ss[3] = {0.4, 0.3, 0.2}, sab[3] = {0.05, 0.1, 0.2}, lp[3] = {0, 2.5, 2};
   const double I = 3.0, g = 0.7;
-  double ref[3] = {0, 0, 0};
+  double ref[3] = {0, 0, 0}, curv = 0;
   const double tq = st_t_quantile(ALPHA / 6, PL_SEEDS - 1);
   int bad = 0;
   for (int direct = 1; direct >= 0; --direct) {
@@ -391,14 +377,14 @@ static void test_beams_render_direct_point_light(void **state) {
       char json[2048];
       snprintf(json, sizeof json,
                "{\"camera\":{\"position\":[0,0,0],\"look_at\":[0,0,1],\"fov_deg\":40,\"medium\":\"fog\"},"
-               "\"film\":{\"width\":%d,\"height\":%d,\"spp\":8},"
+               "\"film\":{\"width\":%d,\"height\":%d,\"spp\":4},"
                "\"integrator\":{\"type\":\"sppm\",\"max_depth\":1,\"seed\":%d,"
-               "\"photons_per_pass\":40000,\"beam_direct\":%s},"
+               "\"photons_per_pass\":100000,\"beam_direct\":%s,\"beam_radius\":%g},"
                "\"media\":{\"fog\":{\"sigma_a\":[0.05,0.1,0.2],\"sigma_s\":[0.4,0.3,0.2],\"g\":%g}},"
                "\"materials\":[{\"name\":\"black\",\"type\":\"lambert\",\"albedo\":[0,0,0]}],"
                "\"shapes\":[{\"type\":\"quad\",\"material\":\"black\",\"corners\":[[-1,-1,-50],[1,-1,-50],[1,1,-50],[-1,1,-50]]}],"
-               "\"lights\":[{\"type\":\"point\",\"position\":[0,1.5,2],\"intensity\":3,\"medium\":\"fog\"}]}",
-               W, W, 41 + 3 * s, direct ? "true" : "false", g);
+               "\"lights\":[{\"type\":\"point\",\"position\":[0,2.5,2],\"intensity\":3,\"medium\":\"fog\"}]}",
+               W, W, 41 + 3 * s, direct ? "true" : "false", PL_R, g);
       wl_scene sc;
       wl_render_stats st;
       float *rgb = wl_test_render_json(cl, json, NULL, 0, &sc, &st);
@@ -410,9 +396,12 @@ static void test_beams_render_direct_point_light(void **state) {
           for (int q = 0; q < 9; ++q) {
             double d[3];
             cam_ray(&cam, W, W, p % W + (q % 3 + 0.5) / 3, p / W + (q / 3 + 0.5) / 3, d);
-            for (int c = 0; c < 3; ++c)
+            for (int c = 0; c < 3; ++c) {
               ref[c] += point_single_scatter(cam.o, d, lp, I, ss[c], ss[c] + sab[c], g) /
                         (9.0 * W * W);
+              const double k = point_curvature(cam.o, d, lp, ss[c] + sab[c], g, PL_R);
+              if (k > curv) curv = k;
+            }
           }
       }
       for (int c = 0; c < 3; ++c) {
@@ -424,18 +413,22 @@ static void test_beams_render_direct_point_light(void **state) {
     }
     if (!direct) assert_true(beams == 0); /* max_depth 1: only L V, which NEE has */
     else assert_true(beams > 0);
+    const double blur = direct ? 2.0 * PL_R * PL_R / 14.0 * curv : 0.0;
     for (int c = 0; c < 3; ++c) {
       double mean, var;
       st_mean_var(m[c], PL_SEEDS, &mean, &var);
       const double sd = sqrt(var / PL_SEEDS), z = (mean - ref[c]) / sd;
       print_message("    %s, channel %d: image mean %.6f, integral %.6f (%+.2f %%), sd %.2g, "
-                    "z %+.2f\n", direct ? "beams (beam_direct)" : "next-event estimation", c,
-                    mean, ref[c], 100 * (mean / ref[c] - 1), sd, z);
-      bad += !(fabs(mean - ref[c]) <= tq * sd + 1e-3 * ref[c]);
+                    "z %+.2f, blur bound %.2g\n", direct ? "beams (beam_direct)" : "next-event estimation", c,
+                    mean, ref[c], 100 * (mean / ref[c] - 1), sd, z, blur);
+      assert_true(!direct || sd < 0.01 * ref[c]); /* precise enough to mean something */
+      bad += !(fabs(mean - ref[c]) <= tq * sd + (1e-3 + blur) * ref[c]);
     }
   }
   assert_int_equal(bad, 0);
 }
+
+#endif
 
 /* ---- energy: the lossless ball in a furnace ---- */
 
@@ -457,6 +450,7 @@ static char *ball_scene(const char *medium_json, const char *integrator_json, in
   return b.s;
 }
 
+#ifdef BEAMS_LONG
 #define FB_SEEDS 6
 static void test_beams_render_furnace(void **state) {
   /* sigma_s = (0.5, 1, 2), g = 0 and 0.6, beam_radius 0.1: the mean of FB_SEEDS images per
@@ -508,8 +502,11 @@ static void test_beams_render_furnace(void **state) {
   assert_int_equal(bad, 0);
 }
 
+#endif
+
 /* ---- extremes ---- */
 
+#ifndef BEAMS_LONG
 static void check_finite_image(const float *rgb, size_t n, const char *what, double *mean) {
   size_t badn = 0;
   double s = 0;
@@ -592,12 +589,13 @@ static void test_beams_render_extremes(void **state) {
   }
 }
 
+#endif
+
+#ifndef BEAMS_LONG /* tests/long/test_beams_long.c has its own main */
 int main(void) {
   const struct CMUnitTest tests[] = {
       cmocka_unit_test(test_beams_render_single_scattering),
-      cmocka_unit_test(test_beams_render_bias_falls_with_passes),
       cmocka_unit_test(test_beams_render_direct_point_light),
-      cmocka_unit_test(test_beams_render_furnace),
       cmocka_unit_test(test_beams_render_extremes),
   };
   const char *f = getenv("WL_TEST_FILTER");
@@ -605,3 +603,4 @@ int main(void) {
   return cmocka_run_group_tests_name("beams_render", tests, wl_test_cl_setup,
                                      wl_test_cl_teardown);
 }
+#endif
