@@ -23,7 +23,7 @@
 #include "wl_log.h"
 
 #define BEAM_PILOT_PASS 0xfffffffeu /* the pilot's photons: random numbers of no real pass */
-#define BEAM_PIECE_RADII 8.0        /* a piece's extent across its main axis, in radii */
+#define BEAM_PIECE_RADII 4.0        /* a piece's extent across its main axis, in radii */
 #define BEAM_MAX_PIECES 16          /* pieces of one beam at most */
 
 typedef struct wl_beam_pass wl_beam_pass;

@@ -15,7 +15,7 @@
 #include <stdlib.h>
 #include <string.h>
 
-#define GRID_SAMPLES 16384 /* pilot beams sampled (at most) */
+#define GRID_SAMPLES 4096 /* pilot beams sampled (at most) */
 
 /* Squared distance from p to beam b's segment. */
 static double seg_dist2(const wl_beam *b, const double p[3]) {
@@ -57,19 +57,32 @@ static void knn_insert(double *best, int *m, int kk, double d2) {
 }
 
 /* The kk smallest squared distances from p to the tree's beams, ascending in best; returns
- * how many (< kk when the tree has fewer beams). A depth-first walk that skips a box farther
- * than the kk-th distance found so far. */
+ * how many (< kk when the tree has fewer beams). A depth-first walk, nearest box first, that
+ * skips a box farther than the kk-th distance found so far. */
 static int knn(const wl_beam_tree *t, const double p[3], int kk, double *best) {
   int32_t stack[WL_BVH_STACK];
+  double sdist[WL_BVH_STACK];
   int sp = 0, m = 0;
-  stack[sp++] = 0;
+  stack[sp] = 0, sdist[sp++] = 0;
   while (sp > 0) {
-    const int32_t cur = stack[--sp];
+    --sp;
+    const int32_t cur = stack[sp];
+    if (m == kk && sdist[sp] >= best[kk - 1]) continue;
     if (cur >= 0) {
       const wl_bvh4_node *nd = &t->bvh.nodes[cur];
-      for (int k = 0; k < 4; ++k)
-        if (box_dist2(nd, k, p) < (m == kk ? best[kk - 1] : INFINITY) && sp < WL_BVH_STACK)
-          stack[sp++] = nd->child.s[k];
+      double d2[4];
+      int order[4], nc = 0;
+      for (int k = 0; k < 4; ++k) {
+        d2[k] = box_dist2(nd, k, p);
+        if (d2[k] < (m == kk ? best[kk - 1] : INFINITY)) order[nc++] = k;
+      }
+      for (int i = 1; i < nc; ++i) /* farthest first onto the stack: nearest on top */
+        for (int j = i; j > 0 && d2[order[j - 1]] < d2[order[j]]; --j) {
+          const int o = order[j];
+          order[j] = order[j - 1], order[j - 1] = o;
+        }
+      for (int i = 0; i < nc && sp < WL_BVH_STACK; ++i)
+        stack[sp] = nd->child.s[order[i]], sdist[sp++] = d2[order[i]];
     } else if (cur != WL_BVH_EMPTY) {
       const uint32_t enc = ~(uint32_t)cur;
       const size_t first = 4 * (size_t)(enc >> WL_BVH_LEAF_SHIFT);

@@ -51,14 +51,18 @@ static inline void beam_emit(__constant wl_beam_params *bp, const wl_path *P, wl
 }
 
 /* The beams' in-scattered radiance along camera path P's segment in medium med, to its hit
- * (or unbounded on a miss), from the beams its depth may read (< max_depth - depth). */
+ * (on a miss, to where its least attenuated channel keeps 1e-5), from the beams its depth may
+ * read (< max_depth - depth). */
 static inline float3 pm_segment_beams(__constant wl_frame_params *fp,
                                       __constant wl_beam_params *bp,
                                       __global const wl_beam *beams,
                                       __global const wl_bvh4_node *beam_nodes, const wl_path *P,
                                       wl_medium med) {
   uint used;
-  return beams_gather(beam_nodes, beams, bp->count, wl_xyz(P->org), wl_xyz(P->dir), P->t,
+  /* no beam reaches past the hit, and none counts where the camera's own transmittance is
+   * below 1e-5 in every channel (beam_length's rule) */
+  float s1 = beam_length(media_sigma_t(med), P->t);
+  return beams_gather(beam_nodes, beams, bp->count, wl_xyz(P->org), wl_xyz(P->dir), s1,
                       P->medium, fp->max_depth - P->depth, med,
                       (bp->flags & WL_BEAMP_BIWEIGHT) != 0u, &used);
 }
