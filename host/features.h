@@ -31,6 +31,7 @@ typedef struct {
   int foam;            /* a foaming sea: its dielectric becomes Lambert where foam covers it */
   int light_mesh;      /* pm, integrator.caustics "light_mesh", a sun and a smooth
                           dielectric: the light mesh's caustics (host/lightmesh.h) */
+  int beams;           /* sppm with a scattering medium in use: photon beams (issue 24) */
 } wl_features;
 
 /* The value the kernels are built with for f->rays_per_item. */

@@ -64,6 +64,11 @@ typedef struct {
                                 through smooth dielectrics onto planar lambert receivers
                                 from the light mesh (host/lightmesh.h), not the caustic map */
   int light_mesh_res;        /* pm, light mesh: texels along the longest receiver side */
+  /* sppm with a scattering medium: photon beams (docs/media.md, "Photon beams") */
+  int beam_k;                /* first-pass radii: the distance to the k-th nearest beam */
+  double beam_radius;        /* first-pass radius (m) everywhere instead; 0 = from beam_k */
+  double beam_alpha;         /* radius schedule r_{i+1} = r_i (i + alpha) / (i + 1), (0, 1] */
+  int beam_direct;           /* beams also carry L V (next-event estimation then does not) */
 } wl_pm_params;
 
 typedef struct {

@@ -53,6 +53,25 @@
  * photon's power unchanged (Jensen's albedo roulette). Photons are stored, before the bounce,
  * at every vertex whose material has a diffuse part, by the map's rule (WL_PMAP_*). */
 
+/* The light of photon g's stratum u = (g + x) / total (x = bits / 2^32) by the light cdf, and
+ * u rescaled to that light's share, *ul in [0, 1). The rescaled value keeps 32 bits of u:
+ * u itself as a float has 24, so with many lights (the cdf step p_sel small) u's own steps of
+ * 2^-24 would leave only 2^-24 / p_sel distinct values of *ul (2048 for 8192 lights), and the
+ * curve points they pick (rng_curve_point) would cover a fixed sparse set of cells: a biased
+ * sample of the light's directions, the same in every pass. The low 8 bits are added after
+ * the subtraction u - cdf[i-1], which is exact or rounded at the scale of the difference. */
+static inline uint ph_pick_light(__global const float *cdf, uint n, uint g, uint total, uint bits,
+                                 float *psel, float *ul) {
+  ulong fixed = ((((ulong)g) << 32) | (ulong)bits) / (ulong)total; /* u in 32 fraction bits */
+  float u = (float)(uint)(fixed >> 8) * (1.0f / 16777216.0f);      /* rng_stratum's value */
+  float lo = (float)(uint)(fixed & 0xffu) * (1.0f / 4294967296.0f);
+  float coarse;
+  uint li = lights_pick_reuse(cdf, n, u, psel, &coarse);
+  float prev = li ? cdf[li - 1u] : 0.0f;
+  *ul = *psel > 0.0f ? fmin(fmax((u - prev + lo) / *psel, 0.0f), 0x1.fffffep-1f) : coarse;
+  return li;
+}
+
 /* Origin, direction and power of photon g; returns 0 when it carries nothing. */
 static inline int ph_emit_one(__constant wl_frame_params *fp, __constant wl_photon_params *pp,
                               __global const wl_light *lights, __global const float *cdf,
@@ -64,8 +83,8 @@ static inline int ph_emit_one(__constant wl_frame_params *fp, __constant wl_phot
   uint4 h1 = rng_pcg4d((uint4)(g, pp->pass, key, 1u));
   /* u: the light (by its cdf), then, rescaled to the light's share, where along the curve the
    * photon's "landing" sample sc lies; sf: the other 2-D sample */
-  float u = rng_stratum(g, pp->total, h0.x), psel, ul;
-  uint li = lights_pick_reuse(cdf, fp->num_lights, u, &psel, &ul);
+  float psel, ul;
+  uint li = ph_pick_light(cdf, fp->num_lights, g, pp->total, h0.x, &psel, &ul);
   if (!(psel > 0.0f)) return 0;
   float2 sc = rng_curve_point(ul, h0.y, h0.z);
   float2 sf = (float2)(rng_float(h0.w), rng_float(h1.x));
@@ -288,6 +307,15 @@ static inline int ph_medium_step(__constant wl_photon_params *pp, wl_medium med,
 #else
 #define PH_LM_PARAM
 #endif
+/* With photon beams, ph_interact also appends every photon segment in a scattering medium to
+ * the pass's beam store (kernels/beams.cl beam_emit). */
+#if WL_FEAT_BEAMS
+#define PH_BEAM_PARAMS                                                                       \
+  , __constant wl_beam_params *bp, __global wl_beam *beam_store, __global uint *beam_keys,  \
+      __global uint *beam_count
+#else
+#define PH_BEAM_PARAMS
+#endif
 
 /* Whether map stores a photon of path flags at a diffuse vertex, and its WL_PHF_* type. */
 static inline uint ph_store_type(uint map, uint flags) {
@@ -307,7 +335,7 @@ __kernel void ph_interact(__constant wl_frame_params *fp, __constant wl_photon_p
                           __global wl_path *paths, __global const uint *q_idx,
                           __global const uint *q_count, __global uint *next_idx,
                           __global uint *next_count, __global wl_photon *staging,
-                          __global uint *nstored PH_LM_PARAM PT_MED_PARAMS PT_TEX_PARAMS) {
+                          __global uint *nstored PH_BEAM_PARAMS PH_LM_PARAM PT_MED_PARAMS PT_TEX_PARAMS) {
   __local uint scratch[4];
   uint i = get_global_id(0), pi = 0u, slot_next, unused;
   int go_on = 0, keep = 0;
@@ -319,6 +347,9 @@ __kernel void ph_interact(__constant wl_frame_params *fp, __constant wl_photon_p
     int in_medium = 0;
 #if WL_HAS_PM_MEDIA
     if (P.medium != 0u) {
+#if WL_FEAT_BEAMS
+      beam_emit(bp, &P, media[P.medium], beam_store, beam_keys, beam_count);
+#endif
       uint mkey = rng_hash(pp->seed ^ (0x85ebca6bu * (pp->map + 1u)));
       float4 rm = rng_u4(P.pixel, pp->pass, mkey, 2u * P.depth);
       float r_az = rng_u4(P.pixel, pp->pass, mkey, 2u * P.depth + 1u).x;

@@ -77,6 +77,10 @@
 /* an ocean sheet blocks shadow rays (host/sheets.h): path.h's test before the traversal */
 #ifndef WL_FEAT_SHEETS
 #define WL_FEAT_SHEETS 0
+/* photon beams (issue 24): sppm in a scene with a scattering medium; its camera segments read
+ * the pass's beams (shared/beams.h, kernels/beams.cl) */
+#ifndef WL_FEAT_BEAMS
+#define WL_FEAT_BEAMS 0
 #endif
 /* pt with integrator.thesis_shadows: shadow rays pass smooth dielectrics (pt_shadow_thesis) */
 #ifndef WL_THESIS_SHADOWS
