@@ -77,6 +77,7 @@
 /* an ocean sheet blocks shadow rays (host/sheets.h): path.h's test before the traversal */
 #ifndef WL_FEAT_SHEETS
 #define WL_FEAT_SHEETS 0
+#endif
 /* photon beams (issue 24): sppm in a scene with a scattering medium; its camera segments read
  * the pass's beams (shared/beams.h, kernels/beams.cl) */
 #ifndef WL_FEAT_BEAMS
