@@ -119,7 +119,7 @@ typedef struct {
                                                passes); pm Richardson kernel bias (-1: not
                                                asked for, or precompute false) */
   int estimate_checks;                      /* how often the estimate was computed in the loop */
-  char options[768];                        /* the -D flags the program was built with */
+  char options[1024];                       /* the -D flags the program was built with */
   size_t device_bytes_peak;
   double device_bytes_estimate;             /* what the render expected to allocate */
   size_t device_budget;                     /* wl_cl_budget: --max-memory or the device's */

@@ -10,7 +10,7 @@ cl_kernel wl_test_kernel(wl_cl *cl, const char *file, const char *name) {
   wl_features f = {.lambert = 1, .dielectric = 1, .cook_torrance = 1, .seed = 1, .emitter = 1,
                    .area_lights = 1, .sun = 1, .point_lights = 1, .background = 1,
                    .sheets = 1};
-  char opts[512];
+  char opts[1024];
   cl_program p = NULL;
   cl_kernel k = NULL;
   assert_int_equal(wl_features_options(&f, opts, sizeof opts), CL_SUCCESS);

@@ -94,7 +94,7 @@ static void test_cl_feature_combinations_compile(void **state) {
     wl_features f = {.lambert = on[0], .dielectric = on[1], .cook_torrance = on[2],
                      .seed = on[3], .emitter = on[4], .area_lights = on[5], .sun = on[6],
                      .point_lights = on[7], .background = on[8]};
-    char opts[512];
+    char opts[1024];
     assert_int_equal(wl_features_options(&f, opts, sizeof opts), CL_SUCCESS);
     cl_program p = NULL;
     cl_int err = wl_cl_program(cl, "path_trace.cl", opts, &p);
@@ -114,7 +114,7 @@ static void test_cl_feature_combinations_compile(void **state) {
                          .integrator = integ,
                          .photons = 1,
                          .caustic_map = integ == 1 && caustic, .knn_k = integ == 1 ? 50 : 0};
-        char opts[512];
+        char opts[1024];
         assert_int_equal(wl_features_options(&f, opts, sizeof opts), CL_SUCCESS);
         cl_program p = NULL;
         cl_int err = wl_cl_program(cl, "path_trace.cl", opts, &p);
@@ -132,7 +132,7 @@ static void test_cl_feature_combinations_compile(void **state) {
                          .background = all, .textures = all, .envmap = all,
                          .integrator = integ, .photons = integ, .caustic_map = integ && all,
                          .knn_k = integ ? 50 : 0, .media = 1, .volume_beam = beam};
-        char opts[512];
+        char opts[1024];
         assert_int_equal(wl_features_options(&f, opts, sizeof opts), CL_SUCCESS);
         assert_non_null(strstr(opts, "-DWL_FEAT_MEDIA=1"));
         cl_program p = NULL;
@@ -167,7 +167,7 @@ static void test_cl_features_from_scene(void **state) {
   assert_true(f.lambert && f.emitter && f.sun);
   assert_false(f.cook_torrance || f.dielectric || f.seed || f.area_lights || f.point_lights ||
                f.background);
-  char opts[512];
+  char opts[1024];
   assert_int_equal(wl_features_options(&f, opts, sizeof opts), CL_SUCCESS);
   assert_non_null(strstr(opts, "-DWL_FEAT_COOK_TORRANCE=0"));
   assert_non_null(strstr(opts, "-DWL_FEAT_SUN=1"));
