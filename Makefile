@@ -48,7 +48,7 @@ export POCL_CACHE_DIR ?= $(abspath $(BUILD)/pocl-cache)
 export WL_KERNEL_DIR ?= $(KDIR)
 export WL_BIN := $(abspath $(BUILD)/waterlight)
 
-.PHONY: all deps deps-bench deps-fuzz run test unit check-long bench sanitize valgrind fuzz fuzz-ci clean
+.PHONY: all deps deps-bench deps-fuzz run test unit check-long bench sanitize valgrind fuzz fuzz-ci fuzz-campaign clean
 all: $(BUILD)/waterlight
 
 deps:
@@ -192,6 +192,15 @@ $(BUILD)/fuzz/fast/fuzz_%: tests/fuzz/fuzz_%.c $(FUZZ_SRC) $(HDRS)
 	@mkdir -p $(dir $@)
 	clang $(FUZZ_CFLAGS) $(FUZZ_LIMITS) $(PKG_CFLAGS) -o $@ $< $(FUZZ_SRC) $(PKG_LIBS) -lm
 
+# build/fuzz/nosan/fuzz_*: FUZZ_LIMITS, libFuzzer + UBSan, no ASan: make fuzz-campaign fuzzes with
+# these for volume (no shadow memory, glibc's malloc), then replays every corpus input and
+# artifact through the full ASan+UBSan builds above (docs/fuzzing.md, "Builds").
+FUZZ_COMMA := ,
+FUZZ_NOSAN_CFLAGS := $(subst -fsanitize=fuzzer$(FUZZ_COMMA)address,-fsanitize=fuzzer,$(FUZZ_CFLAGS))
+$(BUILD)/fuzz/nosan/fuzz_%: tests/fuzz/fuzz_%.c $(FUZZ_SRC) $(HDRS)
+	@mkdir -p $(dir $@)
+	clang $(FUZZ_NOSAN_CFLAGS) $(FUZZ_LIMITS) $(PKG_CFLAGS) -o $@ $< $(FUZZ_SRC) $(PKG_LIBS) -lm
+
 $(BUILD)/fuzz/corpus_scene: $(wildcard scenes/*.json tests/scenes/*.json)
 	@mkdir -p $@ && cp $^ $@/
 
@@ -216,6 +225,27 @@ fuzz-ci: deps-fuzz $(BUILD)/fuzz/fuzz_scene $(BUILD)/fuzz/fuzz_mesh $(BUILD)/fuz
 	  -artifact_prefix=$(BUILD)/fuzz/ $(BUILD)/fuzz/corpus_scene
 	$(BUILD)/fuzz/fuzz_scene -timeout=10 tests/fuzz/regressions/scene_*
 	$(BUILD)/fuzz/fuzz_mesh -timeout=10 tests/fuzz/regressions/mesh_*
+
+# make fuzz-campaign: the long campaign (docs/fuzzing.md, "Campaigns"): both nosan harnesses at
+# once for FUZZ_CAMPAIGN_SECONDS, one process each (tests/fuzz/campaign.sh; corpora, logs and
+# coverage over time in build/fuzz/campaign/), then every corpus input and every artifact run once
+# through the full ASan+UBSan builds (tests/fuzz/replay.sh; the mesh replay is also the leak pass).
+FUZZ_CAMPAIGN_SECONDS ?= 3600
+FUZZ_CDIR := $(BUILD)/fuzz/campaign
+fuzz-campaign: deps-fuzz $(BUILD)/fuzz/nosan/fuzz_scene $(BUILD)/fuzz/nosan/fuzz_mesh \
+               $(BUILD)/fuzz/fuzz_scene $(BUILD)/fuzz/fuzz_mesh
+	@mkdir -p $(FUZZ_CDIR)/corpus_scene $(FUZZ_CDIR)/corpus_mesh $(FUZZ_CDIR)/artifacts
+	cp scenes/*.json tests/scenes/*.json $(FUZZ_CDIR)/corpus_scene/
+	for f in tests/scenes/*.ply; do { printf '\000'; cat $$f; } > $(FUZZ_CDIR)/corpus_mesh/$$(basename $$f); done
+	for f in tests/scenes/*.obj; do { printf '\001'; cat $$f; } > $(FUZZ_CDIR)/corpus_mesh/$$(basename $$f); done
+	for f in tests/fuzz/seeds/*.gltf tests/scenes/*.gltf; do { printf '\002'; cat $$f; } > $(FUZZ_CDIR)/corpus_mesh/$$(basename $$f); done
+	tests/fuzz/campaign.sh scene $(FUZZ_CAMPAIGN_SECONDS) & scene=$$!; \
+	tests/fuzz/campaign.sh mesh $(FUZZ_CAMPAIGN_SECONDS); wait $$scene
+	$(FUZZ_NICE) tests/fuzz/replay.sh scene $(BUILD)/fuzz/fuzz_scene $(FUZZ_CDIR)/replay_scene.log \
+	  $(FUZZ_CDIR)/corpus_scene/* $$(ls $(FUZZ_CDIR)/artifacts/scene-* 2>/dev/null); s=$$?; \
+	$(FUZZ_NICE) tests/fuzz/replay.sh mesh $(BUILD)/fuzz/fuzz_mesh $(FUZZ_CDIR)/replay_mesh.log \
+	  $(FUZZ_CDIR)/corpus_mesh/* $$(ls $(FUZZ_CDIR)/artifacts/mesh-* 2>/dev/null); m=$$?; \
+	test $$s = 0 && test $$m = 0
 
 deps-fuzz:
 	@bash tools/deps.sh $(FUZZ_DEB_PKGS)
