@@ -184,7 +184,7 @@ FUZZ_MESH_ENV := ASAN_OPTIONS=fast_unwind_on_malloc=1:detect_leaks=0
 FUZZ_SRC := host/scene.c host/scene_read.c host/scene_set.c host/scene_materials.c \
             host/scene_geom.c host/shapes.c host/mesh_import.c host/scene_gltf.c host/scene_ocean.c \
             host/gltf_check.c host/gltf_check_refs.c host/gltf_ocean.c \
-            host/lights.c \
+            host/lights.c host/scene_sky.c host/sky.c host/solar.c host/foam.c host/ocean_slope.c \
             host/ocean.c host/cl_util.c host/media.c host/wl_log.c
 $(BUILD)/fuzz/fuzz_%: tests/fuzz/fuzz_%.c $(FUZZ_SRC) $(HDRS)
 	@mkdir -p $(dir $@)
