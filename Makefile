@@ -119,6 +119,11 @@ $(BUILD)/wl_bench: $(BENCH_SRC) tools/bench.h $(LIB_OBJ) $(HDRS)
 	$(CC) $(CPPFLAGS) -DWL_BENCH_FFTW $(CFLAGS) -o $@ $(BENCH_SRC) $(LIB_OBJ) $(LDLIBS) \
 	  -lembree3 -lfftw3f -lfftw3f_threads
 
+# tools/anim_metrics.c: relMSE, flicker and identical-frame counts of rendered frames
+# (docs/performance.md, "Animation"; tools/anim_measure.sh runs it)
+$(BUILD)/anim_metrics: tools/anim_metrics.c $(LIB_OBJ) $(HDRS)
+	$(CC) $(CPPFLAGS) $(CFLAGS) -o $@ tools/anim_metrics.c $(LIB_OBJ) $(LDLIBS)
+
 bench: deps-bench all $(BUILD)/wl_bench
 	@mkdir -p out
 	$(BUILD)/wl_bench $(BENCH_ARGS)

@@ -26,7 +26,11 @@ int wl_medium_active(const wl_scene *s, wl_u32 m) {
  * (kernels/pm_shade.cl). Where no material has one, the global map holds no such photon and
  * the estimate adds nothing. */
 int wl_features_global_caustics(const wl_features *f) {
-  return f->integrator == WL_INTEGRATOR_PM && !f->caustic_map &&
+  /* with the light mesh and no caustic map the global map's L S+ D photons are not read at
+   * the first diffuse vertex: they would count the light mesh's L T D light twice (the
+   * global map keeps them for the gathers' second vertex, whose light the light mesh does
+   * not give) */
+  return f->integrator == WL_INTEGRATOR_PM && !f->caustic_map && !f->light_mesh &&
          (f->dielectric || f->cook_torrance || f->seed);
 }
 

@@ -28,6 +28,7 @@ struct wl_lightmesh {
   cl_mem cvert_buf, ctri_buf, rec_buf, suns_buf, esun_buf, wts_buf;
   size_t bytes[12];
   cl_float4 recv[5 * LM_MAX_RECEIVERS]; /* the device's copy (blur fields per frame) */
+  float wts[LM_MAX_RECEIVERS * LM_WTS_MAX]; /* the blur's tap weights, per receiver */
   uint32_t blur_capped;
   uint32_t nsun, suns[64];
   float alpha_w;  /* the suns' largest angular radius in the water (rad) */
@@ -196,7 +197,7 @@ static cl_int blur_weights(wl_renderer *r) {
   cl_int err = CL_SUCCESS;
   struct wl_lightmesh *lm = r->lm;
   cl_ulong racc[2 * LM_MAX_RECEIVERS];
-  static float w[LM_MAX_RECEIVERS * LM_WTS_MAX]; /* one renderer at a time: not re-entrant */
+  float *w = lm->wts;
   CL_CHECK(clEnqueueReadBuffer(r->cl->queue, lm->racc_buf, CL_TRUE, 0, sizeof racc, racc, 0,
                                NULL, NULL));
   lm->blur_capped = 0;

@@ -4,6 +4,8 @@
  * A render is a list of stages over one wl_renderer (render.c: wl_render):
  *   render_open       scene -> frame parameters, BVH, program, kernels, memory plan, buffers
  *                     (render_setup.c)
+ *   lightmesh_frame   pm with integrator.caustics "light_mesh": the suns' caustics on the
+ *                     receivers' lightmaps (lightmesh.c)
  *   photon_maps       pm: the global, caustic and volume maps, once (photon_pass.c)
  *   photon_estimates  pm: the precomputed irradiance and the volume radius (precompute.c)
  *   per pass:  sppm_pass_photons (sppm.c), then per tile camera_tile (camera_pass.c):

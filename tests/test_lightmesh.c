@@ -315,6 +315,14 @@ static void test_lightmesh_flags_and_bad_input(void **state) {
   assert_int_equal(wl_features_options(&f, opts, sizeof opts), CL_SUCCESS);
   assert_non_null(strstr(opts, "-DWL_FEAT_LIGHT_MESH=1"));
   wl_scene_free(&s);
+  /* without a caustic map the global map's caustics are not read at the first diffuse
+   * vertex: they would count the light mesh's light twice */
+  const char *nomap[] = {"integrator.caustics=light_mesh", "integrator.caustic_photons=0"};
+  assert_int_equal(wl_scene_load(PMC_SINE_JSON, nomap, 2, &s, err, sizeof err), 0);
+  wl_features_from_scene(&s, &f);
+  assert_int_equal(wl_features_options(&f, opts, sizeof opts), CL_SUCCESS);
+  assert_non_null(strstr(opts, "-DWL_PM_GLOBAL_CAUSTICS=0"));
+  wl_scene_free(&s);
   const char *pt[] = {"integrator.caustics=light_mesh", "integrator.type=pt"};
   assert_int_not_equal(wl_scene_load(PMC_SINE_JSON, pt, 2, &s, err, sizeof err), 0);
   print_message("pt: %s\n", err);

@@ -83,7 +83,9 @@ static const char *usage_render =
     "                        final (1024 spp, max_depth 8)\n"
     "  --frames A:B          render frames A..B of an animation (FFT oceans at the shape's\n"
     "                        time + frame/fps); every output and --stats-json gets _NNNN\n"
-    "                        before its extension; kernels are built once\n"
+    "                        before its extension; one renderer serves every frame (the\n"
+    "                        sea moved and the BVH refit on the device); each frame is\n"
+    "                        written when done, with a line giving the frames' ETA\n"
     "  --fps F               frames per second for --frames (default 24)\n"
     "  --checkpoint SECONDS  every SECONDS (0: after every pass) write the render's state,\n"
     "                        atomically, to <first output>.checkpoint.exr (with --frames:\n"
@@ -253,50 +255,6 @@ static void show_progress(void *user, double done, double total, double paths) {
   else wl_progress_update(bar, done, paths);
 }
 
-/* --frames: one bar over the frames (issue 25), begun at the first frame rendered; its units
- * are frames, the frame in flight counting by its passes' share. */
-typedef struct {
-  wl_progress bar;
-  int began, quiet;
-  int frame;            /* the frame in flight */
-  int done, total;      /* frames rendered since the bar began; frames from there to the end */
-  double paths_before;  /* paths of the frames done, for the bar's rate */
-} frames_bar;
-
-static void show_frames_progress(void *user, double done, double total, double paths) {
-  frames_bar *fb = user;
-  const double part = total > 0 ? done / total : 0;
-  wl_progress_update(&fb->bar, fb->done + (part < 1 ? part : 1), fb->paths_before + paths);
-}
-
-/* Before frame `frame` renders: the bar begins (first frame) and is relabelled. */
-static void frames_bar_next(frames_bar *fb, int frame, int last) {
-  char label[32];
-  if (!fb->began) {
-    fb->total = last - frame + 1;
-    wl_progress_begin(&fb->bar, "frames", fb->total, fb->quiet);
-    fb->began = 1;
-  }
-  fb->frame = frame;
-  snprintf(label, sizeof label, "frame %d (%d/%d)", frame, fb->done + 1, fb->total);
-  wl_progress_relabel(&fb->bar, label);
-}
-
-/* After the frame in flight was written in secs: one line (also without a terminal, for
- * logs) with the time so far and the frames' ETA at the mean rate. */
-static void frames_bar_done(frames_bar *fb, double secs, double paths) {
-  ++fb->done;
-  fb->paths_before += paths;
-  if (fb->quiet) return;
-  const double elapsed = wl_now() - fb->bar.start_s;
-  char el[16], eta[16];
-  wl_progress_fmt_time(elapsed, el, sizeof el);
-  wl_progress_fmt_time(elapsed / fb->done * (fb->total - fb->done), eta, sizeof eta);
-  fprintf(stderr, "waterlight: frame %d done (%d of %d) in %.2f s; %s so far, ETA %s\n",
-          fb->frame, fb->done, fb->total, secs, el, eta);
-  wl_progress_update(&fb->bar, fb->done, fb->paths_before);
-}
-
 /* The image of a render whose output could not be written after all (disk full, the
  * directory gone or made read-only during the render; issue 27): it goes, as EXR with the
  * same metadata, to "<stem>.fallback-<pid>.exr" (stem: the failed output's file name
@@ -383,7 +341,7 @@ static int checkpoint_name(const char *out, char *buf, size_t n) {
  * renderer of its own. cs (may be NULL): checkpoints to write and/or the state to resume from; the checkpoint is
  * removed once the frame's outputs are written and the render is complete (kept after a
  * --time or interrupt stop, which --resume can continue). */
-static int render_frame(wl_cl *cl, wl_anim *anim, frames_bar *fb, const wl_scene *scene,
+static int render_frame(wl_cl *cl, wl_anim *anim, wl_frames_bar *fb, const wl_scene *scene,
                         const wl_render_opts *ro, const wl_render_limits *lim,
                         const char *const *outs, int nout, const char *stats_out,
                         float exposure, int quiet, double t0, ckpt_state *cs) {
@@ -394,7 +352,7 @@ static int render_frame(wl_cl *cl, wl_anim *anim, frames_bar *fb, const wl_scene
   wl_progress own = {.enabled = !quiet}; /* enabled: whether begin may draw */
   wl_progress *bar = fb ? &fb->bar : &own;
   wl_render_opts o = *ro;
-  o.progress = fb ? show_frames_progress : show_progress;
+  o.progress = fb ? wl_frames_bar_progress : show_progress;
   o.progress_user = fb ? (void *)fb : (void *)&own;
   wl_checkpoint_hook hook = {0};
   if (cs) {
@@ -463,7 +421,7 @@ static int render_frame(wl_cl *cl, wl_anim *anim, frames_bar *fb, const wl_scene
       access(cs->path, F_OK) == 0 && remove(cs->path) != 0)
     fprintf(stderr, "waterlight: %s: cannot remove the finished render's checkpoint: %s\n",
             cs->path, strerror(errno));
-  if (fb && rc == 0 && !partial) frames_bar_done(fb, total_s, st.paths);
+  if (fb && rc == 0 && !partial) wl_frames_bar_done(fb, total_s, st.paths);
   if (partial && rc == 0) {
     fprintf(stderr, "waterlight: interrupted after %d of %d passes; the image so far was "
                     "written%s\n", st.spp_done, scene->spp,
@@ -750,8 +708,8 @@ static int render_frames(wl_cl *cl, wl_scene *scene, const render_args *ra,
   wl_ocean **oceans = NULL;
   wl_anim *anim = NULL;
   int rc = 0;
-  frames_bar fb = {.quiet = ra->quiet};
-  frames_bar *fbp = ra->frames ? &fb : NULL;
+  wl_frames_bar fb = {.quiet = ra->quiet};
+  wl_frames_bar *fbp = ra->frames ? &fb : NULL;
   ckpt_state *cs = calloc(1, sizeof *cs); /* (a WL_PATH_MAX path and a state: not the stack) */
   if (!cs) return 1;
   if ((rc = open_motion(cl, scene, ra, ro, &oceans, &anim))) goto done;
@@ -786,8 +744,8 @@ static int render_frames(wl_cl *cl, wl_scene *scene, const render_args *ra,
       continue;
     }
     double t_frame = wl_now();
+    if (fbp) wl_frames_bar_next(fbp, frame, ra->frame_last); /* the move counts too */
     if ((rc = move_to_frame(scene, ra, anim, oceans, frame))) goto done;
-    if (fbp) frames_bar_next(fbp, frame, ra->frame_last);
     if (ra->checkpoint_s >= 0 || ra->resume) {
       if ((rc = frame_checkpoint(scene, ra, frame, outs[0], cs))) goto done;
       rc = render_frame(cl, anim, fbp, scene, ro, &ra->lim, outs, ra->nout, stats_out,

@@ -88,6 +88,37 @@ void wl_progress_relabel(wl_progress *p, const char *label) {
   if (p) snprintf(p->label, sizeof p->label, "%s", label ? label : "");
 }
 
+void wl_frames_bar_progress(void *user, double done, double total, double paths) {
+  wl_frames_bar *fb = user;
+  const double part = total > 0 ? done / total : 0;
+  wl_progress_update(&fb->bar, fb->done + (part < 1 ? part : 1), fb->paths_before + paths);
+}
+
+void wl_frames_bar_next(wl_frames_bar *fb, int frame, int last) {
+  char label[32];
+  if (!fb->began) {
+    fb->total = last - frame + 1;
+    wl_progress_begin(&fb->bar, "frames", fb->total, fb->quiet);
+    fb->began = 1;
+  }
+  fb->frame = frame;
+  snprintf(label, sizeof label, "frame %d (%d/%d)", frame, fb->done + 1, fb->total);
+  wl_progress_relabel(&fb->bar, label);
+}
+
+void wl_frames_bar_done(wl_frames_bar *fb, double secs, double paths) {
+  ++fb->done;
+  fb->paths_before += paths;
+  if (fb->quiet) return;
+  const double elapsed = progress_now() - fb->bar.start_s;
+  char el[16], eta[16];
+  wl_progress_fmt_time(elapsed, el, sizeof el);
+  wl_progress_fmt_time(elapsed / fb->done * (fb->total - fb->done), eta, sizeof eta);
+  fprintf(stderr, "waterlight: frame %d done (%d of %d) in %.2f s; %s so far, ETA %s\n",
+          fb->frame, fb->done, fb->total, secs, el, eta);
+  wl_progress_update(&fb->bar, fb->done, fb->paths_before);
+}
+
 size_t wl_peak_rss_bytes(void) {
   struct rusage ru;
   if (getrusage(RUSAGE_SELF, &ru) != 0 || ru.ru_maxrss < 0) return 0;

@@ -33,6 +33,26 @@ void wl_progress_relabel(wl_progress *p, const char *label);
 /* "12.3s", "4m05s", "2h03m" (">99h" beyond) into buf. */
 void wl_progress_fmt_time(double s, char *buf, size_t n);
 
+/* --frames: one bar over the frames (issue 25), begun at the first frame rendered; its units
+ * are frames, the frame in flight counting by its passes' share. Zero-initialise it with
+ * quiet set. */
+typedef struct {
+  wl_progress bar;
+  int began, quiet;
+  int frame;            /* the frame in flight */
+  int done, total;      /* frames rendered since the bar began; frames from there to the end */
+  double paths_before;  /* paths of the frames done, for the bar's rate */
+} wl_frames_bar;
+/* The render's progress callback (wl_render_progress) for the frame in flight. */
+void wl_frames_bar_progress(void *user, double done, double total, double paths);
+/* Before frame `frame` renders (the range ends at `last`): the bar begins (first frame), is
+ * relabelled "frame F (k/n)". */
+void wl_frames_bar_next(wl_frames_bar *fb, int frame, int last);
+/* After the frame in flight was written in secs, with `paths` camera paths: one line on
+ * stderr (also without a terminal, for logs) with the time so far and the frames' ETA at
+ * the mean rate, unless quiet. */
+void wl_frames_bar_done(wl_frames_bar *fb, double secs, double paths);
+
 /* Peak resident set size of this process in bytes (0 if unknown). */
 size_t wl_peak_rss_bytes(void);
 

@@ -111,6 +111,20 @@ char *wl_cli_stats_json(const wl_scene *s, const wl_render_stats *st, const wl_c
     if (s->integrator_type == WL_INTEGRATOR_PM) {
       cJSON_AddNumberToObject(pm, "k", s->pm.k);
       cJSON_AddNumberToObject(pm, "max_radius", st->max_radius);
+      if (s->pm.light_mesh) { /* integrator.caustics "light_mesh" (host/lightmesh.h) */
+        cJSON *l = cJSON_AddObjectToObject(pm, "light_mesh");
+        cJSON_AddNumberToObject(l, "seconds", st->lm_s);
+        cJSON_AddNumberToObject(l, "receivers", st->lm_receivers);
+        cJSON_AddNumberToObject(l, "texels", st->lm_texels);
+        cJSON_AddNumberToObject(l, "triangles", (double)st->lm_triangles);
+        cJSON_AddNumberToObject(l, "focus_splats", (double)st->lm_focus_splats);
+        cJSON_AddNumberToObject(l, "oversize_splats", (double)st->lm_oversize_splats);
+        cJSON_AddNumberToObject(l, "unreached", (double)st->lm_unreached);
+        cJSON_AddNumberToObject(l, "blur_capped", st->lm_blur_capped);
+        cJSON_AddNumberToObject(l, "flux_w", st->lm_flux_w);
+        cJSON_AddNumberToObject(l, "flux_off_w", st->lm_flux_off_w);
+        cJSON_AddNumberToObject(l, "blur_m", st->lm_blur_m);
+      }
       if (st->volume_radius > 0) {
         cJSON *v = cJSON_AddObjectToObject(pm, "volume");
         cJSON_AddNumberToObject(v, "stored", (double)st->volume_photons);
@@ -170,6 +184,14 @@ void wl_cli_print_stats(FILE *f, const wl_scene *s, const wl_render_stats *st, c
       fprintf(f, "  estimates      k %d, max radius %.4g m%s (%.1f ms)\n", s->pm.k,
               st->max_radius, s->pm.precompute ? ", irradiance precomputed at the photons" : "",
               st->precompute_ms);
+    if (s->pm.light_mesh && s->integrator_type == WL_INTEGRATOR_PM)
+      fprintf(f, "  light mesh     %u receivers, %u texels; %llu triangles splatted (%llu at a "
+                 "focus, %llu oversize: into one texel each), %llu reach no receiver; %.4g W "
+                 "splatted, %.4g W beyond; blur %.3g m; %.3f s\n", st->lm_receivers,
+              st->lm_texels, (unsigned long long)st->lm_triangles,
+              (unsigned long long)st->lm_focus_splats,
+              (unsigned long long)st->lm_oversize_splats, (unsigned long long)st->lm_unreached,
+              st->lm_flux_w, st->lm_flux_off_w, st->lm_blur_m, st->lm_s);
     if (st->volume_radius > 0)
       fprintf(f, "  volume map     %.3g photons (kd-tree %.1f ms), %s estimate, radius %.4g m%s\n",
               (double)st->volume_photons, st->volume_kdtree_ms,
