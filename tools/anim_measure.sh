@@ -7,12 +7,12 @@
 #      for what the light mesh does not cover,
 # in ROUNDS alternating rounds (seconds a frame: the stats' "seconds"); the first round's
 # frames against a reference sequence R (NEW, pm, 10x the photons, REF_SPP spp): per-frame
-# relMSE and the flicker figure (build/anim_metrics); and frozen-sea frames (--fps 1e12).
+# relMSE and the flicker figure (build/anim_metrics); and frozen-sea frames (--fps 1e6).
 # Usage: OLD=bin OLD_KERNELS=dir NEW=bin NEW_KERNELS=dir METRICS=bin tools/anim_measure.sh OUTDIR
 set -euo pipefail
 out=${1:?usage: anim_measure.sh OUTDIR}
 SIZE=${SIZE:-96}; FRAMES=${FRAMES:-0:4}; ROUNDS=${ROUNDS:-5}; REF_SPP=${REF_SPP:-512}
-CAUSTIC=${CAUSTIC:-200000}
+CAUSTIC=${CAUSTIC:-200000}; EQ_SPP=${EQ_SPP:-192}
 mkdir -p "$out"
 scene=scenes/pool-sun.json
 common=(--quality preview --set film.width=$SIZE --set film.height=$SIZE --quiet)
@@ -39,11 +39,12 @@ WL_KERNEL_DIR=$NEW_KERNELS nice -n 19 "$NEW" render $scene "${common[@]}" --fram
   --stats-json "$out/R.json"
 echo "reference done $(date +%T)"
 a=${FRAMES%%:*}; b=${FRAMES##*:}
-for v in A B0 B; do "$METRICS" "$out/${v}_r0_%04d.exr" "$out/R_%04d.exr" $a $b > "$out/$v.metrics.json"; done
+run Beq "$NEW" "$NEW_KERNELS" 0 "${lm[@]}" --set film.spp=$EQ_SPP
+for v in A B0 B Beq; do "$METRICS" "$out/${v}_r0_%04d.exr" "$out/R_%04d.exr" $a $b > "$out/$v.metrics.json"; done
 for v in A B; do
   bin=$NEW; kd=$NEW_KERNELS; extra=("${lm[@]}")
   [ $v = A ] && bin=$OLD && kd=$OLD_KERNELS && extra=()
-  WL_KERNEL_DIR=$kd nice -n 19 "$bin" render $scene "${common[@]}" --frames 0:2 --fps 1e12 \
+  WL_KERNEL_DIR=$kd nice -n 19 "$bin" render $scene "${common[@]}" --frames 0:2 --fps 1e6 \
     "${extra[@]}" -o "$out/${v}_frozen.exr"
   "$METRICS" "$out/${v}_frozen_%04d.exr" - 0 2 > "$out/$v.frozen.json"
 done
