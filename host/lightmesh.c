@@ -73,9 +73,10 @@ static void suns_and_scale(const wl_scene *s, struct wl_lightmesh *lm) {
     if (m->ior_in > 0) eta = m->ior_out / m->ior_in;
   }
   lm->alpha_w = (float)asin(fmin(1.0, sin(r_max) * eta));
-  /* every splat's flux <= E A over the casters: room for 4x the first frame's area, 2^56 */
+  /* every splat's flux <= E A over the casters: room for 4x their area (at rest), in 2^56
+   * units, a power of two (exact inverse) that no frame's geometry changes */
   const double bound = 4.0 * e_max * (lm->g.caster_area > 0 ? lm->g.caster_area : 1.0);
-  lm->scale = bound > 0 ? ldexp(1.0, 56) / bound : 1.0;
+  lm->scale = bound > 0 ? ldexp(1.0, 56 - (int)ceil(log2(bound))) : 1.0;
 }
 
 static int has_int64_atomics(wl_cl *cl) {

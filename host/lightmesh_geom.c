@@ -215,6 +215,21 @@ int lm_find_casters(const wl_scene *s, lm_geom *g) {
     return -1;
   }
   memset(local, 0xff, nv * sizeof *local);
+  /* the area bound must not depend on where an ocean's vertices are this frame (an
+   * animation's frame k and the same frame from scratch use the same fixed point): oceans
+   * count their lattice's area at rest */
+  unsigned char *in_ocean = calloc(nt, 1);
+  if (!in_ocean) {
+    free(local);
+    return -1;
+  }
+  for (size_t i = 0; i < s->num_oceans; ++i) {
+    const wl_scene_ocean *so = &s->oceans[i];
+    memset(in_ocean + so->first_tri, 1, so->num_tris);
+    if (so->num_tris && is_caster(s, so->first_tri))
+      g->caster_area += (wl_scene_ocean_coord(so, 0, so->nx - 1) - wl_scene_ocean_coord(so, 0, 0)) *
+                        (wl_scene_ocean_coord(so, 1, so->nz - 1) - wl_scene_ocean_coord(so, 1, 0));
+  }
   for (size_t t = 0; t < s->num_tris; ++t) {
     if (!is_caster(s, t)) continue;
     const wl_u32 v[3] = {s->tris[t].v0, s->tris[t].v1, s->tris[t].v2};
@@ -229,9 +244,10 @@ int lm_find_casters(const wl_scene *s, lm_geom *g) {
     }
     c->s[3] = (cl_uint)t;
     lm_plane pl;
-    if (!tri_plane(s, t, &pl)) g->caster_area += pl.area;
+    if (!in_ocean[t] && !tri_plane(s, t, &pl)) g->caster_area += pl.area;
   }
   free(local);
+  free(in_ocean);
   return 0;
 }
 

@@ -15,7 +15,8 @@ typedef struct {
   cl_uint2 *cvert;      /* caster vertices: (scene vertex, material of a caster using it) */
   cl_uint4 *ctri;       /* caster triangles: three caster-vertex indices, the scene triangle */
   uint32_t ncv, nct;
-  double caster_area;   /* the casters' area at the first frame (m^2) */
+  double caster_area;   /* the casters' area (m^2), oceans' lattices at rest: the same in
+                           every frame (the fixed point's scale) */
 } lm_geom;
 
 /* The receivers (texels: res along the longest side) of s; scale: the scene's size. Returns

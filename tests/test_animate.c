@@ -5,7 +5,8 @@
  * scratch (wl_scene_apply_ocean on the host, a fresh renderer and BVH build):
  *  - the moved vertices (read back with host_mirror) equal the host's bit for bit;
  *  - the scene's bounds and the sun's power follow them exactly;
- *  - the images are bitwise equal, for pt, pm (photon aim, maps, precompute) and sppm;
+ *  - the images are bitwise equal, for pt, pm (photon aim, maps, precompute), pm with the
+ *    light mesh and sppm;
  *  - frame 3 rendered again after frame 1 is bitwise frame 3 (the kept renderer forgets its
  *    last frame); a frozen sea (the same frame twice) gives identical frames.
  * The stale tree (a move without the refit) is shown to change the image, so the equality
@@ -47,6 +48,10 @@ static const char *const PT = POOL_JSON("{\"type\": \"pt\", \"max_depth\": 5, \"
 static const char *const PM =
     POOL_JSON("{\"type\": \"pm\", \"max_depth\": 5, \"seed\": 2, \"global_photons\": 20000,"
               " \"caustic_photons\": 60000, \"k\": 20, \"max_radius\": 0.05}");
+static const char *const PM_LM =
+    POOL_JSON("{\"type\": \"pm\", \"max_depth\": 5, \"seed\": 2, \"global_photons\": 20000,"
+              " \"caustic_photons\": 20000, \"k\": 20, \"max_radius\": 0.05,"
+              " \"caustics\": \"light_mesh\", \"light_mesh_resolution\": 128}");
 static const char *const SPPM =
     POOL_JSON("{\"type\": \"sppm\", \"max_depth\": 5, \"seed\": 2,"
               " \"photons_per_pass\": 20000}");
@@ -145,6 +150,12 @@ static void test_animate_pm_frames_equal_fresh(void **state) {
   frames_equal_fresh(wl_test_cl(state), PM, "pm");
 }
 
+static void test_animate_light_mesh_frames_equal_fresh(void **state) {
+  /* pm with the light mesh (its lightmaps from the moved sea on the device): == from
+   * scratch, bitwise */
+  frames_equal_fresh(wl_test_cl(state), PM_LM, "pm + light mesh");
+}
+
 static void test_animate_sppm_frames_equal_fresh(void **state) {
   /* sppm (per-pass maps, statistics made afresh each frame): == from scratch, bitwise */
   frames_equal_fresh(wl_test_cl(state), SPPM, "sppm");
@@ -182,6 +193,7 @@ int main(void) {
   const struct CMUnitTest tests[] = {
       cmocka_unit_test(test_animate_pt_frames_equal_fresh),
       cmocka_unit_test(test_animate_pm_frames_equal_fresh),
+      cmocka_unit_test(test_animate_light_mesh_frames_equal_fresh),
       cmocka_unit_test(test_animate_sppm_frames_equal_fresh),
       cmocka_unit_test(test_animate_frozen_sea_identical),
   };
