@@ -28,6 +28,7 @@ struct wl_lightmesh {
   cl_mem cvert_buf, ctri_buf, rec_buf, suns_buf, esun_buf, wts_buf;
   size_t bytes[12];
   cl_float4 recv[5 * LM_MAX_RECEIVERS]; /* the device's copy (blur fields per frame) */
+  float wts[LM_MAX_RECEIVERS * LM_WTS_MAX]; /* the blur's tap weights, per receiver */
   uint32_t blur_capped;
   uint32_t nsun, suns[64];
   float alpha_w;  /* the suns' largest angular radius in the water (rad) */
@@ -72,9 +73,10 @@ static void suns_and_scale(const wl_scene *s, struct wl_lightmesh *lm) {
     if (m->ior_in > 0) eta = m->ior_out / m->ior_in;
   }
   lm->alpha_w = (float)asin(fmin(1.0, sin(r_max) * eta));
-  /* every splat's flux <= E A over the casters: room for 4x the first frame's area, 2^56 */
+  /* every splat's flux <= E A over the casters: room for 4x their area (at rest), in 2^56
+   * units, a power of two (exact inverse) that no frame's geometry changes */
   const double bound = 4.0 * e_max * (lm->g.caster_area > 0 ? lm->g.caster_area : 1.0);
-  lm->scale = bound > 0 ? ldexp(1.0, 56) / bound : 1.0;
+  lm->scale = bound > 0 ? ldexp(1.0, 56 - (int)ceil(log2(bound))) : 1.0;
 }
 
 static int has_int64_atomics(wl_cl *cl) {
@@ -196,7 +198,7 @@ static cl_int blur_weights(wl_renderer *r) {
   cl_int err = CL_SUCCESS;
   struct wl_lightmesh *lm = r->lm;
   cl_ulong racc[2 * LM_MAX_RECEIVERS];
-  static float w[LM_MAX_RECEIVERS * LM_WTS_MAX]; /* one renderer at a time: not re-entrant */
+  float *w = lm->wts;
   CL_CHECK(clEnqueueReadBuffer(r->cl->queue, lm->racc_buf, CL_TRUE, 0, sizeof racc, racc, 0,
                                NULL, NULL));
   lm->blur_capped = 0;
